@@ -1,0 +1,25 @@
+"""One place for the Numba options every kernel uses (STYLE.md: options set in one place)."""
+
+from __future__ import annotations
+
+import os
+
+import numba
+
+#: Options shared by every kernel (njit is always nopython): cached on disk, GIL released.
+JIT_OPTIONS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+njit = numba.njit(**JIT_OPTIONS)
+
+
+def jit(**extra):
+    """``numba.njit`` with the shared options plus ``extra`` (e.g. ``parallel=True``)."""
+    return numba.njit(**{**JIT_OPTIONS, **extra})
+
+
+def set_threads(n: int) -> int:
+    """Set the Numba thread count (Snakemake's ``threads:`` does not reach Numba by itself)."""
+    n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(n)
+    os.environ["NUMBA_NUM_THREADS"] = str(n)
+    return n
