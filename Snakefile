@@ -1,0 +1,18 @@
+# uastpr: third-party ground risk of a UAS parcel-delivery service (Blom et al. 2021,
+# He et al. 2022).  Run `snakemake --cores 2`; see README.md.
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/inputs.smk"
+
+
+rule all:
+    input:
+        inputs_targets(),
+    default_target: True

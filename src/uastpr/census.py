@@ -1,0 +1,248 @@
+"""Census input: read CBS population areas and rasterise them onto the analysis grid.
+
+Sources (DESIGN.md "Census input"):
+
+* CBS 100 m / 500 m "vierkant" grid squares (GeoPackage, column ``aantal_inwoners``);
+* CBS Wijk- en Buurtkaart polygons (column ``AANT_INW``);
+* a uniform density (persons/km²) over the whole extent, a reference case.
+
+Every area's population is spread uniformly over its area and each analysis cell gets the
+share of the area it covers, so every area's total is conserved (the part of an area
+outside the extent is reported, not moved inside).  Squares aligned with the grid are
+assigned exactly; other polygons are supersampled (``supersample``² sub-cells per cell) to
+find the covered share, and the population of each polygon is then divided over the
+sub-cells it covers, which conserves its in-extent total exactly.
+
+CBS secret / no-data codes: the vierkant statistics write -99995 … -99999 for suppressed
+or unknown values (-99997 = "geheim", fewer than 5 residents), the Wijk- en Buurtkaart
+-99999995 … -99999999 (-99999999 = no data or confidential).  Areas with such a code get
+``secret_value`` persons (default 0: treated as empty) and their number is logged.  Any
+other negative value, or a missing (NaN) value, is an error naming the file, column and
+rows.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from . import CRS
+from .grid import Grid
+
+log = logging.getLogger(__name__)
+
+GRID_SECRET_CODES = frozenset(range(-99999, -99994))
+POLYGON_SECRET_CODES = frozenset(range(-99999999, -99999994))
+
+
+class CensusError(ValueError):
+    """Bad census input; the message names the file and column."""
+
+
+def read_census(path, column: str, *, source: str = "cbs_polygons", layer: str | None = None,
+                secret_value: float = 0.0):
+    """Read a CBS census file as a GeoDataFrame in EPSG:28992 with a float ``population`` column.
+
+    Raises :class:`CensusError` for a file without CRS, a missing column, NaN values or
+    negative values other than the CBS codes of ``source``.
+    """
+    import geopandas as gpd
+
+    path = Path(path)
+    if not path.is_file():
+        raise CensusError(f"{path}: census file not found")
+    try:
+        gdf = gpd.read_file(path, layer=layer, engine="pyogrio")
+    except Exception as exc:  # pyogrio raises several error types for unreadable files
+        raise CensusError(f"{path}: cannot read as a vector file ({exc})") from exc
+    if gdf.crs is None:
+        raise CensusError(f"{path}: the census has no CRS; expected a CRS, e.g. EPSG:28992 (RD New)")
+    if column not in gdf.columns:
+        cols = [c for c in gdf.columns if c != "geometry"]
+        raise CensusError(f"{path}: population column '{column}' not found; columns are {cols}")
+    epsg = gdf.crs.to_epsg()
+    if epsg != 28992:
+        kind = "geographic" if gdf.crs.is_geographic else "projected"
+        log.warning("%s: census is in %s CRS %s; reprojecting to %s", path, kind, gdf.crs.to_string(), CRS)
+        gdf = gdf.to_crs(CRS)
+    empty = gdf.geometry.is_empty | gdf.geometry.isna()
+    if empty.any():
+        log.warning("%s: dropping %d features with empty geometry", path, int(empty.sum()))
+        gdf = gdf[~empty]
+    import pandas as pd
+
+    raw = pd.to_numeric(gdf[column], errors="coerce")
+    bad_type = raw.isna() & gdf[column].notna()
+    nan = raw.isna()
+    if nan.any():
+        rows = list(np.flatnonzero(nan.to_numpy())[:10])
+        what = "non-numeric" if bad_type.any() else "missing (NaN)"
+        raise CensusError(f"{path}: column '{column}' has {int(nan.sum())} {what} values (feature rows {rows}…); "
+                          "expected a count of persons >= 0 or a CBS secret code")
+    codes = GRID_SECRET_CODES if source == "cbs_grid" else POLYGON_SECRET_CODES
+    values = raw.to_numpy(dtype=float)
+    secret = np.isin(values, list(codes))
+    negative = (values < 0) & ~secret
+    if negative.any():
+        rows = list(np.flatnonzero(negative)[:10])
+        raise CensusError(f"{path}: column '{column}' has {int(negative.sum())} negative values that are not "
+                          f"CBS secret/no-data codes (e.g. {values[negative][:5].tolist()} at rows {rows}); "
+                          f"expected persons >= 0 or one of {sorted(codes)}")
+    if secret.any():
+        log.warning("%s: %d areas carry a CBS secret/no-data code in '%s'; each is given %g persons",
+                    path, int(secret.sum()), column, secret_value)
+    values = np.where(secret, float(secret_value), values)
+    out = gdf[["geometry"]].copy()
+    out["population"] = values
+    out.attrs["n_secret"] = int(secret.sum())
+    out.attrs["source_path"] = str(path)
+    return out
+
+
+def _aligned_rectangles(gdf, grid: Grid) -> bool:
+    """True when every geometry is an axis-aligned rectangle with edges on grid lines."""
+    b = gdf.geometry.bounds.to_numpy()
+    box_area = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    if not np.allclose(gdf.geometry.area.to_numpy(), box_area, rtol=1e-9, atol=1e-6):
+        return False
+    off = (b - np.array([grid.xmin, grid.ymin, grid.xmin, grid.ymin])) / grid.cell
+    return bool(np.allclose(off, np.round(off), atol=1e-6))
+
+
+def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "census") -> np.ndarray:
+    """Persons per cell on ``grid`` from areas with a ``population`` column (EPSG:28992).
+
+    Conserves each area's in-extent population; logs the share outside the extent.
+    """
+    from shapely.geometry import box
+
+    extent = box(*grid.bounds)
+    inter = gdf.geometry.intersects(extent)
+    if not inter.any():
+        tb = [round(v) for v in gdf.total_bounds]
+        raise CensusError(f"{path}: the census (bounds {tb}) does not overlap the analysis extent {list(grid.bounds)}")
+    total_all = float(gdf["population"].sum())
+    gdf = gdf[inter]
+    area = gdf.geometry.area.to_numpy()
+    share_in = np.where(area > 0, gdf.geometry.intersection(extent).area.to_numpy() / np.maximum(area, 1e-300), 1.0)
+    pop_in = gdf["population"].to_numpy(dtype=float) * share_in
+    expected = float(pop_in.sum())
+    if total_all > 0:
+        log.info("%s: %.1f of %.1f persons (%.3f %%) lie inside the extent", path, expected, total_all,
+                 100 * expected / total_all)
+
+    if _aligned_rectangles(gdf, grid):
+        out = _rasterize_aligned(gdf, grid, pop_in)
+        method = "aligned squares (exact)"
+    else:
+        out = _rasterize_supersampled(gdf, grid, pop_in, supersample)
+        method = f"polygons supersampled {supersample}x{supersample}"
+    got = float(out.sum())
+    rel = abs(got - expected) / expected if expected > 0 else abs(got)
+    log.info("%s: rasterised %d areas (%s): %.1f persons on the grid, %.2e relative to the in-extent total",
+             path, len(gdf), method, got, rel)
+    return out
+
+
+def _rasterize_aligned(gdf, grid: Grid, pop_in: np.ndarray) -> np.ndarray:
+    out = np.zeros(grid.shape)
+    b = gdf.geometry.bounds.to_numpy()
+    c0 = np.round((b[:, 0] - grid.xmin) / grid.cell).astype(int)
+    c1 = np.round((b[:, 2] - grid.xmin) / grid.cell).astype(int)
+    r0 = np.round((grid.ymax - b[:, 3]) / grid.cell).astype(int)
+    r1 = np.round((grid.ymax - b[:, 1]) / grid.cell).astype(int)
+    for i in range(len(gdf)):
+        rr0, rr1 = max(r0[i], 0), min(r1[i], grid.nrows)
+        cc0, cc1 = max(c0[i], 0), min(c1[i], grid.ncols)
+        n_in = (rr1 - rr0) * (cc1 - cc0)
+        if n_in > 0 and pop_in[i] != 0:
+            out[rr0:rr1, cc0:cc1] += pop_in[i] / n_in
+    return out
+
+
+def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int) -> np.ndarray:
+    from affine import Affine
+    from rasterio.features import rasterize
+
+    fine_shape = (grid.nrows * ss, grid.ncols * ss)
+    fine_t = grid.transform * Affine.scale(1.0 / ss)
+    ids = rasterize(((geom, i + 1) for i, geom in enumerate(gdf.geometry)), out_shape=fine_shape,
+                    transform=fine_t, fill=0, dtype="int32", all_touched=False)
+    counts = np.bincount(ids.ravel(), minlength=len(gdf) + 1)
+    weight = np.zeros(len(gdf) + 1)
+    hit = counts[1:] > 0
+    weight[1:][hit] = pop_in[hit] / counts[1:][hit]
+    out = np.zeros(grid.shape)
+    strip = max(1, 4_000_000 // (fine_shape[1] * ss))  # coarse rows per strip, bounded memory
+    for r in range(0, grid.nrows, strip):
+        block = weight[ids[r * ss:(r + strip) * ss]]
+        out[r:r + strip] = block.reshape(-1, ss, grid.ncols, ss).sum(axis=(1, 3))
+    missed = np.flatnonzero(~hit & (pop_in > 0))
+    if missed.size:  # polygons smaller than a sub-cell: put their persons at a point inside them
+        pts = gdf.geometry.iloc[missed].representative_point()
+        rows, cols = grid.rowcol(pts.x.to_numpy(), pts.y.to_numpy())
+        ok = rows >= 0
+        np.add.at(out, (rows[ok], cols[ok]), pop_in[missed][ok])
+        log.warning("%d small areas caught no sub-cell; their %.1f persons were put at a point inside each",
+                    missed.size, pop_in[missed].sum())
+    return out
+
+
+def uniform_population(grid: Grid, density_per_km2: float) -> np.ndarray:
+    """A constant density (persons/km²) over the whole extent, as persons per cell."""
+    if density_per_km2 < 0:
+        raise CensusError(f"uniform density must be >= 0 persons/km², got {density_per_km2}")
+    return np.full(grid.shape, density_per_km2 * grid.cell_area / 1e6)
+
+
+def residents_within(population: np.ndarray, grid: Grid, xy, radius_m: float) -> float:
+    """Persons in cells whose centre is within ``radius_m`` of ``xy``."""
+    return float(population[grid.distance_from(*xy) <= radius_m].sum())
+
+
+def residents_in_square(population: np.ndarray, grid: Grid, xy, side_m: float) -> float:
+    """Persons in cells whose centre lies in the axis-aligned square of side ``side_m`` centred on ``xy``."""
+    h = side_m / 2
+    xs = np.abs(grid.x_centres() - xy[0]) < h
+    ys = np.abs(grid.y_centres() - xy[1]) < h
+    return float(population[np.ix_(ys, xs)].sum())
+
+
+def population_for_config(census: dict, column: str | None, scenario: dict, he_radius_m: float,
+                          path=None) -> tuple[np.ndarray, Grid, dict]:
+    """The population raster of a scenario and a summary of residents in the service areas."""
+    grid = Grid.from_config(scenario)
+    source = census["source"]
+    n_secret = 0
+    if source == "uniform":
+        pop = uniform_population(grid, census["uniform_density_per_km2"])
+        total_file = None
+    else:
+        src = "cbs_grid" if source == "synthetic" else source
+        gdf = read_census(path, column, source=src, layer=census["layer"], secret_value=census["secret_value"])
+        n_secret = gdf.attrs["n_secret"]
+        total_file = float(gdf["population"].sum())
+        pop = rasterize_population(gdf, grid, supersample=census["supersample"], path=str(path))
+    hub = scenario["hub_xy"]
+    summary = {
+        "label": scenario["label"],
+        "census_source": source,
+        "census_path": str(path) if path else None,
+        "grid": {"extent": list(grid.bounds), "cell_size_m": grid.cell, "shape": list(grid.shape)},
+        "residents_on_grid": float(pop.sum()),
+        "residents_in_file": total_file,
+        "areas_with_secret_code": n_secret,
+        "residents_within_service_radius": residents_within(pop, grid, hub, scenario["service_radius_m"]),
+        "service_radius_m": scenario["service_radius_m"],
+        "residents_within_he_radius": residents_within(pop, grid, hub, he_radius_m),
+        "he_radius_m": he_radius_m,
+        "residents_in_square": residents_in_square(pop, grid, hub, scenario["square_side_m"]),
+        "square_side_m": scenario["square_side_m"],
+        "max_density_per_km2": float(pop.max() / grid.cell_area * 1e6),
+    }
+    log.info("residents within %.0f m of the hub: %.0f; in the %.0f m square: %.0f",
+             scenario["service_radius_m"], summary["residents_within_service_radius"], scenario["square_side_m"],
+             summary["residents_in_square"])
+    return pop, grid, summary

@@ -1,0 +1,104 @@
+"""Figures of the inputs stage (matplotlib, PNG): Blom 2021 Figs 1–3.
+
+Every figure carries the scenario label (e.g. "synthetic") in its title.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
+from matplotlib.patches import Circle, Rectangle  # noqa: E402
+
+from .io import atomic_path  # noqa: E402
+
+
+def _save(fig, path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=150, bbox_inches="tight", format="png")
+    plt.close(fig)
+
+
+def population_map(population, grid, hub_xy, path, *, label: str, radii_m=(2500.0,), square_side_m=None,
+                   block: int = 20) -> None:
+    """Population density (persons/km², log scale) with the hub and service circles (Blom Fig 1)."""
+    nr, nc = grid.nrows // block * block, grid.ncols // block * block
+    agg = population[:nr, :nc].reshape(nr // block, block, nc // block, block).sum(axis=(1, 3))
+    dens = agg / (block * grid.cell) ** 2 * 1e6
+    x0, y1 = grid.xmin / 1e3, grid.ymax / 1e3
+    ext = (x0, x0 + nc * grid.cell / 1e3, y1 - nr * grid.cell / 1e3, y1)
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    pos = dens[dens > 0]
+    vmin = max(pos.min(), 10.0) if pos.size else 1.0
+    im = ax.imshow(np.where(dens > 0, dens, np.nan), extent=ext, origin="upper", cmap="viridis",
+                   norm=LogNorm(vmin=vmin, vmax=max(dens.max(), vmin * 10)))
+    fig.colorbar(im, ax=ax, label=f"population density (persons/km², {block * grid.cell:g} m blocks)")
+    hx, hy = hub_xy[0] / 1e3, hub_xy[1] / 1e3
+    ax.plot(hx, hy, marker="*", color="red", markersize=14, markeredgecolor="white", label="hub", ls="none")
+    styles = ["-", "--", ":"]
+    for i, r in enumerate(radii_m):
+        ax.add_patch(Circle((hx, hy), r / 1e3, fill=False, color="red", ls=styles[i % 3], lw=1.5,
+                            label=f"service radius {r / 1e3:g} km"))
+    if square_side_m:
+        h = square_side_m / 2e3
+        ax.add_patch(Rectangle((hx - h, hy - h), 2 * h, 2 * h, fill=False, color="orange", lw=1.2,
+                               label=f"{square_side_m / 1e3:g} km analysis square"))
+    ax.set_xlabel("x (km, EPSG:28992)")
+    ax.set_ylabel("y (km, EPSG:28992)")
+    ax.set_title(f"Population and service area [{label}]\n{population.sum():,.0f} residents on the grid")
+    ax.legend(loc="lower left", fontsize=8)
+    ax.set_aspect("equal")
+    _save(fig, path)
+
+
+def wind_speed_distribution(table, path, *, label: str, cutoff_ms: float) -> None:
+    """Distribution of the hourly wind speed at 120 m with the cut-off (Blom Fig 2)."""
+    s = table["speed120_ms"].to_numpy()
+    s10 = table["speed10_ms"].to_numpy()
+    # KNMI speeds come in 0.1 m/s steps; bins are whole multiples of that step at 120 m
+    pos = s10 > 0
+    step = 0.1 * float(np.median(s[pos] / s10[pos])) if pos.any() else 0.5
+    width = step * max(1, round(0.5 / step))
+    top = max(float(s.max()), cutoff_ms) + width
+    bins = np.arange(-step / 2, top + width, width)
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    ax.hist(s, bins=bins, weights=np.full(s.size, 100.0 / s.size), color="tab:blue",
+            edgecolor="white", lw=0.3)
+    ax.axvline(cutoff_ms, color="red", ls="--", label=f"cut-off {cutoff_ms:g} m/s (no departures above)")
+    share = float((s > cutoff_ms).mean())
+    ax.set_xlabel("wind speed at 120 m (m/s)")
+    ax.set_ylabel(f"share of hours (% per {width:.2f} m/s bin)")
+    ax.set_title(f"Hourly wind speed at 120 m [{label}]\n{s.size:,} hours, {100 * share:.1f} % above the cut-off")
+    ax.legend()
+    _save(fig, path)
+
+
+def wind_rose(table, path, *, label: str, speed_bins=(0, 4, 8, 12, 16, np.inf)) -> None:
+    """Wind rose at 120 m: share of hours per 30° sector the wind comes from, by speed (Blom Fig 3)."""
+    calm = table["calm"].to_numpy()
+    d = table["dd_deg"].to_numpy()[~calm]
+    s = table["speed120_ms"].to_numpy()[~calm]
+    n = len(table)
+    sec = np.floor(((d + 15.0) % 360.0) / 30.0).astype(int)
+    theta = np.deg2rad(np.arange(12) * 30.0)
+    fig = plt.figure(figsize=(6.5, 6.5))
+    ax = fig.add_subplot(projection="polar")
+    ax.set_theta_zero_location("N")
+    ax.set_theta_direction(-1)
+    bottom = np.zeros(12)
+    cmap = plt.get_cmap("viridis")
+    for i in range(len(speed_bins) - 1):
+        lo, hi = speed_bins[i], speed_bins[i + 1]
+        m = (s >= lo) & (s < hi)
+        share = np.bincount(sec[m], minlength=12) / max(n, 1) * 100
+        name = f"{lo:g}–{hi:g} m/s" if np.isfinite(hi) else f"≥ {lo:g} m/s"
+        ax.bar(theta, share, width=np.deg2rad(28), bottom=bottom, color=cmap(i / (len(speed_bins) - 2)),
+               edgecolor="white", lw=0.3, label=name)
+        bottom += share
+    ax.set_title(f"Wind rose at 120 m, direction wind comes from [{label}]\n"
+                 f"% of hours per 30° sector; calm {100 * calm.mean():.1f} %", pad=18)
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.12), fontsize=8, title="speed at 120 m")
+    _save(fig, path)

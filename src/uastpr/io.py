@@ -1,0 +1,121 @@
+"""Small I/O helpers shared by the workflow scripts: logging, atomic writes, JSON."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import CRS
+
+log = logging.getLogger("uastpr")
+
+
+def script_logging(snakemake) -> logging.Logger:
+    """Send ``logging`` output of a rule's script (and uncaught errors) to the rule's log."""
+    logfile = snakemake.log[0] if len(snakemake.log) else None
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if logfile:
+        Path(logfile).parent.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(logfile, mode="w"))
+    logging.basicConfig(level=logging.INFO, handlers=handlers, force=True,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+
+    def hook(exc_type, exc, tb):
+        logging.getLogger("uastpr").error("failed", exc_info=(exc_type, exc, tb))
+
+    sys.excepthook = hook
+    logger = logging.getLogger(f"uastpr.{snakemake.rule}")
+    logger.info("rule %s, threads %s", snakemake.rule, snakemake.threads)
+    return logger
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike):
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
+
+    A crash or kill part-way leaves no file at ``path`` that a rerun could trust.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial" + path.suffix, dir=path.parent)
+    os.close(fd)
+    os.unlink(tmp)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.lexists(tmp):
+            if os.path.isdir(tmp):
+                import shutil
+
+                shutil.rmtree(tmp)
+            else:
+                os.unlink(tmp)
+
+
+def _jsonable(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def write_json(obj, path) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as fh:
+            json.dump(obj, fh, indent=2, default=_jsonable, allow_nan=False)
+            fh.write("\n")
+
+
+def read_json(path):
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def write_raster(path, array: np.ndarray, grid, *, units: str, description: str, tags: dict | None = None) -> None:
+    """Write a single-band float64 GeoTIFF on ``grid`` (EPSG:28992), atomically."""
+    import rasterio
+
+    arr = np.asarray(array, dtype=np.float64)
+    if arr.shape != grid.shape:
+        raise ValueError(f"array shape {arr.shape} does not match the grid {grid.shape}")
+    with atomic_path(path) as tmp:
+        with rasterio.open(
+            tmp, "w", driver="GTiff", height=grid.nrows, width=grid.ncols, count=1, dtype="float64",
+            crs=CRS, transform=grid.transform, compress="deflate", predictor=3, tiled=True,
+            blockxsize=256, blockysize=256,
+        ) as dst:
+            dst.write(arr, 1)
+            dst.update_tags(units=units, **{k: str(v) for k, v in (tags or {}).items()})
+            dst.set_band_description(1, description)
+            dst.set_band_unit(1, units)
+
+
+def read_raster(path):
+    """Read a single-band raster written by :func:`write_raster`: (array, Grid, tags)."""
+    import rasterio
+
+    from .grid import Grid
+
+    with rasterio.open(path) as src:
+        if src.crs is None or src.crs.to_epsg() != 28992:
+            raise ValueError(f"{path}: expected a raster in EPSG:28992, got {src.crs}")
+        t = src.transform
+        if t.b != 0 or t.d != 0 or t.a != -t.e:
+            raise ValueError(f"{path}: expected a north-up raster with square cells, got transform {t}")
+        arr = src.read(1).astype(np.float64)
+        b = src.bounds
+        grid = Grid(b.left, b.bottom, b.right, b.top, t.a)
+        return arr, grid, src.tags()

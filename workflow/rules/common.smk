@@ -1,0 +1,59 @@
+# Shared set-up: validate the configuration (before any job) and the input functions.
+import sys
+from pathlib import Path
+
+from snakemake.exceptions import WorkflowError
+
+REPO = Path(workflow.basedir)
+sys.path.insert(0, str(REPO / "src"))  # the package, also when the environment lacks the .pth
+
+from uastpr.config import ConfigError, census_column, validate_config  # noqa: E402
+
+try:
+    _validated = validate_config(config, repo=REPO)
+except ConfigError as exc:
+    raise WorkflowError(str(exc)) from None
+config.clear()
+config.update(_validated)
+
+SCENARIO = config["scenario"]["name"]
+
+
+wildcard_constraints:
+    scenario=r"[A-Za-z0-9_-]+",
+
+
+def repo_path(p):
+    """A config path (relative to the repository root) as an absolute path."""
+    return str((REPO / p).resolve())
+
+
+def census_input(wildcards):
+    src = config["census"]["source"]
+    if src == "synthetic":
+        return f"results/{wildcards.scenario}/inputs/synthetic_census_100m.gpkg"
+    if src in ("cbs_grid", "cbs_polygons"):
+        return repo_path(config["census"]["path"])
+    return []
+
+
+def wind_input(wildcards):
+    src = config["wind"]["source"]
+    if src == "synthetic":
+        return f"results/{wildcards.scenario}/inputs/synthetic_knmi_hourly.txt"
+    if src == "knmi":
+        return repo_path(config["wind"]["path"])
+    return []
+
+
+def inputs_targets():
+    return expand(
+        [
+            "results/{scenario}/inputs/population.tif",
+            "results/{scenario}/inputs/wind_120m.parquet",
+            "results/{scenario}/figures/population_map.png",
+            "results/{scenario}/figures/wind_speed_120m.png",
+            "results/{scenario}/figures/wind_rose_120m.png",
+        ],
+        scenario=SCENARIO,
+    )

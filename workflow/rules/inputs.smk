@@ -1,0 +1,102 @@
+# Inputs stage: census -> population raster, wind record -> hourly wind at 120 m, and
+# the figures of the scenario (Blom 2021 Figs 1-3).
+
+
+rule generate_synthetic_census:
+    output:
+        "results/{scenario}/inputs/synthetic_census_100m.gpkg",
+    params:
+        seed=config["seed"],
+        scenario=config["scenario"],
+        synthetic=config["census"]["synthetic"],
+    log:
+        "logs/generate_synthetic_census/{scenario}.log",
+    script:
+        "../../scripts/generate_synthetic_census.py"
+
+
+rule generate_synthetic_wind:
+    output:
+        "results/{scenario}/inputs/synthetic_knmi_hourly.txt",
+    params:
+        seed=config["seed"],
+        synthetic=config["wind"]["synthetic"],
+    log:
+        "logs/generate_synthetic_wind/{scenario}.log",
+    script:
+        "../../scripts/generate_synthetic_wind.py"
+
+
+rule rasterize_census:
+    input:
+        census=census_input,
+    output:
+        raster="results/{scenario}/inputs/population.tif",
+        summary="results/{scenario}/inputs/population_summary.json",
+    params:
+        census=config["census"],
+        column=census_column(config),
+        scenario=config["scenario"],
+        he_radius_m=config["demand"]["he"]["service_radius_m"],
+    log:
+        "logs/rasterize_census/{scenario}.log",
+    benchmark:
+        "benchmarks/rasterize_census/{scenario}.tsv"
+    script:
+        "../../scripts/rasterize_census.py"
+
+
+rule ingest_wind:
+    input:
+        wind=wind_input,
+    output:
+        table="results/{scenario}/inputs/wind_120m.parquet",
+        summary="results/{scenario}/inputs/wind_summary.json",
+    params:
+        seed=config["seed"],
+        wind=config["wind"],
+    log:
+        "logs/ingest_wind/{scenario}.log",
+    script:
+        "../../scripts/ingest_wind.py"
+
+
+rule plot_population_map:
+    input:
+        raster="results/{scenario}/inputs/population.tif",
+    output:
+        report(
+            "results/{scenario}/figures/population_map.png",
+            caption="../report/population_map.rst",
+            category="Inputs",
+        ),
+    params:
+        scenario=config["scenario"],
+        he_radius_m=config["demand"]["he"]["service_radius_m"],
+    log:
+        "logs/plot_population_map/{scenario}.log",
+    script:
+        "../../scripts/plot_population_map.py"
+
+
+rule plot_wind:
+    input:
+        table="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        speed=report(
+            "results/{scenario}/figures/wind_speed_120m.png",
+            caption="../report/wind_speed.rst",
+            category="Inputs",
+        ),
+        rose=report(
+            "results/{scenario}/figures/wind_rose_120m.png",
+            caption="../report/wind_rose.rst",
+            category="Inputs",
+        ),
+    params:
+        label=config["scenario"]["label"],
+        cutoff_ms=config["wind"]["cutoff_speed_ms"],
+    log:
+        "logs/plot_wind/{scenario}.log",
+    script:
+        "../../scripts/plot_wind.py"

@@ -1,0 +1,399 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: uastpr configuration
+description: >-
+  One scenario (a city's census, wind record, hub and grid), the third-party-risk model
+  parameters of DESIGN.md, and a seed.  Every key has a description and a default; an
+  unknown key, a wrong type or an out-of-range value stops the workflow before any job.
+type: object
+additionalProperties: false
+properties:
+  seed:
+    description: Master seed (non-negative integer). Every random number (synthetic inputs, demand, crash runs) is a function of it.
+    type: integer
+    minimum: 0
+    default: 20210526
+  scenario:
+    description: Where and on which grid.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      name:
+        description: Scenario name; outputs go to results/<name>/. Letters, digits, '-' and '_'.
+        type: string
+        pattern: "^[A-Za-z0-9_-]+$"
+        default: synthetic-delft
+      label:
+        description: Label shown in every figure and table title (e.g. 'synthetic' or 'real CBS 2017 / KNMI 344').
+        type: string
+        minLength: 1
+        default: synthetic
+      hub_xy:
+        description: Hub coordinates [x, y] in EPSG:28992 (RD New) metres.
+        type: array
+        items: {type: number}
+        minItems: 2
+        maxItems: 2
+        default: [84500, 446500]
+      service_radius_m:
+        description: Blom service radius around the hub (m); destinations and resident counts are taken inside it.
+        type: number
+        exclusiveMinimum: 0
+        default: 2500
+      extent:
+        description: Analysis extent [xmin, ymin, xmax, ymax] in EPSG:28992 metres, each a multiple of cell_size_m. Crash runs outside it meet no population.
+        type: array
+        items: {type: number}
+        minItems: 4
+        maxItems: 4
+        default: [81000, 443000, 88000, 450000]
+      cell_size_m:
+        description: Side of a square analysis-grid cell (m); Blom uses 5 m (|G| = 25 m²).
+        type: number
+        exclusiveMinimum: 0
+        default: 5
+      square_side_m:
+        description: Side of the He analysis square centred on the hub (m); its residents are reported (He ~130,000 in 6.6 km × 6.6 km).
+        type: number
+        exclusiveMinimum: 0
+        default: 6600
+  census:
+    description: Population input, rasterised onto the analysis grid conserving every area's total.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      source:
+        description: "'synthetic' (a Delft-like city generated from the seed), 'cbs_grid' (CBS vierkant squares), 'cbs_polygons' (CBS wijk/buurt polygons) or 'uniform' (a constant density)."
+        type: string
+        enum: [synthetic, cbs_grid, cbs_polygons, uniform]
+        default: synthetic
+      path:
+        description: Census file (GeoPackage, GeoJSON or any OGR vector format) for cbs_grid / cbs_polygons; relative paths are relative to the repository root.
+        type: [string, "null"]
+        default: null
+      column:
+        description: "Population column; null means the CBS default ('aantal_inwoners' for cbs_grid, 'AANT_INW' for cbs_polygons)."
+        type: [string, "null"]
+        default: null
+      layer:
+        description: Layer name inside the census file; null for its first layer.
+        type: [string, "null"]
+        default: null
+      secret_value:
+        description: Persons assigned to an area whose population carries a CBS secret/no-data code (grid -99995…-99999, polygons -99999995…-99999999). 0 treats them as empty.
+        type: number
+        minimum: 0
+        default: 0
+      uniform_density_per_km2:
+        description: Density for source 'uniform' (persons/km²), spread over the whole extent.
+        type: number
+        minimum: 0
+        default: 5000
+      supersample:
+        description: Sub-cells per cell side used to compute the area share of each polygon in cells it cuts (polygon sources only).
+        type: integer
+        minimum: 1
+        maximum: 20
+        default: 5
+      synthetic:
+        description: Calibration targets of the synthetic Delft-like city.
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          residents_in_radius:
+            description: Residents whose 5 m cell centre lies within scenario.service_radius_m of the hub (Blom 120,838).
+            type: number
+            minimum: 0
+            default: 120838
+          residents_in_square:
+            description: Residents in the scenario.square_side_m square around the hub (He ~130,000).
+            type: number
+            minimum: 0
+            default: 130000
+          grid_cell_m:
+            description: Side of the CBS-style squares written to the synthetic GeoPackage (m); must divide the extent.
+            type: number
+            exclusiveMinimum: 0
+            default: 100
+  wind:
+    description: Wind input, converted from the measurement height to the 120 m reference height (Blom) by a power law.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      source:
+        description: "'synthetic' (a KNMI-format record generated from the seed with the Rotterdam statistics), 'knmi' (a KNMI hourly station file) or 'calm' (no wind at all)."
+        type: string
+        enum: [synthetic, knmi, calm]
+        default: synthetic
+      path:
+        description: KNMI hourly file for source 'knmi' (official layout with header, or bare CSV STN,YYYYMMDD,HH,DD,FH); relative to the repository root.
+        type: [string, "null"]
+        default: null
+      measurement_height_m:
+        description: Height of the anemometer (m); KNMI measures at 10 m.
+        type: number
+        exclusiveMinimum: 0
+        default: 10
+      shear_exponent:
+        description: Power-law wind-shear exponent α in w(z) = w_120 (z / 120 m)^α, also used to convert the measured wind to 120 m (urban, DESIGN.md 0.27).
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.27
+      cutoff_speed_ms:
+        description: No flight starts when the wind at 120 m exceeds this (m/s); such hours are flagged, not deleted.
+        type: number
+        exclusiveMinimum: 0
+        default: 10
+      synthetic:
+        description: Statistics of the synthetic wind record (defaults are KNMI station 344 Rotterdam 2013–2018 facts, DESIGN.md).
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          first_year:
+            description: First calendar year of the record.
+            type: integer
+            minimum: 1900
+            default: 2013
+          last_year:
+            description: Last calendar year of the record (inclusive).
+            type: integer
+            minimum: 1900
+            default: 2018
+          station:
+            description: Station number written in the STN column.
+            type: integer
+            minimum: 0
+            default: 344
+          weibull_k:
+            description: Weibull shape of the hourly mean speed at measurement height.
+            type: number
+            exclusiveMinimum: 0
+            default: 1.86
+          weibull_c_ms:
+            description: Weibull scale of the hourly mean speed at measurement height (m/s).
+            type: number
+            exclusiveMinimum: 0
+            default: 4.9
+          sector_shares:
+            description: Share of hours per 30° sector the wind comes FROM, starting with the sector centred on N (345°–15°), clockwise; 12 values summing to 1.
+            type: array
+            items: {type: number, minimum: 0, maximum: 1}
+            minItems: 12
+            maxItems: 12
+            default: [0.063, 0.061, 0.081, 0.068, 0.038, 0.061, 0.126, 0.135, 0.142, 0.107, 0.058, 0.060]
+          calm_share:
+            description: Share of calm hours (DD = 0, FH = 0).
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.016
+          variable_share:
+            description: Share of hours with variable direction (DD = 990).
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.003
+          speed_autocorrelation:
+            description: Lag-1 (hour-to-hour) autocorrelation of the Gaussian process behind the hourly speed.
+            type: number
+            minimum: 0
+            exclusiveMaximum: 1
+            default: 0.97
+          direction_autocorrelation:
+            description: Lag-1 autocorrelation of the Gaussian process behind the hourly direction.
+            type: number
+            minimum: 0
+            exclusiveMaximum: 1
+            default: 0.98
+  model:
+    description: Third-party-risk model parameters (DESIGN.md, Blom Table 1 and §6.1).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      failure_rate_per_h:
+        description: Rate λ of failures leading to a ballistic descent, per flight hour.
+        type: number
+        minimum: 0
+        default: 3.42e-4
+      runs_per_second:
+        description: Crash runs per second of nominal flight time, K_i = ceil(T_i × runs_per_second), unless runs_per_flight is set.
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      runs_per_flight:
+        description: A fixed number K of crash runs per flight (or per OD path); null uses runs_per_second.
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+      nav_sigma_h_m:
+        description: Standard deviation of the horizontal position error at failure, each axis (m).
+        type: number
+        minimum: 0
+        default: 3.68
+      nav_sigma_v_m:
+        description: Standard deviation of the vertical position error at failure (m).
+        type: number
+        minimum: 0
+        default: 7.65
+      vel_sigma_h_ms:
+        description: Standard deviation of the horizontal velocity error at failure, each axis (m/s).
+        type: number
+        minimum: 0
+        default: 2.0
+      vel_sigma_v_ms:
+        description: Standard deviation of the vertical velocity error at failure (m/s).
+        type: number
+        minimum: 0
+        default: 2.0
+      cd_mean:
+        description: Mean of the drag coefficient C_D, drawn per crash run.
+        type: number
+        minimum: 0
+        default: 0.7
+      cd_sd:
+        description: Standard deviation of C_D.
+        type: number
+        minimum: 0
+        default: 0.2
+      cd_min:
+        description: C_D draws below this are redrawn.
+        type: number
+        minimum: 0
+        default: 0.05
+      gravity_ms2:
+        description: Gravitational acceleration (m/s²).
+        type: number
+        exclusiveMinimum: 0
+        default: 9.81
+      air_density_kgm3:
+        description: Air density ρ_air (kg/m³).
+        type: number
+        exclusiveMinimum: 0
+        default: 1.225
+      fatality_a_j:
+        description: Impact energy at which the RCC/Feinstein fatality probability is 1/2 (J); Blom 101.6, He's text 103.
+        type: number
+        exclusiveMinimum: 0
+        default: 101.6
+      fatality_b:
+        description: Spread b of ln E in the fatality model P(F|E) = Φ((ln E − ln a)/b).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.538
+      shelter_probability:
+        description: Fixed probability P(S) that a person is sheltered from a crash.
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.9
+  profile:
+    description: Nominal flight profile (Blom Fig 4).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      hover_height_m:
+        description: Height of the vertical hover-ascent/-descent legs (m).
+        type: number
+        exclusiveMinimum: 0
+        default: 50
+      cruise_height_m:
+        description: Outbound cruise height (m).
+        type: number
+        exclusiveMinimum: 0
+        default: 120
+      inbound_extra_height_m:
+        description: The inbound leg cruises this much higher (m).
+        type: number
+        minimum: 0
+        default: 10
+  ua_types:
+    description: UA types in use (Blom Table 1); each flight takes the lightest type whose payload capacity and range fit.
+    type: array
+    minItems: 1
+    default:
+      - {name: small, mass_kg: 2.7, payload_max_kg: 1.0, range_km: 15, cruise_speed_ms: 12, ascent_speed_ms: 7.5, descent_speed_ms: 6, frontal_area_m2: 0.1, planform_area_m2: 1.1}
+      - {name: large, mass_kg: 6.0, payload_max_kg: 3.0, range_km: 25, cruise_speed_ms: 20, ascent_speed_ms: 10, descent_speed_ms: 8, frontal_area_m2: 0.4, planform_area_m2: 3.9}
+    items:
+      type: object
+      additionalProperties: false
+      required: [name, mass_kg, payload_max_kg, range_km, cruise_speed_ms, ascent_speed_ms, descent_speed_ms, frontal_area_m2, planform_area_m2]
+      properties:
+        name: {description: Type name, type: string, pattern: "^[A-Za-z0-9_-]+$", default: small}
+        mass_kg: {description: Empty mass m_UA (kg), type: number, exclusiveMinimum: 0, default: 2.7}
+        payload_max_kg: {description: Payload capacity (kg), type: number, minimum: 0, default: 1.0}
+        range_km: {description: Range (km), compared with the round-trip path length, type: number, exclusiveMinimum: 0, default: 15}
+        cruise_speed_ms: {description: Horizontal cruise speed (m/s), type: number, exclusiveMinimum: 0, default: 12}
+        ascent_speed_ms: {description: Vertical ascent speed (m/s), type: number, exclusiveMinimum: 0, default: 7.5}
+        descent_speed_ms: {description: Vertical descent speed (m/s), type: number, exclusiveMinimum: 0, default: 6}
+        frontal_area_m2: {description: Frontal (drag) area A_s (m²), type: number, minimum: 0, default: 0.1}
+        planform_area_m2: {description: Planform area = crash impact area |A| (m²), type: number, minimum: 0, default: 1.1}
+  demand:
+    description: Flight demand of the two papers' scenarios.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      blom:
+        description: Blom 2021 Step 0.
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          parcels_per_person_per_year:
+            description: Deliveries per resident per year inside the service radius (Blom 13.1).
+            type: number
+            minimum: 0
+            default: 13.1
+          n_flights:
+            description: Explicit number of flights per year (overrides parcels × residents; Blom N = 1,582,985); null to derive it.
+            type: [integer, "null"]
+            minimum: 0
+            default: null
+          payload_min_kg:
+            description: Lower bound of the uniform payload distribution (kg).
+            type: number
+            minimum: 0
+            default: 0.1
+          payload_max_kg:
+            description: Upper bound of the uniform payload distribution (kg).
+            type: number
+            minimum: 0
+            default: 2.2
+      he:
+        description: He 2022 Step 0.
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          service_radius_m:
+            description: He service radius (m).
+            type: number
+            exclusiveMinimum: 0
+            default: 3100
+          od_cell_m:
+            description: Side of the OD grid cells (m).
+            type: number
+            exclusiveMinimum: 0
+            default: 500
+          density_threshold_per_km2:
+            description: A cell is a destination when its mean density exceeds this (persons/km²).
+            type: number
+            minimum: 0
+            default: 2000
+          packages_per_person_per_year:
+            description: Packages per resident per year (He Experiment I uses 1).
+            type: number
+            minimum: 0
+            default: 1.0
+          payload_kg:
+            description: Payload of every He outbound flight (kg); He flies the small UA at 3.7 kg all-up.
+            type: number
+            minimum: 0
+            default: 1.0
