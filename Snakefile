@@ -1,11 +1,15 @@
 # uastpr: third-party ground risk of a UAS parcel-delivery service (Blom et al. 2021,
 # He et al. 2022).  Run `snakemake --cores 2`; see README.md.
+from pathlib import Path
+
 from snakemake.utils import min_version
 
 min_version("9.0")
 
 
-configfile: "config/config.yaml"
+# The default config, found from the Snakefile so that `-d/--directory` works; a
+# `--configfile` on the command line is merged over it.
+configfile: str(Path(workflow.basedir) / "config" / "config.yaml")
 
 
 include: "workflow/rules/common.smk"

@@ -167,7 +167,7 @@ def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int) -> np.
     from rasterio.features import rasterize
 
     fine_shape = (grid.nrows * ss, grid.ncols * ss)
-    fine_t = grid.transform * Affine.scale(1.0 / ss)
+    fine_t = grid.transform @ Affine.scale(1.0 / ss)
     ids = rasterize(((geom, i + 1) for i, geom in enumerate(gdf.geometry)), out_shape=fine_shape,
                     transform=fine_t, fill=0, dtype="int32", all_touched=False)
     counts = np.bincount(ids.ravel(), minlength=len(gdf) + 1)

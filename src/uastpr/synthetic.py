@@ -214,9 +214,12 @@ def synthetic_wind(*, seed: int, first_year: int, last_year: int, station: int, 
     rng = np.random.Generator(np.random.Philox(key=[int(seed), 0x5EED_3717]))
     u_s = _ranks(_ar1(rng, n, speed_autocorrelation))
     u_d = _ranks(_ar1(rng, n, direction_autocorrelation))
-    speed = weibull_c_ms * (-np.log1p(-u_s)) ** (1.0 / weibull_k)
-    fh = np.maximum(np.round(speed * 10.0), 1).astype(np.int64)
+    # calm = the lowest calm_share of the latent speed; the other hours take the whole
+    # Weibull law (so a Weibull fit to the non-calm hours returns k and c)
     calm = u_s < calm_share
+    u_w = np.clip((u_s - calm_share) / (1.0 - calm_share), 0.5 / n, 1.0 - 0.5 / n)
+    speed = weibull_c_ms * (-np.log1p(-u_w)) ** (1.0 / weibull_k)
+    fh = np.maximum(np.round(speed * 10.0), 1).astype(np.int64)
     fh[calm] = 0
 
     shares = np.asarray(sector_shares, dtype=float)

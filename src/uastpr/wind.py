@@ -47,29 +47,24 @@ def read_knmi(path) -> tuple[pd.DataFrame, dict]:
     path = Path(path)
     if not path.is_file():
         raise WindError(f"{path}: wind file not found")
-    columns = None
-    records = []
-    blank = 0
     with open(path, encoding="latin-1") as fh:
         lines = fh.readlines()
-    first_data = None
-    for i, line in enumerate(lines, start=1):
+    # the column line (official layout: '# STN,YYYYMMDD,   HH, …'); data follow it
+    columns, start = None, 0
+    for i, line in enumerate(lines):
+        bare = line.strip().lstrip("#").strip().upper()
+        if bare.startswith("STN,") and "YYYYMMDD" in bare:
+            columns, start = [c.strip() for c in bare.split(",")], i + 1
+    records = []
+    blank = 0
+    for i, line in enumerate(lines[start:], start=start + 1):
         text = line.strip()
-        bare = text.lstrip("#").strip()
-        if bare.upper().startswith("STN,") and "YYYYMMDD" in bare.upper():
-            columns = [c.strip().upper() for c in bare.split(",")]
-            first_data = None
-            records.clear()
-            continue
         if not text or text.startswith("#"):
             continue
-        if not text[0].isdigit():
-            if records:
-                raise WindError(f"{path}:{i}: malformed row {text[:60]!r}: expected STN,YYYYMMDD,HH,DD,FH,…")
-            continue  # free-text header lines of the official layout
-        if first_data is None:
-            first_data = i
-        records.append((i, text))
+        if not text[0].isdigit() and (columns is not None or records):
+            raise WindError(f"{path}:{i}: malformed row {text[:60]!r}: expected STN,YYYYMMDD,HH,DD,FH,…")
+        if text[0].isdigit():
+            records.append((i, text))
     if not records:
         raise WindError(f"{path}: no data rows found (expected rows like '344,20130101,1,210,100')")
     if columns is None:

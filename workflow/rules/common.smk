@@ -5,7 +5,9 @@ from pathlib import Path
 from snakemake.exceptions import WorkflowError
 
 REPO = Path(workflow.basedir)
-sys.path.insert(0, str(REPO / "src"))  # the package, also when the environment lacks the .pth
+# The package, for the Snakefile itself; rules' scripts import it from the environment
+# (.venv/ has it through a .pth file, see tools/venv.sh).
+sys.path.insert(0, str(REPO / "src"))
 
 from uastpr.config import ConfigError, census_column, validate_config  # noqa: E402
 

@@ -9,6 +9,8 @@ rule generate_synthetic_census:
         seed=config["seed"],
         scenario=config["scenario"],
         synthetic=config["census"]["synthetic"],
+    conda:
+        "../envs/uastpr.yaml"
     log:
         "logs/generate_synthetic_census/{scenario}.log",
     script:
@@ -21,6 +23,8 @@ rule generate_synthetic_wind:
     params:
         seed=config["seed"],
         synthetic=config["wind"]["synthetic"],
+    conda:
+        "../envs/uastpr.yaml"
     log:
         "logs/generate_synthetic_wind/{scenario}.log",
     script:
@@ -38,6 +42,8 @@ rule rasterize_census:
         column=census_column(config),
         scenario=config["scenario"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
+    conda:
+        "../envs/uastpr.yaml"
     log:
         "logs/rasterize_census/{scenario}.log",
     benchmark:
@@ -55,6 +61,8 @@ rule ingest_wind:
     params:
         seed=config["seed"],
         wind=config["wind"],
+    conda:
+        "../envs/uastpr.yaml"
     log:
         "logs/ingest_wind/{scenario}.log",
     script:
@@ -73,6 +81,8 @@ rule plot_population_map:
     params:
         scenario=config["scenario"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
+    conda:
+        "../envs/uastpr.yaml"
     log:
         "logs/plot_population_map/{scenario}.log",
     script:
@@ -96,6 +106,8 @@ rule plot_wind:
     params:
         label=config["scenario"]["label"],
         cutoff_ms=config["wind"]["cutoff_speed_ms"],
+    conda:
+        "../envs/uastpr.yaml"
     log:
         "logs/plot_wind/{scenario}.log",
     script:

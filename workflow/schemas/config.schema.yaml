@@ -203,7 +203,7 @@ properties:
             type: number
             minimum: 0
             exclusiveMaximum: 1
-            default: 0.97
+            default: 0.95
           direction_autocorrelation:
             description: Lag-1 autocorrelation of the Gaussian process behind the hourly direction.
             type: number

@@ -1,0 +1,144 @@
+"""Census ingestion and rasterisation: conservation, CBS codes, CRS handling, bad input."""
+
+from __future__ import annotations
+
+import logging
+
+import geopandas as gpd
+import numpy as np
+import pytest
+from shapely.geometry import Polygon, box
+
+from uastpr.census import (CensusError, rasterize_population, read_census, residents_within,
+                           uniform_population)
+from uastpr.grid import Grid
+
+from conftest import CBS_WIJK_2017, needs_shared
+
+GRID = Grid(1000.0, 2000.0, 2000.0, 3000.0, 5.0)
+
+
+def _squares(size, values, x0=1000.0, y0=2000.0):
+    n = int(np.sqrt(len(values)))
+    geoms = [box(x0 + i * size, y0 + j * size, x0 + (i + 1) * size, y0 + (j + 1) * size)
+             for j in range(n) for i in range(n)]
+    return gpd.GeoDataFrame({"aantal_inwoners": values}, geometry=geoms, crs="EPSG:28992")
+
+
+def _read(tmp_path, gdf, column="aantal_inwoners", source="cbs_grid", name="c.gpkg", **kw):
+    p = tmp_path / name
+    gdf.to_file(p, driver="GPKG", engine="pyogrio")
+    return read_census(p, column, source=source, **kw)
+
+
+@pytest.mark.parametrize("size", [100.0, 500.0])
+def test_grid_squares_conserved(tmp_path, size):
+    n = int(1000 / size) ** 2
+    vals = np.random.default_rng(1).integers(0, 400, n)
+    gdf = _read(tmp_path, _squares(size, vals))
+    pop = rasterize_population(gdf, GRID)
+    assert pop.sum() == pytest.approx(vals.sum(), rel=1e-12)
+    # each square's total is conserved in its own cells
+    k = int(size / 5)
+    blocks = pop[::-1].reshape(1000 // int(size), k, 1000 // int(size), k).sum(axis=(1, 3)).ravel()
+    np.testing.assert_allclose(blocks, vals, rtol=1e-12)
+
+
+def test_polygons_conserved_area_weighted(tmp_path):
+    rng = np.random.default_rng(2)
+    polys, vals = [], []
+    xs = np.linspace(1023.3, 1997.1, 7)
+    for i in range(6):
+        polys.append(Polygon([(xs[i], 2011.7), (xs[i + 1], 2011.7), (xs[i + 1] - 17.3, 2988.9), (xs[i] - 17.3, 2988.9)]))
+        vals.append(float(rng.integers(100, 5000)))
+    gdf = gpd.GeoDataFrame({"AANT_INW": vals}, geometry=polys, crs="EPSG:28992")
+    g = _read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons")
+    pop = rasterize_population(g, GRID, supersample=5)
+    assert abs(pop.sum() - sum(vals)) / sum(vals) < 1e-3
+    # per polygon: cells whose centre lies inside it hold its count to within the cut cells
+    from rasterio.features import geometry_mask
+
+    for poly, v in zip(polys, vals):
+        inside = geometry_mask([poly], GRID.shape, GRID.transform, invert=True)
+        assert pop[inside].sum() == pytest.approx(v, rel=0.02)
+
+
+def test_partly_outside_extent_keeps_in_extent_share(tmp_path):
+    gdf = gpd.GeoDataFrame({"AANT_INW": [1000.0]}, geometry=[box(1500.0, 2500.0, 2500.0, 3500.0)], crs="EPSG:28992")
+    pop = rasterize_population(_read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons"), GRID)
+    assert pop.sum() == pytest.approx(250.0, rel=1e-9)
+
+
+def test_cbs_secret_codes_become_secret_value(tmp_path, caplog):
+    vals = np.array([100, -99997, 50, -99998])
+    with caplog.at_level(logging.WARNING):
+        g = _read(tmp_path, _squares(500.0, vals))
+    assert "2 areas carry a CBS secret" in caplog.text
+    assert g["population"].tolist() == [100, 0, 50, 0]
+    g2 = _read(tmp_path, _squares(500.0, vals), name="d.gpkg", secret_value=2)
+    assert g2["population"].tolist() == [100, 2, 50, 2]
+
+
+def test_polygon_no_data_code(tmp_path):
+    gdf = gpd.GeoDataFrame({"AANT_INW": [10.0, -99999999.0]}, geometry=[box(1000, 2000, 1500, 2500), box(1500, 2000, 2000, 2500)], crs="EPSG:28992")
+    g = _read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons")
+    assert g["population"].tolist() == [10.0, 0.0]
+
+
+def test_negative_non_code_is_an_error(tmp_path):
+    with pytest.raises(CensusError, match=r"c\.gpkg.*'aantal_inwoners'.*negative"):
+        _read(tmp_path, _squares(500.0, np.array([100, -5, 50, 3])))
+
+
+def test_nan_is_an_error(tmp_path):
+    with pytest.raises(CensusError, match=r"'aantal_inwoners'.*missing \(NaN\)"):
+        _read(tmp_path, _squares(500.0, np.array([100.0, np.nan, 50.0, 3.0])))
+
+
+def test_missing_column(tmp_path):
+    with pytest.raises(CensusError, match=r"c\.gpkg: population column 'AANT_INW' not found"):
+        _read(tmp_path, _squares(500.0, np.array([1, 2, 3, 4])), column="AANT_INW")
+
+
+def test_no_crs(tmp_path):
+    gdf = _squares(500.0, np.array([1, 2, 3, 4])).set_crs(None, allow_override=True)
+    with pytest.warns(UserWarning, match="crs"):  # geopandas warns when writing it
+        gdf.to_file(tmp_path / "c.gpkg", driver="GPKG", engine="pyogrio")
+    with pytest.raises(CensusError, match=r"c\.gpkg: the census has no CRS"):
+        read_census(tmp_path / "c.gpkg", "aantal_inwoners", source="cbs_grid")
+
+
+def test_geographic_census_is_reprojected(tmp_path, caplog):
+    gdf = _squares(500.0, np.array([10, 20, 30, 40])).to_crs("EPSG:4326")
+    with caplog.at_level(logging.WARNING):
+        g = _read(tmp_path, gdf)
+    assert "reprojecting" in caplog.text and g.crs.to_epsg() == 28992
+    pop = rasterize_population(g, GRID, supersample=5)
+    assert pop.sum() == pytest.approx(100.0, rel=1e-6)  # areas change ~1e-7 in the round trip
+
+
+def test_no_overlap(tmp_path):
+    g = _read(tmp_path, _squares(500.0, np.array([1, 2, 3, 4]), x0=50_000.0))
+    with pytest.raises(CensusError, match="does not overlap the analysis extent"):
+        rasterize_population(g, GRID, path="c.gpkg")
+
+
+def test_uniform_density():
+    pop = uniform_population(GRID, 4000.0)
+    assert pop.sum() == pytest.approx(4000.0)  # 1 km² extent
+    assert residents_within(pop, GRID, (1500.0, 2500.0), 200.0) == pytest.approx(4000.0 * np.pi * 0.04, rel=0.01)
+
+
+@needs_shared
+def test_real_delft_wijken_sum_to_cbs_total():
+    """All region wijken rasterised; the raster over the 13 Delft wijken gives their 101,355."""
+    from rasterio.features import geometry_mask
+
+    grid = Grid(80500.0, 442000.0, 88500.0, 451000.0, 5.0)
+    gdf = read_census(CBS_WIJK_2017, "AANT_INW", source="cbs_polygons")
+    pop = rasterize_population(gdf, grid)
+    attrs = gpd.read_file(CBS_WIJK_2017)
+    delft = attrs[attrs["GM_CODE"] == "GM0503"]
+    assert len(delft) == 13 and delft["AANT_INW"].sum() == 101355
+    inside = geometry_mask(list(delft.geometry), grid.shape, grid.transform, invert=True)
+    assert pop[inside].sum() == pytest.approx(101355, rel=0.005)

@@ -1,0 +1,81 @@
+"""The inputs stage end to end through Snakemake, in a temporary working directory."""
+
+from __future__ import annotations
+
+import json
+
+import geopandas as gpd
+import numpy as np
+import pandas as pd
+import pytest
+from shapely.geometry import box
+
+from uastpr.io import read_raster
+
+from conftest import REPO, needs_shared, snakemake
+
+TARGETS = ["population.tif", "population_summary.json", "wind_120m.parquet", "wind_summary.json"]
+FIGURES = ["population_map.png", "wind_speed_120m.png", "wind_rose_120m.png"]
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    wd = tmp_path_factory.mktemp("default")
+    snakemake("--cores", "2", "-d", str(wd))
+    return wd / "results" / "synthetic-delft"
+
+
+def test_default_outputs(default_run):
+    for name in TARGETS:
+        assert (default_run / "inputs" / name).is_file()
+    for name in FIGURES:
+        assert (default_run / "figures" / name).stat().st_size > 10_000
+    pop, grid, tags = read_raster(default_run / "inputs" / "population.tif")
+    assert grid.shape == (1400, 1400) and grid.cell == 5.0
+    assert tags["label"] == "synthetic" and tags["units"] == "persons per cell"
+    s = json.loads((default_run / "inputs" / "population_summary.json").read_text())
+    assert s["residents_within_service_radius"] == pytest.approx(120838, rel=0.005)
+    assert s["residents_in_square"] == pytest.approx(130000, rel=0.01)
+    w = pd.read_parquet(default_run / "inputs" / "wind_120m.parquet")
+    assert len(w) == 52584 and {"u120_ms", "v120_ms", "speed120_ms", "above_cutoff"} <= set(w.columns)
+    np.testing.assert_allclose(np.hypot(w.u120_ms, w.v120_ms), w.speed120_ms, atol=1e-9)
+
+
+def test_rerun_plans_nothing(default_run):
+    proc = snakemake("-n", "-d", str(default_run.parents[1]))
+    assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+def test_uniform_census_and_calm_wind(tmp_path):
+    cfg = tmp_path / "ref.yaml"
+    cfg.write_text("scenario:\n  name: reference\n  label: uniform 4000/km2, calm\n"
+                   "census:\n  source: uniform\n  uniform_density_per_km2: 4000\nwind:\n  source: calm\n")
+    snakemake("--cores", "2", "-d", str(tmp_path), "--configfile", str(cfg))
+    pop, grid, _ = read_raster(tmp_path / "results/reference/inputs/population.tif")
+    np.testing.assert_allclose(pop, 4000 * 25 / 1e6)
+    w = pd.read_parquet(tmp_path / "results/reference/inputs/wind_120m.parquet")
+    assert len(w) == 1 and w.speed120_ms.iloc[0] == 0 and not w.above_cutoff.any()
+
+
+def test_bad_census_fails_and_leaves_no_output(tmp_path):
+    bad = tmp_path / "census.gpkg"
+    gpd.GeoDataFrame({"inwoners": [10]}, geometry=[box(84000, 446000, 84100, 446100)],
+                     crs="EPSG:28992").to_file(bad, driver="GPKG", engine="pyogrio")
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(f"scenario:\n  name: bad\ncensus:\n  source: cbs_grid\n  path: {bad}\nwind:\n  source: calm\n")
+    proc = snakemake("--cores", "1", "-d", str(tmp_path), "--configfile", str(cfg), check=False)
+    assert proc.returncode != 0
+    log = (tmp_path / "logs/rasterize_census/bad.log").read_text()
+    assert "census.gpkg: population column 'aantal_inwoners' not found" in log
+    assert not (tmp_path / "results/bad/inputs/population.tif").exists()
+    assert not list((tmp_path / "results/bad/inputs").glob("*.partial*"))
+
+
+@needs_shared
+def test_real_delft_config_runs(tmp_path):
+    snakemake("--cores", "2", "-d", str(tmp_path), "--configfile", str(REPO / "config/real-delft.yaml"))
+    s = json.loads((tmp_path / "results/real-delft/inputs/population_summary.json").read_text())
+    assert s["residents_within_service_radius"] == pytest.approx(100800, rel=0.01)  # DESIGN.md
+    assert s["residents_in_square"] == pytest.approx(136000, rel=0.01)
+    w = json.loads((tmp_path / "results/real-delft/inputs/wind_summary.json").read_text())
+    assert w["hours"] == 52584 and w["calm_hours"] == 818
