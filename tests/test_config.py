@@ -93,3 +93,12 @@ def test_workflow_refuses_a_bad_config_before_any_job(tmp_path):
     assert proc.returncode != 0
     assert "model.shelter_probability" in out and "<= 1" in out
     assert not (tmp_path / "results").exists()
+
+
+def test_config_readme_is_current():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("config_docs", REPO / "tools" / "config_docs.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert (REPO / "config" / "README.md").read_text() == mod.render(), "run: python tools/config_docs.py"
