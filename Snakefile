@@ -14,6 +14,8 @@ configfile: str(Path(workflow.basedir) / "config" / "config.yaml")
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/inputs.smk"
+include: "workflow/rules/demand.smk"
+include: "workflow/rules/plan.smk"
 
 
 rule all:

@@ -49,6 +49,9 @@ model:
 demand:
   blom:
     parcels_per_person_per_year: 13.1
+    # Blom's N. 13.1 x the 120,838 calibrated residents gives 1,582,978; the paper's
+    # 1,582,985 is used so that the experiment reproduces its flight count exactly.
+    n_flights: 1582985
     payload_min_kg: 0.1
     payload_max_kg: 2.2
   he:

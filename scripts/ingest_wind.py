@@ -1,7 +1,7 @@
 """Rule ingest_wind: KNMI hourly file (or calm) -> hourly wind at 120 m (Parquet)."""
 
-from uastpr.io import script_logging, write_json
-from uastpr.wind import calm_table, ingest_knmi, write_wind_table
+from uastpr.io import script_logging, write_json, write_table
+from uastpr.wind import calm_table, ingest_knmi
 
 log = script_logging(snakemake)  # noqa: F821
 p = snakemake.params  # noqa: F821
@@ -13,5 +13,5 @@ else:
                                  measurement_height_m=w["measurement_height_m"],
                                  shear_exponent=w["shear_exponent"], cutoff_speed_ms=w["cutoff_speed_ms"])
 summary["wind_source"] = w["source"]
-write_wind_table(table, snakemake.output.table)  # noqa: F821
+write_table(table, snakemake.output.table)  # noqa: F821
 write_json(summary, snakemake.output.summary)  # noqa: F821

@@ -68,6 +68,12 @@ def test_shipped_configs_validate(name):
         ({"wind": {"source": "knmi", "path": "nope.txt"}}, "wind.path", "not found"),
         ({"demand": {"blom": {"payload_min_kg": 5.0, "payload_max_kg": 6.0}}}, "demand.blom.payload_min_kg",
          "exceeds every UA type"),
+        ({"plan": {"ratios": ["1:1", "-1:4"]}}, "plan.ratios[1]", "non-negative"),
+        ({"plan": {"ratios": ["0:0"]}}, "plan.ratios[0]", "both weights 0"),
+        ({"plan": {"cell_m": 33}}, "plan.cell_m", "not a multiple"),
+        ({"demand": {"he": {"service_radius_m": 4000}}}, "demand.he.service_radius_m", "reaches outside"),
+        ({"census": {"source": "uniform", "uniform_density_per_km2": 1500}}, "demand.he.density_threshold_per_km2",
+         "no He destination"),
     ],
 )
 def test_bad_values_name_the_key(patch, key, expect):

@@ -79,3 +79,20 @@ def test_real_delft_config_runs(tmp_path):
     assert s["residents_in_square"] == pytest.approx(136000, rel=0.01)
     w = json.loads((tmp_path / "results/real-delft/inputs/wind_summary.json").read_text())
     assert w["hours"] == 52584 and w["calm_hours"] == 818
+
+
+def test_default_demand_and_plans(default_run):
+    flights = pd.read_parquet(default_run / "blom2021/demand/flights.parquet")
+    assert len(flights) == 1_582_985 and flights["served"].all()
+    assert flights["distance_m"].max() <= 2500 + 5
+    d = json.loads((default_run / "blom2021/demand/summary.json").read_text())
+    assert d["flights_by_ua_type"]["small"] / d["n_flights"] == pytest.approx(0.9 / 2.1, abs=0.002)
+    he = json.loads((default_run / "he2022/demand/summary.json").read_text())
+    od = pd.read_parquet(default_run / "he2022/demand/od_destinations.parquet")
+    assert he["n_destinations"] == len(od) > 50 and (od["density_per_km2"] > 2000).all()
+    paths = gpd.read_file(default_run / "he2022/plans/paths.gpkg")
+    assert paths.crs.to_epsg() == 28992 and len(paths) == 5 * len(od)
+    mean_len = paths.groupby("ratio", sort=False)["length_m"].mean()
+    assert list(mean_len.index) == ["0:1", "1:4", "1:1", "4:1", "1:0"]
+    assert np.all(np.diff(mean_len.to_numpy()) >= 0)
+    assert (default_run / "he2022/figures/paths_by_ratio.png").stat().st_size > 50_000

@@ -72,6 +72,8 @@ def _describe(error: jsonschema.ValidationError) -> str:
         return f"config key '{key}': expected a value {sym} {error.validator_value}, got {inst!r}. {what}"
     if v == "enum":
         return f"config key '{key}': expected one of {error.validator_value}, got {inst!r}. {what}"
+    if v == "pattern":
+        return f"config key '{key}': expected {what or 'a string matching ' + error.validator_value}, got {inst!r}"
     if v in ("minItems", "maxItems"):
         return f"config key '{key}': wrong number of items ({len(inst)}); {error.message}. {what}"
     return f"config key '{key}': {error.message}. {what}"
@@ -135,6 +137,21 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     m = cfg["model"]
     if m["cd_min"] >= m["cd_mean"] + 5 * m["cd_sd"]:
         errs.append("config key 'model.cd_min': leaves (almost) no C_D draw above it; lower it or raise model.cd_mean")
+    he = cfg["demand"]["he"]
+    if census["source"] == "uniform" and census["uniform_density_per_km2"] <= he["density_threshold_per_km2"]:
+        errs.append(f"config key 'demand.he.density_threshold_per_km2': no He destination can exist, the uniform "
+                    f"census density {census['uniform_density_per_km2']} persons/km² does not exceed it")
+    plan = cfg["plan"]
+    for i, r in enumerate(plan["ratios"]):
+        a, b = (float(v) for v in r.split(":"))
+        if a == 0 and b == 0:
+            errs.append(f"config key 'plan.ratios[{i}]': ratio '{r}' has both weights 0")
+    pc = plan["cell_m"]
+    if abs(pc / cell - round(pc / cell)) > 1e-9:
+        errs.append(f"config key 'plan.cell_m': {pc} m is not a multiple of scenario.cell_size_m={cell}")
+    for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):
+        if abs(v / pc - round(v / pc)) > 1e-9:
+            errs.append(f"config key 'plan.cell_m': {pc} m does not divide scenario.extent {name}={v}")
     names = [u["name"] for u in cfg["ua_types"]]
     if len(set(names)) != len(names):
         errs.append(f"config key 'ua_types': names must be unique, got {names}")

@@ -26,7 +26,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from . import rng
+from . import census, rng
 from .grid import Grid
 
 log = logging.getLogger(__name__)
@@ -73,10 +73,10 @@ def _within_radius(grid: Grid, hx: float, hy: float, radius_m: float) -> np.ndar
 
 
 def residents_within(population: np.ndarray, grid: Grid, hub_xy, radius_m: float) -> float:
-    """Persons in the cells whose centre lies within ``radius_m`` (m) of the hub."""
+    """Persons in the cells whose centre lies within ``radius_m`` (m) of the hub (checked inputs)."""
     pop = _check_population(population, grid)
-    hx, hy = _check_service_area(grid, hub_xy, radius_m)
-    return float(pop[_within_radius(grid, hx, hy, radius_m)].sum())
+    _check_service_area(grid, hub_xy, radius_m)
+    return census.residents_within(pop, grid, hub_xy, radius_m)
 
 
 # ----------------------------------------------------------------------------- Blom
@@ -324,3 +324,52 @@ def he_destinations(
     log.info("%d He destinations within %.0f m (threshold %.0f /km², %.0f flights a year)",
              len(dests), radius_m, density_threshold_per_km2, dests["flights_per_year"].sum())
     return dests
+
+
+# ----------------------------------------------------------------------------- workflow
+
+
+def blom_demand_for_config(population, grid, wind_table, scenario: Mapping, blom: Mapping, ua_types, cutoff_ms,
+                           seed: int) -> tuple[pd.DataFrame, dict]:
+    """The Blom flights of a configured scenario and a summary (counts by UA type, unserved)."""
+    hub, radius = scenario["hub_xy"], scenario["service_radius_m"]
+    residents = residents_within(population, grid, hub, radius)
+    n = blom_flight_count(population, grid, hub, radius, blom["parcels_per_person_per_year"], blom["n_flights"])
+    flights = sample_blom_flights(population, grid, hub, radius, n,
+                                  (blom["payload_min_kg"], blom["payload_max_kg"]), ua_types, wind_table,
+                                  cutoff_ms, seed)
+    by_type = flights["ua_name"].value_counts().reindex([t["name"] for t in ua_types], fill_value=0)
+    summary = {
+        "label": scenario["label"],
+        "residents_within_radius": residents,
+        "service_radius_m": radius,
+        "n_flights": n,
+        "n_flights_source": "explicit demand.blom.n_flights" if blom["n_flights"] is not None
+        else f"{blom['parcels_per_person_per_year']} parcels/person/year x residents",
+        "flights_by_ua_type": {k: int(v) for k, v in by_type.items()},
+        "n_unserved": flights.attrs["n_unserved"],
+        "mean_distance_m": float(flights["distance_m"].mean()) if n else None,
+        "mean_payload_kg": float(flights["payload_kg"].mean()) if n else None,
+    }
+    log.info("Blom demand: %d flights (%s); by type %s; %d unserved", n, summary["n_flights_source"],
+             summary["flights_by_ua_type"], summary["n_unserved"])
+    return flights, summary
+
+
+def he_demand_for_config(population, grid, scenario: Mapping, he: Mapping) -> tuple[pd.DataFrame, dict]:
+    """The He OD destinations of a configured scenario and a summary (count, flights)."""
+    od = he_destinations(population, grid, scenario["hub_xy"], he["service_radius_m"], he["od_cell_m"],
+                         he["density_threshold_per_km2"], he["packages_per_person_per_year"])
+    summary = {
+        "label": scenario["label"],
+        "n_destinations": len(od),
+        "paper_n_destinations": 71,
+        "service_radius_m": he["service_radius_m"],
+        "od_cell_m": he["od_cell_m"],
+        "density_threshold_per_km2": he["density_threshold_per_km2"],
+        "packages_per_person_per_year": he["packages_per_person_per_year"],
+        "flights_per_year": float(od["flights_per_year"].sum()),
+        "population_served": float(od["population"].sum()),
+    }
+    log.info("He demand: %d destinations (paper: 71), %.0f flights a year", len(od), summary["flights_per_year"])
+    return od, summary

@@ -119,3 +119,9 @@ def read_raster(path):
         b = src.bounds
         grid = Grid(b.left, b.bottom, b.right, b.top, t.a)
         return arr, grid, src.tags()
+
+
+def write_table(df, path) -> None:
+    """Write a DataFrame as Parquet atomically (``attrs`` are kept in the file's metadata)."""
+    with atomic_path(path) as tmp:
+        df.to_parquet(tmp, index=False)

@@ -223,10 +223,3 @@ def summarize(table: pd.DataFrame, *, source: str, cutoff_speed_ms: float, shear
         "lag1_autocorrelation_10m": lag1 if math.isfinite(lag1) else None,
         "sector_shares_from": sector_shares(table["dd_deg"].to_numpy(), table["calm"].to_numpy()),
     }
-
-
-def write_wind_table(table: pd.DataFrame, path) -> None:
-    from .io import atomic_path
-
-    with atomic_path(path) as tmp:
-        table.to_parquet(tmp, index=False)

@@ -56,6 +56,9 @@ def inputs_targets():
             "results/{scenario}/figures/population_map.png",
             "results/{scenario}/figures/wind_speed_120m.png",
             "results/{scenario}/figures/wind_rose_120m.png",
+            "results/{scenario}/blom2021/demand/flights.parquet",
+            "results/{scenario}/he2022/demand/od_destinations.parquet",
+            "results/{scenario}/he2022/plans/paths.gpkg",
         ],
         scenario=SCENARIO,
     )

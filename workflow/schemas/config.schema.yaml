@@ -334,6 +334,34 @@ properties:
         descent_speed_ms: {description: Vertical descent speed (m/s), type: number, exclusiveMinimum: 0, default: 6}
         frontal_area_m2: {description: Frontal (drag) area A_s (m²), type: number, minimum: 0, default: 0.1}
         planform_area_m2: {description: Planform area = crash impact area |A| (m²), type: number, minimum: 0, default: 1.1}
+  plan:
+    description: Risk-aware path planning (He 2022 eq. 7) on a coarser planning grid.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      cell_m:
+        description: Side of a planning-grid cell (m); must be a multiple of scenario.cell_size_m and divide the extent.
+        type: number
+        exclusiveMinimum: 0
+        default: 50
+      ratios:
+        description: "Risk-weight ratios ω_r:ω_l to plan, as 'a:b' with a, b >= 0 not both 0 (0:1 is the straight path). Cost per metre = w_r·ρ/ρ_ref + w_l with w_r + w_l = 1 and ρ_ref the mean density of the service area."
+        type: array
+        minItems: 1
+        items: {type: string, description: "a ratio 'a:b' of two non-negative numbers (no negative weights)", default: "1:1", pattern: "^[0-9]+(\\.[0-9]+)?:[0-9]+(\\.[0-9]+)?$"}
+        default: ["0:1", "1:4", "1:1", "4:1", "1:0"]
+      simplify_tol_cells:
+        description: Douglas-Peucker tolerance (planning cells) when simplifying a raster path to waypoints; accepted only if the path cost changes by at most max_cost_change.
+        type: number
+        minimum: 0
+        default: 0.5
+      max_cost_change:
+        description: Largest relative change of a path's cost that simplification may cause.
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.01
   demand:
     description: Flight demand of the two papers' scenarios.
     type: object

@@ -1,0 +1,41 @@
+# Demand (Step 0 of both papers): the Blom flights table and the He OD destinations.
+
+
+rule sample_blom_demand:
+    input:
+        population="results/{scenario}/inputs/population.tif",
+        wind="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        flights="results/{scenario}/blom2021/demand/flights.parquet",
+        summary="results/{scenario}/blom2021/demand/summary.json",
+    params:
+        seed=config["seed"],
+        scenario=config["scenario"],
+        blom=config["demand"]["blom"],
+        ua_types=config["ua_types"],
+        cutoff_ms=config["wind"]["cutoff_speed_ms"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/sample_blom_demand/{scenario}.log",
+    benchmark:
+        "benchmarks/sample_blom_demand/{scenario}.tsv"
+    script:
+        "../../scripts/sample_blom_demand.py"
+
+
+rule build_he_destinations:
+    input:
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        od="results/{scenario}/he2022/demand/od_destinations.parquet",
+        summary="results/{scenario}/he2022/demand/summary.json",
+    params:
+        scenario=config["scenario"],
+        he=config["demand"]["he"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/build_he_destinations/{scenario}.log",
+    script:
+        "../../scripts/build_he_destinations.py"

@@ -1,0 +1,27 @@
+# Nominal paths per risk-weight ratio (He 2022 §3.2): one search from the hub per ratio.
+
+
+rule plan_he_paths:
+    input:
+        population="results/{scenario}/inputs/population.tif",
+        od="results/{scenario}/he2022/demand/od_destinations.parquet",
+    output:
+        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        summary="results/{scenario}/he2022/plans/summary.csv",
+        figure=report(
+            "results/{scenario}/he2022/figures/paths_by_ratio.png",
+            caption="../report/paths_by_ratio.rst",
+            category="He 2022",
+        ),
+    params:
+        scenario=config["scenario"],
+        plan=config["plan"],
+        he_radius_m=config["demand"]["he"]["service_radius_m"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/plan_he_paths/{scenario}.log",
+    benchmark:
+        "benchmarks/plan_he_paths/{scenario}.tsv"
+    script:
+        "../../scripts/plan_he_paths.py"
