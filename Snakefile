@@ -16,9 +16,12 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/inputs.smk"
 include: "workflow/rules/demand.smk"
 include: "workflow/rules/plan.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/indicators.smk"
 
 
 rule all:
     input:
         inputs_targets(),
+        simulation_targets(),
     default_target: True

@@ -158,6 +158,15 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     blom = cfg["demand"]["blom"]
     if blom["payload_max_kg"] < blom["payload_min_kg"]:
         errs.append("config key 'demand.blom.payload_max_kg': must be >= payload_min_kg")
+    if he["ua_type"] not in names:
+        errs.append(f"config key 'demand.he.ua_type': '{he['ua_type']}' is not one of ua_types {names}")
+    else:
+        ua = cfg["ua_types"][names.index(he["ua_type"])]
+        if he["payload_kg"] > ua["payload_max_kg"]:
+            errs.append(f"config key 'demand.he.payload_kg': {he['payload_kg']} kg exceeds the payload capacity of "
+                        f"'{ua['name']}' ({ua['payload_max_kg']} kg)")
+    if m["cd_sd"] == 0 and m["cd_mean"] < m["cd_min"]:
+        errs.append("config key 'model.cd_mean': below model.cd_min with model.cd_sd = 0, no C_D can be drawn")
     cap = max(u["payload_max_kg"] for u in cfg["ua_types"])
     if blom["payload_min_kg"] > cap:
         errs.append(f"config key 'demand.blom.payload_min_kg': {blom['payload_min_kg']} kg exceeds every UA type's "

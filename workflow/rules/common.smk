@@ -23,6 +23,8 @@ SCENARIO = config["scenario"]["name"]
 
 wildcard_constraints:
     scenario=r"[A-Za-z0-9_-]+",
+    chunk=r"\d+",
+    ratio=r"[0-9.]+-[0-9.]+",
 
 
 def repo_path(p):
@@ -61,4 +63,44 @@ def inputs_targets():
             "results/{scenario}/he2022/plans/paths.gpkg",
         ],
         scenario=SCENARIO,
+    )
+
+
+def sim_config():
+    """The config sections a simulation depends on (a change reruns exactly these jobs)."""
+    keys = ("seed", "scenario", "model", "profile", "ua_types", "wind", "simulation", "demand")
+    return {k: config[k] for k in keys}
+
+
+def blom_chunk_stores(wildcards):
+    """All chunk stores of the Blom simulation; the flight count is known once demand is sampled."""
+    import json
+
+    summary = checkpoints.sample_blom_demand.get(scenario=wildcards.scenario).output.summary
+    with open(summary) as fh:
+        n = json.load(fh)["n_flights"]
+    size = config["simulation"]["chunk_size_flights"]
+    return expand(
+        "results/{scenario}/blom2021/sim/chunk_{chunk}.zarr",
+        scenario=wildcards.scenario,
+        chunk=range(max(1, -(-n // size))),
+    )
+
+
+def ratio_tag(ratio):
+    """Path-safe form of a ratio: '1:4' -> '1-4'."""
+    return ratio.replace(":", "-")
+
+
+def simulation_targets():
+    return expand(
+        [
+            "results/{scenario}/blom2021/indicators.json",
+            "results/{scenario}/blom2021/figures/fig5_cgrfh_histogram.png",
+        ],
+        scenario=SCENARIO,
+    ) + expand(
+        "results/{scenario}/he2022/risk_ratio~{ratio}/indicators.json",
+        scenario=SCENARIO,
+        ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
     )

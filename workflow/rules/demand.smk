@@ -1,7 +1,7 @@
 # Demand (Step 0 of both papers): the Blom flights table and the He OD destinations.
 
 
-rule sample_blom_demand:
+checkpoint sample_blom_demand:
     input:
         population="results/{scenario}/inputs/population.tif",
         wind="results/{scenario}/inputs/wind_120m.parquet",

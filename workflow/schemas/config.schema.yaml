@@ -334,6 +334,28 @@ properties:
         descent_speed_ms: {description: Vertical descent speed (m/s), type: number, exclusiveMinimum: 0, default: 6}
         frontal_area_m2: {description: Frontal (drag) area A_s (m²), type: number, minimum: 0, default: 0.1}
         planform_area_m2: {description: Planform area = crash impact area |A| (m²), type: number, minimum: 0, default: 1.1}
+  simulation:
+    description: How the crash Monte Carlo is split into jobs and sized (science, not resources).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      chunk_size_flights:
+        description: Blom flights per simulation job (one Zarr store each); results do not depend on it.
+        type: integer
+        minimum: 1
+        default: 200000
+      he_runs_per_second:
+        description: Crash runs per second of nominal duration for each shared He OD path (each run draws its own wind hour); K = ceil(T × this).
+        type: number
+        exclusiveMinimum: 0
+        default: 50
+      fn_max:
+        description: Largest group size n of the FN curve.
+        type: integer
+        minimum: 1
+        maximum: 100
+        default: 10
   plan:
     description: Risk-aware path planning (He 2022 eq. 7) on a coarser planning grid.
     type: object
@@ -425,3 +447,7 @@ properties:
             type: number
             minimum: 0
             default: 1.0
+          ua_type:
+            description: Name of the UA type (from ua_types) that flies every He flight.
+            type: string
+            default: small

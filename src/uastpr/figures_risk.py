@@ -1,0 +1,132 @@
+"""Figures of the risk indicators (Blom 2021 Figs 5–8, FN curve; He 2022 Figs 6, A1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
+
+from .figures import _save  # noqa: E402
+from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C  # noqa: E402
+
+_LEVEL_COLOURS = ("white", "orange", "red")
+
+
+def _extent_km(grid):
+    return (grid.xmin / 1e3, grid.xmax / 1e3, grid.ymin / 1e3, grid.ymax / 1e3)
+
+
+def _population_background(ax, population, grid, block=10):
+    nr, nc = grid.nrows // block * block, grid.ncols // block * block
+    agg = population[:nr, :nc].reshape(nr // block, block, nc // block, block).sum(axis=(1, 3))
+    dens = agg / (block * grid.cell) ** 2 * 1e6
+    pos = dens[dens > 0]
+    im = ax.imshow(np.where(dens > 0, dens, np.nan), extent=_extent_km(grid), origin="upper", cmap="Greys",
+                   norm=LogNorm(vmin=max(pos.min(), 10) if pos.size else 1, vmax=max(dens.max(), 100)))
+    return im
+
+
+def cgrfh_histogram(table, path, *, label: str, title: str = "Collective ground risk per flight hour"):
+    """Histogram of CGRfh by UA type, log bins, with the 1e-6 threshold (Blom Fig 5)."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    v = table["cgrfh"].to_numpy()
+    pos = v[v > 0]
+    lo = np.floor(np.log10(pos.min())) if pos.size else -10
+    hi = np.ceil(np.log10(max(pos.max(), CGRFH_THRESHOLD * 2))) if pos.size else -5
+    bins = np.logspace(lo, hi, 80)
+    for (name, g), colour in zip(table.groupby("ua_name", observed=True), ("tab:red", "tab:blue", "tab:green")):
+        ax.hist(g["cgrfh"].clip(lower=bins[0]), bins=bins, weights=g["weight"], histtype="stepfilled",
+                alpha=0.55, color=colour, label=f"{name} UA ({g['weight'].sum():,.0f} flights)")
+    ax.axvline(CGRFH_THRESHOLD, color="black", ls="--", label="threshold 1e-6 per flight hour")
+    ax.set_xscale("log")
+    ax.set_xlabel("CGR per flight hour (fatalities / flight hour)")
+    ax.set_ylabel("flights per year per bin")
+    ax.set_title(f"{title} [{label}]")
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def paths_above_threshold(flights, table, hub_xy, population, grid, path, *, label: str, max_lines: int = 20000):
+    """Straight paths of flights with CGRfh above 1e-6 on the population map (Blom Fig 6)."""
+    above = table.loc[table["cgrfh"] > CGRFH_THRESHOLD, "flight_id"].to_numpy()
+    f = flights.set_index("flight_id").loc[above]
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    im = _population_background(ax, population, grid)
+    fig.colorbar(im, ax=ax, label="population density (persons/km²)")
+    pick = np.unique(np.linspace(0, len(f) - 1, min(len(f), max_lines)).astype(int)) if len(f) else []
+    segs = [[(hub_xy[0] / 1e3, hub_xy[1] / 1e3), (x / 1e3, y / 1e3)]
+            for x, y in zip(f["dest_x_m"].to_numpy()[pick], f["dest_y_m"].to_numpy()[pick])]
+    ax.add_collection(LineCollection(segs, colors="tab:red", linewidths=0.3, alpha=0.15))
+    ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14)
+    shown = f" ({len(pick):,} drawn)" if len(pick) < len(f) else ""
+    ax.set_title(f"Flights with CGRfh > 1e-6: {len(f):,} of {len(table):,}{shown} [{label}]")
+    ax.set_xlabel("x (km, EPSG:28992)")
+    ax.set_ylabel("y (km, EPSG:28992)")
+    _save(fig, path)
+
+
+def ir_map(ir, grid, path, *, label: str, hub_xy=None, title="Annual individual risk", zoom_m=None):
+    """Annual IR on a log colour scale with the 1e-6, 1e-5, 1e-4 contours (Blom Fig 7, He Figs 6, 10)."""
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    pos = ir[ir > 0]
+    vmin = max(pos.min(), 1e-9) if pos.size else 1e-9
+    im = ax.imshow(np.where(ir > 0, ir, np.nan), extent=_extent_km(grid), origin="upper", cmap="inferno",
+                   norm=LogNorm(vmin=vmin, vmax=max(ir.max(), vmin * 10)))
+    fig.colorbar(im, ax=ax, label="annual individual risk (per year)")
+    _contours(ax, ir, grid)
+    if hub_xy is not None:
+        ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="cyan", mec="black", ms=12)
+    ax.set_facecolor("black")
+    ax.set_title(f"{title}, contours 1e-6 / 1e-5 / 1e-4 [{label}]\nmax {ir.max():.3g} per year")
+    ax.set_xlabel("x (km, EPSG:28992)")
+    ax.set_ylabel("y (km, EPSG:28992)")
+    ax.legend(fontsize=8, loc="lower left")
+    _save(fig, path)
+
+
+def _contours(ax, ir, grid):
+    x = grid.x_centres() / 1e3
+    y = grid.y_centres() / 1e3
+    for level, colour in zip(CONTOUR_LEVELS, _LEVEL_COLOURS):
+        if ir.max() > level:
+            ax.contour(x, y, ir, levels=[level], colors=[colour], linewidths=1.0)
+            ax.plot([], [], color=colour, label=f"IR = {level:g}")
+
+
+def contours_on_population(ir, population, grid, hub_xy, path, *, label: str):
+    """IR contours over the population map (Blom Fig 8)."""
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    im = _population_background(ax, population, grid)
+    fig.colorbar(im, ax=ax, label="population density (persons/km²)")
+    x = grid.x_centres() / 1e3
+    y = grid.y_centres() / 1e3
+    for level, colour in zip(CONTOUR_LEVELS, ("tab:blue", "tab:orange", "tab:red")):
+        if ir.max() > level:
+            ax.contour(x, y, ir, levels=[level], colors=[colour], linewidths=1.2)
+            ax.plot([], [], color=colour, label=f"IR = {level:g} per year")
+    ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14, ls="none", label="hub")
+    ax.set_title(f"Individual-risk contours on the population map [{label}]")
+    ax.set_xlabel("x (km, EPSG:28992)")
+    ax.set_ylabel("y (km, EPSG:28992)")
+    ax.legend(fontsize=8, loc="lower left")
+    _save(fig, path)
+
+
+def fn_curve(result: dict, path, *, label: str):
+    """FN curve R_FN(n) with the limit line C/n^α (C = 1e-3, α = 2)."""
+    n = np.array([p["n"] for p in result["fn"]])
+    r = np.array([p["r_fn"] for p in result["fn"]])
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    keep = r > 0
+    ax.loglog(n[keep], r[keep], "o-", label="R_FN(n), this run")
+    ax.loglog(n, FN_C / n.astype(float) ** FN_ALPHA, "k--", label=f"limit C/n^α (C = {FN_C:g}, α = {FN_ALPHA:g})")
+    ax.set_xlabel("n (fatalities in one crash)")
+    ax.set_ylabel("probability per year of n or more fatalities")
+    ax.set_title(f"FN curve [{label}]\nΣ_n R_FN(n) = {result['fn_sum']:.4g}, annual CGR = {result['annual_cgr']:.4g}")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    _save(fig, path)

@@ -1,0 +1,127 @@
+"""Config-level steps of the simulation stages, called by the workflow's scripts.
+
+Each function takes plain config dicts and paths, so it can be called from a test without
+Snakemake.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+import pandas as pd
+
+from . import indicators as ind
+from . import store
+from .io import atomic_path, read_raster, write_json, write_raster, write_table
+from .profile import build_profiles, build_straight_profiles
+from .simulate import ModelParams, simulate_chunk
+
+log = logging.getLogger(__name__)
+
+
+def n_chunks(n_flights: int, chunk_size: int) -> int:
+    return max(1, math.ceil(n_flights / chunk_size))
+
+
+def chunk_slice(chunk: int, n_flights: int, chunk_size: int) -> slice:
+    return slice(chunk * chunk_size, min((chunk + 1) * chunk_size, n_flights))
+
+
+def _model(cfg) -> ModelParams:
+    return ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"])
+
+
+def _ua_arrays(ua_types, ua_index):
+    frontal = np.array([u["frontal_area_m2"] for u in ua_types])[ua_index]
+    planform = np.array([u["planform_area_m2"] for u in ua_types])[ua_index]
+    return frontal, planform
+
+
+def simulate_blom_chunk(flights_path, population_path, chunk: int, cfg: dict, out_path, threads: int = 1):
+    """Simulate chunk ``chunk`` of the Blom flights (straight paths) into a Zarr store."""
+    flights = pd.read_parquet(flights_path)
+    sl = chunk_slice(chunk, len(flights), cfg["simulation"]["chunk_size_flights"])
+    f = flights.iloc[sl]
+    f = f[f["served"]]
+    pop, grid, _ = read_raster(population_path)
+    ua = cfg["ua_types"]
+    t = f["ua_type"].to_numpy()
+    prof = build_straight_profiles(cfg["scenario"]["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
+                                   f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
+    frontal, planform = _ua_arrays(ua, t)
+    log.info("chunk %d: flights %d..%d (%d served), %d threads", chunk, sl.start, sl.stop - 1, len(f), threads)
+    res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(len(f)), frontal, planform, pop, grid, _model(cfg),
+                         cfg["seed"], wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
+                         threads=threads)
+    log.info("chunk %d: %d runs in %.1f s (%.2f M runs/s)", chunk, res.runs_done, res.seconds,
+             res.runs_done / max(res.seconds, 1e-9) / 1e6)
+    store.write_chunk(res, out_path, grid, extra={"ua_type": t.astype(np.int8)},
+                      attrs={"chunk": chunk, "threads": threads, "kind": "blom2021"})
+    return res
+
+
+def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: str, cfg: dict, out_path,
+                      threads: int = 1):
+    """Simulate every He OD path of one ratio (runs draw their wind hour) into a Zarr store."""
+    import geopandas as gpd
+
+    paths = gpd.read_file(paths_gpkg)
+    paths = paths[paths["ratio"] == ratio].sort_values("dest_id")
+    if paths.empty:
+        raise ValueError(f"{paths_gpkg}: no paths for ratio {ratio}")
+    od = pd.read_parquet(od_path).set_index("od_id").loc[paths["dest_id"]]
+    wind = pd.read_parquet(wind_path)
+    ok = ~wind["above_cutoff"].to_numpy()
+    hours = wind.loc[ok, ["u120_ms", "v120_ms"]].to_numpy()
+    pop, grid, _ = read_raster(population_path)
+    he = cfg["demand"]["he"]
+    names = [u["name"] for u in cfg["ua_types"]]
+    ua = cfg["ua_types"][names.index(he["ua_type"])]
+    polylines = [np.asarray(g.coords)[:, :2] for g in paths.geometry]
+    n = len(polylines)
+    prof = build_profiles(polylines, np.full(n, he["payload_kg"]), ua, cfg["profile"])
+    params = _model(cfg)
+    runs_per_s = cfg["simulation"]["he_runs_per_second"]
+    params = ModelParams(**{**params.__dict__, "runs_per_second": runs_per_s, "runs_per_flight": None})
+    weight = od["flights_per_year"].to_numpy(dtype=float)
+    res = simulate_chunk(prof, paths["dest_id"].to_numpy(), weight, np.full(n, ua["frontal_area_m2"]),
+                         np.full(n, ua["planform_area_m2"]), pop, grid, params, cfg["seed"], wind_hours_uv=hours,
+                         threads=threads)
+    log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
+    store.write_chunk(res, out_path, grid, extra={"ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)},
+                      attrs={"ratio": ratio, "threads": threads, "kind": "he2022"})
+    return res
+
+
+def reduce_and_report(chunk_paths, population_path, cfg: dict, service_radius_m: float, out: dict) -> dict:
+    """Reduce chunk stores to the IR raster/dataset and per-flight table; compute indicators and contours.
+
+    ``out`` maps ``ir_tif``, ``ir_zarr``, ``table``, ``indicators``, ``contours`` to paths.
+    """
+    pop, grid, _ = read_raster(population_path)
+    ir, sum_ir, table, totals = store.reduce_chunks(chunk_paths, grid)
+    names = [u["name"] for u in cfg["ua_types"]]
+    table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=names)
+    table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
+    label = cfg["scenario"]["label"]
+    meta = {"label": label, "seed": cfg["seed"], "runs": totals["runs_done"]}
+    write_raster(out["ir_tif"], ir, grid, units="1/year", description="annual individual risk",
+                 tags={"label": label, "seed": cfg["seed"]})
+    store.write_ir_dataset(ir, sum_ir, grid, out["ir_zarr"], meta)
+    write_table(table, out["table"])
+    result = ind.compute(ir, table, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m, label)
+    result["kernel_seconds"] = totals["kernel_seconds"]
+    share = result["runs_outside_raster_share"]
+    if share > 1e-3:
+        log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
+                    100 * share)
+    write_json(result, out["indicators"])
+    gdf = ind.contour_polygons(ir, pop, grid)
+    with atomic_path(out["contours"]) as tmp:
+        gdf.to_file(tmp, layer="ir_contours", driver="GPKG", engine="pyogrio")
+    log.info("annual CGR %.4g (95%% CI %.4g-%.4g), %.1fx the threshold; IR max %.3g at %s; CGRfh mean %.3g",
+             result["annual_cgr"], *result["annual_cgr_ci95"], result["annual_cgr_ratio_to_threshold"],
+             result["ir_max"], result["ir_max_xy"], result["cgrfh_mean"])
+    return result

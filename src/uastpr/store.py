@@ -1,0 +1,97 @@
+"""Zarr stores of simulation chunks, and their reduction to the annual IR and per-flight table.
+
+A chunk store (Zarr v3 directory) holds per-flight arrays (``flight_id``, ``weight``,
+``duration_s``, ``p_crash``, ``n_runs``, ``n_outside``, ``sum_pf``, ``cgrf``, ``cgrf_var``, ``fn``)
+and two grids on the analysis grid, ``log1m_ir`` = Σ_i w_i log1p(−R_I^i) and ``sum_ir`` =
+Σ_i w_i R_I^i, in 256×256 compressed chunks; all-zero chunks are not written, so sparse grids
+cost little.  Stores are written to a temporary directory and renamed into place only when
+complete, so a killed job leaves nothing a rerun could take for finished.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import zarr
+
+from .io import atomic_path
+
+PER_FLIGHT = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var")
+GRID_CHUNK = 256
+
+
+def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, attrs: dict | None = None) -> None:
+    """Write a :class:`uastpr.simulate.ChunkResult` (and extra per-flight columns) to a Zarr store."""
+    with atomic_path(path) as tmp:
+        root = zarr.open_group(str(tmp), mode="w", zarr_format=3)
+        for name in PER_FLIGHT:
+            a = np.asarray(getattr(result, name))
+            root.create_array(name, data=a, chunks=(max(1, min(a.size, 1 << 20)),))
+        root.create_array("fn", data=result.fn, chunks=(max(1, min(result.fn.shape[0], 1 << 18)), result.fn.shape[1]))
+        for name, a in (extra or {}).items():
+            a = np.asarray(a)
+            root.create_array(name, data=a, chunks=(max(1, min(a.size, 1 << 20)),))
+        for name in ("log1m_ir", "sum_ir"):
+            arr = root.create_array(name, shape=grid.shape, dtype="float64", chunks=(GRID_CHUNK, GRID_CHUNK),
+                                    fill_value=0.0, config={"write_empty_chunks": False})
+            arr[:] = getattr(result, name)
+        root.attrs.update({"runs_done": int(result.runs_done), "seconds": float(result.seconds),
+                           "grid": [*grid.bounds, grid.cell], **(attrs or {})})
+
+
+def reduce_chunks(paths, grid) -> tuple[np.ndarray, np.ndarray, pd.DataFrame, dict]:
+    """Sum chunk grids (in the order given) and concatenate per-flight arrays.
+
+    Returns (annual IR = −expm1(Σ log1p(−R)), Σ R, per-flight table sorted by flight_id,
+    totals).
+    """
+    log_sum = np.zeros(grid.shape)
+    lin_sum = np.zeros(grid.shape)
+    frames = []
+    runs = 0
+    seconds = 0.0
+    for p in paths:
+        root = zarr.open_group(str(p), mode="r")
+        if list(root.attrs["grid"]) != [*grid.bounds, grid.cell]:
+            raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
+        log_sum += root["log1m_ir"][:]
+        lin_sum += root["sum_ir"][:]
+        cols = {name: root[name][:] for name in root.array_keys() if name not in ("log1m_ir", "sum_ir", "fn")}
+        fn = root["fn"][:]
+        for n in range(fn.shape[1]):
+            cols[f"fn_ge_{n + 1}"] = fn[:, n]
+        frames.append(pd.DataFrame(cols))
+        runs += int(root.attrs["runs_done"])
+        seconds += float(root.attrs["seconds"])
+    table = pd.concat(frames, ignore_index=True).sort_values("flight_id", kind="stable").reset_index(drop=True)
+    if table["flight_id"].duplicated().any():
+        raise ValueError("a flight appears in more than one chunk")
+    return -np.expm1(log_sum), lin_sum, table, {"runs_done": runs, "kernel_seconds": seconds}
+
+
+def write_ir_dataset(ir, sum_ir, grid, path, attrs: dict) -> None:
+    """The annual IR as an xarray Dataset in Zarr with CF attributes (EPSG:28992 grid mapping)."""
+    import xarray as xr
+    from pyproj import CRS as PCRS
+
+    crs = PCRS.from_epsg(28992)
+    ds = xr.Dataset(
+        {
+            "individual_risk": (("y", "x"), ir, {
+                "long_name": "annual individual risk", "units": "1 / year", "grid_mapping": "spatial_ref",
+                "description": "probability per year that an unprotected person permanently at the location is "
+                               "killed by a UAS ground crash, 1 - prod_i (1 - R_I^i)"}),
+            "individual_risk_sum": (("y", "x"), sum_ir, {
+                "long_name": "sum over flights of per-flight individual risk", "units": "1 / year",
+                "grid_mapping": "spatial_ref"}),
+            "spatial_ref": ((), 0, crs.to_cf()),
+        },
+        coords={
+            "x": ("x", grid.x_centres(), {"standard_name": "projection_x_coordinate", "units": "m"}),
+            "y": ("y", grid.y_centres(), {"standard_name": "projection_y_coordinate", "units": "m"}),
+        },
+        attrs={"Conventions": "CF-1.8", **{k: (v if isinstance(v, (int, float, str)) else str(v))
+                                           for k, v in attrs.items()}},
+    )
+    with atomic_path(path) as tmp:
+        ds.to_zarr(str(tmp), mode="w", zarr_format=3, consolidated=False)

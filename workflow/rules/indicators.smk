@@ -1,0 +1,73 @@
+# Reduction of the chunk stores and the TPR indicators (IR, CGR, CGRfh, FN) of each simulation.
+
+
+rule reduce_blom:
+    input:
+        chunks=blom_chunk_stores,
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        ir_tif="results/{scenario}/blom2021/ir.tif",
+        ir_zarr=directory("results/{scenario}/blom2021/ir.zarr"),
+        table="results/{scenario}/blom2021/flight_risk.parquet",
+        indicators="results/{scenario}/blom2021/indicators.json",
+        contours="results/{scenario}/blom2021/ir_contours.gpkg",
+    params:
+        cfg=sim_config(),
+        service_radius_m=config["scenario"]["service_radius_m"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/reduce_blom/{scenario}.log",
+    benchmark:
+        "benchmarks/reduce_blom/{scenario}.tsv"
+    script:
+        "../../scripts/reduce_simulation.py"
+
+
+rule reduce_he_ratio:
+    input:
+        chunks=["results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"],
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        ir_tif="results/{scenario}/he2022/risk_ratio~{ratio}/ir.tif",
+        ir_zarr=directory("results/{scenario}/he2022/risk_ratio~{ratio}/ir.zarr"),
+        table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
+        indicators="results/{scenario}/he2022/risk_ratio~{ratio}/indicators.json",
+        contours="results/{scenario}/he2022/risk_ratio~{ratio}/ir_contours.gpkg",
+    params:
+        cfg=sim_config(),
+        service_radius_m=config["demand"]["he"]["service_radius_m"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/reduce_he_ratio/{scenario}_{ratio}.log",
+    script:
+        "../../scripts/reduce_simulation.py"
+
+
+rule plot_blom_risk:
+    input:
+        table="results/{scenario}/blom2021/flight_risk.parquet",
+        flights="results/{scenario}/blom2021/demand/flights.parquet",
+        ir="results/{scenario}/blom2021/ir.tif",
+        indicators="results/{scenario}/blom2021/indicators.json",
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        fig5=report("results/{scenario}/blom2021/figures/fig5_cgrfh_histogram.png",
+                    caption="../report/fig5.rst", category="Blom 2021"),
+        fig6=report("results/{scenario}/blom2021/figures/fig6_paths_above_threshold.png",
+                    caption="../report/fig6.rst", category="Blom 2021"),
+        fig7=report("results/{scenario}/blom2021/figures/fig7_ir_surface.png",
+                    caption="../report/fig7.rst", category="Blom 2021"),
+        fig8=report("results/{scenario}/blom2021/figures/fig8_ir_contours_population.png",
+                    caption="../report/fig8.rst", category="Blom 2021"),
+        fn=report("results/{scenario}/blom2021/figures/fn_curve.png",
+                  caption="../report/fn.rst", category="Blom 2021"),
+    params:
+        scenario=config["scenario"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/plot_blom_risk/{scenario}.log",
+    script:
+        "../../scripts/plot_blom_risk.py"
