@@ -343,3 +343,41 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         log1m_ir=log_grid.sum(axis=0).reshape(grid.shape), sum_ir=lin_grid.sum(axis=0).reshape(grid.shape),
         runs_done=int(K.sum()), seconds=seconds,
     )
+
+
+def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planform_area: float, population, grid,
+               params: ModelParams, seed: int, *, wind_uv=(0.0, 0.0), wind_hours_uv=None, n_runs: int | None = None):
+    """Every crash run of one flight, as a table (for checks and diagnostics; the kernel's own code path).
+
+    Columns: ``x0_m, y0_m, z0_m, vx0_ms, vy0_ms, vz0_ms`` (perturbed failure state), ``kdrag_per_m``,
+    ``mass_kg``, ``wind_u_ms, wind_v_ms`` (at 120 m), ``x_m, y_m, t_s, vx_ms, vy_ms, vz_ms`` (impact),
+    ``energy_j``, ``p_fatality``, ``cell`` (flat index on ``grid``, −1 outside).
+    """
+    import pandas as pd
+
+    T = float(profiles.duration[index])
+    K = int(n_runs if n_runs is not None else params.n_runs(np.array([T]))[0])
+    per_run = wind_hours_uv is not None
+    hours = np.ascontiguousarray(wind_hours_uv if per_run else np.zeros((1, 2)), dtype=np.float64)
+    buf = np.empty((16, K))
+    cells = np.empty(K, dtype=np.int64)
+    pfs = np.empty(K)
+    fn_acc = np.zeros((1, params.fn_max))
+    terms = np.empty(params.fn_max + _POISSON_TERMS + 1)
+    sig = np.array([params.nav_sigma_h_m, params.nav_sigma_v_m, params.vel_sigma_h_ms, params.vel_sigma_v_ms])
+    cdp = np.array([params.cd_mean, params.cd_sd, params.cd_min])
+    table = _shear_table(params.shear_exponent, params.wind_ref_height_m)
+    _flight(0, np.int64(flight_id), np.uint64(seed), profiles.t0, profiles.p0, profiles.v, profiles.mass,
+            profiles.seg_start[index], profiles.seg_end[index], T, K, float(frontal_area), float(planform_area),
+            float(wind_uv[0]), float(wind_uv[1]), np.ascontiguousarray(hours[:, 0]), np.ascontiguousarray(hours[:, 1]),
+            per_run, np.ascontiguousarray(population, dtype=np.float64).ravel(), grid.nrows, grid.ncols, grid.xmin,
+            grid.ymax, grid.cell, sig, cdp, params.air_density_kgm3, params.gravity_ms2, params.shear_exponent,
+            params.wind_ref_height_m, table, params.fatality_a_j, params.fatality_b,
+            1.0 - params.shelter_probability, buf, cells, pfs, fn_acc, terms)
+    cols = ["x0_m", "y0_m", "z0_m", "vx0_ms", "vy0_ms", "vz0_ms", "kdrag_per_m", "mass_kg", "wind_u_ms",
+            "wind_v_ms", "x_m", "y_m", "t_s", "vx_ms", "vy_ms", "vz_ms"]
+    df = pd.DataFrame({c: buf[i].copy() for i, c in enumerate(cols)})
+    df["energy_j"] = 0.5 * df["mass_kg"] * (df["vx_ms"] ** 2 + df["vy_ms"] ** 2 + df["vz_ms"] ** 2)
+    df["p_fatality"] = pfs
+    df["cell"] = cells
+    return df

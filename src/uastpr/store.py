@@ -56,7 +56,8 @@ def reduce_chunks(paths, grid) -> tuple[np.ndarray, np.ndarray, pd.DataFrame, di
             raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
         log_sum += root["log1m_ir"][:]
         lin_sum += root["sum_ir"][:]
-        cols = {name: root[name][:] for name in root.array_keys() if name not in ("log1m_ir", "sum_ir", "fn")}
+        extra = sorted(set(root.array_keys()) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn"})
+        cols = {name: root[name][:] for name in (*PER_FLIGHT, *extra)}  # a fixed column order
         fn = root["fn"][:]
         for n in range(fn.shape[1]):
             cols[f"fn_ge_{n + 1}"] = fn[:, n]

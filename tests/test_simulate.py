@@ -1,0 +1,151 @@
+"""Crash Monte Carlo: estimators against hand computations, determinism, empty areas, FN = CGR."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numba
+import numpy as np
+import pytest
+
+from uastpr.config import validate_config
+from uastpr.descent import ballistic_impact
+from uastpr.fatality import p_fatality
+from uastpr.grid import Grid
+from uastpr.indicators import fn_curve
+from uastpr.profile import build_straight_profiles, reference_state
+from uastpr.simulate import ModelParams, crash_runs, simulate_chunk
+
+CFG = validate_config({})
+SMALL, LARGE = CFG["ua_types"]
+GRID = Grid(0.0, 0.0, 4000.0, 4000.0, 5.0)
+HUB = (1000.0, 2000.0)
+
+
+def _params(**kw):
+    return dataclasses.replace(ModelParams.from_config(CFG), **kw)
+
+
+def _flights(n, seed=3, radius=900.0):
+    r = np.random.default_rng(seed)
+    ang = r.uniform(0, 2 * np.pi, n)
+    d = r.uniform(100, radius, n)
+    return HUB[0] + d * np.cos(ang) + 1000.0, HUB[1] + d * np.sin(ang), r.uniform(0.1, 2.2, n)
+
+
+def _run(n=60, pop=None, params=None, threads=1, ids=None, sl=slice(None), wind=(0.0, 0.0), seed=11):
+    x, y, payload = _flights(n)
+    ua_idx = (payload > 1.0).astype(np.int64)
+    prof = build_straight_profiles(HUB, x[sl], y[sl], payload[sl], CFG["ua_types"], CFG["profile"], ua_idx[sl])
+    frontal = np.array([SMALL["frontal_area_m2"], LARGE["frontal_area_m2"]])[ua_idx[sl]]
+    planform = np.array([SMALL["planform_area_m2"], LARGE["planform_area_m2"]])[ua_idx[sl]]
+    pop = np.full(GRID.shape, 0.25) if pop is None else pop
+    ids = np.arange(n)[sl] if ids is None else ids
+    m = prof.n_flights
+    numba.set_num_threads(threads)
+    return simulate_chunk(prof, ids, np.ones(m), frontal, planform, pop, GRID, params or _params(), seed,
+                          wind_u=np.full(m, wind[0]), wind_v=np.full(m, wind[1]), threads=threads)
+
+
+def test_uniform_city_calm_no_noise_matches_hand_computation():
+    """CGRf = P(crash)|A|(1−P(S)) ρ · mean P(F), with mean P(F) from an independent slow reference."""
+    params = _params(nav_sigma_h_m=0.0, nav_sigma_v_m=0.0, vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, cd_sd=0.0,
+                     shear_exponent=0.0)
+    rho = 0.004  # persons per m² (4000 per km²)
+    pop = np.full(GRID.shape, rho * GRID.cell_area)
+    dest = np.array([2600.0]), np.array([2000.0])
+    prof = build_straight_profiles(HUB, *dest, np.array([1.5]), LARGE, CFG["profile"])
+    res = simulate_chunk(prof, np.array([5]), np.ones(1), np.array([LARGE["frontal_area_m2"]]),
+                         np.array([LARGE["planform_area_m2"]]), pop, GRID, params, 4, wind_u=np.zeros(1),
+                         wind_v=np.zeros(1))
+    # slow reference: the nominal state at uniform failure times, public descent and fatality APIs
+    T = float(prof.duration[0])
+    u = np.random.default_rng(0).uniform(0, T, 4000)
+    poly = np.array([HUB, (dest[0][0], dest[1][0])])
+    st = np.array([reference_state(poly, 1.5, LARGE, CFG["profile"], t) for t in u])
+    imp = ballistic_impact(st[:, 2], st[:, 3:6], st[:, 6], 0.7, LARGE["frontal_area_m2"])
+    pf = p_fatality(imp["energy_j"])
+    p_crash = -np.expm1(-3.42e-4 * T / 3600)
+    expect = p_crash * LARGE["planform_area_m2"] * 0.1 * rho * pf.mean()
+    se = p_crash * LARGE["planform_area_m2"] * 0.1 * rho * pf.std() / np.sqrt(pf.size)
+    assert res.n_outside[0] == 0
+    assert abs(res.cgrf[0] - expect) < 3 * np.hypot(se, np.sqrt(res.cgrf_var[0]))
+    assert res.n_runs[0] == np.ceil(T)
+
+
+def test_zero_noise_impacts_lie_on_the_track_plus_forward_throw():
+    params = _params(nav_sigma_h_m=0.0, nav_sigma_v_m=0.0, vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, cd_sd=0.0)
+    prof = build_straight_profiles(HUB, np.array([2500.0]), np.array([2000.0]), np.array([0.5]), SMALL, CFG["profile"])
+    runs = crash_runs(prof, 0, 1, SMALL["frontal_area_m2"], SMALL["planform_area_m2"], np.zeros(GRID.shape), GRID,
+                      params, 9)
+    assert np.allclose(runs["y_m"], 2000.0, atol=1e-9)              # on the ground track
+    throw = runs["x_m"] - runs["x0_m"]
+    vacuum = ballistic_impact(runs["z0_m"], runs[["vx0_ms", "vy0_ms", "vz0_ms"]].to_numpy(), runs["mass_kg"], 0.0, 0.1)
+    moving = np.abs(runs["vx0_ms"]) > 0
+    assert np.all(np.sign(throw[moving]) == np.sign(runs["vx0_ms"][moving]))     # thrown forward (or back inbound)
+    assert np.all(np.abs(throw) <= np.abs(vacuum["offset_m"][:, 0]) + 1e-9)      # drag-limited
+    assert np.all(runs["energy_j"] <= vacuum["energy_j"] + 1e-9)
+
+
+def test_empty_area_has_zero_cgr_and_ir_only_where_it_crashes():
+    res = _run(n=20, pop=np.zeros(GRID.shape))
+    assert np.all(res.cgrf == 0) and np.all(res.fn == 0)
+    ir = -np.expm1(res.log1m_ir)
+    assert ir.max() > 0
+    # IR only where runs crash: within a descent's reach (< 300 m) of some flight's ground track
+    x, y, _ = _flights(20)
+    cx, cy = np.meshgrid(GRID.x_centres(), GRID.y_centres())
+    near = np.full(GRID.shape, np.inf)
+    for xd, yd in zip(x, y):
+        dx, dy = xd - HUB[0], yd - HUB[1]
+        t = np.clip(((cx - HUB[0]) * dx + (cy - HUB[1]) * dy) / (dx * dx + dy * dy), 0, 1)
+        near = np.minimum(near, np.hypot(cx - HUB[0] - t * dx, cy - HUB[1] - t * dy))
+    assert ir[near > 300].max() == 0 and ir[near < 50].max() > 0
+
+
+def test_ir_product_equals_sum_where_small_and_fn_sums_to_cgr():
+    res = _run(n=80)
+    ir = -np.expm1(res.log1m_ir)
+    small = res.sum_ir < 1e-4
+    np.testing.assert_allclose(ir[small], res.sum_ir[small], rtol=1e-4)
+    assert np.all(ir <= res.sum_ir + 1e-18)
+    import pandas as pd
+
+    # Σ_n Σ_i P{n_F^i >= n} = Σ_i CGRf_i exactly (E[Poisson] = Σ_n P(N >= n)); the product form
+    # R_FN differs from the sum by O(Σ_i P) relative
+    assert res.fn.sum() == pytest.approx(res.cgrf.sum(), rel=1e-9)
+    table = pd.DataFrame({"weight": res.weight, **{f"fn_ge_{n + 1}": res.fn[:, n] for n in range(res.fn.shape[1])}})
+    assert sum(p["r_fn"] for p in fn_curve(table)) == pytest.approx(res.cgrf.sum(), rel=1e-5)
+
+
+def test_per_flight_results_do_not_depend_on_chunking_or_threads():
+    whole = _run(n=90, threads=1)
+    a = _run(n=90, sl=slice(0, 37), threads=2)
+    b = _run(n=90, sl=slice(37, 90), threads=2)
+    for name in ("cgrf", "cgrf_var", "sum_pf", "n_runs", "n_outside", "p_crash"):
+        np.testing.assert_array_equal(getattr(whole, name), np.concatenate([getattr(a, name), getattr(b, name)]))
+    np.testing.assert_array_equal(whole.fn, np.concatenate([a.fn, b.fn]))
+    ir1 = -np.expm1(whole.log1m_ir)
+    ir2 = -np.expm1(a.log1m_ir + b.log1m_ir)
+    np.testing.assert_allclose(ir2, ir1, rtol=1e-12, atol=0)
+    t2 = _run(n=90, threads=2)
+    np.testing.assert_array_equal(t2.cgrf, whole.cgrf)
+    np.testing.assert_allclose(-np.expm1(t2.log1m_ir), ir1, rtol=1e-12, atol=0)
+
+
+def test_runs_outside_the_raster_are_counted():
+    res = _run(n=30, sl=slice(None))
+    assert res.n_outside.sum() == 0
+    x, y, payload = np.array([3990.0]), np.array([2000.0]), np.array([0.5])
+    prof = build_straight_profiles(HUB, x, y, payload, SMALL, CFG["profile"])
+    r = simulate_chunk(prof, np.array([1]), np.ones(1), np.array([0.1]), np.array([1.1]), np.ones(GRID.shape), GRID,
+                       _params(), 2, wind_u=np.array([9.0]), wind_v=np.zeros(1))
+    assert 0 < r.n_outside[0] < r.n_runs[0]
+
+
+def test_he_mode_draws_a_wind_hour_per_run():
+    prof = build_straight_profiles(HUB, np.array([2500.0]), np.array([2000.0]), np.array([1.0]), SMALL, CFG["profile"])
+    hours = np.array([[8.0, 0.0], [-8.0, 0.0]])
+    runs = crash_runs(prof, 0, 1, 0.1, 1.1, np.zeros(GRID.shape), GRID, _params(), 5, wind_hours_uv=hours)
+    share = (runs["wind_u_ms"] > 0).mean()
+    assert set(np.unique(runs["wind_u_ms"])) == {-8.0, 8.0} and 0.4 < share < 0.6

@@ -1,0 +1,105 @@
+"""The simulation stages end to end through Snakemake: quick config, rerun, and a killed job."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from uastpr.io import read_raster
+
+from conftest import REPO, snakemake
+
+QUICK = REPO / "config" / "quick.yaml"
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    wd = tmp_path_factory.mktemp("quick")
+    snakemake("--cores", "2", "--configfile", str(QUICK), "-d", str(wd))
+    return wd
+
+
+def _finite(obj):
+    if isinstance(obj, dict):
+        return all(_finite(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_finite(v) for v in obj)
+    return not isinstance(obj, float) or math.isfinite(obj)
+
+
+def test_quick_indicators(quick_run):
+    res = quick_run / "results" / "quick"
+    blom = json.loads((res / "blom2021/indicators.json").read_text())
+    need = ["n_flights", "n_runs", "annual_cgr", "annual_cgr_ci95", "annual_cgr_threshold", "ir_max", "ir_max_xy",
+            "cgrfh_mean", "cgrfh_max", "cgrfh_share_above_1e-6", "contours", "fn", "runs_outside_raster_share"]
+    assert all(k in blom for k in need) and _finite(blom)
+    assert blom["n_flights"] == 20000
+    lo, hi = blom["annual_cgr_ci95"]
+    assert lo < blom["annual_cgr"] < hi
+    assert blom["fn_sum"] == pytest.approx(blom["annual_cgr"], rel=1e-3)
+    assert blom["ir_max_distance_from_hub_m"] < 50          # the hub's climb/descent dominates IR (Blom §6.4)
+    assert blom["cgrfh_by_ua_type"]["small"]["cgrfh_share_above_1e-6"] == 0
+    ir, grid, _ = read_raster(res / "blom2021/ir.tif")
+    assert ir.max() == pytest.approx(blom["ir_max"])
+    table = pd.read_parquet(res / "blom2021/flight_risk.parquet")
+    assert len(table) == 20000 and table["flight_id"].is_monotonic_increasing
+    assert table["cgrf"].sum() == pytest.approx(blom["annual_cgr"])
+    cgr = [json.loads((res / f"he2022/risk_ratio~{r}/indicators.json").read_text())["annual_cgr"]
+           for r in ("0-1", "1-4", "1-1", "4-1", "1-0")]
+    assert cgr[0] > cgr[-1]                                  # risk-aware paths lower the annual CGR (He Table 3)
+    for f in ("fig5_cgrfh_histogram", "fig6_paths_above_threshold", "fig7_ir_surface",
+              "fig8_ir_contours_population", "fn_curve"):
+        assert (res / f"blom2021/figures/{f}.png").stat().st_size > 20_000
+
+
+def test_quick_rerun_plans_nothing(quick_run):
+    proc = snakemake("-n", "--configfile", str(QUICK), "-d", str(quick_run))
+    assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+def test_killed_chunk_job_leaves_nothing_trusted(tmp_path):
+    cfg = tmp_path / "kill.yaml"
+    cfg.write_text("scenario:\n  name: kill\ndemand:\n  blom:\n    n_flights: 6000\n"
+                   "simulation:\n  chunk_size_flights: 2000\n")
+    target = "results/kill/blom2021/flight_risk.parquet"
+    ref = tmp_path / "ref"
+    snakemake("--cores", "2", "--configfile", str(cfg), "-d", str(ref), target)
+
+    wd = tmp_path / "killed"
+    exe = Path(sys.executable).with_name("snakemake")
+    proc = subprocess.Popen([str(exe), "-s", str(REPO / "Snakefile"), "--cores", "1", "--configfile", str(cfg),
+                             "-d", str(wd), target], cwd=REPO, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = wd / "logs/simulate_blom_chunk"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        logs = list(log.glob("kill_*.log")) if log.exists() else []
+        if any("flights" in p.read_text() for p in logs):   # a chunk job is simulating
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    chunks = wd / "results/kill/blom2021/sim"
+    done = sorted(p.name for p in chunks.glob("chunk_*.zarr")) if chunks.exists() else []
+    assert len(done) < 3                                     # the killed chunk left no store behind
+    snakemake("--unlock", "--configfile", str(cfg), "-d", str(wd))   # the killed run left its lock
+    rerun = snakemake("--cores", "2", "--configfile", str(cfg), "-d", str(wd), "--rerun-incomplete", target)
+    assert rerun.returncode == 0
+    a = pd.read_parquet(ref / target)
+    b = pd.read_parquet(wd / target)
+    pd.testing.assert_frame_equal(a, b)
+    ir_a, _, _ = read_raster(ref / "results/kill/blom2021/ir.tif")
+    ir_b, _, _ = read_raster(wd / "results/kill/blom2021/ir.tif")
+    np.testing.assert_array_equal(ir_a, ir_b)
