@@ -23,5 +23,16 @@ include: "workflow/rules/indicators.smk"
 rule all:
     input:
         inputs_targets(),
-        simulation_targets(),
+        blom2021_targets(),
+        he2022_targets(),
     default_target: True
+
+
+rule blom2021:
+    input:
+        blom2021_targets(),
+
+
+rule he2022:
+    input:
+        he2022_targets(),

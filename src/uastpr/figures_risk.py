@@ -130,3 +130,70 @@ def fn_curve(result: dict, path, *, label: str):
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     _save(fig, path)
+
+
+def ir_maps_by_variant(irs: dict, grid, path, *, label: str, title: str, hub_xy=None, vmin=1e-9):
+    """One IR panel per variant on a common log scale with the 1e-6 contour (He Figs 6, 10, A4–A9)."""
+    n = len(irs)
+    ncols = min(n, 3)
+    nrows = -(-n // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.3 * nrows), squeeze=False, layout="constrained")
+    vmax = max(float(ir.max()) for ir in irs.values())
+    norm = LogNorm(vmin=vmin, vmax=max(vmax, vmin * 10))
+    im = None
+    x, y = grid.x_centres() / 1e3, grid.y_centres() / 1e3
+    for ax, (name, ir) in zip(axes.flat, irs.items()):
+        im = ax.imshow(np.where(ir > 0, ir, np.nan), extent=_extent_km(grid), origin="upper", cmap="inferno",
+                       norm=norm)
+        if ir.max() > 1e-6:
+            ax.contour(x, y, ir, levels=[1e-6], colors=["cyan"], linewidths=0.8)
+        ax.set_facecolor("black")
+        area = (ir > 1e-6).sum() * grid.cell_area / 1e6
+        ax.set_title(f"{name}: IR > 1e-6 on {area:.2f} km²", fontsize=10)
+        ax.set_xlabel("x (km, RD)")
+        ax.set_ylabel("y (km, RD)")
+        if hub_xy is not None:
+            ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="cyan", mec="black", ms=9)
+    for ax in axes.flat[n:]:
+        ax.set_axis_off()
+    fig.colorbar(im, ax=axes, shrink=0.8, label="annual individual risk (per year); cyan: 1e-6 contour")
+    fig.suptitle(f"{title} [{label}]")
+    _save(fig, path)
+
+
+def cgrfh_histograms_by_variant(tables: dict, path, *, label: str, title: str):
+    """CGRfh distributions (flights per year) per variant (He Figs A1, A3)."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    allv = np.concatenate([t["cgrfh"].to_numpy() for t in tables.values()])
+    pos = allv[allv > 0]
+    bins = np.logspace(np.floor(np.log10(pos.min())), np.ceil(np.log10(max(pos.max(), 2e-6))), 60) if pos.size else 10
+    for name, t in tables.items():
+        ax.hist(t["cgrfh"].clip(lower=bins[0]), bins=bins, weights=t["weight"], histtype="step", lw=1.5, label=name)
+    ax.axvline(CGRFH_THRESHOLD, color="black", ls="--", label="threshold 1e-6")
+    ax.set_xscale("log")
+    ax.set_xlabel("CGR per flight hour (fatalities / flight hour)")
+    ax.set_ylabel("flights per year per bin")
+    ax.set_title(f"{title} [{label}]")
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def tradeoff(table, path, *, label: str):
+    """Area with IR > 1e-6 and annual CGR against the risk-weight ratio (He Fig 7)."""
+    fig, ax1 = plt.subplots(figsize=(7, 4.3))
+    x = np.arange(len(table))
+    ax1.plot(x, table["ir_gt_1e-6_area_km2"], "o-", color="tab:orange", label="area with IR > 1e-6 (km²)")
+    ax1.set_ylabel("area with annual IR > 1e-6 (km²)", color="tab:orange")
+    ax2 = ax1.twinx()
+    ax2.errorbar(x, table["annual_cgr"], yerr=[table["annual_cgr"] - table["annual_cgr_ci95_low"],
+                                                table["annual_cgr_ci95_high"] - table["annual_cgr"]],
+                 fmt="s-", color="tab:blue", label="annual CGR")
+    ax2.axhline(1.645e-3, color="tab:blue", ls=":", label="CGR threshold 1.645e-3")
+    ax2.set_ylabel("annual CGR (fatalities / year)", color="tab:blue")
+    ax1.set_xticks(x, table["ratio"])
+    ax1.set_xlabel("risk-weight ratio ω_r : ω_l")
+    ax1.set_title(f"Individual risk vs collective risk over the ratio sweep [{label}]")
+    h1, l1 = ax1.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax1.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center")
+    _save(fig, path)

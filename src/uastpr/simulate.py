@@ -283,11 +283,13 @@ def _simulate(fids, weight, seed, t0, p0, vel, mass, seg_start, seg_end, T, K, p
 
 
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
-                   seed: int, *, wind_u=None, wind_v=None, wind_hours_uv=None, threads: int = 1) -> ChunkResult:
+                   seed: int, *, wind_u=None, wind_v=None, wind_hours_uv=None, threads: int = 1,
+                   progress_batches: int = 20) -> ChunkResult:
     """Simulate every run of a chunk of flights (or OD paths) and return its per-flight arrays and grids.
 
     Wind: per flight (``wind_u``, ``wind_v`` at 120 m, Blom) or, with ``wind_hours_uv`` (n×2),
-    an hour drawn per run (He's shared OD paths).
+    an hour drawn per run (He's shared OD paths).  Progress (runs done, rate, ETA) is logged
+    after each of ``progress_batches`` batches of flights.
     """
     n = profiles.n_flights
     flight_id = np.ascontiguousarray(flight_id, dtype=np.int64)
@@ -320,16 +322,29 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     sig = np.array([params.nav_sigma_h_m, params.nav_sigma_v_m, params.vel_sigma_h_ms, params.vel_sigma_v_ms])
     cdp = np.array([params.cd_mean, params.cd_sd, params.cd_min])
     table = _shear_table(params.shear_exponent, params.wind_ref_height_m)
+    args_common = (np.uint64(seed), profiles.t0, profiles.p0, profiles.v, profiles.mass)
+    frontal = np.ascontiguousarray(frontal_area, dtype=np.float64)
+    planform = np.ascontiguousarray(planform_area, dtype=np.float64)
+    weight = np.ascontiguousarray(weight, dtype=np.float64)
+    popf = np.ascontiguousarray(population, dtype=np.float64).ravel()
+    total = int(K.sum())
     start = time.perf_counter()
-    _simulate(flight_id, np.ascontiguousarray(weight, dtype=np.float64), np.uint64(seed), profiles.t0, profiles.p0,
-              profiles.v, profiles.mass, profiles.seg_start, profiles.seg_end, T, K, p_crash,
-              np.ascontiguousarray(frontal_area, dtype=np.float64), np.ascontiguousarray(planform_area, dtype=np.float64),
-              wu, wv, np.ascontiguousarray(hours[:, 0]), np.ascontiguousarray(hours[:, 1]), per_run,
-              np.ascontiguousarray(population, dtype=np.float64).ravel(), grid.nrows, grid.ncols, grid.xmin,
-              grid.ymax, grid.cell, sig, cdp, params.air_density_kgm3, params.gravity_ms2, params.shear_exponent,
-              params.wind_ref_height_m, table, params.fatality_a_j, params.fatality_b,
-              1.0 - params.shelter_probability, blocks, params.fn_max, out[0], out[1], out[2], out[3], fn_acc,
-              log_grid, lin_grid)
+    done = 0
+    step = max(1, -(-n // progress_batches))
+    for lo in range(0, n, step):  # batches only for progress reports; each flight's result is unchanged
+        sl = slice(lo, min(lo + step, n))
+        _simulate(flight_id[sl], weight[sl], *args_common, profiles.seg_start[sl], profiles.seg_end[sl], T[sl],
+                  K[sl], p_crash[sl], frontal[sl], planform[sl], wu[sl], wv[sl], np.ascontiguousarray(hours[:, 0]),
+                  np.ascontiguousarray(hours[:, 1]), per_run, popf, grid.nrows, grid.ncols, grid.xmin, grid.ymax,
+                  grid.cell, sig, cdp, params.air_density_kgm3, params.gravity_ms2, params.shear_exponent,
+                  params.wind_ref_height_m, table, params.fatality_a_j, params.fatality_b,
+                  1.0 - params.shelter_probability, blocks, params.fn_max, out[0][sl], out[1][sl], out[2][sl],
+                  out[3][sl], fn_acc[sl], log_grid, lin_grid)
+        done += int(K[sl].sum())
+        el = time.perf_counter() - start
+        rate = done / el if el > 0 else float("nan")
+        log.info("%d of %d runs (%.0f %%), %.2f M runs/s, ETA %.0f s", done, total, 100 * done / max(total, 1),
+                 rate / 1e6, (total - done) / rate if rate > 0 else float("nan"))
     seconds = time.perf_counter() - start
     planform = np.asarray(planform_area, dtype=np.float64)
     c = p_crash * planform * (1.0 - params.shelter_probability)
@@ -341,7 +356,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         flight_id=flight_id, weight=np.asarray(weight, dtype=np.float64), duration_s=T, p_crash=p_crash,
         n_runs=K, n_outside=out[0], sum_pf=out[1], cgrf=cgrf, cgrf_var=cgrf_var, fn=fn_acc,
         log1m_ir=log_grid.sum(axis=0).reshape(grid.shape), sum_ir=lin_grid.sum(axis=0).reshape(grid.shape),
-        runs_done=int(K.sum()), seconds=seconds,
+        runs_done=total, seconds=seconds,
     )
 
 

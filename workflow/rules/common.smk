@@ -58,9 +58,6 @@ def inputs_targets():
             "results/{scenario}/figures/population_map.png",
             "results/{scenario}/figures/wind_speed_120m.png",
             "results/{scenario}/figures/wind_rose_120m.png",
-            "results/{scenario}/blom2021/demand/flights.parquet",
-            "results/{scenario}/he2022/demand/od_destinations.parquet",
-            "results/{scenario}/he2022/plans/paths.gpkg",
         ],
         scenario=SCENARIO,
     )
@@ -92,15 +89,34 @@ def ratio_tag(ratio):
     return ratio.replace(":", "-")
 
 
-def simulation_targets():
+def he_variant_files(name):
+    """One file per configured ratio, in config order (an input function)."""
+
+    def files(wildcards):
+        return [
+            f"results/{wildcards.scenario}/he2022/risk_ratio~{ratio_tag(r)}/{name}"
+            for r in config["plan"]["ratios"]
+        ]
+
+    return files
+
+
+def blom2021_targets():
     return expand(
         [
             "results/{scenario}/blom2021/indicators.json",
+            "results/{scenario}/blom2021/comparison.csv",
             "results/{scenario}/blom2021/figures/fig5_cgrfh_histogram.png",
         ],
         scenario=SCENARIO,
-    ) + expand(
-        "results/{scenario}/he2022/risk_ratio~{ratio}/indicators.json",
+    )
+
+
+def he2022_targets():
+    return expand(
+        [
+            "results/{scenario}/he2022/experiment1/tables_2_3.csv",
+            "results/{scenario}/he2022/figures/paths_by_ratio.png",
+        ],
         scenario=SCENARIO,
-        ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
     )

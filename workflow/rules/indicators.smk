@@ -71,3 +71,45 @@ rule plot_blom_risk:
         "logs/plot_blom_risk/{scenario}.log",
     script:
         "../../scripts/plot_blom_risk.py"
+
+
+rule compare_blom:
+    input:
+        indicators="results/{scenario}/blom2021/indicators.json",
+    output:
+        report("results/{scenario}/blom2021/comparison.csv", caption="../report/comparison_blom.rst",
+               category="Blom 2021"),
+    params:
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/compare_blom/{scenario}.log",
+    script:
+        "../../scripts/compare_blom.py"
+
+
+rule summarize_he_experiment1:
+    input:
+        indicators=he_variant_files("indicators.json"),
+        tables=he_variant_files("path_risk.parquet"),
+        irs=he_variant_files("ir.tif"),
+    output:
+        table=report("results/{scenario}/he2022/experiment1/tables_2_3.csv", caption="../report/he_tables23.rst",
+                     category="He 2022"),
+        comparison="results/{scenario}/he2022/experiment1/comparison.csv",
+        fig6=report("results/{scenario}/he2022/experiment1/fig6_ir_by_ratio.png", caption="../report/he_fig6.rst",
+                    category="He 2022"),
+        fig7=report("results/{scenario}/he2022/experiment1/fig7_tradeoff.png", caption="../report/he_fig7.rst",
+                    category="He 2022"),
+        figA1=report("results/{scenario}/he2022/experiment1/figA1_cgrfh_by_ratio.png",
+                     caption="../report/he_figA1.rst", category="He 2022"),
+    params:
+        ratios=config["plan"]["ratios"],
+        scenario=config["scenario"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/summarize_he_experiment1/{scenario}.log",
+    script:
+        "../../scripts/summarize_he_experiment1.py"

@@ -1,0 +1,101 @@
+"""Paper values and comparison tables: this run against Blom 2021 and He 2022.
+
+Every row: quantity, the paper's value, this run's value, its 95 % Monte Carlo interval
+where the quantity is a Monte Carlo estimate with a computed variance, and the scenario.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+#: Blom 2021 §6 headline numbers (Table 2 and text).
+BLOM_2021 = {
+    "n_flights": 1_582_985,
+    "annual_cgr": 0.063,
+    "annual_cgr_ratio_to_threshold": 38.0,
+    "ir_max": 0.023,
+    "cgrfh_mean": 6.73e-7,
+    "cgrfh_max": 1.93e-6,
+    "cgrfh_share_above_1e-6": 0.314,
+    "cgrfh_count_above_1e-6": 497_401,
+    "ir_gt_1e-6_area_share": 0.645,
+    "ir_gt_1e-6_residents_share": 0.815,
+    "ir_gt_1e-5_area_share": 0.090,
+    "ir_gt_1e-5_residents_share": 0.139,
+    "ir_gt_1e-4_area_share": 0.001,
+    "ir_gt_1e-4_residents_share": 0.00004,
+}
+
+#: He 2022 Experiment I (Tables 2 and 3, §4.1 text), by risk-weight ratio.
+HE_2022_EXP1 = {
+    "0:1": {"ir_gt_1e-6_area_km2": 0.75, "annual_cgr": 3.00e-3, "cgrfh_max": 5.34e-7, "cgrfh_mean": 2.72e-7},
+    "1:4": {"ir_gt_1e-6_area_km2": 1.06, "annual_cgr": 2.11e-3},
+    "1:1": {"ir_gt_1e-6_area_km2": 1.22, "annual_cgr": 1.96e-3},
+    "4:1": {"ir_gt_1e-6_area_km2": 1.86, "annual_cgr": 1.87e-3},
+    "1:0": {"ir_gt_1e-6_area_km2": 2.47, "annual_cgr": 1.57e-3, "cgrfh_max": 2.58e-7, "cgrfh_mean": 6.12e-8},
+}
+
+
+def _contour(ind: dict, level: float) -> dict:
+    for c in ind["contours"]:
+        if abs(c["level"] - level) < 1e-15:
+            return c
+    raise KeyError(level)
+
+
+def _values(ind: dict) -> dict:
+    v = {k: ind[k] for k in ("n_flights", "annual_cgr", "annual_cgr_ratio_to_threshold", "ir_max", "cgrfh_mean",
+                             "cgrfh_max", "cgrfh_share_above_1e-6", "cgrfh_count_above_1e-6")}
+    for level, tag in ((1e-6, "1e-6"), (1e-5, "1e-5"), (1e-4, "1e-4")):
+        c = _contour(ind, level)
+        v[f"ir_gt_{tag}_area_share"] = c["area_share"]
+        v[f"ir_gt_{tag}_residents_share"] = c["residents_share"]
+        v[f"ir_gt_{tag}_area_km2"] = c["area_km2"]
+    return v
+
+
+def _ci(ind: dict, key: str):
+    if key == "annual_cgr":
+        return ind["annual_cgr_ci95"]
+    if key == "cgrfh_mean":
+        return ind["cgrfh_mean_ci95"]
+    if key == "annual_cgr_ratio_to_threshold":
+        t = ind["annual_cgr_threshold"]
+        return [x / t for x in ind["annual_cgr_ci95"]]
+    return [None, None]
+
+
+def blom_comparison(ind: dict, scenario: str) -> pd.DataFrame:
+    """One row per Blom 2021 headline quantity."""
+    v = _values(ind)
+    rows = []
+    for key, paper in BLOM_2021.items():
+        lo, hi = _ci(ind, key)
+        rows.append({"quantity": key, "paper": paper, "this_run": v[key], "ci95_low": lo, "ci95_high": hi,
+                     "scenario": scenario})
+    return pd.DataFrame(rows)
+
+
+def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """He Tables 2 and 3 (area with IR > 1e-6 and annual CGR per ratio, change vs 0:1) and the comparison."""
+    rows = []
+    base = indicators_by_ratio.get("0:1")
+    for ratio, ind in indicators_by_ratio.items():
+        v = _values(ind)
+        row = {"ratio": ratio, "ir_gt_1e-6_area_km2": v["ir_gt_1e-6_area_km2"], "annual_cgr": ind["annual_cgr"],
+               "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0], "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
+               "cgrfh_mean": ind["cgrfh_mean"], "cgrfh_max": ind["cgrfh_max"], "scenario": scenario}
+        if base is not None:
+            a0 = _values(base)["ir_gt_1e-6_area_km2"]
+            row["area_change_pct"] = 100.0 * (a0 - row["ir_gt_1e-6_area_km2"]) / a0 if a0 else None
+            row["cgr_change_pct"] = 100.0 * (base["annual_cgr"] - row["annual_cgr"]) / base["annual_cgr"]
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    comp = []
+    for ratio, ind in indicators_by_ratio.items():
+        v = _values(ind)
+        for key, paper in HE_2022_EXP1.get(ratio, {}).items():
+            lo, hi = _ci(ind, key)
+            comp.append({"quantity": f"{key} @ {ratio}", "paper": paper, "this_run": v.get(key, ind.get(key)),
+                         "ci95_low": lo, "ci95_high": hi, "scenario": scenario})
+    return table, pd.DataFrame(comp)
