@@ -30,17 +30,21 @@ def _population_background(ax, population, grid, block=10):
     return im
 
 
-def cgrfh_histogram(table, path, *, label: str, title: str = "Collective ground risk per flight hour"):
-    """Histogram of CGRfh by UA type, log bins, with the 1e-6 threshold (Blom Fig 5)."""
+def _cgrfh_bins(values, n=80):
+    pos = values[values > 0]
+    if not pos.size:
+        return np.logspace(-10, -5, n)
+    return np.logspace(np.floor(np.log10(pos.min())), np.ceil(np.log10(max(pos.max(), 2 * CGRFH_THRESHOLD))), n)
+
+
+def _cgrfh_hist(groups, path, *, label: str, title: str, filled: bool):
+    """Flights per year per log bin of CGRfh, one histogram per (name, table) group."""
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    v = table["cgrfh"].to_numpy()
-    pos = v[v > 0]
-    lo = np.floor(np.log10(pos.min())) if pos.size else -10
-    hi = np.ceil(np.log10(max(pos.max(), CGRFH_THRESHOLD * 2))) if pos.size else -5
-    bins = np.logspace(lo, hi, 80)
-    for (name, g), colour in zip(table.groupby("ua_name", observed=True), ("tab:red", "tab:blue", "tab:green")):
-        ax.hist(g["cgrfh"].clip(lower=bins[0]), bins=bins, weights=g["weight"], histtype="stepfilled",
-                alpha=0.55, color=colour, label=f"{name} UA ({g['weight'].sum():,.0f} flights)")
+    bins = _cgrfh_bins(np.concatenate([t["cgrfh"].to_numpy() for _, t in groups]))
+    for name, t in groups:
+        kw = dict(histtype="stepfilled", alpha=0.55) if filled else dict(histtype="step", lw=1.5)
+        ax.hist(t["cgrfh"].clip(lower=bins[0]), bins=bins, weights=t["weight"],
+                label=f"{name} ({t['weight'].sum():,.0f} flights)", **kw)
     ax.axvline(CGRFH_THRESHOLD, color="black", ls="--", label="threshold 1e-6 per flight hour")
     ax.set_xscale("log")
     ax.set_xlabel("CGR per flight hour (fatalities / flight hour)")
@@ -48,6 +52,12 @@ def cgrfh_histogram(table, path, *, label: str, title: str = "Collective ground 
     ax.set_title(f"{title} [{label}]")
     ax.legend(fontsize=8)
     _save(fig, path)
+
+
+def cgrfh_histogram(table, path, *, label: str, title: str = "Collective ground risk per flight hour"):
+    """Histogram of CGRfh by UA type, log bins, with the 1e-6 threshold (Blom Fig 5)."""
+    groups = [(f"{name} UA", g) for name, g in table.groupby("ua_name", observed=True)]
+    _cgrfh_hist(groups, path, label=label, title=title, filled=True)
 
 
 def paths_above_threshold(flights, table, hub_xy, population, grid, path, *, label: str, max_lines: int = 20000):
@@ -163,19 +173,7 @@ def ir_maps_by_variant(irs: dict, grid, path, *, label: str, title: str, hub_xy=
 
 def cgrfh_histograms_by_variant(tables: dict, path, *, label: str, title: str):
     """CGRfh distributions (flights per year) per variant (He Figs A1, A3)."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    allv = np.concatenate([t["cgrfh"].to_numpy() for t in tables.values()])
-    pos = allv[allv > 0]
-    bins = np.logspace(np.floor(np.log10(pos.min())), np.ceil(np.log10(max(pos.max(), 2e-6))), 60) if pos.size else 10
-    for name, t in tables.items():
-        ax.hist(t["cgrfh"].clip(lower=bins[0]), bins=bins, weights=t["weight"], histtype="step", lw=1.5, label=name)
-    ax.axvline(CGRFH_THRESHOLD, color="black", ls="--", label="threshold 1e-6")
-    ax.set_xscale("log")
-    ax.set_xlabel("CGR per flight hour (fatalities / flight hour)")
-    ax.set_ylabel("flights per year per bin")
-    ax.set_title(f"{title} [{label}]")
-    ax.legend(fontsize=8)
-    _save(fig, path)
+    _cgrfh_hist(list(tables.items()), path, label=label, title=title, filled=False)
 
 
 def tradeoff(table, path, *, label: str):

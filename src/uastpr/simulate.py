@@ -45,6 +45,7 @@ from . import rng
 from ._numba import jit, njit
 from .descent import _descend_many, _shear_table
 from .fatality import _p_fatality
+from .profile import _state_at
 
 log = logging.getLogger(__name__)
 
@@ -155,7 +156,7 @@ def _flight(i, fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, planform, wi
     for k in range(K):
         key = rng.run_key(seed, fid, k)
         t = rng.uniform(key, DRAW_FAILURE_TIME) * T
-        x, y, z, vx, vy, vz, m = _state_at_inline(t0, p0, vel, mass, s0, s1, t)
+        x, y, z, vx, vy, vz, m = _state_at(t0, p0, vel, mass, s0, s1, t)
         e1, e2 = rng.normal_pair(key, DRAW_STATE)
         e3, e4 = rng.normal_pair(key, DRAW_STATE + 2)
         e5, e6 = rng.normal_pair(key, DRAW_STATE + 4)
@@ -213,21 +214,6 @@ def _flight(i, fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, planform, wi
             cells[k] = -1
             n_out += 1
     return n_out, s_pf, s_x, s_x2
-
-
-@njit
-def _state_at_inline(t0, p0, vel, mass, s0, s1, t):
-    lo = s0
-    hi = s1 - 1
-    while lo < hi:
-        mid = (lo + hi + 1) // 2
-        if t0[mid] <= t:
-            lo = mid
-        else:
-            hi = mid - 1
-    dt = t - t0[lo]
-    return (p0[lo, 0] + vel[lo, 0] * dt, p0[lo, 1] + vel[lo, 1] * dt, p0[lo, 2] + vel[lo, 2] * dt,
-            vel[lo, 0], vel[lo, 1], vel[lo, 2], mass[lo])
 
 
 @jit(parallel=True)
