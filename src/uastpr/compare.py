@@ -99,3 +99,33 @@ def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple
             comp.append({"quantity": f"{key} @ {ratio}", "paper": paper, "this_run": v.get(key, ind.get(key)),
                          "ci95_low": lo, "ci95_high": hi, "scenario": scenario})
     return table, pd.DataFrame(comp)
+
+
+def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: float, scenario: str):
+    """He Experiment II from one simulation: every flight weight scales with the volume.
+
+    With weights ``f·w_i`` the annual IR is ``−expm1(f Σ_i w_i log1p(−R_I^i))`` and the annual
+    CGR ``f Σ_i w_i CGRf_i`` exactly, so no run is repeated.  Returns the table (per volume:
+    annual CGR with its interval, area with IR > 1e-6, IR quantiles over the cells with
+    IR > 0 for the box plots) and the IR grids.
+    """
+    import numpy as np
+
+    rows, irs = [], {}
+    w = table["weight"].to_numpy()
+    cgrf = table["cgrf"].to_numpy()
+    var = table["cgrf_var"].to_numpy()
+    for v in volumes:
+        f = v / base_volume
+        ir = -np.expm1(f * log1m_ir)
+        pos = ir[ir > 0]
+        q = np.quantile(pos, [0.0, 0.25, 0.5, 0.75, 1.0]) if pos.size else [0.0] * 5
+        cgr = float(f * np.sum(w * cgrf))
+        se = float(f * np.sqrt(np.sum(w * w * var)))
+        rows.append({"packages_per_person_per_year": v, "n_flights": float(f * w.sum()), "annual_cgr": cgr,
+                     "annual_cgr_ci95_low": cgr - 1.96 * se, "annual_cgr_ci95_high": cgr + 1.96 * se,
+                     "ir_gt_1e-6_area_km2": float((ir > 1e-6).sum() * grid.cell_area / 1e6),
+                     "ir_max": float(ir.max()), "ir_min_pos": q[0], "ir_q25": q[1], "ir_median": q[2],
+                     "ir_q75": q[3], "scenario": scenario})
+        irs[v] = ir
+    return pd.DataFrame(rows), irs

@@ -146,6 +146,9 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         a, b = (float(v) for v in r.split(":"))
         if a == 0 and b == 0:
             errs.append(f"config key 'plan.ratios[{i}]': ratio '{r}' has both weights 0")
+    if he["volume_sweep_ratio"] not in plan["ratios"]:
+        errs.append(f"config key 'demand.he.volume_sweep_ratio': '{he['volume_sweep_ratio']}' is not one of "
+                    f"plan.ratios {plan['ratios']}")
     pc = plan["cell_m"]
     if abs(pc / cell - round(pc / cell)) > 1e-9:
         errs.append(f"config key 'plan.cell_m': {pc} m is not a multiple of scenario.cell_size_m={cell}")

@@ -156,7 +156,7 @@ def ir_maps_by_variant(irs: dict, grid, path, *, label: str, title: str, hub_xy=
         im = ax.imshow(np.where(ir > 0, ir, np.nan), extent=_extent_km(grid), origin="upper", cmap="inferno",
                        norm=norm)
         if ir.max() > 1e-6:
-            ax.contour(x, y, ir, levels=[1e-6], colors=["cyan"], linewidths=0.8)
+            ax.contour(x, y, ir, levels=[1e-6], colors=["cyan"], linewidths=0.4, alpha=0.7)
         ax.set_facecolor("black")
         area = (ir > 1e-6).sum() * grid.cell_area / 1e6
         ax.set_title(f"{name}: IR > 1e-6 on {area:.2f} km²", fontsize=10)
@@ -195,3 +195,32 @@ def tradeoff(table, path, *, label: str):
     h2, l2 = ax2.get_legend_handles_labels()
     ax1.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center")
     _save(fig, path)
+
+
+def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 95), sample: int = 200_000):
+    """He Fig 8: (a) box plots of annual IR over the cells with IR > 0 per volume, (b) CGR vs volume."""
+    fig, ax = plt.subplots(figsize=(7, 4.3))
+    data = []
+    for ir in irs.values():
+        pos = ir[ir > 0]
+        step = max(1, pos.size // sample)
+        data.append(np.log10(np.sort(pos)[::step]))
+    ax.boxplot(data, whis=whis, showfliers=False)
+    ax.set_xticks(np.arange(1, len(irs) + 1), [f"{v:g}" for v in irs])
+    ax.axhline(-6, color="red", ls="--", label="IR threshold 1e-6")
+    ax.set_xlabel("packages per person per year")
+    ax.set_ylabel("log10 annual IR (cells with IR > 0)")
+    ax.set_title(f"Annual IR per flight volume, whiskers {whis[0]}–{whis[1]} % [{label}]")
+    ax.legend(fontsize=8)
+    _save(fig, path_box)
+    fig, ax = plt.subplots(figsize=(7, 4.3))
+    v = table["packages_per_person_per_year"]
+    ax.errorbar(v, table["annual_cgr"], yerr=[table["annual_cgr"] - table["annual_cgr_ci95_low"],
+                                              table["annual_cgr_ci95_high"] - table["annual_cgr"]], fmt="o-",
+                label="annual CGR (95 % interval)")
+    ax.axhline(1.645e-3, color="red", ls="--", label="threshold C·ζ(2) = 1.645e-3")
+    ax.set_xlabel("packages per person per year")
+    ax.set_ylabel("annual CGR (fatalities / year)")
+    ax.set_title(f"Annual CGR per flight volume [{label}]")
+    ax.legend(fontsize=8)
+    _save(fig, path_cgr)

@@ -101,6 +101,16 @@ def he_variant_files(name):
     return files
 
 
+def he_sweep_file(name):
+    """A file of the ratio that He Experiment II sweeps the volume over (an input function)."""
+
+    def file(wildcards):
+        tag = ratio_tag(config["demand"]["he"]["volume_sweep_ratio"])
+        return f"results/{wildcards.scenario}/he2022/risk_ratio~{tag}/{name}"
+
+    return file
+
+
 def blom2021_targets():
     return expand(
         [
@@ -116,6 +126,7 @@ def he2022_targets():
     return expand(
         [
             "results/{scenario}/he2022/experiment1/tables_2_3.csv",
+            "results/{scenario}/he2022/experiment2/volume_sweep.csv",
             "results/{scenario}/he2022/figures/paths_by_ratio.png",
         ],
         scenario=SCENARIO,

@@ -113,3 +113,28 @@ rule summarize_he_experiment1:
         "logs/summarize_he_experiment1/{scenario}.log",
     script:
         "../../scripts/summarize_he_experiment1.py"
+
+
+rule summarize_he_experiment2:
+    input:
+        sim=he_sweep_file("sim.zarr"),
+        table=he_sweep_file("path_risk.parquet"),
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        table=report("results/{scenario}/he2022/experiment2/volume_sweep.csv", caption="../report/he_exp2.rst",
+                     category="He 2022"),
+        fig8a=report("results/{scenario}/he2022/experiment2/fig8a_ir_boxplots.png",
+                     caption="../report/he_fig8a.rst", category="He 2022"),
+        fig8b=report("results/{scenario}/he2022/experiment2/fig8b_cgr_by_volume.png",
+                     caption="../report/he_fig8b.rst", category="He 2022"),
+        figA3=report("results/{scenario}/he2022/experiment2/figA3_cgrfh_by_volume.png",
+                     caption="../report/he_figA3.rst", category="He 2022"),
+    params:
+        he=config["demand"]["he"],
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/summarize_he_experiment2/{scenario}.log",
+    script:
+        "../../scripts/summarize_he_experiment2.py"

@@ -451,3 +451,13 @@ properties:
             description: Name of the UA type (from ua_types) that flies every He flight.
             type: string
             default: small
+          volume_sweep_packages_per_person:
+            description: He Experiment II volumes (packages per person per year). The runs of the sweep's ratio are reused; only the flight weights scale.
+            type: array
+            minItems: 1
+            items: {type: number, exclusiveMinimum: 0, description: packages per person per year, default: 1.0}
+            default: [0.1, 0.5, 1, 2, 5, 10]
+          volume_sweep_ratio:
+            description: The risk-weight ratio (one of plan.ratios) of He Experiment II.
+            type: string
+            default: "1:1"

@@ -1,0 +1,25 @@
+"""Rule summarize_he_experiment2: He 2022 Experiment II (flight volume) by rescaling one simulation."""
+
+import pandas as pd
+import zarr
+
+from uastpr import figures_risk as fr
+from uastpr.compare import he_experiment2
+from uastpr.io import atomic_path, read_raster, script_logging
+
+log = script_logging(snakemake)  # noqa: F821
+i, o, p = snakemake.input, snakemake.output, snakemake.params  # noqa: F821
+_, grid, _ = read_raster(i.population)
+log1m = zarr.open_group(i.sim, mode="r")["log1m_ir"][:]
+table = pd.read_parquet(i.table)
+volumes = p.he["volume_sweep_packages_per_person"]
+sweep, irs = he_experiment2(log1m, table, grid, volumes, p.he["packages_per_person_per_year"], p.label)
+with atomic_path(o.table) as tmp:
+    sweep.to_csv(tmp, index=False)
+log.info("\n%s", sweep.to_string(index=False))
+fr.volume_sweep(sweep, irs, o.fig8a, o.fig8b, label=p.label)
+base = p.he["packages_per_person_per_year"]
+tables = {f"{v:g} packages/person/year": table.assign(weight=table["weight"] * v / base,
+                                                      cgrfh=table["cgrf"] / (table["duration_s"] / 3600))
+          for v in volumes}
+fr.cgrfh_histograms_by_variant(tables, o.figA3, label=p.label, title="CGRfh per flight volume (He Fig A3)")
