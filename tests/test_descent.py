@@ -198,3 +198,72 @@ def test_rejects_bad_input(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         ballistic_impact(**args)
+
+
+def _lane_inputs(n, seed):
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.0, 160.0, n)
+    z[::9] = 0.0
+    z[5 % n] = 950.0  # vacuum apex above the lanes' limit: the scalar kernel takes it
+    v = rng.uniform(-20.0, 20.0, (n, 3))
+    k = rng.uniform(0.0, 0.05, n)
+    w = rng.uniform(-10.0, 10.0, (n, 2))
+    x0 = rng.uniform(-1e3, 1e3, n)
+    return x0, -x0, z, v[:, 0].copy(), v[:, 1].copy(), v[:, 2].copy(), k, w[:, 0].copy(), w[:, 1].copy()
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.27])
+def test_many_results_do_not_depend_on_the_other_runs_of_the_call(alpha):
+    """Bit-identical results whether runs come in one call, split into two calls (into a
+    non-contiguous ``out`` view, as the simulation passes it) or in another order."""
+    n = 237
+    args = _lane_inputs(n, 21)
+    table = _shear_table(alpha, 120.0)
+    whole = np.empty((n, 6))
+    _descend_many(*args, alpha, 120.0, G, table, whole)
+    buf = np.zeros((16, n))
+    out = buf[10:16].T
+    cut = 101
+    _descend_many(*(a[:cut] for a in args), alpha, 120.0, G, table, out[:cut])
+    _descend_many(*(a[cut:] for a in args), alpha, 120.0, G, table, out[cut:])
+    np.testing.assert_array_equal(out, whole)
+    perm = np.random.default_rng(3).permutation(n)
+    shuffled = np.empty((n, 6))
+    _descend_many(*(np.ascontiguousarray(a[perm]) for a in args), alpha, 120.0, G, table, shuffled)
+    np.testing.assert_array_equal(shuffled, whole[perm])
+    for i in (0, 5, 9, 100, 236):
+        assert tuple(whole[i]) == _descend(*(a[i] for a in args), alpha, 120.0, G, table)
+
+
+def test_single_run_and_empty_calls():
+    table = _shear_table(0.27, 120.0)
+    args = _lane_inputs(1, 4)
+    out = np.empty((1, 6))
+    _descend_many(*args, 0.27, 120.0, G, table, out)
+    assert tuple(out[0]) == _descend(*(a[0] for a in args), 0.27, 120.0, G, table)
+    _descend_many(*(a[:0] for a in args), 0.27, 120.0, G, table, np.empty((0, 6)))
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.05, 0.14, 0.27, 0.5, 1.0])
+def test_shear_factor_matches_the_power_law(alpha):
+    from uastpr.descent import _shear
+
+    table = _shear_table(alpha, 120.0)
+    cf, fo = tuple(table[:7]), tuple(table[7:])
+    zs = np.concatenate([np.linspace(0.0, 1100.0, 40001), 2.0 ** np.arange(1, 11), [1023.999, 3000.0]])
+    got = np.array([_shear(z, alpha, math.log(120.0), cf, fo) for z in zs])
+    want = (np.maximum(zs, 2.0) / 120.0) ** alpha
+    if alpha == 0.0:
+        np.testing.assert_array_equal(got, 1.0)
+    else:
+        np.testing.assert_allclose(got, want, rtol=3e-7, atol=0.0)
+
+
+def test_high_start_with_shear_agrees_with_the_reference():
+    # above the lanes' apex limit and the polynomial's range: the scalar kernel with the power law
+    for z, v in [(1500.0, (3.0, -2.0, 4.0)), (300.0, (0.0, 5.0, 90.0))]:
+        r = ballistic_impact(z, v, 3.7, 0.7, 0.1, (6.0, -4.0), shear_exponent=0.27)
+        t, offset, vel = reference_impact(z, v, 0.7 * 0.1 * RHO / 7.4, (6.0, -4.0), shear_exponent=0.27)
+        assert abs(r["time_s"] - t) < ERROR_BOUNDS["time_s"]
+        assert np.hypot(*(r["offset_m"] - offset)) < ERROR_BOUNDS["position_m"]
+        assert abs(np.linalg.norm(r["velocity_ms"]) - np.linalg.norm(vel)) < ERROR_BOUNDS["speed_ms"]

@@ -4,7 +4,9 @@
     .venv/bin/python tools/bench_descent.py --accuracy # errors against the solve_ivp reference
 
 Speed: descents per second on one core, median of 5 repetitions after a warm-up (JIT) call,
-(a) for the bare kernels over realistic random failure states and (b) for a loop that per run
+(a) for the bare kernels over realistic random failure states (``_descend_many`` once over all
+runs, and from a Numba loop in calls of 200 runs into a non-contiguous ``out`` view, as the
+crash simulation calls it per flight) and (b) for a loop that per run
 draws 1 uniform and 8 normals with ``uastpr.rng``, perturbs a nominal cruise state, descends,
 computes P(F) and bins P(F) into a 5 m grid, as the crash simulation does.
 """
@@ -86,6 +88,17 @@ def _loop_simulate(seed, n, wu, wv, alpha, table, grid):
     return total
 
 
+@njit
+def _chunked_many(z, vx, vy, vz, kdrag, wu, wv, alpha, table, buf, chunk):
+    """``_descend_many`` in calls of ``chunk`` runs, ``out`` a transposed view like the simulation's."""
+    out = buf[10:16].T
+    zeros = buf[0]
+    for s in range(0, z.size, chunk):
+        e = min(s + chunk, z.size)
+        _descend_many(zeros[s:e], zeros[s:e], z[s:e], vx[s:e], vy[s:e], vz[s:e], kdrag[s:e], wu[s:e], wv[s:e],
+                      alpha, Z_REF, G, table, out[s:e])
+
+
 def _median_rate(fn, n, reps=5):
     fn()
     times = []
@@ -102,6 +115,7 @@ def speed(n):
     zeros = np.zeros(n)
     out = np.empty((n, 6))
     grid = np.zeros((80, 480))
+    buf = np.zeros((16, n))
     print(f"{n} runs per repetition, median of 5, single thread")
     for alpha in (0.0, 0.27):
         table = _shear_table(alpha, Z_REF)
@@ -109,9 +123,10 @@ def speed(n):
         a2 = _median_rate(
             lambda: _descend_many(zeros, zeros, z, vx, vy, vz, kdrag, wu, wv, alpha, Z_REF, G, table, out), n
         )
+        a3 = _median_rate(lambda: _chunked_many(z, vx, vy, vz, kdrag, wu, wv, alpha, table, buf, 200), n)
         b = _median_rate(lambda: _loop_simulate(1, n, 5.0, 3.0, alpha, table, grid), n)
         print(f"alpha={alpha:4}: (a) loop over _descend {a1 / 1e6:5.2f} M/s   _descend_many {a2 / 1e6:5.2f} M/s"
-              f"   (b) draws+descent+P(F)+binning {b / 1e6:5.2f} M/s")
+              f"   in calls of 200 {a3 / 1e6:5.2f} M/s   (b) draws+descent+P(F)+binning {b / 1e6:5.2f} M/s")
 
 
 def accuracy(n, seed):

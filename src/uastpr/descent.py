@@ -28,22 +28,28 @@ C_D 0.05-1.5, A 0.1-0.4 m², m 2.7-9 kg, wind 0-15 m/s at 120 m in any direction
 0.27 alternately), seeds 1, 2, 7, 8: max impact-position error 0.034 m, max impact-speed error
 0.013 m/s (0.0098 m/s or less on three of the four seeds; the largest errors come from rare corner
 cases with strong shear and ~35 m/s initial relative speed), max impact-time error 0.0012 s.
+On 1,500 simulation-like cases (0-165 m, cruise/climb/descent velocities ± 2 m/s, C_D ~ N(0.7,
+0.2), both UA types, wind 0-10 m/s at 120 m, α = 0.27): 0.015 m, 0.010 m/s, 0.0006 s.
 ``ERROR_BOUNDS`` holds the tolerances the tests enforce.  The 2 m wind floor and the shear
-table (``_shear_table``, cubic Hermite, relative error < 1e-4) contribute < 1e-4 m/s.
+polynomial (``_shear_table``, relative error < 3e-7) contribute < 1e-5 m/s.  No fast-math
+flags are used (contraction into FMAs would make the SIMD and the scalar code round
+differently), so the figures are those of the plain IEEE arithmetic.
 
-Cost: about 6-7 RK4 steps (26-30 acceleration evaluations) for a fall from 50-130 m;
-``tools/bench_descent.py`` prints descents per second.
+Cost: about 7.4 RK4 steps without shear and 9.2 with it (the floor costs ~2 short steps) for
+the falls of ``tools/bench_descent.py`` (50-130 m); that tool prints descents per second.
 
 Kernels (Numba, plain floats / arrays, no allocation in the scalar one):
 
 - ``_descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table)`` →
   ``(x_impact, y_impact, t_impact, vx, vy, vz)`` — one run; call it from other kernels.
 - ``_descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table, out)`` —
-  many runs, ``out`` of shape (n, 6) with the same columns.  Runs are advanced in interleaved
-  lanes so the CPU overlaps their latency-bound arithmetic (faster than a loop over
-  ``_descend`` without shear, about the same with it); results equal ``_descend``'s exactly.
-- ``table = _shear_table(alpha, z_ref)`` (plain NumPy, made once per wind profile) is passed
-  to both.
+  many runs, ``out`` of shape (n, 6) with the same columns (any strides).  The hot path: runs
+  are advanced ``_LANES`` at a time in a structure-of-arrays work array by branch-free loops
+  that LLVM vectorises (AVX2/AVX-512 registers, 4 doubles each), one loop per Runge-Kutta
+  stage; a lane whose run lands takes the next run.  Results equal ``_descend``'s bit for bit
+  and do not depend on which other runs share the call (tests check both).
+- ``table = _shear_table(alpha, z_ref)`` (plain NumPy, made once per wind profile: the shear
+  polynomial and per-octave factors) is passed to both.
 """
 
 from __future__ import annotations
@@ -52,7 +58,10 @@ import math
 
 import numpy as np
 
-from ._numba import njit
+from ._numba import jit, njit
+
+#: Helpers of the lane loop are inlined in Numba IR, so that LLVM sees one branch-free loop body.
+_inline = jit(inline="always")
 
 #: Height (m) below which the wind is that at this height (DESIGN.md: ``max(z, 2 m)``).
 WIND_FLOOR_M = 2.0
@@ -68,50 +77,115 @@ _FLOOR_NEAR_M = 3.0
 _FLOOR_UNDERSHOOT = 0.9
 #: A step aimed at the ground ends this factor past the predicted impact time.
 _GROUND_OVERSHOOT = 1.05
-#: Runs advanced together by ``_descend_many``.
+#: Runs advanced together by ``_descend_many`` (a multiple of the SIMD width).
 _LANES = 16
-#: Spacing (m) and length of the shear-factor table (2 m to 513 m).
-_TABLE_DZ_M = 1.0
-_TABLE_N = 512
+#: The shear factor is a degree-``_SHEAR_DEG`` polynomial in the position inside the octave
+#: ``[2^m, 2^(m+1))`` m, m = 1 .. ``_OCT_N`` (2 m to 1024 m), times a factor per octave.
+_SHEAR_DEG = 6
+_OCT_N = 9
+_SHEAR_TOP_M = 2.0 ** (_OCT_N + 1)
+#: Runs whose vacuum apex ``z + max(vz, 0)² / 2g`` is above this (m) are descended by the scalar
+#: kernel (which has the power law itself above ``_SHEAR_TOP_M``) instead of the SIMD lanes; the
+#: margin covers Runge-Kutta stage heights above the apex (≤ z + h·vz with h ≤ 1 s).
+_LANE_APEX_MAX_M = 900.0
 #: Documented worst-case errors against the DOP853 reference (metres, m/s, seconds).
 ERROR_BOUNDS = {"position_m": 0.05, "speed_ms": 0.015, "time_s": 0.005}
 
 
 def _shear_table(alpha: float, z_ref: float) -> np.ndarray:
-    """Shear factor ``(z / z_ref)^α`` and its change per table step at ``z = 2 m + i·_TABLE_DZ_M``.
+    """Coefficients of the shear factor ``(max(z, 2 m) / z_ref)^α`` for the kernels.
 
-    Kernels interpolate it (cubic Hermite) instead of calling exp and log per evaluation;
-    the relative error is below 1e-4 at 2 m and falls as z^-4 above.  Above the table the
-    kernels use the power law itself.
+    For z in the octave ``[2^m, 2^(m+1))`` (m = 1 .. ``_OCT_N``),
+    ``(z / z_ref)^α = (2^m / z_ref)^α (1 + t)^α`` with ``t = z / 2^m − 1`` in [0, 1); the same
+    ``(1 + t)^α`` serves every octave, so the kernels need one polynomial of degree
+    ``_SHEAR_DEG`` in ``u = 2t − 1`` (a Chebyshev fit, monomial coefficients first) and one factor
+    per octave: element ``[0 : DEG + 1]`` holds the polynomial, ``[DEG + 1 :]`` the factors.  The
+    relative error of the fit is below 3e-7 for 0 ≤ α ≤ 1 (2e-7 at α = 0.27); with α = 0 the
+    kernels get exactly 1.  No exp, log or table look-up is needed, so the lane loop of
+    ``_descend_many`` vectorises.  Above 1024 m the scalar kernel uses the power law itself.
     """
-    zt = WIND_FLOOR_M + _TABLE_DZ_M * np.arange(_TABLE_N)
-    s = (zt / z_ref) ** alpha
-    return np.ascontiguousarray(np.stack([s, alpha * s / zt * _TABLE_DZ_M], axis=1))
-
-
-@njit
-def _shear(z, alpha, log_zref, table):
-    """Wind factor ``(max(z, 2 m) / z_ref)^α`` from ``table`` (see ``_shear_table``)."""
+    c = np.zeros(_SHEAR_DEG + 1)
     if alpha == 0.0:
-        return 1.0
-    u = (z - WIND_FLOOR_M) * (1.0 / _TABLE_DZ_M)
-    if u <= 0.0:
-        return table[0, 0]
-    i = int(u)
-    if i >= table.shape[0] - 1:
-        return math.exp(alpha * (math.log(z) - log_zref))
-    f = u - i
-    s0 = table[i, 0]
-    s1 = table[i + 1, 0]
-    d0 = table[i, 1]
-    d1 = table[i + 1, 1]
-    return s0 + f * (d0 + f * (3.0 * (s1 - s0) - 2.0 * d0 - d1 + f * (2.0 * (s0 - s1) + d0 + d1)))
+        c[0] = 1.0
+        f = np.ones(_OCT_N)
+    else:
+        from numpy.polynomial import chebyshev
+
+        u = np.cos(np.pi * (np.arange(200) + 0.5) / 200)
+        c[:] = chebyshev.cheb2poly(chebyshev.chebfit(u, (1.5 + 0.5 * u) ** alpha, _SHEAR_DEG))
+        f = (2.0 ** np.arange(1, _OCT_N + 1) / z_ref) ** alpha
+    return np.concatenate([c, f])
+
+
+@_inline
+def _shear_coefs(table):
+    """``_shear_table``'s array as two tuples (polynomial, octave factors) for ``_shear_poly``
+    (written out for ``_SHEAR_DEG = 6`` and ``_OCT_N = 9``)."""
+    c = (table[0], table[1], table[2], table[3], table[4], table[5], table[6])
+    d = _SHEAR_DEG + 1
+    f = (table[d], table[d + 1], table[d + 2], table[d + 3], table[d + 4], table[d + 5], table[d + 6],
+         table[d + 7], table[d + 8])
+    return c, f
+
+
+@_inline
+def _fmin(a, b):
+    return a if a < b else b
+
+
+@_inline
+def _fmax(a, b):
+    return a if a > b else b
+
+
+@_inline
+def _shear_poly(z, cf, fo):
+    """Shear factor at ``max(z, 2 m)``, z clamped to ``_SHEAR_TOP_M`` (branch-free: SIMD lanes).
+
+    The octave is found by a chain of compares and selects; scaling by powers of 2 is exact."""
+    zc = _fmin(_fmax(z, WIND_FLOOR_M), _SHEAR_TOP_M)
+    inv = 1.0
+    fac = fo[0]
+    ge = zc >= 4.0
+    inv = 0.5 if ge else inv
+    fac = fo[1] if ge else fac
+    ge = zc >= 8.0
+    inv = 0.25 if ge else inv
+    fac = fo[2] if ge else fac
+    ge = zc >= 16.0
+    inv = 0.125 if ge else inv
+    fac = fo[3] if ge else fac
+    ge = zc >= 32.0
+    inv = 0.0625 if ge else inv
+    fac = fo[4] if ge else fac
+    ge = zc >= 64.0
+    inv = 0.03125 if ge else inv
+    fac = fo[5] if ge else fac
+    ge = zc >= 128.0
+    inv = 0.015625 if ge else inv
+    fac = fo[6] if ge else fac
+    ge = zc >= 256.0
+    inv = 0.0078125 if ge else inv
+    fac = fo[7] if ge else fac
+    ge = zc >= 512.0
+    inv = 0.00390625 if ge else inv
+    fac = fo[8] if ge else fac
+    u = zc * inv - 3.0
+    p = cf[0] + u * (cf[1] + u * (cf[2] + u * (cf[3] + u * (cf[4] + u * (cf[5] + u * cf[6])))))
+    return fac * p
 
 
 @njit
-def _accel(z, vx, vy, vz, kdrag, wu, wv, alpha, log_zref, table, g):
-    """Acceleration (ax, ay, az) and drag rate ``k ‖v − w(z)‖`` (1/s) at height z."""
-    s = _shear(z, alpha, log_zref, table)
+def _shear(z, alpha, log_zref, cf, fo):
+    """Wind factor ``(max(z, 2 m) / z_ref)^α`` (see ``_shear_table``)."""
+    if z > _SHEAR_TOP_M and alpha != 0.0:
+        return math.exp(alpha * (math.log(z) - log_zref))
+    return _shear_poly(z, cf, fo)
+
+
+@_inline
+def _drag(s, vx, vy, vz, kdrag, wu, wv, g):
+    """Acceleration (ax, ay, az) and drag rate ``k ‖v − w‖`` (1/s) for wind factor s."""
     rx = vx - wu * s
     ry = vy - wv * s
     rate = kdrag * math.sqrt(rx * rx + ry * ry + vz * vz)
@@ -119,43 +193,70 @@ def _accel(z, vx, vy, vz, kdrag, wu, wv, alpha, log_zref, table, g):
 
 
 @njit
-def _probe(ch, z, pz, vx, vy, vz, kx, ky, kz, kdrag, wu, wv, alpha, log_zref, table, g):
-    """One Runge-Kutta stage: velocity ``v + ch·k`` at height ``z + ch·pz``, and its acceleration."""
-    sx = vx + ch * kx
-    sy = vy + ch * ky
-    sz = vz + ch * kz
-    ax, ay, az, _ = _accel(z + ch * pz, sx, sy, sz, kdrag, wu, wv, alpha, log_zref, table, g)
-    return sx, sy, sz, ax, ay, az
+def _accel(z, vx, vy, vz, kdrag, wu, wv, alpha, log_zref, cf, fo, g):
+    """Acceleration (ax, ay, az) and drag rate ``k ‖v − w(z)‖`` (1/s) at height z."""
+    return _drag(_shear(z, alpha, log_zref, cf, fo), vx, vy, vz, kdrag, wu, wv, g)
 
 
-@njit
-def _time_to_level(d, vz, az):
-    """Time to descend by d > 0 on the parabola with velocity vz and acceleration az (it does)."""
-    return 2.0 * d / (math.sqrt(max(vz * vz - 2.0 * az * d, 0.0)) - vz)
-
-
-@njit
-def _step_size(z, vz, az, rate, rmin, alpha):
-    """Step (s) from the drag time scale.
+@_inline
+def _step_size(z, vz, az, rate, rmin, shear_on):
+    """Step (s) from the drag time scale (branch-free: every candidate is computed, one chosen).
 
     A step that would cross the wind floor (with shear) is shortened to end at it (in two
     steps from afar: first 90 % of the predicted time, then the rest); one that
     would cross the ground is shortened to end just past it (5 % beyond the predicted time), so
     the crossing is found near the end of the step, where the interpolants are most accurate.
-    Both predictions use the parabola with the step's start acceleration.
+    Both predictions use the parabola with the step's start acceleration; the floor takes
+    precedence (a step that would cross the ground crosses the floor first).  ``rmin = 0``
+    (no drag) gives ``0.25 / 0 = inf`` and so the longest step.
     """
-    h = MAX_STEP_S
-    if rmin > 0.0:
-        h = min(MAX_STEP_S, STEP_FRACTION / max(rate, rmin))
-    if alpha != 0.0 and z > WIND_FLOOR_M + _FLOOR_TOL_M:
-        d = z - WIND_FLOOR_M
-        if d + h * (vz + 0.5 * h * az) < 0.0:
-            tau = _time_to_level(d, vz, az)
-            # aim short of a far floor: the next, short step then ends within tolerance of it
-            return tau if d < _FLOOR_NEAR_M else _FLOOR_UNDERSHOOT * tau
-    if z > 0.0 and z + h * (vz + 0.5 * h * az) < 0.0:
-        h = min(h, _GROUND_OVERSHOOT * _time_to_level(z, vz, az))
-    return h
+    h = _fmin(MAX_STEP_S, STEP_FRACTION / _fmax(rate, rmin))
+    floor = shear_on & (z > WIND_FLOOR_M + _FLOOR_TOL_M)
+    d = z - (WIND_FLOOR_M if floor else 0.0)
+    cross = (z > 0.0) & (d + h * (vz + 0.5 * h * az) < 0.0)
+    tau = 2.0 * d / (math.sqrt(_fmax(vz * vz - 2.0 * az * d, 0.0)) - vz)
+    h_floor = tau if d < _FLOOR_NEAR_M else _FLOOR_UNDERSHOOT * tau
+    h_ground = _fmin(h, _GROUND_OVERSHOOT * tau)
+    h_cross = h_floor if floor else h_ground
+    return h_cross if cross else h
+
+
+@_inline
+def _rk4(h, z, vx, vy, vz, ax, ay, az, kdrag, wu, wv, g, cf, fo, alpha, log_zref, lut):
+    """One classical RK4 step of length h from (z, v, a); returns (dx, dy, dz, u, b, rate) with
+    u, b the velocity and acceleration at the end.  ``lut``: evaluate the shear with
+    ``_shear_poly`` (SIMD lanes; the caller keeps heights below ``_SHEAR_TOP_M``) instead of
+    ``_shear`` (the two agree there)."""
+    hh = 0.5 * h
+    v2x = vx + hh * ax
+    v2y = vy + hh * ay
+    v2z = vz + hh * az
+    z2 = z + hh * vz
+    s2 = _shear_poly(z2, cf, fo) if lut else _shear(z2, alpha, log_zref, cf, fo)
+    k2x, k2y, k2z, _ = _drag(s2, v2x, v2y, v2z, kdrag, wu, wv, g)
+    v3x = vx + hh * k2x
+    v3y = vy + hh * k2y
+    v3z = vz + hh * k2z
+    z3 = z + hh * v2z
+    s3 = _shear_poly(z3, cf, fo) if lut else _shear(z3, alpha, log_zref, cf, fo)
+    k3x, k3y, k3z, _ = _drag(s3, v3x, v3y, v3z, kdrag, wu, wv, g)
+    v4x = vx + h * k3x
+    v4y = vy + h * k3y
+    v4z = vz + h * k3z
+    z4 = z + h * v3z
+    s4 = _shear_poly(z4, cf, fo) if lut else _shear(z4, alpha, log_zref, cf, fo)
+    k4x, k4y, k4z, _ = _drag(s4, v4x, v4y, v4z, kdrag, wu, wv, g)
+    h6 = h * (1.0 / 6.0)
+    dx = h6 * (vx + 2.0 * (v2x + v3x) + v4x)
+    dy = h6 * (vy + 2.0 * (v2y + v3y) + v4y)
+    dz = h6 * (vz + 2.0 * (v2z + v3z) + v4z)
+    ux = vx + h6 * (ax + 2.0 * (k2x + k3x) + k4x)
+    uy = vy + h6 * (ay + 2.0 * (k2y + k3y) + k4y)
+    uz = vz + h6 * (az + 2.0 * (k2z + k3z) + k4z)
+    z1 = z + dz
+    s1 = _shear_poly(z1, cf, fo) if lut else _shear(z1, alpha, log_zref, cf, fo)
+    bx, by, bz, rate = _drag(s1, ux, uy, uz, kdrag, wu, wv, g)
+    return dx, dy, dz, ux, uy, uz, bx, by, bz, rate
 
 
 @njit
@@ -230,119 +331,179 @@ def _descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table)
         return x, y, 0.0, vx, vy, vz
     log_zref = math.log(z_ref)
     rmin = math.sqrt(g * kdrag)
-    ax, ay, az, rate = _accel(z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, log_zref, table, g)
+    shear_on = alpha != 0.0
+    cf, fo = _shear_coefs(table)
+    ax, ay, az, rate = _accel(z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, log_zref, cf, fo, g)
     t = 0.0
     while True:
-        h = _step_size(z, vz, az, rate, rmin, alpha)
-        hh = 0.5 * h
-        v2x, v2y, v2z, k2x, k2y, k2z = _probe(
-            hh, z, vz, vx, vy, vz, ax, ay, az, kdrag, wu_ref, wv_ref, alpha, log_zref, table, g
-        )
-        v3x, v3y, v3z, k3x, k3y, k3z = _probe(
-            hh, z, v2z, vx, vy, vz, k2x, k2y, k2z, kdrag, wu_ref, wv_ref, alpha, log_zref, table, g
-        )
-        v4x, v4y, v4z, k4x, k4y, k4z = _probe(
-            h, z, v3z, vx, vy, vz, k3x, k3y, k3z, kdrag, wu_ref, wv_ref, alpha, log_zref, table, g
-        )
-        h6 = h / 6.0
-        x1 = x + h6 * (vx + 2.0 * (v2x + v3x) + v4x)
-        y1 = y + h6 * (vy + 2.0 * (v2y + v3y) + v4y)
-        z1 = z + h6 * (vz + 2.0 * (v2z + v3z) + v4z)
-        ux = vx + h6 * (ax + 2.0 * (k2x + k3x) + k4x)
-        uy = vy + h6 * (ay + 2.0 * (k2y + k3y) + k4y)
-        uz = vz + h6 * (az + 2.0 * (k2z + k3z) + k4z)
-        bx, by, bz, rate = _accel(z1, ux, uy, uz, kdrag, wu_ref, wv_ref, alpha, log_zref, table, g)
+        h = _step_size(z, vz, az, rate, rmin, shear_on)
+        dx, dy, dz, ux, uy, uz, bx, by, bz, rate = _rk4(
+            h, z, vx, vy, vz, ax, ay, az, kdrag, wu_ref, wv_ref, g, cf, fo, alpha, log_zref, False)
+        x1 = x + dx
+        y1 = y + dy
+        z1 = z + dz
         if z1 <= 0.0:
             return _land(h, t, x, y, z, vx, vy, vz, ax, ay, az, x1, y1, z1, ux, uy, uz, bx, by, bz)
         t += h
         x, y, z, vx, vy, vz, ax, ay, az = x1, y1, z1, ux, uy, uz, bx, by, bz
 
 
+# Rows of the lane work array of ``_descend_many`` (row r of lane j at ``r * _LANES + j``):
+# the state at the start of the step, the state at its end, the run's parameters, and the
+# Runge-Kutta stages (probe velocities v2, v3, v4 and stage accelerations k2, k3).
+_X, _Y, _Z, _VX, _VY, _VZ, _AX, _AY, _AZ, _RATE, _T = range(11)
+_NEW = 11  # the same 11 rows at the end of the step (t: start time + h)
+_H = 22  # step length
+_K, _WU, _WV, _RMIN = 23, 24, 25, 26
+_V2, _K2, _V3, _K3, _V4 = 27, 30, 33, 36, 39  # three rows each (x, y, z)
+_ROWS = 42
+#: Start height of an idle lane: no drag, far above everything, never lands.
+_IDLE_Z_M = 1e12
 
 
 @njit
-def _load_lane(j, nxt, x, y, z, vx, vy, vz, kdrag, wu, wv, alpha, log_zref, table, g, st, par, run, out):
-    """Put the next airborne run at or after ``nxt`` into lane j and return the new ``nxt``.
+def _lanes_step(w, lanes, cf, fo, g, shear_on):
+    """One RK4 step of every lane, start rows → end rows, with the arithmetic of ``_rk4``.
 
-    Runs that impact at once are written to ``out`` on the way; ``run[j] = -1`` when none is left.
+    One branch-free loop over the lanes per stage, which LLVM vectorises; short loop bodies
+    let the CPU overlap the long dependency chain of one stage (shear polynomial, square root)
+    across many lanes, where one loop for the whole step would be latency-bound.  ``lanes`` is
+    ``_LANES``, passed at run time: LLVM unrolls a loop of constant trip count into scalar code
+    instead of vectorising it.
     """
-    n = x.size
-    while nxt < n:
-        i = nxt
-        nxt += 1
-        zi = max(z[i], 0.0)
-        if zi == 0.0 and vz[i] <= 0.0:
-            out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = x[i], y[i], 0.0, vx[i], vy[i], vz[i]
-            continue
-        st[0, j], st[1, j], st[2, j], st[3, j], st[4, j], st[5, j], st[10, j] = x[i], y[i], zi, vx[i], vy[i], vz[i], 0.0
-        st[6, j], st[7, j], st[8, j], st[9, j] = _accel(zi, vx[i], vy[i], vz[i], kdrag[i], wu[i], wv[i], alpha, log_zref, table, g)
-        par[0, j], par[1, j], par[2, j], par[3, j] = kdrag[i], wu[i], wv[i], math.sqrt(g * kdrag[i])
-        run[j] = i
-        return nxt
-    run[j] = -1
-    return nxt
+    L = _LANES
+    N = _NEW * L
+    for j in range(lanes):  # step size, stage 2 velocity
+        h = _step_size(w[_Z * L + j], w[_VZ * L + j], w[_AZ * L + j], w[_RATE * L + j], w[_RMIN * L + j], shear_on)
+        w[_H * L + j] = h
+        hh = 0.5 * h
+        w[(_V2 + 0) * L + j] = w[_VX * L + j] + hh * w[_AX * L + j]
+        w[(_V2 + 1) * L + j] = w[_VY * L + j] + hh * w[_AY * L + j]
+        w[(_V2 + 2) * L + j] = w[_VZ * L + j] + hh * w[_AZ * L + j]
+    for j in range(lanes):  # stage 2 acceleration, stage 3 velocity
+        hh = 0.5 * w[_H * L + j]
+        z2 = w[_Z * L + j] + hh * w[_VZ * L + j]
+        kx, ky, kz, _ = _drag(_shear_poly(z2, cf, fo), w[(_V2 + 0) * L + j], w[(_V2 + 1) * L + j],
+                              w[(_V2 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+        w[(_K2 + 0) * L + j] = kx
+        w[(_K2 + 1) * L + j] = ky
+        w[(_K2 + 2) * L + j] = kz
+        w[(_V3 + 0) * L + j] = w[_VX * L + j] + hh * kx
+        w[(_V3 + 1) * L + j] = w[_VY * L + j] + hh * ky
+        w[(_V3 + 2) * L + j] = w[_VZ * L + j] + hh * kz
+    for j in range(lanes):  # stage 3 acceleration, stage 4 velocity
+        h = w[_H * L + j]
+        z3 = w[_Z * L + j] + (0.5 * h) * w[(_V2 + 2) * L + j]
+        kx, ky, kz, _ = _drag(_shear_poly(z3, cf, fo), w[(_V3 + 0) * L + j], w[(_V3 + 1) * L + j],
+                              w[(_V3 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+        w[(_K3 + 0) * L + j] = kx
+        w[(_K3 + 1) * L + j] = ky
+        w[(_K3 + 2) * L + j] = kz
+        w[(_V4 + 0) * L + j] = w[_VX * L + j] + h * kx
+        w[(_V4 + 1) * L + j] = w[_VY * L + j] + h * ky
+        w[(_V4 + 2) * L + j] = w[_VZ * L + j] + h * kz
+    for j in range(lanes):  # stage 4 acceleration, the new state
+        h = w[_H * L + j]
+        z = w[_Z * L + j]
+        v4x = w[(_V4 + 0) * L + j]
+        v4y = w[(_V4 + 1) * L + j]
+        v4z = w[(_V4 + 2) * L + j]
+        k4x, k4y, k4z, _ = _drag(_shear_poly(z + h * w[(_V3 + 2) * L + j], cf, fo), v4x, v4y, v4z,
+                                 w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+        h6 = h * (1.0 / 6.0)
+        w[N + _X * L + j] = w[_X * L + j] + h6 * (w[_VX * L + j] + 2.0 * (w[(_V2 + 0) * L + j] + w[(_V3 + 0) * L + j]) + v4x)
+        w[N + _Y * L + j] = w[_Y * L + j] + h6 * (w[_VY * L + j] + 2.0 * (w[(_V2 + 1) * L + j] + w[(_V3 + 1) * L + j]) + v4y)
+        w[N + _Z * L + j] = z + h6 * (w[_VZ * L + j] + 2.0 * (w[(_V2 + 2) * L + j] + w[(_V3 + 2) * L + j]) + v4z)
+        w[N + _VX * L + j] = w[_VX * L + j] + h6 * (w[_AX * L + j] + 2.0 * (w[(_K2 + 0) * L + j] + w[(_K3 + 0) * L + j]) + k4x)
+        w[N + _VY * L + j] = w[_VY * L + j] + h6 * (w[_AY * L + j] + 2.0 * (w[(_K2 + 1) * L + j] + w[(_K3 + 1) * L + j]) + k4y)
+        w[N + _VZ * L + j] = w[_VZ * L + j] + h6 * (w[_AZ * L + j] + 2.0 * (w[(_K2 + 2) * L + j] + w[(_K3 + 2) * L + j]) + k4z)
+        w[N + _T * L + j] = w[_T * L + j] + h
+    for j in range(lanes):  # acceleration at the end of the step
+        bx, by, bz, rate = _drag(_shear_poly(w[N + _Z * L + j], cf, fo), w[N + _VX * L + j], w[N + _VY * L + j],
+                                 w[N + _VZ * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+        w[N + _AX * L + j] = bx
+        w[N + _AY * L + j] = by
+        w[N + _AZ * L + j] = bz
+        w[N + _RATE * L + j] = rate
 
 
 @njit
 def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table, out):
     """``_descend`` for every run i of the input arrays: ``out[i] = (x, y, t, vx, vy, vz)``.
 
-    Up to ``_LANES`` runs are in flight at once and each Runge-Kutta stage is computed for all
-    of them before the next, so their (latency-bound) dependency chains overlap; a lane whose
-    run lands takes the next run.  Per run the arithmetic is that of ``_descend``.
+    ``_LANES`` runs are in flight at once in a structure-of-arrays work array; each step is a
+    few branch-free loops over the lanes (``_lanes_step``, SIMD-vectorised by LLVM), then a
+    scalar pass lands the runs whose step crossed the ground (``_land``) and the lanes they
+    free take the next runs.  Every lane does the arithmetic of ``_descend`` (no fast-math), so
+    each result equals ``_descend``'s bit for bit, whatever the other runs in the call.  Runs
+    that impact at once are written directly, and runs whose vacuum apex is above
+    ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  (The lane refill is written out here, not
+    in a helper: passing the input arrays to a function costs an atomic reference-count update
+    per array and call, which was most of the time per run.)
     """
     n = x.size
-    lanes = min(_LANES, n)
+    L = _LANES
+    N = _NEW * L
     log_zref = math.log(z_ref)
-    st = np.empty((11, lanes))  # x, y, z, vx, vy, vz, ax, ay, az, drag rate, t
-    nw = np.empty((10, lanes))  # the same at the end of the step (no t)
-    par = np.empty((4, lanes))  # kdrag, wu, wv, sqrt(g kdrag)
-    k2 = np.empty((6, lanes))  # stage velocity and acceleration
-    k3 = np.empty((6, lanes))
-    k4 = np.empty((6, lanes))
-    h = np.zeros(lanes)
-    run = np.empty(lanes, np.int64)
+    shear_on = alpha != 0.0
+    cf, fo = _shear_coefs(table)
+    w = np.zeros(_ROWS * L)
+    run = np.full(L, -2, np.int64)  # run in lane j; -2: the lane wants one, -1: idle (none left)
+    lanes = run.size
     nxt = 0
-    active = 0
-    for j in range(lanes):
-        nxt = _load_lane(j, nxt, x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, log_zref, table, g, st, par, run, out)
-        active += run[j] >= 0
-    while active > 0:
-        for j in range(lanes):
-            h[j] = _step_size(st[2, j], st[5, j], st[8, j], st[9, j], par[3, j], alpha)
-        for j in range(lanes):
-            k2[0, j], k2[1, j], k2[2, j], k2[3, j], k2[4, j], k2[5, j] = _probe(
-                0.5 * h[j], st[2, j], st[5, j], st[3, j], st[4, j], st[5, j], st[6, j], st[7, j], st[8, j],
-                par[0, j], par[1, j], par[2, j], alpha, log_zref, table, g)
-        for j in range(lanes):
-            k3[0, j], k3[1, j], k3[2, j], k3[3, j], k3[4, j], k3[5, j] = _probe(
-                0.5 * h[j], st[2, j], k2[2, j], st[3, j], st[4, j], st[5, j], k2[3, j], k2[4, j], k2[5, j],
-                par[0, j], par[1, j], par[2, j], alpha, log_zref, table, g)
-        for j in range(lanes):
-            k4[0, j], k4[1, j], k4[2, j], k4[3, j], k4[4, j], k4[5, j] = _probe(
-                h[j], st[2, j], k3[2, j], st[3, j], st[4, j], st[5, j], k3[3, j], k3[4, j], k3[5, j],
-                par[0, j], par[1, j], par[2, j], alpha, log_zref, table, g)
-        for j in range(lanes):
-            h6 = h[j] / 6.0
-            for c in range(3):
-                nw[c, j] = st[c, j] + h6 * (st[3 + c, j] + 2.0 * (k2[c, j] + k3[c, j]) + k4[c, j])
-                nw[3 + c, j] = st[3 + c, j] + h6 * (st[6 + c, j] + 2.0 * (k2[3 + c, j] + k3[3 + c, j]) + k4[3 + c, j])
-            nw[6, j], nw[7, j], nw[8, j], nw[9, j] = _accel(
-                nw[2, j], nw[3, j], nw[4, j], nw[5, j], par[0, j], par[1, j], par[2, j], alpha, log_zref, table, g)
-        for j in range(lanes):
+    while True:
+        active = 0
+        for j in range(L):
+            if run[j] == -2:
+                run[j] = -1
+                while nxt < n:
+                    i = nxt
+                    nxt += 1
+                    zi = max(z[i], 0.0)
+                    if zi == 0.0 and vz[i] <= 0.0:
+                        out[i, 0], out[i, 1], out[i, 2] = x[i], y[i], 0.0
+                        out[i, 3], out[i, 4], out[i, 5] = vx[i], vy[i], vz[i]
+                        continue
+                    up = max(vz[i], 0.0)
+                    if not zi + up * up / (2.0 * g) <= _LANE_APEX_MAX_M:
+                        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _descend(
+                            x[i], y[i], zi, vx[i], vy[i], vz[i], kdrag[i], wu_ref[i], wv_ref[i], alpha, z_ref, g,
+                            table)
+                        continue
+                    k, wu, wv = kdrag[i], wu_ref[i], wv_ref[i]
+                    w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j] = x[i], y[i], zi
+                    w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j] = vx[i], vy[i], vz[i]
+                    ax, ay, az, rate = _accel(zi, vx[i], vy[i], vz[i], k, wu, wv, alpha, log_zref, cf, fo, g)
+                    w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j] = ax, ay, az
+                    w[N + _RATE * L + j], w[N + _T * L + j] = rate, 0.0
+                    w[_K * L + j], w[_WU * L + j], w[_WV * L + j] = k, wu, wv
+                    w[_RMIN * L + j] = math.sqrt(g * k)
+                    run[j] = i
+                    break
+                if run[j] == -1:  # idle: no drag, far above everything, never lands
+                    for r in range(_T + 1):
+                        w[N + r * L + j] = 0.0
+                    w[N + _Z * L + j] = _IDLE_Z_M
+                    w[N + _AZ * L + j] = -g
+                    w[_K * L + j], w[_WU * L + j], w[_WV * L + j], w[_RMIN * L + j] = 0.0, 0.0, 0.0, 0.0
+            active += run[j] >= 0
+        if active == 0:
+            return
+        for r in range(N):  # end rows → start rows
+            w[r] = w[N + r]
+        _lanes_step(w, lanes, cf, fo, g, shear_on)
+        for j in range(L):
             i = run[j]
-            if i < 0:
-                continue
-            if nw[2, j] > 0.0:
-                st[10, j] += h[j]
-                for c in range(10):
-                    st[c, j] = nw[c, j]
+            if i < 0 or w[N + _Z * L + j] > 0.0:
                 continue
             out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _land(
-                h[j], st[10, j], st[0, j], st[1, j], st[2, j], st[3, j], st[4, j], st[5, j], st[6, j], st[7, j], st[8, j],
-                nw[0, j], nw[1, j], nw[2, j], nw[3, j], nw[4, j], nw[5, j], nw[6, j], nw[7, j], nw[8, j])
-            nxt = _load_lane(j, nxt, x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, log_zref, table, g, st, par, run, out)
-            active -= run[j] < 0
+                w[_H * L + j], w[_T * L + j],
+                w[_X * L + j], w[_Y * L + j], w[_Z * L + j], w[_VX * L + j], w[_VY * L + j], w[_VZ * L + j],
+                w[_AX * L + j], w[_AY * L + j], w[_AZ * L + j],
+                w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j],
+                w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j],
+                w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j])
+            run[j] = -2
 
 
 def _broadcast_inputs(height_m, velocity_ms, mass_kg, cd, frontal_area_m2, wind_ms):
