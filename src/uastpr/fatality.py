@@ -26,7 +26,7 @@ def _p_fatality(e, a, b):
     """
     if e <= 0.0:
         return 0.0
-    return 0.5 * math.erfc((math.log(a) - math.log(e)) / b * _INV_SQRT2)
+    return 0.5 * math.erfc(-math.log(e / a) / b * _INV_SQRT2)
 
 
 @njit

@@ -8,7 +8,7 @@ passes BigCrush; it is used here as a keyed hash, which is how counter-based gen
 (Salmon et al. 2011) work.
 
 Kernels call :func:`run_key` once per (seed, flight, run) and then :func:`uniform` /
-:func:`normal` with draw indices 0, 1, 2, … .  The draw indices a kernel uses are part of
+:func:`normal` (inverse-CDF normals) with draw indices 0, 1, 2, … .  The draw indices a kernel uses are part of
 its documented contract; changing them changes every result.
 """
 
@@ -58,14 +58,48 @@ def uniform(key, draw):
     return (float(z >> _S11) + 0.5) * _TWO_M53
 
 
+# Acklam's rational approximation of the inverse normal CDF (relative error < 1.2e-9).
+_A = (-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
+      -3.066479806614716e01, 2.506628277459239e00)
+_B = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
+      -1.328068155288572e01)
+_C = (-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
+      4.374664141464968e00, 2.938163982698783e00)
+_D = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
+_P_LOW = 0.02425
+
+
+@njit
+def ndtri(p):
+    """Standard normal quantile of p in (0, 1) (Acklam 2003; |relative error| < 1.2e-9).
+
+    The central 95 % needs no transcendental function, which makes normal draws about
+    three times cheaper than Box-Muller in the crash kernel.
+    """
+    if p < _P_LOW:
+        q = math.sqrt(-2.0 * math.log(p))
+        return ((((((_C[0] * q + _C[1]) * q + _C[2]) * q + _C[3]) * q + _C[4]) * q + _C[5])
+                / ((((_D[0] * q + _D[1]) * q + _D[2]) * q + _D[3]) * q + 1.0))
+    if p > 1.0 - _P_LOW:
+        q = math.sqrt(-2.0 * math.log(1.0 - p))
+        return -((((((_C[0] * q + _C[1]) * q + _C[2]) * q + _C[3]) * q + _C[4]) * q + _C[5])
+                 / ((((_D[0] * q + _D[1]) * q + _D[2]) * q + _D[3]) * q + 1.0))
+    q = p - 0.5
+    r = q * q
+    return ((((((_A[0] * r + _A[1]) * r + _A[2]) * r + _A[3]) * r + _A[4]) * r + _A[5]) * q
+            / (((((_B[0] * r + _B[1]) * r + _B[2]) * r + _B[3]) * r + _B[4]) * r + 1.0))
+
+
+@njit
+def normal(key, draw):
+    """A standard normal for draw index ``draw`` of ``key`` (inverse CDF of :func:`uniform`)."""
+    return ndtri(uniform(key, draw))
+
+
 @njit
 def normal_pair(key, draw):
-    """Two independent standard normals from draws ``draw`` and ``draw + 1`` (Box-Muller)."""
-    u1 = uniform(key, draw)
-    u2 = uniform(key, draw + 1)
-    r = math.sqrt(-2.0 * math.log(u1))
-    t = 2.0 * math.pi * u2
-    return r * math.cos(t), r * math.sin(t)
+    """Two independent standard normals from draws ``draw`` and ``draw + 1``."""
+    return normal(key, draw), normal(key, draw + 1)
 
 
 @njit

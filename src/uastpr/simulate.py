@@ -54,7 +54,8 @@ DRAW_FAILURE_TIME = 0
 DRAW_STATE = 1          # 1..6: three normal pairs
 DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing
 DRAW_WIND_HOUR = 40
-_POISSON_TERMS = 30     # terms beyond n of the Poisson tail sum (μ ≪ 1 in practice)
+_POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
+_INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,7 @@ class ModelParams:
     fatality_b: float
     shelter_probability: float
     shear_exponent: float
+    wind_speed_factor: float = 1.0
     fn_max: int = 10
     wind_ref_height_m: float = 120.0
 
@@ -119,22 +121,29 @@ class ChunkResult:
 def _poisson_tails(mu, fn_acc, f, terms):
     """Add P(Poisson(mu) >= n) for n = 1..fn_max to ``fn_acc[f, n-1]``.
 
-    n = 1 is ``−expm1(−μ)``; n ≥ 2 sums the pmf backwards from n + 30 (no cancellation; the
-    truncation is below 1e-30 relative for μ < 1 and negligible for any μ a cell can give).
-    ``terms`` is scratch of length ≥ fn_max + 31.
+    n = 1 is ``−expm1(−μ)``; n ≥ 2 sums the pmf backwards from the largest term kept: terms
+    beyond n = fn_max are added while they exceed 1e-17 of the fn_max term (at most 30), so the
+    relative truncation error of every tail is below about 1e-16.  ``terms`` is scratch of
+    length ≥ fn_max + 31.
     """
     n_max = fn_acc.shape[1]
     if mu <= 0.0:
         return
-    fn_acc[f, 0] += -math.expm1(-mu)
+    em = math.expm1(-mu)
+    fn_acc[f, 0] -= em
     if n_max == 1:
         return
-    top = n_max + _POISSON_TERMS
-    term = math.exp(-mu)
+    term = 1.0 + em  # exp(-mu)
     terms[0] = term
-    for m in range(1, top + 1):
-        term = term * mu / m
+    for m in range(1, n_max + 1):
+        term = term * mu * _INV[m]
         terms[m] = term
+    top = n_max
+    floor = terms[n_max] * 1e-17
+    while top < n_max + _POISSON_TERMS and term > floor and term > 0.0:
+        top += 1
+        term = term * mu * _INV[top]
+        terms[top] = term
     tail = 0.0
     for m in range(top, 1, -1):
         tail += terms[m]
@@ -285,15 +294,15 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         raise ValueError(f"population shape {population.shape} does not match the grid {grid.shape}")
     per_run = wind_hours_uv is not None
     if per_run:
-        hours = np.ascontiguousarray(wind_hours_uv, dtype=np.float64)
+        hours = np.ascontiguousarray(wind_hours_uv, dtype=np.float64) * params.wind_speed_factor
         if hours.ndim != 2 or hours.shape[1] != 2 or hours.shape[0] == 0:
             raise ValueError("wind_hours_uv must be a non-empty (n_hours, 2) array of u, v at 120 m")
         wu = np.zeros(n)
         wv = np.zeros(n)
     else:
         hours = np.zeros((1, 2))
-        wu = np.ascontiguousarray(wind_u, dtype=np.float64)
-        wv = np.ascontiguousarray(wind_v, dtype=np.float64)
+        wu = np.ascontiguousarray(wind_u, dtype=np.float64) * params.wind_speed_factor
+        wv = np.ascontiguousarray(wind_v, dtype=np.float64) * params.wind_speed_factor
     if params.cd_sd == 0 and params.cd_mean < params.cd_min:
         raise ValueError("cd_mean < cd_min with cd_sd = 0: no admissible C_D")
     T = np.ascontiguousarray(profiles.duration, dtype=np.float64)
@@ -359,7 +368,9 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
     T = float(profiles.duration[index])
     K = int(n_runs if n_runs is not None else params.n_runs(np.array([T]))[0])
     per_run = wind_hours_uv is not None
-    hours = np.ascontiguousarray(wind_hours_uv if per_run else np.zeros((1, 2)), dtype=np.float64)
+    f = params.wind_speed_factor
+    hours = np.ascontiguousarray(wind_hours_uv if per_run else np.zeros((1, 2)), dtype=np.float64) * f
+    wind_uv = (wind_uv[0] * f, wind_uv[1] * f)
     buf = np.empty((16, K))
     cells = np.empty(K, dtype=np.int64)
     pfs = np.empty(K)
