@@ -228,51 +228,44 @@ def _flight(i, fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, planform, wi
 @jit(parallel=True)
 def _simulate(fids, weight, seed, t0, p0, vel, mass, seg_start, seg_end, T, K, p_crash, frontal, planform,
               wind_u, wind_v, hours_u, hours_v, per_run_wind, pop, nrows, ncols, xmin, ymax, cell, sig, cdp,
-              rho_air, g, alpha, zref, table, fa, fb, unshelt, n_blocks, fn_max,
-              out_nout, out_spf, out_sx, out_sx2, fn_acc, log_grid, lin_grid):
+              rho_air, g_acc, alpha, zref, table, fa, fb, unshelt, n_blocks, fn_max,
+              out_nout, out_spf, out_sx, out_sx2, fn_acc, grids):
     n = fids.size
     kmax = int(K.max()) if n > 0 else 1
-    ncell = nrows * ncols
     for b in numba.prange(n_blocks):
         lo = b * n // n_blocks
         hi = (b + 1) * n // n_blocks
         buf = np.empty((16, kmax))
         cells = np.empty(kmax, dtype=np.int64)
         pfs = np.empty(kmax)
-        acc = np.zeros(ncell)
-        seen = np.full(ncell, -1, dtype=np.int64)
-        touched = np.empty(kmax, dtype=np.int64)
         terms = np.empty(fn_max + _POISSON_TERMS + 1)
-        lg = log_grid[b]
-        ln = lin_grid[b]
+        g = grids[b]
         for i in range(lo, hi):
             Ki = K[i]
             nout, spf, sx, sx2 = _flight(i, fids[i], seed, t0, p0, vel, mass, seg_start[i], seg_end[i], T[i], Ki,
                                          frontal[i], planform[i], wind_u[i], wind_v[i], hours_u, hours_v,
-                                         per_run_wind, pop, nrows, ncols, xmin, ymax, cell, sig, cdp, rho_air, g,
+                                         per_run_wind, pop, nrows, ncols, xmin, ymax, cell, sig, cdp, rho_air, g_acc,
                                          alpha, zref, table, fa, fb, unshelt, buf, cells, pfs, fn_acc, terms)
             out_nout[i] = nout
             out_spf[i] = spf
             out_sx[i] = sx
             out_sx2[i] = sx2
-            # per-cell sums of P(F) for this flight, then log1p of its IR contribution
-            nt = 0
-            for k in range(Ki):
-                c = cells[k]
-                if c >= 0:
-                    if seen[c] != i:
-                        seen[c] = i
-                        acc[c] = 0.0
-                        touched[nt] = c
-                        nt += 1
-                    acc[c] += pfs[k]
+            # per-cell sums of P(F) for this flight (runs sorted by cell), then log1p of its IR
+            # contribution; the grid holds (Σ w log1p(−R), Σ w R) side by side, one cache line a cell
             coef = p_crash[i] * planform[i] / (cell * cell * Ki)
             w = weight[i]
-            for j in range(nt):
-                c = touched[j]
-                r = coef * acc[c]
-                lg[c] += w * math.log1p(-r)
-                ln[c] += w * r
+            order = np.argsort(cells[:Ki])
+            k = 0
+            while k < Ki:
+                c = cells[order[k]]
+                acc = 0.0
+                while k < Ki and cells[order[k]] == c:
+                    acc += pfs[order[k]]
+                    k += 1
+                if c >= 0:
+                    r = coef * acc
+                    g[c, 0] += w * math.log1p(-r)
+                    g[c, 1] += w * r
             for n_ in range(fn_max):
                 fn_acc[i, n_] *= p_crash[i] / Ki
 
@@ -310,8 +303,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     p_crash = params.p_crash(T)
     blocks = max(1, int(threads))
     ncell = grid.nrows * grid.ncols
-    log_grid = np.zeros((blocks, ncell))
-    lin_grid = np.zeros((blocks, ncell))
+    grids = np.zeros((blocks, ncell, 2))
     fn_acc = np.zeros((n, params.fn_max))
     out = [np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n)]
     sig = np.array([params.nav_sigma_h_m, params.nav_sigma_v_m, params.vel_sigma_h_ms, params.vel_sigma_v_ms])
@@ -334,7 +326,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
                   grid.cell, sig, cdp, params.air_density_kgm3, params.gravity_ms2, params.shear_exponent,
                   params.wind_ref_height_m, table, params.fatality_a_j, params.fatality_b,
                   1.0 - params.shelter_probability, blocks, params.fn_max, out[0][sl], out[1][sl], out[2][sl],
-                  out[3][sl], fn_acc[sl], log_grid, lin_grid)
+                  out[3][sl], fn_acc[sl], grids)
         done += int(K[sl].sum())
         el = time.perf_counter() - start
         rate = done / el if el > 0 else float("nan")
@@ -350,7 +342,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     return ChunkResult(
         flight_id=flight_id, weight=np.asarray(weight, dtype=np.float64), duration_s=T, p_crash=p_crash,
         n_runs=K, n_outside=out[0], sum_pf=out[1], cgrf=cgrf, cgrf_var=cgrf_var, fn=fn_acc,
-        log1m_ir=log_grid.sum(axis=0).reshape(grid.shape), sum_ir=lin_grid.sum(axis=0).reshape(grid.shape),
+        log1m_ir=grids[:, :, 0].sum(axis=0).reshape(grid.shape), sum_ir=grids[:, :, 1].sum(axis=0).reshape(grid.shape),
         runs_done=total, seconds=seconds,
     )
 

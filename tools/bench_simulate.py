@@ -1,0 +1,69 @@
+#!/usr/bin/env python
+"""Benchmark of the whole crash kernel (draws, descent, fatality, binning, FN); prints figures.
+
+    .venv/bin/python tools/bench_simulate.py [n_flights] [repeats]
+
+Builds the synthetic default city and a Blom demand sample in memory, then times
+``simulate_chunk`` with 1 and 2 threads (median of ``repeats`` after a warm-up call).
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+
+import numba
+import numpy as np
+
+from uastpr.census import rasterize_population
+from uastpr.config import validate_config
+from uastpr.demand import sample_blom_flights
+from uastpr.grid import Grid
+from uastpr.profile import build_straight_profiles
+from uastpr.simulate import ModelParams, simulate_chunk
+from uastpr.synthetic import synthetic_city, synthetic_wind
+from uastpr.wind import calm_table
+
+
+def main(n: int = 20000, repeats: int = 5) -> None:
+    cfg = validate_config({})
+    sc = cfg["scenario"]
+    gdf = synthetic_city(sc["hub_xy"], sc["extent"], seed=1, radius_m=2500, residents_in_radius=120838,
+                         square_side_m=6600, residents_in_square=130000)
+    gdf["population"] = gdf["aantal_inwoners"].astype(float)
+    grid = Grid.from_config(sc)
+    pop = rasterize_population(gdf, grid)
+    rows = synthetic_wind(seed=1, **cfg["wind"]["synthetic"])
+    speed = rows["fh"] / 10 * 12 ** 0.27
+    wind, _ = calm_table()
+    wind = wind.iloc[np.zeros(len(speed), dtype=int)].reset_index(drop=True)
+    ang = np.deg2rad(rows["dd"].astype(float))
+    wind["u120_ms"], wind["v120_ms"], wind["speed120_ms"] = -speed * np.sin(ang), -speed * np.cos(ang), speed
+    wind["above_cutoff"] = speed > 10
+    f = sample_blom_flights(pop, grid, sc["hub_xy"], 2500, n, (0.1, 2.2), cfg["ua_types"], wind, 10, 1)
+    ua = cfg["ua_types"]
+    t = f["ua_type"].to_numpy()
+    prof = build_straight_profiles(sc["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
+                                   f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
+    frontal = np.array([u["frontal_area_m2"] for u in ua])[t]
+    planform = np.array([u["planform_area_m2"] for u in ua])[t]
+    params = ModelParams.from_config(cfg)
+    print(f"{n} Blom flights, {numba.config.NUMBA_NUM_THREADS} cores available")
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        times = []
+        for r in range(repeats + 1):
+            t0 = time.perf_counter()
+            res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(n), frontal, planform, pop, grid, params,
+                                 1, wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
+                                 threads=threads, progress_batches=1)
+            if r:
+                times.append(time.perf_counter() - t0)
+        med = statistics.median(times)
+        print(f"threads {threads}: {res.runs_done:,} runs, median {med:.3f} s: {res.runs_done / med / 1e6:.2f} M runs/s "
+              f"= {res.runs_done / med / 1e6 / threads:.2f} M runs/s per core (runs {min(times):.3f}-{max(times):.3f} s)")
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:3]))
