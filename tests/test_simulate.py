@@ -149,3 +149,37 @@ def test_he_mode_draws_a_wind_hour_per_run():
     runs = crash_runs(prof, 0, 1, 0.1, 1.1, np.zeros(GRID.shape), GRID, _params(), 5, wind_hours_uv=hours)
     share = (runs["wind_u_ms"] > 0).mean()
     assert set(np.unique(runs["wind_u_ms"])) == {-8.0, 8.0} and 0.4 < share < 0.6
+
+
+def test_estimates_from_stored_runs_equal_the_kernel():
+    """uastpr.reuse applied to the runs that crash_runs returns reproduces simulate_chunk per path."""
+    from uastpr.reuse import estimate_from_runs
+
+    params = _params()
+    x, y, payload = _flights(6)
+    prof = build_straight_profiles(HUB, x, y, np.full(6, 1.0), SMALL, CFG["profile"])
+    pop = np.random.default_rng(5).uniform(0, 0.5, GRID.shape)
+    hours = np.array([[3.0, 1.0], [-2.0, 4.0], [0.0, 0.0]])
+    w = np.arange(1.0, 7.0) * 100
+    ids = np.arange(6) + 40
+    res = simulate_chunk(prof, ids, w, np.full(6, 0.1), np.full(6, 1.1), pop, GRID, params, 8, wind_hours_uv=hours)
+    runs = [crash_runs(prof, i, ids[i], 0.1, 1.1, pop, GRID, params, 8, wind_hours_uv=hours) for i in range(6)]
+    est = estimate_from_runs(np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)]),
+                             np.concatenate([r["cell"] for r in runs]), np.concatenate([r["energy_j"] for r in runs]),
+                             6, res.duration_s, res.n_runs, w, np.full(6, 1.1), pop, GRID,
+                             failure_rate_per_h=params.failure_rate_per_h, fatality_a_j=params.fatality_a_j,
+                             fatality_b=params.fatality_b, shelter_probability=params.shelter_probability,
+                             fn_max=params.fn_max)
+    np.testing.assert_allclose(est["cgrf"], res.cgrf, rtol=1e-12)
+    np.testing.assert_allclose(est["cgrf_var"], res.cgrf_var, rtol=1e-9)
+    np.testing.assert_allclose(est["fn"], res.fn, rtol=1e-9, atol=1e-300)
+    np.testing.assert_allclose(est["log1m_ir"], res.log1m_ir, rtol=1e-12, atol=1e-300)
+    np.testing.assert_array_equal(est["n_outside"], res.n_outside)
+    # a changed fatality model changes P(F) only: a larger a lowers every CGRf
+    est2 = estimate_from_runs(np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)]),
+                              np.concatenate([r["cell"] for r in runs]),
+                              np.concatenate([r["energy_j"] for r in runs]), 6, res.duration_s, res.n_runs, w,
+                              np.full(6, 1.1), pop, GRID, failure_rate_per_h=params.failure_rate_per_h,
+                              fatality_a_j=2000.0, fatality_b=params.fatality_b,
+                              shelter_probability=params.shelter_probability, fn_max=params.fn_max)
+    assert np.all(est2["cgrf"] < est["cgrf"])

@@ -129,3 +129,53 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
                      "ir_q75": q[3], "scenario": scenario})
         irs[v] = ir
     return pd.DataFrame(rows), irs
+
+
+#: He 2022 Experiment III: Table 5, Table A2 and §4.3.1 (annual CGR per value; λ extremes).
+HE_2022_EXP3 = {
+    "cd_mean": {0.1: 1.74e-3, 0.4: 1.85e-3, 0.7: 1.96e-3, 1.0: 2.02e-3, 1.3: 2.07e-3},
+    "frontal_area_m2": {0.1: 1.96e-3, 0.175: 2.06e-3, 0.25: 2.11e-3, 0.325: 2.13e-3, 0.4: 2.12e-3},
+    "wind_speed_factor": {0.5: 1.79e-3, 0.75: 1.88e-3, 1.0: 1.96e-3, 1.25: 2.02e-3, 1.5: 2.08e-3},
+    "fatality_a_j": {53: 1.96e-3, 103: 1.96e-3, 153: 1.95e-3, 203: 1.94e-3, 253: 1.93e-3},
+    "fatality_b": {0.138: 1.96e-3, 0.338: 1.96e-3, 0.538: 1.96e-3, 0.738: 1.95e-3, 0.938: 1.94e-3},
+    "failure_rate_per_h": {1.5e-3: 8.58e-3, 1.28e-6: 7.32e-6},
+}
+
+#: He 2022 Table 6: impact of one descent per mean C_D (initial state in the table's footer).
+HE_2022_TABLE6 = {
+    "initial": {"height_m": 187.3, "velocity_ms": (-1.6, -15.3, -0.8), "mass_kg": 3.7, "wind_ms": (7.9, 0.0)},
+    "cd": [0.1, 0.4, 0.7, 1.0, 1.3],
+    "vx": [1.9, 4.9, 5.7, 5.7, 5.5], "vy": [-9.5, -3.5, -1.3, -0.5, -0.2],
+    "vz": [-50.6, -35.5, -28.7, -24.6, -21.7], "energy_j": [4719, 2402, 1584, 1182, 926],
+}
+
+
+def he_experiment3(indicators: dict[tuple[str, float], dict], scenario: str) -> pd.DataFrame:
+    """He Tables 5 and A2: annual CGR (with interval), max IR and area with IR > 1e-6 per value, vs the paper."""
+    rows = []
+    for (param, value), ind in indicators.items():
+        paper = HE_2022_EXP3.get(param, {})
+        match = [p for v, p in paper.items() if abs(v - value) <= 1e-9 * max(abs(v), 1e-12) or f"{v:g}" == f"{value:g}"]
+        rows.append({"parameter": param, "value": value, "annual_cgr": ind["annual_cgr"],
+                     "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0], "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
+                     "paper_annual_cgr": match[0] if match else None, "ir_max": ind["ir_max"],
+                     "ir_gt_1e-6_area_km2": _contour(ind, 1e-6)["area_km2"], "scenario": scenario})
+    return pd.DataFrame(rows)
+
+
+def he_table6(ua: dict, air_density: float, shear_exponent: float, gravity: float) -> pd.DataFrame:
+    """He Table 6 recomputed: the stated initial state, wind 7.9 m/s at 120 m with the configured shear."""
+    from .descent import ballistic_impact
+
+    t6 = HE_2022_TABLE6
+    ini = t6["initial"]
+    rows = []
+    for i, cd in enumerate(t6["cd"]):
+        r = ballistic_impact(ini["height_m"], ini["velocity_ms"], ini["mass_kg"], cd, ua["frontal_area_m2"],
+                             ini["wind_ms"], air_density=air_density, shear_exponent=shear_exponent,
+                             gravity=gravity)
+        vx, vy, vz = r["velocity_ms"]
+        rows.append({"cd": cd, "vx_ms": vx, "vy_ms": vy, "vz_ms": vz, "energy_j": r["energy_j"],
+                     "paper_vx_ms": t6["vx"][i], "paper_vy_ms": t6["vy"][i], "paper_vz_ms": t6["vz"][i],
+                     "paper_energy_j": t6["energy_j"][i], "frontal_area_m2": ua["frontal_area_m2"]})
+    return pd.DataFrame(rows)

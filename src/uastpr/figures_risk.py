@@ -197,8 +197,9 @@ def tradeoff(table, path, *, label: str):
     _save(fig, path)
 
 
-def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 95), sample: int = 200_000):
-    """He Fig 8: (a) box plots of annual IR over the cells with IR > 0 per volume, (b) CGR vs volume."""
+def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 95), sample: int = 200_000,
+                 xlabel: str = "packages per person per year", title_what: str = "flight volume"):
+    """He Figs 8 and 9: (a) box plots of annual IR over the cells with IR > 0 per value, (b) CGR vs value."""
     fig, ax = plt.subplots(figsize=(7, 4.3))
     data = []
     for ir in irs.values():
@@ -206,11 +207,11 @@ def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 9
         step = max(1, pos.size // sample)
         data.append(np.log10(np.sort(pos)[::step]))
     ax.boxplot(data, whis=whis, showfliers=False)
-    ax.set_xticks(np.arange(1, len(irs) + 1), [f"{v:g}" for v in irs])
+    ax.set_xticks(np.arange(1, len(irs) + 1), [f"{v:.3g}" for v in irs])
     ax.axhline(-6, color="red", ls="--", label="IR threshold 1e-6")
-    ax.set_xlabel("packages per person per year")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("log10 annual IR (cells with IR > 0)")
-    ax.set_title(f"Annual IR per flight volume, whiskers {whis[0]}–{whis[1]} % [{label}]")
+    ax.set_title(f"Annual IR per {title_what}, whiskers {whis[0]}–{whis[1]} % [{label}]")
     ax.legend(fontsize=8)
     _save(fig, path_box)
     fig, ax = plt.subplots(figsize=(7, 4.3))
@@ -219,8 +220,8 @@ def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 9
                                               table["annual_cgr_ci95_high"] - table["annual_cgr"]], fmt="o-",
                 label="annual CGR (95 % interval)")
     ax.axhline(1.645e-3, color="red", ls="--", label="threshold C·ζ(2) = 1.645e-3")
-    ax.set_xlabel("packages per person per year")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("annual CGR (fatalities / year)")
-    ax.set_title(f"Annual CGR per flight volume [{label}]")
+    ax.set_title(f"Annual CGR per {title_what} [{label}]")
     ax.legend(fontsize=8)
     _save(fig, path_cgr)

@@ -16,7 +16,7 @@ from . import indicators as ind
 from . import store
 from .io import atomic_path, read_raster, write_json, write_raster, write_table
 from .profile import build_profiles, build_straight_profiles
-from .simulate import ModelParams, simulate_chunk
+from .simulate import ModelParams, crash_runs, simulate_chunk
 
 log = logging.getLogger(__name__)
 
@@ -90,8 +90,16 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
                          np.full(n, ua["planform_area_m2"]), pop, grid, params, cfg["seed"], wind_hours_uv=hours,
                          threads=threads)
     log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
-    store.write_chunk(res, out_path, grid, extra={"ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)},
-                      attrs={"ratio": ratio, "threads": threads, "kind": "he2022"})
+    # every run's impact (the kernel's own per-flight code), so that failure-rate and
+    # fatality-model sweeps reuse the descents (uastpr.reuse)
+    runs = [crash_runs(prof, i, fid, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params, cfg["seed"],
+                       wind_hours_uv=hours) for i, fid in enumerate(paths["dest_id"].to_numpy())]
+    per_run = {"run_path": np.concatenate([np.full(len(r), i, dtype=np.int32) for i, r in enumerate(runs)]),
+               "run_cell": np.concatenate([r["cell"].to_numpy() for r in runs]),
+               "run_energy_j": np.concatenate([r["energy_j"].to_numpy() for r in runs])}
+    store.write_chunk(res, out_path, grid, extra={"ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8),
+                                                  "planform_m2": np.full(n, ua["planform_area_m2"])},
+                      attrs={"ratio": ratio, "threads": threads, "kind": "he2022"}, runs=per_run)
     return res
 
 
@@ -112,7 +120,7 @@ def reduce_and_report(chunk_paths, population_path, cfg: dict, service_radius_m:
     store.write_ir_dataset(ir, sum_ir, grid, out["ir_zarr"], meta)
     write_table(table, out["table"])
     result = ind.compute(ir, table, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m, label)
-    result["kernel_seconds"] = totals["kernel_seconds"]
+    log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     share = result["runs_outside_raster_share"]
     if share > 1e-3:
         log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
@@ -125,3 +133,53 @@ def reduce_and_report(chunk_paths, population_path, cfg: dict, service_radius_m:
              result["annual_cgr"], *result["annual_cgr_ci95"], result["annual_cgr_ratio_to_threshold"],
              result["ir_max"], result["ir_max_xy"], result["cgrfh_mean"])
     return result
+
+
+#: He Experiment III parameters that re-simulate descents, and those that reuse stored runs.
+RESIMULATE = ("cd_mean", "frontal_area_m2", "wind_speed_factor")
+REUSE = ("failure_rate_per_h", "fatality_a_j", "fatality_b")
+
+
+def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
+    """A copy of ``cfg`` with one He Experiment III parameter changed."""
+    import copy
+
+    out = copy.deepcopy(cfg)
+    if param == "frontal_area_m2":
+        name = out["demand"]["he"]["ua_type"]
+        for u in out["ua_types"]:
+            if u["name"] == name:
+                u["frontal_area_m2"] = float(value)
+    elif param in RESIMULATE or param in REUSE:
+        out["model"][param] = float(value)
+    else:
+        raise ValueError(f"unknown He Experiment III parameter '{param}'; expected one of {RESIMULATE + REUSE}")
+    return out
+
+
+def reuse_he_runs(base_store, population_path, cfg: dict, param: str, value: float, out_path):
+    """A chunk store for a failure-rate or fatality-model variant, from the base simulation's runs."""
+    import zarr
+
+    from .reuse import estimate_from_runs
+    from .simulate import ChunkResult
+
+    if param not in REUSE:
+        raise ValueError(f"'{param}' cannot reuse stored runs; it must be re-simulated")
+    cfg = sensitivity_config(cfg, param, value)
+    m = cfg["model"]
+    root = zarr.open_group(str(base_store), mode="r")
+    runs = root["runs"]
+    pop, grid, _ = read_raster(population_path)
+    n = root["flight_id"].shape[0]
+    est = estimate_from_runs(runs["run_path"][:], runs["run_cell"][:], runs["run_energy_j"][:], n,
+                             root["duration_s"][:], root["n_runs"][:], root["weight"][:], root["planform_m2"][:],
+                             pop, grid, failure_rate_per_h=m["failure_rate_per_h"], fatality_a_j=m["fatality_a_j"],
+                             fatality_b=m["fatality_b"], shelter_probability=m["shelter_probability"],
+                             fn_max=cfg["simulation"]["fn_max"])
+    res = ChunkResult(flight_id=root["flight_id"][:], weight=root["weight"][:], duration_s=root["duration_s"][:],
+                      n_runs=root["n_runs"][:], runs_done=int(root.attrs["runs_done"]), seconds=0.0, **est)
+    store.write_chunk(res, out_path, grid, extra={"ua_type": root["ua_type"][:], "planform_m2": root["planform_m2"][:]},
+                      attrs={"kind": "he2022-reused", param: value, "base": str(base_store)})
+    log.info("%s = %g from %d stored runs: annual CGR %.4g", param, value, res.runs_done,
+             float(np.sum(res.weight * res.cgrf)))

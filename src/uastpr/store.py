@@ -20,8 +20,40 @@ PER_FLIGHT = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outsi
 GRID_CHUNK = 256
 
 
-def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, attrs: dict | None = None) -> None:
-    """Write a :class:`uastpr.simulate.ChunkResult` (and extra per-flight columns) to a Zarr store."""
+def open_store(path):
+    """Open a chunk store for reading.
+
+    Snakemake marks a finished ``directory()`` output with a ``.snakemake_timestamp`` file,
+    which Zarr warns about when it lists the group's members; that file is expected.
+    """
+    import warnings
+
+    class _Quiet:
+        def __init__(self, group):
+            self._g = group
+
+        def __getattr__(self, name):
+            attr = getattr(self._g, name)
+            if name in ("array_keys", "group_keys", "arrays", "groups", "members", "keys"):
+                def listed(*a, **k):
+                    with warnings.catch_warnings():
+                        warnings.filterwarnings("ignore", message=".*snakemake_timestamp.*")
+                        return list(attr(*a, **k))
+                return listed
+            return attr
+
+        def __getitem__(self, key):
+            return self._g[key]
+
+    return _Quiet(zarr.open_group(str(path), mode="r"))
+
+
+def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, attrs: dict | None = None,
+                runs: dict[str, np.ndarray] | None = None) -> None:
+    """Write a :class:`uastpr.simulate.ChunkResult` (and extra per-flight columns) to a Zarr store.
+
+    ``runs`` (optional) are per-run arrays, stored in the group ``runs``.
+    """
     with atomic_path(path) as tmp:
         root = zarr.open_group(str(tmp), mode="w", zarr_format=3)
         for name in PER_FLIGHT:
@@ -35,6 +67,10 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
             arr = root.create_array(name, shape=grid.shape, dtype="float64", chunks=(GRID_CHUNK, GRID_CHUNK),
                                     fill_value=0.0, config={"write_empty_chunks": False})
             arr[:] = getattr(result, name)
+        if runs:
+            g = root.create_group("runs")
+            for name, a in runs.items():
+                g.create_array(name, data=np.asarray(a), chunks=(max(1, min(len(a), 1 << 22)),))
         root.attrs.update({"runs_done": int(result.runs_done), "seconds": float(result.seconds),
                            "grid": [*grid.bounds, grid.cell], **(attrs or {})})
 
@@ -51,7 +87,7 @@ def reduce_chunks(paths, grid) -> tuple[np.ndarray, np.ndarray, pd.DataFrame, di
     runs = 0
     seconds = 0.0
     for p in paths:
-        root = zarr.open_group(str(p), mode="r")
+        root = open_store(p)
         if list(root.attrs["grid"]) != [*grid.bounds, grid.cell]:
             raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
         log_sum += root["log1m_ir"][:]

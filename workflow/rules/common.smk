@@ -25,6 +25,8 @@ wildcard_constraints:
     scenario=r"[A-Za-z0-9_-]+",
     chunk=r"\d+",
     ratio=r"[0-9.]+-[0-9.]+",
+    variant=r"risk_ratio~[0-9.]+-[0-9.]+|experiment3/[a-z_0-9]+~[0-9.e+-]+",
+    value=r"[0-9.e+-]+",
 
 
 def repo_path(p):
@@ -111,6 +113,20 @@ def he_sweep_file(name):
     return file
 
 
+def he_sensitivity_files(name):
+    """``name`` in every He Experiment III variant directory, parameter by parameter (input function)."""
+
+    def files(wildcards):
+        sens = config["demand"]["he"]["sensitivity"]
+        return [
+            f"results/{wildcards.scenario}/he2022/experiment3/{p}~{v:g}/{name}"
+            for p, values in sens.items()
+            for v in values
+        ]
+
+    return files
+
+
 def blom2021_targets():
     return expand(
         [
@@ -127,7 +143,44 @@ def he2022_targets():
         [
             "results/{scenario}/he2022/experiment1/tables_2_3.csv",
             "results/{scenario}/he2022/experiment2/volume_sweep.csv",
+            "results/{scenario}/he2022/experiment3/tables_5_A2.csv",
             "results/{scenario}/he2022/figures/paths_by_ratio.png",
         ],
         scenario=SCENARIO,
     )
+
+
+# ---------------------------------------------------------------- resources (cluster runs)
+
+
+def grid_mcells():
+    """Cells of the analysis grid, in millions: the memory of grid-sized jobs scales with it."""
+    x0, y0, x1, y1 = config["scenario"]["extent"]
+    cell = config["scenario"]["cell_size_m"]
+    return (x1 - x0) / cell * (y1 - y0) / cell / 1e6
+
+
+def blom_flights_bound():
+    """The Blom flight count when explicit, else a generous bound (it is known only after Step 0)."""
+    n = config["demand"]["blom"]["n_flights"]
+    return n if n is not None else 2_000_000
+
+
+def mem_mb(base, per_mcell=0.0, per_chunk_flight=0.0, per_flight=0.0):
+    """mem_mb for `resources:`: grows with the grid, the chunk size or N, doubles on a retry."""
+
+    def mem(wildcards, attempt):
+        chunk = config["simulation"]["chunk_size_flights"]
+        size = base + per_mcell * grid_mcells() + per_chunk_flight * chunk + per_flight * blom_flights_bound()
+        return int(attempt * size)
+
+    return mem
+
+
+def runtime_min(base, per_chunk_flight=0.0):
+    """runtime (minutes) for `resources:`, doubled on a retry."""
+
+    def runtime(wildcards, attempt):
+        return int(attempt * (base + per_chunk_flight * config["simulation"]["chunk_size_flights"]))
+
+    return runtime

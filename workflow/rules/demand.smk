@@ -2,6 +2,9 @@
 
 
 checkpoint sample_blom_demand:
+    resources:
+        mem_mb=mem_mb(1000, per_mcell=100, per_flight=0.0005),
+        runtime=runtime_min(20),
     input:
         population="results/{scenario}/inputs/population.tif",
         wind="results/{scenario}/inputs/wind_120m.parquet",
@@ -25,6 +28,9 @@ checkpoint sample_blom_demand:
 
 
 rule build_he_destinations:
+    resources:
+        mem_mb=mem_mb(1000, per_mcell=100),
+        runtime=runtime_min(10),
     input:
         population="results/{scenario}/inputs/population.tif",
     output:

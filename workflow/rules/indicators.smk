@@ -2,6 +2,9 @@
 
 
 rule reduce_blom:
+    resources:
+        mem_mb=mem_mb(2000, per_mcell=300, per_flight=0.001),
+        runtime=runtime_min(30),
     input:
         chunks=blom_chunk_stores,
         population="results/{scenario}/inputs/population.tif",
@@ -24,28 +27,32 @@ rule reduce_blom:
         "../../scripts/reduce_simulation.py"
 
 
-rule reduce_he_ratio:
+rule reduce_he_variant:
+    resources:
+        mem_mb=mem_mb(2000, per_mcell=300),
+        runtime=runtime_min(20),
     input:
-        chunks=["results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"],
+        chunks=["results/{scenario}/he2022/{variant}/sim.zarr"],
         population="results/{scenario}/inputs/population.tif",
     output:
-        ir_tif="results/{scenario}/he2022/risk_ratio~{ratio}/ir.tif",
-        ir_zarr=directory("results/{scenario}/he2022/risk_ratio~{ratio}/ir.zarr"),
-        table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
-        indicators="results/{scenario}/he2022/risk_ratio~{ratio}/indicators.json",
-        contours="results/{scenario}/he2022/risk_ratio~{ratio}/ir_contours.gpkg",
+        ir_tif="results/{scenario}/he2022/{variant}/ir.tif",
+        ir_zarr=directory("results/{scenario}/he2022/{variant}/ir.zarr"),
+        table="results/{scenario}/he2022/{variant}/path_risk.parquet",
+        indicators="results/{scenario}/he2022/{variant}/indicators.json",
+        contours="results/{scenario}/he2022/{variant}/ir_contours.gpkg",
     params:
         cfg=sim_config(),
         service_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
     log:
-        "logs/reduce_he_ratio/{scenario}_{ratio}.log",
+        "logs/reduce_he_variant/{scenario}/{variant}.log",
     script:
         "../../scripts/reduce_simulation.py"
 
 
 rule plot_blom_risk:
+    localrule: True
     input:
         table="results/{scenario}/blom2021/flight_risk.parquet",
         flights="results/{scenario}/blom2021/demand/flights.parquet",
@@ -74,6 +81,7 @@ rule plot_blom_risk:
 
 
 rule compare_blom:
+    localrule: True
     input:
         indicators="results/{scenario}/blom2021/indicators.json",
     output:
@@ -90,6 +98,7 @@ rule compare_blom:
 
 
 rule summarize_he_experiment1:
+    localrule: True
     input:
         indicators=he_variant_files("indicators.json"),
         tables=he_variant_files("path_risk.parquet"),
@@ -116,6 +125,7 @@ rule summarize_he_experiment1:
 
 
 rule summarize_he_experiment2:
+    localrule: True
     input:
         sim=he_sweep_file("sim.zarr"),
         table=he_sweep_file("path_risk.parquet"),
@@ -138,3 +148,32 @@ rule summarize_he_experiment2:
         "logs/summarize_he_experiment2/{scenario}.log",
     script:
         "../../scripts/summarize_he_experiment2.py"
+
+
+rule summarize_he_experiment3:
+    localrule: True
+    input:
+        indicators=he_sensitivity_files("indicators.json"),
+        irs=he_sensitivity_files("ir.tif"),
+    output:
+        table=report("results/{scenario}/he2022/experiment3/tables_5_A2.csv", caption="../report/he_exp3.rst",
+                     category="He 2022"),
+        table6=report("results/{scenario}/he2022/experiment3/table6_single_descent.csv",
+                      caption="../report/he_table6.rst", category="He 2022"),
+        fig9a=report("results/{scenario}/he2022/experiment3/fig9a_ir_boxplots_failure_rate.png",
+                     caption="../report/he_fig9.rst", category="He 2022"),
+        fig9b=report("results/{scenario}/he2022/experiment3/fig9b_cgr_by_failure_rate.png",
+                     caption="../report/he_fig9.rst", category="He 2022"),
+        maps=directory("results/{scenario}/he2022/experiment3/ir_maps"),
+    params:
+        he=config["demand"]["he"],
+        scenario=config["scenario"],
+        ua_types=config["ua_types"],
+        model=config["model"],
+        shear_exponent=config["wind"]["shear_exponent"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/summarize_he_experiment3/{scenario}.log",
+    script:
+        "../../scripts/summarize_he_experiment3.py"

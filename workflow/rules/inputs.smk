@@ -3,6 +3,9 @@
 
 
 rule generate_synthetic_census:
+    resources:
+        mem_mb=mem_mb(1000),
+        runtime=runtime_min(10),
     output:
         "results/{scenario}/inputs/synthetic_census_100m.gpkg",
     params:
@@ -18,6 +21,9 @@ rule generate_synthetic_census:
 
 
 rule generate_synthetic_wind:
+    resources:
+        mem_mb=mem_mb(1000),
+        runtime=runtime_min(10),
     output:
         "results/{scenario}/inputs/synthetic_knmi_hourly.txt",
     params:
@@ -32,6 +38,9 @@ rule generate_synthetic_wind:
 
 
 rule rasterize_census:
+    resources:
+        mem_mb=mem_mb(1000, per_mcell=250),
+        runtime=runtime_min(15),
     input:
         census=census_input,
     output:
@@ -53,6 +62,9 @@ rule rasterize_census:
 
 
 rule ingest_wind:
+    resources:
+        mem_mb=mem_mb(1000),
+        runtime=runtime_min(10),
     input:
         wind=wind_input,
     output:
@@ -70,6 +82,7 @@ rule ingest_wind:
 
 
 rule plot_population_map:
+    localrule: True
     input:
         raster="results/{scenario}/inputs/population.tif",
     output:
@@ -90,6 +103,7 @@ rule plot_population_map:
 
 
 rule plot_wind:
+    localrule: True
     input:
         table="results/{scenario}/inputs/wind_120m.parquet",
     output:

@@ -2,6 +2,9 @@
 
 
 rule plan_he_paths:
+    resources:
+        mem_mb=mem_mb(1000, per_mcell=300),
+        runtime=runtime_min(30),
     input:
         population="results/{scenario}/inputs/population.tif",
         od="results/{scenario}/he2022/demand/od_destinations.parquet",

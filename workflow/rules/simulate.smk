@@ -2,6 +2,9 @@
 
 
 rule simulate_blom_chunk:
+    resources:
+        mem_mb=mem_mb(1000, per_mcell=100, per_chunk_flight=0.005),
+        runtime=runtime_min(10, per_chunk_flight=1 / 20000),
     input:
         flights="results/{scenario}/blom2021/demand/flights.parquet",
         population="results/{scenario}/inputs/population.tif",
@@ -21,6 +24,9 @@ rule simulate_blom_chunk:
 
 
 rule simulate_he_ratio:
+    resources:
+        mem_mb=mem_mb(2000, per_mcell=100),
+        runtime=runtime_min(30),
     input:
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         od="results/{scenario}/he2022/demand/od_destinations.parquet",
@@ -39,3 +45,49 @@ rule simulate_he_ratio:
         "benchmarks/simulate_he_ratio/{scenario}_{ratio}.tsv"
     script:
         "../../scripts/simulate_he_ratio.py"
+
+
+rule simulate_he_sensitivity:
+    resources:
+        mem_mb=mem_mb(2000, per_mcell=100),
+        runtime=runtime_min(30),
+    input:
+        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        od="results/{scenario}/he2022/demand/od_destinations.parquet",
+        population="results/{scenario}/inputs/population.tif",
+        wind="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
+    wildcard_constraints:
+        param="cd_mean|frontal_area_m2|wind_speed_factor",
+    params:
+        cfg=sim_config(),
+        ratio=config["demand"]["he"]["volume_sweep_ratio"],
+    threads: 2
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/simulate_he_sensitivity/{scenario}/{param}~{value}.log",
+    script:
+        "../../scripts/simulate_he_sensitivity.py"
+
+
+rule reuse_he_runs:
+    resources:
+        mem_mb=mem_mb(2000, per_mcell=300),
+        runtime=runtime_min(20),
+    input:
+        base=he_sweep_file("sim.zarr"),
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
+    wildcard_constraints:
+        param="failure_rate_per_h|fatality_a_j|fatality_b",
+    params:
+        cfg=sim_config(),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/reuse_he_runs/{scenario}/{param}~{value}.log",
+    script:
+        "../../scripts/reuse_he_runs.py"

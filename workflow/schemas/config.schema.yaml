@@ -286,6 +286,11 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 0.538
+      wind_speed_factor:
+        description: Factor on every wind speed in the descent, direction kept (He Experiment III); the departure cut-off still applies to the recorded wind.
+        type: number
+        minimum: 0
+        default: 1.0
       shelter_probability:
         description: Fixed probability P(S) that a person is sheltered from a crash.
         type: number
@@ -458,6 +463,18 @@ properties:
             items: {type: number, exclusiveMinimum: 0, description: packages per person per year, default: 1.0}
             default: [0.1, 0.5, 1, 2, 5, 10]
           volume_sweep_ratio:
-            description: The risk-weight ratio (one of plan.ratios) of He Experiment II.
+            description: The risk-weight ratio (one of plan.ratios) of He Experiment II and III.
             type: string
             default: "1:1"
+          sensitivity:
+            description: He Experiment III, one sweep per parameter at volume_sweep_ratio. failure_rate_per_h, fatality_a_j and fatality_b reuse the stored crash runs; cd_mean, frontal_area_m2 (of the He UA type) and wind_speed_factor re-simulate.
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              failure_rate_per_h: {description: λ values (per flight hour), type: array, items: {type: number, minimum: 0, description: per flight hour, default: 3.42e-4}, default: [1.5e-3, 2.564e-4, 4.382e-5, 7.489e-6, 1.28e-6]}
+              cd_mean: {description: mean C_D values, type: array, items: {type: number, minimum: 0, description: mean drag coefficient, default: 0.7}, default: [0.1, 0.4, 0.7, 1.0, 1.3]}
+              frontal_area_m2: {description: frontal area values (m²), type: array, items: {type: number, minimum: 0, description: m², default: 0.1}, default: [0.1, 0.175, 0.25, 0.325, 0.4]}
+              wind_speed_factor: {description: factors on the wind speed, type: array, items: {type: number, minimum: 0, description: factor, default: 1.0}, default: [0.5, 0.75, 1.0, 1.25, 1.5]}
+              fatality_a_j: {description: a values (J), type: array, items: {type: number, exclusiveMinimum: 0, description: J, default: 101.6}, default: [53, 103, 153, 203, 253]}
+              fatality_b: {description: b values, type: array, items: {type: number, exclusiveMinimum: 0, description: spread of ln E, default: 0.538}, default: [0.138, 0.338, 0.538, 0.738, 0.938]}

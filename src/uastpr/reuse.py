@@ -1,0 +1,57 @@
+"""Estimators recomputed from stored crash runs (He Experiment III without re-simulating).
+
+A He simulation stores every run's path index, impact cell and impact energy.  Changing the
+failure rate only rescales ``P(e|i)``; changing the fatality model (a, b) only changes
+``P(F|E)`` of each stored energy; neither moves a descent.  This module applies the
+estimators of :mod:`uastpr.simulate` to the stored runs with NumPy, so such a sweep needs
+no crash simulation job.  With unchanged parameters it reproduces the kernel's per-path
+results to rounding (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.stats import poisson
+
+from .fatality import p_fatality
+
+
+def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2,
+                       population, grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
+                       shelter_probability: float, fn_max: int):
+    """Per-path p_crash, CGRf, its variance and FN, and the IR grids, from stored runs."""
+    run_path = np.asarray(run_path, dtype=np.int64)
+    run_cell = np.asarray(run_cell, dtype=np.int64)
+    T = np.asarray(duration_s, dtype=float)
+    K = np.asarray(n_runs, dtype=float)
+    w = np.asarray(weight, dtype=float)
+    A = np.asarray(planform_m2, dtype=float)
+    p_crash = -np.expm1(-failure_rate_per_h * T / 3600.0)
+    pf = p_fatality(np.asarray(run_energy, dtype=float), fatality_a_j, fatality_b)
+    inside = run_cell >= 0
+    dens = np.zeros(run_cell.size)
+    dens[inside] = np.asarray(population, dtype=float).ravel()[run_cell[inside]] / grid.cell_area
+    x = pf * dens
+    sx = np.bincount(run_path, weights=x, minlength=n_paths)
+    sx2 = np.bincount(run_path, weights=x * x, minlength=n_paths)
+    c = p_crash * A * (1.0 - shelter_probability)
+    cgrf = c * sx / K
+    mean = sx / K
+    var = np.where(K > 1, (sx2 - K * mean ** 2) / np.maximum(K - 1, 1), 0.0)
+    cgrf_var = c ** 2 * np.maximum(var, 0.0) / K
+    mu = dens * (1.0 - shelter_probability) * A[run_path] * pf
+    fn = np.empty((n_paths, fn_max))
+    for n in range(1, fn_max + 1):
+        fn[:, n - 1] = np.bincount(run_path, weights=poisson.sf(n - 1, mu), minlength=n_paths) * p_crash / K
+    # IR: per (path, cell) sums of P(F), then log1p per path and cell
+    ncell = grid.nrows * grid.ncols
+    key = run_path[inside] * ncell + run_cell[inside]
+    uniq, inv = np.unique(key, return_inverse=True)
+    s = np.bincount(inv, weights=pf[inside])
+    up, uc = np.divmod(uniq, ncell)
+    r = p_crash[up] * A[up] / (grid.cell_area * K[up]) * s
+    log1m = np.bincount(uc, weights=w[up] * np.log1p(-r), minlength=ncell).reshape(grid.shape)
+    lin = np.bincount(uc, weights=w[up] * r, minlength=ncell).reshape(grid.shape)
+    return {"p_crash": p_crash, "cgrf": cgrf, "cgrf_var": cgrf_var, "fn": fn, "log1m_ir": log1m, "sum_ir": lin,
+            "n_outside": np.bincount(run_path, weights=~inside, minlength=n_paths).astype(np.int64),
+            "sum_pf": np.bincount(run_path, weights=pf, minlength=n_paths)}
