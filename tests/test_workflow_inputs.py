@@ -18,10 +18,18 @@ TARGETS = ["population.tif", "population_summary.json", "wind_120m.parquet", "wi
 FIGURES = ["population_map.png", "wind_speed_120m.png", "wind_rose_120m.png"]
 
 
+S = "results/synthetic-delft"
+# The default scenario's inputs, demand and plans (its full simulation is the default
+# target, minutes long; tests/test_workflow_simulation.py runs the quick config instead).
+STAGE = [f"{S}/inputs/{n}" for n in TARGETS] + [f"{S}/figures/{n}" for n in FIGURES] + [
+    f"{S}/blom2021/demand/flights.parquet", f"{S}/he2022/demand/od_destinations.parquet",
+    f"{S}/he2022/plans/paths.gpkg"]
+
+
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
     wd = tmp_path_factory.mktemp("default")
-    snakemake("--cores", "2", "-d", str(wd))
+    snakemake("--cores", "2", "-d", str(wd), *STAGE)
     return wd / "results" / "synthetic-delft"
 
 
@@ -42,7 +50,7 @@ def test_default_outputs(default_run):
 
 
 def test_rerun_plans_nothing(default_run):
-    proc = snakemake("-n", "-d", str(default_run.parents[1]))
+    proc = snakemake("-n", "-d", str(default_run.parents[1]), *STAGE)
     assert "Nothing to be done" in proc.stdout + proc.stderr
 
 
@@ -50,7 +58,8 @@ def test_uniform_census_and_calm_wind(tmp_path):
     cfg = tmp_path / "ref.yaml"
     cfg.write_text("scenario:\n  name: reference\n  label: uniform 4000/km2, calm\n"
                    "census:\n  source: uniform\n  uniform_density_per_km2: 4000\nwind:\n  source: calm\n")
-    snakemake("--cores", "2", "-d", str(tmp_path), "--configfile", str(cfg))
+    snakemake("--cores", "2", "-d", str(tmp_path), "results/reference/inputs/population.tif",
+              "results/reference/inputs/wind_120m.parquet", "--configfile", str(cfg))
     pop, grid, _ = read_raster(tmp_path / "results/reference/inputs/population.tif")
     np.testing.assert_allclose(pop, 4000 * 25 / 1e6)
     w = pd.read_parquet(tmp_path / "results/reference/inputs/wind_120m.parquet")
@@ -63,7 +72,8 @@ def test_bad_census_fails_and_leaves_no_output(tmp_path):
                      crs="EPSG:28992").to_file(bad, driver="GPKG", engine="pyogrio")
     cfg = tmp_path / "bad.yaml"
     cfg.write_text(f"scenario:\n  name: bad\ncensus:\n  source: cbs_grid\n  path: {bad}\nwind:\n  source: calm\n")
-    proc = snakemake("--cores", "1", "-d", str(tmp_path), "--configfile", str(cfg), check=False)
+    proc = snakemake("--cores", "1", "-d", str(tmp_path), "results/bad/inputs/population.tif", "--configfile",
+                     str(cfg), check=False)
     assert proc.returncode != 0
     log = (tmp_path / "logs/rasterize_census/bad.log").read_text()
     assert "census.gpkg: population column 'aantal_inwoners' not found" in log
@@ -73,7 +83,8 @@ def test_bad_census_fails_and_leaves_no_output(tmp_path):
 
 @needs_shared
 def test_real_delft_config_runs(tmp_path):
-    snakemake("--cores", "2", "-d", str(tmp_path), "--configfile", str(REPO / "config/real-delft.yaml"))
+    snakemake("--cores", "2", "-d", str(tmp_path), "results/real-delft/inputs/population.tif",
+              "results/real-delft/inputs/wind_120m.parquet", "--configfile", str(REPO / "config/real-delft.yaml"))
     s = json.loads((tmp_path / "results/real-delft/inputs/population_summary.json").read_text())
     assert s["residents_within_service_radius"] == pytest.approx(100800, rel=0.01)  # DESIGN.md
     assert s["residents_in_square"] == pytest.approx(136000, rel=0.01)

@@ -47,6 +47,7 @@ def test_quick_indicators(quick_run):
     lo, hi = blom["annual_cgr_ci95"]
     assert lo < blom["annual_cgr"] < hi
     assert blom["fn_sum"] == pytest.approx(blom["annual_cgr"], rel=1e-3)
+    assert blom["fn_sum_linear"] == pytest.approx(blom["annual_cgr"], rel=1e-9)
     assert blom["ir_max_distance_from_hub_m"] < 50          # the hub's climb/descent dominates IR (Blom §6.4)
     assert blom["cgrfh_by_ua_type"]["small"]["cgrfh_share_above_1e-6"] == 0
     ir, grid, _ = read_raster(res / "blom2021/ir.tif")

@@ -136,7 +136,8 @@ def fn_curve(result: dict, path, *, label: str):
     ax.loglog(n, FN_C / n.astype(float) ** FN_ALPHA, "k--", label=f"limit C/n^α (C = {FN_C:g}, α = {FN_ALPHA:g})")
     ax.set_xlabel("n (fatalities in one crash)")
     ax.set_ylabel("probability per year of n or more fatalities")
-    ax.set_title(f"FN curve [{label}]\nΣ_n R_FN(n) = {result['fn_sum']:.4g}, annual CGR = {result['annual_cgr']:.4g}")
+    ax.set_title(f"FN curve [{label}]\nΣ_n R_FN(n) = {result['fn_sum']:.4g} (product form), "
+                 f"{result['fn_sum_linear']:.4g} (sum form); annual CGR {result['annual_cgr']:.4g}")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     _save(fig, path)

@@ -105,6 +105,7 @@ def compute(ir: np.ndarray, table: pd.DataFrame, population: np.ndarray, grid, h
         "contours": contours,
         "fn": fn,
         "fn_sum": float(sum(p["r_fn"] for p in fn)),
+        "fn_sum_linear": float(sum(np.sum(w * table[f"fn_ge_{p['n']}"].to_numpy()) for p in fn)),
         "fn_limit": [{"n": p["n"], "limit": FN_C / p["n"] ** FN_ALPHA} for p in fn],
         "runs_outside_raster_share": outside / runs if runs else 0.0,
     }
