@@ -78,7 +78,9 @@ def test_killed_chunk_job_leaves_nothing_trusted(tmp_path):
 
     wd = tmp_path / "killed"
     exe = Path(sys.executable).with_name("snakemake")
-    proc = subprocess.Popen([str(exe), "-s", str(REPO / "Snakefile"), "--cores", "1", "--configfile", str(cfg),
+    # the same cores as the reference: chunk jobs get the same thread count, so even the IR
+    # grid's rounding is the same and the results must be identical
+    proc = subprocess.Popen([str(exe), "-s", str(REPO / "Snakefile"), "--cores", "2", "--configfile", str(cfg),
                              "-d", str(wd), target], cwd=REPO, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     log = wd / "logs/simulate_blom_chunk"
