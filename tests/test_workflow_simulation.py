@@ -106,3 +106,14 @@ def test_killed_chunk_job_leaves_nothing_trusted(tmp_path):
     ir_a, _, _ = read_raster(ref / "results/kill/blom2021/ir.tif")
     ir_b, _, _ = read_raster(wd / "results/kill/blom2021/ir.tif")
     np.testing.assert_array_equal(ir_a, ir_b)
+
+
+def test_a_fatality_sweep_value_plans_no_crash_simulation(quick_run, tmp_path):
+    """A new He Experiment III a-value reuses the stored runs: only reuse, reduce and summary jobs."""
+    extra = tmp_path / "extra.yaml"
+    extra.write_text("demand:\n  he:\n    sensitivity:\n      fatality_a_j: [53, 303]\n")
+    proc = snakemake("-n", "--configfile", str(QUICK), str(extra), "-d", str(quick_run))
+    out = proc.stdout + proc.stderr
+    stats = out[out.index("Job stats:"):]
+    assert "reuse_he_runs" in stats and "summarize_he_experiment3" in stats
+    assert "simulate_" not in stats and "sample_blom_demand" not in stats

@@ -65,10 +65,34 @@ def inputs_targets():
     )
 
 
-def sim_config():
-    """The config sections a simulation depends on (a change reruns exactly these jobs)."""
-    keys = ("seed", "scenario", "model", "profile", "ua_types", "wind", "simulation", "demand")
-    return {k: config[k] for k in keys}
+_SIM_SECTIONS = ("seed", "scenario", "model", "profile", "ua_types", "wind")
+
+
+def blom_sim_config():
+    """The config a Blom chunk job depends on (a change elsewhere does not rerun it)."""
+    cfg = {k: config[k] for k in _SIM_SECTIONS}
+    cfg["simulation"] = {k: config["simulation"][k] for k in ("chunk_size_flights", "fn_max")}
+    return cfg
+
+
+def he_sim_config():
+    """The config a He simulation depends on: not the sweep lists of Experiments II and III."""
+    cfg = {k: config[k] for k in _SIM_SECTIONS}
+    cfg["simulation"] = {k: config["simulation"][k] for k in ("he_runs_per_second", "fn_max")}
+    sweeps = ("sensitivity", "volume_sweep_packages_per_person")
+    cfg["demand"] = {"he": {k: v for k, v in config["demand"]["he"].items() if k not in sweeps}}
+    return cfg
+
+
+def he_demand_config():
+    """The He demand keys of the OD grid (not the sweeps, which only later stages use)."""
+    keys = ("service_radius_m", "od_cell_m", "density_threshold_per_km2", "packages_per_person_per_year")
+    return {k: config["demand"]["he"][k] for k in keys}
+
+
+def reduce_config():
+    """The config a reduction depends on."""
+    return {k: config[k] for k in ("seed", "scenario", "ua_types")}
 
 
 def blom_chunk_stores(wildcards):

@@ -38,7 +38,7 @@ rule build_he_destinations:
         summary="results/{scenario}/he2022/demand/summary.json",
     params:
         scenario=config["scenario"],
-        he=config["demand"]["he"],
+        he=he_demand_config(),
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -15,7 +15,7 @@ rule reduce_blom:
         indicators="results/{scenario}/blom2021/indicators.json",
         contours="results/{scenario}/blom2021/ir_contours.gpkg",
     params:
-        cfg=sim_config(),
+        cfg=reduce_config(),
         service_radius_m=config["scenario"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
@@ -41,7 +41,7 @@ rule reduce_he_variant:
         indicators="results/{scenario}/he2022/{variant}/indicators.json",
         contours="results/{scenario}/he2022/{variant}/ir_contours.gpkg",
     params:
-        cfg=sim_config(),
+        cfg=reduce_config(),
         service_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"

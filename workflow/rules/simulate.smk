@@ -11,7 +11,7 @@ rule simulate_blom_chunk:
     output:
         directory("results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"),
     params:
-        cfg=sim_config(),
+        cfg=blom_sim_config(),
     threads: 2
     conda:
         "../envs/uastpr.yaml"
@@ -35,7 +35,7 @@ rule simulate_he_ratio:
     output:
         directory("results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"),
     params:
-        cfg=sim_config(),
+        cfg=he_sim_config(),
     threads: 2
     conda:
         "../envs/uastpr.yaml"
@@ -61,7 +61,7 @@ rule simulate_he_sensitivity:
     wildcard_constraints:
         param="cd_mean|frontal_area_m2|wind_speed_factor",
     params:
-        cfg=sim_config(),
+        cfg=he_sim_config(),
         ratio=config["demand"]["he"]["volume_sweep_ratio"],
     threads: 2
     conda:
@@ -84,7 +84,7 @@ rule reuse_he_runs:
     wildcard_constraints:
         param="failure_rate_per_h|fatality_a_j|fatality_b",
     params:
-        cfg=sim_config(),
+        cfg=he_sim_config(),
     conda:
         "../envs/uastpr.yaml"
     log:
