@@ -1,16 +1,15 @@
 """Rule summarize_he_experiment2: He 2022 Experiment II (flight volume) by rescaling one simulation."""
 
 import pandas as pd
-import zarr
-
 from uastpr import figures_risk as fr
 from uastpr.compare import he_experiment2
 from uastpr.io import atomic_path, read_raster, script_logging
+from uastpr.store import open_store
 
 log = script_logging(snakemake)  # noqa: F821
 i, o, p = snakemake.input, snakemake.output, snakemake.params  # noqa: F821
 _, grid, _ = read_raster(i.population)
-log1m = zarr.open_group(i.sim, mode="r")["log1m_ir"][:]
+log1m = open_store(i.sim)["log1m_ir"][:]
 table = pd.read_parquet(i.table)
 volumes = p.he["volume_sweep_packages_per_person"]
 sweep, irs = he_experiment2(log1m, table, grid, volumes, p.he["packages_per_person_per_year"], p.label)

@@ -255,15 +255,14 @@ COMPARE = {".tif": _compare_tif, ".parquet": _compare_parquet, ".gpkg": _compare
 
 def _compare_zarr(a: Path, b: Path):
     """Every array of two Zarr stores equal (attributes hold timings, so they are not compared)."""
-    from uastpr.store import open_store
+    from uastpr.store import member_names, open_store
 
     ga, gb = open_store(a), open_store(b)
-    names_a = sorted(ga.array_keys())
-    assert names_a == sorted(gb.array_keys())
-    for name in names_a:
+    arrays_a, groups_a = member_names(ga)
+    assert (arrays_a, groups_a) == member_names(gb)
+    for name in arrays_a:
         assert np.array_equal(ga[name][...], gb[name][...]), f"array {name} differs"
-    assert sorted(ga.group_keys()) == sorted(gb.group_keys())
-    for name in ga.group_keys():
+    for name in groups_a:
         _compare_zarr(a / name, b / name)
 
 

@@ -21,31 +21,21 @@ GRID_CHUNK = 256
 
 
 def open_store(path):
-    """Open a chunk store for reading.
+    """Open a chunk store for reading."""
+    return zarr.open_group(str(path), mode="r")
+
+
+def member_names(group) -> tuple[list[str], list[str]]:
+    """Names of a group's arrays and subgroups.
 
     Snakemake marks a finished ``directory()`` output with a ``.snakemake_timestamp`` file,
     which Zarr warns about when it lists the group's members; that file is expected.
     """
     import warnings
 
-    class _Quiet:
-        def __init__(self, group):
-            self._g = group
-
-        def __getattr__(self, name):
-            attr = getattr(self._g, name)
-            if name in ("array_keys", "group_keys", "arrays", "groups", "members", "keys"):
-                def listed(*a, **k):
-                    with warnings.catch_warnings():
-                        warnings.filterwarnings("ignore", message=".*snakemake_timestamp.*")
-                        return list(attr(*a, **k))
-                return listed
-            return attr
-
-        def __getitem__(self, key):
-            return self._g[key]
-
-    return _Quiet(zarr.open_group(str(path), mode="r"))
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*snakemake_timestamp.*")
+        return sorted(group.array_keys()), sorted(group.group_keys())
 
 
 def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, attrs: dict | None = None,
@@ -92,7 +82,7 @@ def reduce_chunks(paths, grid) -> tuple[np.ndarray, np.ndarray, pd.DataFrame, di
             raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
         log_sum += root["log1m_ir"][:]
         lin_sum += root["sum_ir"][:]
-        extra = sorted(set(root.array_keys()) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn"})
+        extra = sorted(set(member_names(root)[0]) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn"})
         cols = {name: root[name][:] for name in (*PER_FLIGHT, *extra)}  # a fixed column order
         fn = root["fn"][:]
         for n in range(fn.shape[1]):
