@@ -122,7 +122,9 @@ def _check_ua_types(ua_types: Sequence[Mapping]) -> list[dict]:
     return types
 
 
-def _eligible_hours(wind_table: pd.DataFrame, cutoff: float | None) -> np.ndarray:
+def eligible_hours(wind_table: pd.DataFrame, cutoff: float | None) -> np.ndarray:
+    """Rows of the wind table a flight may depart in: not flagged above the cut-off (and,
+    if ``cutoff`` m/s is given, at or below it at 120 m)."""
     missing = [c for c in _WIND_COLUMNS if c not in wind_table.columns]
     if missing:
         raise ValueError(f"wind_table lacks columns {missing}")
@@ -196,7 +198,7 @@ def sample_blom_flights(
         raise ValueError(
             f"payload_range_kg {payload_range_kg}: no UA type carries more than {max_payload} kg"
         )
-    hours = _eligible_hours(wind_table, cutoff)
+    hours = eligible_hours(wind_table, cutoff)
 
     cells = np.flatnonzero(_within_radius(grid, hx, hy, radius_m).ravel() & (pop.ravel() > 0))
     if cells.size == 0:

@@ -6,14 +6,17 @@ Snakemake.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
+import time
 
 import numpy as np
 import pandas as pd
 
 from . import indicators as ind
 from . import store
+from .demand import eligible_hours
 from .io import atomic_path, read_raster, write_json, write_raster, write_table
 from .profile import build_profiles, build_straight_profiles
 from .simulate import ModelParams, crash_runs, simulate_chunk
@@ -62,9 +65,8 @@ def simulate_blom_chunk(flights_path, population_path, chunk: int, cfg: dict, ou
     return res
 
 
-def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: str, cfg: dict, out_path,
-                      threads: int = 1):
-    """Simulate every He OD path of one ratio (runs draw their wind hour) into a Zarr store."""
+def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: str, cfg: dict, out_path):
+    """Simulate every He OD path of one ratio (runs draw their wind hour) into a Zarr store (one thread)."""
     import geopandas as gpd
 
     paths = gpd.read_file(paths_gpkg)
@@ -73,8 +75,7 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
         raise ValueError(f"{paths_gpkg}: no paths for ratio {ratio}")
     od = pd.read_parquet(od_path).set_index("od_id").loc[paths["dest_id"]]
     wind = pd.read_parquet(wind_path)
-    ok = ~wind["above_cutoff"].to_numpy()
-    hours = wind.loc[ok, ["u120_ms", "v120_ms"]].to_numpy()
+    hours = wind[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(wind, None)]
     pop, grid, _ = read_raster(population_path)
     he = cfg["demand"]["he"]
     names = [u["name"] for u in cfg["ua_types"]]
@@ -82,25 +83,43 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
     polylines = [np.asarray(g.coords)[:, :2] for g in paths.geometry]
     n = len(polylines)
     prof = build_profiles(polylines, np.full(n, he["payload_kg"]), ua, cfg["profile"])
-    params = _model(cfg)
-    runs_per_s = cfg["simulation"]["he_runs_per_second"]
-    params = ModelParams(**{**params.__dict__, "runs_per_second": runs_per_s, "runs_per_flight": None})
-    weight = od["flights_per_year"].to_numpy(dtype=float)
-    res = simulate_chunk(prof, paths["dest_id"].to_numpy(), weight, np.full(n, ua["frontal_area_m2"]),
-                         np.full(n, ua["planform_area_m2"]), pop, grid, params, cfg["seed"], wind_hours_uv=hours,
-                         threads=threads)
-    log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
-    # every run's impact (the kernel's own per-flight code), so that failure-rate and
-    # fatality-model sweeps reuse the descents (uastpr.reuse)
+    params = dataclasses.replace(_model(cfg), runs_per_second=cfg["simulation"]["he_runs_per_second"],
+                                 runs_per_flight=None)
+    ids = paths["dest_id"].to_numpy()
+    start = time.perf_counter()
+    # every run's impact, by the kernel's own per-flight code; the estimators then come from
+    # the stored runs, so that failure-rate and fatality-model sweeps reuse the descents
     runs = [crash_runs(prof, i, fid, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params, cfg["seed"],
-                       wind_hours_uv=hours) for i, fid in enumerate(paths["dest_id"].to_numpy())]
+                       wind_hours_uv=hours) for i, fid in enumerate(ids)]
     per_run = {"run_path": np.concatenate([np.full(len(r), i, dtype=np.int32) for i, r in enumerate(runs)]),
                "run_cell": np.concatenate([r["cell"].to_numpy() for r in runs]),
                "run_energy_j": np.concatenate([r["energy_j"].to_numpy() for r in runs])}
-    store.write_chunk(res, out_path, grid, extra={"ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8),
-                                                  "planform_m2": np.full(n, ua["planform_area_m2"])},
-                      attrs={"ratio": ratio, "threads": threads, "kind": "he2022"}, runs=per_run)
+    T = np.asarray(prof.duration, dtype=float)
+    per_path = {"flight_id": ids, "weight": od["flights_per_year"].to_numpy(dtype=float), "duration_s": T,
+                "n_runs": params.n_runs(T), "planform_m2": np.full(n, ua["planform_area_m2"]),
+                "ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)}
+    res = _chunk_from_runs(per_run, per_path, pop, grid, cfg)
+    res.seconds = time.perf_counter() - start
+    log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
+    store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
+                      attrs={"ratio": ratio, "kind": "he2022"}, runs=per_run)
     return res
+
+
+def _chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict):
+    """A :class:`ChunkResult` from stored runs (``uastpr.reuse``) with the model of ``cfg``."""
+    from .reuse import estimate_from_runs
+    from .simulate import ChunkResult
+
+    m = cfg["model"]
+    est = estimate_from_runs(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"],
+                             len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"],
+                             per_path["weight"], per_path["planform_m2"], population, grid,
+                             failure_rate_per_h=m["failure_rate_per_h"], fatality_a_j=m["fatality_a_j"],
+                             fatality_b=m["fatality_b"], shelter_probability=m["shelter_probability"],
+                             fn_max=cfg["simulation"]["fn_max"])
+    return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
+                       n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0, **est)
 
 
 def reduce_and_report(chunk_paths, population_path, cfg: dict, service_radius_m: float, out: dict) -> dict:
@@ -159,27 +178,14 @@ def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
 
 def reuse_he_runs(base_store, population_path, cfg: dict, param: str, value: float, out_path):
     """A chunk store for a failure-rate or fatality-model variant, from the base simulation's runs."""
-    import zarr
-
-    from .reuse import estimate_from_runs
-    from .simulate import ChunkResult
-
     if param not in REUSE:
         raise ValueError(f"'{param}' cannot reuse stored runs; it must be re-simulated")
-    cfg = sensitivity_config(cfg, param, value)
-    m = cfg["model"]
-    root = zarr.open_group(str(base_store), mode="r")
-    runs = root["runs"]
+    root = store.open_store(base_store)
     pop, grid, _ = read_raster(population_path)
-    n = root["flight_id"].shape[0]
-    est = estimate_from_runs(runs["run_path"][:], runs["run_cell"][:], runs["run_energy_j"][:], n,
-                             root["duration_s"][:], root["n_runs"][:], root["weight"][:], root["planform_m2"][:],
-                             pop, grid, failure_rate_per_h=m["failure_rate_per_h"], fatality_a_j=m["fatality_a_j"],
-                             fatality_b=m["fatality_b"], shelter_probability=m["shelter_probability"],
-                             fn_max=cfg["simulation"]["fn_max"])
-    res = ChunkResult(flight_id=root["flight_id"][:], weight=root["weight"][:], duration_s=root["duration_s"][:],
-                      n_runs=root["n_runs"][:], runs_done=int(root.attrs["runs_done"]), seconds=0.0, **est)
-    store.write_chunk(res, out_path, grid, extra={"ua_type": root["ua_type"][:], "planform_m2": root["planform_m2"][:]},
+    per_run = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
+    per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2", "ua_type")}
+    res = _chunk_from_runs(per_run, per_path, pop, grid, sensitivity_config(cfg, param, value))
+    store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
                       attrs={"kind": "he2022-reused", param: value, "base": str(base_store)})
     log.info("%s = %g from %d stored runs: annual CGR %.4g", param, value, res.runs_done,
              float(np.sum(res.weight * res.cgrf)))

@@ -1,6 +1,7 @@
-"""Estimators recomputed from stored crash runs (He Experiment III without re-simulating).
+"""Estimators from stored crash runs (He simulations, and Experiment III without re-simulating).
 
-A He simulation stores every run's path index, impact cell and impact energy.  Changing the
+A He simulation stores every run's path index, impact cell and impact energy, and takes its
+per-path estimates from them with this module.  Changing the
 failure rate only rescales ``P(e|i)``; changing the fatality model (a, b) only changes
 ``P(F|E)`` of each stored energy; neither moves a descent.  This module applies the
 estimators of :mod:`uastpr.simulate` to the stored runs with NumPy, so such a sweep needs

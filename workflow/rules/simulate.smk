@@ -36,7 +36,6 @@ rule simulate_he_ratio:
         directory("results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"),
     params:
         cfg=he_sim_config(),
-    threads: 2
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -63,7 +62,6 @@ rule simulate_he_sensitivity:
     params:
         cfg=he_sim_config(),
         ratio=config["demand"]["he"]["volume_sweep_ratio"],
-    threads: 2
     conda:
         "../envs/uastpr.yaml"
     log:
