@@ -22,14 +22,18 @@ def _save(fig, path) -> None:
     plt.close(fig)
 
 
+def block_density(population, grid, block: int):
+    """Density (persons/km²) in ``block``×``block`` cell blocks, and its extent in km (left, right, bottom, top)."""
+    nr, nc = grid.nrows // block * block, grid.ncols // block * block
+    agg = population[:nr, :nc].reshape(nr // block, block, nc // block, block).sum(axis=(1, 3))
+    x0, y1 = grid.xmin / 1e3, grid.ymax / 1e3
+    return agg / (block * grid.cell) ** 2 * 1e6, (x0, x0 + nc * grid.cell / 1e3, y1 - nr * grid.cell / 1e3, y1)
+
+
 def population_map(population, grid, hub_xy, path, *, label: str, radii_m=(2500.0,), square_side_m=None,
                    block: int = 20) -> None:
     """Population density (persons/km², log scale) with the hub and service circles (Blom Fig 1)."""
-    nr, nc = grid.nrows // block * block, grid.ncols // block * block
-    agg = population[:nr, :nc].reshape(nr // block, block, nc // block, block).sum(axis=(1, 3))
-    dens = agg / (block * grid.cell) ** 2 * 1e6
-    x0, y1 = grid.xmin / 1e3, grid.ymax / 1e3
-    ext = (x0, x0 + nc * grid.cell / 1e3, y1 - nr * grid.cell / 1e3, y1)
+    dens, ext = block_density(population, grid, block)
     fig, ax = plt.subplots(figsize=(7.5, 6.5))
     pos = dens[dens > 0]
     vmin = max(pos.min(), 10.0) if pos.size else 1.0

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
-from .figures import _save  # noqa: E402
+from .figures import _save, block_density  # noqa: E402
 from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C  # noqa: E402
 
 _LEVEL_COLOURS = ("white", "orange", "red")
@@ -21,11 +21,9 @@ def _extent_km(grid):
 
 
 def _population_background(ax, population, grid, block=10):
-    nr, nc = grid.nrows // block * block, grid.ncols // block * block
-    agg = population[:nr, :nc].reshape(nr // block, block, nc // block, block).sum(axis=(1, 3))
-    dens = agg / (block * grid.cell) ** 2 * 1e6
+    dens, ext = block_density(population, grid, block)
     pos = dens[dens > 0]
-    im = ax.imshow(np.where(dens > 0, dens, np.nan), extent=_extent_km(grid), origin="upper", cmap="Greys",
+    im = ax.imshow(np.where(dens > 0, dens, np.nan), extent=ext, origin="upper", cmap="Greys",
                    norm=LogNorm(vmin=max(pos.min(), 10) if pos.size else 1, vmax=max(dens.max(), 100)))
     return im
 
