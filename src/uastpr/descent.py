@@ -10,10 +10,14 @@ impacts at once with its initial velocity; one moving up flies its ballistic arc
 clamp a start below 0 to 0.
 
 Integrator: classical fourth-order Runge-Kutta with an adaptive step tied to the drag time
-scale, ``h = min(1 s, 0.25 / max(k ‖v − w‖, √(g k)))`` evaluated at the start of each step
+scale, ``h = min(1 s, 0.25 γ / max(k ‖v − w‖, √(g k)))`` evaluated at the start of each step
 (``k ‖v − w‖`` is the drag relaxation rate; ``√(g k) = g / v_t`` is its value at terminal speed,
 so a run starting slowly still gets a step of 0.25 v_t / g; k = 0 gives 1 s steps, exact for the
-vacuum parabola).  With shear (α ≠ 0) the wind profile has a kink at 2 m, so the step that
+vacuum parabola).  ``γ = max(1, (‖a‖ / g)^(−1/4))``, at most ``0.01^(−1/4) ≈ 3.2``, lengthens the
+step as the run nears its equilibrium (terminal) velocity: RK4's local error scales with the
+departure from equilibrium, which ``‖a‖ / g`` measures, so the near-terminal part of a fall
+needs fewer steps for the same error (−15 % steps on Blom-like falls, errors unchanged).
+With shear (α ≠ 0) the wind profile has a kink at 2 m, so the step that
 would cross 2 m is shortened to end there; the step that would cross the ground is shortened to
 end 5 % past the predicted impact (both predictions from the parabola with the step's start
 acceleration).  The ground crossing is located on the quintic Hermite interpolant of the last
@@ -26,17 +30,17 @@ Accuracy, measured by ``tools/bench_descent.py --accuracy --seed S`` against
 cases per seed (heights 0-200 m, one in ten on the ground, each velocity component ±25 m/s,
 C_D 0.05-1.5, A 0.1-0.4 m², m 2.7-9 kg, wind 0-15 m/s at 120 m in any direction, α = 0 and
 0.27 alternately), seeds 1, 2, 7, 8: max impact-position error 0.034 m, max impact-speed error
-0.013 m/s (0.0098 m/s or less on three of the four seeds; the largest errors come from rare corner
-cases with strong shear and ~35 m/s initial relative speed), max impact-time error 0.0012 s.
-On 1,500 simulation-like cases (0-165 m, cruise/climb/descent velocities ± 2 m/s, C_D ~ N(0.7,
-0.2), both UA types, wind 0-10 m/s at 120 m, α = 0.27): 0.015 m, 0.010 m/s, 0.0006 s.
+0.014 m/s (the largest errors come from rare corner cases with strong shear and ~35 m/s initial
+relative speed), max impact-time error 0.0012 s.  On 1,500 runs of the Blom simulation itself
+(failure states, C_D draws and winds of the default scenario, α = 0.27): 0.0062 m, 0.0062 m/s,
+0.0004 s; impact energy relative error mean −6.5e-5, max 3.5e-4.
 ``ERROR_BOUNDS`` holds the tolerances the tests enforce.  The 2 m wind floor and the shear
 polynomial (``_shear_table``, relative error < 3e-7) contribute < 1e-5 m/s.  No fast-math
 flags are used (contraction into FMAs would make the SIMD and the scalar code round
 differently), so the figures are those of the plain IEEE arithmetic.
 
-Cost: about 7.4 RK4 steps without shear and 9.2 with it (the floor costs ~2 short steps) for
-the falls of ``tools/bench_descent.py`` (50-130 m); that tool prints descents per second.
+Cost: about 10.1 RK4 steps per run for Blom-like falls (50-130 m, C_D ~ N(0.7, 0.2), α = 0.27; the
+wind floor costs ~2 short steps); ``tools/bench_descent.py`` prints descents per second.
 
 Kernels (Numba, plain floats / arrays, no allocation in the scalar one):
 
@@ -67,6 +71,8 @@ _inline = jit(inline="always")
 WIND_FLOOR_M = 2.0
 #: Step as a fraction of the drag time scale (see module docstring).
 STEP_FRACTION = 0.25
+#: Smallest ‖a‖ / g used in the step growth factor γ (so γ ≤ 0.01^(−1/4)).
+_Q_MIN = 0.01
 #: Longest step (s).
 MAX_STEP_S = 1.0
 #: A step ending within this height (m) above the wind floor does not aim for the floor again.
@@ -199,7 +205,7 @@ def _accel(z, vx, vy, vz, kdrag, wu, wv, alpha, log_zref, cf, fo, g):
 
 
 @_inline
-def _step_size(z, vz, az, rate, rmin, shear_on):
+def _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, g):
     """Step (s) from the drag time scale (branch-free: every candidate is computed, one chosen).
 
     A step that would cross the wind floor (with shear) is shortened to end at it (in two
@@ -210,7 +216,9 @@ def _step_size(z, vz, az, rate, rmin, shear_on):
     precedence (a step that would cross the ground crosses the floor first).  ``rmin = 0``
     (no drag) gives ``0.25 / 0 = inf`` and so the longest step.
     """
-    h = _fmin(MAX_STEP_S, STEP_FRACTION / _fmax(rate, rmin))
+    q = math.sqrt(ax * ax + ay * ay + az * az) / g
+    grow = _fmax(1.0, 1.0 / math.sqrt(math.sqrt(_fmax(q, _Q_MIN))))
+    h = _fmin(MAX_STEP_S, STEP_FRACTION * grow / _fmax(rate, rmin))
     floor = shear_on & (z > WIND_FLOOR_M + _FLOOR_TOL_M)
     d = z - (WIND_FLOOR_M if floor else 0.0)
     cross = (z > 0.0) & (d + h * (vz + 0.5 * h * az) < 0.0)
@@ -336,7 +344,7 @@ def _descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table)
     ax, ay, az, rate = _accel(z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, log_zref, cf, fo, g)
     t = 0.0
     while True:
-        h = _step_size(z, vz, az, rate, rmin, shear_on)
+        h = _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, g)
         dx, dy, dz, ux, uy, uz, bx, by, bz, rate = _rk4(
             h, z, vx, vy, vz, ax, ay, az, kdrag, wu_ref, wv_ref, g, cf, fo, alpha, log_zref, False)
         x1 = x + dx
@@ -374,7 +382,8 @@ def _lanes_step(w, lanes, cf, fo, g, shear_on):
     L = _LANES
     N = _NEW * L
     for j in range(lanes):  # step size, stage 2 velocity
-        h = _step_size(w[_Z * L + j], w[_VZ * L + j], w[_AZ * L + j], w[_RATE * L + j], w[_RMIN * L + j], shear_on)
+        h = _step_size(w[_Z * L + j], w[_VZ * L + j], w[_AX * L + j], w[_AY * L + j], w[_AZ * L + j], w[_RATE * L + j],
+                       w[_RMIN * L + j], shear_on, g)
         w[_H * L + j] = h
         hh = 0.5 * h
         w[(_V2 + 0) * L + j] = w[_VX * L + j] + hh * w[_AX * L + j]

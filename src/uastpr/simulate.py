@@ -26,7 +26,13 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
 Runs landing outside the population raster meet no population and are counted.
 
 Per-flight results depend only on (seed, flight id, inputs): the same whatever the chunk
-size, job order or thread count.  The chunk's grids are sums over flights done in
+size, job order or thread count.  The kernel draws the runs of a batch of whole flights
+(about ``_BATCH_RUNS`` runs), descends them in one call of the SIMD descent kernel (its lanes
+stay full across flights; each descent's result does not depend on its neighbours), then
+scores each flight: impact cell, P(F), CGRf sums, the FN tails (one SIMD pass over the
+flight's runs per Poisson term) and the flight's per-cell P(F) sums, kept in a per-thread
+row per cell next to the population and the grid sums, so that an impact touches one
+cache line.  The chunk's grids are sums over flights done in
 ``n_blocks`` contiguous blocks, one per thread, then added in block order; changing the
 thread count changes only their rounding (about 1e-16 relative).
 """
@@ -55,6 +61,7 @@ DRAW_STATE = 1          # 1..6: three normal pairs
 DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing
 DRAW_WIND_HOUR = 40
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
+_BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
 _INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
 
 
@@ -118,50 +125,69 @@ class ChunkResult:
 
 
 @njit
-def _poisson_tails(mu, fn_acc, f, terms):
-    """Add P(Poisson(mu) >= n) for n = 1..fn_max to ``fn_acc[f, n-1]``.
+def _poisson_tails(mu, nm, fn_acc, f, t):
+    """Add ``Σ_k P(Poisson(mu[k]) >= n)`` over the first ``nm`` runs to ``fn_acc[f, n-1]``, n = 1..fn_max.
 
-    n = 1 is ``−expm1(−μ)``; n ≥ 2 sums the pmf backwards from the largest term kept: terms
-    beyond n = fn_max are added while they exceed 1e-17 of the fn_max term (at most 30), so the
-    relative truncation error of every tail is below about 1e-16.  ``terms`` is scratch of
-    length ≥ fn_max + 31.
+    n = 1 is ``−expm1(−μ)``; n ≥ 2 sums each run's pmf backwards from the largest term kept:
+    terms beyond n = fn_max are added until, for the largest μ of the flight, they fall below
+    1e-17 of the fn_max term (at most ``_POISSON_TERMS``), so the relative truncation error of
+    every tail is below about 1e-16.  The pmf recursion runs over all runs at once, one term
+    at a time (SIMD loops over the runs); ``t`` is scratch of shape
+    (≥ fn_max + ``_POISSON_TERMS`` + 1, ≥ nm).
     """
     n_max = fn_acc.shape[1]
-    if mu <= 0.0:
+    if nm == 0:
         return
-    em = math.expm1(-mu)
-    fn_acc[f, 0] -= em
+    s1 = 0.0
+    mu_max = 0.0
+    for k in range(nm):
+        em = math.expm1(-mu[k])
+        s1 -= em
+        t[0, k] = 1.0 + em  # exp(-mu)
+        mu_max = max(mu_max, mu[k])
+    fn_acc[f, 0] += s1
     if n_max == 1:
         return
-    term = 1.0 + em  # exp(-mu)
-    terms[0] = term
-    for m in range(1, n_max + 1):
-        term = term * mu * _INV[m]
-        terms[m] = term
     top = n_max
-    floor = terms[n_max] * 1e-17
-    while top < n_max + _POISSON_TERMS and term > floor and term > 0.0:
+    ratio = 1.0
+    while top < n_max + _POISSON_TERMS and ratio > 1e-17:
         top += 1
-        term = term * mu * _INV[top]
-        terms[top] = term
-    tail = 0.0
+        ratio *= mu_max * _INV[top]
+    for m in range(1, top + 1):
+        inv = _INV[m]
+        for k in range(nm):
+            t[m, k] = t[m - 1, k] * mu[k] * inv
+    tail = t[0]
+    for k in range(nm):
+        tail[k] = 0.0
     for m in range(top, 1, -1):
-        tail += terms[m]
+        for k in range(nm):
+            tail[k] += t[m, k]
         if m <= n_max:
-            fn_acc[f, m - 1] += tail
+            acc = 0.0
+            for k in range(nm):
+                acc += tail[k]
+            fn_acc[f, m - 1] += acc
 
 
 @njit
-def _flight(i, fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, planform, wind_u, wind_v, hours_u, hours_v,
-            per_run_wind, pop, nrows, ncols, xmin, ymax, cell, sig, cdp, rho_air, g, alpha, zref, table, fa, fb,
-            unshelt, buf, cells, pfs, fn_acc, terms):
-    """Runs of one flight: fills ``cells``/``pfs`` (impact cell, -1 outside; P(F)) and FN sums.
+def _log1m(r):
+    """``log1p(−r)`` for 0 ≤ r < 1; below 1e-4 its series to r⁴ (relative error < 2e-17)."""
+    if r < 1e-4:
+        return -r * (1.0 + r * (0.5 + r * (1.0 / 3.0 + r * 0.25)))
+    return math.log1p(-r)
 
-    Returns (n_outside, Σ P(F), Σ X, Σ X²) with X = P(F)·ρ.
+
+@njit
+def _draw_runs(fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, wind_u, wind_v, hours_u, hours_v, per_run_wind,
+               sig, cdp, rho_air, buf, o):
+    """Failure states of the K runs of one flight into columns ``o .. o+K-1`` of ``buf``.
+
+    Rows: 0-5 perturbed position and velocity, 6 drag factor k = C_D A ρ / 2m, 7 mass,
+    8-9 wind at the reference height.
     """
     sh, sv, svh, svv = sig[0], sig[1], sig[2], sig[3]
     cd_mean, cd_sd, cd_min = cdp[0], cdp[1], cdp[2]
-    masses = buf[7]
     for k in range(K):
         key = rng.run_key(seed, fid, k)
         t = rng.uniform(key, DRAW_FAILURE_TIME) * T
@@ -169,12 +195,13 @@ def _flight(i, fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, planform, wi
         e1, e2 = rng.normal_pair(key, DRAW_STATE)
         e3, e4 = rng.normal_pair(key, DRAW_STATE + 2)
         e5, e6 = rng.normal_pair(key, DRAW_STATE + 4)
-        buf[0, k] = x + sh * e1
-        buf[1, k] = y + sh * e2
-        buf[2, k] = max(z + sv * e3, 0.0)
-        buf[3, k] = vx + svh * e4
-        buf[4, k] = vy + svh * e5
-        buf[5, k] = vz + svv * e6
+        c = o + k
+        buf[0, c] = x + sh * e1
+        buf[1, c] = y + sh * e2
+        buf[2, c] = max(z + sv * e3, 0.0)
+        buf[3, c] = vx + svh * e4
+        buf[4, c] = vy + svh * e5
+        buf[5, c] = vz + svv * e6
         d = DRAW_CD
         while True:
             c1, c2 = rng.normal_pair(key, d)
@@ -185,28 +212,47 @@ def _flight(i, fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, planform, wi
             if cd >= cd_min:
                 break
             d += 2
-        buf[6, k] = cd * frontal * rho_air / (2.0 * m)
-        masses[k] = m
+        buf[6, c] = cd * frontal * rho_air / (2.0 * m)
+        buf[7, c] = m
         if per_run_wind:
             h = min(int(rng.uniform(key, DRAW_WIND_HOUR) * hours_u.size), hours_u.size - 1)
-            buf[8, k] = hours_u[h]
-            buf[9, k] = hours_v[h]
+            buf[8, c] = hours_u[h]
+            buf[9, c] = hours_v[h]
         else:
-            buf[8, k] = wind_u
-            buf[9, k] = wind_v
-    out = buf[10:16].T  # (K_max, 6) view: x, y, t, vx, vy, vz
-    _descend_many(buf[0, :K], buf[1, :K], buf[2, :K], buf[3, :K], buf[4, :K], buf[5, :K], buf[6, :K],
-                  buf[8, :K], buf[9, :K], alpha, zref, g, table, out[:K])
+            buf[8, c] = wind_u
+            buf[9, c] = wind_v
+
+
+@njit
+def _descend_buffer(buf, n, alpha, zref, g, table):
+    """Descend the first n runs of ``buf`` (rows 0-6, 8-9) into rows 10-15 (x, y, t, vx, vy, vz)."""
+    out = buf[10:16].T
+    _descend_many(buf[0, :n], buf[1, :n], buf[2, :n], buf[3, :n], buf[4, :n], buf[5, :n], buf[6, :n],
+                  buf[8, :n], buf[9, :n], alpha, zref, g, table, out[:n])
+
+
+@njit
+def _score_runs(i, K, planform, pop, nrows, ncols, xmin, ymax, cell, fa, fb, unshelt, buf, o, cells, pfs, fn_acc,
+                terms):
+    """Impacts of one flight's descended runs (columns ``o ..`` of ``buf``): fills ``cells[o:o+K]``
+    (impact cell, -1 outside) and ``pfs[o:o+K]`` (P(F)), adds its FN sums to ``fn_acc[i]``.
+
+    Returns (n_outside, Σ P(F), Σ X, Σ X²) with X = P(F)·ρ.
+    """
+    mus = buf[16, o:o + K]
+    nm = 0
     n_out = 0
     s_pf = 0.0
     s_x = 0.0
     s_x2 = 0.0
     area = cell * cell
-    for k in range(K):
-        xi = out[k, 0]
-        yi = out[k, 1]
-        e = 0.5 * masses[k] * (out[k, 3] ** 2 + out[k, 4] ** 2 + out[k, 5] ** 2)
-        pf = _p_fatality(e, fa, fb)
+    log_a = math.log(fa)
+    cb = 0.7071067811865476 / fb
+    for k in range(o, o + K):
+        xi = buf[10, k]
+        yi = buf[11, k]
+        e = 0.5 * buf[7, k] * (buf[13, k] ** 2 + buf[14, k] ** 2 + buf[15, k] ** 2)
+        pf = 0.5 * math.erfc((log_a - math.log(e)) * cb) if e > 0.0 else 0.0
         pfs[k] = pf
         s_pf += pf
         col = int(math.floor((xi - xmin) / cell))
@@ -218,56 +264,80 @@ def _flight(i, fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, planform, wi
             xk = pf * dens
             s_x += xk
             s_x2 += xk * xk
-            _poisson_tails(dens * unshelt * planform * pf, fn_acc, i, terms)
+            mu = dens * unshelt * planform * pf
+            if mu > 0.0:
+                mus[nm] = mu
+                nm += 1
         else:
             cells[k] = -1
             n_out += 1
+    _poisson_tails(mus, nm, fn_acc, i, terms)
     return n_out, s_pf, s_x, s_x2
 
 
 @jit(parallel=True)
 def _simulate(fids, weight, seed, t0, p0, vel, mass, seg_start, seg_end, T, K, p_crash, frontal, planform,
-              wind_u, wind_v, hours_u, hours_v, per_run_wind, pop, nrows, ncols, xmin, ymax, cell, sig, cdp,
+              wind_u, wind_v, hours_u, hours_v, per_run_wind, nrows, ncols, xmin, ymax, cell, sig, cdp,
               rho_air, g_acc, alpha, zref, table, fa, fb, unshelt, n_blocks, fn_max,
               out_nout, out_spf, out_sx, out_sx2, fn_acc, grids):
     n = fids.size
     kmax = int(K.max()) if n > 0 else 1
+    cap = max(kmax, _BATCH_RUNS)
     for b in numba.prange(n_blocks):
         lo = b * n // n_blocks
         hi = (b + 1) * n // n_blocks
-        buf = np.empty((16, kmax))
-        cells = np.empty(kmax, dtype=np.int64)
-        pfs = np.empty(kmax)
-        terms = np.empty(fn_max + _POISSON_TERMS + 1)
+        buf = np.empty((17, cap))
+        cells = np.empty(cap, dtype=np.int64)
+        pfs = np.empty(cap)
+        offs = np.empty(cap + 1, dtype=np.int64)
+        terms = np.empty((fn_max + _POISSON_TERMS + 1, kmax))
+        touched = np.empty(kmax, dtype=np.int64)
+        # the block's cells, one row each: population, the current flight's Σ P(F) (zero between
+        # flights), Σ w log1p(−R), Σ w R; a run's impact touches one cache line
         g = grids[b]
-        for i in range(lo, hi):
-            Ki = K[i]
-            nout, spf, sx, sx2 = _flight(i, fids[i], seed, t0, p0, vel, mass, seg_start[i], seg_end[i], T[i], Ki,
-                                         frontal[i], planform[i], wind_u[i], wind_v[i], hours_u, hours_v,
-                                         per_run_wind, pop, nrows, ncols, xmin, ymax, cell, sig, cdp, rho_air, g_acc,
-                                         alpha, zref, table, fa, fb, unshelt, buf, cells, pfs, fn_acc, terms)
-            out_nout[i] = nout
-            out_spf[i] = spf
-            out_sx[i] = sx
-            out_sx2[i] = sx2
-            # per-cell sums of P(F) for this flight (runs sorted by cell), then log1p of its IR
-            # contribution; the grid holds (Σ w log1p(−R), Σ w R) side by side, one cache line a cell
-            coef = p_crash[i] * planform[i] / (cell * cell * Ki)
-            w = weight[i]
-            order = np.argsort(cells[:Ki])
-            k = 0
-            while k < Ki:
-                c = cells[order[k]]
-                acc = 0.0
-                while k < Ki and cells[order[k]] == c:
-                    acc += pfs[order[k]]
-                    k += 1
-                if c >= 0:
-                    r = coef * acc
-                    g[c, 0] += w * math.log1p(-r)
-                    g[c, 1] += w * r
-            for n_ in range(fn_max):
-                fn_acc[i, n_] *= p_crash[i] / Ki
+        pop_b = g[:, 0]
+        i0 = lo
+        while i0 < hi:  # a batch of flights whose runs descend in one call (lanes stay full)
+            i1 = i0
+            tot = 0
+            while i1 < hi and (i1 == i0 or tot + K[i1] <= cap):
+                offs[i1 - i0] = tot
+                tot += K[i1]
+                i1 += 1
+            for i in range(i0, i1):
+                _draw_runs(fids[i], seed, t0, p0, vel, mass, seg_start[i], seg_end[i], T[i], K[i], frontal[i],
+                           wind_u[i], wind_v[i], hours_u, hours_v, per_run_wind, sig, cdp, rho_air, buf, offs[i - i0])
+            _descend_buffer(buf, tot, alpha, zref, g_acc, table)
+            for i in range(i0, i1):
+                Ki = K[i]
+                o = offs[i - i0]
+                nout, spf, sx, sx2 = _score_runs(i, Ki, planform[i], pop_b, nrows, ncols, xmin, ymax, cell, fa, fb,
+                                                 unshelt, buf, o, cells, pfs, fn_acc, terms)
+                out_nout[i] = nout
+                out_spf[i] = spf
+                out_sx[i] = sx
+                out_sx2[i] = sx2
+                # per-cell sums of P(F) for this flight, then log1p of its IR contribution per cell touched
+                coef = p_crash[i] * planform[i] / (cell * cell * Ki)
+                w = weight[i]
+                nt = 0
+                for k in range(o, o + Ki):
+                    c = cells[k]
+                    pf = pfs[k]
+                    if c >= 0 and pf > 0.0:
+                        if g[c, 1] == 0.0:
+                            touched[nt] = c
+                            nt += 1
+                        g[c, 1] += pf
+                for q in range(nt):
+                    c = touched[q]
+                    r = coef * g[c, 1]
+                    g[c, 1] = 0.0
+                    g[c, 2] += w * _log1m(r)
+                    g[c, 3] += w * r
+                for n_ in range(fn_max):
+                    fn_acc[i, n_] *= p_crash[i] / Ki
+            i0 = i1
 
 
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
@@ -303,7 +373,8 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     p_crash = params.p_crash(T)
     blocks = max(1, int(threads))
     ncell = grid.nrows * grid.ncols
-    grids = np.zeros((blocks, ncell, 2))
+    grids = np.zeros((blocks, ncell, 4))
+    grids[:, :, 0] = np.asarray(population, dtype=np.float64).ravel()
     fn_acc = np.zeros((n, params.fn_max))
     out = [np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n)]
     sig = np.array([params.nav_sigma_h_m, params.nav_sigma_v_m, params.vel_sigma_h_ms, params.vel_sigma_v_ms])
@@ -313,7 +384,6 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     frontal = np.ascontiguousarray(frontal_area, dtype=np.float64)
     planform = np.ascontiguousarray(planform_area, dtype=np.float64)
     weight = np.ascontiguousarray(weight, dtype=np.float64)
-    popf = np.ascontiguousarray(population, dtype=np.float64).ravel()
     total = int(K.sum())
     start = time.perf_counter()
     done = 0
@@ -322,7 +392,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         sl = slice(lo, min(lo + step, n))
         _simulate(flight_id[sl], weight[sl], *args_common, profiles.seg_start[sl], profiles.seg_end[sl], T[sl],
                   K[sl], p_crash[sl], frontal[sl], planform[sl], wu[sl], wv[sl], np.ascontiguousarray(hours[:, 0]),
-                  np.ascontiguousarray(hours[:, 1]), per_run, popf, grid.nrows, grid.ncols, grid.xmin, grid.ymax,
+                  np.ascontiguousarray(hours[:, 1]), per_run, grid.nrows, grid.ncols, grid.xmin, grid.ymax,
                   grid.cell, sig, cdp, params.air_density_kgm3, params.gravity_ms2, params.shear_exponent,
                   params.wind_ref_height_m, table, params.fatality_a_j, params.fatality_b,
                   1.0 - params.shelter_probability, blocks, params.fn_max, out[0][sl], out[1][sl], out[2][sl],
@@ -342,7 +412,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     return ChunkResult(
         flight_id=flight_id, weight=np.asarray(weight, dtype=np.float64), duration_s=T, p_crash=p_crash,
         n_runs=K, n_outside=out[0], sum_pf=out[1], cgrf=cgrf, cgrf_var=cgrf_var, fn=fn_acc,
-        log1m_ir=grids[:, :, 0].sum(axis=0).reshape(grid.shape), sum_ir=grids[:, :, 1].sum(axis=0).reshape(grid.shape),
+        log1m_ir=grids[:, :, 2].sum(axis=0).reshape(grid.shape), sum_ir=grids[:, :, 3].sum(axis=0).reshape(grid.shape),
         runs_done=total, seconds=seconds,
     )
 
@@ -363,21 +433,22 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
     f = params.wind_speed_factor
     hours = np.ascontiguousarray(wind_hours_uv if per_run else np.zeros((1, 2)), dtype=np.float64) * f
     wind_uv = (wind_uv[0] * f, wind_uv[1] * f)
-    buf = np.empty((16, K))
+    buf = np.empty((17, K))
     cells = np.empty(K, dtype=np.int64)
     pfs = np.empty(K)
     fn_acc = np.zeros((1, params.fn_max))
-    terms = np.empty(params.fn_max + _POISSON_TERMS + 1)
+    terms = np.empty((params.fn_max + _POISSON_TERMS + 1, K))
     sig = np.array([params.nav_sigma_h_m, params.nav_sigma_v_m, params.vel_sigma_h_ms, params.vel_sigma_v_ms])
     cdp = np.array([params.cd_mean, params.cd_sd, params.cd_min])
     table = _shear_table(params.shear_exponent, params.wind_ref_height_m)
-    _flight(0, np.int64(flight_id), np.uint64(seed), profiles.t0, profiles.p0, profiles.v, profiles.mass,
-            profiles.seg_start[index], profiles.seg_end[index], T, K, float(frontal_area), float(planform_area),
-            float(wind_uv[0]), float(wind_uv[1]), np.ascontiguousarray(hours[:, 0]), np.ascontiguousarray(hours[:, 1]),
-            per_run, np.ascontiguousarray(population, dtype=np.float64).ravel(), grid.nrows, grid.ncols, grid.xmin,
-            grid.ymax, grid.cell, sig, cdp, params.air_density_kgm3, params.gravity_ms2, params.shear_exponent,
-            params.wind_ref_height_m, table, params.fatality_a_j, params.fatality_b,
-            1.0 - params.shelter_probability, buf, cells, pfs, fn_acc, terms)
+    _draw_runs(np.int64(flight_id), np.uint64(seed), profiles.t0, profiles.p0, profiles.v, profiles.mass,
+               profiles.seg_start[index], profiles.seg_end[index], T, K, float(frontal_area), float(wind_uv[0]),
+               float(wind_uv[1]), np.ascontiguousarray(hours[:, 0]), np.ascontiguousarray(hours[:, 1]), per_run, sig,
+               cdp, params.air_density_kgm3, buf, 0)
+    _descend_buffer(buf, K, params.shear_exponent, params.wind_ref_height_m, params.gravity_ms2, table)
+    _score_runs(0, K, float(planform_area), np.ascontiguousarray(population, dtype=np.float64).ravel(), grid.nrows,
+                grid.ncols, grid.xmin, grid.ymax, grid.cell, params.fatality_a_j, params.fatality_b,
+                1.0 - params.shelter_probability, buf, 0, cells, pfs, fn_acc, terms)
     cols = ["x0_m", "y0_m", "z0_m", "vx0_ms", "vy0_ms", "vz0_ms", "kdrag_per_m", "mass_kg", "wind_u_ms",
             "wind_v_ms", "x_m", "y_m", "t_s", "vx_ms", "vy_ms", "vz_ms"]
     df = pd.DataFrame({c: buf[i].copy() for i, c in enumerate(cols)})
