@@ -183,3 +183,31 @@ def test_estimates_from_stored_runs_equal_the_kernel():
                               fatality_a_j=2000.0, fatality_b=params.fatality_b,
                               shelter_probability=params.shelter_probability, fn_max=params.fn_max)
     assert np.all(est2["cgrf"] < est["cgrf"])
+
+
+def test_streamed_indicator_sums_equal_one_table(tmp_path):
+    """The reduction's chunk-by-chunk sums give the indicators of the whole table at once."""
+    import pandas as pd
+
+    from uastpr import store
+    from uastpr.indicators import FlightSums, compute
+
+    paths = []
+    for k, sl in enumerate((slice(0, 20), slice(20, 45), slice(45, 60))):
+        res = _run(n=60, sl=sl)
+        p = tmp_path / f"chunk_{k}.zarr"
+        store.write_chunk(res, p, GRID, extra={"ua_type": np.zeros(res.flight_id.size, dtype=np.int8)})
+        paths.append(p)
+    ir, _, whole, _ = store.reduce_chunks(paths, GRID)
+    sums = FlightSums()
+    for _, _, table, _ in store.iter_chunks(paths, GRID):
+        sums.add(table)
+    pop = np.full(GRID.shape, 0.25)
+    a = compute(ir, whole, pop, GRID, HUB, 900.0, "t")
+    b = compute(ir, sums, pop, GRID, HUB, 900.0, "t")
+    assert a["n_flights"] == b["n_flights"] == 60 and a["n_runs"] == b["n_runs"] > 0
+    for key in ("annual_cgr", "annual_cgr_se", "cgrfh_mean", "cgrfh_max", "fn_sum", "fn_sum_linear"):
+        assert b[key] == pytest.approx(a[key], rel=1e-12), key
+    with pytest.raises(ValueError, match="overlap"):
+        list(store.iter_chunks([paths[1], paths[0]], GRID))
+    assert isinstance(whole, pd.DataFrame) and whole["flight_id"].is_monotonic_increasing

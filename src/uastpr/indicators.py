@@ -1,6 +1,7 @@
 """Third-party-risk indicators from a reduced simulation (Blom 2021 §6, He 2022 §4).
 
-Inputs: the annual IR grid, the per-flight table of :func:`uastpr.store.reduce_chunks`, the
+Inputs: the annual IR grid, the per-flight tables of :func:`uastpr.store.iter_chunks` (summed
+chunk by chunk in :class:`FlightSums`), the
 population raster and the scenario.  Monte Carlo uncertainty: every per-flight estimate
 ``CGRf_i`` is a mean over its K_i independent runs, so its variance is estimated from the
 within-flight sample variance (``cgrf_var``); flights are independent, so
@@ -33,6 +34,61 @@ def cgr_threshold(c: float = FN_C, alpha: float = FN_ALPHA) -> float:
     return float(c * zeta(alpha))
 
 
+class FlightSums:
+    """Running sums over per-flight tables, chunk by chunk, for :func:`compute` (memory O(1) in N).
+
+    ``add(table)`` takes a per-flight table (columns of :func:`uastpr.store.iter_chunks`, plus
+    ``ua_name`` when the UA types are to be reported apart).
+    """
+
+    def __init__(self):
+        self.n = 0
+        self.w = self.cgr = self.var = self.fh = self.fh_var = self.hours = 0.0
+        self.fh_max = -math.inf
+        self.w_above = 0.0
+        self.runs = self.outside = 0
+        self.fn_log = None
+        self.fn_lin = None
+        self.by_type = {}
+
+    def add(self, table: pd.DataFrame) -> None:
+        w = table["weight"].to_numpy(dtype=float)
+        hours = table["duration_s"].to_numpy() / 3600.0
+        cgrf = table["cgrf"].to_numpy()
+        var = table["cgrf_var"].to_numpy()
+        fh = cgrf / hours
+        self.n += len(table)
+        self.w += float(w.sum())
+        self.cgr += float(np.sum(w * cgrf))
+        self.var += float(np.sum(w * w * var))
+        self.fh += float(np.sum(w * fh))
+        self.fh_var += float(np.sum(w * w * var / hours ** 2))
+        self.hours += float(np.sum(w * hours))
+        if len(table):
+            self.fh_max = max(self.fh_max, float(fh.max()))
+        self.w_above += float(w[fh > CGRFH_THRESHOLD].sum())
+        self.runs += int(table["n_runs"].sum())
+        self.outside += int(table["n_outside"].sum())
+        cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
+        log = np.array([np.sum(w * np.log1p(-table[c].to_numpy())) for c in cols])
+        lin = np.array([np.sum(w * table[c].to_numpy()) for c in cols])
+        self.fn_log = log if self.fn_log is None else self.fn_log + log
+        self.fn_lin = lin if self.fn_lin is None else self.fn_lin + lin
+        if "ua_name" in table.columns:
+            for name, g in table.groupby("ua_name", observed=True):
+                gw = g["weight"].to_numpy()
+                gfh = g["cgrf"].to_numpy() / (g["duration_s"].to_numpy() / 3600.0)
+                s = self.by_type.setdefault(str(name), [0.0, 0.0, -math.inf, 0.0])
+                s[0] += float(gw.sum())
+                s[1] += float(np.sum(gw * gfh))
+                s[2] = max(s[2], float(gfh.max()))
+                s[3] += float(gw[gfh > CGRFH_THRESHOLD].sum())
+
+    def fn(self) -> list[dict]:
+        """R_FN(n) = 1 − Π_i (1 − P{n_F^i ≥ n})^{w_i}."""
+        return [{"n": n + 1, "r_fn": float(-np.expm1(v))} for n, v in enumerate(self.fn_log)]
+
+
 def fn_curve(table: pd.DataFrame) -> list[dict]:
     """R_FN(n) = 1 − Π_i (1 − P{n_F^i ≥ n})^{w_i} for the fn_ge_* columns."""
     cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
@@ -40,20 +96,22 @@ def fn_curve(table: pd.DataFrame) -> list[dict]:
     return [{"n": int(c[6:]), "r_fn": float(-np.expm1(np.sum(w * np.log1p(-table[c].to_numpy()))))} for c in cols]
 
 
-def compute(ir: np.ndarray, table: pd.DataFrame, population: np.ndarray, grid, hub_xy, service_radius_m: float,
+def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
             label: str) -> dict:
-    """The indicators.json content (see README, "Indicators")."""
-    w = table["weight"].to_numpy(dtype=float)
-    hours = table["duration_s"].to_numpy() / 3600.0
-    cgrf = table["cgrf"].to_numpy()
-    var = table["cgrf_var"].to_numpy()
-    cgrfh = cgrf / hours
-    n_flights = float(w.sum())
-    annual = float(np.sum(w * cgrf))
-    se = math.sqrt(float(np.sum(w * w * var)))
-    mean_fh = float(np.sum(w * cgrfh) / n_flights)
-    se_fh = math.sqrt(float(np.sum(w * w * var / hours ** 2))) / n_flights
-    above = cgrfh > CGRFH_THRESHOLD
+    """The indicators.json content (see README, "Indicators").
+
+    ``table``: the per-flight table, or a :class:`FlightSums` over it.
+    """
+    if isinstance(table, FlightSums):
+        s = table
+    else:
+        s = FlightSums()
+        s.add(table)
+    n_flights = s.w
+    annual = s.cgr
+    se = math.sqrt(s.var)
+    mean_fh = s.fh / n_flights
+    se_fh = math.sqrt(s.fh_var) / n_flights
     thr = cgr_threshold()
     r, c = np.unravel_index(int(np.argmax(ir)), ir.shape)
     in_area = grid.distance_from(*hub_xy) <= service_radius_m
@@ -69,23 +127,15 @@ def compute(ir: np.ndarray, table: pd.DataFrame, population: np.ndarray, grid, h
             "residents": float(population[m].sum()),
             "residents_share": float(population[m & in_area].sum() / residents_area) if residents_area else 0.0,
         })
-    fn = fn_curve(table)
-    runs = int(table["n_runs"].sum())
-    outside = int(table["n_outside"].sum())
-    by_type = {}
-    if "ua_name" in table.columns:
-        for name, g in table.groupby("ua_name", observed=True):
-            gw = g["weight"].to_numpy()
-            gfh = g["cgrf"].to_numpy() / (g["duration_s"].to_numpy() / 3600.0)
-            by_type[str(name)] = {"n_flights": float(gw.sum()), "cgrfh_mean": float(np.sum(gw * gfh) / gw.sum()),
-                                  "cgrfh_max": float(gfh.max()),
-                                  "cgrfh_share_above_1e-6": float(gw[gfh > CGRFH_THRESHOLD].sum() / gw.sum())}
+    fn = s.fn()
+    by_type = {name: {"n_flights": v[0], "cgrfh_mean": v[1] / v[0], "cgrfh_max": v[2],
+                      "cgrfh_share_above_1e-6": v[3] / v[0]} for name, v in s.by_type.items()}
     return {
         "label": label,
         "n_flights": n_flights,
-        "n_paths": int(len(table)),
-        "n_runs": runs,
-        "flight_hours": float(np.sum(w * hours)),
+        "n_paths": int(s.n),
+        "n_runs": s.runs,
+        "flight_hours": s.hours,
         "annual_cgr": annual,
         "annual_cgr_se": se,
         "annual_cgr_ci95": [annual - 1.96 * se, annual + 1.96 * se],
@@ -96,18 +146,18 @@ def compute(ir: np.ndarray, table: pd.DataFrame, population: np.ndarray, grid, h
         "ir_max_distance_from_hub_m": float(math.hypot(grid.x_centres()[c] - hub_xy[0], grid.y_centres()[r] - hub_xy[1])),
         "cgrfh_mean": mean_fh,
         "cgrfh_mean_ci95": [mean_fh - 1.96 * se_fh, mean_fh + 1.96 * se_fh],
-        "cgrfh_max": float(cgrfh.max()),
-        "cgrfh_share_above_1e-6": float(w[above].sum() / n_flights),
-        "cgrfh_count_above_1e-6": float(w[above].sum()),
+        "cgrfh_max": s.fh_max,
+        "cgrfh_share_above_1e-6": s.w_above / n_flights,
+        "cgrfh_count_above_1e-6": s.w_above,
         "cgrfh_by_ua_type": by_type,
         "service_area_km2": float(area_cells * grid.cell_area / 1e6),
         "residents_in_service_area": residents_area,
         "contours": contours,
         "fn": fn,
         "fn_sum": float(sum(p["r_fn"] for p in fn)),
-        "fn_sum_linear": float(sum(np.sum(w * table[f"fn_ge_{p['n']}"].to_numpy()) for p in fn)),
+        "fn_sum_linear": float(np.sum(s.fn_lin)),
         "fn_limit": [{"n": p["n"], "limit": FN_C / p["n"] ** FN_ALPHA} for p in fn],
-        "runs_outside_raster_share": outside / runs if runs else 0.0,
+        "runs_outside_raster_share": s.outside / s.runs if s.runs else 0.0,
     }
 
 

@@ -125,20 +125,46 @@ def _chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict)
 def reduce_and_report(chunk_paths, population_path, cfg: dict, service_radius_m: float, out: dict) -> dict:
     """Reduce chunk stores to the IR raster/dataset and per-flight table; compute indicators and contours.
 
+    Streams the chunks: memory holds the grids and one chunk, whatever the number of flights.
+
     ``out`` maps ``ir_tif``, ``ir_zarr``, ``table``, ``indicators``, ``contours`` to paths.
     """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     pop, grid, _ = read_raster(population_path)
-    ir, sum_ir, table, totals = store.reduce_chunks(chunk_paths, grid)
     names = [u["name"] for u in cfg["ua_types"]]
-    table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=names)
-    table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
     label = cfg["scenario"]["label"]
+    log_sum = np.zeros(grid.shape)
+    sum_ir = np.zeros(grid.shape)
+    sums = ind.FlightSums()
+    totals = {"runs_done": 0, "kernel_seconds": 0.0}
+    # chunk by chunk: grids summed, per-flight rows appended to the Parquet file (one row group
+    # a chunk) and to the running sums of the indicators, so memory does not grow with N
+    with atomic_path(out["table"]) as tmp:
+        writer = None
+        try:
+            for log1m, lin, table, attrs in store.iter_chunks(chunk_paths, grid):
+                log_sum += log1m
+                sum_ir += lin
+                table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=names)
+                table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
+                sums.add(table)
+                if writer is None:
+                    schema = pa.Schema.from_pandas(table, preserve_index=False)
+                    writer = pq.ParquetWriter(tmp, schema)
+                writer.write_table(pa.Table.from_pandas(table, schema=schema, preserve_index=False))
+                totals["runs_done"] += int(attrs["runs_done"])
+                totals["kernel_seconds"] += float(attrs["seconds"])
+        finally:
+            if writer is not None:
+                writer.close()
+    ir = -np.expm1(log_sum)
     meta = {"label": label, "seed": cfg["seed"], "runs": totals["runs_done"]}
     write_raster(out["ir_tif"], ir, grid, units="1/year", description="annual individual risk",
                  tags={"label": label, "seed": cfg["seed"]})
     store.write_ir_dataset(ir, sum_ir, grid, out["ir_zarr"], meta)
-    write_table(table, out["table"])
-    result = ind.compute(ir, table, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m, label)
+    result = ind.compute(ir, sums, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m, label)
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     share = result["runs_outside_raster_share"]
     if share > 1e-3:

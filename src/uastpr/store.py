@@ -65,34 +65,52 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
                            "grid": [*grid.bounds, grid.cell], **(attrs or {})})
 
 
+def iter_chunks(paths, grid):
+    """Chunk by chunk, in the order given: (Σ log1p(−R) grid, Σ R grid, per-flight table, attrs).
+
+    The per-flight table of a chunk is sorted by ``flight_id``; a flight id that repeats, or
+    chunks whose flight ranges overlap, raise ``ValueError`` (naming the store).  Only one
+    chunk is in memory at a time.
+    """
+    last = None
+    for p in paths:
+        root = open_store(p)
+        if list(root.attrs["grid"]) != [*grid.bounds, grid.cell]:
+            raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
+        extra = sorted(set(member_names(root)[0]) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn"})
+        cols = {name: root[name][:] for name in (*PER_FLIGHT, *extra)}  # a fixed column order
+        fn = root["fn"][:]
+        for n in range(fn.shape[1]):
+            cols[f"fn_ge_{n + 1}"] = fn[:, n]
+        table = pd.DataFrame(cols).sort_values("flight_id", kind="stable").reset_index(drop=True)
+        ids = table["flight_id"].to_numpy()
+        if len(ids) and ((np.diff(ids) == 0).any() or (last is not None and ids[0] <= last)):
+            raise ValueError(f"{p}: a flight appears twice, or this chunk's flights overlap an earlier chunk's "
+                             "(chunks must hold disjoint, increasing flight ranges)")
+        if len(ids):
+            last = ids[-1]
+        yield root["log1m_ir"][:], root["sum_ir"][:], table, dict(root.attrs)
+
+
 def reduce_chunks(paths, grid) -> tuple[np.ndarray, np.ndarray, pd.DataFrame, dict]:
-    """Sum chunk grids (in the order given) and concatenate per-flight arrays.
+    """Sum chunk grids (in the order given) and concatenate the per-flight tables.
 
     Returns (annual IR = −expm1(Σ log1p(−R)), Σ R, per-flight table sorted by flight_id,
-    totals).
+    totals).  Holds every flight in memory: for small runs and tests; the pipeline's reduction
+    streams the chunks (:func:`uastpr.pipeline.reduce_and_report`).
     """
     log_sum = np.zeros(grid.shape)
     lin_sum = np.zeros(grid.shape)
     frames = []
     runs = 0
     seconds = 0.0
-    for p in paths:
-        root = open_store(p)
-        if list(root.attrs["grid"]) != [*grid.bounds, grid.cell]:
-            raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
-        log_sum += root["log1m_ir"][:]
-        lin_sum += root["sum_ir"][:]
-        extra = sorted(set(member_names(root)[0]) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn"})
-        cols = {name: root[name][:] for name in (*PER_FLIGHT, *extra)}  # a fixed column order
-        fn = root["fn"][:]
-        for n in range(fn.shape[1]):
-            cols[f"fn_ge_{n + 1}"] = fn[:, n]
-        frames.append(pd.DataFrame(cols))
-        runs += int(root.attrs["runs_done"])
-        seconds += float(root.attrs["seconds"])
-    table = pd.concat(frames, ignore_index=True).sort_values("flight_id", kind="stable").reset_index(drop=True)
-    if table["flight_id"].duplicated().any():
-        raise ValueError("a flight appears in more than one chunk")
+    for log1m, lin, table, attrs in iter_chunks(paths, grid):
+        log_sum += log1m
+        lin_sum += lin
+        frames.append(table)
+        runs += int(attrs["runs_done"])
+        seconds += float(attrs["seconds"])
+    table = pd.concat(frames, ignore_index=True)
     return -np.expm1(log_sum), lin_sum, table, {"runs_done": runs, "kernel_seconds": seconds}
 
 
