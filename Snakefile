@@ -18,6 +18,7 @@ include: "workflow/rules/demand.smk"
 include: "workflow/rules/plan.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/indicators.smk"
+include: "workflow/rules/experiment.smk"
 
 
 rule all:
@@ -36,3 +37,9 @@ rule blom2021:
 rule he2022:
     input:
         he2022_targets(),
+
+
+# a user sweep: snakemake --cores 2 experiment --configfile config/experiments/<file>.yaml
+rule experiment:
+    input:
+        experiment_targets(),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 
 import pytest
 import yaml
@@ -28,8 +29,9 @@ def test_every_key_has_description_and_default():
 
 def test_every_object_rejects_unknown_keys():
     objs = [p for p, sub in _walk(load_schema()) if sub.get("type") == "object"]
+    # experiment.vary is a map from config keys to values: its keys are checked by uastpr.experiment
     assert objs and all(sub.get("additionalProperties") is False
-                        for p, sub in _walk(load_schema()) if sub.get("type") == "object")
+                        for p, sub in _walk(load_schema()) if sub.get("type") == "object" and p != "config.experiment.vary")
 
 
 def test_defaults_fill_an_empty_config():
@@ -108,3 +110,15 @@ def test_config_readme_is_current():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert (REPO / "config" / "README.md").read_text() == mod.render(), "run: python tools/config_docs.py"
+
+
+@pytest.mark.parametrize("exp, msg", [
+    ({"name": "x", "vary": {"model.colour": [1]}}, "experiment.vary.model.colour': cannot be varied"),
+    ({"name": "x", "vary": {"scenario.cell_size_m": [5]}}, "experiment.vary.scenario.cell_size_m"),
+    ({"name": "he2022", "vary": {"model.cd_mean": [0.5]}}, "'experiment.name': 'he2022' is reserved"),
+    ({"name": "x", "vary": {}}, "'experiment.vary': expected at least one parameter"),
+    ({"name": "x", "vary": {"model.cd_mean": [-0.5]}}, "experiment variant cd_mean = -0.5: config key 'model.cd_mean'"),
+])
+def test_bad_experiment_names_the_key(exp, msg):
+    with pytest.raises(ConfigError, match=re.escape(msg)):
+        validate_config({"experiment": exp})

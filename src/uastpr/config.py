@@ -190,9 +190,29 @@ def validate_config(config: dict | None, repo: Path | str | None = None, schema:
     msgs = [_describe(e) for e in errors]
     if not msgs:
         msgs = _cross_checks(cfg, repo)
+    if not msgs:
+        msgs = _check_experiment(cfg, repo, schema)
     if msgs:
         raise ConfigError("invalid configuration:\n  - " + "\n  - ".join(msgs))
     return cfg
+
+
+def _check_experiment(cfg: dict, repo: Path, schema: dict) -> list[str]:
+    """The experiment section, and every variant's config (validated as a config of its own)."""
+    from . import experiment
+
+    msgs = experiment.check(cfg, schema)
+    if msgs or not cfg["experiment"]["name"]:
+        return msgs
+    for _, row in experiment.points(cfg).iterrows():
+        point = experiment.point_config(cfg, row.to_dict())
+        point["experiment"] = {}
+        try:
+            validate_config(point, repo, schema)
+        except ConfigError as exc:
+            label = ", ".join(f"{k} = {v:g}" for k, v in row.items())
+            msgs.append(f"experiment variant {label}: " + str(exc).replace("invalid configuration:\n  - ", ""))
+    return msgs
 
 
 def census_column(cfg: dict) -> str | None:

@@ -224,3 +224,24 @@ def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 9
     ax.set_title(f"Annual CGR per {title_what} [{label}]")
     ax.legend(fontsize=8)
     _save(fig, path_cgr)
+
+
+def experiment_summary(table, params: list[str], path, *, label: str, name: str, description: str = ""):
+    """Annual CGR (95 % CI) and area with IR > 1e-6 per variant of a user experiment."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(max(7, 0.55 * len(table) + 3), 7), sharex=True)
+    x = np.arange(len(table))
+    ax1.errorbar(x, table["annual_cgr"], yerr=[table["annual_cgr"] - table["annual_cgr_ci95_low"],
+                                                table["annual_cgr_ci95_high"] - table["annual_cgr"]],
+                 fmt="o", color="tab:blue", capsize=3, label="annual CGR, 95 % CI")
+    ax1.axhline(1.645e-3, color="tab:blue", ls=":", label="CGR threshold C·ζ(2) = 1.645e-3")
+    ax1.set_yscale("log")
+    ax1.set_ylabel("annual CGR (fatalities / year)")
+    ax1.legend(fontsize=8)
+    ax2.bar(x, table["ir_gt_1e-6_area_km2"], color="tab:orange")
+    ax2.set_ylabel("area with annual IR > 1e-6 (km²)")
+    ticks = ["\n".join(f"{v:g}" for v in row) for row in table[params].to_numpy()]
+    ax2.set_xticks(x, ticks, fontsize=8)
+    ax2.set_xlabel("variant: " + " / ".join(params) + " (top to bottom)")
+    title = f"Experiment {name}" + (f": {description}" if description else "")
+    ax1.set_title(f"{title} [{label}]", fontsize=10)
+    _save(fig, path)

@@ -202,16 +202,31 @@ def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
     return out
 
 
-def reuse_he_runs(base_store, population_path, cfg: dict, param: str, value: float, out_path):
-    """A chunk store for a failure-rate or fatality-model variant, from the base simulation's runs."""
-    if param not in REUSE:
-        raise ValueError(f"'{param}' cannot reuse stored runs; it must be re-simulated")
+def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict) -> None:
+    """A chunk store for ``cfg`` from a He simulation's stored runs (``cfg`` may differ from the
+    base only in failure rate, fatality model and shelter probability: nothing else is applied)."""
     root = store.open_store(base_store)
     pop, grid, _ = read_raster(population_path)
     per_run = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2", "ua_type")}
-    res = _chunk_from_runs(per_run, per_path, pop, grid, sensitivity_config(cfg, param, value))
+    res = _chunk_from_runs(per_run, per_path, pop, grid, cfg)
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                      attrs={"kind": "he2022-reused", param: value, "base": str(base_store)})
-    log.info("%s = %g from %d stored runs: annual CGR %.4g", param, value, res.runs_done,
-             float(np.sum(res.weight * res.cgrf)))
+                      attrs={"kind": "he2022-reused", "base": str(base_store), **attrs})
+    log.info("%s from %d stored runs: annual CGR %.4g", attrs, res.runs_done, float(np.sum(res.weight * res.cgrf)))
+
+
+def reuse_he_runs(base_store, population_path, cfg: dict, param: str, value: float, out_path):
+    """A chunk store for a failure-rate or fatality-model variant, from the base simulation's runs."""
+    if param not in REUSE:
+        raise ValueError(f"'{param}' cannot reuse stored runs; it must be re-simulated")
+    reuse_runs(base_store, population_path, sensitivity_config(cfg, param, value), out_path, {param: value})
+
+
+def experiment_point(cfg: dict, values: dict, inputs, out_path, *, reuse: bool, ratio: str) -> None:
+    """One variant of a user experiment (:mod:`uastpr.experiment`): from the base He simulation's
+    stored runs when ``reuse``, else by simulating the He paths of ``ratio`` with ``cfg``."""
+    attrs = {k: float(v) for k, v in values.items()}
+    if reuse:
+        reuse_runs(inputs["base"], inputs["population"], cfg, out_path, attrs)
+    else:
+        simulate_he_paths(inputs["paths"], inputs["od"], inputs["population"], inputs["wind"], ratio, cfg, out_path)

@@ -174,6 +174,48 @@ def he2022_targets():
     )
 
 
+# ---------------------------------------------------------------- a user experiment (experiment.smk)
+
+from uastpr import experiment as uexp  # noqa: E402
+
+EXPERIMENT = config["experiment"]["name"]
+if EXPERIMENT:
+    POINTS = uexp.paramspace(config)
+    EXPERIMENT_REUSES = uexp.reuses_runs(config)
+    EXP_DIR = f"results/{{scenario}}/{EXPERIMENT}"
+
+
+def experiment_targets():
+    if not EXPERIMENT:
+        return []
+    return expand("results/{scenario}/{experiment}/summary.csv", scenario=SCENARIO, experiment=EXPERIMENT)
+
+
+def experiment_point_config(wildcards):
+    """A variant's config, narrowed like he_sim_config() (a change elsewhere does not rerun it)."""
+    point = uexp.point_config(config, POINTS.instance(wildcards))
+    cfg = {k: point[k] for k in _SIM_SECTIONS}
+    cfg["simulation"] = {k: point["simulation"][k] for k in ("he_runs_per_second", "fn_max")}
+    sweeps = ("sensitivity", "volume_sweep_packages_per_person")
+    cfg["demand"] = {"he": {k: v for k, v in point["demand"]["he"].items() if k not in sweeps}}
+    return cfg
+
+
+def experiment_point_values(wildcards):
+    return {k: float(v) for k, v in POINTS.instance(wildcards).items()}
+
+
+def experiment_point_inputs(wildcards):
+    """The base He simulation's stored runs (reusable parameters only), else the He inputs."""
+    s = wildcards.scenario
+    if EXPERIMENT_REUSES:
+        return {"base": he_sweep_file("sim.zarr")(wildcards), "population": f"results/{s}/inputs/population.tif"}
+    return {"paths": f"results/{s}/he2022/plans/paths.gpkg",
+            "od": f"results/{s}/he2022/demand/od_destinations.parquet",
+            "population": f"results/{s}/inputs/population.tif",
+            "wind": f"results/{s}/inputs/wind_120m.parquet"}
+
+
 # ---------------------------------------------------------------- resources (cluster runs)
 
 

@@ -478,3 +478,33 @@ properties:
               wind_speed_factor: {description: factors on the wind speed, type: array, items: {type: number, minimum: 0, description: factor, default: 1.0}, default: [0.5, 0.75, 1.0, 1.25, 1.5]}
               fatality_a_j: {description: a values (J), type: array, items: {type: number, exclusiveMinimum: 0, description: J, default: 101.6}, default: [53, 103, 153, 203, 253]}
               fatality_b: {description: b values, type: array, items: {type: number, exclusiveMinimum: 0, description: spread of ln E, default: 0.538}, default: [0.138, 0.338, 0.538, 0.738, 0.938]}
+  experiment:
+    description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter_probability~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      name:
+        description: "Experiment name: the results directory under results/<scenario>/. Letters, digits, '-' and '_'; not inputs, figures, blom2021 or he2022."
+        type: string
+        pattern: "^([A-Za-z0-9][A-Za-z0-9_-]*)?$"
+        default: ""
+      description:
+        description: What the experiment asks (shown in its summary figure and the report).
+        type: string
+        default: ""
+      study:
+        description: "The simulation each variant repeats: he2022 (He's OD paths at demand.he.volume_sweep_ratio, winds drawn per run, volume demand.he.packages_per_person_per_year)."
+        type: string
+        enum: [he2022]
+        default: he2022
+      vary:
+        description: "Parameters to vary, 'model.<key>' or 'wind.shear_exponent', each with a list of values. Variants of model.failure_rate_per_h, fatality_a_j, fatality_b and shelter_probability alone reuse the stored crash runs of the base He simulation (no descent is repeated); any other parameter re-simulates the variant's descents."
+        type: object
+        default: {}
+        additionalProperties:
+          description: values of one parameter
+          type: array
+          minItems: 1
+          items: {type: number, description: a value, default: 0}
+          default: []

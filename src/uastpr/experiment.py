@@ -1,0 +1,103 @@
+"""User sweeps as config files: the variants of an ``experiment`` section (Paramspace layout).
+
+An experiment file (``config/experiments/*.yaml``, passed with ``--configfile``) sets
+``experiment.name`` and ``experiment.vary``: config keys (``model.<key>``, ``wind.shear_exponent``)
+with lists of values.  The variants are every combination, in file order; each is named
+``<key>~<value>_<key>~<value>…`` by :class:`snakemake.utils.Paramspace` (the last part of each
+key), which is its results directory.  A variant's config is the base config with its values
+set, validated like any config, so a bad value stops the run before any job.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+
+import pandas as pd
+
+#: Model keys whose variants reuse the stored crash runs of the base simulation (they change
+#: no descent: P(e|i), P(F|E) and the shelter factor are applied to stored impacts).
+REUSABLE = ("model.failure_rate_per_h", "model.fatality_a_j", "model.fatality_b", "model.shelter_probability")
+RESERVED_NAMES = ("inputs", "figures", "blom2021", "he2022", "experiment")
+
+
+def vary_keys(cfg: dict) -> list[str]:
+    return list(cfg["experiment"]["vary"])
+
+
+def check(cfg: dict, schema: dict) -> list[str]:
+    """Problems with the experiment section (names the key and what was expected)."""
+    exp = cfg["experiment"]
+    errs = []
+    if not exp["name"]:
+        if exp["vary"]:
+            errs.append("config key 'experiment.name': a name is required when experiment.vary is set")
+        return errs
+    if exp["name"] in RESERVED_NAMES:
+        errs.append(f"config key 'experiment.name': '{exp['name']}' is reserved ({', '.join(RESERVED_NAMES)})")
+    if not exp["vary"]:
+        errs.append("config key 'experiment.vary': expected at least one parameter with a list of values")
+    model_keys = schema["properties"]["model"]["properties"]
+    short = []
+    for key in exp["vary"]:
+        section, _, name = key.partition(".")
+        ok = (section == "model" and name in model_keys and model_keys[name].get("type") in ("number", "integer")) \
+            or key == "wind.shear_exponent"
+        if not ok:
+            errs.append(f"config key 'experiment.vary.{key}': cannot be varied; expected 'model.<numeric key>' "
+                        f"(one of {', '.join(k for k, v in model_keys.items() if v.get('type') in ('number', 'integer'))}) "
+                        "or 'wind.shear_exponent'")
+        short.append(name)
+    if len(set(short)) != len(short):
+        errs.append("config key 'experiment.vary': two parameters share a name")
+    return errs
+
+
+def points(cfg: dict) -> pd.DataFrame:
+    """One row per variant (columns: the varied keys' last parts), every combination in file order."""
+    vary = cfg["experiment"]["vary"]
+    names = [k.partition(".")[2] for k in vary]
+    rows = list(itertools.product(*vary.values()))
+    return pd.DataFrame(rows, columns=names, dtype=float)
+
+
+def paramspace(cfg: dict):
+    from snakemake.utils import Paramspace
+
+    return Paramspace(points(cfg), filename_params="*", param_sep="~", filename_sep="_", single_wildcard="point")
+
+
+def point_config(cfg: dict, values: dict) -> dict:
+    """The base config with one variant's values set (``values``: last part of key → value)."""
+    out = copy.deepcopy(cfg)
+    for key in cfg["experiment"]["vary"]:
+        section, _, name = key.partition(".")
+        v = float(values[name])
+        out[section][name] = int(v) if isinstance(cfg[section][name], int) and v.is_integer() else v
+    return out
+
+
+def reuses_runs(cfg: dict) -> bool:
+    """True when every varied key only rescales stored runs (see :data:`REUSABLE`)."""
+    return all(k in REUSABLE for k in cfg["experiment"]["vary"])
+
+
+def summary_table(points_rows: list[dict], names: list[str], indicators: list[dict], *, reused: bool,
+                  label: str) -> pd.DataFrame:
+    """One row per variant: its parameters, then annual CGR (95 % CI), IR and CGRfh indicators."""
+    rows = []
+    for values, name, ind in zip(points_rows, names, indicators):
+        c = {x["level"]: x for x in ind["contours"]}
+        rows.append({
+            "variant": name, **{k: float(v) for k, v in values.items()},
+            "annual_cgr": ind["annual_cgr"], "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0],
+            "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
+            "annual_cgr_ratio_to_threshold": ind["annual_cgr_ratio_to_threshold"],
+            "ir_max": ind["ir_max"], "ir_gt_1e-6_area_km2": c[1e-6]["area_km2"],
+            "ir_gt_1e-6_residents": c[1e-6]["residents"],
+            "cgrfh_mean": ind["cgrfh_mean"], "cgrfh_mean_ci95_low": ind["cgrfh_mean_ci95"][0],
+            "cgrfh_mean_ci95_high": ind["cgrfh_mean_ci95"][1],
+            "cgrfh_share_above_1e-6": ind["cgrfh_share_above_1e-6"],
+            "n_runs": ind["n_runs"], "reused_runs": reused, "scenario": label,
+        })
+    return pd.DataFrame(rows)
