@@ -75,12 +75,14 @@ def blom_sim_config():
     return cfg
 
 
-def he_sim_config():
-    """The config a He simulation depends on: not the sweep lists of Experiments II and III."""
-    cfg = {k: config[k] for k in _SIM_SECTIONS}
-    cfg["simulation"] = {k: config["simulation"][k] for k in ("he_runs_per_second", "fn_max")}
+def he_sim_config(base=None):
+    """The config a He simulation depends on (of ``base``, default the workflow's): not the
+    sweep lists of Experiments II and III."""
+    base = config if base is None else base
+    cfg = {k: base[k] for k in _SIM_SECTIONS}
+    cfg["simulation"] = {k: base["simulation"][k] for k in ("he_runs_per_second", "fn_max")}
     sweeps = ("sensitivity", "volume_sweep_packages_per_person")
-    cfg["demand"] = {"he": {k: v for k, v in config["demand"]["he"].items() if k not in sweeps}}
+    cfg["demand"] = {"he": {k: v for k, v in base["demand"]["he"].items() if k not in sweeps}}
     return cfg
 
 
@@ -193,12 +195,7 @@ def experiment_targets():
 
 def experiment_point_config(wildcards):
     """A variant's config, narrowed like he_sim_config() (a change elsewhere does not rerun it)."""
-    point = uexp.point_config(config, POINTS.instance(wildcards))
-    cfg = {k: point[k] for k in _SIM_SECTIONS}
-    cfg["simulation"] = {k: point["simulation"][k] for k in ("he_runs_per_second", "fn_max")}
-    sweeps = ("sensitivity", "volume_sweep_packages_per_person")
-    cfg["demand"] = {"he": {k: v for k, v in point["demand"]["he"].items() if k not in sweeps}}
-    return cfg
+    return he_sim_config(uexp.point_config(config, POINTS.instance(wildcards)))
 
 
 def experiment_point_values(wildcards):
