@@ -58,7 +58,7 @@ def test_quick_indicators(quick_run):
     cgr = [json.loads((res / f"he2022/risk_ratio~{r}/indicators.json").read_text())["annual_cgr"]
            for r in ("0-1", "1-4", "1-1", "4-1", "1-0")]
     assert cgr[0] > cgr[-1]                                  # risk-aware paths lower the annual CGR (He Table 3)
-    for f in ("fig5_cgrfh_histogram", "fig6_paths_above_threshold", "fig7_ir_surface",
+    for f in ("fig4_flight_profiles", "fig5_cgrfh_histogram", "fig6_paths_above_threshold", "fig7_ir_surface",
               "fig8_ir_contours_population", "fn_curve"):
         assert (res / f"blom2021/figures/{f}.png").stat().st_size > 20_000
 

@@ -106,3 +106,34 @@ def wind_rose(table, path, *, label: str, speed_bins=(0, 4, 8, 12, 16, np.inf)) 
                  f"% of hours per 30° sector; calm {100 * calm.mean():.1f} %", pad=18)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.12), fontsize=8, title="speed at 120 m")
     _save(fig, path)
+
+
+def flight_profiles(ua_types, profile_cfg, path, *, label: str, distance_m: float = 2000.0):
+    """Nominal round-trip profile to a destination ``distance_m`` away, per UA type at its
+    payload capacity (Blom 2021 Fig 4): altitude against distance from the hub, outbound and back."""
+    from .profile import PHASES, build_straight_profiles
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for k, ua in enumerate(ua_types):
+        prof = build_straight_profiles((0.0, 0.0), np.array([distance_m]), np.array([0.0]),
+                                       np.array([ua["payload_max_kg"]]), ua, profile_cfg)
+        T, t_dest = float(prof.duration[0]), float(prof.t_dest[0])
+        t = np.linspace(0.0, T, 2000)
+        s = np.array([prof.state_at(0, ti) for ti in t])
+        out = t <= t_dest
+        ax = axes[0]
+        ax.plot(s[out, 0], s[out, 2], color=f"C{k}", label=f"{ua['name']} UA, outbound ({ua['mass_kg'] + ua['payload_max_kg']:g} kg)")
+        ax.plot(s[~out, 0], s[~out, 2], color=f"C{k}", ls="--", label=f"{ua['name']} UA, return ({ua['mass_kg']:g} kg)")
+        axes[1].plot(t, s[:, 2], color=f"C{k}", label=f"{ua['name']} UA: T = {T:.0f} s")
+        for a, b in zip(prof.t0[prof.seg_start[0]:prof.seg_end[0]], prof.phase[prof.seg_start[0]:prof.seg_end[0]]):
+            if k == 0 and a <= t_dest:
+                axes[1].axvline(a, color="0.85", lw=0.6, zorder=0)
+    axes[0].set_xlabel("distance from the hub (m)")
+    axes[0].set_ylabel("altitude above ground (m)")
+    axes[0].set_title(f"One-way and return profile to {distance_m / 1000:g} km")
+    axes[0].legend(fontsize=7, loc="lower center")
+    axes[1].set_xlabel("time since take-off (s)")
+    axes[1].set_title("Altitude against time (grey: segment starts, small UA outbound)")
+    axes[1].legend(fontsize=8)
+    fig.suptitle(f"Nominal flight profiles: {', '.join(PHASES)} [{label}]", fontsize=9)
+    _save(fig, path)

@@ -158,6 +158,7 @@ def blom2021_targets():
         [
             "results/{scenario}/blom2021/indicators.json",
             "results/{scenario}/blom2021/comparison.csv",
+            "results/{scenario}/blom2021/figures/fig4_flight_profiles.png",
             "results/{scenario}/blom2021/figures/fig5_cgrfh_histogram.png",
         ],
         scenario=SCENARIO,

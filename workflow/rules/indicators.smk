@@ -80,6 +80,23 @@ rule plot_blom_risk:
         "../../scripts/plot_blom_risk.py"
 
 
+rule plot_flight_profiles:
+    localrule: True
+    output:
+        report("results/{scenario}/blom2021/figures/fig4_flight_profiles.png", caption="../report/fig4.rst",
+               category="Blom 2021"),
+    params:
+        ua_types=config["ua_types"],
+        profile=config["profile"],
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/plot_flight_profiles/{scenario}.log",
+    script:
+        "../../scripts/plot_flight_profiles.py"
+
+
 rule compare_blom:
     localrule: True
     input:
