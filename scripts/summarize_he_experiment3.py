@@ -24,7 +24,7 @@ grid = read_raster(i.irs[0])[1]
 lam = [k for k in keys if k[0] == "failure_rate_per_h"]
 lam_table = table[table["parameter"] == "failure_rate_per_h"].rename(columns={"value": "packages_per_person_per_year"})
 fr.volume_sweep(lam_table, {k[1]: irs[k] for k in lam}, o.fig9a, o.fig9b, label=label,
-                xlabel="failure rate λ (per flight hour)", title_what="failure rate")
+                xlabel="failure rate λ (per flight hour)", title_what="failure rate", loglog=True)
 maps = Path(o.maps)
 maps.mkdir(parents=True, exist_ok=True)
 figure_of = {"cd_mean": "fig10", "failure_rate_per_h": "figA5", "frontal_area_m2": "figA6",

@@ -197,8 +197,9 @@ def tradeoff(table, path, *, label: str):
 
 
 def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 95), sample: int = 200_000,
-                 xlabel: str = "packages per person per year", title_what: str = "flight volume"):
-    """He Figs 8 and 9: (a) box plots of annual IR over the cells with IR > 0 per value, (b) CGR vs value."""
+                 xlabel: str = "packages per person per year", title_what: str = "flight volume", loglog: bool = False):
+    """He Figs 8 and 9: (a) box plots of annual IR over the cells with IR > 0 per value, (b) CGR vs value
+    (``loglog``: both axes logarithmic, for values over decades such as λ)."""
     fig, ax = plt.subplots(figsize=(7, 4.3))
     data = []
     for ir in irs.values():
@@ -219,6 +220,9 @@ def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 9
                                               table["annual_cgr_ci95_high"] - table["annual_cgr"]], fmt="o-",
                 label="annual CGR (95 % interval)")
     ax.axhline(1.645e-3, color="red", ls="--", label="threshold C·ζ(2) = 1.645e-3")
+    if loglog:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("annual CGR (fatalities / year)")
     ax.set_title(f"Annual CGR per {title_what} [{label}]")
