@@ -87,8 +87,8 @@ def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple
                "cgrfh_mean": ind["cgrfh_mean"], "cgrfh_max": ind["cgrfh_max"], "scenario": scenario}
         if base is not None:
             a0 = _values(base)["ir_gt_1e-6_area_km2"]
-            row["area_change_pct"] = 100.0 * (a0 - row["ir_gt_1e-6_area_km2"]) / a0 if a0 else None
-            row["cgr_change_pct"] = 100.0 * (base["annual_cgr"] - row["annual_cgr"]) / base["annual_cgr"]
+            row["area_improvement_pct"] = 100.0 * (a0 - row["ir_gt_1e-6_area_km2"]) / a0 if a0 else None
+            row["cgr_improvement_pct"] = 100.0 * (base["annual_cgr"] - row["annual_cgr"]) / base["annual_cgr"]
         rows.append(row)
     table = pd.DataFrame(rows)
     comp = []
