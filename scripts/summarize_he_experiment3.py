@@ -19,18 +19,18 @@ for df, out in ((table, o.table), (t6, o.table6)):
     with atomic_path(out) as tmp:
         df.to_csv(tmp, index=False)
 log.info("\n%s\n%s", table.to_string(index=False), t6.to_string(index=False))
-irs = {k: read_raster(f)[0] for k, f in zip(keys, i.irs)}
+ir_file = dict(zip(keys, i.irs))
 grid = read_raster(i.irs[0])[1]
 lam = [k for k in keys if k[0] == "failure_rate_per_h"]
 lam_table = table[table["parameter"] == "failure_rate_per_h"].rename(columns={"value": "packages_per_person_per_year"})
-fr.volume_sweep(lam_table, {k[1]: irs[k] for k in lam}, o.fig9a, o.fig9b, label=label,
+fr.volume_sweep(lam_table, {k[1]: read_raster(ir_file[k])[0] for k in lam}, o.fig9a, o.fig9b, label=label,
                 xlabel="failure rate λ (per flight hour)", title_what="failure rate", loglog=True)
 maps = Path(o.maps)
 maps.mkdir(parents=True, exist_ok=True)
 figure_of = {"cd_mean": "fig10", "failure_rate_per_h": "figA5", "frontal_area_m2": "figA6",
              "wind_speed_factor": "figA7", "fatality_a_j": "figA8", "fatality_b": "figA9"}
-for param, values in p.he["sensitivity"].items():
-    fr.ir_maps_by_variant({f"{param} = {v:g}": irs[(param, float(v))] for v in values}, grid,
+for param, values in p.he["sensitivity"].items():  # one parameter's grids in memory at a time
+    fr.ir_maps_by_variant({f"{param} = {v:g}": read_raster(ir_file[(param, float(v))])[0] for v in values}, grid,
                           maps / f"{figure_of[param]}_ir_by_{param}.png", label=label,
                           title=f"Annual IR per {param} (He {figure_of[param].replace('fig', 'Fig ')})",
                           hub_xy=p.scenario["hub_xy"])
