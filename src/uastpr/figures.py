@@ -5,6 +5,8 @@ Every figure carries the scenario label (e.g. "synthetic") in its title.
 
 from __future__ import annotations
 
+import gc
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -20,6 +22,9 @@ def _save(fig, path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=150, bbox_inches="tight", format="png")
     plt.close(fig)
+    # a closed figure's images (hundreds of MB for full-grid panels) sit in reference cycles
+    # until the next garbage collection; collect now, so that figure after figure stays flat
+    gc.collect()
 
 
 def block_density(population, grid, block: int):
