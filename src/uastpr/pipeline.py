@@ -17,7 +17,7 @@ import pandas as pd
 from . import indicators as ind
 from . import store
 from .demand import eligible_hours
-from .io import atomic_path, read_raster, write_json, write_raster, write_table
+from .io import atomic_path, read_raster, write_json, write_raster
 from .profile import build_profiles, build_straight_profiles
 from .simulate import ModelParams, crash_runs, simulate_chunk
 

@@ -246,13 +246,11 @@ def _score_runs(i, K, planform, pop, nrows, ncols, xmin, ymax, cell, fa, fb, uns
     s_x = 0.0
     s_x2 = 0.0
     area = cell * cell
-    log_a = math.log(fa)
-    cb = 0.7071067811865476 / fb
     for k in range(o, o + K):
         xi = buf[10, k]
         yi = buf[11, k]
         e = 0.5 * buf[7, k] * (buf[13, k] ** 2 + buf[14, k] ** 2 + buf[15, k] ** 2)
-        pf = 0.5 * math.erfc((log_a - math.log(e)) * cb) if e > 0.0 else 0.0
+        pf = _p_fatality(e, fa, fb)
         pfs[k] = pf
         s_pf += pf
         col = int(math.floor((xi - xmin) / cell))
