@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from uastpr import figures_risk as fr
-from uastpr.compare import he_experiment3, he_table6
+from uastpr.compare import he_experiment3, he_experiment3_comparison, he_table6
 from uastpr.io import atomic_path, read_json, read_raster, script_logging
 
 log = script_logging(snakemake)  # noqa: F821
@@ -15,7 +15,7 @@ table = he_experiment3(inds, label)
 names = [u["name"] for u in p.ua_types]
 t6 = he_table6(p.ua_types[names.index(p.he["ua_type"])], p.model["air_density_kgm3"], p.shear_exponent,
                p.model["gravity_ms2"])
-for df, out in ((table, o.table), (t6, o.table6)):
+for df, out in ((table, o.table), (t6, o.table6), (he_experiment3_comparison(table, label), o.comparison)):
     with atomic_path(out) as tmp:
         df.to_csv(tmp, index=False)
 log.info("\n%s\n%s", table.to_string(index=False), t6.to_string(index=False))

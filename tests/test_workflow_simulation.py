@@ -151,3 +151,16 @@ def test_user_experiment_bad_value_stops_before_any_job(tmp_path):
     proc = snakemake("-n", "experiment", "--configfile", str(QUICK), str(bad), "-d", str(tmp_path), check=False)
     err = proc.stdout + proc.stderr
     assert proc.returncode != 0 and "model.shelter_probability" in err and "<= 1" in err
+
+
+def test_quick_comparison_tables(quick_run):
+    """comparison.csv of Blom and of each He experiment: paper value, this run's value and interval, finite."""
+    res = quick_run / "results" / "quick"
+    for path, n_min in (("blom2021/comparison.csv", 14), ("he2022/experiment1/comparison.csv", 10),
+                        ("he2022/experiment2/comparison.csv", 6), ("he2022/experiment3/comparison.csv", 12)):
+        table = pd.read_csv(res / path)
+        assert len(table) >= n_min, path
+        assert {"quantity", "paper", "this_run", "ci95_low", "ci95_high", "scenario"} <= set(table.columns)
+        assert np.isfinite(table[["paper", "this_run"]].to_numpy(dtype=float)).all(), path
+        cgr = table[table["quantity"].str.startswith("annual_cgr @")]
+        assert ((cgr["ci95_low"] < cgr["this_run"]) & (cgr["this_run"] < cgr["ci95_high"])).all(), path

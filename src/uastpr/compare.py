@@ -179,3 +179,24 @@ def he_table6(ua: dict, air_density: float, shear_exponent: float, gravity: floa
                      "paper_vx_ms": t6["vx"][i], "paper_vy_ms": t6["vy"][i], "paper_vz_ms": t6["vz"][i],
                      "paper_energy_j": t6["energy_j"][i], "frontal_area_m2": ua["frontal_area_m2"]})
     return pd.DataFrame(rows)
+
+
+def he_experiment2_comparison(sweep: pd.DataFrame, scenario: str) -> pd.DataFrame:
+    """He Experiment II against the paper: He gives no number per volume, only that annual CGR
+    grows linearly with it (§4.2, Fig 8b) from Table 3's 1.96e-3 at 1 package/person/year (1:1);
+    the paper column is that line."""
+    base = HE_2022_EXP1["1:1"]["annual_cgr"]
+    return pd.DataFrame([{"quantity": f"annual_cgr @ {v:g} packages/person/year", "paper": base * v,
+                          "this_run": r["annual_cgr"], "ci95_low": r["annual_cgr_ci95_low"],
+                          "ci95_high": r["annual_cgr_ci95_high"], "scenario": scenario,
+                          "paper_source": "He Table 3 (1:1) x volume (He 4.2: linear)"}
+                         for v, (_, r) in zip(sweep["packages_per_person_per_year"], sweep.iterrows())])
+
+
+def he_experiment3_comparison(table: pd.DataFrame, scenario: str) -> pd.DataFrame:
+    """He Experiment III against the paper: the annual CGR of every value He reports (Tables 5, A2, 4.3.1)."""
+    rows = [{"quantity": f"annual_cgr @ {r['parameter']} = {r['value']:g}", "paper": r["paper_annual_cgr"],
+             "this_run": r["annual_cgr"], "ci95_low": r["annual_cgr_ci95_low"], "ci95_high": r["annual_cgr_ci95_high"],
+             "scenario": scenario}
+            for _, r in table.iterrows() if pd.notna(r["paper_annual_cgr"])]
+    return pd.DataFrame(rows)

@@ -123,7 +123,8 @@ rule summarize_he_experiment1:
     output:
         table=report("results/{scenario}/he2022/experiment1/tables_2_3.csv", caption="../report/he_tables23.rst",
                      category="He 2022"),
-        comparison="results/{scenario}/he2022/experiment1/comparison.csv",
+        comparison=report("results/{scenario}/he2022/experiment1/comparison.csv",
+                          caption="../report/he_comparison1.rst", category="He 2022"),
         fig6=report("results/{scenario}/he2022/experiment1/fig6_ir_by_ratio.png", caption="../report/he_fig6.rst",
                     category="He 2022"),
         fig7=report("results/{scenario}/he2022/experiment1/fig7_tradeoff.png", caption="../report/he_fig7.rst",
@@ -150,6 +151,8 @@ rule summarize_he_experiment2:
     output:
         table=report("results/{scenario}/he2022/experiment2/volume_sweep.csv", caption="../report/he_exp2.rst",
                      category="He 2022"),
+        comparison=report("results/{scenario}/he2022/experiment2/comparison.csv",
+                          caption="../report/he_comparison23.rst", category="He 2022"),
         fig8a=report("results/{scenario}/he2022/experiment2/fig8a_ir_boxplots.png",
                      caption="../report/he_fig8a.rst", category="He 2022"),
         fig8b=report("results/{scenario}/he2022/experiment2/fig8b_cgr_by_volume.png",
@@ -175,6 +178,8 @@ rule summarize_he_experiment3:
     output:
         table=report("results/{scenario}/he2022/experiment3/tables_5_A2.csv", caption="../report/he_exp3.rst",
                      category="He 2022"),
+        comparison=report("results/{scenario}/he2022/experiment3/comparison.csv",
+                          caption="../report/he_comparison23.rst", category="He 2022"),
         table6=report("results/{scenario}/he2022/experiment3/table6_single_descent.csv",
                       caption="../report/he_table6.rst", category="He 2022"),
         fig9a=report("results/{scenario}/he2022/experiment3/fig9a_ir_boxplots_failure_rate.png",
