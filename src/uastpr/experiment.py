@@ -15,14 +15,12 @@ import itertools
 
 import pandas as pd
 
-#: Model keys whose variants reuse the stored crash runs of the base simulation (they change
-#: no descent: P(e|i), P(F|E) and the shelter factor are applied to stored impacts).
-REUSABLE = ("model.failure_rate_per_h", "model.fatality_a_j", "model.fatality_b", "model.shelter_probability")
+from .reuse import REUSABLE_MODEL_KEYS
+
+#: Keys whose variants reuse the stored crash runs of the base simulation (they change no
+#: descent: P(e|i), P(F|E) and the shelter factor are applied to stored impacts).
+REUSABLE = tuple(f"model.{k}" for k in REUSABLE_MODEL_KEYS)
 RESERVED_NAMES = ("inputs", "figures", "blom2021", "he2022", "experiment")
-
-
-def vary_keys(cfg: dict) -> list[str]:
-    return list(cfg["experiment"]["vary"])
 
 
 def check(cfg: dict, schema: dict) -> list[str]:

@@ -108,16 +108,13 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
 
 def _chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict):
     """A :class:`ChunkResult` from stored runs (``uastpr.reuse``) with the model of ``cfg``."""
-    from .reuse import estimate_from_runs
+    from .reuse import REUSABLE_MODEL_KEYS, estimate_from_runs
     from .simulate import ChunkResult
 
-    m = cfg["model"]
     est = estimate_from_runs(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"],
                              len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"],
                              per_path["weight"], per_path["planform_m2"], population, grid,
-                             failure_rate_per_h=m["failure_rate_per_h"], fatality_a_j=m["fatality_a_j"],
-                             fatality_b=m["fatality_b"], shelter_probability=m["shelter_probability"],
-                             fn_max=cfg["simulation"]["fn_max"])
+                             **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS}, fn_max=cfg["simulation"]["fn_max"])
     return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
                        n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0, **est)
 

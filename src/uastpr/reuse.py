@@ -16,6 +16,10 @@ from scipy.stats import poisson
 
 from .fatality import p_fatality
 
+#: The model keys the estimators apply to stored runs: a variant that changes only these
+#: reuses the runs (they move no descent).
+REUSABLE_MODEL_KEYS = ("failure_rate_per_h", "fatality_a_j", "fatality_b", "shelter_probability")
+
 
 def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2,
                        population, grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
