@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import poisson
 
+from . import simulate
 from .fatality import p_fatality
 
 #: The model keys the estimators apply to stored runs: a variant that changes only these
@@ -31,7 +32,7 @@ def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s,
     K = np.asarray(n_runs, dtype=float)
     w = np.asarray(weight, dtype=float)
     A = np.asarray(planform_m2, dtype=float)
-    p_crash = -np.expm1(-failure_rate_per_h * T / 3600.0)
+    p_crash = simulate.p_crash(failure_rate_per_h, T)
     pf = p_fatality(np.asarray(run_energy, dtype=float), fatality_a_j, fatality_b)
     inside = run_cell >= 0
     dens = np.zeros(run_cell.size)
@@ -39,11 +40,7 @@ def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s,
     x = pf * dens
     sx = np.bincount(run_path, weights=x, minlength=n_paths)
     sx2 = np.bincount(run_path, weights=x * x, minlength=n_paths)
-    c = p_crash * A * (1.0 - shelter_probability)
-    cgrf = c * sx / K
-    mean = sx / K
-    var = np.where(K > 1, (sx2 - K * mean ** 2) / np.maximum(K - 1, 1), 0.0)
-    cgrf_var = c ** 2 * np.maximum(var, 0.0) / K
+    cgrf, cgrf_var = simulate.cgrf_estimate(p_crash, A, shelter_probability, sx, sx2, K)
     mu = dens * (1.0 - shelter_probability) * A[run_path] * pf
     fn = np.empty((n_paths, fn_max))
     for n in range(1, fn_max + 1):

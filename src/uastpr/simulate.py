@@ -101,7 +101,22 @@ class ModelParams:
         return np.maximum(np.ceil(duration_s * self.runs_per_second - 1e-9), 1).astype(np.int64)
 
     def p_crash(self, duration_s: np.ndarray) -> np.ndarray:
-        return -np.expm1(-self.failure_rate_per_h * duration_s / 3600.0)
+        return p_crash(self.failure_rate_per_h, duration_s)
+
+
+def p_crash(failure_rate_per_h: float, duration_s) -> np.ndarray:
+    """``P(e|i) = 1 − exp(−λ T_i)`` (Blom Step 2), λ per hour, T_i in seconds."""
+    return -np.expm1(-failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0)
+
+
+def cgrf_estimate(p_crash, planform_m2, shelter_probability: float, sum_x, sum_x2, n_runs):
+    """``CGRf_i`` and its Monte Carlo variance from the sums Σ_k X_k, Σ_k X_k² of X = P(F)·ρ over
+    the K_i runs (module docstring): ``c·mean(X)`` and ``c²·s²_X / K_i``, c = P(e|i)|A_i|(1 − P(S))."""
+    K = np.asarray(n_runs, dtype=float)
+    c = p_crash * np.asarray(planform_m2, dtype=float) * (1.0 - shelter_probability)
+    mean_x = sum_x / K
+    var_x = np.where(K > 1, (sum_x2 - K * mean_x ** 2) / np.maximum(K - 1, 1), 0.0)
+    return c * mean_x, c ** 2 * np.maximum(var_x, 0.0) / K
 
 
 @dataclass
@@ -401,12 +416,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         log.info("%d of %d runs (%.0f %%), %.2f M runs/s, ETA %.0f s", done, total, 100 * done / max(total, 1),
                  rate / 1e6, (total - done) / rate if rate > 0 else float("nan"))
     seconds = time.perf_counter() - start
-    planform = np.asarray(planform_area, dtype=np.float64)
-    c = p_crash * planform * (1.0 - params.shelter_probability)
-    cgrf = c * out[2] / K
-    mean_x = out[2] / K
-    var_x = np.where(K > 1, (out[3] - K * mean_x ** 2) / np.maximum(K - 1, 1), 0.0)
-    cgrf_var = c ** 2 * np.maximum(var_x, 0.0) / K
+    cgrf, cgrf_var = cgrf_estimate(p_crash, planform, params.shelter_probability, out[2], out[3], K)
     return ChunkResult(
         flight_id=flight_id, weight=np.asarray(weight, dtype=np.float64), duration_s=T, p_crash=p_crash,
         n_runs=K, n_outside=out[0], sum_pf=out[1], cgrf=cgrf, cgrf_var=cgrf_var, fn=fn_acc,
