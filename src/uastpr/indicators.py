@@ -69,15 +69,12 @@ class FlightSums:
         self.w_above += float(w[fh > CGRFH_THRESHOLD].sum())
         self.runs += int(table["n_runs"].sum())
         self.outside += int(table["n_outside"].sum())
-        cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
-        log = np.array([np.sum(w * np.log1p(-table[c].to_numpy())) for c in cols])
-        lin = np.array([np.sum(w * table[c].to_numpy()) for c in cols])
+        _, log, lin = _fn_sums(table, w)
         self.fn_log = log if self.fn_log is None else self.fn_log + log
         self.fn_lin = lin if self.fn_lin is None else self.fn_lin + lin
         if "ua_name" in table.columns:
-            for name, g in table.groupby("ua_name", observed=True):
-                gw = g["weight"].to_numpy()
-                gfh = g["cgrf"].to_numpy() / (g["duration_s"].to_numpy() / 3600.0)
+            for name, idx in table.groupby("ua_name", observed=True).indices.items():
+                gw, gfh = w[idx], fh[idx]
                 s = self.by_type.setdefault(str(name), [0.0, 0.0, -math.inf, 0.0])
                 s[0] += float(gw.sum())
                 s[1] += float(np.sum(gw * gfh))
@@ -89,11 +86,18 @@ class FlightSums:
         return [{"n": n + 1, "r_fn": float(-np.expm1(v))} for n, v in enumerate(self.fn_log)]
 
 
+def _fn_sums(table: pd.DataFrame, w: np.ndarray):
+    """n of the fn_ge_<n> columns, Σ_i w_i log1p(−P{n_F^i ≥ n}) and Σ_i w_i P{n_F^i ≥ n}, per n."""
+    cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
+    log = np.array([np.sum(w * np.log1p(-table[c].to_numpy())) for c in cols])
+    lin = np.array([np.sum(w * table[c].to_numpy()) for c in cols])
+    return [int(c[6:]) for c in cols], log, lin
+
+
 def fn_curve(table: pd.DataFrame) -> list[dict]:
     """R_FN(n) = 1 − Π_i (1 − P{n_F^i ≥ n})^{w_i} for the fn_ge_* columns."""
-    cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
-    w = table["weight"].to_numpy()
-    return [{"n": int(c[6:]), "r_fn": float(-np.expm1(np.sum(w * np.log1p(-table[c].to_numpy()))))} for c in cols]
+    ns, log, _ = _fn_sums(table, table["weight"].to_numpy())
+    return [{"n": n, "r_fn": float(-np.expm1(v))} for n, v in zip(ns, log)]
 
 
 def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
