@@ -130,9 +130,10 @@ def flight_profiles(ua_types, profile_cfg, path, *, label: str, distance_m: floa
         ax.plot(s[out, 0], s[out, 2], color=f"C{k}", label=f"{ua['name']} UA, outbound ({ua['mass_kg'] + ua['payload_max_kg']:g} kg)")
         ax.plot(s[~out, 0], s[~out, 2], color=f"C{k}", ls="--", label=f"{ua['name']} UA, return ({ua['mass_kg']:g} kg)")
         axes[1].plot(t, s[:, 2], color=f"C{k}", label=f"{ua['name']} UA: T = {T:.0f} s")
-        for a, b in zip(prof.t0[prof.seg_start[0]:prof.seg_end[0]], prof.phase[prof.seg_start[0]:prof.seg_end[0]]):
-            if k == 0 and a <= t_dest:
-                axes[1].axvline(a, color="0.85", lw=0.6, zorder=0)
+        if k == 0:
+            for a in prof.t0[prof.seg_start[0]:prof.seg_end[0]]:
+                if a <= t_dest:
+                    axes[1].axvline(a, color="0.85", lw=0.6, zorder=0)
     axes[0].set_xlabel("distance from the hub (m)")
     axes[0].set_ylabel("altitude above ground (m)")
     axes[0].set_title(f"One-way and return profile to {distance_m / 1000:g} km")

@@ -11,7 +11,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
 from .figures import _save, block_density  # noqa: E402
-from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C  # noqa: E402
+from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C, cgr_threshold  # noqa: E402
 
 _LEVEL_COLOURS = ("white", "orange", "red")
 
@@ -175,6 +175,16 @@ def cgrfh_histograms_by_variant(tables: dict, path, *, label: str, title: str):
     _cgrfh_hist(list(tables.items()), path, label=label, title=title, filled=False)
 
 
+def _annual_cgr_with_threshold(ax, x, table, *, fmt: str, label: str, threshold_colour: str, threshold_ls: str,
+                               **kw):
+    """Annual CGR per row (blue) with its 95 % interval, and the threshold C·ζ(2) as a horizontal line."""
+    ax.errorbar(x, table["annual_cgr"], yerr=[table["annual_cgr"] - table["annual_cgr_ci95_low"],
+                                              table["annual_cgr_ci95_high"] - table["annual_cgr"]],
+                fmt=fmt, color="tab:blue", label=label, **kw)
+    thr = cgr_threshold()
+    ax.axhline(thr, color=threshold_colour, ls=threshold_ls, label=f"CGR threshold C·ζ(2) = {thr:.3e}")
+
+
 def tradeoff(table, path, *, label: str):
     """Area with IR > 1e-6 and annual CGR against the risk-weight ratio (He Fig 7)."""
     fig, ax1 = plt.subplots(figsize=(7, 4.3))
@@ -182,10 +192,8 @@ def tradeoff(table, path, *, label: str):
     ax1.plot(x, table["ir_gt_1e-6_area_km2"], "o-", color="tab:orange", label="area with IR > 1e-6 (km²)")
     ax1.set_ylabel("area with annual IR > 1e-6 (km²)", color="tab:orange")
     ax2 = ax1.twinx()
-    ax2.errorbar(x, table["annual_cgr"], yerr=[table["annual_cgr"] - table["annual_cgr_ci95_low"],
-                                                table["annual_cgr_ci95_high"] - table["annual_cgr"]],
-                 fmt="s-", color="tab:blue", label="annual CGR")
-    ax2.axhline(1.645e-3, color="tab:blue", ls=":", label="CGR threshold 1.645e-3")
+    _annual_cgr_with_threshold(ax2, x, table, fmt="s-", label="annual CGR", threshold_colour="tab:blue",
+                               threshold_ls=":")
     ax2.set_ylabel("annual CGR (fatalities / year)", color="tab:blue")
     ax1.set_xticks(x, table["ratio"])
     ax1.set_xlabel("risk-weight ratio ω_r : ω_l")
@@ -216,10 +224,8 @@ def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 9
     _save(fig, path_box)
     fig, ax = plt.subplots(figsize=(7, 4.3))
     v = table["packages_per_person_per_year"]
-    ax.errorbar(v, table["annual_cgr"], yerr=[table["annual_cgr"] - table["annual_cgr_ci95_low"],
-                                              table["annual_cgr_ci95_high"] - table["annual_cgr"]], fmt="o-",
-                label="annual CGR (95 % interval)")
-    ax.axhline(1.645e-3, color="red", ls="--", label="threshold C·ζ(2) = 1.645e-3")
+    _annual_cgr_with_threshold(ax, v, table, fmt="o-", label="annual CGR (95 % interval)", threshold_colour="red",
+                               threshold_ls="--")
     if loglog:
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -234,10 +240,8 @@ def experiment_summary(table, params: list[str], path, *, label: str, name: str,
     """Annual CGR (95 % CI) and area with IR > 1e-6 per variant of a user experiment."""
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(max(7, 0.55 * len(table) + 3), 7), sharex=True)
     x = np.arange(len(table))
-    ax1.errorbar(x, table["annual_cgr"], yerr=[table["annual_cgr"] - table["annual_cgr_ci95_low"],
-                                                table["annual_cgr_ci95_high"] - table["annual_cgr"]],
-                 fmt="o", color="tab:blue", capsize=3, label="annual CGR, 95 % CI")
-    ax1.axhline(1.645e-3, color="tab:blue", ls=":", label="CGR threshold C·ζ(2) = 1.645e-3")
+    _annual_cgr_with_threshold(ax1, x, table, fmt="o", label="annual CGR, 95 % CI", threshold_colour="tab:blue",
+                               threshold_ls=":", capsize=3)
     ax1.set_yscale("log")
     ax1.set_ylabel("annual CGR (fatalities / year)")
     ax1.legend(fontsize=8)
