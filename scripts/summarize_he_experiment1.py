@@ -20,6 +20,5 @@ grid = read_raster(i.irs[0])[1]
 fr.ir_maps_by_variant(irs, grid, o.fig6, label=label, title="Annual IR per risk-weight ratio (He Fig 6)",
                       hub_xy=p.scenario["hub_xy"])
 fr.tradeoff(table, o.fig7, label=label)
-tables = {r: pd.read_parquet(f).assign(cgrfh=lambda d: d["cgrf"] / (d["duration_s"] / 3600)) for r, f in
-          zip(p.ratios, i.tables)}
+tables = {r: pd.read_parquet(f, columns=["weight", "cgrfh"]) for r, f in zip(p.ratios, i.tables)}
 fr.cgrfh_histograms_by_variant(tables, o.figA1, label=label, title="CGRfh per risk-weight ratio (He Fig A1)")

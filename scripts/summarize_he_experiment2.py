@@ -19,7 +19,5 @@ for df, out in ((sweep, o.table), (he_experiment2_comparison(sweep, p.label), o.
 log.info("\n%s", sweep.to_string(index=False))
 fr.volume_sweep(sweep, irs, o.fig8a, o.fig8b, label=p.label)
 base = p.he["packages_per_person_per_year"]
-tables = {f"{v:g} packages/person/year": table.assign(weight=table["weight"] * v / base,
-                                                      cgrfh=table["cgrf"] / (table["duration_s"] / 3600))
-          for v in volumes}
+tables = {f"{v:g} packages/person/year": table.assign(weight=table["weight"] * v / base) for v in volumes}
 fr.cgrfh_histograms_by_variant(tables, o.figA3, label=p.label, title="CGRfh per flight volume (He Fig A3)")
