@@ -5,8 +5,9 @@
 
 Speed: descents per second on one core, median of 5 repetitions after a warm-up (JIT) call,
 (a) for the bare kernels over realistic random failure states (``_descend_many`` once over all
-runs, and from a Numba loop in calls of 200 runs into a non-contiguous ``out`` view, as the
-crash simulation calls it per flight) and (b) for a loop that per run
+runs, and from a Numba loop in short calls of 200 runs into a non-contiguous ``out`` view, the
+cost of per-flight calls that the crash simulation avoids by batching flights) and (b) for a
+loop that per run
 draws 1 uniform and 8 normals with ``uastpr.rng``, perturbs a nominal cruise state, descends,
 computes P(F) and bins P(F) into a 5 m grid, as the crash simulation does.
 """
