@@ -1,4 +1,4 @@
-"""Shared test fixtures: repository paths and the optional real reference data."""
+"""Shared test fixtures: repository paths and the real Delft inputs shipped in resources/delft."""
 
 from __future__ import annotations
 
@@ -10,12 +10,10 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared" / "reference-data"
-KNMI_RAW = SHARED / "knmi" / "KNMI_344_hourly_2013-2018_DD_FH_raw.txt"
-KNMI_CSV = SHARED / "knmi" / "knmi_344_hourly_2013_2018.csv"
-CBS_WIJK_2017 = SHARED / "population" / "cbs_wijk_2017_attrs_on_2016_generalized_geom_delft_region.geojson"
-
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason=f"reference data not found at {SHARED}")
+DELFT = REPO / "resources" / "delft"
+KNMI_RAW = DELFT / "knmi" / "KNMI_344_hourly_2013-2018_DD_FH_raw.txt"
+KNMI_CSV = DELFT / "knmi" / "knmi_344_hourly_2013_2018.csv"
+CBS_WIJK_2017 = DELFT / "population" / "cbs_wijk_2017_attrs_on_2016_generalized_geom_delft_region.geojson"
 
 
 def snakemake(*args, cwd=None, check=True, timeout=900):

@@ -13,7 +13,7 @@ from uastpr.census import (CensusError, rasterize_population, read_census, resid
                            uniform_population)
 from uastpr.grid import Grid
 
-from conftest import CBS_WIJK_2017, needs_shared
+from conftest import CBS_WIJK_2017
 
 GRID = Grid(1000.0, 2000.0, 2000.0, 3000.0, 5.0)
 
@@ -129,7 +129,6 @@ def test_uniform_density():
     assert residents_within(pop, GRID, (1500.0, 2500.0), 200.0) == pytest.approx(4000.0 * np.pi * 0.04, rel=0.01)
 
 
-@needs_shared
 def test_real_delft_wijken_sum_to_cbs_total():
     """All region wijken rasterised; the raster over the 13 Delft wijken gives their 101,355."""
     from rasterio.features import geometry_mask

@@ -42,12 +42,18 @@ def test_defaults_fill_an_empty_config():
     assert cfg["scenario"]["cell_size_m"] == 5
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "real-delft.yaml"])
+@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "config").glob("*.yaml")))
 def test_shipped_configs_validate(name):
-    if name == "real-delft.yaml" and not (REPO.parent / "shared").is_dir():
-        pytest.skip("real-delft.yaml reads ../shared")
+    """Every shipped config validates, its scenario is named, and each file it reads is in the
+    repository."""
     with open(REPO / "config" / name) as fh:
-        validate_config(yaml.safe_load(fh))
+        raw = yaml.safe_load(fh)
+    cfg = validate_config(raw, repo=REPO)
+    assert cfg["scenario"]["name"] == raw.get("scenario", {}).get("name", "synthetic-delft")
+    for section in ("census", "wind"):
+        path = cfg[section].get("path")
+        if path:
+            assert (REPO / path).resolve().is_relative_to(REPO) and (REPO / path).is_file(), path
 
 
 @pytest.mark.parametrize(

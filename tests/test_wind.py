@@ -8,7 +8,7 @@ import pytest
 
 from uastpr.wind import WindError, direction_to_uv, ingest_knmi, read_knmi, to_reference_height
 
-from conftest import KNMI_CSV, KNMI_RAW, needs_shared
+from conftest import KNMI_CSV, KNMI_RAW
 
 OFFICIAL = """\
 BRON: KONINKLIJK NEDERLANDS METEOROLOGISCH INSTITUUT (KNMI)
@@ -110,7 +110,6 @@ def test_no_usable_hour(tmp_path):
         ingest_knmi(_write(tmp_path, "# nothing here\n"), seed=1)
 
 
-@needs_shared
 def test_real_knmi_344_facts():
     t, s = ingest_knmi(KNMI_RAW, seed=1)
     assert len(t) == 52584 and s["calm_hours"] == 818 and s["variable_hours"] == 163

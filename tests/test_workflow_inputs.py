@@ -12,7 +12,7 @@ from shapely.geometry import box
 
 from uastpr.io import read_raster
 
-from conftest import REPO, needs_shared, snakemake
+from conftest import REPO, snakemake
 
 TARGETS = ["population.tif", "population_summary.json", "wind_120m.parquet", "wind_summary.json"]
 FIGURES = ["population_map.png", "wind_speed_120m.png", "wind_rose_120m.png"]
@@ -40,7 +40,7 @@ def test_default_outputs(default_run):
         assert (default_run / "figures" / name).stat().st_size > 10_000
     pop, grid, tags = read_raster(default_run / "inputs" / "population.tif")
     assert grid.shape == (1400, 1400) and grid.cell == 5.0
-    assert tags["label"] == "synthetic" and tags["units"] == "persons per cell"
+    assert tags["census_source"] == "synthetic" and tags["units"] == "persons per cell"
     s = json.loads((default_run / "inputs" / "population_summary.json").read_text())
     assert s["residents_within_service_radius"] == pytest.approx(120838, rel=0.005)
     assert s["residents_in_square"] == pytest.approx(130000, rel=0.01)
@@ -81,12 +81,11 @@ def test_bad_census_fails_and_leaves_no_output(tmp_path):
     assert not list((tmp_path / "results/bad/inputs").glob("*.partial*"))
 
 
-@needs_shared
 def test_real_delft_config_runs(tmp_path):
     snakemake("--cores", "2", "-d", str(tmp_path), "results/real-delft/inputs/population.tif",
               "results/real-delft/inputs/wind_120m.parquet", "--configfile", str(REPO / "config/real-delft.yaml"))
     s = json.loads((tmp_path / "results/real-delft/inputs/population_summary.json").read_text())
-    assert s["residents_within_service_radius"] == pytest.approx(100800, rel=0.01)  # DESIGN.md
+    assert s["residents_within_service_radius"] == pytest.approx(100800, rel=0.01)  # the 13 Delft wijken, coarse outlines
     assert s["residents_in_square"] == pytest.approx(136000, rel=0.01)
     w = json.loads((tmp_path / "results/real-delft/inputs/wind_summary.json").read_text())
     assert w["hours"] == 52584 and w["calm_hours"] == 818
