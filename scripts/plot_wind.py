@@ -1,12 +1,6 @@
-"""Rule plot_wind: wind-speed distribution and wind rose at 120 m (Blom 2021 Figs 2-3)."""
+"""Rule plot_wind (workflow/rules/inputs.smk): runs uastpr.stages.inputs.plot_wind."""
 
-import pandas as pd
+from uastpr.stages import run
+from uastpr.stages.inputs import plot_wind
 
-from uastpr.figures import wind_rose, wind_speed_distribution
-from uastpr.io import script_logging
-
-log = script_logging(snakemake)  # noqa: F821
-p = snakemake.params  # noqa: F821
-table = pd.read_parquet(snakemake.input.table)  # noqa: F821
-wind_speed_distribution(table, snakemake.output.speed, label=p.label, cutoff_ms=p.cutoff_ms)  # noqa: F821
-wind_rose(table, snakemake.output.rose, label=p.label)  # noqa: F821
+run(plot_wind, snakemake)

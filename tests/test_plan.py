@@ -10,7 +10,9 @@ from scipy.ndimage import gaussian_filter
 from skimage.graph import MCP_Geometric
 
 from uastpr import CRS
+from uastpr import paths_io
 from uastpr import plan as P
+from uastpr.figures import paths_by_ratio
 from uastpr.grid import Grid
 
 RATIOS = P.HE_RATIOS  # 0:1, 1:4, 1:1, 4:1, 1:0 — increasing ω_r/ω_l
@@ -305,7 +307,7 @@ def test_errors(lognormal_planning, lognormal_city):
 
 
 def test_geodataframe_and_geopackage(lognormal_sweep, tmp_path):
-    gdf = P.paths_to_geodataframe(lognormal_sweep, dest_ids=np.arange(400) + 1000)
+    gdf = paths_io.paths_to_geodataframe(lognormal_sweep, dest_ids=np.arange(400) + 1000)
     assert gdf.crs == CRS and len(gdf) == 5 * 400
     assert list(gdf.columns) == ["dest_id", "ratio", "length_m", "risk_integral", "n_waypoints", "geometry"]
     assert sorted(set(gdf["ratio"])) == sorted(RATIOS)
@@ -313,7 +315,7 @@ def test_geodataframe_and_geopackage(lognormal_sweep, tmp_path):
     row = gdf[(gdf["ratio"] == "1:1") & (gdf["dest_id"] == 1017)].iloc[0]
     np.testing.assert_array_equal(np.asarray(row.geometry.coords), lognormal_sweep["1:1"].polyline(17))
     out = tmp_path / "paths.gpkg"
-    P.write_paths_gpkg(gdf, out)
+    paths_io.write_paths_gpkg(gdf, out)
     back = gpd.read_file(out, layer="paths", engine="pyogrio")
     assert back.crs == CRS and len(back) == len(gdf)
     np.testing.assert_allclose(back["risk_integral"], gdf["risk_integral"])
@@ -322,6 +324,7 @@ def test_geodataframe_and_geopackage(lognormal_sweep, tmp_path):
 def test_plot_paths_writes_a_figure(lognormal_sweep, lognormal_city, tmp_path):
     pop, grid, hub, _ = lognormal_city
     out = tmp_path / "paths.png"
-    P.plot_paths(pop, grid, lognormal_sweep, hub, out, label="synthetic", max_paths=100)
+    lines = {r: [ps.polyline(i) for i in range(len(ps))] for r, ps in lognormal_sweep.items()}
+    paths_by_ratio(pop, grid, lines, hub, out, label="synthetic", max_paths=100)
     image = matplotlib.image.imread(out)
     assert image.shape[0] > 500 and image.shape[1] > 1000

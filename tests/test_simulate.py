@@ -12,7 +12,7 @@ from uastpr.config import validate_config
 from uastpr.descent import ballistic_impact
 from uastpr.fatality import p_fatality
 from uastpr.grid import Grid
-from uastpr.indicators import fn_curve
+from uastpr.indicators import FlightSums
 from uastpr.profile import build_straight_profiles, reference_state
 from uastpr.simulate import ModelParams, crash_runs, simulate_chunk
 
@@ -114,8 +114,13 @@ def test_ir_product_equals_sum_where_small_and_fn_sums_to_cgr():
     # Σ_n Σ_i P{n_F^i >= n} = Σ_i CGRf_i exactly (E[Poisson] = Σ_n P(N >= n)); the product form
     # R_FN differs from the sum by O(Σ_i P) relative
     assert res.fn.sum() == pytest.approx(res.cgrf.sum(), rel=1e-9)
-    table = pd.DataFrame({"weight": res.weight, **{f"fn_ge_{n + 1}": res.fn[:, n] for n in range(res.fn.shape[1])}})
-    assert sum(p["r_fn"] for p in fn_curve(table)) == pytest.approx(res.cgrf.sum(), rel=1e-5)
+    table = pd.DataFrame({"weight": res.weight, "duration_s": res.duration_s, "cgrf": res.cgrf,
+                          "cgrf_var": res.cgrf_var, "n_runs": res.n_runs, "n_outside": res.n_outside,
+                          **{f"fn_ge_{n + 1}": res.fn[:, n] for n in range(res.fn.shape[1])}})
+    sums = FlightSums()
+    sums.add(table)
+    assert sum(p["r_fn"] for p in sums.fn()) == pytest.approx(res.cgrf.sum(), rel=1e-5)
+    assert np.sum(sums.fn_lin) == pytest.approx(res.cgrf.sum(), rel=1e-9)
 
 
 def test_per_flight_results_do_not_depend_on_chunking_or_threads():
@@ -185,29 +190,39 @@ def test_estimates_from_stored_runs_equal_the_kernel():
     assert np.all(est2["cgrf"] < est["cgrf"])
 
 
-def test_streamed_indicator_sums_equal_one_table(tmp_path):
-    """The reduction's chunk-by-chunk sums give the indicators of the whole table at once."""
+def test_streamed_reduction_equals_one_table(tmp_path):
+    """The production reduction (rule reduce_blom) streams three chunk stores; its indicators
+    and flight table equal those of the whole table at once, and its IR map the product over
+    the chunks' grids."""
     import pandas as pd
 
     from uastpr import store
-    from uastpr.indicators import FlightSums, compute
+    from uastpr.indicators import compute
+    from uastpr.io import read_json, read_raster, write_raster
+    from uastpr.stages.indicators import reduce_blom
 
-    paths = []
+    paths, results = [], []
     for k, sl in enumerate((slice(0, 20), slice(20, 45), slice(45, 60))):
         res = _run(n=60, sl=sl)
         p = tmp_path / f"chunk_{k}.zarr"
         store.write_chunk(res, p, GRID, extra={"ua_type": np.zeros(res.flight_id.size, dtype=np.int8)})
         paths.append(p)
-    ir, _, whole, _ = store.reduce_chunks(paths, GRID)
-    sums = FlightSums()
-    for _, _, table, _ in store.iter_chunks(paths, GRID):
-        sums.add(table)
+        results.append(res)
     pop = np.full(GRID.shape, 0.25)
-    a = compute(ir, whole, pop, GRID, HUB, 900.0, "t")
-    b = compute(ir, sums, pop, GRID, HUB, 900.0, "t")
+    write_raster(tmp_path / "pop.tif", pop, GRID, units="persons per cell", description="test")
+    out = {k: tmp_path / name for k, name in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
+                                              ("indicators", "ind.json"), ("contours", "c.gpkg"))}
+    cfg = {"seed": 1, "scenario": {"hub_xy": list(HUB)}, "ua_types": [{"name": "small"}]}
+    reduce_blom({"chunks": paths, "population": tmp_path / "pop.tif"}, out, cfg=cfg, service_radius_m=900.0)
+    b = read_json(out["indicators"])
+    whole = pd.read_parquet(out["table"])
+    assert whole["flight_id"].is_monotonic_increasing and len(whole) == 60
+    ir = -np.expm1(sum(r.log1m_ir for r in results))
+    np.testing.assert_allclose(read_raster(out["ir_tif"])[0], ir, rtol=1e-12, atol=0)
+    a = compute(ir, whole, pop, GRID, HUB, 900.0)
     assert a["n_flights"] == b["n_flights"] == 60 and a["n_runs"] == b["n_runs"] > 0
-    for key in ("annual_cgr", "annual_cgr_se", "cgrfh_mean", "cgrfh_max", "fn_sum", "fn_sum_linear"):
+    for key in ("annual_cgr", "annual_cgr_se", "cgrfh_mean", "cgrfh_max", "fn_sum", "fn_sum_linear", "ir_max"):
         assert b[key] == pytest.approx(a[key], rel=1e-12), key
+    assert b["annual_cgr"] == pytest.approx(sum(float(r.cgrf.sum()) for r in results), rel=1e-12)
     with pytest.raises(ValueError, match="overlap"):
         list(store.iter_chunks([paths[1], paths[0]], GRID))
-    assert isinstance(whole, pd.DataFrame) and whole["flight_id"].is_monotonic_increasing

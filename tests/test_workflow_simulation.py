@@ -97,7 +97,11 @@ def test_killed_chunk_job_leaves_nothing_trusted(tmp_path):
     chunks = wd / "results/kill/blom2021/sim"
     done = sorted(p.name for p in chunks.glob("chunk_*.zarr")) if chunks.exists() else []
     assert len(done) < 3                                     # the killed chunk left no store behind
-    snakemake("--unlock", "--configfile", str(cfg), "-d", str(wd))   # the killed run left its lock
+    # the README's sequence after a killed run: the plain rerun meets the lock and says so,
+    # --unlock removes it, --rerun-incomplete recomputes what the killed jobs left
+    locked = snakemake("--cores", "2", "--configfile", str(cfg), "-d", str(wd), target, check=False)
+    assert locked.returncode != 0 and "--unlock" in locked.stdout + locked.stderr
+    snakemake("--unlock", "--configfile", str(cfg), "-d", str(wd))
     rerun = snakemake("--cores", "2", "--configfile", str(cfg), "-d", str(wd), "--rerun-incomplete", target)
     assert rerun.returncode == 0
     a = pd.read_parquet(ref / target)
@@ -119,6 +123,29 @@ def test_a_fatality_sweep_value_plans_no_crash_simulation(quick_run, tmp_path):
     assert "simulate_" not in stats and "sample_blom_demand" not in stats
 
 
+#: Rules that only draw figures or write tables: all a scenario label reaches.
+PRESENTATION_RULES = {"plot_population_map", "plot_wind", "plot_he_paths", "plot_blom_risk", "plot_flight_profiles",
+                      "compare_blom", "summarize_he_experiment1", "summarize_he_experiment2",
+                      "summarize_he_experiment3"}
+
+
+def _planned_rules(out: str) -> set[str]:
+    stats = out[out.index("Job stats:"):].splitlines()
+    rows = [line.split() for line in stats[3:]]
+    return {r[0] for r in rows if len(r) == 2 and r[1].isdigit() and r[0] != "total"} - {"all"}
+
+
+def test_a_label_change_reruns_only_figures_and_tables(quick_run, tmp_path):
+    """scenario.label is a title: after a finished run, changing it plans no census, demand,
+    planning, simulation or reduction job."""
+    extra = tmp_path / "label.yaml"
+    extra.write_text('scenario:\n  label: "Delft, relabelled"\n')
+    proc = snakemake("-n", "--configfile", str(QUICK), str(extra), "-d", str(quick_run))
+    planned = _planned_rules(proc.stdout + proc.stderr)
+    assert planned and planned <= PRESENTATION_RULES, planned - PRESENTATION_RULES
+    assert {"plot_blom_risk", "compare_blom", "summarize_he_experiment1"} <= planned
+
+
 def test_user_experiment_file_reuses_runs_and_caches(quick_run):
     """config/experiments/shelter-failure.yaml: 8 variants from the stored runs, exact scalings, cached."""
     exp = REPO / "config" / "experiments" / "shelter-failure.yaml"
@@ -126,7 +153,8 @@ def test_user_experiment_file_reuses_runs_and_caches(quick_run):
     plan = snakemake("-n", *args)
     out = plan.stdout + plan.stderr
     stats = out[out.index("Job stats:"):]
-    assert "simulate_experiment_point" in stats and "summarize_experiment" in stats
+    assert "reuse_experiment_runs" in stats and "summarize_experiment" in stats
+    assert "simulate_experiment_variant" not in stats
     assert "simulate_he_ratio" not in stats and "simulate_blom_chunk" not in stats  # the base runs are reused
     assert snakemake("--cores", "2", *args).returncode == 0
     res = quick_run / "results" / "quick" / "shelter-failure"

@@ -219,3 +219,18 @@ def census_column(cfg: dict) -> str | None:
     """The population column to read for the configured census source."""
     c = cfg["census"]
     return c["column"] or CBS_DEFAULT_COLUMN.get(c["source"])
+
+
+def config_subset(cfg: dict, keys) -> dict:
+    """The part of ``cfg`` under the dotted ``keys`` (``"scenario.hub_xy"``, ``"model"``), nested
+    as in ``cfg``: a rule's params hold only what its job reads, so a change elsewhere (a
+    label, a sweep list) does not rerun it."""
+    out: dict = {}
+    for key in keys:
+        *parents, last = key.split(".")
+        src, dst = cfg, out
+        for p in parents:
+            src = src[p]
+            dst = dst.setdefault(p, {})
+        dst[last] = src[last]
+    return out

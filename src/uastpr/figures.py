@@ -1,4 +1,4 @@
-"""Figures of the inputs stage (matplotlib, PNG): Blom 2021 Figs 1–3.
+"""Figures of the inputs and planning stages (matplotlib, PNG): Blom 2021 Figs 1–4, He 2022 Fig 5.
 
 Every figure carries the scenario label (e.g. "synthetic") in its title.
 """
@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
@@ -143,3 +144,45 @@ def flight_profiles(ua_types, profile_cfg, path, *, label: str, distance_m: floa
     axes[1].legend(fontsize=8)
     fig.suptitle(f"Nominal flight profiles: {', '.join(PHASES)} [{label}]", fontsize=9)
     _save(fig, path)
+
+
+def paths_by_ratio(population, grid, lines_by_ratio, hub_xy, path, *, label: str, max_paths: int = 5000) -> None:
+    """One panel per ratio: its paths over the log population density (He Fig 5).
+
+    ``population`` persons per cell on ``grid``; ``lines_by_ratio`` maps a ratio ("1:4") to its
+    paths' (n, 2) vertex arrays in m; axes in km; at most ``max_paths`` evenly spaced paths are
+    drawn per panel; ``label`` names the scenario in the title.
+    """
+    density = np.asarray(population, dtype=float) / (grid.cell_area / 1e6)
+    shown = np.ma.masked_less_equal(density, 0)
+    vmax = float(shown.max()) if shown.count() else 1.0
+    norm = LogNorm(vmin=max(vmax * 1e-4, float(shown.min()) if shown.count() else 1e-4), vmax=vmax)
+    extent = np.array([grid.xmin, grid.xmax, grid.ymin, grid.ymax]) / 1000.0
+    n = len(lines_by_ratio)
+    ncols = min(n, 3)
+    nrows = -(-n // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 4.4 * nrows), squeeze=False, layout="constrained")
+    image = None
+    for ax, (name, lines) in zip(axes.flat, lines_by_ratio.items()):
+        image = ax.imshow(shown, extent=extent, origin="upper", norm=norm, cmap="viridis",
+                          interpolation="nearest")
+        ax.set_facecolor("0.15")
+        pick = np.unique(np.linspace(0, len(lines) - 1, min(len(lines), max_paths)).astype(np.int64))
+        ax.add_collection(LineCollection([lines[i] / 1000.0 for i in pick],
+                                         colors="tab:red", linewidths=0.6, alpha=0.8))
+        ax.plot(hub_xy[0] / 1000.0, hub_xy[1] / 1000.0, marker="*", color="white", mec="black",
+                ms=11, ls="none")
+        note = "" if len(pick) == len(lines) else f", {len(pick)} of {len(lines)} shown"
+        ax.set_title(f"ω_r:ω_l = {name} ({len(lines)} paths{note})", fontsize=10)
+        ax.set_xlabel("x RD (km)")
+        ax.set_ylabel("y RD (km)")
+        ax.set_xlim(extent[:2])
+        ax.set_ylim(extent[2:])
+    for ax in axes.flat[n:]:
+        ax.set_axis_off()
+    fig.colorbar(image, ax=axes, shrink=0.8, label="population density (persons/km²)")
+    fig.suptitle(f"Risk-weighted nominal paths from the hub — {label}")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=150, format="png")
+    plt.close(fig)
+    gc.collect()

@@ -21,7 +21,6 @@ import numpy as np
 import pandas as pd
 
 CONTOUR_LEVELS = (1e-6, 1e-5, 1e-4)
-IR_THRESHOLD = 1e-6          # per year
 CGRFH_THRESHOLD = 1e-6       # fatalities per flight hour
 FN_C = 1e-3
 FN_ALPHA = 2.0
@@ -94,14 +93,7 @@ def _fn_sums(table: pd.DataFrame, w: np.ndarray):
     return [int(c[6:]) for c in cols], log, lin
 
 
-def fn_curve(table: pd.DataFrame) -> list[dict]:
-    """R_FN(n) = 1 − Π_i (1 − P{n_F^i ≥ n})^{w_i} for the fn_ge_* columns."""
-    ns, log, _ = _fn_sums(table, table["weight"].to_numpy())
-    return [{"n": n, "r_fn": float(-np.expm1(v))} for n, v in zip(ns, log)]
-
-
-def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
-            label: str) -> dict:
+def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float) -> dict:
     """The indicators.json content (see README, "Indicators").
 
     ``table``: the per-flight table, or a :class:`FlightSums` over it.
@@ -135,7 +127,6 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     by_type = {name: {"n_flights": v[0], "cgrfh_mean": v[1] / v[0], "cgrfh_max": v[2],
                       "cgrfh_share_above_1e-6": v[3] / v[0]} for name, v in s.by_type.items()}
     return {
-        "label": label,
         "n_flights": n_flights,
         "n_paths": int(s.n),
         "n_runs": s.runs,

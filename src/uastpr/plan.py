@@ -72,20 +72,14 @@ from __future__ import annotations
 import logging
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-import geopandas as gpd
 import numpy as np
-import pandas as pd
 import shapely
-from matplotlib.collections import LineCollection
-from matplotlib.colors import LogNorm
-from matplotlib.figure import Figure
 from skimage.graph import MCP_Geometric
 
-from uastpr import CRS
-from uastpr.grid import Grid
+from .grid import Grid
 
 log = logging.getLogger(__name__)
 
@@ -139,6 +133,16 @@ def ratio_label(ratio) -> str:
     """The canonical string of a ratio, e.g. ``(1, 4.0)`` → ``"1:4"``."""
     w_r, w_l = parse_ratio(ratio)
     return f"{w_r:g}:{w_l:g}"
+
+
+def ratio_tag(ratio) -> str:
+    """The path-safe form of a ratio in file and directory names: ``"1:4"`` → ``"1-4"``."""
+    return str(ratio).replace(":", "-")
+
+
+def ratio_from_tag(tag: str) -> str:
+    """The ratio of a :func:`ratio_tag`: ``"1-4"`` → ``"1:4"``."""
+    return tag.replace("-", ":")
 
 
 def normalised_weights(ratio) -> tuple[float, float]:
@@ -555,113 +559,3 @@ def plan_sweep(
         label: _choose(label, [own, *(p for other, p in planned.items() if other != label)], label, rho_ref)
         for label, own in planned.items()
     }
-
-
-# --------------------------------------------------------------------------- output
-
-
-def paths_to_geodataframe(paths: PathSet | Mapping[str, PathSet], dest_ids=None) -> gpd.GeoDataFrame:
-    """LineStrings (EPSG:28992), one row per destination and ratio.
-
-    Columns ``dest_id`` (``dest_ids`` or 0…n−1), ``ratio`` ("1:4"), ``length_m`` (m),
-    ``risk_integral`` (∫ρ ds, persons/km), ``n_waypoints``.
-    """
-    sets = [paths] if isinstance(paths, PathSet) else list(paths.values())
-    frames = []
-    for ps in sets:
-        offsets, xy = ps.coords()
-        lines = shapely.linestrings(xy, indices=np.repeat(np.arange(len(ps)), np.diff(offsets)))
-        frames.append(
-            gpd.GeoDataFrame(
-                {
-                    "dest_id": np.arange(len(ps)) if dest_ids is None else np.asarray(dest_ids),
-                    "ratio": ps.ratio,
-                    "length_m": ps.length_m,
-                    "risk_integral": ps.risk_integral,
-                    "n_waypoints": ps.n_waypoints,
-                },
-                geometry=lines,
-                crs=CRS,
-            )
-        )
-    return gpd.GeoDataFrame(pd.concat(frames, ignore_index=True), crs=CRS)
-
-
-def write_paths_gpkg(gdf: gpd.GeoDataFrame, path, layer: str = "paths") -> None:
-    """Write paths from :func:`paths_to_geodataframe` to a GeoPackage layer (pyogrio)."""
-    gdf.to_file(path, layer=layer, driver="GPKG", engine="pyogrio")
-
-
-def plot_paths(
-    population: np.ndarray,
-    grid: Grid,
-    paths_by_ratio: Mapping[str, PathSet],
-    hub_xy,
-    out_png,
-    label: str = "synthetic",
-    max_paths: int = 5000,
-) -> None:
-    """One panel per ratio: its paths over the log population density (He Fig 5).
-
-    ``population`` persons per cell on ``grid``; axes in km (RD New); at most ``max_paths``
-    evenly spaced paths are drawn per panel; ``label`` names the scenario in the title.
-    """
-    density = np.asarray(population, dtype=float) / (grid.cell_area / 1e6)
-    shown = np.ma.masked_less_equal(density, 0)
-    vmax = float(shown.max()) if shown.count() else 1.0
-    norm = LogNorm(vmin=max(vmax * 1e-4, float(shown.min()) if shown.count() else 1e-4), vmax=vmax)
-    extent = np.array([grid.xmin, grid.xmax, grid.ymin, grid.ymax]) / 1000.0
-    n = len(paths_by_ratio)
-    ncols = min(n, 3)
-    nrows = -(-n // ncols)
-    fig = Figure(figsize=(4.6 * ncols, 4.4 * nrows), layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    image = None
-    for ax, (name, ps) in zip(axes.flat, paths_by_ratio.items()):
-        image = ax.imshow(shown, extent=extent, origin="upper", norm=norm, cmap="viridis",
-                          interpolation="nearest")
-        ax.set_facecolor("0.15")
-        pick = np.unique(np.linspace(0, len(ps) - 1, min(len(ps), max_paths)).astype(np.int64))
-        ax.add_collection(LineCollection([ps.polyline(i) / 1000.0 for i in pick],
-                                         colors="tab:red", linewidths=0.6, alpha=0.8))
-        ax.plot(hub_xy[0] / 1000.0, hub_xy[1] / 1000.0, marker="*", color="white", mec="black",
-                ms=11, ls="none")
-        note = "" if len(pick) == len(ps) else f", {len(pick)} of {len(ps)} shown"
-        ax.set_title(f"ω_r:ω_l = {name} ({len(ps)} paths{note})", fontsize=10)
-        ax.set_xlabel("x RD (km)")
-        ax.set_ylabel("y RD (km)")
-        ax.set_xlim(extent[:2])
-        ax.set_ylim(extent[2:])
-    for ax in axes.flat[n:]:
-        ax.set_axis_off()
-    fig.colorbar(image, ax=axes, shrink=0.8, label="population density (persons/km²)")
-    fig.suptitle(f"Risk-weighted nominal paths from the hub — {label}")
-    fig.savefig(out_png, dpi=150, format="png")
-
-
-def plan_for_config(population, grid, od, scenario: Mapping, plan: Mapping, service_radius_m: float,
-                    paths_out, summary_out, figure_out) -> dict[str, PathSet]:
-    """Plan the He destinations for every configured ratio; write GeoPackage, summary CSV, figure."""
-    from .io import atomic_path
-
-    dest_xy = od[["dest_x_m", "dest_y_m"]].to_numpy()
-    sweep = plan_sweep(population, grid, scenario["hub_xy"], dest_xy, plan["ratios"], cell_m=plan["cell_m"],
-                       service_radius_m=service_radius_m, simplify_tol_cells=plan["simplify_tol_cells"],
-                       max_cost_change=plan["max_cost_change"])
-    gdf = paths_to_geodataframe(sweep, dest_ids=od["od_id"].to_numpy())
-    with atomic_path(paths_out) as tmp:
-        write_paths_gpkg(gdf, tmp)
-    summary = (gdf.groupby("ratio", sort=False)
-               .agg(n_paths=("dest_id", "size"), mean_length_m=("length_m", "mean"),
-                    mean_risk_integral_persons_per_km=("risk_integral", "mean"),
-                    mean_waypoints=("n_waypoints", "mean"))
-               .reset_index())
-    summary.insert(0, "scenario", scenario["label"])
-    with atomic_path(summary_out) as tmp:
-        summary.to_csv(tmp, index=False)
-    for row in summary.itertuples():
-        log.info("ratio %s: %d paths, mean length %.0f m, mean risk integral %.0f persons/km", row.ratio,
-                 row.n_paths, row.mean_length_m, row.mean_risk_integral_persons_per_km)
-    with atomic_path(figure_out) as tmp:
-        plot_paths(population, grid, sweep, scenario["hub_xy"], tmp, label=scenario["label"])
-    return sweep

@@ -22,6 +22,21 @@ from .fatality import p_fatality
 REUSABLE_MODEL_KEYS = ("failure_rate_per_h", "fatality_a_j", "fatality_b", "shelter_probability")
 
 
+def _he_sensitivity_parameters() -> tuple[str, ...]:
+    from .config import load_schema
+
+    he = load_schema()["properties"]["demand"]["properties"]["he"]["properties"]
+    return tuple(he["sensitivity"]["properties"])
+
+
+#: He Experiment III's parameters (the schema's ``demand.he.sensitivity`` keys), and the two
+#: groups they fall in: those that reuse the base simulation's stored runs and those that
+#: re-simulate the descents (rule ``reuse_he_runs`` / ``simulate_he_sensitivity``).
+HE_SENSITIVITY_PARAMETERS = _he_sensitivity_parameters()
+HE_SENSITIVITY_REUSED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p in REUSABLE_MODEL_KEYS)
+HE_SENSITIVITY_RESIMULATED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p not in REUSABLE_MODEL_KEYS)
+
+
 def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2,
                        population, grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
                        shelter_probability: float, fn_max: int):

@@ -92,28 +92,6 @@ def iter_chunks(paths, grid):
         yield root["log1m_ir"][:], root["sum_ir"][:], table, dict(root.attrs)
 
 
-def reduce_chunks(paths, grid) -> tuple[np.ndarray, np.ndarray, pd.DataFrame, dict]:
-    """Sum chunk grids (in the order given) and concatenate the per-flight tables.
-
-    Returns (annual IR = −expm1(Σ log1p(−R)), Σ R, per-flight table sorted by flight_id,
-    totals).  Holds every flight in memory: for small runs and tests; the pipeline's reduction
-    streams the chunks (:func:`uastpr.pipeline.reduce_and_report`).
-    """
-    log_sum = np.zeros(grid.shape)
-    lin_sum = np.zeros(grid.shape)
-    frames = []
-    runs = 0
-    seconds = 0.0
-    for log1m, lin, table, attrs in iter_chunks(paths, grid):
-        log_sum += log1m
-        lin_sum += lin
-        frames.append(table)
-        runs += int(attrs["runs_done"])
-        seconds += float(attrs["seconds"])
-    table = pd.concat(frames, ignore_index=True)
-    return -np.expm1(log_sum), lin_sum, table, {"runs_done": runs, "kernel_seconds": seconds}
-
-
 def write_ir_dataset(ir, sum_ir, grid, path, attrs: dict) -> None:
     """The annual IR as an xarray Dataset in Zarr with CF attributes (EPSG:28992 grid mapping)."""
     import xarray as xr

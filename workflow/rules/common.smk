@@ -9,7 +9,11 @@ REPO = Path(workflow.basedir)
 # (.venv/ has it through a .pth file, see tools/venv.sh).
 sys.path.insert(0, str(REPO / "src"))
 
-from uastpr.config import ConfigError, census_column, validate_config  # noqa: E402
+from uastpr.config import ConfigError, census_column, config_subset, validate_config
+from uastpr.plan import ratio_tag
+from uastpr.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
+from uastpr.stages.indicators import REDUCE_KEYS
+from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS
 
 try:
     _validated = validate_config(config, repo=REPO)
@@ -65,36 +69,10 @@ def inputs_targets():
     )
 
 
-_SIM_SECTIONS = ("seed", "scenario", "model", "profile", "ua_types", "wind")
-
-
-def blom_sim_config():
-    """The config a Blom chunk job depends on (a change elsewhere does not rerun it)."""
-    cfg = {k: config[k] for k in _SIM_SECTIONS}
-    cfg["simulation"] = {k: config["simulation"][k] for k in ("chunk_size_flights", "fn_max")}
-    return cfg
-
-
-def he_sim_config(base=None):
-    """The config a He simulation depends on (of ``base``, default the workflow's): not the
-    sweep lists of Experiments II and III."""
-    base = config if base is None else base
-    cfg = {k: base[k] for k in _SIM_SECTIONS}
-    cfg["simulation"] = {k: base["simulation"][k] for k in ("he_runs_per_second", "fn_max")}
-    sweeps = ("sensitivity", "volume_sweep_packages_per_person")
-    cfg["demand"] = {"he": {k: v for k, v in base["demand"]["he"].items() if k not in sweeps}}
-    return cfg
-
-
-def he_demand_config():
-    """The He demand keys of the OD grid (not the sweeps, which only later stages use)."""
-    keys = ("service_radius_m", "od_cell_m", "density_threshold_per_km2", "packages_per_person_per_year")
-    return {k: config["demand"]["he"][k] for k in keys}
-
-
-def reduce_config():
-    """The config a reduction depends on."""
-    return {k: config[k] for k in ("seed", "scenario", "ua_types")}
+def cfg_keys(*keys):
+    """The part of the config under the dotted ``keys``: a rule's params name only what its job
+    reads (uastpr.config.config_subset), so a change elsewhere does not rerun it."""
+    return config_subset(config, keys)
 
 
 def blom_chunk_stores(wildcards):
@@ -110,11 +88,6 @@ def blom_chunk_stores(wildcards):
         scenario=wildcards.scenario,
         chunk=range(max(1, -(-n // size))),
     )
-
-
-def ratio_tag(ratio):
-    """Path-safe form of a ratio: '1:4' -> '1-4'."""
-    return ratio.replace(":", "-")
 
 
 def he_variant_files(name):
@@ -179,7 +152,7 @@ def he2022_targets():
 
 # ---------------------------------------------------------------- a user experiment (experiment.smk)
 
-from uastpr import experiment as uexp  # noqa: E402
+from uastpr import experiment as uexp
 
 EXPERIMENT = config["experiment"]["name"]
 if EXPERIMENT:
@@ -194,16 +167,16 @@ def experiment_targets():
     return expand("results/{scenario}/{experiment}/summary.csv", scenario=SCENARIO, experiment=EXPERIMENT)
 
 
-def experiment_point_config(wildcards):
-    """A variant's config, narrowed like he_sim_config() (a change elsewhere does not rerun it)."""
-    return he_sim_config(uexp.point_config(config, POINTS.instance(wildcards)))
+def experiment_variant_config(wildcards):
+    """A variant's config, narrowed like a He simulation's (a change elsewhere does not rerun it)."""
+    return config_subset(uexp.point_config(config, POINTS.instance(wildcards)), HE_SIM_KEYS)
 
 
-def experiment_point_values(wildcards):
+def experiment_variant_values(wildcards):
     return {k: float(v) for k, v in POINTS.instance(wildcards).items()}
 
 
-def experiment_point_inputs(wildcards):
+def experiment_variant_inputs(wildcards):
     """The base He simulation's stored runs (reusable parameters only), else the He inputs."""
     s = wildcards.scenario
     if EXPERIMENT_REUSES:

@@ -13,7 +13,8 @@ checkpoint sample_blom_demand:
         summary="results/{scenario}/blom2021/demand/summary.json",
     params:
         seed=config["seed"],
-        scenario=config["scenario"],
+        hub_xy=config["scenario"]["hub_xy"],
+        service_radius_m=config["scenario"]["service_radius_m"],
         blom=config["demand"]["blom"],
         ua_types=config["ua_types"],
         cutoff_ms=config["wind"]["cutoff_speed_ms"],
@@ -37,8 +38,9 @@ rule build_he_destinations:
         od="results/{scenario}/he2022/demand/od_destinations.parquet",
         summary="results/{scenario}/he2022/demand/summary.json",
     params:
-        scenario=config["scenario"],
-        he=he_demand_config(),
+        hub_xy=config["scenario"]["hub_xy"],
+        he=cfg_keys(*(f"demand.he.{k}" for k in ("service_radius_m", "od_cell_m", "density_threshold_per_km2",
+                                                  "packages_per_person_per_year")))["demand"]["he"],
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -1,36 +1,60 @@
 # A user's own sweep (an `experiment` section, from a config/experiments/*.yaml file): one
 # directory per variant, named by its parameters (snakemake.utils.Paramspace), then a summary.
-# The input functions are in common.smk.
+# A sweep of reusable parameters only (uastpr.reuse.REUSABLE_MODEL_KEYS) takes the stored runs
+# of the base He simulation; any other sweep simulates each variant.  The input functions are
+# in common.smk.
 
 
-if EXPERIMENT:
+if EXPERIMENT and EXPERIMENT_REUSES:
 
-    rule simulate_experiment_point:
-        resources:
-            mem_mb=mem_mb(2000, per_mcell=300),
-            runtime=runtime_min(30),
-        input:
-            unpack(experiment_point_inputs),
-        output:
-            directory(f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr"),
-        params:
-            cfg=experiment_point_config,
-            values=experiment_point_values,
-            reuse=EXPERIMENT_REUSES,
-            ratio=config["demand"]["he"]["volume_sweep_ratio"],
-        conda:
-            "../envs/uastpr.yaml"
-        log:
-            f"logs/simulate_experiment_point/{{scenario}}/{EXPERIMENT}/{POINTS.wildcard_pattern}.log",
-        script:
-            "../../scripts/simulate_experiment_point.py"
-
-    rule reduce_experiment_point:
+    rule reuse_experiment_runs:
         resources:
             mem_mb=mem_mb(2000, per_mcell=300),
             runtime=runtime_min(20),
         input:
-            chunks=[f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr"],
+            unpack(experiment_variant_inputs),
+        output:
+            store=directory(f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr"),
+        params:
+            cfg=experiment_variant_config,
+            values=experiment_variant_values,
+        conda:
+            "../envs/uastpr.yaml"
+        log:
+            f"logs/reuse_experiment_runs/{{scenario}}/{EXPERIMENT}/{POINTS.wildcard_pattern}.log",
+        script:
+            "../../scripts/reuse_experiment_runs.py"
+
+
+if EXPERIMENT and not EXPERIMENT_REUSES:
+
+    rule simulate_experiment_variant:
+        resources:
+            mem_mb=mem_mb(2000, per_mcell=100),
+            runtime=runtime_min(30),
+        input:
+            unpack(experiment_variant_inputs),
+        output:
+            store=directory(f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr"),
+        params:
+            cfg=experiment_variant_config,
+            ratio=config["demand"]["he"]["volume_sweep_ratio"],
+        conda:
+            "../envs/uastpr.yaml"
+        log:
+            f"logs/simulate_experiment_variant/{{scenario}}/{EXPERIMENT}/{POINTS.wildcard_pattern}.log",
+        script:
+            "../../scripts/simulate_experiment_variant.py"
+
+
+if EXPERIMENT:
+
+    rule reduce_experiment_variant:
+        resources:
+            mem_mb=mem_mb(2000, per_mcell=300),
+            runtime=runtime_min(20),
+        input:
+            store=f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr",
             population="results/{scenario}/inputs/population.tif",
         output:
             ir_tif=f"{EXP_DIR}/{POINTS.wildcard_pattern}/ir.tif",
@@ -39,14 +63,14 @@ if EXPERIMENT:
             indicators=f"{EXP_DIR}/{POINTS.wildcard_pattern}/indicators.json",
             contours=f"{EXP_DIR}/{POINTS.wildcard_pattern}/ir_contours.gpkg",
         params:
-            cfg=reduce_config(),
+            cfg=cfg_keys(*REDUCE_KEYS),
             service_radius_m=config["demand"]["he"]["service_radius_m"],
         conda:
             "../envs/uastpr.yaml"
         log:
-            f"logs/reduce_experiment_point/{{scenario}}/{EXPERIMENT}/{POINTS.wildcard_pattern}.log",
+            f"logs/reduce_experiment_variant/{{scenario}}/{EXPERIMENT}/{POINTS.wildcard_pattern}.log",
         script:
-            "../../scripts/reduce_simulation.py"
+            "../../scripts/reduce_experiment_variant.py"
 
     rule summarize_experiment:
         localrule: True

@@ -15,7 +15,7 @@ rule reduce_blom:
         indicators="results/{scenario}/blom2021/indicators.json",
         contours="results/{scenario}/blom2021/ir_contours.gpkg",
     params:
-        cfg=reduce_config(),
+        cfg=cfg_keys(*REDUCE_KEYS),
         service_radius_m=config["scenario"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
@@ -24,7 +24,7 @@ rule reduce_blom:
     benchmark:
         "benchmarks/reduce_blom/{scenario}.tsv"
     script:
-        "../../scripts/reduce_simulation.py"
+        "../../scripts/reduce_blom.py"
 
 
 rule reduce_he_variant:
@@ -32,7 +32,7 @@ rule reduce_he_variant:
         mem_mb=mem_mb(2000, per_mcell=300),
         runtime=runtime_min(20),
     input:
-        chunks=["results/{scenario}/he2022/{variant}/sim.zarr"],
+        store="results/{scenario}/he2022/{variant}/sim.zarr",
         population="results/{scenario}/inputs/population.tif",
     output:
         ir_tif="results/{scenario}/he2022/{variant}/ir.tif",
@@ -41,14 +41,14 @@ rule reduce_he_variant:
         indicators="results/{scenario}/he2022/{variant}/indicators.json",
         contours="results/{scenario}/he2022/{variant}/ir_contours.gpkg",
     params:
-        cfg=reduce_config(),
+        cfg=cfg_keys(*REDUCE_KEYS),
         service_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
     log:
         "logs/reduce_he_variant/{scenario}/{variant}.log",
     script:
-        "../../scripts/reduce_simulation.py"
+        "../../scripts/reduce_he_variant.py"
 
 
 rule plot_blom_risk:
@@ -71,7 +71,8 @@ rule plot_blom_risk:
         fn=report("results/{scenario}/blom2021/figures/fn_curve.png",
                   caption="../report/fn.rst", category="Blom 2021"),
     params:
-        scenario=config["scenario"],
+        hub_xy=config["scenario"]["hub_xy"],
+        label=config["scenario"]["label"],
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -83,8 +84,8 @@ rule plot_blom_risk:
 rule plot_flight_profiles:
     localrule: True
     output:
-        report("results/{scenario}/blom2021/figures/fig4_flight_profiles.png", caption="../report/fig4.rst",
-               category="Blom 2021"),
+        figure=report("results/{scenario}/blom2021/figures/fig4_flight_profiles.png", caption="../report/fig4.rst",
+                      category="Blom 2021"),
     params:
         ua_types=config["ua_types"],
         profile=config["profile"],
@@ -102,8 +103,8 @@ rule compare_blom:
     input:
         indicators="results/{scenario}/blom2021/indicators.json",
     output:
-        report("results/{scenario}/blom2021/comparison.csv", caption="../report/comparison_blom.rst",
-               category="Blom 2021"),
+        table=report("results/{scenario}/blom2021/comparison.csv", caption="../report/comparison_blom.rst",
+                     category="Blom 2021"),
     params:
         label=config["scenario"]["label"],
     conda:
@@ -133,7 +134,8 @@ rule summarize_he_experiment1:
                      caption="../report/he_figA1.rst", category="He 2022"),
     params:
         ratios=config["plan"]["ratios"],
-        scenario=config["scenario"],
+        hub_xy=config["scenario"]["hub_xy"],
+        label=config["scenario"]["label"],
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -145,7 +147,7 @@ rule summarize_he_experiment1:
 rule summarize_he_experiment2:
     localrule: True
     input:
-        sim=he_sweep_file("sim.zarr"),
+        store=he_sweep_file("sim.zarr"),
         table=he_sweep_file("path_risk.parquet"),
         population="results/{scenario}/inputs/population.tif",
     output:
@@ -160,7 +162,8 @@ rule summarize_he_experiment2:
         figA3=report("results/{scenario}/he2022/experiment2/figA3_cgrfh_by_volume.png",
                      caption="../report/he_figA3.rst", category="He 2022"),
     params:
-        he=config["demand"]["he"],
+        volumes=config["demand"]["he"]["volume_sweep_packages_per_person"],
+        base_volume=config["demand"]["he"]["packages_per_person_per_year"],
         label=config["scenario"]["label"],
     conda:
         "../envs/uastpr.yaml"
@@ -188,11 +191,13 @@ rule summarize_he_experiment3:
                      caption="../report/he_fig9.rst", category="He 2022"),
         maps=directory("results/{scenario}/he2022/experiment3/ir_maps"),
     params:
-        he=config["demand"]["he"],
-        scenario=config["scenario"],
-        ua_types=config["ua_types"],
-        model=config["model"],
+        sensitivity=config["demand"]["he"]["sensitivity"],
+        he_ua=next(u for u in config["ua_types"] if u["name"] == config["demand"]["he"]["ua_type"]),
+        air_density_kgm3=config["model"]["air_density_kgm3"],
+        gravity_ms2=config["model"]["gravity_ms2"],
         shear_exponent=config["wind"]["shear_exponent"],
+        hub_xy=config["scenario"]["hub_xy"],
+        label=config["scenario"]["label"],
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -7,10 +7,11 @@ rule generate_synthetic_census:
         mem_mb=mem_mb(1000),
         runtime=runtime_min(10),
     output:
-        "results/{scenario}/inputs/synthetic_census_100m.gpkg",
+        census="results/{scenario}/inputs/synthetic_census_100m.gpkg",
     params:
         seed=config["seed"],
-        scenario=config["scenario"],
+        scenario=cfg_keys("scenario.hub_xy", "scenario.extent", "scenario.service_radius_m",
+                          "scenario.square_side_m", "scenario.cell_size_m")["scenario"],
         synthetic=config["census"]["synthetic"],
     conda:
         "../envs/uastpr.yaml"
@@ -25,7 +26,7 @@ rule generate_synthetic_wind:
         mem_mb=mem_mb(1000),
         runtime=runtime_min(10),
     output:
-        "results/{scenario}/inputs/synthetic_knmi_hourly.txt",
+        wind="results/{scenario}/inputs/synthetic_knmi_hourly.txt",
     params:
         seed=config["seed"],
         synthetic=config["wind"]["synthetic"],
@@ -49,7 +50,8 @@ rule rasterize_census:
     params:
         census=config["census"],
         column=census_column(config),
-        scenario=config["scenario"],
+        scenario=cfg_keys("scenario.hub_xy", "scenario.extent", "scenario.cell_size_m", "scenario.service_radius_m",
+                          "scenario.square_side_m")["scenario"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
@@ -86,14 +88,17 @@ rule plot_population_map:
     input:
         raster="results/{scenario}/inputs/population.tif",
     output:
-        report(
+        figure=report(
             "results/{scenario}/figures/population_map.png",
             caption="../report/population_map.rst",
             category="Inputs",
         ),
     params:
-        scenario=config["scenario"],
+        hub_xy=config["scenario"]["hub_xy"],
+        service_radius_m=config["scenario"]["service_radius_m"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
+        square_side_m=config["scenario"]["square_side_m"],
+        label=config["scenario"]["label"],
     conda:
         "../envs/uastpr.yaml"
     log:

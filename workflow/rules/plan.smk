@@ -11,13 +11,8 @@ rule plan_he_paths:
     output:
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         summary="results/{scenario}/he2022/plans/summary.csv",
-        figure=report(
-            "results/{scenario}/he2022/figures/paths_by_ratio.png",
-            caption="../report/paths_by_ratio.rst",
-            category="He 2022",
-        ),
     params:
-        scenario=config["scenario"],
+        hub_xy=config["scenario"]["hub_xy"],
         plan=config["plan"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:
@@ -28,3 +23,26 @@ rule plan_he_paths:
         "benchmarks/plan_he_paths/{scenario}.tsv"
     script:
         "../../scripts/plan_he_paths.py"
+
+
+rule plot_he_paths:
+    localrule: True
+    input:
+        population="results/{scenario}/inputs/population.tif",
+        paths="results/{scenario}/he2022/plans/paths.gpkg",
+    output:
+        figure=report(
+            "results/{scenario}/he2022/figures/paths_by_ratio.png",
+            caption="../report/paths_by_ratio.rst",
+            category="He 2022",
+        ),
+    params:
+        hub_xy=config["scenario"]["hub_xy"],
+        ratios=config["plan"]["ratios"],
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/plot_he_paths/{scenario}.log",
+    script:
+        "../../scripts/plot_he_paths.py"

@@ -9,9 +9,9 @@ rule simulate_blom_chunk:
         flights="results/{scenario}/blom2021/demand/flights.parquet",
         population="results/{scenario}/inputs/population.tif",
     output:
-        directory("results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"),
+        store=directory("results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"),
     params:
-        cfg=blom_sim_config(),
+        cfg=cfg_keys(*BLOM_SIM_KEYS),
     threads: 2
     conda:
         "../envs/uastpr.yaml"
@@ -33,9 +33,9 @@ rule simulate_he_ratio:
         population="results/{scenario}/inputs/population.tif",
         wind="results/{scenario}/inputs/wind_120m.parquet",
     output:
-        directory("results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"),
+        store=directory("results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"),
     params:
-        cfg=he_sim_config(),
+        cfg=cfg_keys(*HE_SIM_KEYS),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -56,11 +56,11 @@ rule simulate_he_sensitivity:
         population="results/{scenario}/inputs/population.tif",
         wind="results/{scenario}/inputs/wind_120m.parquet",
     output:
-        directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
+        store=directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
     wildcard_constraints:
-        param="cd_mean|frontal_area_m2|wind_speed_factor",
+        param="|".join(HE_SENSITIVITY_RESIMULATED),
     params:
-        cfg=he_sim_config(),
+        cfg=cfg_keys(*HE_SIM_KEYS),
         ratio=config["demand"]["he"]["volume_sweep_ratio"],
     conda:
         "../envs/uastpr.yaml"
@@ -78,11 +78,11 @@ rule reuse_he_runs:
         base=he_sweep_file("sim.zarr"),
         population="results/{scenario}/inputs/population.tif",
     output:
-        directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
+        store=directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
     wildcard_constraints:
-        param="failure_rate_per_h|fatality_a_j|fatality_b",
+        param="|".join(HE_SENSITIVITY_REUSED),
     params:
-        cfg=he_sim_config(),
+        cfg=cfg_keys(*HE_SIM_KEYS),
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -1,0 +1,65 @@
+"""Demand stage (``workflow/rules/demand.smk``, Step 0 of both papers): the Blom flights table
+and the He OD destinations."""
+
+from __future__ import annotations
+
+import logging
+
+import pandas as pd
+
+from ..census import residents_within
+from ..demand import blom_flight_count, he_destinations, sample_blom_flights
+from ..io import read_raster, write_json, write_table
+
+log = logging.getLogger(__name__)
+
+
+def sample_blom_demand(inputs, outputs, *, seed: int, hub_xy, service_radius_m: float, blom: dict, ua_types,
+                       cutoff_ms: float) -> None:
+    """One row per Blom flight (``outputs["flights"]``) and a summary (``outputs["summary"]``:
+    N and how it was set, flights per UA type, unserved flights)."""
+    population, grid, _ = read_raster(inputs["population"])
+    wind_table = pd.read_parquet(inputs["wind"])
+    residents = residents_within(population, grid, hub_xy, service_radius_m)
+    n = blom_flight_count(population, grid, hub_xy, service_radius_m, blom["parcels_per_person_per_year"],
+                          blom["n_flights"])
+    flights = sample_blom_flights(population, grid, hub_xy, service_radius_m, n,
+                                  (blom["payload_min_kg"], blom["payload_max_kg"]), ua_types, wind_table,
+                                  cutoff_ms, seed)
+    by_type = flights["ua_name"].value_counts().reindex([t["name"] for t in ua_types], fill_value=0)
+    summary = {
+        "residents_within_radius": residents,
+        "service_radius_m": service_radius_m,
+        "n_flights": n,
+        "n_flights_source": "explicit demand.blom.n_flights" if blom["n_flights"] is not None
+        else f"{blom['parcels_per_person_per_year']} parcels/person/year x residents",
+        "flights_by_ua_type": {k: int(v) for k, v in by_type.items()},
+        "n_unserved": flights.attrs["n_unserved"],
+        "mean_distance_m": float(flights["distance_m"].mean()) if n else None,
+        "mean_payload_kg": float(flights["payload_kg"].mean()) if n else None,
+    }
+    log.info("Blom demand: %d flights (%s); by type %s; %d unserved", n, summary["n_flights_source"],
+             summary["flights_by_ua_type"], summary["n_unserved"])
+    write_table(flights, outputs["flights"])
+    write_json(summary, outputs["summary"])
+
+
+def build_he_destinations(inputs, outputs, *, hub_xy, he: dict) -> None:
+    """He's OD destinations with their population and flights a year (``outputs["od"]``) and a
+    summary (``outputs["summary"]``)."""
+    population, grid, _ = read_raster(inputs["population"])
+    od = he_destinations(population, grid, hub_xy, he["service_radius_m"], he["od_cell_m"],
+                         he["density_threshold_per_km2"], he["packages_per_person_per_year"])
+    summary = {
+        "n_destinations": len(od),
+        "paper_n_destinations": 71,
+        "service_radius_m": he["service_radius_m"],
+        "od_cell_m": he["od_cell_m"],
+        "density_threshold_per_km2": he["density_threshold_per_km2"],
+        "packages_per_person_per_year": he["packages_per_person_per_year"],
+        "flights_per_year": float(od["flights_per_year"].sum()),
+        "population_served": float(od["population"].sum()),
+    }
+    log.info("He demand: %d destinations (paper: 71), %.0f flights a year", len(od), summary["flights_per_year"])
+    write_table(od, outputs["od"])
+    write_json(summary, outputs["summary"])

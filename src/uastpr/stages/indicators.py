@@ -1,0 +1,183 @@
+"""Indicators stage (``workflow/rules/indicators.smk``): chunk stores → IR raster and dataset,
+per-flight table, TPR indicators and contours; the Blom figures and comparison; He
+Experiments I–III tables and figures."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import figures_risk as fr
+from .. import indicators as ind
+from .. import store
+from ..compare import (blom_comparison, he_experiment1, he_experiment2, he_experiment2_comparison, he_experiment3,
+                       he_experiment3_comparison, he_table6)
+from ..figures import flight_profiles
+from ..io import atomic_path, read_json, read_raster, write_json, write_raster
+
+log = logging.getLogger(__name__)
+
+#: The config keys a reduction reads.
+REDUCE_KEYS = ("seed", "scenario.hub_xy", "ua_types")
+
+#: He's figure of the IR maps per Experiment III parameter (He 2022 Fig 10 and Figs A5–A9).
+HE_EXPERIMENT3_FIGURES = {"cd_mean": "fig10", "failure_rate_per_h": "figA5", "frontal_area_m2": "figA6",
+                          "wind_speed_factor": "figA7", "fatality_a_j": "figA8", "fatality_b": "figA9"}
+
+
+def _write_csv(df: pd.DataFrame, path) -> None:
+    with atomic_path(path) as tmp:
+        df.to_csv(tmp, index=False)
+
+
+def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m: float, outputs) -> dict:
+    """Reduce chunk stores to the IR raster/dataset and per-flight table; compute indicators and contours.
+
+    Streams the chunks: memory holds the grids and one chunk, whatever the number of flights.
+    ``outputs`` maps ``ir_tif``, ``ir_zarr``, ``table``, ``indicators``, ``contours`` to paths.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pop, grid, _ = read_raster(population_path)
+    names = [u["name"] for u in cfg["ua_types"]]
+    log_sum = np.zeros(grid.shape)
+    sum_ir = np.zeros(grid.shape)
+    sums = ind.FlightSums()
+    totals = {"runs_done": 0, "kernel_seconds": 0.0}
+    # chunk by chunk: grids summed, per-flight rows appended to the Parquet file (one row group
+    # a chunk) and to the running sums of the indicators, so memory does not grow with N
+    with atomic_path(outputs["table"]) as tmp:
+        writer = None
+        try:
+            for log1m, lin, table, attrs in store.iter_chunks(chunk_paths, grid):
+                log_sum += log1m
+                sum_ir += lin
+                table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=names)
+                table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
+                sums.add(table)
+                if writer is None:
+                    schema = pa.Schema.from_pandas(table, preserve_index=False)
+                    writer = pq.ParquetWriter(tmp, schema)
+                writer.write_table(pa.Table.from_pandas(table, schema=schema, preserve_index=False))
+                totals["runs_done"] += int(attrs["runs_done"])
+                totals["kernel_seconds"] += float(attrs["seconds"])
+        finally:
+            if writer is not None:
+                writer.close()
+    ir = -np.expm1(log_sum)
+    meta = {"seed": cfg["seed"], "runs": totals["runs_done"]}
+    write_raster(outputs["ir_tif"], ir, grid, units="1/year", description="annual individual risk",
+                 tags={"seed": cfg["seed"]})
+    store.write_ir_dataset(ir, sum_ir, grid, outputs["ir_zarr"], meta)
+    result = ind.compute(ir, sums, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m)
+    log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
+    share = result["runs_outside_raster_share"]
+    if share > 1e-3:
+        log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
+                    100 * share)
+    write_json(result, outputs["indicators"])
+    gdf = ind.contour_polygons(ir, pop, grid)
+    with atomic_path(outputs["contours"]) as tmp:
+        gdf.to_file(tmp, layer="ir_contours", driver="GPKG", engine="pyogrio")
+    log.info("annual CGR %.4g (95%% CI %.4g-%.4g), %.1fx the threshold; IR max %.3g at %s; CGRfh mean %.3g",
+             result["annual_cgr"], *result["annual_cgr_ci95"], result["annual_cgr_ratio_to_threshold"],
+             result["ir_max"], result["ir_max_xy"], result["cgrfh_mean"])
+    return result
+
+
+def reduce_blom(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:
+    """The Blom simulation's chunk stores reduced to its IR map, flight table and indicators."""
+    return reduce_simulation(list(inputs["chunks"]), inputs["population"], cfg, service_radius_m, outputs)
+
+
+def reduce_he_variant(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:
+    """One He simulation's store (a ratio or an Experiment III value) reduced to its indicators."""
+    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs)
+
+
+def plot_blom_risk(inputs, outputs, *, hub_xy, label: str) -> None:
+    """Blom Figs 5–8 and the FN curve."""
+    table = pd.read_parquet(inputs["table"])
+    ir, grid, _ = read_raster(inputs["ir"])
+    pop, _, _ = read_raster(inputs["population"])
+    result = read_json(inputs["indicators"])
+    fr.cgrfh_histogram(table, outputs["fig5"], label=label)
+    fr.paths_above_threshold(pd.read_parquet(inputs["flights"]), table, hub_xy, pop, grid, outputs["fig6"],
+                             label=label)
+    fr.ir_map(ir, grid, outputs["fig7"], label=label, hub_xy=hub_xy)
+    fr.contours_on_population(ir, pop, grid, hub_xy, outputs["fig8"], label=label)
+    fr.fn_curve(result, outputs["fn"], label=label)
+
+
+def plot_flight_profiles(inputs, outputs, *, ua_types, profile: dict, label: str) -> None:
+    """The nominal flight profile of each UA type (Blom Fig 4)."""
+    flight_profiles(ua_types, profile, outputs["figure"], label=label)
+
+
+def compare_blom(inputs, outputs, *, label: str) -> None:
+    """Blom's headline numbers against this run, with 95 % intervals."""
+    table = blom_comparison(read_json(inputs["indicators"]), label)
+    _write_csv(table, outputs["table"])
+    log.info("\n%s", table.to_string(index=False))
+
+
+def summarize_he_experiment1(inputs, outputs, *, ratios, hub_xy, label: str) -> None:
+    """He Experiment I: Tables 2–3, the comparison with He, Figs 6, 7 and A1."""
+    inds = {r: read_json(f) for r, f in zip(ratios, inputs["indicators"])}
+    table, comparison = he_experiment1(inds, label)
+    _write_csv(table, outputs["table"])
+    _write_csv(comparison, outputs["comparison"])
+    log.info("\n%s", table.to_string(index=False))
+    irs = {f"ω_r:ω_l = {r}": read_raster(f)[0] for r, f in zip(ratios, inputs["irs"])}
+    grid = read_raster(inputs["irs"][0])[1]
+    fr.ir_maps_by_variant(irs, grid, outputs["fig6"], label=label, title="Annual IR per risk-weight ratio (He Fig 6)",
+                          hub_xy=hub_xy)
+    fr.tradeoff(table, outputs["fig7"], label=label)
+    tables = {r: pd.read_parquet(f, columns=["weight", "cgrfh"]) for r, f in zip(ratios, inputs["tables"])}
+    fr.cgrfh_histograms_by_variant(tables, outputs["figA1"], label=label, title="CGRfh per risk-weight ratio (He Fig A1)")
+
+
+def summarize_he_experiment2(inputs, outputs, *, volumes, base_volume: float, label: str) -> None:
+    """He Experiment II: the flight-volume sweep (from the swept ratio's runs: IR and CGR scale
+    with the volume), its comparison, Figs 8a, 8b and A3."""
+    _, grid, _ = read_raster(inputs["population"])
+    log1m = store.open_store(inputs["store"])["log1m_ir"][:]
+    table = pd.read_parquet(inputs["table"])
+    sweep, irs = he_experiment2(log1m, table, grid, volumes, base_volume, label)
+    _write_csv(sweep, outputs["table"])
+    _write_csv(he_experiment2_comparison(sweep, label), outputs["comparison"])
+    log.info("\n%s", sweep.to_string(index=False))
+    fr.volume_sweep(sweep, irs, outputs["fig8a"], outputs["fig8b"], label=label)
+    tables = {f"{v:g} packages/person/year": table.assign(weight=table["weight"] * v / base_volume) for v in volumes}
+    fr.cgrfh_histograms_by_variant(tables, outputs["figA3"], label=label, title="CGRfh per flight volume (He Fig A3)")
+
+
+def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_ua, air_density_kgm3: float,
+                             gravity_ms2: float, shear_exponent: float, hub_xy, label: str) -> None:
+    """He Experiment III: Tables 5, A2 and 6, the comparison, Fig 9 and the IR maps per
+    parameter (Figs 10, A5–A9)."""
+    keys = [(param, float(v)) for param, values in sensitivity.items() for v in values]
+    table = he_experiment3({k: read_json(f) for k, f in zip(keys, inputs["indicators"])}, label)
+    t6 = he_table6(he_ua, air_density_kgm3, shear_exponent, gravity_ms2)
+    _write_csv(table, outputs["table"])
+    _write_csv(t6, outputs["table6"])
+    _write_csv(he_experiment3_comparison(table, label), outputs["comparison"])
+    log.info("\n%s\n%s", table.to_string(index=False), t6.to_string(index=False))
+    ir_file = dict(zip(keys, inputs["irs"]))
+    grid = read_raster(inputs["irs"][0])[1]
+    lam = [k for k in keys if k[0] == "failure_rate_per_h"]
+    lam_table = table[table["parameter"] == "failure_rate_per_h"].rename(
+        columns={"value": "packages_per_person_per_year"})
+    fr.volume_sweep(lam_table, {k[1]: read_raster(ir_file[k])[0] for k in lam}, outputs["fig9a"], outputs["fig9b"],
+                    label=label, xlabel="failure rate λ (per flight hour)", title_what="failure rate", loglog=True)
+    maps = Path(outputs["maps"])
+    maps.mkdir(parents=True, exist_ok=True)
+    for param, values in sensitivity.items():  # one parameter's grids in memory at a time
+        fig = HE_EXPERIMENT3_FIGURES[param]
+        fr.ir_maps_by_variant({f"{param} = {v:g}": read_raster(ir_file[(param, float(v))])[0] for v in values}, grid,
+                              maps / f"{fig}_ir_by_{param}.png", label=label,
+                              title=f"Annual IR per {param} (He {fig.replace('fig', 'Fig ')})", hub_xy=hub_xy)

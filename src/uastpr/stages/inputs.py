@@ -1,0 +1,105 @@
+"""Inputs stage (``workflow/rules/inputs.smk``): census → population raster, wind record →
+hourly wind at 120 m, and the scenario's input figures (Blom 2021 Figs 1–3)."""
+
+from __future__ import annotations
+
+import logging
+
+import pandas as pd
+
+from .. import census as cen
+from ..figures import population_map, wind_rose, wind_speed_distribution
+from ..grid import Grid
+from ..io import read_raster, write_json, write_raster, write_table
+from ..synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
+from ..wind import calm_table, ingest_knmi
+
+log = logging.getLogger(__name__)
+
+
+def generate_synthetic_census(inputs, outputs, *, seed: int, scenario: dict, synthetic: dict) -> None:
+    """The synthetic Delft-like city as CBS-style 100 m squares (``outputs["census"]``)."""
+    gdf = synthetic_city(
+        scenario["hub_xy"], scenario["extent"], seed=seed, radius_m=scenario["service_radius_m"],
+        residents_in_radius=synthetic["residents_in_radius"], square_side_m=scenario["square_side_m"],
+        residents_in_square=synthetic["residents_in_square"], grid_cell_m=synthetic["grid_cell_m"],
+        analysis_cell_m=scenario["cell_size_m"],
+    )
+    log.info("synthetic city: %d squares with residents, %d persons", len(gdf), gdf["aantal_inwoners"].sum())
+    write_cbs_grid(gdf, outputs["census"])
+
+
+def generate_synthetic_wind(inputs, outputs, *, seed: int, synthetic: dict) -> None:
+    """The synthetic wind record in the KNMI hourly station layout (``outputs["wind"]``)."""
+    rows = synthetic_wind(seed=seed, **synthetic)
+    log.info("synthetic wind: %d hours, mean FH %.2f m/s", len(rows["fh"]), rows["fh"].mean() / 10)
+    write_knmi(rows, outputs["wind"], seed=seed, weibull_k=synthetic["weibull_k"],
+               weibull_c_ms=synthetic["weibull_c_ms"], calm_share=synthetic["calm_share"])
+
+
+def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scenario: dict,
+                     he_radius_m: float) -> None:
+    """Residents per analysis cell (``outputs["raster"]``, every area's total conserved) and the
+    residents in the service areas (``outputs["summary"]``)."""
+    path = inputs.get("census")
+    grid = Grid.from_config(scenario)
+    source = census["source"]
+    n_secret = 0
+    if source == "uniform":
+        pop = cen.uniform_population(grid, census["uniform_density_per_km2"])
+        total_file = None
+    else:
+        src = "cbs_grid" if source == "synthetic" else source
+        gdf = cen.read_census(path, column, source=src, layer=census["layer"], secret_value=census["secret_value"])
+        n_secret = gdf.attrs["n_secret"]
+        total_file = float(gdf["population"].sum())
+        pop = cen.rasterize_population(gdf, grid, supersample=census["supersample"], path=str(path))
+    hub = scenario["hub_xy"]
+    summary = {
+        "census_source": source,
+        "census_path": str(path) if path else None,
+        "grid": {"extent": list(grid.bounds), "cell_size_m": grid.cell, "shape": list(grid.shape)},
+        "residents_on_grid": float(pop.sum()),
+        "residents_in_file": total_file,
+        "areas_with_secret_code": n_secret,
+        "residents_within_service_radius": cen.residents_within(pop, grid, hub, scenario["service_radius_m"]),
+        "service_radius_m": scenario["service_radius_m"],
+        "residents_within_he_radius": cen.residents_within(pop, grid, hub, he_radius_m),
+        "he_radius_m": he_radius_m,
+        "residents_in_square": cen.residents_in_square(pop, grid, hub, scenario["square_side_m"]),
+        "square_side_m": scenario["square_side_m"],
+        "max_density_per_km2": float(pop.max() / grid.cell_area * 1e6),
+    }
+    log.info("residents within %.0f m of the hub: %.0f; in the %.0f m square: %.0f",
+             scenario["service_radius_m"], summary["residents_within_service_radius"], scenario["square_side_m"],
+             summary["residents_in_square"])
+    write_raster(outputs["raster"], pop, grid, units="persons per cell", description="residents per analysis cell",
+                 tags={"census_source": source})
+    write_json(summary, outputs["summary"])
+
+
+def ingest_wind(inputs, outputs, *, seed: int, wind: dict) -> None:
+    """Hourly wind at 120 m (``outputs["table"]``) and what was read (``outputs["summary"]``)."""
+    if wind["source"] == "calm":
+        table, summary = calm_table(wind["cutoff_speed_ms"])
+    else:
+        table, summary = ingest_knmi(inputs["wind"], seed=seed, measurement_height_m=wind["measurement_height_m"],
+                                     shear_exponent=wind["shear_exponent"], cutoff_speed_ms=wind["cutoff_speed_ms"])
+    summary["wind_source"] = wind["source"]
+    write_table(table, outputs["table"])
+    write_json(summary, outputs["summary"])
+
+
+def plot_population_map(inputs, outputs, *, hub_xy, service_radius_m: float, he_radius_m: float,
+                        square_side_m: float, label: str) -> None:
+    """Population density with the hub, the service circles and the He square (Blom Fig 1)."""
+    pop, grid, _ = read_raster(inputs["raster"])
+    population_map(pop, grid, hub_xy, outputs["figure"], label=label, radii_m=(service_radius_m, he_radius_m),
+                   square_side_m=square_side_m)
+
+
+def plot_wind(inputs, outputs, *, label: str, cutoff_ms: float) -> None:
+    """Wind speed distribution at 120 m with the cut-off, and the wind rose (Blom Figs 2, 3)."""
+    table = pd.read_parquet(inputs["table"])
+    wind_speed_distribution(table, outputs["speed"], label=label, cutoff_ms=cutoff_ms)
+    wind_rose(table, outputs["rose"], label=label)

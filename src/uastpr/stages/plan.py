@@ -1,0 +1,48 @@
+"""Planning stage (``workflow/rules/plan.smk``): He's risk-weighted nominal paths per ratio
+(He 2022 §3.2) and their figure (He Fig 5)."""
+
+from __future__ import annotations
+
+import logging
+
+import pandas as pd
+
+from ..figures import paths_by_ratio
+from ..io import atomic_path, read_raster
+from ..paths_io import paths_to_geodataframe, polylines, read_paths, write_paths_gpkg
+from ..plan import plan_sweep
+
+log = logging.getLogger(__name__)
+
+
+def plan_he_paths(inputs, outputs, *, hub_xy, plan: dict, he_radius_m: float) -> None:
+    """Plan every He destination for every configured ratio: the paths (``outputs["paths"]``,
+    GeoPackage) and per ratio their count, mean length, risk integral and waypoints
+    (``outputs["summary"]``, CSV)."""
+    population, grid, _ = read_raster(inputs["population"])
+    od = pd.read_parquet(inputs["od"])
+    dest_xy = od[["dest_x_m", "dest_y_m"]].to_numpy()
+    sweep = plan_sweep(population, grid, hub_xy, dest_xy, plan["ratios"], cell_m=plan["cell_m"],
+                       service_radius_m=he_radius_m, simplify_tol_cells=plan["simplify_tol_cells"],
+                       max_cost_change=plan["max_cost_change"])
+    gdf = paths_to_geodataframe(sweep, dest_ids=od["od_id"].to_numpy())
+    with atomic_path(outputs["paths"]) as tmp:
+        write_paths_gpkg(gdf, tmp)
+    summary = (gdf.groupby("ratio", sort=False)
+               .agg(n_paths=("dest_id", "size"), mean_length_m=("length_m", "mean"),
+                    mean_risk_integral_persons_per_km=("risk_integral", "mean"),
+                    mean_waypoints=("n_waypoints", "mean"))
+               .reset_index())
+    with atomic_path(outputs["summary"]) as tmp:
+        summary.to_csv(tmp, index=False)
+    for row in summary.itertuples():
+        log.info("ratio %s: %d paths, mean length %.0f m, mean risk integral %.0f persons/km", row.ratio,
+                 row.n_paths, row.mean_length_m, row.mean_risk_integral_persons_per_km)
+
+
+def plot_he_paths(inputs, outputs, *, hub_xy, ratios, label: str) -> None:
+    """One panel per ratio: its planned paths over the population density (He Fig 5)."""
+    population, grid, _ = read_raster(inputs["population"])
+    paths = read_paths(inputs["paths"])
+    lines = {r: polylines(paths[paths["ratio"] == r].sort_values("dest_id")) for r in ratios}
+    paths_by_ratio(population, grid, lines, hub_xy, outputs["figure"], label=label)

@@ -1,0 +1,169 @@
+"""Crash Monte Carlo stage (``workflow/rules/simulate.smk``): one Zarr store per chunk of Blom
+flights, per He ratio and per He Experiment III value.
+
+He simulations keep every run's impact (path, cell, energy) in their store; the estimators
+then come from the stored runs (:mod:`uastpr.reuse`), so failure-rate, fatality-model and
+shelter variants reuse the descents of the base simulation (:func:`reuse_he_runs`).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import logging
+import time
+
+import numpy as np
+import pandas as pd
+
+from .. import store
+from ..demand import eligible_hours
+from ..io import read_raster
+from ..paths_io import polylines, read_paths
+from ..plan import ratio_from_tag
+from ..profile import build_profiles, build_straight_profiles
+from ..reuse import HE_SENSITIVITY_REUSED, REUSABLE_MODEL_KEYS, estimate_from_runs
+from ..simulate import ChunkResult, ModelParams, crash_runs, simulate_chunk
+
+log = logging.getLogger(__name__)
+
+#: The config keys a Blom chunk job reads (its rule's params; a change elsewhere does not rerun it).
+BLOM_SIM_KEYS = ("seed", "scenario.hub_xy", "model", "profile", "ua_types", "wind.shear_exponent",
+                 "simulation.chunk_size_flights", "simulation.fn_max")
+#: The config keys a He simulation reads (not the sweep lists of Experiments II and III).
+HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "simulation.he_runs_per_second",
+               "simulation.fn_max", "demand.he.ua_type", "demand.he.payload_kg")
+
+
+def _model(cfg) -> ModelParams:
+    return ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"])
+
+
+def chunk_slice(chunk: int, n_flights: int, chunk_size: int) -> slice:
+    """The flights of chunk ``chunk``: ``[chunk·size, min((chunk+1)·size, N))``."""
+    return slice(chunk * chunk_size, min((chunk + 1) * chunk_size, n_flights))
+
+
+def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) -> ChunkResult:
+    """Simulate chunk ``chunk`` of the Blom flights (straight paths) into a Zarr store
+    (``outputs["store"]``)."""
+    from .._numba import set_threads
+
+    threads = set_threads(threads)
+    chunk = int(chunk)
+    flights = pd.read_parquet(inputs["flights"])
+    sl = chunk_slice(chunk, len(flights), cfg["simulation"]["chunk_size_flights"])
+    f = flights.iloc[sl]
+    f = f[f["served"]]
+    pop, grid, _ = read_raster(inputs["population"])
+    ua = cfg["ua_types"]
+    t = f["ua_type"].to_numpy()
+    prof = build_straight_profiles(cfg["scenario"]["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
+                                   f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
+    frontal = np.array([u["frontal_area_m2"] for u in ua])[t]
+    planform = np.array([u["planform_area_m2"] for u in ua])[t]
+    log.info("chunk %d: flights %d..%d (%d served), %d threads", chunk, sl.start, sl.stop - 1, len(f), threads)
+    res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(len(f)), frontal, planform, pop, grid, _model(cfg),
+                         cfg["seed"], wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
+                         threads=threads)
+    log.info("chunk %d: %d runs in %.1f s (%.2f M runs/s)", chunk, res.runs_done, res.seconds,
+             res.runs_done / max(res.seconds, 1e-9) / 1e6)
+    store.write_chunk(res, outputs["store"], grid, extra={"ua_type": t.astype(np.int8)},
+                      attrs={"chunk": chunk, "threads": threads, "kind": "blom2021"})
+    return res
+
+
+def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: str, cfg: dict, out_path) -> ChunkResult:
+    """Simulate every He OD path of one ratio (each run draws its wind hour) into a Zarr store,
+    keeping every run's impact (one thread)."""
+    paths = read_paths(paths_gpkg, ratio)
+    od = pd.read_parquet(od_path).set_index("od_id").loc[paths["dest_id"]]
+    wind = pd.read_parquet(wind_path)
+    hours = wind[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(wind, None)]
+    pop, grid, _ = read_raster(population_path)
+    he = cfg["demand"]["he"]
+    names = [u["name"] for u in cfg["ua_types"]]
+    ua = cfg["ua_types"][names.index(he["ua_type"])]
+    lines = polylines(paths)
+    n = len(lines)
+    prof = build_profiles(lines, np.full(n, he["payload_kg"]), ua, cfg["profile"])
+    params = dataclasses.replace(_model(cfg), runs_per_second=cfg["simulation"]["he_runs_per_second"],
+                                 runs_per_flight=None)
+    ids = paths["dest_id"].to_numpy()
+    start = time.perf_counter()
+    # every run's impact, by the kernel's own per-flight code; the estimators then come from
+    # the stored runs, so that failure-rate and fatality-model sweeps reuse the descents
+    runs = [crash_runs(prof, i, fid, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params, cfg["seed"],
+                       wind_hours_uv=hours) for i, fid in enumerate(ids)]
+    per_run = {"run_path": np.concatenate([np.full(len(r), i, dtype=np.int32) for i, r in enumerate(runs)]),
+               "run_cell": np.concatenate([r["cell"].to_numpy() for r in runs]),
+               "run_energy_j": np.concatenate([r["energy_j"].to_numpy() for r in runs])}
+    T = np.asarray(prof.duration, dtype=float)
+    per_path = {"flight_id": ids, "weight": od["flights_per_year"].to_numpy(dtype=float), "duration_s": T,
+                "n_runs": params.n_runs(T), "planform_m2": np.full(n, ua["planform_area_m2"]),
+                "ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)}
+    res = chunk_from_runs(per_run, per_path, pop, grid, cfg)
+    res.seconds = time.perf_counter() - start
+    log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
+    store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
+                      attrs={"ratio": ratio, "kind": "he2022"}, runs=per_run)
+    return res
+
+
+def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
+    """A :class:`ChunkResult` from stored runs (:mod:`uastpr.reuse`) with the model of ``cfg``."""
+    est = estimate_from_runs(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"],
+                             len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"],
+                             per_path["weight"], per_path["planform_m2"], population, grid,
+                             **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS}, fn_max=cfg["simulation"]["fn_max"])
+    return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
+                       n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0, **est)
+
+
+def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict) -> None:
+    """A chunk store for ``cfg`` from a He simulation's stored runs (``cfg`` may differ from the
+    base only in the keys of :data:`uastpr.reuse.REUSABLE_MODEL_KEYS`: nothing else is applied)."""
+    root = store.open_store(base_store)
+    pop, grid, _ = read_raster(population_path)
+    per_run = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
+    per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2", "ua_type")}
+    res = chunk_from_runs(per_run, per_path, pop, grid, cfg)
+    store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
+                      attrs={"kind": "he2022-reused", "base": str(base_store), **attrs})
+    log.info("%s from %d stored runs: annual CGR %.4g", attrs, res.runs_done, float(np.sum(res.weight * res.cgrf)))
+
+
+def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
+    """A copy of ``cfg`` with one He Experiment III parameter changed (``frontal_area_m2`` is
+    the He UA type's; every other parameter is a ``model`` key)."""
+    out = copy.deepcopy(cfg)
+    if param == "frontal_area_m2":
+        name = out["demand"]["he"]["ua_type"]
+        for u in out["ua_types"]:
+            if u["name"] == name:
+                u["frontal_area_m2"] = float(value)
+    elif param in out["model"]:
+        out["model"][param] = float(value)
+    else:
+        raise ValueError(f"unknown He Experiment III parameter '{param}'")
+    return out
+
+
+def simulate_he_ratio(inputs, outputs, *, cfg: dict, ratio: str) -> None:
+    """The He simulation of one risk-weight ratio (wildcard ``ratio`` is its tag, "1-4")."""
+    simulate_he_paths(inputs["paths"], inputs["od"], inputs["population"], inputs["wind"], ratio_from_tag(ratio),
+                      cfg, outputs["store"])
+
+
+def simulate_he_sensitivity(inputs, outputs, *, cfg: dict, ratio: str, param: str, value) -> None:
+    """He Experiment III: the paths of ``ratio`` re-simulated with one descent parameter changed."""
+    simulate_he_paths(inputs["paths"], inputs["od"], inputs["population"], inputs["wind"], ratio,
+                      sensitivity_config(cfg, param, float(value)), outputs["store"])
+
+
+def reuse_he_runs(inputs, outputs, *, cfg: dict, param: str, value) -> None:
+    """He Experiment III: a failure-rate or fatality-model value, from the base simulation's runs."""
+    if param not in HE_SENSITIVITY_REUSED:
+        raise ValueError(f"'{param}' cannot reuse stored runs; it must be re-simulated")
+    reuse_runs(inputs["base"], inputs["population"], sensitivity_config(cfg, param, float(value)), outputs["store"],
+               {param: float(value)})

@@ -1,0 +1,105 @@
+"""The rule functions the workflow runs (uastpr.stages), called as the scripts call them.
+
+A He simulation of a small city through ``simulate_he_ratio``, its reduction through
+``reduce_he_variant``, and Experiment III variants through ``reuse_he_runs``: a variant of
+the failure rate or the shelter reuses the stored runs and scales CGR exactly as the model
+says; one with unchanged parameters reproduces the base store bit for bit.
+"""
+
+from __future__ import annotations
+
+import geopandas as gpd
+import numpy as np
+import pandas as pd
+import pytest
+import shapely
+
+from uastpr import CRS, store
+from uastpr.config import config_subset, validate_config
+from uastpr.grid import Grid
+from uastpr.io import read_json, write_raster, write_table
+from uastpr.reuse import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
+from uastpr.simulate import p_crash
+from uastpr.stages.experiment import reuse_experiment_runs
+from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
+from uastpr.stages.simulate import HE_SIM_KEYS, reuse_he_runs, simulate_he_ratio
+
+GRID = Grid(0.0, 0.0, 2000.0, 2000.0, 5.0)
+HUB = [1000.0, 1000.0]
+
+
+@pytest.fixture(scope="module")
+def he_inputs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("he")
+    pop = np.full(GRID.shape, 0.1)
+    pop[100:200, 250:300] = 2.0
+    write_raster(d / "population.tif", pop, GRID, units="persons per cell", description="test")
+    dest = np.array([[1600.0, 1300.0], [700.0, 400.0], [1200.0, 1700.0]])
+    lines = [shapely.LineString([HUB, list(p)]) for p in dest]
+    gpd.GeoDataFrame({"dest_id": [10, 11, 12], "ratio": "1:1", "length_m": [g.length for g in lines],
+                      "risk_integral": 0.0, "n_waypoints": 2}, geometry=lines, crs=CRS).to_file(
+        d / "paths.gpkg", layer="paths", driver="GPKG", engine="pyogrio")
+    write_table(pd.DataFrame({"od_id": [10, 11, 12], "dest_x_m": dest[:, 0], "dest_y_m": dest[:, 1],
+                              "population": [50.0, 80.0, 20.0], "flights_per_year": [500.0, 800.0, 200.0]}),
+                d / "od.parquet")
+    t = np.arange(40)
+    write_table(pd.DataFrame({"u120_ms": 4 * np.cos(t), "v120_ms": 4 * np.sin(t), "above_cutoff": False,
+                              "speed120_ms": 4.0, "calm": False, "variable": False}), d / "wind.parquet")
+    cfg = validate_config({"simulation": {"he_runs_per_second": 2}})
+    sim_cfg = config_subset(cfg, HE_SIM_KEYS)
+    base = {"paths": d / "paths.gpkg", "od": d / "od.parquet", "population": d / "population.tif",
+            "wind": d / "wind.parquet"}
+    simulate_he_ratio(base, {"store": d / "base.zarr"}, cfg=sim_cfg, ratio="1-1")
+    return d, cfg, sim_cfg
+
+
+def _reduce(d, name, cfg):
+    out = {k: d / f"{name}_{f}" for k, f in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
+                                             ("indicators", "ind.json"), ("contours", "c.gpkg"))}
+    reduce_he_variant({"store": d / f"{name}.zarr", "population": d / "population.tif"}, out,
+                      cfg={**config_subset(cfg, REDUCE_KEYS), "scenario": {"hub_xy": HUB}}, service_radius_m=900.0)
+    return read_json(out["indicators"]), pd.read_parquet(out["table"])
+
+
+def test_sensitivity_parameters_split_into_reused_and_resimulated():
+    assert set(HE_SENSITIVITY_REUSED) | set(HE_SENSITIVITY_RESIMULATED) == set(HE_SENSITIVITY_PARAMETERS)
+    assert set(HE_SENSITIVITY_REUSED) == {"failure_rate_per_h", "fatality_a_j", "fatality_b"}
+    assert set(HE_SENSITIVITY_RESIMULATED) == {"cd_mean", "frontal_area_m2", "wind_speed_factor"}
+
+
+def test_he_simulation_reduces_to_its_stored_estimates(he_inputs):
+    d, cfg, _ = he_inputs
+    ind, table = _reduce(d, "base", cfg)
+    root = store.open_store(d / "base.zarr")
+    assert list(table["flight_id"]) == [10, 11, 12]
+    assert ind["annual_cgr"] == pytest.approx(float(np.sum(root["weight"][:] * root["cgrf"][:])), rel=1e-12)
+    assert ind["n_flights"] == 1500 and ind["n_runs"] == int(root["n_runs"][:].sum()) > 0
+    assert ind["annual_cgr"] > 0
+
+
+def test_failure_rate_variant_scales_cgr_by_p_crash(he_inputs):
+    d, cfg, sim_cfg = he_inputs
+    lam0, lam1 = cfg["model"]["failure_rate_per_h"], 1.5e-3
+    reuse_he_runs({"base": d / "base.zarr", "population": d / "population.tif"}, {"store": d / "lam.zarr"},
+                  cfg=sim_cfg, param="failure_rate_per_h", value=str(lam1))
+    base = store.open_store(d / "base.zarr")
+    var = store.open_store(d / "lam.zarr")
+    T = base["duration_s"][:]
+    np.testing.assert_allclose(var["cgrf"][:], base["cgrf"][:] * p_crash(lam1, T) / p_crash(lam0, T), rtol=1e-12)
+    with pytest.raises(ValueError, match="re-simulated"):
+        reuse_he_runs({"base": d / "base.zarr", "population": d / "population.tif"}, {"store": d / "x.zarr"},
+                      cfg=sim_cfg, param="cd_mean", value="0.4")
+
+
+def test_reused_runs_with_unchanged_model_equal_the_base(he_inputs):
+    d, cfg, sim_cfg = he_inputs
+    reuse_experiment_runs({"base": d / "base.zarr", "population": d / "population.tif"}, {"store": d / "same.zarr"},
+                          cfg=sim_cfg, values={"shelter_probability": cfg["model"]["shelter_probability"]})
+    a, b = store.open_store(d / "base.zarr"), store.open_store(d / "same.zarr")
+    for name in ("cgrf", "cgrf_var", "fn", "log1m_ir", "sum_ir", "p_crash"):
+        np.testing.assert_array_equal(a[name][:], b[name][:], err_msg=name)
+    # a shelter of 0.8 instead of 0.9 doubles every CGRf (factor 1 − P(S))
+    half = dict(sim_cfg, model={**sim_cfg["model"], "shelter_probability": 0.8})
+    reuse_experiment_runs({"base": d / "base.zarr", "population": d / "population.tif"}, {"store": d / "s8.zarr"},
+                          cfg=half, values={"shelter_probability": 0.8})
+    np.testing.assert_allclose(store.open_store(d / "s8.zarr")["cgrf"][:], 2 * a["cgrf"][:], rtol=1e-12)
