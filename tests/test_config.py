@@ -124,6 +124,8 @@ def test_config_readme_is_current():
     ({"name": "he2022", "vary": {"model.cd_mean": [0.5]}}, "'experiment.name': 'he2022' is reserved"),
     ({"name": "x", "vary": {}}, "'experiment.vary': expected at least one parameter"),
     ({"name": "x", "vary": {"model.cd_mean": [-0.5]}}, "experiment variant cd_mean = -0.5: config key 'model.cd_mean'"),
+    ({"name": "x", "vary": {"model.runs_per_second": [1, 2]}},
+     "'experiment.vary.model.runs_per_second': has no effect in a he2022 experiment"),
 ])
 def test_bad_experiment_names_the_key(exp, msg):
     with pytest.raises(ConfigError, match=re.escape(msg)):

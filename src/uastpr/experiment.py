@@ -21,6 +21,10 @@ from .reuse import REUSABLE_MODEL_KEYS
 #: descent: P(e|i), P(F|E) and the shelter factor are applied to stored impacts).
 REUSABLE = tuple(f"model.{k}" for k in REUSABLE_MODEL_KEYS)
 RESERVED_NAMES = ("inputs", "figures", "blom2021", "he2022", "experiment")
+#: Model keys a He simulation does not read (its runs per path come from
+#: ``simulation.he_runs_per_second``): varying them would give identical variants.
+UNUSED_BY_HE = {"model.runs_per_second": "simulation.he_runs_per_second sets the runs of a He path",
+                "model.runs_per_flight": "He paths take simulation.he_runs_per_second runs per second"}
 
 
 def check(cfg: dict, schema: dict) -> list[str]:
@@ -41,7 +45,10 @@ def check(cfg: dict, schema: dict) -> list[str]:
         section, _, name = key.partition(".")
         ok = (section == "model" and name in model_keys and model_keys[name].get("type") in ("number", "integer")) \
             or key == "wind.shear_exponent"
-        if not ok:
+        if key in UNUSED_BY_HE:
+            errs.append(f"config key 'experiment.vary.{key}': has no effect in a he2022 experiment "
+                        f"({UNUSED_BY_HE[key]})")
+        elif not ok:
             errs.append(f"config key 'experiment.vary.{key}': cannot be varied; expected 'model.<numeric key>' "
                         f"(one of {', '.join(k for k, v in model_keys.items() if v.get('type') in ('number', 'integer'))}) "
                         "or 'wind.shear_exponent'")

@@ -20,14 +20,17 @@ def run(fn, smk):
     """Call rule function ``fn`` with a rule's ``snakemake`` object (from ``scripts/<rule>.py``).
 
     Sends logging to the rule's log, passes the rule's ``params`` as keywords, plus the
-    wildcards (and ``threads``) that ``fn`` names as parameters.
+    wildcards (and ``threads``) that ``fn`` names as parameters; a param wins over a wildcard
+    of the same name (``scenario`` is both the wildcard and a section of the config).
     """
     from ..io import script_logging
 
     script_logging(smk)
     names = inspect.signature(fn).parameters
-    kwargs = dict(smk.params.items())
-    kwargs.update({k: v for k, v in smk.wildcards.items() if k in names})
+    params = dict(smk.params.items())
+    # the wildcards fn names (a param of the same name, such as the scenario section, wins)
+    kwargs = {k: v for k, v in smk.wildcards.items() if k in names and k not in params}
+    kwargs.update(params)
     if "threads" in names:
         kwargs["threads"] = smk.threads
     return fn(dict(smk.input.items()), dict(smk.output.items()), **kwargs)

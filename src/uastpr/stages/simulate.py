@@ -24,6 +24,7 @@ from ..plan import ratio_from_tag
 from ..profile import build_profiles, build_straight_profiles
 from ..reuse import HE_SENSITIVITY_REUSED, REUSABLE_MODEL_KEYS, estimate_from_runs
 from ..simulate import ChunkResult, ModelParams, crash_runs, simulate_chunk
+from ..wind import direction_to_uv, to_reference_height
 
 log = logging.getLogger(__name__)
 
@@ -31,8 +32,9 @@ log = logging.getLogger(__name__)
 BLOM_SIM_KEYS = ("seed", "scenario.hub_xy", "model", "profile", "ua_types", "wind.shear_exponent",
                  "simulation.chunk_size_flights", "simulation.fn_max")
 #: The config keys a He simulation reads (not the sweep lists of Experiments II and III).
-HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "simulation.he_runs_per_second",
-               "simulation.fn_max", "demand.he.ua_type", "demand.he.payload_kg")
+HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "wind.measurement_height_m",
+               "wind.cutoff_speed_ms", "simulation.he_runs_per_second", "simulation.fn_max", "demand.he.ua_type",
+               "demand.he.payload_kg")
 
 
 def _model(cfg) -> ModelParams:
@@ -78,8 +80,7 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
     keeping every run's impact (one thread)."""
     paths = read_paths(paths_gpkg, ratio)
     od = pd.read_parquet(od_path).set_index("od_id").loc[paths["dest_id"]]
-    wind = pd.read_parquet(wind_path)
-    hours = wind[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(wind, None)]
+    hours = he_wind_hours(pd.read_parquet(wind_path), cfg["wind"])
     pop, grid, _ = read_raster(population_path)
     he = cfg["demand"]["he"]
     names = [u["name"] for u in cfg["ua_types"]]
@@ -108,6 +109,21 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
                       attrs={"ratio": ratio, "kind": "he2022"}, runs=per_run)
     return res
+
+
+def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
+    """(u, v) at 120 m (m/s) of the hours a He run may draw (at or below the cut-off), from the
+    measured speed and direction of the wind table with ``wind_cfg``'s shear exponent.
+
+    The same exponent then converts the record to 120 m and shapes the descent's wind profile,
+    so a ``wind.shear_exponent`` variant changes both; with the exponent the table was built
+    with, the hours equal the table's ``u120_ms``, ``v120_ms`` exactly.
+    """
+    s120 = to_reference_height(wind["speed10_ms"].to_numpy(), wind_cfg["measurement_height_m"],
+                               wind_cfg["shear_exponent"])
+    u, v = direction_to_uv(s120, wind["dd_deg"].to_numpy())
+    table = pd.DataFrame({"speed120_ms": s120, "u120_ms": u, "v120_ms": v, "above_cutoff": s120 > wind_cfg["cutoff_speed_ms"]})
+    return table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)]
 
 
 def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
