@@ -255,15 +255,20 @@ COMPARE = {".tif": _compare_tif, ".parquet": _compare_parquet, ".gpkg": _compare
 
 def _compare_zarr(a: Path, b: Path):
     """Every array of two Zarr stores equal (attributes hold timings, so they are not compared)."""
-    from uastpr.store import member_names, open_store
+    from uastpr.store import open_store
 
-    ga, gb = open_store(a), open_store(b)
+    _compare_groups(open_store(a), open_store(b))
+
+
+def _compare_groups(ga, gb):
+    from uastpr.store import member_names
+
     arrays_a, groups_a = member_names(ga)
     assert (arrays_a, groups_a) == member_names(gb)
     for name in arrays_a:
         assert np.array_equal(ga[name][...], gb[name][...]), f"array {name} differs"
     for name in groups_a:
-        _compare_zarr(a / name, b / name)
+        _compare_groups(ga[name], gb[name])
 
 
 def _compare_trees(local: Path, cluster: Path) -> list[str]:

@@ -6,35 +6,243 @@ and two grids on the analysis grid, ``log1m_ir`` = Σ_i w_i log1p(−R_I^i) and 
 Σ_i w_i R_I^i, in 256×256 compressed chunks; all-zero chunks are not written, so sparse grids
 cost little.  Stores are written to a temporary directory and renamed into place only when
 complete, so a killed job leaves nothing a rerun could take for finished.
-"""
 
+Because Zarr reads a chunk that is not there as its fill value (0), a store that lost a chunk
+file would otherwise read as valid, with part of the risk missing.  So every store written
+here carries a manifest, ``manifest.json`` at its root, written last (into the temporary
+directory, before the rename)::
+
+    {"format": "uastpr-zarr-manifest", "version": 1, "checksum": "sha256",
+     "written_by": "uastpr 0.1.0",
+     "nodes": {"/":           {"node_type": "group", "files": {"zarr.json": {"size": 812, "sha256": "…"}}},
+               "cgrf":        {"node_type": "array", "files": {"zarr.json": {…}, "c/0": {…}}},
+               "runs/run_path": {…}, …}}
+
+``nodes`` maps each group and array of the store (its Zarr path; ``/`` is the root) to the
+files written for it: its ``zarr.json`` metadata and each chunk that was written, by chunk key
+(``c/0``, ``c/3/1``; a key relative to the node's directory), with the file's size in bytes
+and the SHA-256 of its stored (compressed) bytes.  :func:`open_store`, and so
+:func:`iter_chunks` and every reader of a store, first checks the store against its manifest
+(one hash of every file's bytes): a missing, altered, truncated or unlisted file, or a missing
+manifest (a store written by an older uastpr, or not finished), raises
+:class:`StoreIntegrityError` naming the store, the array and the chunk; so does a chunk that
+fails to decode while it is read.  Snakemake's ``.snakemake_timestamp`` at the root of a
+``directory()`` output is not part of the store.
+"""
 from __future__ import annotations
+
+import hashlib
+import json
+import os
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import zarr
 
+from . import __version__
 from .io import atomic_path
 
 PER_FLIGHT = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var")
 GRID_CHUNK = 256
 
+MANIFEST = "manifest.json"
+MANIFEST_FORMAT = "uastpr-zarr-manifest"
+MANIFEST_VERSION = 1
+#: Files at a store's root outside its Zarr hierarchy: Snakemake's mark of a finished output, the manifest.
+_NOT_STORE = {".snakemake_timestamp", MANIFEST}
+
+
+class StoreIntegrityError(ValueError):
+    """A Zarr store that does not match its manifest, has none, or holds a chunk that does not decode.
+
+    ``store`` is the store's path; ``problems`` lists ``(node, kind, key, what)``: the array or
+    group (its Zarr path, ``/`` for the root), ``"array"`` or ``"group"``, the chunk key or
+    ``zarr.json``, and what is wrong.
+    """
+
+    def __init__(self, store, problems, detail: str = ""):
+        self.store = str(store)
+        self.problems = list(problems)
+        lines = [f"{self.store}: {detail or 'the Zarr store does not match its manifest (' + MANIFEST + ')'}"]
+        shown = self.problems[:20]
+        lines += [f"  {'the root group' if node == '/' else f'{kind} {node!r}'}, "
+                  f"{'metadata' if key == 'zarr.json' else 'chunk'} '{key}': {what}" for node, kind, key, what in shown]
+        if len(self.problems) > len(shown):
+            lines.append(f"  … and {len(self.problems) - len(shown)} more")
+        lines.append(f"Remove {self.store} and rerun snakemake with the same arguments; it recomputes the store.")
+        super().__init__("\n".join(lines))
+
+
+def _sha256(path) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def _store_files(root: Path) -> list[str]:
+    """Relative (POSIX) paths of the files of the store at ``root``, without the manifest."""
+    out = []
+    for d, _, files in os.walk(root):
+        rel = Path(d).relative_to(root)
+        out += [(rel / f).as_posix() for f in files if rel.parts or f not in _NOT_STORE]
+    return sorted(out)
+
+
+def _node_of(rel: str, nodes) -> tuple[str, str]:
+    """(node, key): the deepest node path in ``nodes`` holding file ``rel``, and its key there."""
+    parts = rel.split("/")
+    for i in range(len(parts) - 1, 0, -1):
+        node = "/".join(parts[:i])
+        if node in nodes:
+            return node, "/".join(parts[i:])
+    return "/", rel
+
+
+def _write_manifest(root) -> None:
+    """Write ``manifest.json`` for the store at ``root`` (call it after everything else is written)."""
+    root = Path(root)
+    files = _store_files(root)
+    kinds = {}
+    for rel in files:
+        if rel == "zarr.json" or rel.endswith("/zarr.json"):
+            node = rel[: -len("/zarr.json")] if "/" in rel else "/"
+            with open(root / rel) as fh:
+                kinds[node] = json.load(fh).get("node_type", "node")
+    nodes = {node: {"node_type": kind, "files": {}} for node, kind in sorted(kinds.items())}
+    for rel in files:
+        node, key = _node_of(rel, nodes)
+        nodes.setdefault(node, {"node_type": "node", "files": {}})["files"][key] = {
+            "size": (root / rel).stat().st_size, "sha256": _sha256(root / rel)}
+    manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "checksum": "sha256",
+                "written_by": f"uastpr {__version__}", "nodes": nodes}
+    with open(root / MANIFEST, "w") as fh:
+        json.dump(manifest, fh, indent=1, sort_keys=True)
+        fh.write("\n")
+
+
+def verify_store(path) -> dict:
+    """Check the store at ``path`` against its manifest and return the manifest.
+
+    Raises :class:`StoreIntegrityError` naming every missing, extra, truncated or altered file
+    (by array and chunk key), or saying that the manifest is missing or unreadable.
+    """
+    root = Path(path)
+    if not root.exists():
+        raise FileNotFoundError(f"{path}: no such Zarr store")
+    if not (root / "zarr.json").is_file():
+        raise StoreIntegrityError(path, [], "not a Zarr store (no zarr.json at its root)")
+    try:
+        with open(root / MANIFEST) as fh:
+            manifest = json.load(fh)
+    except FileNotFoundError:
+        raise StoreIntegrityError(path, [], f"the store has no {MANIFEST}: it was written by an older uastpr, "
+                                            "or its writer did not finish") from None
+    except (OSError, ValueError) as exc:
+        raise StoreIntegrityError(path, [], f"its {MANIFEST} cannot be read ({exc})") from None
+    if (not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT
+            or manifest.get("version") != MANIFEST_VERSION or not isinstance(manifest.get("nodes"), dict)):
+        raise StoreIntegrityError(path, [], f"its {MANIFEST} is not a version {MANIFEST_VERSION} "
+                                            f"{MANIFEST_FORMAT} manifest")
+    nodes = manifest["nodes"]
+    expected = {}
+    for node, entry in nodes.items():
+        for key, meta in entry["files"].items():
+            expected[key if node == "/" else f"{node}/{key}"] = (node, key, meta)
+    actual = _store_files(root)
+    problems = []
+
+    def kind(node):
+        return nodes.get(node, {}).get("node_type", "node")
+
+    for rel in sorted(set(actual) - set(expected)):
+        node, key = _node_of(rel, nodes)
+        problems.append((node, kind(node), key, "not in the manifest (a stray file)"))
+    for rel, (node, key, meta) in sorted(expected.items()):
+        f = root / rel
+        if not f.is_file():
+            what = "missing (Zarr would read it as the fill value)" if key != "zarr.json" else "missing"
+            problems.append((node, kind(node), key, what))
+        elif (size := f.stat().st_size) != meta["size"]:
+            problems.append((node, kind(node), key, f"{size} bytes, the manifest says {meta['size']} "
+                                                    "(truncated or altered)"))
+        elif _sha256(f) != meta["sha256"]:
+            problems.append((node, kind(node), key, "its bytes differ from those written (SHA-256 mismatch)"))
+    if problems:
+        raise StoreIntegrityError(path, problems)
+    return manifest
+
+
+class _Checked:
+    """A read-only view of a node of a verified store: reading an array whose chunk does not
+    decode raises :class:`StoreIntegrityError` naming the store, the array and the chunk.
+    Everything else is the Zarr group's or array's own."""
+
+    __slots__ = ("_node", "_store")
+
+    def __init__(self, node, store):
+        self._node = node
+        self._store = store
+
+    def __getattr__(self, name):
+        return getattr(self._node, name)
+
+    def __contains__(self, key):
+        return key in self._node
+
+    def __iter__(self):
+        return iter(self._node)
+
+    def __repr__(self):
+        return f"<verified {self._node!r} of {self._store}>"
+
+    def __array__(self, dtype=None, copy=None):
+        return np.asarray(self[...], dtype=dtype)
+
+    def __getitem__(self, key):
+        node = self._node
+        if isinstance(node, zarr.Group):
+            return _Checked(node[key], self._store)
+        try:
+            return node[key]
+        except Exception as exc:
+            bad = self._undecodable_chunk()
+            if bad is None:  # every chunk decodes: the selection itself failed
+                raise
+            raise StoreIntegrityError(self._store, [(node.path, "array", *bad)],
+                                      "a chunk of the Zarr store cannot be decoded") from exc
+
+    def _undecodable_chunk(self) -> tuple[str, str] | None:
+        """(chunk key, error) of the first chunk of the array that does not decode, if any."""
+        arr = self._node
+        for idx in np.ndindex(*arr.cdata_shape):
+            try:
+                arr.blocks[idx]
+            except Exception as e:
+                key = arr.metadata.chunk_key_encoding.encode_chunk_key(idx)
+                return key, f"cannot be decoded ({type(e).__name__}: {e})"
+        return None
+
 
 def open_store(path):
-    """Open a chunk store for reading."""
-    return zarr.open_group(str(path), mode="r")
+    """Open a store for reading, after checking it against its manifest (:func:`verify_store`).
+
+    Returns the root group as a read-only view whose array reads name the store, array and
+    chunk if a chunk does not decode (:class:`StoreIntegrityError`).
+    """
+    verify_store(path)
+    return _Checked(zarr.open_group(str(path), mode="r"), str(path))
 
 
 def member_names(group) -> tuple[list[str], list[str]]:
     """Names of a group's arrays and subgroups.
 
-    Snakemake marks a finished ``directory()`` output with a ``.snakemake_timestamp`` file,
-    which Zarr warns about when it lists the group's members; that file is expected.
+    Snakemake marks a finished ``directory()`` output with a ``.snakemake_timestamp`` file, and
+    the store's manifest is ``manifest.json``; Zarr warns about both when it lists the group's
+    members, and both are expected.
     """
-    import warnings
-
     with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*snakemake_timestamp.*")
+        warnings.filterwarnings("ignore", message=r".*(snakemake_timestamp|manifest\.json).*")
         return sorted(group.array_keys()), sorted(group.group_keys())
 
 
@@ -63,14 +271,16 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
                 g.create_array(name, data=np.asarray(a), chunks=(max(1, min(len(a), 1 << 22)),))
         root.attrs.update({"runs_done": int(result.runs_done), "seconds": float(result.seconds),
                            "grid": [*grid.bounds, grid.cell], **(attrs or {})})
+        _write_manifest(tmp)
 
 
 def iter_chunks(paths, grid):
     """Chunk by chunk, in the order given: (Σ log1p(−R) grid, Σ R grid, per-flight table, attrs).
 
     The per-flight table of a chunk is sorted by ``flight_id``; a flight id that repeats, or
-    chunks whose flight ranges overlap, raise ``ValueError`` (naming the store).  Only one
-    chunk is in memory at a time.
+    chunks whose flight ranges overlap, raise ``ValueError`` (naming the store).  Each store is
+    checked against its manifest when it is reached (:func:`open_store`): a damaged one raises
+    :class:`StoreIntegrityError`.  Only one chunk is in memory at a time.
     """
     last = None
     for p in paths:
@@ -140,3 +350,4 @@ def write_ir_dataset(ir, sum_ir, grid, path, attrs: dict) -> None:
     )
     with atomic_path(path) as tmp:
         ds.to_zarr(str(tmp), mode="w", zarr_format=3, consolidated=False)
+        _write_manifest(tmp)
