@@ -29,6 +29,7 @@ manifest (a store written by an older uastpr, or not finished), raises
 fails to decode while it is read.  Snakemake's ``.snakemake_timestamp`` at the root of a
 ``directory()`` output is not part of the store.
 """
+
 from __future__ import annotations
 
 import hashlib
