@@ -14,6 +14,8 @@ from uastpr.io import read_raster
 
 from conftest import REPO, snakemake
 
+pytestmark = pytest.mark.slow  # end-to-end runs of the workflow (minutes)
+
 TARGETS = ["population.tif", "population_summary.json", "wind_120m.parquet", "wind_summary.json"]
 FIGURES = ["population_map.png", "wind_speed_120m.png", "wind_rose_120m.png"]
 

@@ -19,6 +19,8 @@ from uastpr.io import read_raster
 
 from conftest import REPO, snakemake
 
+pytestmark = pytest.mark.slow  # end-to-end runs of the workflow (minutes)
+
 QUICK = REPO / "config" / "quick.yaml"
 
 
