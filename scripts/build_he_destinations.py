@@ -1,4 +1,4 @@
-"""Rule build_he_destinations (workflow/rules/demand.smk): runs uastpr.stages.demand.build_he_destinations."""
+"""Rule build_he_destinations of workflow/rules/demand.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.demand import build_he_destinations

@@ -1,4 +1,4 @@
-"""Rule compare_blom (workflow/rules/indicators.smk): runs uastpr.stages.indicators.compare_blom."""
+"""Rule compare_blom of workflow/rules/indicators.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.indicators import compare_blom

@@ -1,4 +1,4 @@
-"""Rule generate_synthetic_census (workflow/rules/inputs.smk): runs uastpr.stages.inputs.generate_synthetic_census."""
+"""Rule generate_synthetic_census of workflow/rules/inputs.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.inputs import generate_synthetic_census

@@ -1,4 +1,4 @@
-"""Rule generate_synthetic_wind (workflow/rules/inputs.smk): runs uastpr.stages.inputs.generate_synthetic_wind."""
+"""Rule generate_synthetic_wind of workflow/rules/inputs.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.inputs import generate_synthetic_wind

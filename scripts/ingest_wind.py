@@ -1,4 +1,4 @@
-"""Rule ingest_wind (workflow/rules/inputs.smk): runs uastpr.stages.inputs.ingest_wind."""
+"""Rule ingest_wind of workflow/rules/inputs.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.inputs import ingest_wind

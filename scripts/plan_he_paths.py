@@ -1,4 +1,4 @@
-"""Rule plan_he_paths (workflow/rules/plan.smk): runs uastpr.stages.plan.plan_he_paths."""
+"""Rule plan_he_paths of workflow/rules/plan.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.plan import plan_he_paths

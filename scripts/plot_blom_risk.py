@@ -1,4 +1,4 @@
-"""Rule plot_blom_risk (workflow/rules/indicators.smk): runs uastpr.stages.indicators.plot_blom_risk."""
+"""Rule plot_blom_risk of workflow/rules/indicators.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.indicators import plot_blom_risk

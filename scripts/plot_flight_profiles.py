@@ -1,4 +1,4 @@
-"""Rule plot_flight_profiles (workflow/rules/indicators.smk): runs uastpr.stages.indicators.plot_flight_profiles."""
+"""Rule plot_flight_profiles of workflow/rules/indicators.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.indicators import plot_flight_profiles

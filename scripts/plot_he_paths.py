@@ -1,4 +1,4 @@
-"""Rule plot_he_paths (workflow/rules/plan.smk): runs uastpr.stages.plan.plot_he_paths."""
+"""Rule plot_he_paths of workflow/rules/plan.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.plan import plot_he_paths

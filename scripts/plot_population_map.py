@@ -1,4 +1,4 @@
-"""Rule plot_population_map (workflow/rules/inputs.smk): runs uastpr.stages.inputs.plot_population_map."""
+"""Rule plot_population_map of workflow/rules/inputs.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.inputs import plot_population_map

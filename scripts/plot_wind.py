@@ -1,4 +1,4 @@
-"""Rule plot_wind (workflow/rules/inputs.smk): runs uastpr.stages.inputs.plot_wind."""
+"""Rule plot_wind of workflow/rules/inputs.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.inputs import plot_wind

@@ -1,4 +1,4 @@
-"""Rule rasterize_census (workflow/rules/inputs.smk): runs uastpr.stages.inputs.rasterize_census."""
+"""Rule rasterize_census of workflow/rules/inputs.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.inputs import rasterize_census

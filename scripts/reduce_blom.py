@@ -1,4 +1,4 @@
-"""Rule reduce_blom (workflow/rules/indicators.smk): runs uastpr.stages.indicators.reduce_blom."""
+"""Rule reduce_blom of workflow/rules/indicators.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.indicators import reduce_blom

@@ -1,4 +1,4 @@
-"""Rule reduce_experiment_variant (workflow/rules/experiment.smk): runs uastpr.stages.experiment.reduce_experiment_variant."""
+"""Rule reduce_experiment_variant of workflow/rules/experiment.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.experiment import reduce_experiment_variant

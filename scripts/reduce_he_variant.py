@@ -1,4 +1,4 @@
-"""Rule reduce_he_variant (workflow/rules/indicators.smk): runs uastpr.stages.indicators.reduce_he_variant."""
+"""Rule reduce_he_variant of workflow/rules/indicators.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.indicators import reduce_he_variant

@@ -1,4 +1,4 @@
-"""Rule reuse_experiment_runs (workflow/rules/experiment.smk): runs uastpr.stages.experiment.reuse_experiment_runs."""
+"""Rule reuse_experiment_runs of workflow/rules/experiment.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.experiment import reuse_experiment_runs

@@ -1,4 +1,4 @@
-"""Rule reuse_he_runs (workflow/rules/simulate.smk): runs uastpr.stages.simulate.reuse_he_runs."""
+"""Rule reuse_he_runs of workflow/rules/simulate.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.simulate import reuse_he_runs

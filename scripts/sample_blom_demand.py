@@ -1,4 +1,4 @@
-"""Rule sample_blom_demand (workflow/rules/demand.smk): runs uastpr.stages.demand.sample_blom_demand."""
+"""Rule sample_blom_demand of workflow/rules/demand.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.demand import sample_blom_demand

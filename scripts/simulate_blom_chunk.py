@@ -1,4 +1,4 @@
-"""Rule simulate_blom_chunk (workflow/rules/simulate.smk): runs uastpr.stages.simulate.simulate_blom_chunk."""
+"""Rule simulate_blom_chunk of workflow/rules/simulate.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.simulate import simulate_blom_chunk

@@ -1,4 +1,4 @@
-"""Rule simulate_experiment_variant (workflow/rules/experiment.smk): runs uastpr.stages.experiment.simulate_experiment_variant."""
+"""Rule simulate_experiment_variant of workflow/rules/experiment.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.experiment import simulate_experiment_variant

@@ -1,4 +1,4 @@
-"""Rule simulate_he_ratio (workflow/rules/simulate.smk): runs uastpr.stages.simulate.simulate_he_ratio."""
+"""Rule simulate_he_ratio of workflow/rules/simulate.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.simulate import simulate_he_ratio

@@ -1,4 +1,4 @@
-"""Rule summarize_experiment (workflow/rules/experiment.smk): runs uastpr.stages.experiment.summarize_experiment."""
+"""Rule summarize_experiment of workflow/rules/experiment.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.experiment import summarize_experiment

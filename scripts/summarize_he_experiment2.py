@@ -1,4 +1,4 @@
-"""Rule summarize_he_experiment2 (workflow/rules/indicators.smk): runs uastpr.stages.indicators.summarize_he_experiment2."""
+"""Rule summarize_he_experiment2 of workflow/rules/indicators.smk."""
 
 from uastpr.stages import run
 from uastpr.stages.indicators import summarize_he_experiment2

@@ -7,8 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[1]
 DELFT = REPO / "resources" / "delft"
 KNMI_RAW = DELFT / "knmi" / "KNMI_344_hourly_2013-2018_DD_FH_raw.txt"

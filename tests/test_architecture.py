@@ -13,6 +13,7 @@ import re
 import subprocess
 
 import pytest
+
 from conftest import REPO
 
 RULE_RE = re.compile(r"^\s*(?:rule|checkpoint)\s+(\w+)\s*:", re.M)

@@ -17,7 +17,8 @@ def test_half_at_a():
 def test_equals_normal_cdf_of_log_energy():
     e = np.geomspace(1e-3, 1e6, 500)
     for a, b in ((101.6, 0.538), (79.0, 0.491), (110.0, 0.541)):
-        np.testing.assert_allclose(p_fatality(e, a, b), norm.cdf((np.log(e) - math.log(a)) / b), rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(p_fatality(e, a, b), norm.cdf((np.log(e) - math.log(a)) / b),
+                                   rtol=1e-12, atol=1e-300)
 
 
 def test_monotone_and_limits():
@@ -44,7 +45,8 @@ def test_he_table6_energies_are_almost_surely_fatal():
     assert p_fatality(926.0, a_j=103.0) > 0.99
 
 
-@pytest.mark.parametrize("kwargs", [dict(a_j=0.0), dict(a_j=-1.0), dict(b=0.0), dict(b=float("nan")), dict(a_j=float("inf"))])
+@pytest.mark.parametrize("kwargs", [dict(a_j=0.0), dict(a_j=-1.0), dict(b=0.0), dict(b=float("nan")),
+                                    dict(a_j=float("inf"))])
 def test_rejects_bad_parameters(kwargs):
     with pytest.raises(ValueError, match="must be a finite number > 0"):
         p_fatality(100.0, **kwargs)

@@ -12,11 +12,10 @@ import shutil
 import numpy as np
 import pytest
 
+from conftest import REPO, snakemake
 from uastpr import store
 from uastpr.grid import Grid
 from uastpr.simulate import ChunkResult
-
-from conftest import REPO, snakemake
 
 QUICK = REPO / "config" / "quick.yaml"
 GRID = Grid(0.0, 0.0, 3000.0, 3000.0, 5.0)     # 600 x 600 cells: 3 x 3 grid chunks of 256

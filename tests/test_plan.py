@@ -9,8 +9,7 @@ import pytest
 from scipy.ndimage import gaussian_filter
 from skimage.graph import MCP_Geometric
 
-from uastpr import CRS
-from uastpr import paths_io
+from uastpr import CRS, paths_io
 from uastpr import plan as P
 from uastpr.figures import paths_by_ratio
 from uastpr.grid import Grid

@@ -156,7 +156,7 @@ def slurm_cluster(request):
         pids = cluster.pids()
         subprocess.run(["bash", str(HELPER), "stop", str(root)], capture_output=True, text=True, timeout=120)
         # The helper stops them by pid (TERM, then KILL); make sure, by the same pids.
-        for name, pid in pids.items():
+        for pid in pids.values():
             for _ in range(50):
                 if not _alive(pid):
                     break
@@ -172,7 +172,8 @@ def slurm_cluster(request):
     t1 = time.monotonic()
     proc = subprocess.run(["bash", str(HELPER), "start", str(root)], capture_output=True, text=True,
                           timeout=180, env=env)
-    assert proc.returncode == 0, f"the SLURM test cluster did not start:\n{proc.stdout}\n{proc.stderr}\n{cluster.logs()}"
+    assert proc.returncode == 0, \
+        f"the SLURM test cluster did not start:\n{proc.stdout}\n{proc.stderr}\n{cluster.logs()}"
     assert set(cluster.pids()) == set(DAEMONS)
     cluster.started_s = time.monotonic() - t1
     return cluster

@@ -108,7 +108,6 @@ def test_he_wind_hours_follow_the_shear_exponent():
     """The hours a He run draws come from the measured record with the config's α: the
     table's own α reproduces its 120 m winds exactly, another α scales them by 12^Δα."""
     from conftest import KNMI_RAW
-
     from uastpr.demand import eligible_hours
     from uastpr.stages.simulate import he_wind_hours
     from uastpr.wind import ingest_knmi

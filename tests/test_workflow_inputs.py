@@ -10,9 +10,8 @@ import pandas as pd
 import pytest
 from shapely.geometry import box
 
-from uastpr.io import read_raster
-
 from conftest import REPO, snakemake
+from uastpr.io import read_raster
 
 pytestmark = pytest.mark.slow  # end-to-end runs of the workflow (minutes)
 
@@ -87,7 +86,7 @@ def test_real_delft_config_runs(tmp_path):
     snakemake("--cores", "2", "-d", str(tmp_path), "results/real-delft/inputs/population.tif",
               "results/real-delft/inputs/wind_120m.parquet", "--configfile", str(REPO / "config/real-delft.yaml"))
     s = json.loads((tmp_path / "results/real-delft/inputs/population_summary.json").read_text())
-    assert s["residents_within_service_radius"] == pytest.approx(100800, rel=0.01)  # the 13 Delft wijken, coarse outlines
+    assert s["residents_within_service_radius"] == pytest.approx(100800, rel=0.01)  # 13 Delft wijken
     assert s["residents_in_square"] == pytest.approx(136000, rel=0.01)
     w = json.loads((tmp_path / "results/real-delft/inputs/wind_summary.json").read_text())
     assert w["hours"] == 52584 and w["calm_hours"] == 818

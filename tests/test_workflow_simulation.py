@@ -15,9 +15,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uastpr.io import read_raster
-
 from conftest import REPO, snakemake
+from uastpr.io import read_raster
 
 pytestmark = pytest.mark.slow  # end-to-end runs of the workflow (minutes)
 

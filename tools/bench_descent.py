@@ -120,12 +120,15 @@ def speed(n):
     print(f"{n} runs per repetition, median of 5, single thread")
     for alpha in (0.0, 0.27):
         table = _shear_table(alpha, Z_REF)
-        a1 = _median_rate(lambda: _loop_descend(z, vx, vy, vz, kdrag, wu, wv, alpha, table, out), n)
+        a1 = _median_rate(lambda alpha=alpha, table=table:
+                          _loop_descend(z, vx, vy, vz, kdrag, wu, wv, alpha, table, out), n)
         a2 = _median_rate(
-            lambda: _descend_many(zeros, zeros, z, vx, vy, vz, kdrag, wu, wv, alpha, Z_REF, G, table, out), n
+            lambda alpha=alpha, table=table:
+            _descend_many(zeros, zeros, z, vx, vy, vz, kdrag, wu, wv, alpha, Z_REF, G, table, out), n
         )
-        a3 = _median_rate(lambda: _chunked_many(z, vx, vy, vz, kdrag, wu, wv, alpha, table, buf, 200), n)
-        b = _median_rate(lambda: _loop_simulate(1, n, 5.0, 3.0, alpha, table, grid), n)
+        a3 = _median_rate(lambda alpha=alpha, table=table:
+                          _chunked_many(z, vx, vy, vz, kdrag, wu, wv, alpha, table, buf, 200), n)
+        b = _median_rate(lambda alpha=alpha, table=table: _loop_simulate(1, n, 5.0, 3.0, alpha, table, grid), n)
         print(f"alpha={alpha:4}: (a) loop over _descend {a1 / 1e6:5.2f} M/s   _descend_many {a2 / 1e6:5.2f} M/s"
               f"   in calls of 200 {a3 / 1e6:5.2f} M/s   (b) draws+descent+P(F)+binning {b / 1e6:5.2f} M/s")
 

@@ -9,7 +9,13 @@ page text and the natural size of every image shown, and saves a screenshot to O
 Needs ``chromium`` (Debian package) and ``websocket-client`` (pip); neither is in the
 project's lock, since this is a one-off check of the report, not part of the pipeline.
 """
-import base64, json, subprocess, sys, time, urllib.request
+import base64
+import json
+import subprocess
+import sys
+import time
+import urllib.request
+
 import websocket
 
 html, outdir = sys.argv[1], sys.argv[2]

@@ -157,7 +157,8 @@ def he_experiment3(indicators: dict[tuple[str, float], dict], scenario: str) -> 
         paper = HE_2022_EXP3.get(param, {})
         match = [p for v, p in paper.items() if abs(v - value) <= 1e-9 * max(abs(v), 1e-12) or f"{v:g}" == f"{value:g}"]
         rows.append({"parameter": param, "value": value, "annual_cgr": ind["annual_cgr"],
-                     "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0], "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
+                     "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0],
+                     "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
                      "paper_annual_cgr": match[0] if match else None, "ir_max": ind["ir_max"],
                      "ir_gt_1e-6_area_km2": _contour(ind, 1e-6)["area_km2"], "scenario": scenario})
     return pd.DataFrame(rows)

@@ -40,6 +40,7 @@ def check(cfg: dict, schema: dict) -> list[str]:
     if not exp["vary"]:
         errs.append("config key 'experiment.vary': expected at least one parameter with a list of values")
     model_keys = schema["properties"]["model"]["properties"]
+    numeric = [k for k, v in model_keys.items() if v.get("type") in ("number", "integer")]
     short = []
     for key in exp["vary"]:
         section, _, name = key.partition(".")
@@ -50,7 +51,7 @@ def check(cfg: dict, schema: dict) -> list[str]:
                         f"({UNUSED_BY_HE[key]})")
         elif not ok:
             errs.append(f"config key 'experiment.vary.{key}': cannot be varied; expected 'model.<numeric key>' "
-                        f"(one of {', '.join(k for k, v in model_keys.items() if v.get('type') in ('number', 'integer'))}) "
+                        f"(one of {', '.join(numeric)}) "
                         "or 'wind.shear_exponent'")
         short.append(name)
     if len(set(short)) != len(short):

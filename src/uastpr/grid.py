@@ -35,7 +35,7 @@ class Grid:
                 )
 
     @classmethod
-    def from_config(cls, scenario: dict) -> "Grid":
+    def from_config(cls, scenario: dict) -> Grid:
         xmin, ymin, xmax, ymax = scenario["extent"]
         return cls(float(xmin), float(ymin), float(xmax), float(ymax), float(scenario["cell_size_m"]))
 

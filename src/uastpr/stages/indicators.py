@@ -13,8 +13,15 @@ import pandas as pd
 from .. import figures_risk as fr
 from .. import indicators as ind
 from .. import store
-from ..compare import (blom_comparison, he_experiment1, he_experiment2, he_experiment2_comparison, he_experiment3,
-                       he_experiment3_comparison, he_table6)
+from ..compare import (
+    blom_comparison,
+    he_experiment1,
+    he_experiment2,
+    he_experiment2_comparison,
+    he_experiment3,
+    he_experiment3_comparison,
+    he_table6,
+)
 from ..figures import flight_profiles
 from ..io import atomic_path, read_json, read_raster, write_json, write_raster
 
@@ -138,7 +145,8 @@ def summarize_he_experiment1(inputs, outputs, *, ratios, hub_xy, label: str) -> 
                           hub_xy=hub_xy)
     fr.tradeoff(table, outputs["fig7"], label=label)
     tables = {r: pd.read_parquet(f, columns=["weight", "cgrfh"]) for r, f in zip(ratios, inputs["tables"])}
-    fr.cgrfh_histograms_by_variant(tables, outputs["figA1"], label=label, title="CGRfh per risk-weight ratio (He Fig A1)")
+    fr.cgrfh_histograms_by_variant(tables, outputs["figA1"], label=label,
+                                   title="CGRfh per risk-weight ratio (He Fig A1)")
 
 
 def summarize_he_experiment2(inputs, outputs, *, volumes, base_volume: float, label: str) -> None:

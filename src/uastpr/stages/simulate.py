@@ -122,7 +122,8 @@ def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
     s120 = to_reference_height(wind["speed10_ms"].to_numpy(), wind_cfg["measurement_height_m"],
                                wind_cfg["shear_exponent"])
     u, v = direction_to_uv(s120, wind["dd_deg"].to_numpy())
-    table = pd.DataFrame({"speed120_ms": s120, "u120_ms": u, "v120_ms": v, "above_cutoff": s120 > wind_cfg["cutoff_speed_ms"]})
+    table = pd.DataFrame({"speed120_ms": s120, "u120_ms": u, "v120_ms": v,
+                          "above_cutoff": s120 > wind_cfg["cutoff_speed_ms"]})
     return table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)]
 
 
