@@ -7,8 +7,9 @@ import logging
 import geopandas as gpd
 import numpy as np
 import pytest
-from shapely.geometry import Polygon, box
+from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
 
+from uastpr import census
 from uastpr.census import (CensusError, rasterize_population, read_census, residents_within,
                            uniform_population)
 from uastpr.grid import Grid
@@ -121,6 +122,74 @@ def test_no_overlap(tmp_path):
     g = _read(tmp_path, _squares(500.0, np.array([1, 2, 3, 4]), x0=50_000.0))
     with pytest.raises(CensusError, match="does not overlap the analysis extent"):
         rasterize_population(g, GRID, path="c.gpkg")
+
+
+def test_points_put_their_persons_in_the_cell_holding_them(tmp_path):
+    pts = [Point(1002.5, 2997.5), Point(1007.0, 2993.0), Point(1999.9, 2000.1), Point(1500.0, 2500.0)]
+    gdf = gpd.GeoDataFrame({"AANT_INW": [3.0, 4.0, 5.0, 6.0]}, geometry=pts, crs="EPSG:28992")
+    pop = rasterize_population(_read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons"), GRID)
+    assert pop.sum() == 18.0
+    assert pop[0, 0] == 3.0 and pop[1, 1] == 4.0 and pop[-1, -1] == 5.0
+    r, c = GRID.rowcol(1500.0, 2500.0)
+    assert pop[r, c] == 6.0 and np.count_nonzero(pop) == 4
+
+
+def test_polygons_and_points_together_keep_every_person(tmp_path):
+    # 1,000 persons in a square and 100 at points: all 1,100 on the grid (the original code kept 100)
+    geoms = [box(1000.0, 2000.0, 1500.0, 2500.0)] + [Point(1700.0 + 10 * i, 2700.0) for i in range(10)]
+    gdf = gpd.GeoDataFrame({"AANT_INW": [1000.0] + [10.0] * 10}, geometry=geoms, crs="EPSG:28992")
+    pop = rasterize_population(_read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons"), GRID)
+    assert pop.sum() == pytest.approx(1100.0, rel=1e-12)
+    assert pop[GRID.rowcol(1700.0, 2700.0)] == 10.0 and pop[-1, 0] == pytest.approx(1000.0 / 100 ** 2)
+
+
+def test_multipoint_shares_its_persons_and_outside_points_are_not_moved(tmp_path):
+    geoms = [MultiPoint([(1100.0, 2100.0), (1200.0, 2200.0), (5000.0, 5000.0), (1300.0, 2300.0)]),
+             Point(900.0, 2500.0)]
+    gdf = gpd.GeoDataFrame({"AANT_INW": [8.0, 50.0]}, geometry=geoms, crs="EPSG:28992")
+    pop = rasterize_population(_read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons"), GRID)
+    assert pop.sum() == 6.0  # 3 of the 4 points of 2 persons each; the lone point lies west of the extent
+    assert pop[GRID.rowcol(1200.0, 2200.0)] == 2.0
+
+
+def test_lines_are_refused_naming_the_file(tmp_path):
+    gdf = gpd.GeoDataFrame({"AANT_INW": [5.0, 7.0]}, geometry=[box(1000, 2000, 1500, 2500),
+                                                                 LineString([(1000, 2000), (1500, 2500)])],
+                           crs="EPSG:28992")
+    with pytest.raises(CensusError, match=r"c\.gpkg: the census holds 1 LineString feature\(s\) \(e\.g\. FID \[2\]\); "
+                                          r"expected areas \(Polygon / MultiPolygon\) or points"):
+        _read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons")
+
+
+def test_rasterisation_that_loses_persons_fails_with_the_numbers(tmp_path, monkeypatch):
+    gdf = gpd.GeoDataFrame({"AANT_INW": [1000.0]}, geometry=[Polygon([(1000, 2000), (1990, 2010), (1500, 2900)])],
+                           crs="EPSG:28992")
+    g = _read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons")
+    real = census._rasterize_supersampled
+
+    def lossy(*args):
+        out = real(*args)
+        out[out > 0] *= 1 - 1e-6
+        return out
+
+    monkeypatch.setattr(census, "_rasterize_supersampled", lossy)
+    with pytest.raises(CensusError, match=r"c\.gpkg: rasterisation lost persons: 1000\.000000 persons in the features "
+                                          r"inside the grid \(1 areas, 0 points\) but 999\.999000 on the grid"):
+        rasterize_population(g, GRID, path=str(tmp_path / "c.gpkg"))
+
+
+def test_a_census_without_features_is_an_error(tmp_path):
+    empty = gpd.GeoDataFrame({"AANT_INW": []}, geometry=[], crs="EPSG:28992")
+    with pytest.raises(CensusError, match=r"c\.gpkg: the census has no features"):
+        _read(tmp_path, empty, column="AANT_INW", source="cbs_polygons")
+    with pytest.raises(CensusError, match=r"census: the census has no features"):
+        rasterize_population(empty.rename(columns={"AANT_INW": "population"}), GRID)
+
+
+def test_bad_rows_are_named_by_plain_feature_ids(tmp_path):
+    with pytest.raises(CensusError) as err:
+        _read(tmp_path, _squares(500.0, np.array([100, -5, 50, -7])))
+    assert "features with FID [2, 4]" in str(err.value) and "np." not in str(err.value)
 
 
 def test_uniform_density():

@@ -1,17 +1,22 @@
 """Census input: read CBS population areas and rasterise them onto the analysis grid.
 
-Sources (DESIGN.md "Census input"):
+Sources:
 
 * CBS 100 m / 500 m "vierkant" grid squares (GeoPackage, column ``aantal_inwoners``);
 * CBS Wijk- en Buurtkaart polygons (column ``AANT_INW``);
 * a uniform density (persons/km²) over the whole extent, a reference case.
 
-Every area's population is spread uniformly over its area and each analysis cell gets the
-share of the area it covers, so every area's total is conserved (the part of an area
-outside the extent is reported, not moved inside).  Squares aligned with the grid are
-assigned exactly; other polygons are supersampled (``supersample``² sub-cells per cell) to
-find the covered share, and the population of each polygon is then divided over the
-sub-cells it covers, which conserves its in-extent total exactly.
+A census file holds polygons, points, or both (Polygon / MultiPolygon, Point / MultiPoint);
+any other geometry type (lines, collections) is refused, naming the file.  Every area's
+population is spread uniformly over its area and each analysis cell gets the share of the
+area it covers, so every area's total is conserved (the part of an area outside the extent
+is reported, not moved inside).  Squares aligned with the grid are assigned exactly; other
+polygons are supersampled (``supersample``² sub-cells per cell) to find the covered share,
+and the population of each polygon is then divided over the sub-cells it covers, which
+conserves its in-extent total exactly.  A point (e.g. an address count) puts its persons in
+the cell holding it (:meth:`Grid.rowcol`); a MultiPoint shares its persons equally among
+its points.  Persons on the grid must equal the persons of the features inside it to
+``CONSERVATION_RTOL``, or rasterisation fails naming the file and both numbers.
 
 CBS secret / no-data codes: the vierkant statistics write -99995 … -99999 for suppressed
 or unknown values (-99997 = "geheim", fewer than 5 residents), the Wijk- en Buurtkaart
@@ -34,6 +39,10 @@ from .grid import Grid
 log = logging.getLogger(__name__)
 
 GRID_SECRET_CODES = frozenset(range(-99999, -99994))
+AREA_TYPES = ("Polygon", "MultiPolygon")
+POINT_TYPES = ("Point", "MultiPoint")
+#: Largest relative difference allowed between persons in (features inside the grid) and on the grid.
+CONSERVATION_RTOL = 1e-9
 POLYGON_SECRET_CODES = frozenset(range(-99999999, -99999994))
 
 
@@ -54,7 +63,7 @@ def read_census(path, column: str, *, source: str = "cbs_polygons", layer: str |
     if not path.is_file():
         raise CensusError(f"{path}: census file not found")
     try:
-        gdf = gpd.read_file(path, layer=layer, engine="pyogrio")
+        gdf = gpd.read_file(path, layer=layer, engine="pyogrio", fid_as_index=True)
     except Exception as exc:  # pyogrio raises several error types for unreadable files
         raise CensusError(f"{path}: cannot read as a vector file ({exc})") from exc
     if gdf.crs is None:
@@ -71,24 +80,28 @@ def read_census(path, column: str, *, source: str = "cbs_polygons", layer: str |
     if empty.any():
         log.warning("%s: dropping %d features with empty geometry", path, int(empty.sum()))
         gdf = gdf[~empty]
+    if len(gdf) == 0:
+        raise CensusError(f"{path}: the census has no features with a geometry; expected areas or points "
+                          "with a population column")
+    check_geometry_types(gdf, path)
     import pandas as pd
 
     raw = pd.to_numeric(gdf[column], errors="coerce")
     bad_type = raw.isna() & gdf[column].notna()
     nan = raw.isna()
     if nan.any():
-        rows = list(np.flatnonzero(nan.to_numpy())[:10])
+        rows = gdf.index[nan.to_numpy()][:10].tolist()
         what = "non-numeric" if bad_type.any() else "missing (NaN)"
-        raise CensusError(f"{path}: column '{column}' has {int(nan.sum())} {what} values (feature rows {rows}…); "
+        raise CensusError(f"{path}: column '{column}' has {int(nan.sum())} {what} values (features with FID {rows}…); "
                           "expected a count of persons >= 0 or a CBS secret code")
     codes = GRID_SECRET_CODES if source == "cbs_grid" else POLYGON_SECRET_CODES
     values = raw.to_numpy(dtype=float)
     secret = np.isin(values, list(codes))
     negative = (values < 0) & ~secret
     if negative.any():
-        rows = list(np.flatnonzero(negative)[:10])
+        rows = gdf.index[negative][:10].tolist()
         raise CensusError(f"{path}: column '{column}' has {int(negative.sum())} negative values that are not "
-                          f"CBS secret/no-data codes (e.g. {values[negative][:5].tolist()} at rows {rows}); "
+                          f"CBS secret/no-data codes (e.g. {values[negative][:5].tolist()} at features with FID {rows}); "
                           f"expected persons >= 0 or one of {sorted(codes)}")
     if secret.any():
         log.warning("%s: %d areas carry a CBS secret/no-data code in '%s'; each is given %g persons",
@@ -111,39 +124,81 @@ def _aligned_rectangles(gdf, grid: Grid) -> bool:
     return bool(np.allclose(off, np.round(off), atol=1e-6))
 
 
-def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "census") -> np.ndarray:
-    """Persons per cell on ``grid`` from areas with a ``population`` column (EPSG:28992).
+def check_geometry_types(gdf, path="census") -> None:
+    """Raise :class:`CensusError` unless every geometry is a polygon or a point (single or multi)."""
+    types = gdf.geom_type
+    bad = ~types.isin(AREA_TYPES + POINT_TYPES)
+    if bad.any():
+        counts = types[bad].value_counts()
+        found = ", ".join(f"{n} {t}" for t, n in counts.items())
+        raise CensusError(f"{path}: the census holds {found} feature(s) (e.g. FID {gdf.index[bad][:5].tolist()}); "
+                          f"expected areas ({' / '.join(AREA_TYPES)}) or points ({' / '.join(POINT_TYPES)}) "
+                          "with a population each")
 
-    Conserves each area's in-extent population; logs the share outside the extent.
+
+def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "census") -> np.ndarray:
+    """Persons per cell on ``grid`` from areas and points with a ``population`` column (EPSG:28992).
+
+    Conserves each area's in-extent population and puts each point's persons in the cell
+    holding it; logs the share outside the extent.  Raises :class:`CensusError` for a
+    geometry that is neither, for a census that does not overlap the grid, and when the
+    persons on the grid differ from those of the features inside it by more than
+    ``CONSERVATION_RTOL`` (relative).
     """
     from shapely.geometry import box
 
+    if len(gdf) == 0:
+        raise CensusError(f"{path}: the census has no features")
+    check_geometry_types(gdf, path)
+    total_all = float(gdf["population"].sum())
+    is_point = gdf.geom_type.isin(POINT_TYPES).to_numpy()
+    areas, points = gdf[~is_point], gdf[is_point]
+
     extent = box(*grid.bounds)
-    inter = gdf.geometry.intersects(extent)
-    if not inter.any():
+    areas = areas[areas.geometry.intersects(extent)]
+    area = areas.geometry.area.to_numpy()
+    share_in = np.where(area > 0, areas.geometry.intersection(extent).area.to_numpy() / np.maximum(area, 1e-300), 1.0)
+    pop_in = areas["population"].to_numpy(dtype=float) * share_in
+    pt_rows, pt_cols, pt_pop = _points_in_grid(points, grid)
+    if len(areas) == 0 and pt_pop.size == 0:
         tb = [round(v) for v in gdf.total_bounds]
         raise CensusError(f"{path}: the census (bounds {tb}) does not overlap the analysis extent {list(grid.bounds)}")
-    total_all = float(gdf["population"].sum())
-    gdf = gdf[inter]
-    area = gdf.geometry.area.to_numpy()
-    share_in = np.where(area > 0, gdf.geometry.intersection(extent).area.to_numpy() / np.maximum(area, 1e-300), 1.0)
-    pop_in = gdf["population"].to_numpy(dtype=float) * share_in
-    expected = float(pop_in.sum())
+    expected = float(pop_in.sum()) + float(pt_pop.sum())
     if total_all > 0:
         log.info("%s: %.1f of %.1f persons (%.3f %%) lie inside the extent", path, expected, total_all,
                  100 * expected / total_all)
 
-    if _aligned_rectangles(gdf, grid):
-        out = _rasterize_aligned(gdf, grid, pop_in)
+    if len(areas) == 0:
+        out = np.zeros(grid.shape)
+        method = "no areas"
+    elif _aligned_rectangles(areas, grid):
+        out = _rasterize_aligned(areas, grid, pop_in)
         method = "aligned squares (exact)"
     else:
-        out = _rasterize_supersampled(gdf, grid, pop_in, supersample)
+        out = _rasterize_supersampled(areas, grid, pop_in, supersample, extent)
         method = f"polygons supersampled {supersample}x{supersample}"
+    np.add.at(out, (pt_rows, pt_cols), pt_pop)
     got = float(out.sum())
     rel = abs(got - expected) / expected if expected > 0 else abs(got)
-    log.info("%s: rasterised %d areas (%s): %.1f persons on the grid, %.2e relative to the in-extent total",
-             path, len(gdf), method, got, rel)
+    log.info("%s: rasterised %d areas (%s) and %d points: %.1f persons on the grid, %.2e relative to the "
+             "in-extent total", path, len(areas), method, pt_pop.size, got, rel)
+    if not rel <= CONSERVATION_RTOL:
+        raise CensusError(f"{path}: rasterisation lost persons: {expected:.6f} persons in the features inside the "
+                          f"grid ({len(areas)} areas, {pt_pop.size} points) but {got:.6f} on the grid "
+                          f"(relative error {rel:.3g} > {CONSERVATION_RTOL:g})")
     return out
+
+
+def _points_in_grid(points, grid: Grid):
+    """Rows, columns and persons of the points inside ``grid`` (a MultiPoint's persons shared by its points)."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
+    parts = points.geometry.count_geometries().to_numpy()
+    each = points.geometry.explode(index_parts=False)
+    pop = np.repeat(points["population"].to_numpy(dtype=float) / np.maximum(parts, 1), parts)
+    rows, cols = grid.rowcol(each.x.to_numpy(), each.y.to_numpy())
+    inside = rows >= 0
+    return rows[inside], cols[inside], pop[inside]
 
 
 def _rasterize_aligned(gdf, grid: Grid, pop_in: np.ndarray) -> np.ndarray:
@@ -162,7 +217,7 @@ def _rasterize_aligned(gdf, grid: Grid, pop_in: np.ndarray) -> np.ndarray:
     return out
 
 
-def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int) -> np.ndarray:
+def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int, extent) -> np.ndarray:
     from affine import Affine
     from rasterio.features import rasterize
 
@@ -180,8 +235,8 @@ def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int) -> np.
         block = weight[ids[r * ss:(r + strip) * ss]]
         out[r:r + strip] = block.reshape(-1, ss, grid.ncols, ss).sum(axis=(1, 3))
     missed = np.flatnonzero(~hit & (pop_in > 0))
-    if missed.size:  # polygons smaller than a sub-cell: put their persons at a point inside them
-        pts = gdf.geometry.iloc[missed].representative_point()
+    if missed.size:  # polygons smaller than a sub-cell: put their persons at a point inside their in-extent part
+        pts = gdf.geometry.iloc[missed].intersection(extent).representative_point()
         rows, cols = grid.rowcol(pts.x.to_numpy(), pts.y.to_numpy())
         ok = rows >= 0
         np.add.at(out, (rows[ok], cols[ok]), pop_in[missed][ok])
