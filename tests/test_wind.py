@@ -110,6 +110,28 @@ def test_no_usable_hour(tmp_path):
         ingest_knmi(_write(tmp_path, "# nothing here\n"), seed=1)
 
 
+def test_repeated_hour_is_refused_naming_line_and_hour(tmp_path):
+    # 100 copies of one hour are one hour, not 100: refused at the first repeat (line 2)
+    with pytest.raises(WindError, match=r"k\.txt:2: hour YYYYMMDD=20130101 HH=1 repeats line 1 \(99 repeated"):
+        read_knmi(_write(tmp_path, "344,20130101,1,270,50\n" * 100))
+    # a concatenated official file: the first row of the second copy (line 19) repeats line 12
+    with pytest.raises(WindError, match=r"k\.txt:19: hour YYYYMMDD=20130101 HH=1 repeats line 12 \(7 repeated"):
+        read_knmi(_write(tmp_path, OFFICIAL + OFFICIAL.split("FX\n", 1)[1]))
+    # a row with a blank DD still holds its hour
+    with pytest.raises(WindError, match=r":2: hour YYYYMMDD=20130101 HH=5 repeats line 1"):
+        read_knmi(_write(tmp_path, "344,20130101,5,,40\n344,20130101,5,270,40\n"))
+
+
+def test_two_stations_in_one_file_are_refused(tmp_path):
+    with pytest.raises(WindError, match=r":3: hour YYYYMMDD=20130101 HH=1 repeats line 1 .*station \(215, 344\)"):
+        read_knmi(_write(tmp_path, "344,20130101,1,270,50\n344,20130101,2,270,50\n215,20130101,1,200,40\n"))
+
+
+def test_distinct_hours_on_distinct_days_are_kept(tmp_path):
+    t, counts = read_knmi(_write(tmp_path, "344,20130101,24,270,50\n344,20130102,1,270,50\n344,20130102,24,90,5\n"))
+    assert len(t) == 3 and counts["rows"] == 3
+
+
 @needs_shared
 def test_real_knmi_344_facts():
     t, s = ingest_knmi(KNMI_RAW, seed=1)

@@ -1,6 +1,6 @@
 """Wind input: KNMI hourly station files → hourly wind at 120 m.
 
-KNMI "uurgegevens" columns (DESIGN.md): DD = direction the wind comes FROM in degrees
+KNMI "uurgegevens" columns: DD = direction the wind comes FROM in degrees
 (360 = N, 90 = E, 0 = calm, 990 = variable), FH = hourly mean speed in 0.1 m/s at 10 m,
 HH = hour 1–24 UT (hour block HH runs from HH−1 to HH).
 
@@ -13,7 +13,9 @@ components of the direction the wind blows TOWARDS (x = east, y = north), so
 DD = 270 (from the west) gives +u.  Calm (DD = 0) is zero wind whatever FH says; a
 variable hour (DD = 990) gets a direction drawn uniformly from the seed (keyed by its
 timestamp, so it does not depend on which other rows the file holds).  Rows with a blank
-DD or FH are dropped and counted.  Hours above the cut-off are flagged, not deleted.
+DD or FH are dropped and counted.  Hours above the cut-off are flagged, not deleted.  An
+hour (YYYYMMDD, HH) that occurs twice is refused, naming the file, line and hour: a
+repeated hour is a concatenation mistake, and would be weighted as two hours.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def read_knmi(path) -> tuple[pd.DataFrame, dict]:
     """Parse a KNMI hourly file into columns STN, YYYYMMDD, HH, DD, FH (nullable ints).
 
     Returns the table and counts (``rows``, ``dropped_blank``). Raises :class:`WindError`
-    naming the line number of a malformed row.
+    naming the line number of a malformed row or of the first repeat of an hour.
     """
     path = Path(path)
     if not path.is_file():
@@ -85,6 +87,10 @@ def read_knmi(path) -> tuple[pd.DataFrame, dict]:
         if vals[3] == "" or vals[4] == "":
             keep[r] = False
             blank += 1
+            try:  # a dropped hour still counts when it repeats (its STN, date and hour are kept)
+                out[r, :3] = [int(v) for v in vals[:3]]
+            except ValueError:
+                pass
             continue
         try:
             out[r] = [int(v) for v in vals]
@@ -101,8 +107,30 @@ def read_knmi(path) -> tuple[pd.DataFrame, dict]:
         y, m, d = date // 10000, date // 100 % 100, date % 100
         if not (1800 <= y <= 2200 and 1 <= m <= 12 and 1 <= d <= 31):
             raise WindError(f"{path}:{lineno}: YYYYMMDD={date} is not a date")
+    dated = keep | (out[:, 1] >= 0)
+    _refuse_repeated_hours(path, out[dated], np.array([n for n, _ in records], dtype=np.int64)[dated])
     table = pd.DataFrame(out[keep], columns=DEFAULT_COLUMNS)
     return table, {"rows": len(records), "dropped_blank": blank}
+
+
+def _refuse_repeated_hours(path, rows: np.ndarray, linenos: np.ndarray) -> None:
+    """Raise :class:`WindError` at the first row whose (YYYYMMDD, HH) an earlier row already has."""
+    if len(rows) < 2:
+        return
+    key = rows[:, 1] * 100 + rows[:, 2]
+    _, first, inverse, counts = np.unique(key, return_index=True, return_inverse=True, return_counts=True)
+    repeats = np.flatnonzero(counts[inverse] > 1)
+    repeats = repeats[repeats != first[inverse[repeats]]]
+    if repeats.size == 0:
+        return
+    i = int(repeats[0])
+    j = int(first[inverse[i]])
+    date, hh = int(rows[i, 1]), int(rows[i, 2])
+    stations = sorted({int(rows[i, 0]), int(rows[j, 0])})
+    also = (f"; the file holds more than one station ({', '.join(map(str, stations))}): give one station's record"
+            if len(stations) > 1 else "; a repeated hour is usually two records concatenated")
+    raise WindError(f"{path}:{int(linenos[i])}: hour YYYYMMDD={date} HH={hh} repeats line {int(linenos[j])} "
+                    f"({int(repeats.size)} repeated hour{'s' if repeats.size > 1 else ''} in all){also}")
 
 
 def to_reference_height(speed_ms, measurement_height_m: float, shear_exponent: float):
