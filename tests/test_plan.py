@@ -325,3 +325,10 @@ def test_plot_paths_writes_a_figure(lognormal_sweep, lognormal_city, tmp_path):
     P.plot_paths(pop, grid, lognormal_sweep, hub, out, label="synthetic", max_paths=100)
     image = matplotlib.image.imread(out)
     assert image.shape[0] > 500 and image.shape[1] > 1000
+
+
+def test_plot_paths_draws_a_dollar_label_as_written(lognormal_sweep, lognormal_city, tmp_path):
+    pop, grid, hub, _ = lognormal_city
+    out = tmp_path / "paths.png"
+    P.plot_paths(pop, grid, {"1:1": lognormal_sweep["1:1"]}, hub, out, label=r"Delft $\alpha_$", max_paths=20)
+    assert matplotlib.image.imread(out).shape[0] > 300

@@ -1,6 +1,8 @@
 """Figures of the inputs stage (matplotlib, PNG): Blom 2021 Figs 1–3.
 
-Every figure carries the scenario label (e.g. "synthetic") in its title.
+Every figure carries the scenario label (e.g. "synthetic") in its title, drawn as plain text
+(:func:`plain_text`): a label such as ``Delft $\alpha_$`` is shown as written, not parsed as
+mathtext.
 """
 
 from __future__ import annotations
@@ -16,6 +18,15 @@ from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from .io import atomic_path  # noqa: E402
+
+
+def plain_text(text) -> str:
+    """``text`` as matplotlib should draw it, character for character.
+
+    Matplotlib reads text between two ``$`` as mathtext (and fails on a bad formula); an
+    escaped ``\\$`` is drawn as ``$``.  Apply it to user text (labels, descriptions) only.
+    """
+    return str(text).replace("$", r"\$")
 
 
 def _save(fig, path) -> None:
@@ -57,7 +68,7 @@ def population_map(population, grid, hub_xy, path, *, label: str, radii_m=(2500.
                                label=f"{square_side_m / 1e3:g} km analysis square"))
     ax.set_xlabel("x (km, EPSG:28992)")
     ax.set_ylabel("y (km, EPSG:28992)")
-    ax.set_title(f"Population and service area [{label}]\n{population.sum():,.0f} residents on the grid")
+    ax.set_title(f"Population and service area [{plain_text(label)}]\n{population.sum():,.0f} residents on the grid")
     ax.legend(loc="lower left", fontsize=8)
     ax.set_aspect("equal")
     _save(fig, path)
@@ -80,7 +91,7 @@ def wind_speed_distribution(table, path, *, label: str, cutoff_ms: float) -> Non
     share = float((s > cutoff_ms).mean())
     ax.set_xlabel("wind speed at 120 m (m/s)")
     ax.set_ylabel(f"share of hours (% per {width:.2f} m/s bin)")
-    ax.set_title(f"Hourly wind speed at 120 m [{label}]\n{s.size:,} hours, {100 * share:.1f} % above the cut-off")
+    ax.set_title(f"Hourly wind speed at 120 m [{plain_text(label)}]\n{s.size:,} hours, {100 * share:.1f} % above the cut-off")
     ax.legend()
     _save(fig, path)
 
@@ -107,7 +118,7 @@ def wind_rose(table, path, *, label: str, speed_bins=(0, 4, 8, 12, 16, np.inf)) 
         ax.bar(theta, share, width=np.deg2rad(28), bottom=bottom, color=cmap(i / (len(speed_bins) - 2)),
                edgecolor="white", lw=0.3, label=name)
         bottom += share
-    ax.set_title(f"Wind rose at 120 m, direction wind comes from [{label}]\n"
+    ax.set_title(f"Wind rose at 120 m, direction wind comes from [{plain_text(label)}]\n"
                  f"% of hours per 30° sector; calm {100 * calm.mean():.1f} %", pad=18)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.12), fontsize=8, title="speed at 120 m")
     _save(fig, path)
@@ -141,5 +152,5 @@ def flight_profiles(ua_types, profile_cfg, path, *, label: str, distance_m: floa
     axes[1].set_xlabel("time since take-off (s)")
     axes[1].set_title("Altitude against time (grey: segment starts, small UA outbound)")
     axes[1].legend(fontsize=8)
-    fig.suptitle(f"Nominal flight profiles: {', '.join(PHASES)} [{label}]", fontsize=9)
+    fig.suptitle(f"Nominal flight profiles: {', '.join(PHASES)} [{plain_text(label)}]", fontsize=9)
     _save(fig, path)

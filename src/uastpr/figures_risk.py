@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
-from .figures import _save, block_density  # noqa: E402
+from .figures import _save, block_density, plain_text  # noqa: E402
 from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C, cgr_threshold  # noqa: E402
 
 _LEVEL_COLOURS = ("white", "orange", "red")
@@ -47,7 +47,7 @@ def _cgrfh_hist(groups, path, *, label: str, title: str, filled: bool):
     ax.set_xscale("log")
     ax.set_xlabel("CGR per flight hour (fatalities / flight hour)")
     ax.set_ylabel("flights per year per bin")
-    ax.set_title(f"{title} [{label}]")
+    ax.set_title(f"{title} [{plain_text(label)}]")
     ax.legend(fontsize=8)
     _save(fig, path)
 
@@ -71,7 +71,7 @@ def paths_above_threshold(flights, table, hub_xy, population, grid, path, *, lab
     ax.add_collection(LineCollection(segs, colors="tab:red", linewidths=0.3, alpha=0.15))
     ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14)
     shown = f" ({len(pick):,} drawn)" if len(pick) < len(f) else ""
-    ax.set_title(f"Flights with CGRfh > 1e-6: {len(f):,} of {len(table):,}{shown} [{label}]")
+    ax.set_title(f"Flights with CGRfh > 1e-6: {len(f):,} of {len(table):,}{shown} [{plain_text(label)}]")
     ax.set_xlabel("x (km, EPSG:28992)")
     ax.set_ylabel("y (km, EPSG:28992)")
     _save(fig, path)
@@ -89,7 +89,7 @@ def ir_map(ir, grid, path, *, label: str, hub_xy=None, title="Annual individual 
     if hub_xy is not None:
         ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="cyan", mec="black", ms=12)
     ax.set_facecolor("black")
-    ax.set_title(f"{title}, contours 1e-6 / 1e-5 / 1e-4 [{label}]\nmax {ir.max():.3g} per year")
+    ax.set_title(f"{title}, contours 1e-6 / 1e-5 / 1e-4 [{plain_text(label)}]\nmax {ir.max():.3g} per year")
     ax.set_xlabel("x (km, EPSG:28992)")
     ax.set_ylabel("y (km, EPSG:28992)")
     ax.legend(fontsize=8, loc="lower left")
@@ -117,7 +117,7 @@ def contours_on_population(ir, population, grid, hub_xy, path, *, label: str):
             ax.contour(x, y, ir, levels=[level], colors=[colour], linewidths=1.2)
             ax.plot([], [], color=colour, label=f"IR = {level:g} per year")
     ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14, ls="none", label="hub")
-    ax.set_title(f"Individual-risk contours on the population map [{label}]")
+    ax.set_title(f"Individual-risk contours on the population map [{plain_text(label)}]")
     ax.set_xlabel("x (km, EPSG:28992)")
     ax.set_ylabel("y (km, EPSG:28992)")
     ax.legend(fontsize=8, loc="lower left")
@@ -134,7 +134,7 @@ def fn_curve(result: dict, path, *, label: str):
     ax.loglog(n, FN_C / n.astype(float) ** FN_ALPHA, "k--", label=f"limit C/n^α (C = {FN_C:g}, α = {FN_ALPHA:g})")
     ax.set_xlabel("n (fatalities in one crash)")
     ax.set_ylabel("probability per year of n or more fatalities")
-    ax.set_title(f"FN curve [{label}]\nΣ_n R_FN(n) = {result['fn_sum']:.4g} (product form), "
+    ax.set_title(f"FN curve [{plain_text(label)}]\nΣ_n R_FN(n) = {result['fn_sum']:.4g} (product form), "
                  f"{result['fn_sum_linear']:.4g} (sum form); annual CGR {result['annual_cgr']:.4g}")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
@@ -166,7 +166,7 @@ def ir_maps_by_variant(irs: dict, grid, path, *, label: str, title: str, hub_xy=
     for ax in axes.flat[n:]:
         ax.set_axis_off()
     fig.colorbar(im, ax=axes, shrink=0.8, label="annual individual risk (per year); cyan: 1e-6 contour")
-    fig.suptitle(f"{title} [{label}]")
+    fig.suptitle(f"{title} [{plain_text(label)}]")
     _save(fig, path)
 
 
@@ -197,7 +197,7 @@ def tradeoff(table, path, *, label: str):
     ax2.set_ylabel("annual CGR (fatalities / year)", color="tab:blue")
     ax1.set_xticks(x, table["ratio"])
     ax1.set_xlabel("risk-weight ratio ω_r : ω_l")
-    ax1.set_title(f"Individual risk vs collective risk over the ratio sweep [{label}]")
+    ax1.set_title(f"Individual risk vs collective risk over the ratio sweep [{plain_text(label)}]")
     h1, l1 = ax1.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax1.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center")
@@ -219,7 +219,7 @@ def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 9
     ax.axhline(-6, color="red", ls="--", label="IR threshold 1e-6")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("log10 annual IR (cells with IR > 0)")
-    ax.set_title(f"Annual IR per {title_what}, whiskers {whis[0]}–{whis[1]} % [{label}]")
+    ax.set_title(f"Annual IR per {title_what}, whiskers {whis[0]}–{whis[1]} % [{plain_text(label)}]")
     ax.legend(fontsize=8)
     _save(fig, path_box)
     fig, ax = plt.subplots(figsize=(7, 4.3))
@@ -231,7 +231,7 @@ def volume_sweep(table, irs: dict, path_box, path_cgr, *, label: str, whis=(5, 9
         ax.set_yscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("annual CGR (fatalities / year)")
-    ax.set_title(f"Annual CGR per {title_what} [{label}]")
+    ax.set_title(f"Annual CGR per {title_what} [{plain_text(label)}]")
     ax.legend(fontsize=8)
     _save(fig, path_cgr)
 
@@ -250,6 +250,6 @@ def experiment_summary(table, params: list[str], path, *, label: str, name: str,
     ticks = ["\n".join(f"{v:g}" for v in row) for row in table[params].to_numpy()]
     ax2.set_xticks(x, ticks, fontsize=8)
     ax2.set_xlabel("variant: " + " / ".join(params) + " (top to bottom)")
-    title = f"Experiment {name}" + (f": {description}" if description else "")
-    ax1.set_title(f"{title} [{label}]", fontsize=10)
+    title = f"Experiment {name}" + (f": {plain_text(description)}" if description else "")
+    ax1.set_title(f"{title} [{plain_text(label)}]", fontsize=10)
     _save(fig, path)

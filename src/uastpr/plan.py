@@ -606,6 +606,8 @@ def plot_paths(
     ``population`` persons per cell on ``grid``; axes in km (RD New); at most ``max_paths``
     evenly spaced paths are drawn per panel; ``label`` names the scenario in the title.
     """
+    from .figures import plain_text
+
     density = np.asarray(population, dtype=float) / (grid.cell_area / 1e6)
     shown = np.ma.masked_less_equal(density, 0)
     vmax = float(shown.max()) if shown.count() else 1.0
@@ -635,7 +637,7 @@ def plot_paths(
     for ax in axes.flat[n:]:
         ax.set_axis_off()
     fig.colorbar(image, ax=axes, shrink=0.8, label="population density (persons/km²)")
-    fig.suptitle(f"Risk-weighted nominal paths from the hub — {label}")
+    fig.suptitle(f"Risk-weighted nominal paths from the hub — {plain_text(label)}")
     fig.savefig(out_png, dpi=150, format="png")
 
 
