@@ -122,3 +122,151 @@ def test_config_readme_is_current():
 def test_bad_experiment_names_the_key(exp, msg):
     with pytest.raises(ConfigError, match=re.escape(msg)):
         validate_config({"experiment": exp})
+
+
+# ---------------------------------------------------------------- refused before any job: values that crash later
+
+
+@pytest.mark.parametrize("patch, key, expect", [
+    ({"demand": {"blom": {"n_flights": 0}}}, "demand.blom.n_flights", ">= 1"),
+    ({"demand": {"blom": {"parcels_per_person_per_year": 0}}}, "demand.blom.parcels_per_person_per_year", "> 0"),
+])
+def test_a_blom_scenario_without_flights_is_refused(patch, key, expect):
+    with pytest.raises(ConfigError) as err:
+        validate_config(patch)
+    assert f"config key '{key}'" in str(err.value) and expect in str(err.value)
+
+
+def _gpkg(path, geoms, values, layer=None):
+    import geopandas as gpd
+
+    gpd.GeoDataFrame({"AANT_INW": values}, geometry=geoms, crs="EPSG:28992").to_file(
+        path, layer=layer, driver="GPKG", engine="pyogrio")
+    return path
+
+
+def test_a_census_file_without_features_is_refused_naming_the_file(tmp_path):
+    empty = _gpkg(tmp_path / "empty.gpkg", [], [])
+    with pytest.raises(ConfigError) as err:
+        validate_config({"census": {"source": "cbs_polygons", "path": str(empty)}})
+    assert f"config key 'census.path': {empty} has no features" in str(err.value)
+
+
+def test_a_census_of_lines_or_a_missing_layer_is_refused(tmp_path):
+    from shapely.geometry import LineString, box
+
+    lines = _gpkg(tmp_path / "lines.gpkg", [LineString([(84000, 446000), (84100, 446100)])], [10.0])
+    with pytest.raises(ConfigError, match=r"'census.path': .*lines\.gpkg holds LineString geometries"):
+        validate_config({"census": {"source": "cbs_polygons", "path": str(lines)}})
+    ok = _gpkg(tmp_path / "ok.gpkg", [box(84000, 446000, 84100, 446100)], [10.0], layer="wijken")
+    with pytest.raises(ConfigError, match=r"'census.layer': .*ok\.gpkg has no layer 'buurten'; its layers are \['wijken'\]"):
+        validate_config({"census": {"source": "cbs_polygons", "path": str(ok), "layer": "buurten"}})
+    validate_config({"census": {"source": "cbs_polygons", "path": str(ok)}})
+
+
+def test_a_grid_too_large_for_the_memory_is_refused_with_cells_and_gib():
+    with pytest.raises(ConfigError) as err:
+        validate_config({"scenario": {"cell_size_m": 0.1}})
+    msg = str(err.value)
+    assert "config key 'scenario.cell_size_m'" in msg and "4,900,000,000 cells" in msg
+    # reduce_blom: 2000 MB + 300 MB per million cells + 0.001 MB per flight (2,000,000 while N is derived)
+    need = (2000 + 300 * 4900 + 0.001 * 2_000_000) / 1024
+    assert f"needs {need:,.1f} GiB" in msg and "GiB are available (the memory of this machine)" in msg
+
+
+def test_the_memory_limit_comes_from_the_environment_or_the_machine(monkeypatch):
+    from uastpr import resources
+
+    cfg = validate_config({})
+    rule, need = resources.largest_job(cfg)
+    assert rule == "reduce_blom" and need == int(2000 + 300 * 1.96 + 0.001 * 2_000_000)
+    assert resources.check_memory(cfg, need) == [] and resources.check_memory(cfg, need - 1)
+    monkeypatch.setenv(resources.MEM_LIMIT_ENV, str(need - 1))
+    with pytest.raises(ConfigError, match=r"set UASTPR_MEM_LIMIT_MB"):
+        validate_config({})
+    monkeypatch.setenv(resources.MEM_LIMIT_ENV, "10000000")
+    validate_config({"scenario": {"cell_size_m": 1}})
+    monkeypatch.delenv(resources.MEM_LIMIT_ENV)
+    assert 0 < resources.machine_mem_mb() == resources.mem_limit_mb()[0]
+
+
+def test_the_memory_model_is_the_one_the_rules_declare():
+    """Every rule's mem_mb(...) in workflow/rules/*.smk has the figures of uastpr.resources.RULE_MEMORY."""
+    from uastpr.resources import RULE_MEMORY, MemoryModel
+
+    declared = {}
+    for smk in (REPO / "workflow" / "rules").glob("*.smk"):
+        text = smk.read_text()
+        for m in re.finditer(r"^\s*(?:rule|checkpoint) (\w+):(.*?)(?=^\s*(?:rule|checkpoint) \w+:|\Z)", text, re.M | re.S):
+            call = re.search(r"mem_mb=mem_mb\(([^)]*)\)", m.group(2))
+            if call:
+                declared[m.group(1)] = call.group(1)
+    assert declared and set(declared) == set(RULE_MEMORY)
+    for rule, args in declared.items():
+        if args.strip().strip("\"'") == rule:  # mem_mb("rule"): the rules read the model itself
+            continue
+        model = eval(f"MemoryModel({args})", {"MemoryModel": MemoryModel})
+        assert model == RULE_MEMORY[rule], rule
+
+
+def test_a_number_yaml_reads_as_a_string_gets_a_hint():
+    with pytest.raises(ConfigError, match=r"got '1e-3' \(str\)\. YAML 1\.1 reads 1e-3 as a string: .* write 1\.0e-3"):
+        validate_config({"model": {"failure_rate_per_h": "1e-3"}})
+    # PyYAML reads 2.5E4 (no exponent sign) and 5e+3 (no dot) as strings too
+    for text, hint in (("2.5E4", "2.5E+4"), ("5e+3", "5.0e+3")):
+        assert isinstance(yaml.safe_load(f"x: {text}")["x"], str) and isinstance(yaml.safe_load(f"x: {hint}")["x"], float)
+        with pytest.raises(ConfigError, match=f"write {re.escape(hint)}"):
+            validate_config({"model": {"fatality_a_j": text}})
+    with pytest.raises(ConfigError, match=r"YAML reads 1e3 as a string, not a number; write 1000\."):
+        validate_config({"seed": "1e3"})
+    with pytest.raises(ConfigError) as err:
+        validate_config({"model": {"cd_mean": "high"}})
+    assert "YAML" not in str(err.value)
+
+
+# ---------------------------------------------------------------- where a key was set; YAML errors
+
+
+def test_messages_name_the_file_and_line_that_set_the_key(tmp_path):
+    from uastpr.config import KeyLocator
+
+    base = tmp_path / "base.yaml"
+    base.write_text("model:\n  failure_rate_per_h: 1e-3\n  cd_mean: 0.7\n")
+    over = tmp_path / "over.yaml"
+    over.write_text("# an overlay\nplan:\n  ratios: ['1:1', '0:0']\nmodel:\n\n  failure_rate_per_h: 2e-3\n")
+    cfg = {"model": {"failure_rate_per_h": "2e-3"}, "plan": {"ratios": ["1:1", "0:0"]}}
+    with pytest.raises(ConfigError) as err:
+        validate_config(cfg, configfiles=[base, over])
+    assert f"config key 'model.failure_rate_per_h' (at {over}:6): expected number, got '2e-3'" in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        validate_config({"plan": {"ratios": ["1:1", "0:0"]}}, configfiles=[base, over])
+    assert f"config key 'plan.ratios[1]' (at {over}:3): ratio '0:0' has both weights 0" in str(err.value)
+    loc = KeyLocator([base, over], {"model": {"cd_mean": "x"}})
+    assert loc.locate("model.cd_mean") == "set by --config"
+    assert loc.locate("model.failure_rate_per_h") == f"at {over}:6"
+    assert loc.locate("model.shelter_probability") is None
+    exp = tmp_path / "exp.yaml"
+    exp.write_text("experiment:\n  name: x\n  vary:\n    model.colour: [1]\n")
+    assert KeyLocator([exp]).locate("experiment.vary.model.colour") == f"at {exp}:4"
+    _write(base, "model:\n  typo: 1\n")
+    with pytest.raises(ConfigError, match=re.escape(f"unknown key(s) ['typo'] in 'model' (at {base}:2)")):
+        validate_config({"model": {"typo": 1}}, configfiles=[base])
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def test_a_yaml_syntax_error_names_file_line_and_column(tmp_path):
+    from uastpr.config import check_config_files, configfile_args, load_config_file, main
+
+    bad = _write(tmp_path / "bad.yaml", "model:\n  failure_rate_per_h: 1.0e-3\n   cd_mean: 2\n")
+    with pytest.raises(ConfigError, match=re.escape(f"{bad}:3:11: not valid YAML: mapping values are not allowed here")):
+        load_config_file(bad)
+    good = _write(tmp_path / "good.json", '{"model": {"cd_mean": 0.5}}')
+    assert load_config_file(good) == {"model": {"cd_mean": 0.5}}
+    check_config_files([good])
+    args = ["--cores", "2", "all", "--configfile", str(good), str(bad), "-n", f"--configfiles={good}"]
+    assert configfile_args(args) == [str(good), str(bad), str(good)]
+    assert main(args) == 1 and main(["--configfile", str(good)]) == 0

@@ -3,15 +3,20 @@
 The JSON Schema in ``workflow/schemas/config.schema.yaml`` is the single source of truth:
 every key has a description and a default.  :func:`validate_config` fills the defaults,
 validates, and raises :class:`ConfigError` with one line per problem, each naming the
-key and what was expected.
+key and what was expected and, when it is given the config files, the file and line that
+set the key.  :func:`load_config_file` reads a config file as Snakemake does and names the
+file, line and column of a YAML syntax error (Snakemake 9's own message names neither).
 """
 
 from __future__ import annotations
 
 import copy
+import json
 import math
+import re
+import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable, Sequence
 
 import jsonschema
 import yaml
@@ -66,7 +71,8 @@ def _describe(error: jsonschema.ValidationError) -> str:
         where = f"in '{key}'" if error.absolute_path else "at the top level"
         return f"unknown key(s) {extra} {where}; allowed keys: {allowed}"
     if v == "type":
-        return f"config key '{key}': expected {error.validator_value}, got {inst!r} ({type(inst).__name__}). {what}"
+        return (f"config key '{key}': expected {error.validator_value}, got {inst!r} ({type(inst).__name__})."
+                f"{_number_hint(inst, error.validator_value)} {what}")
     if v in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
         sym = {"minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=", "exclusiveMaximum": "<"}[v]
         return f"config key '{key}': expected a value {sym} {error.validator_value}, got {inst!r}. {what}"
@@ -77,6 +83,56 @@ def _describe(error: jsonschema.ValidationError) -> str:
     if v in ("minItems", "maxItems"):
         return f"config key '{key}': wrong number of items ({len(inst)}); {error.message}. {what}"
     return f"config key '{key}': {error.message}. {what}"
+
+
+_YAML11_EXPONENT = re.compile(r"^([-+]?)([0-9]+)(?:\.([0-9]*))?([eE][-+]?[0-9]+)$")
+
+
+def _number_hint(inst, expected) -> str:
+    """A hint for a string that YAML 1.1 (PyYAML, Snakemake) did not read as the number it looks like."""
+    wanted = expected if isinstance(expected, list) else [expected]
+    if not isinstance(inst, str) or not {"number", "integer"} & set(wanted):
+        return ""
+    m = _YAML11_EXPONENT.match(inst.strip())
+    if not m:
+        return ""
+    sign, whole, frac, exp = m.groups()
+    value = float(inst)
+    if "number" not in wanted and value.is_integer():
+        return f" YAML reads {inst} as a string, not a number; write {int(value)}."
+    letter, power = exp[0], exp[1:]
+    if power[0] not in "+-":
+        power = "+" + power
+    return (f" YAML 1.1 reads {inst} as a string: a number in exponent form needs a dot and a signed exponent, "
+            f"write {sign}{whole}.{frac or '0'}{letter}{power}.")
+
+
+def _census_file_checks(census: dict, path: Path) -> list[str]:
+    """A census file that cannot start a run: unreadable, no such layer, no features, or lines."""
+    import pyogrio
+
+    layer = census["layer"]
+    try:
+        layers = [str(name) for name, _ in pyogrio.list_layers(path)]
+    except Exception as exc:  # pyogrio raises several error types for unreadable files
+        return [f"config key 'census.path': {path}: cannot read as a vector file ({exc})"]
+    if layer is not None and layer not in layers:
+        return [f"config key 'census.layer': {path} has no layer '{layer}'; its layers are {layers}"]
+    if not layers:
+        return [f"config key 'census.path': {path} has no layers (no features); expected census areas or points"]
+    try:
+        info = pyogrio.read_info(path, layer=layer, force_feature_count=True)
+    except Exception as exc:
+        return [f"config key 'census.path': {path}: cannot read as a vector file ({exc})"]
+    where = f"layer '{info.get('layer_name', layer)}'" if len(layers) > 1 or layer else "the file"
+    if info["features"] == 0:
+        return [f"config key 'census.path': {path} has no features ({where} is empty); "
+                "expected census areas or points with a population column"]
+    gtype = str(info.get("geometry_type") or "Unknown").split()[0]
+    if gtype not in ("Unknown", "Point", "MultiPoint", "Polygon", "MultiPolygon"):
+        return [f"config key 'census.path': {path} holds {gtype} geometries ({where}); expected areas "
+                "(Polygon / MultiPolygon) or points (Point / MultiPoint) with a population each"]
+    return []
 
 
 def _cross_checks(cfg: dict, repo: Path) -> list[str]:
@@ -108,6 +164,8 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
             errs.append(f"config key 'census.path': required for census.source '{census['source']}'")
         elif not (repo / census["path"]).is_file():
             errs.append(f"config key 'census.path': file not found: {repo / census['path']}")
+        else:
+            errs += _census_file_checks(census, repo / census["path"])
     if census["source"] == "synthetic":
         g = census["synthetic"]["grid_cell_m"]
         for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):
@@ -177,11 +235,19 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     return errs
 
 
-def validate_config(config: dict | None, repo: Path | str | None = None, schema: dict | None = None) -> dict:
+def validate_config(config: dict | None, repo: Path | str | None = None, schema: dict | None = None, *,
+                    configfiles: Sequence[Path | str] = (), cli_config: dict | None = None,
+                    mem_limit_mb: int | None = None) -> dict:
     """Fill defaults, validate against the schema and cross-check; return the full config.
 
     Raises :class:`ConfigError` listing every problem (key and expectation) at once.
+    ``configfiles`` (lowest precedence first) and ``cli_config`` (Snakemake's ``--config``)
+    are where the config came from: each message then names the file and line that set its
+    key.  The largest job's memory must fit ``mem_limit_mb`` (default
+    :func:`uastpr.resources.mem_limit_mb`).
     """
+    from .resources import check_memory
+
     schema = schema or load_schema()
     repo = Path(repo) if repo is not None else SCHEMA_PATH.parents[2]
     cfg = fill_defaults(config or {}, schema)
@@ -190,11 +256,188 @@ def validate_config(config: dict | None, repo: Path | str | None = None, schema:
     msgs = [_describe(e) for e in errors]
     if not msgs:
         msgs = _cross_checks(cfg, repo)
+        if not msgs:
+            msgs = check_memory(cfg, mem_limit_mb)
     if not msgs:
         msgs = _check_experiment(cfg, repo, schema)
     if msgs:
+        locate = KeyLocator(configfiles, cli_config)
+        msgs = [locate.annotate(m) for m in msgs]
         raise ConfigError("invalid configuration:\n  - " + "\n  - ".join(msgs))
     return cfg
+
+
+# ---------------------------------------------------------------- where a key was set, YAML errors
+
+
+def _key_tokens(key: str) -> list[str | int]:
+    """'plan.ratios[1]' -> ['plan', 'ratios', 1]."""
+    out: list[str | int] = []
+    for part in key.split("."):
+        m = re.fullmatch(r"([^\[]*)((?:\[\d+\])*)", part)
+        name, idx = (m.group(1), m.group(2)) if m else (part, "")
+        if name:
+            out.append(name)
+        out += [int(i) for i in re.findall(r"\[(\d+)\]", idx)]
+    return out
+
+
+class KeyLocator:
+    """Finds the file and line (or ``--config``) that set a config key, highest precedence first."""
+
+    _KEY = re.compile(r"config keys? '([^']+)'")
+
+    def __init__(self, configfiles: Iterable[Path | str] = (), cli_config: dict | None = None):
+        self.files = [Path(f) for f in configfiles]
+        self.cli = cli_config or {}
+        self._nodes: dict[Path, Any] = {}
+
+    def _node(self, path: Path):
+        if path not in self._nodes:
+            try:
+                with open(path, encoding="utf-8") as fh:
+                    self._nodes[path] = yaml.compose(fh, Loader=yaml.SafeLoader)
+            except (OSError, yaml.YAMLError):
+                self._nodes[path] = None
+        return self._nodes[path]
+
+    @staticmethod
+    def _walk(node, tokens):
+        """The key node of ``tokens`` under ``node`` (a dotted key may be one mapping key), or None."""
+        if not tokens:
+            return None
+        if isinstance(node, yaml.SequenceNode):
+            if isinstance(tokens[0], int) and tokens[0] < len(node.value):
+                item = node.value[tokens[0]]
+                return item if len(tokens) == 1 else KeyLocator._walk(item, tokens[1:])
+            return None
+        if not isinstance(node, yaml.MappingNode):
+            return None
+        names = {k.value: (k, v) for k, v in node.value if isinstance(k, yaml.ScalarNode)}
+        n = 0
+        while n < len(tokens) and isinstance(tokens[n], str):
+            n += 1
+        for j in range(n, 0, -1):  # the longest dotted prefix that is a key (experiment.vary keys hold dots)
+            joined = ".".join(tokens[:j])
+            if joined in names:
+                k, v = names[joined]
+                return k if j == len(tokens) else KeyLocator._walk(v, tokens[j:])
+        return None
+
+    def locate(self, key: str) -> str | None:
+        """Where the winning setting of ``key`` is: 'at FILE:LINE', 'set by --config', or None."""
+        tokens = _key_tokens(key.split(" ")[0])
+        node: Any = self.cli
+        for t in tokens:
+            if isinstance(node, dict) and t in node:
+                node = node[t]
+            elif isinstance(node, list) and isinstance(t, int) and t < len(node):
+                node = node[t]
+            else:
+                break
+        else:
+            if tokens:
+                return "set by --config"
+        for path in reversed(self.files):
+            root = self._node(path)
+            found = self._walk(root, tokens) if root is not None else None
+            if found is not None:
+                return f"at {path}:{found.start_mark.line + 1}"
+        return None
+
+    def annotate(self, msg: str) -> str:
+        """``msg`` with the file and line of its (first) config key after the key's name."""
+        if not self.files and not self.cli:
+            return msg
+        m = self._KEY.search(msg)
+        key = m.group(1) if m else None
+        if key is None:
+            m2 = re.match(r"unknown key\(s\) \['([^']+)'.*?\] (?:in '([^']+)'|at the top level)", msg)
+            if not m2:
+                return msg
+            key = f"{m2.group(2)}.{m2.group(1)}" if m2.group(2) else m2.group(1)
+            where = self.locate(key)
+            return msg[:m2.end()] + f" ({where})" + msg[m2.end():] if where else msg
+        where = self.locate(key)
+        if not where:
+            return msg
+        return msg[:m.end()] + f" ({where})" + msg[m.end():]
+
+
+def snakemake_sources(workflow) -> dict:
+    """Where Snakemake took the config from, as ``validate_config`` keywords (``configfiles``, ``cli_config``).
+
+    ``workflow.configfiles`` lists the ``--configfile`` files first, then the Snakefile's
+    ``configfile:`` files; the command-line files take precedence over the Snakefile's,
+    and ``--config`` over both.
+    """
+    cli_files = [Path(f).absolute() for f in workflow.config_settings.configfiles]
+    snakefile_files = [Path(f).absolute() for f in workflow.configfiles if Path(f).absolute() not in cli_files]
+    return {"configfiles": snakefile_files + cli_files, "cli_config": dict(workflow.config_settings.config)}
+
+
+def load_config_file(path: Path | str) -> Any:
+    """A config file read as Snakemake reads it (JSON, else YAML); a YAML error names file, line and column."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"config file {path}: cannot read it ({exc.strerror})") from None
+    try:
+        return json.loads(text)
+    except ValueError:
+        pass
+    try:
+        return yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
+        what = exc.problem or "syntax error"
+        cm = exc.context_mark
+        if exc.context:
+            what += f" ({exc.context}" + (f" at line {cm.line + 1}, column {cm.column + 1}" if cm else "") + ")"
+        raise ConfigError(f"{where}: not valid YAML: {what}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+
+
+def check_config_files(paths: Iterable[Path | str]) -> None:
+    """Raise :class:`ConfigError` naming file and line of every config file that is not valid YAML/JSON."""
+    msgs = []
+    for p in paths:
+        try:
+            load_config_file(p)
+        except ConfigError as exc:
+            msgs.append(str(exc))
+    if msgs:
+        raise ConfigError("invalid configuration file:\n  - " + "\n  - ".join(msgs))
+
+
+def configfile_args(argv: Sequence[str]) -> list[str]:
+    """The files of ``--configfile`` / ``--configfiles`` in a Snakemake command line."""
+    files, taking = [], False
+    for arg in argv:
+        if arg in ("--configfile", "--configfiles"):
+            taking = True
+        elif arg.startswith(("--configfile=", "--configfiles=")):
+            files.append(arg.partition("=")[2])
+            taking = False
+        elif arg.startswith("-"):
+            taking = False
+        elif taking:
+            files.append(arg)
+    return files
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m uastpr.config SNAKEMAKE-ARGS…``: check the YAML of the default config and every --configfile."""
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        check_config_files([SCHEMA_PATH.parents[2] / "config" / "config.yaml", *configfile_args(argv)])
+    except ConfigError as exc:
+        print(f"uastpr: {exc}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _check_experiment(cfg: dict, repo: Path, schema: dict) -> list[str]:
@@ -219,3 +462,7 @@ def census_column(cfg: dict) -> str | None:
     """The population column to read for the configured census source."""
     c = cfg["census"]
     return c["column"] or CBS_DEFAULT_COLUMN.get(c["source"])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

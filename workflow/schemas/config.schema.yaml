@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: uastpr configuration
 description: >-
   One scenario (a city's census, wind record, hub and grid), the third-party-risk model
-  parameters of DESIGN.md, and a seed.  Every key has a description and a default; an
+  parameters (Blom 2021, He 2022), and a seed.  Every key has a description and a default; an
   unknown key, a wrong type or an out-of-range value stops the workflow before any job.
 type: object
 additionalProperties: false
@@ -48,7 +48,7 @@ properties:
         maxItems: 4
         default: [81000, 443000, 88000, 450000]
       cell_size_m:
-        description: Side of a square analysis-grid cell (m); Blom uses 5 m (|G| = 25 m²).
+        description: Side of a square analysis-grid cell (m); Blom uses 5 m (|G| = 25 m²). The largest grid-sized job must fit this machine's memory (or the UASTPR_MEM_LIMIT_MB environment variable, in MB); a grid that does not is refused before any job, naming its cells and the GiB it needs.
         type: number
         exclusiveMinimum: 0
         default: 5
@@ -64,12 +64,12 @@ properties:
     default: {}
     properties:
       source:
-        description: "'synthetic' (a Delft-like city generated from the seed), 'cbs_grid' (CBS vierkant squares), 'cbs_polygons' (CBS wijk/buurt polygons) or 'uniform' (a constant density)."
+        description: "'synthetic' (a Delft-like city generated from the seed), 'cbs_grid' (CBS vierkant squares), 'cbs_polygons' (CBS wijk/buurt polygons, or any file of areas and/or points) or 'uniform' (a constant density). The file of cbs_grid / cbs_polygons may hold points (e.g. address counts) beside or instead of areas: a point's persons go to the cell holding it, a MultiPoint's are shared equally by its points. Other geometries (lines, collections) are refused."
         type: string
         enum: [synthetic, cbs_grid, cbs_polygons, uniform]
         default: synthetic
       path:
-        description: Census file (GeoPackage, GeoJSON or any OGR vector format) for cbs_grid / cbs_polygons; relative paths are relative to the repository root.
+        description: Census file (GeoPackage, GeoJSON or any OGR vector format) for cbs_grid / cbs_polygons, with areas (Polygon, MultiPolygon) and/or points (Point, MultiPoint) and at least one feature; relative paths are relative to the repository root. Rasterisation fails when the persons on the grid differ from those of the features inside it by more than 1e-9 (relative).
         type: [string, "null"]
         default: null
       column:
@@ -138,7 +138,7 @@ properties:
         exclusiveMinimum: 0
         default: 10
       shear_exponent:
-        description: Power-law wind-shear exponent α in w(z) = w_120 (z / 120 m)^α, also used to convert the measured wind to 120 m (urban, DESIGN.md 0.27).
+        description: Power-law wind-shear exponent α in w(z) = w_120 (z / 120 m)^α, also used to convert the measured wind to 120 m (0.27 for an urban surface).
         type: number
         minimum: 0
         maximum: 1
@@ -149,7 +149,7 @@ properties:
         exclusiveMinimum: 0
         default: 10
       synthetic:
-        description: Statistics of the synthetic wind record (defaults are KNMI station 344 Rotterdam 2013–2018 facts, DESIGN.md).
+        description: Statistics of the synthetic wind record (defaults are the facts of KNMI station 344 Rotterdam, 2013–2018).
         type: object
         additionalProperties: false
         default: {}
@@ -211,7 +211,7 @@ properties:
             exclusiveMaximum: 1
             default: 0.98
   model:
-    description: Third-party-risk model parameters (DESIGN.md, Blom Table 1 and §6.1).
+    description: Third-party-risk model parameters (Blom 2021 Table 1 and §6.1).
     type: object
     additionalProperties: false
     default: {}
@@ -402,14 +402,14 @@ properties:
         default: {}
         properties:
           parcels_per_person_per_year:
-            description: Deliveries per resident per year inside the service radius (Blom 13.1).
+            description: Deliveries per resident per year inside the service radius (Blom 13.1); > 0, a Blom scenario without flights has no risk to compute.
             type: number
-            minimum: 0
+            exclusiveMinimum: 0
             default: 13.1
           n_flights:
-            description: Explicit number of flights per year (overrides parcels × residents; Blom N = 1,582,985); null to derive it.
+            description: Explicit number of flights per year, at least 1 (overrides parcels × residents; Blom N = 1,582,985); null to derive it.
             type: [integer, "null"]
-            minimum: 0
+            minimum: 1
             default: null
           payload_min_kg:
             description: Lower bound of the uniform payload distribution (kg).
