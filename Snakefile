@@ -1,14 +1,21 @@
 # uastpr: third-party ground risk of a UAS parcel-delivery service (Blom et al. 2021,
 # He et al. 2022).  Run `snakemake --cores 2`; see README.md.
+import sys
 from pathlib import Path
 
 from snakemake.utils import min_version
 
 min_version("9.0")
+sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 
+from uastpr.config import check_config_files  # noqa: E402
 
 # The default config, found from the Snakefile so that `-d/--directory` works; a
-# `--configfile` on the command line is merged over it.
+# `--configfile` on the command line is merged over it.  Its YAML is checked first, so
+# that an error names the file and line (Snakemake's own message names neither).
+check_config_files([Path(workflow.basedir) / "config" / "config.yaml"])
+
+
 configfile: str(Path(workflow.basedir) / "config" / "config.yaml")
 
 

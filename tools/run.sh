@@ -4,4 +4,7 @@
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$repo"
 if [[ $# -eq 0 ]]; then set -- --cores 2; fi
+# Snakemake 9 reports a YAML error in a --configfile without its file or line: check the
+# YAML of the config files first (uastpr.config.main), naming file, line and column.
+python -m uastpr.config "$@" || exit 1
 exec snakemake "$@"

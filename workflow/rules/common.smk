@@ -9,10 +9,10 @@ REPO = Path(workflow.basedir)
 # (.venv/ has it through a .pth file, see tools/venv.sh).
 sys.path.insert(0, str(REPO / "src"))
 
-from uastpr.config import ConfigError, census_column, validate_config  # noqa: E402
+from uastpr.config import ConfigError, census_column, snakemake_sources, validate_config  # noqa: E402
 
 try:
-    _validated = validate_config(config, repo=REPO)
+    _validated = validate_config(config, repo=REPO, **snakemake_sources(workflow))
 except ConfigError as exc:
     raise WorkflowError(str(exc)) from None
 config.clear()
