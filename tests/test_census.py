@@ -134,6 +134,15 @@ def test_points_put_their_persons_in_the_cell_holding_them(tmp_path):
     assert pop[r, c] == 6.0 and np.count_nonzero(pop) == 4
 
 
+def test_points_on_cell_corners_are_not_lost(tmp_path):
+    # address points at whole 5 m coordinates lie on grid lines (the original code kept none of them)
+    xy = [(1500.0, 2500.0), (1005.0, 2995.0), (1995.0, 2005.0), (1250.0, 2250.0)]
+    gdf = gpd.GeoDataFrame({"AANT_INW": [1.0, 2.0, 3.0, 4.0]}, geometry=[Point(p) for p in xy], crs="EPSG:28992")
+    pop = rasterize_population(_read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons"), GRID)
+    assert pop.sum() == 10.0
+    assert [pop[GRID.rowcol(x, y)] for x, y in xy] == [1.0, 2.0, 3.0, 4.0]
+
+
 def test_polygons_and_points_together_keep_every_person(tmp_path):
     # 1,000 persons in a square and 100 at points: all 1,100 on the grid (the original code kept 100)
     geoms = [box(1000.0, 2000.0, 1500.0, 2500.0)] + [Point(1700.0 + 10 * i, 2700.0) for i in range(10)]

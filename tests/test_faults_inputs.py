@@ -81,14 +81,15 @@ def test_a_grid_too_large_for_the_memory_is_refused(tmp_path):
 
 
 def test_a_census_of_points_and_areas_keeps_every_person(tmp_path):
-    geoms = [box(84000, 446000, 84500, 446500)] + [Point(83000.0 + 7.0 * i, 447000.0 + 3.0 * i) for i in range(10)]
+    # address points at whole 5 m coordinates, on grid lines (the original code dropped them: 1,000 of 1,100)
+    geoms = [box(84000, 446000, 84500, 446500)] + [Point(83000.0 + 10.0 * i, 447000.0 + 5.0 * i) for i in range(10)]
     path = _census(tmp_path / "addresses.gpkg", geoms, [1000.0] + [10.0] * 10)
     proc, out, wd, _ = _run(tmp_path, f"census:\n  source: cbs_polygons\n  path: {path}\nwind:\n  source: calm\n",
                             POPULATION)
     assert proc.returncode == 0, out
     pop, grid, _ = read_raster(wd / POPULATION)
     assert pop.sum() == pytest.approx(1100.0, rel=1e-12)
-    assert pop[grid.rowcol(83007.0, 447003.0)] == 10.0
+    assert pop[grid.rowcol(83010.0, 447005.0)] == 10.0
     s = json.loads((wd / "results/quick/inputs/population_summary.json").read_text())
     assert s["residents_on_grid"] == pytest.approx(1100.0, rel=1e-12) and s["residents_in_file"] == 1100.0
 
