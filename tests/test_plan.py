@@ -291,7 +291,7 @@ def test_errors(lognormal_planning, lognormal_city):
     _, _, hub, dest = lognormal_city
     with pytest.raises(ValueError, match="hub"):
         P.plan_paths(density, pgrid, (79000.0, 441000.0), dest, "1:1", rho_ref)
-    with pytest.raises(ValueError, match=r"1 destination.*#2"):
+    with pytest.raises(ValueError, match=r"1 destination.*#2 at \(83000\.0, 441000\.0\)$"):
         P.plan_paths(density, pgrid, hub, [dest[0], dest[1], (83000.0, 441000.0)], "1:1", rho_ref)
     with pytest.raises(ValueError, match="'-1:1'"):
         P.plan_paths(density, pgrid, hub, dest, "-1:1", rho_ref)

@@ -433,7 +433,7 @@ def _check_points(pgrid: Grid, hub_xy, dest_xy):
         i = outside[0]
         raise ValueError(
             f"{outside.size} destination(s) lie outside the planning grid {pgrid.bounds}, "
-            f"first: #{i} at {tuple(dest[i])}"
+            f"first: #{int(i)} at {tuple(dest[i].tolist())}"
         )
     return hub, dest
 
