@@ -270,3 +270,18 @@ def test_a_yaml_syntax_error_names_file_line_and_column(tmp_path):
     args = ["--cores", "2", "all", "--configfile", str(good), str(bad), "-n", f"--configfiles={good}"]
     assert configfile_args(args) == [str(good), str(bad), str(good)]
     assert main(args) == 1 and main(["--configfile", str(good)]) == 0
+
+
+def test_a_bad_experiment_value_is_located_in_its_vary_list(tmp_path):
+    base = _write(tmp_path / "base.yaml", "model:\n  cd_mean: 0.7\n")
+    exp = _write(tmp_path / "exp.yaml", "experiment:\n  name: drag\n  vary:\n    model.cd_mean: [0.5, -0.5]\n")
+    with pytest.raises(ConfigError) as err:
+        validate_config({"model": {"cd_mean": 0.7}, "experiment": {"name": "drag", "vary": {"model.cd_mean": [0.5, -0.5]}}},
+                        configfiles=[base, exp])
+    assert f"experiment variant cd_mean = -0.5: config key 'model.cd_mean' (at {exp}:4)" in str(err.value)
+
+
+def test_a_bad_memory_limit_in_the_environment_is_a_config_error(monkeypatch):
+    monkeypatch.setenv("UASTPR_MEM_LIMIT_MB", "lots")
+    with pytest.raises(ConfigError, match=r"UASTPR_MEM_LIMIT_MB='lots': expected a number of MB"):
+        validate_config({})

@@ -351,6 +351,10 @@ class KeyLocator:
             return msg
         m = self._KEY.search(msg)
         key = m.group(1) if m else None
+        if key is not None and msg.startswith("experiment variant"):
+            # the variant's value comes from experiment.vary, not from where the base config sets the key
+            where = self.locate(f"experiment.vary.{key.split(' ')[0]}")
+            return msg[:m.end()] + f" ({where})" + msg[m.end():] if where else msg
         if key is None:
             m2 = re.match(r"unknown key\(s\) \['([^']+)'.*?\] (?:in '([^']+)'|at the top level)", msg)
             if not m2:

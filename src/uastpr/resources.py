@@ -125,7 +125,10 @@ def check_memory(cfg: dict, limit_mb: int | None = None) -> list[str]:
     ``limit_mb`` defaults to :func:`mem_limit_mb`.
     """
     if limit_mb is None:
-        limit_mb, source = mem_limit_mb()
+        try:
+            limit_mb, source = mem_limit_mb()
+        except ValueError as exc:
+            return [str(exc)]
     else:
         source = "the given limit"
     rule, need = largest_job(cfg)
