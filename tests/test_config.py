@@ -285,3 +285,14 @@ def test_a_bad_memory_limit_in_the_environment_is_a_config_error(monkeypatch):
     monkeypatch.setenv("UASTPR_MEM_LIMIT_MB", "lots")
     with pytest.raises(ConfigError, match=r"UASTPR_MEM_LIMIT_MB='lots': expected a number of MB"):
         validate_config({})
+
+
+@pytest.mark.parametrize("patch, key, fix", [
+    ({"demand": {"blom": {"n_flights": 100_000_000}}}, "demand.blom.n_flights': 100,000,000 flights", "use fewer flights"),
+    ({"simulation": {"chunk_size_flights": 20_000_000}}, "simulation.chunk_size_flights': 20,000,000 flights per chunk",
+     "use smaller chunks"),
+])
+def test_the_memory_refusal_names_the_key_that_makes_the_job_large(patch, key, fix):
+    with pytest.raises(ConfigError) as err:
+        validate_config(patch, mem_limit_mb=50_000)
+    assert f"config key '{key}" in str(err.value) and fix in str(err.value) and "48.8 GiB are available (the given limit)" in str(err.value)

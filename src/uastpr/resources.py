@@ -137,17 +137,25 @@ def check_memory(cfg: dict, limit_mb: int | None = None) -> list[str]:
     sc = cfg["scenario"]
     cells = grid_cells(sc)
     m = RULE_MEMORY[rule]
-    grid_part = m.per_mcell * cells / 1e6
-    flights_part = m.per_flight * blom_flights(cfg)
+    chunk = cfg["simulation"]["chunk_size_flights"]
     model = (f"{m.base:g} MB + {m.per_mcell:g} MB per million cells"
              + (f" + {m.per_flight:g} MB per Blom flight" if m.per_flight else "")
-             + (f" + {m.per_chunk_flight:g} MB per chunk flight" if m.per_chunk_flight else ""))
-    if flights_part > grid_part:
-        head = (f"config key 'demand.blom.n_flights': {blom_flights(cfg):,} flights on an analysis grid of "
-                f"{cells:,} cells")
-    else:
-        head = (f"config key 'scenario.cell_size_m': {sc['cell_size_m']:g} m cells over scenario.extent "
-                f"{sc['extent']} make an analysis grid of {cells:,} cells")
+             + (f" + {m.per_chunk_flight:g} MB per flight of a chunk" if m.per_chunk_flight else ""))
+    grid = (f"{sc['cell_size_m']:g} m cells over scenario.extent {sc['extent']} make an analysis grid of "
+            f"{cells:,} cells")
+    parts = {  # the term that dominates names the key to change
+        "grid": m.per_mcell * cells / 1e6,
+        "flights": m.per_flight * blom_flights(cfg),
+        "chunk": m.per_chunk_flight * chunk,
+    }
+    cause = max(parts, key=parts.get)
+    head, fix = {
+        "grid": (f"config key 'scenario.cell_size_m': {grid}", "use larger cells or a smaller extent"),
+        "flights": (f"config key 'demand.blom.n_flights': {blom_flights(cfg):,} flights ({grid})",
+                    "use fewer flights"),
+        "chunk": (f"config key 'simulation.chunk_size_flights': {chunk:,} flights per chunk ({grid})",
+                  "use smaller chunks"),
+    }[cause]
     return [f"{head}; its largest job ({rule}: {model}) needs {need / 1024:,.1f} GiB, but {limit_mb / 1024:,.1f} GiB "
-            f"are available ({source}); use larger cells or a smaller extent, or set {MEM_LIMIT_ENV} (MB) "
-            "where the jobs run on machines with more memory"]
+            f"are available ({source}); {fix}, or set {MEM_LIMIT_ENV} (MB) where the jobs run on machines with "
+            "more memory"]
