@@ -292,7 +292,7 @@ def test_errors(lognormal_planning, lognormal_city):
     _, _, hub, dest = lognormal_city
     with pytest.raises(ValueError, match="hub"):
         P.plan_paths(density, pgrid, (79000.0, 441000.0), dest, "1:1", rho_ref)
-    with pytest.raises(ValueError, match=r"1 destination.*#2"):
+    with pytest.raises(ValueError, match=r"1 destination.*#2 at \(83000\.0, 441000\.0\)$"):
         P.plan_paths(density, pgrid, hub, [dest[0], dest[1], (83000.0, 441000.0)], "1:1", rho_ref)
     with pytest.raises(ValueError, match="'-1:1'"):
         P.plan_paths(density, pgrid, hub, dest, "-1:1", rho_ref)
@@ -327,3 +327,12 @@ def test_plot_paths_writes_a_figure(lognormal_sweep, lognormal_city, tmp_path):
     paths_by_ratio(pop, grid, lines, hub, out, label="synthetic", max_paths=100)
     image = matplotlib.image.imread(out)
     assert image.shape[0] > 500 and image.shape[1] > 1000
+
+
+def test_plot_paths_draws_a_dollar_label_as_written(lognormal_sweep, lognormal_city, tmp_path):
+    pop, grid, hub, _ = lognormal_city
+    out = tmp_path / "paths.png"
+    ps = lognormal_sweep["1:1"]
+    paths_by_ratio(pop, grid, {"1:1": [ps.polyline(i) for i in range(len(ps))]}, hub, out, label=r"Delft $\alpha_$",
+                   max_paths=20)
+    assert matplotlib.image.imread(out).shape[0] > 300

@@ -9,14 +9,15 @@ REPO = Path(workflow.basedir)
 # (.venv/ has it through a .pth file, see tools/venv.sh).
 sys.path.insert(0, str(REPO / "src"))
 
-from uastpr.config import ConfigError, census_column, config_subset, validate_config
+from uastpr.config import ConfigError, census_column, config_subset, snakemake_sources, validate_config
 from uastpr.plan import ratio_tag
+from uastpr.resources import job_mem_mb
 from uastpr.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.stages.indicators import REDUCE_KEYS
 from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS
 
 try:
-    _validated = validate_config(config, repo=REPO)
+    _validated = validate_config(config, repo=REPO, **snakemake_sources(workflow))
 except ConfigError as exc:
     raise WorkflowError(str(exc)) from None
 config.clear()
@@ -190,26 +191,12 @@ def experiment_variant_inputs(wildcards):
 # ---------------------------------------------------------------- resources (cluster runs)
 
 
-def grid_mcells():
-    """Cells of the analysis grid, in millions: the memory of grid-sized jobs scales with it."""
-    x0, y0, x1, y1 = config["scenario"]["extent"]
-    cell = config["scenario"]["cell_size_m"]
-    return (x1 - x0) / cell * (y1 - y0) / cell / 1e6
-
-
-def blom_flights_bound():
-    """The Blom flight count when explicit, else a generous bound (it is known only after Step 0)."""
-    n = config["demand"]["blom"]["n_flights"]
-    return n if n is not None else 2_000_000
-
-
-def mem_mb(base, per_mcell=0.0, per_chunk_flight=0.0, per_flight=0.0):
-    """mem_mb for `resources:`: grows with the grid, the chunk size or N, doubles on a retry."""
+def mem_mb(rule):
+    """mem_mb for `resources:`, from the memory model of uastpr.resources (the same model the
+    validation uses to refuse a grid that cannot fit), times the attempt on a retry."""
 
     def mem(wildcards, attempt):
-        chunk = config["simulation"]["chunk_size_flights"]
-        size = base + per_mcell * grid_mcells() + per_chunk_flight * chunk + per_flight * blom_flights_bound()
-        return int(attempt * size)
+        return job_mem_mb(rule, config, attempt)
 
     return mem
 

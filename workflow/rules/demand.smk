@@ -3,7 +3,7 @@
 
 checkpoint sample_blom_demand:
     resources:
-        mem_mb=mem_mb(1000, per_mcell=100, per_flight=0.0005),
+        mem_mb=mem_mb("sample_blom_demand"),
         runtime=runtime_min(20),
     input:
         population="results/{scenario}/inputs/population.tif",
@@ -30,7 +30,7 @@ checkpoint sample_blom_demand:
 
 rule build_he_destinations:
     resources:
-        mem_mb=mem_mb(1000, per_mcell=100),
+        mem_mb=mem_mb("build_he_destinations"),
         runtime=runtime_min(10),
     input:
         population="results/{scenario}/inputs/population.tif",

@@ -9,7 +9,7 @@ if EXPERIMENT and EXPERIMENT_REUSES:
 
     rule reuse_experiment_runs:
         resources:
-            mem_mb=mem_mb(2000, per_mcell=300),
+            mem_mb=mem_mb("reuse_experiment_runs"),
             runtime=runtime_min(20),
         input:
             unpack(experiment_variant_inputs),
@@ -30,7 +30,7 @@ if EXPERIMENT and not EXPERIMENT_REUSES:
 
     rule simulate_experiment_variant:
         resources:
-            mem_mb=mem_mb(2000, per_mcell=100),
+            mem_mb=mem_mb("simulate_experiment_variant"),
             runtime=runtime_min(30),
         input:
             unpack(experiment_variant_inputs),
@@ -51,7 +51,7 @@ if EXPERIMENT:
 
     rule reduce_experiment_variant:
         resources:
-            mem_mb=mem_mb(2000, per_mcell=300),
+            mem_mb=mem_mb("reduce_experiment_variant"),
             runtime=runtime_min(20),
         input:
             store=f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr",

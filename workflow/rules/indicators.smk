@@ -3,7 +3,7 @@
 
 rule reduce_blom:
     resources:
-        mem_mb=mem_mb(2000, per_mcell=300, per_flight=0.001),
+        mem_mb=mem_mb("reduce_blom"),
         runtime=runtime_min(30),
     input:
         chunks=blom_chunk_stores,
@@ -29,7 +29,7 @@ rule reduce_blom:
 
 rule reduce_he_variant:
     resources:
-        mem_mb=mem_mb(2000, per_mcell=300),
+        mem_mb=mem_mb("reduce_he_variant"),
         runtime=runtime_min(20),
     input:
         store="results/{scenario}/he2022/{variant}/sim.zarr",

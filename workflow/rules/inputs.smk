@@ -4,7 +4,7 @@
 
 rule generate_synthetic_census:
     resources:
-        mem_mb=mem_mb(1000),
+        mem_mb=mem_mb("generate_synthetic_census"),
         runtime=runtime_min(10),
     output:
         census="results/{scenario}/inputs/synthetic_census_100m.gpkg",
@@ -23,7 +23,7 @@ rule generate_synthetic_census:
 
 rule generate_synthetic_wind:
     resources:
-        mem_mb=mem_mb(1000),
+        mem_mb=mem_mb("generate_synthetic_wind"),
         runtime=runtime_min(10),
     output:
         wind="results/{scenario}/inputs/synthetic_knmi_hourly.txt",
@@ -40,7 +40,7 @@ rule generate_synthetic_wind:
 
 rule rasterize_census:
     resources:
-        mem_mb=mem_mb(1000, per_mcell=250),
+        mem_mb=mem_mb("rasterize_census"),
         runtime=runtime_min(15),
     input:
         census=census_input,
@@ -65,7 +65,7 @@ rule rasterize_census:
 
 rule ingest_wind:
     resources:
-        mem_mb=mem_mb(1000),
+        mem_mb=mem_mb("ingest_wind"),
         runtime=runtime_min(10),
     input:
         wind=wind_input,

@@ -3,7 +3,7 @@
 
 rule plan_he_paths:
     resources:
-        mem_mb=mem_mb(1000, per_mcell=300),
+        mem_mb=mem_mb("plan_he_paths"),
         runtime=runtime_min(30),
     input:
         population="results/{scenario}/inputs/population.tif",

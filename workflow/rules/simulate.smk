@@ -3,7 +3,7 @@
 
 rule simulate_blom_chunk:
     resources:
-        mem_mb=mem_mb(1000, per_mcell=100, per_chunk_flight=0.005),
+        mem_mb=mem_mb("simulate_blom_chunk"),
         runtime=runtime_min(10, per_chunk_flight=1 / 20000),
     input:
         flights="results/{scenario}/blom2021/demand/flights.parquet",
@@ -25,7 +25,7 @@ rule simulate_blom_chunk:
 
 rule simulate_he_ratio:
     resources:
-        mem_mb=mem_mb(2000, per_mcell=100),
+        mem_mb=mem_mb("simulate_he_ratio"),
         runtime=runtime_min(30),
     input:
         paths="results/{scenario}/he2022/plans/paths.gpkg",
@@ -48,7 +48,7 @@ rule simulate_he_ratio:
 
 rule simulate_he_sensitivity:
     resources:
-        mem_mb=mem_mb(2000, per_mcell=100),
+        mem_mb=mem_mb("simulate_he_sensitivity"),
         runtime=runtime_min(30),
     input:
         paths="results/{scenario}/he2022/plans/paths.gpkg",
@@ -72,7 +72,7 @@ rule simulate_he_sensitivity:
 
 rule reuse_he_runs:
     resources:
-        mem_mb=mem_mb(2000, per_mcell=300),
+        mem_mb=mem_mb("reuse_he_runs"),
         runtime=runtime_min(20),
     input:
         base=he_sweep_file("sim.zarr"),
