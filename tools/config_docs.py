@@ -24,7 +24,7 @@ key.  Coordinates are EPSG:28992 (RD New) metres.  Units are in the key names
 persons per km²) or stated in the description.
 
 Shipped configurations: `config/config.yaml` (the default synthetic Delft-like scenario)
-and `config/real-delft.yaml` (the real reference inputs in `../shared/reference-data`).
+and `config/real-delft.yaml` (the real Delft inputs shipped in `resources/delft/`).
 Run another with `snakemake --cores 2 --configfile path/to/file.yaml`; it is merged over
 the default file, so it only needs the keys it changes.
 
