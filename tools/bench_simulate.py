@@ -4,7 +4,8 @@
     .venv/bin/python tools/bench_simulate.py [n_flights] [repeats]
 
 Builds the synthetic default city and a Blom demand sample in memory, then times
-``simulate_chunk`` with 1 and 2 threads (median of ``repeats`` after a warm-up call).
+``simulate_chunk`` with 1 and 2 threads (median of ``repeats`` after a warm-up call); with
+``NUMBA_NUM_THREADS=1`` only with 1 thread.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def main(n: int = 20000, repeats: int = 5) -> None:
     planform = np.array([u["planform_area_m2"] for u in ua])[t]
     params = ModelParams.from_config(cfg)
     print(f"{n} Blom flights, {numba.config.NUMBA_NUM_THREADS} cores available")
-    for threads in (1, 2):
+    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
         numba.set_num_threads(threads)
         times = []
         for r in range(repeats + 1):
