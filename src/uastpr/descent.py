@@ -1,6 +1,6 @@
 """Ballistic descent of a failed UA to the ground (Blom et al. 2021 eq. 4.3; He et al. 2022 eqs 11-12).
 
-Model (DESIGN.md, "The model")::
+Model (``docs/model.md``), with g = ``gravity_ms2``::
 
     ṡ = v,    v̇ = (0, 0, −g) − k ‖v − w(z)‖ (v − w(z)),    k = C_D A_s ρ_air / (2 m)
 
@@ -44,9 +44,9 @@ wind floor costs ~2 short steps); ``tools/bench_descent.py`` prints descents per
 
 Kernels (Numba, plain floats / arrays, no allocation in the scalar one):
 
-- ``_descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table)`` →
+- ``_descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, gravity_ms2, table)`` →
   ``(x_impact, y_impact, t_impact, vx, vy, vz)`` — one run; call it from other kernels.
-- ``_descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table, out)`` —
+- ``_descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, gravity_ms2, table, out)`` —
   many runs, ``out`` of shape (n, 6) with the same columns (any strides).  The hot path: runs
   are advanced ``_LANES`` at a time in a structure-of-arrays work array by branch-free loops
   that LLVM vectorises (AVX2/AVX-512 registers, 4 doubles each), one loop per Runge-Kutta
@@ -54,6 +54,14 @@ Kernels (Numba, plain floats / arrays, no allocation in the scalar one):
   and do not depend on which other runs share the call (tests check both).
 - ``table = _shear_table(alpha, z_ref)`` (plain NumPy, made once per wind profile: the shear
   polynomial and per-octave factors) is passed to both.
+
+Argument names shared by the kernels: ``x, y, z`` position (m; z up, above ground); ``vx, vy,
+vz`` velocity and ``ax, ay, az`` acceleration (m/s, m/s²); ``kdrag`` the drag factor k (1/m);
+``wu, wv`` (or ``wu_ref, wv_ref``) the horizontal wind, east and north (m/s), at ``z_ref`` (m);
+``alpha`` the shear exponent α and ``log_zref = ln z_ref``; ``cf, fo`` the shear polynomial and
+octave factors (``_shear_coefs(table)``); ``gravity_ms2`` the gravitational acceleration g
+(m/s²); ``rate`` the drag rate ``k ‖v − w‖`` (1/s), ``rmin = √(g k)`` its floor;
+``shear_on = alpha != 0``; ``h`` a step (s), ``t`` the time since the failure (s).
 """
 
 from __future__ import annotations
@@ -67,7 +75,7 @@ from ._numba import jit, njit
 #: Helpers of the lane loop are inlined in Numba IR, so that LLVM sees one branch-free loop body.
 _inline = jit(inline="always")
 
-#: Height (m) below which the wind is that at this height (DESIGN.md: ``max(z, 2 m)``).
+#: Height (m) below which the wind is that at this height: the profile is evaluated at ``max(z, 2 m)``.
 WIND_FLOOR_M = 2.0
 #: Step as a fraction of the drag time scale (see module docstring).
 STEP_FRACTION = 0.25
@@ -136,17 +144,20 @@ def _shear_coefs(table):
 
 @_inline
 def _fmin(a, b):
+    """The smaller of floats a and b (one compare and one select)."""
     return a if a < b else b
 
 
 @_inline
 def _fmax(a, b):
+    """The larger of floats a and b (one compare and one select)."""
     return a if a > b else b
 
 
 @_inline
 def _shear_poly(z, cf, fo):
-    """Shear factor at ``max(z, 2 m)``, z clamped to ``_SHEAR_TOP_M`` (branch-free: SIMD lanes).
+    """Shear factor at ``max(z, 2 m)``, z (m) clamped to ``_SHEAR_TOP_M`` (branch-free: SIMD lanes);
+    ``cf, fo`` from ``_shear_coefs``.
 
     The octave is found by a chain of compares and selects; scaling by powers of 2 is exact."""
     zc = _fmin(_fmax(z, WIND_FLOOR_M), _SHEAR_TOP_M)
@@ -183,30 +194,36 @@ def _shear_poly(z, cf, fo):
 
 @njit
 def _shear(z, alpha, log_zref, cf, fo):
-    """Wind factor ``(max(z, 2 m) / z_ref)^α`` (see ``_shear_table``)."""
+    """Wind factor ``(max(z, 2 m) / z_ref)^α`` at height z (m) for ``alpha`` = α, ``log_zref`` =
+    ln z_ref and ``cf, fo`` from ``_shear_coefs`` (see ``_shear_table``)."""
     if z > _SHEAR_TOP_M and alpha != 0.0:
         return math.exp(alpha * (math.log(z) - log_zref))
     return _shear_poly(z, cf, fo)
 
 
 @_inline
-def _drag(s, vx, vy, vz, kdrag, wu, wv, g):
-    """Acceleration (ax, ay, az) and drag rate ``k ‖v − w‖`` (1/s) for wind factor s."""
+def _drag(s, vx, vy, vz, kdrag, wu, wv, gravity_ms2):
+    """Acceleration (ax, ay, az) and drag rate ``k ‖v − w‖`` (1/s) at velocity (vx, vy, vz) for
+    drag factor ``kdrag``, reference wind (wu, wv) times the wind factor ``s``, gravity
+    ``gravity_ms2``."""
     rx = vx - wu * s
     ry = vy - wv * s
     rate = kdrag * math.sqrt(rx * rx + ry * ry + vz * vz)
-    return -rate * rx, -rate * ry, -g - rate * vz, rate
+    return -rate * rx, -rate * ry, -gravity_ms2 - rate * vz, rate
 
 
 @njit
-def _accel(z, vx, vy, vz, kdrag, wu, wv, alpha, log_zref, cf, fo, g):
-    """Acceleration (ax, ay, az) and drag rate ``k ‖v − w(z)‖`` (1/s) at height z."""
-    return _drag(_shear(z, alpha, log_zref, cf, fo), vx, vy, vz, kdrag, wu, wv, g)
+def _accel(z, vx, vy, vz, kdrag, wu, wv, alpha, log_zref, cf, fo, gravity_ms2):
+    """Acceleration (ax, ay, az) and drag rate ``k ‖v − w(z)‖`` (1/s) at height z: ``_drag`` with
+    the wind factor ``_shear(z, alpha, log_zref, cf, fo)``."""
+    return _drag(_shear(z, alpha, log_zref, cf, fo), vx, vy, vz, kdrag, wu, wv, gravity_ms2)
 
 
 @_inline
-def _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, g):
-    """Step (s) from the drag time scale (branch-free: every candidate is computed, one chosen).
+def _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, gravity_ms2):
+    """Step (s) from the drag time scale (branch-free: every candidate is computed, one chosen),
+    for a run at height z with vertical speed vz, acceleration (ax, ay, az), drag rate ``rate``
+    and its floor ``rmin``; ``shear_on`` adds the wind-floor stop.
 
     A step that would cross the wind floor (with shear) is shortened to end at it (in two
     steps from afar: first 90 % of the predicted time, then the rest); one that
@@ -216,7 +233,7 @@ def _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, g):
     precedence (a step that would cross the ground crosses the floor first).  ``rmin = 0``
     (no drag) gives ``0.25 / 0 = inf`` and so the longest step.
     """
-    q = math.sqrt(ax * ax + ay * ay + az * az) / g
+    q = math.sqrt(ax * ax + ay * ay + az * az) / gravity_ms2
     grow = _fmax(1.0, 1.0 / math.sqrt(math.sqrt(_fmax(q, _Q_MIN))))
     h = _fmin(MAX_STEP_S, STEP_FRACTION * grow / _fmax(rate, rmin))
     floor = shear_on & (z > WIND_FLOOR_M + _FLOOR_TOL_M)
@@ -230,9 +247,10 @@ def _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, g):
 
 
 @_inline
-def _rk4(h, z, vx, vy, vz, ax, ay, az, kdrag, wu, wv, g, cf, fo, alpha, log_zref, lut):
-    """One classical RK4 step of length h from (z, v, a); returns (dx, dy, dz, u, b, rate) with
-    u, b the velocity and acceleration at the end.  ``lut``: evaluate the shear with
+def _rk4(h, z, vx, vy, vz, ax, ay, az, kdrag, wu, wv, gravity_ms2, cf, fo, alpha, log_zref, lut):
+    """One classical RK4 step of length h from height z, velocity v, acceleration a, for drag
+    factor ``kdrag``, reference wind (wu, wv) and gravity ``gravity_ms2``; returns (dx, dy, dz,
+    u, b, rate) with u, b the velocity and acceleration at the end.  ``lut``: evaluate the shear with
     ``_shear_poly`` (SIMD lanes; the caller keeps heights below ``_SHEAR_TOP_M``) instead of
     ``_shear`` (the two agree there)."""
     hh = 0.5 * h
@@ -241,19 +259,19 @@ def _rk4(h, z, vx, vy, vz, ax, ay, az, kdrag, wu, wv, g, cf, fo, alpha, log_zref
     v2z = vz + hh * az
     z2 = z + hh * vz
     s2 = _shear_poly(z2, cf, fo) if lut else _shear(z2, alpha, log_zref, cf, fo)
-    k2x, k2y, k2z, _ = _drag(s2, v2x, v2y, v2z, kdrag, wu, wv, g)
+    k2x, k2y, k2z, _ = _drag(s2, v2x, v2y, v2z, kdrag, wu, wv, gravity_ms2)
     v3x = vx + hh * k2x
     v3y = vy + hh * k2y
     v3z = vz + hh * k2z
     z3 = z + hh * v2z
     s3 = _shear_poly(z3, cf, fo) if lut else _shear(z3, alpha, log_zref, cf, fo)
-    k3x, k3y, k3z, _ = _drag(s3, v3x, v3y, v3z, kdrag, wu, wv, g)
+    k3x, k3y, k3z, _ = _drag(s3, v3x, v3y, v3z, kdrag, wu, wv, gravity_ms2)
     v4x = vx + h * k3x
     v4y = vy + h * k3y
     v4z = vz + h * k3z
     z4 = z + h * v3z
     s4 = _shear_poly(z4, cf, fo) if lut else _shear(z4, alpha, log_zref, cf, fo)
-    k4x, k4y, k4z, _ = _drag(s4, v4x, v4y, v4z, kdrag, wu, wv, g)
+    k4x, k4y, k4z, _ = _drag(s4, v4x, v4y, v4z, kdrag, wu, wv, gravity_ms2)
     h6 = h * (1.0 / 6.0)
     dx = h6 * (vx + 2.0 * (v2x + v3x) + v4x)
     dy = h6 * (vy + 2.0 * (v2y + v3y) + v4y)
@@ -263,13 +281,14 @@ def _rk4(h, z, vx, vy, vz, ax, ay, az, kdrag, wu, wv, g, cf, fo, alpha, log_zref
     uz = vz + h6 * (az + 2.0 * (k2z + k3z) + k4z)
     z1 = z + dz
     s1 = _shear_poly(z1, cf, fo) if lut else _shear(z1, alpha, log_zref, cf, fo)
-    bx, by, bz, rate = _drag(s1, ux, uy, uz, kdrag, wu, wv, g)
+    bx, by, bz, rate = _drag(s1, ux, uy, uz, kdrag, wu, wv, gravity_ms2)
     return dx, dy, dz, ux, uy, uz, bx, by, bz, rate
 
 
 @njit
 def _quintic(h, p0, v0, a0, p1, v1, a1):
-    """Coefficients c0..c5 in θ = (t − t0)/h of the quintic Hermite through (p, v, a) at both ends."""
+    """Coefficients c0..c5 in θ = (t − t0)/h of the quintic Hermite through position, velocity and
+    acceleration (p0, v0, a0) at the start and (p1, v1, a1) at the end of a step of length h."""
     d = p1 - p0
     e0 = h * v0
     e1 = h * v1
@@ -283,7 +302,7 @@ def _quintic(h, p0, v0, a0, p1, v1, a1):
 
 @njit
 def _horner5(th, c0, c1, c2, c3, c4, c5):
-    """Value of the quintic at θ and its derivative d/dθ."""
+    """Value at θ of the quintic with coefficients c0..c5 (``_quintic``) and its derivative d/dθ."""
     value = c0 + th * (c1 + th * (c2 + th * (c3 + th * (c4 + th * c5))))
     slope = c1 + th * (2.0 * c2 + th * (3.0 * c3 + th * (4.0 * c4 + th * 5.0 * c5)))
     return value, slope
@@ -291,7 +310,8 @@ def _horner5(th, c0, c1, c2, c3, c4, c5):
 
 @njit
 def _hermite3(th, h, v0, a0, v1, a1):
-    """Cubic Hermite at fraction θ of a step of length h through (v, dv/dt) at both ends."""
+    """Cubic Hermite at fraction θ = ``th`` of a step of length h through (v0, a0 = dv/dt) at the
+    start and (v1, a1) at the end."""
     d = v1 - v0
     e0 = h * a0
     e1 = h * a1
@@ -300,7 +320,9 @@ def _hermite3(th, h, v0, a0, v1, a1):
 
 @njit
 def _land(h, t, x, y, z, vx, vy, vz, ax, ay, az, x1, y1, z1, ux, uy, uz, bx, by, bz):
-    """Ground crossing inside a step from (state, accel) to (state 1, accel 1) with z1 ≤ 0.
+    """Ground crossing inside a step of length h starting at time t, from position (x, y, z),
+    velocity v, acceleration a to position (x1, y1, z1) with z1 ≤ 0, velocity u, acceleration b;
+    returns ``(x, y, t, vx, vy, vz)`` at impact.
 
     The crossing time solves z = 0 on the quintic Hermite of z by Newton's method, from the
     secant guess (for a run that started on the ground moving up, from the return time of the
@@ -327,26 +349,26 @@ def _land(h, t, x, y, z, vx, vy, vz, ax, ay, az, x1, y1, z1, ux, uy, uz, bx, by,
 
 
 @njit
-def _descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table):
+def _descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, gravity_ms2, table):
     """Descend one run to the ground; returns ``(x, y, t, vx, vy, vz)`` at impact.
 
     Units: m, m/s, s; ``kdrag = C_D A ρ / (2 m)`` in 1/m; ``(wu_ref, wv_ref)`` the wind at
-    ``z_ref``; ``alpha`` the shear exponent (0: uniform wind); ``g`` in m/s²;
+    ``z_ref``; ``alpha`` the shear exponent (0: uniform wind); ``gravity_ms2`` (g) in m/s²;
     ``table = _shear_table(alpha, z_ref)``, made once by the caller.
     """
     z = max(z, 0.0)
     if z == 0.0 and vz <= 0.0:
         return x, y, 0.0, vx, vy, vz
     log_zref = math.log(z_ref)
-    rmin = math.sqrt(g * kdrag)
+    rmin = math.sqrt(gravity_ms2 * kdrag)
     shear_on = alpha != 0.0
     cf, fo = _shear_coefs(table)
-    ax, ay, az, rate = _accel(z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, log_zref, cf, fo, g)
+    ax, ay, az, rate = _accel(z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, log_zref, cf, fo, gravity_ms2)
     t = 0.0
     while True:
-        h = _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, g)
+        h = _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, gravity_ms2)
         dx, dy, dz, ux, uy, uz, bx, by, bz, rate = _rk4(
-            h, z, vx, vy, vz, ax, ay, az, kdrag, wu_ref, wv_ref, g, cf, fo, alpha, log_zref, False)
+            h, z, vx, vy, vz, ax, ay, az, kdrag, wu_ref, wv_ref, gravity_ms2, cf, fo, alpha, log_zref, False)
         x1 = x + dx
         y1 = y + dy
         z1 = z + dz
@@ -370,8 +392,10 @@ _IDLE_Z_M = 1e12
 
 
 @njit
-def _lanes_step(w, lanes, cf, fo, g, shear_on):
-    """One RK4 step of every lane, start rows → end rows, with the arithmetic of ``_rk4``.
+def _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on):
+    """One RK4 step of every lane of the work array ``w`` (rows ``_X`` … ``_V4``, see above), start
+    rows → end rows, with the arithmetic of ``_rk4``; ``cf, fo`` the shear coefficients,
+    ``gravity_ms2`` g, ``shear_on`` the wind-floor stop.
 
     One branch-free loop over the lanes per stage, which LLVM vectorises; short loop bodies
     let the CPU overlap the long dependency chain of one stage (shear polynomial, square root)
@@ -383,7 +407,7 @@ def _lanes_step(w, lanes, cf, fo, g, shear_on):
     N = _NEW * L
     for j in range(lanes):  # step size, stage 2 velocity
         h = _step_size(w[_Z * L + j], w[_VZ * L + j], w[_AX * L + j], w[_AY * L + j], w[_AZ * L + j], w[_RATE * L + j],
-                       w[_RMIN * L + j], shear_on, g)
+                       w[_RMIN * L + j], shear_on, gravity_ms2)
         w[_H * L + j] = h
         hh = 0.5 * h
         w[(_V2 + 0) * L + j] = w[_VX * L + j] + hh * w[_AX * L + j]
@@ -393,7 +417,7 @@ def _lanes_step(w, lanes, cf, fo, g, shear_on):
         hh = 0.5 * w[_H * L + j]
         z2 = w[_Z * L + j] + hh * w[_VZ * L + j]
         kx, ky, kz, _ = _drag(_shear_poly(z2, cf, fo), w[(_V2 + 0) * L + j], w[(_V2 + 1) * L + j],
-                              w[(_V2 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+                              w[(_V2 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         w[(_K2 + 0) * L + j] = kx
         w[(_K2 + 1) * L + j] = ky
         w[(_K2 + 2) * L + j] = kz
@@ -404,7 +428,7 @@ def _lanes_step(w, lanes, cf, fo, g, shear_on):
         h = w[_H * L + j]
         z3 = w[_Z * L + j] + (0.5 * h) * w[(_V2 + 2) * L + j]
         kx, ky, kz, _ = _drag(_shear_poly(z3, cf, fo), w[(_V3 + 0) * L + j], w[(_V3 + 1) * L + j],
-                              w[(_V3 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+                              w[(_V3 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         w[(_K3 + 0) * L + j] = kx
         w[(_K3 + 1) * L + j] = ky
         w[(_K3 + 2) * L + j] = kz
@@ -418,7 +442,7 @@ def _lanes_step(w, lanes, cf, fo, g, shear_on):
         v4y = w[(_V4 + 1) * L + j]
         v4z = w[(_V4 + 2) * L + j]
         k4x, k4y, k4z, _ = _drag(_shear_poly(z + h * w[(_V3 + 2) * L + j], cf, fo), v4x, v4y, v4z,
-                                 w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+                                 w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         h6 = h * (1.0 / 6.0)
         w[N + _X * L + j] = w[_X * L + j] + h6 * (w[_VX * L + j] + 2.0 * (w[(_V2 + 0) * L + j] + w[(_V3 + 0) * L + j]) + v4x)
         w[N + _Y * L + j] = w[_Y * L + j] + h6 * (w[_VY * L + j] + 2.0 * (w[(_V2 + 1) * L + j] + w[(_V3 + 1) * L + j]) + v4y)
@@ -429,7 +453,7 @@ def _lanes_step(w, lanes, cf, fo, g, shear_on):
         w[N + _T * L + j] = w[_T * L + j] + h
     for j in range(lanes):  # acceleration at the end of the step
         bx, by, bz, rate = _drag(_shear_poly(w[N + _Z * L + j], cf, fo), w[N + _VX * L + j], w[N + _VY * L + j],
-                                 w[N + _VZ * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], g)
+                                 w[N + _VZ * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         w[N + _AX * L + j] = bx
         w[N + _AY * L + j] = by
         w[N + _AZ * L + j] = bz
@@ -437,8 +461,11 @@ def _lanes_step(w, lanes, cf, fo, g, shear_on):
 
 
 @njit
-def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, table, out):
+def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, gravity_ms2, table, out):
     """``_descend`` for every run i of the input arrays: ``out[i] = (x, y, t, vx, vy, vz)``.
+
+    ``x .. wv_ref``: arrays (n,) of the failure states, drag factors and reference winds;
+    ``alpha, z_ref, gravity_ms2, table`` as for ``_descend``; ``out``: (n, 6), any strides.
 
     ``_LANES`` runs are in flight at once in a structure-of-arrays work array; each step is a
     few branch-free loops over the lanes (``_lanes_step``, SIMD-vectorised by LLVM), then a
@@ -474,33 +501,33 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, g, t
                         out[i, 3], out[i, 4], out[i, 5] = vx[i], vy[i], vz[i]
                         continue
                     up = max(vz[i], 0.0)
-                    if not zi + up * up / (2.0 * g) <= _LANE_APEX_MAX_M:
+                    if not zi + up * up / (2.0 * gravity_ms2) <= _LANE_APEX_MAX_M:
                         out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _descend(
-                            x[i], y[i], zi, vx[i], vy[i], vz[i], kdrag[i], wu_ref[i], wv_ref[i], alpha, z_ref, g,
-                            table)
+                            x[i], y[i], zi, vx[i], vy[i], vz[i], kdrag[i], wu_ref[i], wv_ref[i], alpha, z_ref,
+                            gravity_ms2, table)
                         continue
                     k, wu, wv = kdrag[i], wu_ref[i], wv_ref[i]
                     w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j] = x[i], y[i], zi
                     w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j] = vx[i], vy[i], vz[i]
-                    ax, ay, az, rate = _accel(zi, vx[i], vy[i], vz[i], k, wu, wv, alpha, log_zref, cf, fo, g)
+                    ax, ay, az, rate = _accel(zi, vx[i], vy[i], vz[i], k, wu, wv, alpha, log_zref, cf, fo, gravity_ms2)
                     w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j] = ax, ay, az
                     w[N + _RATE * L + j], w[N + _T * L + j] = rate, 0.0
                     w[_K * L + j], w[_WU * L + j], w[_WV * L + j] = k, wu, wv
-                    w[_RMIN * L + j] = math.sqrt(g * k)
+                    w[_RMIN * L + j] = math.sqrt(gravity_ms2 * k)
                     run[j] = i
                     break
                 if run[j] == -1:  # idle: no drag, far above everything, never lands
                     for r in range(_T + 1):
                         w[N + r * L + j] = 0.0
                     w[N + _Z * L + j] = _IDLE_Z_M
-                    w[N + _AZ * L + j] = -g
+                    w[N + _AZ * L + j] = -gravity_ms2
                     w[_K * L + j], w[_WU * L + j], w[_WV * L + j], w[_RMIN * L + j] = 0.0, 0.0, 0.0, 0.0
             active += run[j] >= 0
         if active == 0:
             return
         for r in range(N):  # end rows → start rows
             w[r] = w[N + r]
-        _lanes_step(w, lanes, cf, fo, g, shear_on)
+        _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on)
         for j in range(L):
             i = run[j]
             if i < 0 or w[N + _Z * L + j] > 0.0:
