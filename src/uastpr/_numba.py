@@ -1,4 +1,4 @@
-"""One place for the Numba options every kernel uses (STYLE.md: options set in one place)."""
+"""The Numba options of every kernel, in one place: ``njit`` and ``jit(**extra)`` apply them."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Counter-based random numbers keyed by (seed, flight, run, draw).
 
 Every random number of the simulation is a pure function of its key, so results do not
-depend on chunk size, job order or thread count (STYLE.md).  The generator is the
+depend on chunk size, job order or thread count.  The generator is the
 SplitMix64 output function (Steele, Lea & Flood 2014; Stafford's "Mix13" finaliser)
 applied to a key built by hashing the components one after another.  SplitMix64
 passes BigCrush; it is used here as a keyed hash, which is how counter-based generators
