@@ -12,7 +12,7 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
   ballistically (:mod:`uastpr.descent`) to the ground; the impact energy ``½ m ‖v‖²`` uses the
   mass at the failure time (payload outbound, none inbound) and gives ``P(F|E)``
   (:mod:`uastpr.fatality`).
-* estimators (DESIGN.md), with ``ρ(s)`` persons per m² of the cell holding the impact:
+* estimators (``docs/model.md``), with ``ρ(s)`` persons per m² of the cell holding the impact:
 
   - ``R_I^i(j) = P(e|i)·|A_i| / (|G| K_i) · Σ_k 1[s_k ∈ G_j] P(F_k)``, accumulated over the
     chunk as ``Σ_i w_i log1p(−R_I^i(j))`` and ``Σ_i w_i R_I^i(j)`` (``w_i`` = flights a year
@@ -35,6 +35,14 @@ row per cell next to the population and the grid sums, so that an impact touches
 cache line.  The chunk's grids are sums over flights done in
 ``n_blocks`` contiguous blocks, one per thread, then added in block order; changing the
 thread count changes only their rounding (about 1e-16 relative).
+
+Kernel interface: the jitted kernels take named tuples, made by the public wrappers —
+:class:`KernelModel` (the :class:`ModelParams` fields the kernel reads, same names and units),
+:class:`KernelFlights` (per-flight arrays), :class:`KernelSegments` (the profile segments),
+:class:`KernelWind` (the wind hours drawn per run), :class:`KernelGrid` (the grid) and
+:class:`KernelOut` (per-flight outputs) — and two buffers indexed by named constants: the run
+buffer (rows ``_RUN_*``, one column per run) and the per-thread cell table (columns
+``_CELL_*``, one row per grid cell).
 """
 
 from __future__ import annotations
@@ -43,6 +51,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -63,6 +72,21 @@ DRAW_WIND_HOUR = 40
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
 _INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
+
+#: Rows of the run buffer (one column per run): the perturbed failure state (m, m/s), the drag
+#: factor k = C_D A ρ / (2 m) (1/m), the mass (kg) and the wind at the reference height (m/s),
+#: filled by ``_draw_runs``; the impact (m, s, m/s), filled by ``_descend_buffer`` in the column
+#: order of ``_descend_many``'s output; the Poisson means of ``_score_runs`` (scratch).
+_RUN_X0, _RUN_Y0, _RUN_Z0, _RUN_VX0, _RUN_VY0, _RUN_VZ0 = range(6)
+_RUN_KDRAG, _RUN_MASS, _RUN_WIND_U, _RUN_WIND_V = 6, 7, 8, 9
+_RUN_X, _RUN_Y, _RUN_T, _RUN_VX, _RUN_VY, _RUN_VZ = range(10, 16)
+_RUN_MU = 16
+_RUN_ROWS = 17
+#: Columns of the per-thread cell table (one row per grid cell, so that an impact touches one
+#: cache line): persons in the cell; the current flight's Σ P(F) in the cell (zero between
+#: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i.
+_CELL_POP, _CELL_FLIGHT_PF, _CELL_LOG1M_IR, _CELL_SUM_IR = range(4)
+_CELL_COLS = 4
 
 
 @dataclass(frozen=True)
@@ -119,6 +143,115 @@ def cgrf_estimate(p_crash, planform_m2, shelter_probability: float, sum_x, sum_x
     return c * mean_x, c ** 2 * np.maximum(var_x, 0.0) / K
 
 
+class KernelModel(NamedTuple):
+    """The :class:`ModelParams` fields the kernel reads (same names and units; see
+    :func:`_kernel_model`), plus ``shear_table = descent._shear_table(shear_exponent,
+    wind_ref_height_m)``.  The other fields act in the wrappers (``_WRAPPER_FIELDS``)."""
+
+    nav_sigma_h_m: float
+    nav_sigma_v_m: float
+    vel_sigma_h_ms: float
+    vel_sigma_v_ms: float
+    cd_mean: float
+    cd_sd: float
+    cd_min: float
+    gravity_ms2: float
+    air_density_kgm3: float
+    fatality_a_j: float
+    fatality_b: float
+    shelter_probability: float
+    shear_exponent: float
+    wind_ref_height_m: float
+    fn_max: int
+    shear_table: np.ndarray
+
+
+#: ModelParams fields used by the wrappers before the kernel: P(e|i) and K_i per flight
+#: (:class:`KernelFlights`), the wind scaled by ``wind_speed_factor``.
+_WRAPPER_FIELDS = ("failure_rate_per_h", "runs_per_second", "runs_per_flight", "wind_speed_factor")
+
+
+class KernelFlights(NamedTuple):
+    """Per-flight arrays of shape (n,) for the kernel: flight (or OD path) ``i``."""
+
+    flight_id: np.ndarray        # int64, keys the random draws with the seed
+    weight: np.ndarray           # w_i, flights a year flying the path (1 for a Blom flight)
+    seg_start: np.ndarray        # int64, the flight owns profile segments seg_start <= k < seg_end
+    seg_end: np.ndarray          # int64
+    duration_s: np.ndarray       # T_i (s)
+    n_runs: np.ndarray           # K_i, int64
+    p_crash: np.ndarray          # P(e|i)
+    frontal_area_m2: np.ndarray  # A of the drag factor
+    planform_area_m2: np.ndarray  # |A_i| of the estimators
+    wind_u_ms: np.ndarray        # wind at the reference height, east (m/s), unless drawn per run
+    wind_v_ms: np.ndarray        # north
+
+
+class KernelSegments(NamedTuple):
+    """The linear profile segments of every flight (:class:`uastpr.profile.Profiles`)."""
+
+    t0: np.ndarray    # (S,) start time (s after take-off)
+    p0: np.ndarray    # (S, 3) start position (m)
+    v: np.ndarray     # (S, 3) velocity (m/s)
+    mass: np.ndarray  # (S,) mass (kg)
+
+
+class KernelWind(NamedTuple):
+    """Wind hours for He's shared OD paths: with ``per_run`` each run draws hour h (draw
+    ``DRAW_WIND_HOUR``) and meets (``u_ms[h]``, ``v_ms[h]``) at the reference height; without,
+    each flight has its own wind (:class:`KernelFlights`) and the arrays are unused."""
+
+    per_run: bool
+    u_ms: np.ndarray  # (n_hours,) east (m/s), already times wind_speed_factor
+    v_ms: np.ndarray  # (n_hours,) north
+
+
+class KernelGrid(NamedTuple):
+    """The grid of :class:`uastpr.grid.Grid` (north-up; row 0 at ``ymax``); flat cell index
+    ``row * ncols + col``."""
+
+    nrows: int
+    ncols: int
+    xmin: float  # west edge (m)
+    ymax: float  # north edge (m)
+    cell: float  # side of a cell (m)
+
+
+class KernelOut(NamedTuple):
+    """Per-flight outputs of the kernel (flight i in row i)."""
+
+    n_outside: np.ndarray  # (n,) int64, runs impacting outside the grid
+    sum_pf: np.ndarray     # (n,) Σ_k P(F_k)
+    sum_x: np.ndarray      # (n,) Σ_k X_k, X = P(F)·ρ
+    sum_x2: np.ndarray     # (n,) Σ_k X_k²
+    fn: np.ndarray         # (n, fn_max) P{n_F^i >= n}, n = 1 .. fn_max
+
+
+def _kernel_model(params: ModelParams) -> KernelModel:
+    """The kernel's view of ``params`` (floats as float, ``fn_max`` as int: one compiled type)."""
+    fields = {f: float(getattr(params, f)) for f in KernelModel._fields if f not in ("fn_max", "shear_table")}
+    return KernelModel(**fields, fn_max=int(params.fn_max),
+                       shear_table=_shear_table(params.shear_exponent, params.wind_ref_height_m))
+
+
+def _kernel_grid(grid) -> KernelGrid:
+    return KernelGrid(int(grid.nrows), int(grid.ncols), float(grid.xmin), float(grid.ymax), float(grid.cell))
+
+
+def _kernel_wind(params: ModelParams, wind_hours_uv) -> KernelWind:
+    """Wind hours (n×2, u and v at the reference height) times ``wind_speed_factor``; None: per flight."""
+    if wind_hours_uv is None:
+        return KernelWind(False, np.zeros(1), np.zeros(1))
+    hours = np.ascontiguousarray(wind_hours_uv, dtype=np.float64) * params.wind_speed_factor
+    if hours.ndim != 2 or hours.shape[1] != 2 or hours.shape[0] == 0:
+        raise ValueError("wind_hours_uv must be a non-empty (n_hours, 2) array of u, v at 120 m")
+    return KernelWind(True, np.ascontiguousarray(hours[:, 0]), np.ascontiguousarray(hours[:, 1]))
+
+
+def _kernel_segments(profiles) -> KernelSegments:
+    return KernelSegments(profiles.t0, profiles.p0, profiles.v, profiles.mass)
+
+
 @dataclass
 class ChunkResult:
     """Per-flight arrays and the chunk's grids (see the module docstring)."""
@@ -140,17 +273,19 @@ class ChunkResult:
 
 
 @njit
-def _poisson_tails(mu, nm, fn_acc, f, t):
-    """Add ``Σ_k P(Poisson(mu[k]) >= n)`` over the first ``nm`` runs to ``fn_acc[f, n-1]``, n = 1..fn_max.
+def _poisson_tails(mu, nm, fn, i, t):
+    """Add ``Σ_k P(Poisson(mu[k]) >= n)`` over the first ``nm`` runs to ``fn[i, n-1]``, n = 1..fn_max.
+
+    ``mu``: (≥ nm,) Poisson means; ``fn``: (n_flights, fn_max) accumulator, row ``i`` the flight's;
+    ``t``: scratch of shape (≥ fn_max + ``_POISSON_TERMS`` + 1, ≥ nm).
 
     n = 1 is ``−expm1(−μ)``; n ≥ 2 sums each run's pmf backwards from the largest term kept:
     terms beyond n = fn_max are added until, for the largest μ of the flight, they fall below
     1e-17 of the fn_max term (at most ``_POISSON_TERMS``), so the relative truncation error of
     every tail is below about 1e-16.  The pmf recursion runs over all runs at once, one term
-    at a time (SIMD loops over the runs); ``t`` is scratch of shape
-    (≥ fn_max + ``_POISSON_TERMS`` + 1, ≥ nm).
+    at a time (SIMD loops over the runs).
     """
-    n_max = fn_acc.shape[1]
+    n_max = fn.shape[1]
     if nm == 0:
         return
     s1 = 0.0
@@ -160,7 +295,7 @@ def _poisson_tails(mu, nm, fn_acc, f, t):
         s1 -= em
         t[0, k] = 1.0 + em  # exp(-mu)
         mu_max = max(mu_max, mu[k])
-    fn_acc[f, 0] += s1
+    fn[i, 0] += s1
     if n_max == 1:
         return
     top = n_max
@@ -182,7 +317,7 @@ def _poisson_tails(mu, nm, fn_acc, f, t):
             acc = 0.0
             for k in range(nm):
                 acc += tail[k]
-            fn_acc[f, m - 1] += acc
+            fn[i, m - 1] += acc
 
 
 @njit
@@ -194,16 +329,27 @@ def _log1m(r):
 
 
 @njit
-def _draw_runs(fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, wind_u, wind_v, hours_u, hours_v, per_run_wind,
-               sig, cdp, rho_air, buf, o):
-    """Failure states of the K runs of one flight into columns ``o .. o+K-1`` of ``buf``.
+def _draw_runs(model, seed, flights, i, segments, wind, runs, o):
+    """Failure states of the K_i runs of flight ``i`` into columns ``o .. o+K_i-1`` of ``runs``.
 
-    Rows: 0-5 perturbed position and velocity, 6 drag factor k = C_D A ρ / 2m, 7 mass,
-    8-9 wind at the reference height.
+    ``model``: :class:`KernelModel` (σ's, C_D distribution, air density); ``seed``: uint64;
+    ``flights``: :class:`KernelFlights` (id, segments, T_i, K_i, frontal area, wind of flight i);
+    ``segments``: :class:`KernelSegments`; ``wind``: :class:`KernelWind`; ``runs``: the run
+    buffer, rows ``_RUN_X0 .. _RUN_WIND_V`` written.
     """
-    sh, sv, svh, svv = sig[0], sig[1], sig[2], sig[3]
-    cd_mean, cd_sd, cd_min = cdp[0], cdp[1], cdp[2]
-    for k in range(K):
+    sh, sv = model.nav_sigma_h_m, model.nav_sigma_v_m
+    svh, svv = model.vel_sigma_h_ms, model.vel_sigma_v_ms
+    cd_mean, cd_sd, cd_min = model.cd_mean, model.cd_sd, model.cd_min
+    rho_air = model.air_density_kgm3
+    fid = flights.flight_id[i]
+    s0, s1 = flights.seg_start[i], flights.seg_end[i]
+    T = flights.duration_s[i]
+    frontal = flights.frontal_area_m2[i]
+    wind_u, wind_v = flights.wind_u_ms[i], flights.wind_v_ms[i]
+    t0, p0, vel, mass = segments.t0, segments.p0, segments.v, segments.mass
+    hours_u, hours_v = wind.u_ms, wind.v_ms
+    per_run_wind = wind.per_run
+    for k in range(flights.n_runs[i]):
         key = rng.run_key(seed, fid, k)
         t = rng.uniform(key, DRAW_FAILURE_TIME) * T
         x, y, z, vx, vy, vz, m = _state_at(t0, p0, vel, mass, s0, s1, t)
@@ -211,12 +357,12 @@ def _draw_runs(fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, wind_u, wind
         e3, e4 = rng.normal_pair(key, DRAW_STATE + 2)
         e5, e6 = rng.normal_pair(key, DRAW_STATE + 4)
         c = o + k
-        buf[0, c] = x + sh * e1
-        buf[1, c] = y + sh * e2
-        buf[2, c] = max(z + sv * e3, 0.0)
-        buf[3, c] = vx + svh * e4
-        buf[4, c] = vy + svh * e5
-        buf[5, c] = vz + svv * e6
+        runs[_RUN_X0, c] = x + sh * e1
+        runs[_RUN_Y0, c] = y + sh * e2
+        runs[_RUN_Z0, c] = max(z + sv * e3, 0.0)
+        runs[_RUN_VX0, c] = vx + svh * e4
+        runs[_RUN_VY0, c] = vy + svh * e5
+        runs[_RUN_VZ0, c] = vz + svv * e6
         d = DRAW_CD
         while True:
             c1, c2 = rng.normal_pair(key, d)
@@ -227,34 +373,42 @@ def _draw_runs(fid, seed, t0, p0, vel, mass, s0, s1, T, K, frontal, wind_u, wind
             if cd >= cd_min:
                 break
             d += 2
-        buf[6, c] = cd * frontal * rho_air / (2.0 * m)
-        buf[7, c] = m
+        runs[_RUN_KDRAG, c] = cd * frontal * rho_air / (2.0 * m)
+        runs[_RUN_MASS, c] = m
         if per_run_wind:
             h = min(int(rng.uniform(key, DRAW_WIND_HOUR) * hours_u.size), hours_u.size - 1)
-            buf[8, c] = hours_u[h]
-            buf[9, c] = hours_v[h]
+            runs[_RUN_WIND_U, c] = hours_u[h]
+            runs[_RUN_WIND_V, c] = hours_v[h]
         else:
-            buf[8, c] = wind_u
-            buf[9, c] = wind_v
+            runs[_RUN_WIND_U, c] = wind_u
+            runs[_RUN_WIND_V, c] = wind_v
 
 
 @njit
-def _descend_buffer(buf, n, alpha, zref, g, table):
-    """Descend the first n runs of ``buf`` (rows 0-6, 8-9) into rows 10-15 (x, y, t, vx, vy, vz)."""
-    out = buf[10:16].T
-    _descend_many(buf[0, :n], buf[1, :n], buf[2, :n], buf[3, :n], buf[4, :n], buf[5, :n], buf[6, :n],
-                  buf[8, :n], buf[9, :n], alpha, zref, g, table, out[:n])
+def _descend_buffer(runs, n, model):
+    """Descend the first ``n`` runs of the run buffer ``runs`` (failure state, drag factor, wind)
+    into its impact rows ``_RUN_X .. _RUN_VZ``; ``model``: :class:`KernelModel` (gravity, shear
+    exponent, reference height, shear table)."""
+    impact = runs[_RUN_X:_RUN_VZ + 1].T
+    _descend_many(runs[_RUN_X0, :n], runs[_RUN_Y0, :n], runs[_RUN_Z0, :n], runs[_RUN_VX0, :n], runs[_RUN_VY0, :n],
+                  runs[_RUN_VZ0, :n], runs[_RUN_KDRAG, :n], runs[_RUN_WIND_U, :n], runs[_RUN_WIND_V, :n],
+                  model.shear_exponent, model.wind_ref_height_m, model.gravity_ms2, model.shear_table, impact[:n])
 
 
 @njit
-def _score_runs(i, K, planform, pop, nrows, ncols, xmin, ymax, cell, fa, fb, unshelt, buf, o, cells, pfs, fn_acc,
-                terms):
-    """Impacts of one flight's descended runs (columns ``o ..`` of ``buf``): fills ``cells[o:o+K]``
-    (impact cell, -1 outside) and ``pfs[o:o+K]`` (P(F)), adds its FN sums to ``fn_acc[i]``.
+def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p_fatal, fn, terms):
+    """Impacts of the K descended runs of flight ``i`` (columns ``o .. o+K-1`` of ``runs``).
 
-    Returns (n_outside, Σ P(F), Σ X, Σ X²) with X = P(F)·ρ.
+    ``model``: :class:`KernelModel` (fatality model, shelter probability); ``grid``:
+    :class:`KernelGrid`; ``planform``: |A_i| (m²); ``population``: persons per flat cell;
+    fills ``impact_cell[o:o+K]`` (flat cell, -1 outside) and ``p_fatal[o:o+K]`` (P(F)), adds the
+    flight's FN sums to ``fn[i]`` (:func:`_poisson_tails`, scratch ``terms``), uses row
+    ``_RUN_MU`` of ``runs`` as scratch.  Returns (n_outside, Σ P(F), Σ X, Σ X²) with X = P(F)·ρ.
     """
-    mus = buf[16, o:o + K]
+    fa, fb = model.fatality_a_j, model.fatality_b
+    unshelt = 1.0 - model.shelter_probability
+    nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
+    mus = runs[_RUN_MU, o:o + K]
     nm = 0
     n_out = 0
     s_pf = 0.0
@@ -262,18 +416,18 @@ def _score_runs(i, K, planform, pop, nrows, ncols, xmin, ymax, cell, fa, fb, uns
     s_x2 = 0.0
     area = cell * cell
     for k in range(o, o + K):
-        xi = buf[10, k]
-        yi = buf[11, k]
-        e = 0.5 * buf[7, k] * (buf[13, k] ** 2 + buf[14, k] ** 2 + buf[15, k] ** 2)
+        xi = runs[_RUN_X, k]
+        yi = runs[_RUN_Y, k]
+        e = 0.5 * runs[_RUN_MASS, k] * (runs[_RUN_VX, k] ** 2 + runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)
         pf = _p_fatality(e, fa, fb)
-        pfs[k] = pf
+        p_fatal[k] = pf
         s_pf += pf
         col = int(math.floor((xi - xmin) / cell))
         row = int(math.floor((ymax - yi) / cell))
         if 0 <= col < ncols and 0 <= row < nrows:
             c = row * ncols + col
-            cells[k] = c
-            dens = pop[c] / area
+            impact_cell[k] = c
+            dens = population[c] / area
             xk = pf * dens
             s_x += xk
             s_x2 += xk * xk
@@ -282,33 +436,45 @@ def _score_runs(i, K, planform, pop, nrows, ncols, xmin, ymax, cell, fa, fb, uns
                 mus[nm] = mu
                 nm += 1
         else:
-            cells[k] = -1
+            impact_cell[k] = -1
             n_out += 1
-    _poisson_tails(mus, nm, fn_acc, i, terms)
+    _poisson_tails(mus, nm, fn, i, terms)
     return n_out, s_pf, s_x, s_x2
 
 
 @jit(parallel=True)
-def _simulate(fids, weight, seed, t0, p0, vel, mass, seg_start, seg_end, T, K, p_crash, frontal, planform,
-              wind_u, wind_v, hours_u, hours_v, per_run_wind, nrows, ncols, xmin, ymax, cell, sig, cdp,
-              rho_air, g_acc, alpha, zref, table, fa, fb, unshelt, n_blocks, fn_max,
-              out_nout, out_spf, out_sx, out_sx2, fn_acc, grids):
-    n = fids.size
+def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
+    """Every run of every flight of ``flights``; per-flight results into ``out``, grid sums into
+    ``cell_sums``.
+
+    ``model``: :class:`KernelModel`; ``seed``: uint64; ``flights``: :class:`KernelFlights` (n);
+    ``segments``: :class:`KernelSegments`; ``wind``: :class:`KernelWind`; ``grid``:
+    :class:`KernelGrid`; ``out``: :class:`KernelOut` (n rows, ``fn`` zero on entry);
+    ``cell_sums``: (n_blocks, nrows·ncols, ``_CELL_COLS``) per-thread cell tables, column
+    ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry; the flights are split
+    into n_blocks contiguous blocks, one per table (see the module docstring).
+    """
+    # the fields the prange body indexes, as local names: Numba's parfor loses stores into an
+    # array reached through a named tuple's attribute (numba/numba#5872); calls may take tuples
+    K, weight, p_crash, planform = flights.n_runs, flights.weight, flights.p_crash, flights.planform_area_m2
+    n_outside, sum_pf, sum_x, sum_x2, fn = out
+    n = K.size
+    n_blocks = cell_sums.shape[0]
+    fn_max = model.fn_max
+    area = grid.cell * grid.cell
     kmax = int(K.max()) if n > 0 else 1
     cap = max(kmax, _BATCH_RUNS)
     for b in numba.prange(n_blocks):
         lo = b * n // n_blocks
         hi = (b + 1) * n // n_blocks
-        buf = np.empty((17, cap))
-        cells = np.empty(cap, dtype=np.int64)
-        pfs = np.empty(cap)
+        runs = np.empty((_RUN_ROWS, cap))
+        impact_cell = np.empty(cap, dtype=np.int64)
+        p_fatal = np.empty(cap)
         offs = np.empty(cap + 1, dtype=np.int64)
         terms = np.empty((fn_max + _POISSON_TERMS + 1, kmax))
         touched = np.empty(kmax, dtype=np.int64)
-        # the block's cells, one row each: population, the current flight's Σ P(F) (zero between
-        # flights), Σ w log1p(−R), Σ w R; a run's impact touches one cache line
-        g = grids[b]
-        pop_b = g[:, 0]
+        sums = cell_sums[b]
+        population = sums[:, _CELL_POP]
         i0 = lo
         while i0 < hi:  # a batch of flights whose runs descend in one call (lanes stay full)
             i1 = i0
@@ -318,38 +484,37 @@ def _simulate(fids, weight, seed, t0, p0, vel, mass, seg_start, seg_end, T, K, p
                 tot += K[i1]
                 i1 += 1
             for i in range(i0, i1):
-                _draw_runs(fids[i], seed, t0, p0, vel, mass, seg_start[i], seg_end[i], T[i], K[i], frontal[i],
-                           wind_u[i], wind_v[i], hours_u, hours_v, per_run_wind, sig, cdp, rho_air, buf, offs[i - i0])
-            _descend_buffer(buf, tot, alpha, zref, g_acc, table)
+                _draw_runs(model, seed, flights, i, segments, wind, runs, offs[i - i0])
+            _descend_buffer(runs, tot, model)
             for i in range(i0, i1):
                 Ki = K[i]
                 o = offs[i - i0]
-                nout, spf, sx, sx2 = _score_runs(i, Ki, planform[i], pop_b, nrows, ncols, xmin, ymax, cell, fa, fb,
-                                                 unshelt, buf, o, cells, pfs, fn_acc, terms)
-                out_nout[i] = nout
-                out_spf[i] = spf
-                out_sx[i] = sx
-                out_sx2[i] = sx2
+                nout, spf, sx, sx2 = _score_runs(model, grid, i, Ki, planform[i], population, runs, o, impact_cell,
+                                                 p_fatal, fn, terms)
+                n_outside[i] = nout
+                sum_pf[i] = spf
+                sum_x[i] = sx
+                sum_x2[i] = sx2
                 # per-cell sums of P(F) for this flight, then log1p of its IR contribution per cell touched
-                coef = p_crash[i] * planform[i] / (cell * cell * Ki)
+                coef = p_crash[i] * planform[i] / (area * Ki)
                 w = weight[i]
                 nt = 0
                 for k in range(o, o + Ki):
-                    c = cells[k]
-                    pf = pfs[k]
+                    c = impact_cell[k]
+                    pf = p_fatal[k]
                     if c >= 0 and pf > 0.0:
-                        if g[c, 1] == 0.0:
+                        if sums[c, _CELL_FLIGHT_PF] == 0.0:
                             touched[nt] = c
                             nt += 1
-                        g[c, 1] += pf
+                        sums[c, _CELL_FLIGHT_PF] += pf
                 for q in range(nt):
                     c = touched[q]
-                    r = coef * g[c, 1]
-                    g[c, 1] = 0.0
-                    g[c, 2] += w * _log1m(r)
-                    g[c, 3] += w * r
+                    r = coef * sums[c, _CELL_FLIGHT_PF]
+                    sums[c, _CELL_FLIGHT_PF] = 0.0
+                    sums[c, _CELL_LOG1M_IR] += w * _log1m(r)
+                    sums[c, _CELL_SUM_IR] += w * r
                 for n_ in range(fn_max):
-                    fn_acc[i, n_] *= p_crash[i] / Ki
+                    fn[i, n_] *= p_crash[i] / Ki
             i0 = i1
 
 
@@ -368,15 +533,11 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         raise ValueError(f"flight_id has shape {flight_id.shape}, expected ({n},)")
     if population.shape != grid.shape:
         raise ValueError(f"population shape {population.shape} does not match the grid {grid.shape}")
-    per_run = wind_hours_uv is not None
-    if per_run:
-        hours = np.ascontiguousarray(wind_hours_uv, dtype=np.float64) * params.wind_speed_factor
-        if hours.ndim != 2 or hours.shape[1] != 2 or hours.shape[0] == 0:
-            raise ValueError("wind_hours_uv must be a non-empty (n_hours, 2) array of u, v at 120 m")
+    wind = _kernel_wind(params, wind_hours_uv)
+    if wind.per_run:
         wu = np.zeros(n)
         wv = np.zeros(n)
     else:
-        hours = np.zeros((1, 2))
         wu = np.ascontiguousarray(wind_u, dtype=np.float64) * params.wind_speed_factor
         wv = np.ascontiguousarray(wind_v, dtype=np.float64) * params.wind_speed_factor
     if params.cd_sd == 0 and params.cd_mean < params.cd_min:
@@ -384,45 +545,44 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     T = np.ascontiguousarray(profiles.duration, dtype=np.float64)
     K = params.n_runs(T)
     p_crash = params.p_crash(T)
-    blocks = max(1, int(threads))
-    ncell = grid.nrows * grid.ncols
-    grids = np.zeros((blocks, ncell, 4))
-    grids[:, :, 0] = np.asarray(population, dtype=np.float64).ravel()
-    fn_acc = np.zeros((n, params.fn_max))
-    out = [np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n)]
-    sig = np.array([params.nav_sigma_h_m, params.nav_sigma_v_m, params.vel_sigma_h_ms, params.vel_sigma_v_ms])
-    cdp = np.array([params.cd_mean, params.cd_sd, params.cd_min])
-    table = _shear_table(params.shear_exponent, params.wind_ref_height_m)
-    args_common = (np.uint64(seed), profiles.t0, profiles.p0, profiles.v, profiles.mass)
-    frontal = np.ascontiguousarray(frontal_area, dtype=np.float64)
     planform = np.ascontiguousarray(planform_area, dtype=np.float64)
     weight = np.ascontiguousarray(weight, dtype=np.float64)
+    flights = KernelFlights(flight_id, weight, profiles.seg_start, profiles.seg_end, T, K, p_crash,
+                            np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv)
+    blocks = max(1, int(threads))
+    cell_sums = np.zeros((blocks, grid.nrows * grid.ncols, _CELL_COLS))
+    cell_sums[:, :, _CELL_POP] = np.asarray(population, dtype=np.float64).ravel()
+    out = KernelOut(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, params.fn_max)))
+    model, segments, kgrid = _kernel_model(params), _kernel_segments(profiles), _kernel_grid(grid)
     total = int(K.sum())
     start = time.perf_counter()
     done = 0
     step = max(1, -(-n // progress_batches))
     for lo in range(0, n, step):  # batches only for progress reports; each flight's result is unchanged
         sl = slice(lo, min(lo + step, n))
-        _simulate(flight_id[sl], weight[sl], *args_common, profiles.seg_start[sl], profiles.seg_end[sl], T[sl],
-                  K[sl], p_crash[sl], frontal[sl], planform[sl], wu[sl], wv[sl], np.ascontiguousarray(hours[:, 0]),
-                  np.ascontiguousarray(hours[:, 1]), per_run, grid.nrows, grid.ncols, grid.xmin, grid.ymax,
-                  grid.cell, sig, cdp, params.air_density_kgm3, params.gravity_ms2, params.shear_exponent,
-                  params.wind_ref_height_m, table, params.fatality_a_j, params.fatality_b,
-                  1.0 - params.shelter_probability, blocks, params.fn_max, out[0][sl], out[1][sl], out[2][sl],
-                  out[3][sl], fn_acc[sl], grids)
+        _simulate(model, np.uint64(seed), KernelFlights(*(a[sl] for a in flights)), segments, wind, kgrid,
+                  KernelOut(*(a[sl] for a in out)), cell_sums)
         done += int(K[sl].sum())
         el = time.perf_counter() - start
         rate = done / el if el > 0 else float("nan")
         log.info("%d of %d runs (%.0f %%), %.2f M runs/s, ETA %.0f s", done, total, 100 * done / max(total, 1),
                  rate / 1e6, (total - done) / rate if rate > 0 else float("nan"))
     seconds = time.perf_counter() - start
-    cgrf, cgrf_var = cgrf_estimate(p_crash, planform, params.shelter_probability, out[2], out[3], K)
+    cgrf, cgrf_var = cgrf_estimate(p_crash, planform, params.shelter_probability, out.sum_x, out.sum_x2, K)
     return ChunkResult(
-        flight_id=flight_id, weight=np.asarray(weight, dtype=np.float64), duration_s=T, p_crash=p_crash,
-        n_runs=K, n_outside=out[0], sum_pf=out[1], cgrf=cgrf, cgrf_var=cgrf_var, fn=fn_acc,
-        log1m_ir=grids[:, :, 2].sum(axis=0).reshape(grid.shape), sum_ir=grids[:, :, 3].sum(axis=0).reshape(grid.shape),
+        flight_id=flight_id, weight=weight, duration_s=T, p_crash=p_crash, n_runs=K, n_outside=out.n_outside,
+        sum_pf=out.sum_pf, cgrf=cgrf, cgrf_var=cgrf_var, fn=out.fn,
+        log1m_ir=cell_sums[:, :, _CELL_LOG1M_IR].sum(axis=0).reshape(grid.shape),
+        sum_ir=cell_sums[:, :, _CELL_SUM_IR].sum(axis=0).reshape(grid.shape),
         runs_done=total, seconds=seconds,
     )
+
+
+#: Columns of :func:`crash_runs` taken from the run buffer, by row.
+_RUN_COLUMNS = {"x0_m": _RUN_X0, "y0_m": _RUN_Y0, "z0_m": _RUN_Z0, "vx0_ms": _RUN_VX0, "vy0_ms": _RUN_VY0,
+                "vz0_ms": _RUN_VZ0, "kdrag_per_m": _RUN_KDRAG, "mass_kg": _RUN_MASS, "wind_u_ms": _RUN_WIND_U,
+                "wind_v_ms": _RUN_WIND_V, "x_m": _RUN_X, "y_m": _RUN_Y, "t_s": _RUN_T, "vx_ms": _RUN_VX,
+                "vy_ms": _RUN_VY, "vz_ms": _RUN_VZ}
 
 
 def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planform_area: float, population, grid,
@@ -437,30 +597,26 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
 
     T = float(profiles.duration[index])
     K = int(n_runs if n_runs is not None else params.n_runs(np.array([T]))[0])
-    per_run = wind_hours_uv is not None
     f = params.wind_speed_factor
-    hours = np.ascontiguousarray(wind_hours_uv if per_run else np.zeros((1, 2)), dtype=np.float64) * f
-    wind_uv = (wind_uv[0] * f, wind_uv[1] * f)
-    buf = np.empty((17, K))
-    cells = np.empty(K, dtype=np.int64)
-    pfs = np.empty(K)
-    fn_acc = np.zeros((1, params.fn_max))
+    one = slice(index, index + 1)
+    flights = KernelFlights(np.array([flight_id], dtype=np.int64), np.ones(1), profiles.seg_start[one],
+                            profiles.seg_end[one], np.array([T]), np.array([K], dtype=np.int64),
+                            params.p_crash(np.array([T])), np.array([float(frontal_area)]),
+                            np.array([float(planform_area)]), np.array([float(wind_uv[0] * f)]),
+                            np.array([float(wind_uv[1] * f)]))
+    model = _kernel_model(params)
+    runs = np.empty((_RUN_ROWS, K))
+    impact_cell = np.empty(K, dtype=np.int64)
+    p_fatal = np.empty(K)
+    fn = np.zeros((1, params.fn_max))
     terms = np.empty((params.fn_max + _POISSON_TERMS + 1, K))
-    sig = np.array([params.nav_sigma_h_m, params.nav_sigma_v_m, params.vel_sigma_h_ms, params.vel_sigma_v_ms])
-    cdp = np.array([params.cd_mean, params.cd_sd, params.cd_min])
-    table = _shear_table(params.shear_exponent, params.wind_ref_height_m)
-    _draw_runs(np.int64(flight_id), np.uint64(seed), profiles.t0, profiles.p0, profiles.v, profiles.mass,
-               profiles.seg_start[index], profiles.seg_end[index], T, K, float(frontal_area), float(wind_uv[0]),
-               float(wind_uv[1]), np.ascontiguousarray(hours[:, 0]), np.ascontiguousarray(hours[:, 1]), per_run, sig,
-               cdp, params.air_density_kgm3, buf, 0)
-    _descend_buffer(buf, K, params.shear_exponent, params.wind_ref_height_m, params.gravity_ms2, table)
-    _score_runs(0, K, float(planform_area), np.ascontiguousarray(population, dtype=np.float64).ravel(), grid.nrows,
-                grid.ncols, grid.xmin, grid.ymax, grid.cell, params.fatality_a_j, params.fatality_b,
-                1.0 - params.shelter_probability, buf, 0, cells, pfs, fn_acc, terms)
-    cols = ["x0_m", "y0_m", "z0_m", "vx0_ms", "vy0_ms", "vz0_ms", "kdrag_per_m", "mass_kg", "wind_u_ms",
-            "wind_v_ms", "x_m", "y_m", "t_s", "vx_ms", "vy_ms", "vz_ms"]
-    df = pd.DataFrame({c: buf[i].copy() for i, c in enumerate(cols)})
+    _draw_runs(model, np.uint64(seed), flights, 0, _kernel_segments(profiles), _kernel_wind(params, wind_hours_uv),
+               runs, 0)
+    _descend_buffer(runs, K, model)
+    _score_runs(model, _kernel_grid(grid), 0, K, float(planform_area),
+                np.ascontiguousarray(population, dtype=np.float64).ravel(), runs, 0, impact_cell, p_fatal, fn, terms)
+    df = pd.DataFrame({c: runs[r].copy() for c, r in _RUN_COLUMNS.items()})
     df["energy_j"] = 0.5 * df["mass_kg"] * (df["vx_ms"] ** 2 + df["vy_ms"] ** 2 + df["vz_ms"] ** 2)
-    df["p_fatality"] = pfs
-    df["cell"] = cells
+    df["p_fatality"] = p_fatal
+    df["cell"] = impact_cell
     return df
