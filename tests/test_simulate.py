@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from uastpr.config import validate_config
-from uastpr.descent import ballistic_impact
+from uastpr.descent import _shear_table, ballistic_impact
 from uastpr.fatality import p_fatality
 from uastpr.grid import Grid
 from uastpr.indicators import fn_curve
 from uastpr.profile import build_straight_profiles, reference_state
-from uastpr.simulate import ModelParams, crash_runs, simulate_chunk
+from uastpr.simulate import _WRAPPER_FIELDS, KernelModel, ModelParams, _kernel_model, crash_runs, simulate_chunk
 
 CFG = validate_config({})
 SMALL, LARGE = CFG["ua_types"]
@@ -149,6 +149,9 @@ def test_he_mode_draws_a_wind_hour_per_run():
     runs = crash_runs(prof, 0, 1, 0.1, 1.1, np.zeros(GRID.shape), GRID, _params(), 5, wind_hours_uv=hours)
     share = (runs["wind_u_ms"] > 0).mean()
     assert set(np.unique(runs["wind_u_ms"])) == {-8.0, 8.0} and 0.4 < share < 0.6
+    half = crash_runs(prof, 0, 1, 0.1, 1.1, np.zeros(GRID.shape), GRID, _params(wind_speed_factor=0.5), 5,
+                      wind_hours_uv=hours)
+    np.testing.assert_array_equal(half["wind_u_ms"], 0.5 * runs["wind_u_ms"])
 
 
 def test_estimates_from_stored_runs_equal_the_kernel():
@@ -211,3 +214,40 @@ def test_streamed_indicator_sums_equal_one_table(tmp_path):
     with pytest.raises(ValueError, match="overlap"):
         list(store.iter_chunks([paths[1], paths[0]], GRID))
     assert isinstance(whole, pd.DataFrame) and whole["flight_id"].is_monotonic_increasing
+
+
+MODEL_FIELDS = [f.name for f in dataclasses.fields(ModelParams)]
+
+
+def test_kernel_model_carries_every_model_param_by_name():
+    """Each ModelParams field reaches the kernel under its own name and value, or is one of the
+    few the wrappers apply before the kernel (P(e|i), K_i, the wind factor)."""
+    params = _params(fn_max=7, wind_ref_height_m=100.0)
+    model = _kernel_model(params)
+    in_kernel = set(KernelModel._fields) - {"shear_table"}
+    assert in_kernel | set(_WRAPPER_FIELDS) == set(MODEL_FIELDS) and not in_kernel & set(_WRAPPER_FIELDS)
+    for name in in_kernel:
+        assert getattr(model, name) == getattr(params, name), name
+        assert type(getattr(model, name)) is (int if name == "fn_max" else float), name
+    np.testing.assert_array_equal(model.shear_table, _shear_table(params.shear_exponent, 100.0))
+
+
+#: A changed value of each ModelParams field (the base case has wind, shear and population).
+CHANGED = {"failure_rate_per_h": 1e-3, "runs_per_second": 2.0, "runs_per_flight": 50, "nav_sigma_h_m": 10.0,
+           "nav_sigma_v_m": 2.0, "vel_sigma_h_ms": 4.0, "vel_sigma_v_ms": 4.0, "cd_mean": 0.5, "cd_sd": 0.1,
+           "cd_min": 0.6, "gravity_ms2": 9.7, "air_density_kgm3": 1.0, "fatality_a_j": 200.0, "fatality_b": 0.3,
+           "shelter_probability": 0.5, "shear_exponent": 0.14, "wind_speed_factor": 1.5, "fn_max": 5,
+           "wind_ref_height_m": 100.0}
+
+
+@pytest.mark.parametrize("name", MODEL_FIELDS)
+def test_every_model_param_changes_the_result(name):
+    """No ModelParams field is lost on the way into the kernel: changing any one changes what the
+    kernel itself returns (not only what the wrapper computes from it, as CGRf from Σ X)."""
+    base = _run(n=8, wind=(6.0, -3.0))
+    params = _params(**{name: CHANGED[name]})
+    assert getattr(params, name) != getattr(_params(), name)
+    res = _run(n=8, wind=(6.0, -3.0), params=params)
+    from_kernel = ("n_outside", "sum_pf", "fn", "log1m_ir", "sum_ir")
+    assert any(not np.array_equal(getattr(res, a), getattr(base, a)) for a in from_kernel), name
+    np.testing.assert_array_equal(res.duration_s, base.duration_s)  # the profile is not a model parameter
