@@ -235,6 +235,7 @@ def _kernel_model(params: ModelParams) -> KernelModel:
 
 
 def _kernel_grid(grid) -> KernelGrid:
+    """The kernel's view of a :class:`uastpr.grid.Grid`."""
     return KernelGrid(int(grid.nrows), int(grid.ncols), float(grid.xmin), float(grid.ymax), float(grid.cell))
 
 
@@ -249,6 +250,7 @@ def _kernel_wind(params: ModelParams, wind_hours_uv) -> KernelWind:
 
 
 def _kernel_segments(profiles) -> KernelSegments:
+    """The segment arrays of a :class:`uastpr.profile.Profiles` (the flights index them)."""
     return KernelSegments(profiles.t0, profiles.p0, profiles.v, profiles.mass)
 
 
