@@ -8,9 +8,8 @@ import re
 import pytest
 import yaml
 
-from uastpr.config import ConfigError, load_schema, validate_config
-
 from conftest import REPO, snakemake
+from uastpr.config import ConfigError, load_schema, validate_config
 
 
 def _walk(schema, path="config"):

@@ -20,9 +20,8 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Point, box
 
-from uastpr.io import read_raster
-
 from conftest import REPO, snakemake
+from uastpr.io import read_raster
 
 QUICK = REPO / "config" / "quick.yaml"
 WIND = "results/quick/inputs/wind_120m.parquet"  # a cheap target that no refused config may build

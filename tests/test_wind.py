@@ -6,9 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uastpr.wind import WindError, direction_to_uv, ingest_knmi, read_knmi, to_reference_height
-
 from conftest import KNMI_CSV, KNMI_RAW
+from uastpr.wind import WindError, direction_to_uv, ingest_knmi, read_knmi, to_reference_height
 
 OFFICIAL = """\
 BRON: KONINKLIJK NEDERLANDS METEOROLOGISCH INSTITUUT (KNMI)

@@ -62,8 +62,9 @@ def main(n: int = 20000, repeats: int = 5) -> None:
             if r:
                 times.append(time.perf_counter() - t0)
         med = statistics.median(times)
-        print(f"threads {threads}: {res.runs_done:,} runs, median {med:.3f} s: {res.runs_done / med / 1e6:.2f} M runs/s "
-              f"= {res.runs_done / med / 1e6 / threads:.2f} M runs/s per core (runs {min(times):.3f}-{max(times):.3f} s)")
+        rate = res.runs_done / med / 1e6
+        print(f"threads {threads}: {res.runs_done:,} runs, median {med:.3f} s: {rate:.2f} M runs/s "
+              f"= {rate / threads:.2f} M runs/s per core (runs {min(times):.3f}-{max(times):.3f} s)")
 
 
 if __name__ == "__main__":

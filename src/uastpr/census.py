@@ -101,7 +101,8 @@ def read_census(path, column: str, *, source: str = "cbs_polygons", layer: str |
     if negative.any():
         rows = gdf.index[negative][:10].tolist()
         raise CensusError(f"{path}: column '{column}' has {int(negative.sum())} negative values that are not "
-                          f"CBS secret/no-data codes (e.g. {values[negative][:5].tolist()} at features with FID {rows}); "
+                          f"CBS secret/no-data codes (e.g. {values[negative][:5].tolist()} at features with FID "
+                          f"{rows}); "
                           f"expected persons >= 0 or one of {sorted(codes)}")
     if secret.any():
         log.warning("%s: %d areas carry a CBS secret/no-data code in '%s'; each is given %g persons",

@@ -15,8 +15,9 @@ import json
 import math
 import re
 import sys
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import jsonschema
 import yaml
@@ -170,11 +171,14 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         g = census["synthetic"]["grid_cell_m"]
         for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):
             if abs(v / g - round(v / g)) > 1e-9:
-                errs.append(f"config key 'census.synthetic.grid_cell_m': {g} m does not divide scenario.extent {name}={v}")
+                errs.append(f"config key 'census.synthetic.grid_cell_m': {g} m does not divide "
+                            f"scenario.extent {name}={v}")
         if abs(g / cell - round(g / cell)) > 1e-9:
-            errs.append(f"config key 'census.synthetic.grid_cell_m': {g} m is not a multiple of scenario.cell_size_m={cell}")
+            errs.append(f"config key 'census.synthetic.grid_cell_m': {g} m is not a multiple of "
+                        f"scenario.cell_size_m={cell}")
         syn = census["synthetic"]
-        if syn["residents_in_square"] < syn["residents_in_radius"] and sc["square_side_m"] / 2 >= sc["service_radius_m"]:
+        if (syn["residents_in_square"] < syn["residents_in_radius"]
+                and sc["square_side_m"] / 2 >= sc["service_radius_m"]):
             errs.append("config key 'census.synthetic.residents_in_square': must be >= residents_in_radius "
                         "when the square contains the service circle")
     wind = cfg["wind"]

@@ -444,12 +444,17 @@ def _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on):
         k4x, k4y, k4z, _ = _drag(_shear_poly(z + h * w[(_V3 + 2) * L + j], cf, fo), v4x, v4y, v4z,
                                  w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         h6 = h * (1.0 / 6.0)
-        w[N + _X * L + j] = w[_X * L + j] + h6 * (w[_VX * L + j] + 2.0 * (w[(_V2 + 0) * L + j] + w[(_V3 + 0) * L + j]) + v4x)
-        w[N + _Y * L + j] = w[_Y * L + j] + h6 * (w[_VY * L + j] + 2.0 * (w[(_V2 + 1) * L + j] + w[(_V3 + 1) * L + j]) + v4y)
+        w[N + _X * L + j] = w[_X * L + j] + h6 * (w[_VX * L + j]
+                                                  + 2.0 * (w[(_V2 + 0) * L + j] + w[(_V3 + 0) * L + j]) + v4x)
+        w[N + _Y * L + j] = w[_Y * L + j] + h6 * (w[_VY * L + j]
+                                                  + 2.0 * (w[(_V2 + 1) * L + j] + w[(_V3 + 1) * L + j]) + v4y)
         w[N + _Z * L + j] = z + h6 * (w[_VZ * L + j] + 2.0 * (w[(_V2 + 2) * L + j] + w[(_V3 + 2) * L + j]) + v4z)
-        w[N + _VX * L + j] = w[_VX * L + j] + h6 * (w[_AX * L + j] + 2.0 * (w[(_K2 + 0) * L + j] + w[(_K3 + 0) * L + j]) + k4x)
-        w[N + _VY * L + j] = w[_VY * L + j] + h6 * (w[_AY * L + j] + 2.0 * (w[(_K2 + 1) * L + j] + w[(_K3 + 1) * L + j]) + k4y)
-        w[N + _VZ * L + j] = w[_VZ * L + j] + h6 * (w[_AZ * L + j] + 2.0 * (w[(_K2 + 2) * L + j] + w[(_K3 + 2) * L + j]) + k4z)
+        w[N + _VX * L + j] = w[_VX * L + j] + h6 * (w[_AX * L + j]
+                                                    + 2.0 * (w[(_K2 + 0) * L + j] + w[(_K3 + 0) * L + j]) + k4x)
+        w[N + _VY * L + j] = w[_VY * L + j] + h6 * (w[_AY * L + j]
+                                                    + 2.0 * (w[(_K2 + 1) * L + j] + w[(_K3 + 1) * L + j]) + k4y)
+        w[N + _VZ * L + j] = w[_VZ * L + j] + h6 * (w[_AZ * L + j]
+                                                    + 2.0 * (w[(_K2 + 2) * L + j] + w[(_K3 + 2) * L + j]) + k4z)
         w[N + _T * L + j] = w[_T * L + j] + h
     for j in range(lanes):  # acceleration at the end of the step
         bx, by, bz, rate = _drag(_shear_poly(w[N + _Z * L + j], cf, fo), w[N + _VX * L + j], w[N + _VY * L + j],
@@ -597,7 +602,8 @@ def ballistic_impact(
         ("gravity", gravity, gravity > 0.0),
     ):
         if not (np.isfinite(q) and ok):
-            raise ValueError(f"{name} must be finite and {'> 0' if name in ('wind_ref_height_m', 'gravity') else '>= 0'}, got {q!r}")
+            bound = "> 0" if name in ("wind_ref_height_m", "gravity") else ">= 0"
+            raise ValueError(f"{name} must be finite and {bound}, got {q!r}")
     shape, (h, m, c, a), (vx, vy, vz), (wu, wv) = _broadcast_inputs(
         height_m, velocity_ms, mass_kg, cd, frontal_area_m2, wind_ms
     )

@@ -92,7 +92,8 @@ def wind_speed_distribution(table, path, *, label: str, cutoff_ms: float) -> Non
     share = float((s > cutoff_ms).mean())
     ax.set_xlabel("wind speed at 120 m (m/s)")
     ax.set_ylabel(f"share of hours (% per {width:.2f} m/s bin)")
-    ax.set_title(f"Hourly wind speed at 120 m [{plain_text(label)}]\n{s.size:,} hours, {100 * share:.1f} % above the cut-off")
+    ax.set_title(f"Hourly wind speed at 120 m [{plain_text(label)}]\n"
+                 f"{s.size:,} hours, {100 * share:.1f} % above the cut-off")
     ax.legend()
     _save(fig, path)
 
@@ -139,7 +140,8 @@ def flight_profiles(ua_types, profile_cfg, path, *, label: str, distance_m: floa
         s = np.array([prof.state_at(0, ti) for ti in t])
         out = t <= t_dest
         ax = axes[0]
-        ax.plot(s[out, 0], s[out, 2], color=f"C{k}", label=f"{ua['name']} UA, outbound ({ua['mass_kg'] + ua['payload_max_kg']:g} kg)")
+        ax.plot(s[out, 0], s[out, 2], color=f"C{k}",
+                label=f"{ua['name']} UA, outbound ({ua['mass_kg'] + ua['payload_max_kg']:g} kg)")
         ax.plot(s[~out, 0], s[~out, 2], color=f"C{k}", ls="--", label=f"{ua['name']} UA, return ({ua['mass_kg']:g} kg)")
         axes[1].plot(t, s[:, 2], color=f"C{k}", label=f"{ua['name']} UA: T = {T:.0f} s")
         if k == 0:

@@ -114,7 +114,7 @@ class ModelParams:
     wind_ref_height_m: float = 120.0
 
     @classmethod
-    def from_config(cls, cfg: dict, fn_max: int = 10) -> "ModelParams":
+    def from_config(cls, cfg: dict, fn_max: int = 10) -> ModelParams:
         m = cfg["model"]
         keys = [f for f in cls.__dataclass_fields__ if f in m]
         return cls(**{k: m[k] for k in keys}, shear_exponent=cfg["wind"]["shear_exponent"], fn_max=fn_max)
