@@ -8,7 +8,7 @@ from snakemake.utils import min_version
 min_version("9.0")
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 
-from uastpr.config import check_config_files  # noqa: E402
+from uastpr.config import check_config_files
 
 # The default config, found from the Snakefile so that `-d/--directory` works; a
 # `--configfile` on the command line is merged over it.  Its YAML is checked first, so

@@ -10,7 +10,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from uastpr.config import load_schema  # noqa: E402
+from uastpr.config import load_schema  # noqa: E402 (the package is put on the path just above)
 
 INTRO = """\
 # Configuration keys

@@ -6,12 +6,12 @@ import matplotlib
 import numpy as np
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.colors import LogNorm  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.collections import LineCollection
+from matplotlib.colors import LogNorm
 
-from .figures import _save, block_density, plain_text  # noqa: E402
-from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C, cgr_threshold  # noqa: E402
+from .figures import _save, block_density, plain_text
+from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C, cgr_threshold
 
 _LEVEL_COLOURS = ("white", "orange", "red")
 
