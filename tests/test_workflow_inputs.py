@@ -24,7 +24,7 @@ S = "results/synthetic-delft"
 # target, minutes long; tests/test_workflow_simulation.py runs the quick config instead).
 STAGE = [f"{S}/inputs/{n}" for n in TARGETS] + [f"{S}/figures/{n}" for n in FIGURES] + [
     f"{S}/blom2021/demand/flights.parquet", f"{S}/he2022/demand/od_destinations.parquet",
-    f"{S}/he2022/plans/paths.gpkg"]
+    f"{S}/he2022/plans/paths.gpkg", f"{S}/he2022/figures/paths_by_ratio.png"]
 
 
 @pytest.fixture(scope="module")

@@ -131,8 +131,11 @@ PRESENTATION_RULES = {"plot_population_map", "plot_wind", "plot_he_paths", "plot
 
 
 def _planned_rules(out: str) -> set[str]:
-    stats = out[out.index("Job stats:"):].splitlines()
-    rows = [line.split() for line in stats[3:]]
+    rows = []
+    for line in out[out.index("Job stats:"):].splitlines()[3:]:   # after the title and the header rows
+        if not line.strip():                                      # the table ends at a blank line
+            break
+        rows.append(line.split())
     return {r[0] for r in rows if len(r) == 2 and r[1].isdigit() and r[0] != "total"} - {"all"}
 
 
