@@ -121,3 +121,14 @@ def test_he_wind_hours_follow_the_shear_exponent():
     ok = speed10 * 12 ** 0.17 <= 10.0
     assert len(hours) == ok.sum() > len(he_wind_hours(table, wind_cfg))
     np.testing.assert_allclose(np.hypot(*hours.T), speed10[ok] * 12 ** 0.17, rtol=1e-12)
+
+
+def test_schema_text_names_the_same_reuse_split():
+    """The schema's description of He Experiment III says which parameters reuse runs: the
+    same split as the code derives from uastpr.reuse.REUSABLE_MODEL_KEYS."""
+    from uastpr.config import load_schema
+
+    he = load_schema()["properties"]["demand"]["properties"]["he"]["properties"]
+    reuse_part, _, resim_part = he["sensitivity"]["description"].partition("reuse the stored crash runs")
+    assert {p for p in HE_SENSITIVITY_PARAMETERS if p in reuse_part} == set(HE_SENSITIVITY_REUSED)
+    assert {p for p in HE_SENSITIVITY_PARAMETERS if p in resim_part} == set(HE_SENSITIVITY_RESIMULATED)
