@@ -27,7 +27,9 @@ from uastpr.synthetic import synthetic_city, synthetic_wind
 from uastpr.wind import calm_table
 
 
-def main(n: int = 20000, repeats: int = 5) -> None:
+def blom_inputs(n: int):
+    """The synthetic default city (population raster), its wind record at 120 m and a Blom
+    demand sample of ``n`` flights, built in memory: ``(cfg, grid, population, flights, wind)``."""
     cfg = validate_config({})
     sc = cfg["scenario"]
     gdf = synthetic_city(sc["hub_xy"], sc["extent"], seed=1, radius_m=2500, residents_in_radius=120838,
@@ -43,6 +45,12 @@ def main(n: int = 20000, repeats: int = 5) -> None:
     wind["u120_ms"], wind["v120_ms"], wind["speed120_ms"] = -speed * np.sin(ang), -speed * np.cos(ang), speed
     wind["above_cutoff"] = speed > 10
     f = sample_blom_flights(pop, grid, sc["hub_xy"], 2500, n, (0.1, 2.2), cfg["ua_types"], wind, 10, 1)
+    return cfg, grid, pop, f, wind
+
+
+def main(n: int = 20000, repeats: int = 5) -> None:
+    cfg, grid, pop, f, _ = blom_inputs(n)
+    sc = cfg["scenario"]
     ua = cfg["ua_types"]
     t = f["ua_type"].to_numpy()
     prof = build_straight_profiles(sc["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),

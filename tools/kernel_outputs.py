@@ -20,41 +20,17 @@ import sys
 
 import numba
 import numpy as np
+from bench_simulate import blom_inputs  # tools/ is on the path of a script run from it
 
-from uastpr.census import rasterize_population
-from uastpr.config import validate_config
-from uastpr.demand import sample_blom_flights
-from uastpr.grid import Grid
 from uastpr.profile import build_profiles, build_straight_profiles
 from uastpr.simulate import ModelParams, crash_runs, simulate_chunk
-from uastpr.synthetic import synthetic_city, synthetic_wind
-from uastpr.wind import calm_table
 
 _RESULT_ARRAYS = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var",
                   "fn", "log1m_ir", "sum_ir")
 
 
-def _inputs(n: int):
-    cfg = validate_config({})
-    sc = cfg["scenario"]
-    gdf = synthetic_city(sc["hub_xy"], sc["extent"], seed=1, radius_m=2500, residents_in_radius=120838,
-                         square_side_m=6600, residents_in_square=130000)
-    gdf["population"] = gdf["aantal_inwoners"].astype(float)
-    grid = Grid.from_config(sc)
-    pop = rasterize_population(gdf, grid)
-    rows = synthetic_wind(seed=1, **cfg["wind"]["synthetic"])
-    speed = rows["fh"] / 10 * 12 ** 0.27
-    wind, _ = calm_table()
-    wind = wind.iloc[np.zeros(len(speed), dtype=int)].reset_index(drop=True)
-    ang = np.deg2rad(rows["dd"].astype(float))
-    wind["u120_ms"], wind["v120_ms"], wind["speed120_ms"] = -speed * np.sin(ang), -speed * np.cos(ang), speed
-    wind["above_cutoff"] = speed > 10
-    f = sample_blom_flights(pop, grid, sc["hub_xy"], 2500, n, (0.1, 2.2), cfg["ua_types"], wind, 10, 1)
-    return cfg, grid, pop, f, wind
-
-
 def compute(n: int = 2000) -> dict[str, np.ndarray]:
-    cfg, grid, pop, f, wind = _inputs(n)
+    cfg, grid, pop, f, wind = blom_inputs(n)
     sc, ua = cfg["scenario"], cfg["ua_types"]
     t = f["ua_type"].to_numpy()
     prof = build_straight_profiles(sc["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
