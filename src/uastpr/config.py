@@ -20,11 +20,13 @@ from pathlib import Path
 from typing import Any
 
 import jsonschema
+import numpy as np
 import yaml
 
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
 
-CBS_DEFAULT_COLUMN = {"cbs_grid": "aantal_inwoners", "cbs_polygons": "AANT_INW", "synthetic": "aantal_inwoners"}
+CBS_DEFAULT_COLUMN = {"cbs_grid": "aantal_inwoners", "cbs_polygons": "AANT_INW", "dasymetric": "AANT_INW",
+                      "synthetic": "aantal_inwoners"}
 
 
 class ConfigError(ValueError):
@@ -136,6 +138,66 @@ def _census_file_checks(census: dict, path: Path) -> list[str]:
     return []
 
 
+def _raster_file_checks(key: str, path: Path, *, integer: bool) -> list[str]:
+    """A raster that cannot start a run: unreadable, several bands, no CRS (or not integer classes)."""
+    import rasterio
+
+    try:
+        with rasterio.open(path) as ds:
+            count, crs, dtype = ds.count, ds.crs, ds.dtypes[0]
+    except Exception as exc:  # rasterio raises several error types for files it cannot read
+        return [f"config key '{key}': {path}: cannot read as a raster ({exc}); expected a single-band GeoTIFF"]
+    if count != 1:
+        return [f"config key '{key}': {path} has {count} bands; expected a single-band raster"]
+    if crs is None:
+        return [f"config key '{key}': {path} has no CRS; expected a CRS, e.g. EPSG:28992 (RD New)"]
+    if integer and not np.issubdtype(np.dtype(dtype), np.integer):
+        return [f"config key '{key}': {path} has band type {dtype}; expected integer land-cover class codes"]
+    return []
+
+
+def _landcover_checks(census: dict, repo: Path) -> list[str]:
+    errs = []
+    if not census["landcover_path"]:
+        errs.append("config key 'census.landcover_path': required for census.source 'dasymetric'")
+    elif not (repo / census["landcover_path"]).is_file():
+        errs.append(f"config key 'census.landcover_path': file not found: {repo / census['landcover_path']}")
+    else:
+        errs += _raster_file_checks("census.landcover_path", repo / census["landcover_path"], integer=True)
+    for k, w in census["landcover_weights"].items():
+        if not 0 <= int(str(k)) <= 255:
+            errs.append(f"config key 'census.landcover_weights.{k}': class codes are 0..255")
+        elif int(str(k)) == 80 and w > 0:
+            errs.append(f"config key 'census.landcover_weights.{k}': permanent water (80) always weighs 0, got {w}")
+    return errs
+
+
+def _wind_csv_checks(wind: dict, path: Path) -> list[str]:
+    """The header of a wind CSV must name the three configured columns."""
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            header = [c.strip() for c in fh.readline().split(",")]
+    except (OSError, UnicodeDecodeError) as exc:
+        return [f"config key 'wind.path': {path}: cannot read as a CSV ({exc})"]
+    errs = []
+    for role, name in wind["csv_columns"].items():
+        if name not in header:
+            errs.append(f"config key 'wind.csv_columns.{role}': column '{name}' not in the header of {path} "
+                        f"({header})")
+    return errs
+
+
+def _era5_checks(path: Path) -> list[str]:
+    from .wind import WindError
+    from .wind_sources import open_era5
+
+    try:
+        open_era5(path).close()
+    except WindError as exc:
+        return [f"config key 'wind.path': {exc}"]
+    return []
+
+
 def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     """Checks one key cannot express alone (units, geometry, files)."""
     errs: list[str] = []
@@ -160,13 +222,17 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
                 errs.append(f"config key '{name}': {r} m reaches outside scenario.extent "
                             f"(the hub is {margin:g} m from its nearest edge)")
     census = cfg["census"]
-    if census["source"] in ("cbs_grid", "cbs_polygons"):
+    if census["source"] in ("cbs_grid", "cbs_polygons", "dasymetric", "raster"):
         if not census["path"]:
             errs.append(f"config key 'census.path': required for census.source '{census['source']}'")
         elif not (repo / census["path"]).is_file():
             errs.append(f"config key 'census.path': file not found: {repo / census['path']}")
+        elif census["source"] == "raster":
+            errs += _raster_file_checks("census.path", repo / census["path"], integer=False)
         else:
             errs += _census_file_checks(census, repo / census["path"])
+    if census["source"] == "dasymetric":
+        errs += _landcover_checks(census, repo)
     if census["source"] == "synthetic":
         g = census["synthetic"]["grid_cell_m"]
         for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):
@@ -182,11 +248,15 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
             errs.append("config key 'census.synthetic.residents_in_square': must be >= residents_in_radius "
                         "when the square contains the service circle")
     wind = cfg["wind"]
-    if wind["source"] == "knmi":
+    if wind["source"] in ("knmi", "csv", "era5"):
         if not wind["path"]:
-            errs.append("config key 'wind.path': required for wind.source 'knmi'")
+            errs.append(f"config key 'wind.path': required for wind.source '{wind['source']}'")
         elif not (repo / wind["path"]).is_file():
             errs.append(f"config key 'wind.path': file not found: {repo / wind['path']}")
+        elif wind["source"] == "csv":
+            errs += _wind_csv_checks(wind, repo / wind["path"])
+        elif wind["source"] == "era5":
+            errs += _era5_checks(repo / wind["path"])
     if wind["source"] == "synthetic":
         syn = wind["synthetic"]
         s = sum(syn["sector_shares"])

@@ -154,19 +154,34 @@ def ingest_knmi(path, *, seed: int, measurement_height_m: float = 10.0, shear_ex
         bad = raw.loc[date.isna(), "YYYYMMDD"].iloc[0]
         raise WindError(f"{path}: YYYYMMDD={bad} is not a calendar date")
     time = date + pd.to_timedelta(raw["HH"], unit="h")  # end of the hour block, UT
-    dd = raw["DD"].to_numpy(dtype=float)
-    calm = raw["DD"].to_numpy() == 0
-    variable = raw["DD"].to_numpy() == 990
+    return wind_table(path, time, raw["DD"].to_numpy(dtype=float), raw["FH"].to_numpy(dtype=float) / 10.0,
+                      stn=raw["STN"].to_numpy(), counts=counts, seed=seed,
+                      measurement_height_m=measurement_height_m, shear_exponent=shear_exponent,
+                      cutoff_speed_ms=cutoff_speed_ms)
+
+
+def wind_table(path, time, dd_from_deg, speed_ms, *, stn, counts: dict, seed: int, measurement_height_m: float,
+               shear_exponent: float, cutoff_speed_ms: float) -> tuple[pd.DataFrame, dict]:
+    """The hourly wind table at 120 m (the columns of every wind source) and its summary.
+
+    ``dd_from_deg``: direction the wind comes from (0 = calm, 990 = variable, as KNMI);
+    ``speed_ms``: speed at ``measurement_height_m``; ``time``: UTC timestamps.  A calm hour is
+    zero wind whatever its speed; a variable hour gets a direction drawn from ``seed``, keyed
+    by its timestamp.
+    """
+    time = pd.DatetimeIndex(time)
+    dd = np.asarray(dd_from_deg, dtype=float).copy()
+    calm = dd == 0
+    variable = dd == 990
     if variable.any():
         hours = (time[variable] - pd.Timestamp("1970-01-01")) // pd.Timedelta(hours=1)
         dd[variable] = 360.0 * uniforms_for(seed, hours.to_numpy(dtype=np.int64).astype(np.uint64), _VARIABLE_STREAM)
-    fh10 = raw["FH"].to_numpy(dtype=float) / 10.0
-    fh10 = np.where(calm, 0.0, fh10)
+    fh10 = np.where(calm, 0.0, np.asarray(speed_ms, dtype=float))
     s120 = to_reference_height(fh10, measurement_height_m, shear_exponent)
     u, v = direction_to_uv(s120, dd)
     table = pd.DataFrame({
         "time_utc": time.to_numpy(),
-        "stn": raw["STN"].to_numpy(),
+        "stn": np.asarray(stn),
         "dd_deg": np.where(calm, 0.0, dd),
         "speed10_ms": fh10,
         "speed120_ms": s120,
@@ -177,14 +192,14 @@ def ingest_knmi(path, *, seed: int, measurement_height_m: float = 10.0, shear_ex
         "above_cutoff": s120 > cutoff_speed_ms,
     })
     if len(table) == 0:
-        raise WindError(f"{path}: no usable hour (all {counts['rows']} rows had blank DD or FH)")
+        raise WindError(f"{path}: no usable hour (all {counts['rows']} rows had a blank or missing direction or speed)")
     if not (~table["above_cutoff"]).any():
         raise WindError(f"{path}: no usable hour: every hour exceeds the cut-off of {cutoff_speed_ms} m/s at 120 m")
     summary = summarize(table, source=str(path), cutoff_speed_ms=cutoff_speed_ms,
                         shear_exponent=shear_exponent, measurement_height_m=measurement_height_m)
     summary.update(rows_read=counts["rows"], dropped_blank=counts["dropped_blank"])
     if counts["dropped_blank"]:
-        log.warning("%s: dropped %d rows with a blank DD or FH", path, counts["dropped_blank"])
+        log.warning("%s: dropped %d rows with a blank or missing direction or speed", path, counts["dropped_blank"])
     log.info("%s: %d hours, %d calm, %d variable, %d (%.2f %%) above %.1f m/s at 120 m", path, len(table),
              summary["calm_hours"], summary["variable_hours"], summary["above_cutoff_hours"],
              100 * summary["above_cutoff_share"], cutoff_speed_ms)

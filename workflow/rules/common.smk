@@ -40,19 +40,24 @@ def repo_path(p):
 
 
 def census_input(wildcards):
+    """The census file(s) of rasterize_census: ``census`` (the population file) and, for the
+    dasymetric source, ``landcover``."""
     src = config["census"]["source"]
     if src == "synthetic":
-        return f"results/{wildcards.scenario}/inputs/synthetic_census_100m.gpkg"
-    if src in ("cbs_grid", "cbs_polygons"):
-        return repo_path(config["census"]["path"])
-    return []
+        return {"census": f"results/{wildcards.scenario}/inputs/synthetic_census_100m.gpkg"}
+    if src in ("cbs_grid", "cbs_polygons", "raster"):
+        return {"census": repo_path(config["census"]["path"])}
+    if src == "dasymetric":
+        return {"census": repo_path(config["census"]["path"]),
+                "landcover": repo_path(config["census"]["landcover_path"])}
+    return {}
 
 
 def wind_input(wildcards):
     src = config["wind"]["source"]
     if src == "synthetic":
         return f"results/{wildcards.scenario}/inputs/synthetic_knmi_hourly.txt"
-    if src == "knmi":
+    if src in ("knmi", "csv", "era5"):
         return repo_path(config["wind"]["path"])
     return []
 

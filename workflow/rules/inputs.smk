@@ -43,7 +43,7 @@ rule rasterize_census:
         mem_mb=mem_mb("rasterize_census"),
         runtime=runtime_min(15),
     input:
-        census=census_input,
+        unpack(census_input),
     output:
         raster="results/{scenario}/inputs/population.tif",
         summary="results/{scenario}/inputs/population_summary.json",
@@ -75,6 +75,7 @@ rule ingest_wind:
     params:
         seed=config["seed"],
         wind=config["wind"],
+        hub_xy=config["scenario"]["hub_xy"] if config["wind"]["source"] == "era5" else None,
     conda:
         "../envs/uastpr.yaml"
     log:

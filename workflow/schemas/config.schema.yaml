@@ -64,16 +64,16 @@ properties:
     default: {}
     properties:
       source:
-        description: "'synthetic' (a Delft-like city generated from the seed), 'cbs_grid' (CBS vierkant squares), 'cbs_polygons' (CBS wijk/buurt polygons, or any file of areas and/or points) or 'uniform' (a constant density). The file of cbs_grid / cbs_polygons may hold points (e.g. address counts) beside or instead of areas: a point's persons go to the cell holding it, a MultiPoint's are shared equally by its points. Other geometries (lines, collections) are refused."
+        description: "'synthetic' (a Delft-like city generated from the seed), 'cbs_grid' (CBS vierkant squares), 'cbs_polygons' (CBS wijk/buurt polygons, or any file of areas and/or points), 'uniform' (a constant density), 'raster' (a single-band GeoTIFF of persons per cell or per km² in any CRS, cell size and origin, e.g. WorldPop, regridded by exact area weights) or 'dasymetric' (census areas, as for cbs_polygons, whose residents go to their cells in proportion to land-cover weight × area, census.landcover_path). The file of cbs_grid / cbs_polygons / dasymetric may hold points (e.g. address counts) beside or instead of areas: a point's persons go to the cell holding it, a MultiPoint's are shared equally by its points. Other geometries (lines, collections) are refused."
         type: string
-        enum: [synthetic, cbs_grid, cbs_polygons, uniform]
+        enum: [synthetic, cbs_grid, cbs_polygons, uniform, raster, dasymetric]
         default: synthetic
       path:
-        description: Census file (GeoPackage, GeoJSON or any OGR vector format) for cbs_grid / cbs_polygons, with areas (Polygon, MultiPolygon) and/or points (Point, MultiPoint) and at least one feature; relative paths are relative to the repository root. Rasterisation fails when the persons on the grid differ from those of the features inside it by more than 1e-9 (relative).
+        description: Census file for cbs_grid / cbs_polygons / dasymetric (GeoPackage, GeoJSON or any OGR vector format, with areas (Polygon, MultiPolygon) and/or points (Point, MultiPoint) and at least one feature) or for raster (a single-band raster GDAL reads, with a CRS; nodata and NaN are 0 persons); relative paths are relative to the repository root. Rasterisation fails when the persons on the grid differ from those of the features inside it by more than 1e-9 (relative).
         type: [string, "null"]
         default: null
       column:
-        description: "Population column; null means the CBS default ('aantal_inwoners' for cbs_grid, 'AANT_INW' for cbs_polygons)."
+        description: "Population column; null means the CBS default ('aantal_inwoners' for cbs_grid, 'AANT_INW' for cbs_polygons and dasymetric). Not used by raster."
         type: [string, "null"]
         default: null
       layer:
@@ -96,6 +96,26 @@ properties:
         minimum: 1
         maximum: 20
         default: 5
+      raster_units:
+        description: "What a cell of the census.source 'raster' file holds: 'persons_per_cell' (e.g. WorldPop counts) or 'persons_per_km2' (a density, turned into persons with each source cell's area in EPSG:28992)."
+        type: string
+        enum: [persons_per_cell, persons_per_km2]
+        default: persons_per_cell
+      landcover_path:
+        description: Land-cover raster for census.source 'dasymetric' (single band, integer class codes, any CRS; e.g. ESA WorldCover); relative to the repository root.
+        type: [string, "null"]
+        default: null
+      landcover_weights:
+        description: "Weight per land-cover class code for 'dasymetric' (dimensionless, relative); classes not listed weigh 0 and permanent water (80) always weighs 0. Write the codes as quoted strings. The default is ESA WorldCover built-up (50) only."
+        type: object
+        default: {"50": 1.0}
+        propertyNames: {pattern: "^[0-9]{1,3}$"}
+        additionalProperties: {type: number, minimum: 0, description: weight of the class, default: 0}
+      landcover_default_weight:
+        description: Weight per m² of the part of a cell that the land-cover raster does not cover (outside its extent, or nodata), for 'dasymetric'. 0 leaves such parts empty unless their census area has no weighted cell at all; such an area is spread uniformly over its non-water part (and the log names it).
+        type: number
+        minimum: 0
+        default: 0
       synthetic:
         description: Calibration targets of the synthetic Delft-like city.
         type: object
@@ -124,16 +144,16 @@ properties:
     default: {}
     properties:
       source:
-        description: "'synthetic' (a KNMI-format record generated from the seed with the Rotterdam statistics), 'knmi' (a KNMI hourly station file) or 'calm' (no wind at all)."
+        description: "'synthetic' (a KNMI-format record generated from the seed with the Rotterdam statistics), 'knmi' (a KNMI hourly station file), 'csv' (a plain CSV of UTC time, direction the wind comes from and mean speed, columns wind.csv_columns), 'era5' (an ERA5-style NetCDF of 10 m u10 / v10, read at the grid point nearest scenario.hub_xy) or 'calm' (no wind at all)."
         type: string
-        enum: [synthetic, knmi, calm]
+        enum: [synthetic, knmi, csv, era5, calm]
         default: synthetic
       path:
-        description: KNMI hourly file for source 'knmi' (official layout with header, or bare CSV STN,YYYYMMDD,HH,DD,FH); relative to the repository root.
+        description: Wind file for source 'knmi' (official layout with header, or bare CSV STN,YYYYMMDD,HH,DD,FH), 'csv' (a header line, then one row per hour) or 'era5' (NetCDF 3, which scipy reads; variables u10, v10 in m/s on dims time or valid_time, latitude, longitude); relative to the repository root.
         type: [string, "null"]
         default: null
       measurement_height_m:
-        description: Height of the anemometer (m); KNMI measures at 10 m.
+        description: Height of the anemometer (m); KNMI measures at 10 m, ERA5's u10 / v10 are at 10 m.
         type: number
         exclusiveMinimum: 0
         default: 10
@@ -148,6 +168,24 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 10
+      csv_columns:
+        description: Column names of the wind.source 'csv' file.
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          time:
+            description: "UTC time of the hour (ISO 8601, e.g. 2017-01-01T13:00; an explicit offset is converted to UTC)."
+            type: string
+            default: time_utc
+          direction:
+            description: Direction the wind comes FROM in degrees true (360 = N, 90 = E; 0 = calm and 990 = variable, as KNMI writes them).
+            type: string
+            default: dd_deg
+          speed:
+            description: Mean wind speed at wind.measurement_height_m (m/s).
+            type: string
+            default: speed_ms
       synthetic:
         description: Statistics of the synthetic wind record (defaults are the facts of KNMI station 344 Rotterdam, 2013–2018).
         type: object

@@ -8,11 +8,14 @@ import logging
 import pandas as pd
 
 from .. import census as cen
+from ..census_raster import rasterize_population_raster
+from ..dasymetric import dasymetric_population, landcover_densities
 from ..figures import population_map, wind_rose, wind_speed_distribution
 from ..grid import Grid
 from ..io import read_raster, write_json, write_raster, write_table
 from ..synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
 from ..wind import calm_table, ingest_knmi
+from ..wind_sources import ingest_wind_file
 
 log = logging.getLogger(__name__)
 
@@ -45,9 +48,23 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
     grid = Grid.from_config(scenario)
     source = census["source"]
     n_secret = 0
+    extra: dict = {}
     if source == "uniform":
         pop = cen.uniform_population(grid, census["uniform_density_per_km2"])
         total_file = None
+    elif source == "raster":
+        pop, extra = rasterize_population_raster(path, grid, units=census["raster_units"])
+        total_file = extra.pop("residents_in_file")
+        extra["raster_units"] = census["raster_units"]
+    elif source == "dasymetric":
+        density, dry, extra = landcover_densities(inputs["landcover"], grid, census["landcover_weights"],
+                                                  default_weight=census["landcover_default_weight"])
+        gdf = cen.read_census(path, column, source=source, layer=census["layer"], secret_value=census["secret_value"])
+        n_secret = gdf.attrs["n_secret"]
+        total_file = float(gdf["population"].sum())
+        pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=census["supersample"],
+                                              path=str(path))
+        extra["areas_spread_uniformly"] = fallback
     else:
         src = "cbs_grid" if source == "synthetic" else source
         gdf = cen.read_census(path, column, source=src, layer=census["layer"], secret_value=census["secret_value"])
@@ -69,7 +86,10 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
         "residents_in_square": cen.residents_in_square(pop, grid, hub, scenario["square_side_m"]),
         "square_side_m": scenario["square_side_m"],
         "max_density_per_km2": float(pop.max() / grid.cell_area * 1e6),
+        **extra,
     }
+    log.info("residents: %s in the file, %.3f on the grid", "n/a" if total_file is None else f"{total_file:.3f}",
+             summary["residents_on_grid"])
     log.info("residents within %.0f m of the hub: %.0f; in the %.0f m square: %.0f",
              scenario["service_radius_m"], summary["residents_within_service_radius"], scenario["square_side_m"],
              summary["residents_in_square"])
@@ -78,10 +98,18 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
     write_json(summary, outputs["summary"])
 
 
-def ingest_wind(inputs, outputs, *, seed: int, wind: dict) -> None:
-    """Hourly wind at 120 m (``outputs["table"]``) and what was read (``outputs["summary"]``)."""
+def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy=None) -> None:
+    """Hourly wind at 120 m (``outputs["table"]``) and what was read (``outputs["summary"]``).
+
+    ``hub_xy`` (EPSG:28992) picks the grid point of an ERA5 record."""
     if wind["source"] == "calm":
         table, summary = calm_table(wind["cutoff_speed_ms"])
+    elif wind["source"] in ("csv", "era5"):
+        table, summary = ingest_wind_file(inputs["wind"], wind["source"], seed=seed,
+                                          measurement_height_m=wind["measurement_height_m"],
+                                          shear_exponent=wind["shear_exponent"],
+                                          cutoff_speed_ms=wind["cutoff_speed_ms"], csv_columns=wind["csv_columns"],
+                                          hub_xy=hub_xy)
     else:
         table, summary = ingest_knmi(inputs["wind"], seed=seed, measurement_height_m=wind["measurement_height_m"],
                                      shear_exponent=wind["shear_exponent"], cutoff_speed_ms=wind["cutoff_speed_ms"])
