@@ -6,10 +6,10 @@ tile the source exactly: no gap, no overlap).  A source cell's value is a total 
 weighted area) spread uniformly over its quadrilateral; each analysis cell gets the share of
 the quadrilateral it covers, found by clipping the quadrilateral to the cell (Sutherland–Hodgman
 against the four cell edges) and taking the shoelace area.  The sum over the cells is therefore
-the quadrilateral's in-extent share, to rounding: a total is conserved, unlike GDAL's ``sum``
-resampling (``rasterio.warp.reproject(..., resampling=Resampling.sum)``), which samples target
-pixels and does not conserve a total when the target cells are smaller than the source cells
-(``tests/test_population_sources.py`` shows it).
+the quadrilateral's in-extent share, to rounding.  GDAL's ``sum`` resampling
+(``rasterio.warp.reproject(..., resampling=Resampling.sum)``, GDAL 3.10 in the lock) conserves a
+total to ~10⁻¹⁴ between grids of one CRS, but only to ~10⁻⁸ when it reprojects, above
+``census.CONSERVATION_RTOL``; ``tests/test_population_sources.py`` shows both.
 
 A cell's edges are straight lines between its transformed corners; in a projected source CRS
 with cells of tens of metres the curvature of a projected edge is far below a millimetre.
@@ -51,11 +51,13 @@ def cell_quads(transform, shape, crs) -> tuple[np.ndarray, np.ndarray]:
 
 
 def quad_areas(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
-    """Area (m²) of each quadrilateral (shoelace, orientation ignored)."""
+    """Area (m²) of each quadrilateral (shoelace relative to its first corner, orientation ignored)."""
+    x = qx - qx[..., :1]
+    y = qy - qy[..., :1]
     s = np.zeros(qx.shape[:-1])
     for k in range(4):
         j = (k + 1) % 4
-        s += qx[..., k] * qy[..., j] - qx[..., j] * qy[..., k]
+        s += x[..., k] * y[..., j] - x[..., j] * y[..., k]
     return np.abs(s) / 2
 
 
@@ -82,15 +84,18 @@ def _clip_edge(px, py, n, ox, oy, axis, bound, keep_greater):
 
 
 @njit
-def _clipped_area(qx, qy, x0, x1, y0, y1, ax, ay, bx, by):
-    """Area of the quadrilateral (qx, qy) inside the rectangle [x0, x1] × [y0, y1]."""
+def _clipped_area(qx, qy, x0, y0, side, ax, ay, bx, by):
+    """Area of the quadrilateral (qx, qy) inside the square [x0, x0 + side] × [y0, y0 + side].
+
+    Computed in coordinates relative to (x0, y0): with RD coordinates of ~10⁵ m, the shoelace
+    products of absolute coordinates would lose ~10⁻⁷ of a 25 m² cell's area to rounding."""
     for k in range(4):
-        ax[k] = qx[k]
-        ay[k] = qy[k]
-    n = _clip_edge(ax, ay, 4, bx, by, 0, x0, True)
-    n = _clip_edge(bx, by, n, ax, ay, 0, x1, False)
-    n = _clip_edge(ax, ay, n, bx, by, 1, y0, True)
-    n = _clip_edge(bx, by, n, ax, ay, 1, y1, False)
+        ax[k] = qx[k] - x0
+        ay[k] = qy[k] - y0
+    n = _clip_edge(ax, ay, 4, bx, by, 0, 0.0, True)
+    n = _clip_edge(bx, by, n, ax, ay, 0, side, False)
+    n = _clip_edge(ax, ay, n, bx, by, 1, 0.0, True)
+    n = _clip_edge(bx, by, n, ax, ay, 1, side, False)
     s = 0.0
     for i in range(n):
         j = (i + 1) % n
@@ -127,7 +132,7 @@ def _spread_quads(qx, qy, total, area, xmin, ymax, cell, nrows, ncols, out):
             y0 = y1 - cell
             for c in range(c0, c1 + 1):
                 x0 = xmin + c * cell
-                a = _clipped_area(qx[i], qy[i], x0, x0 + cell, y0, y1, ax, ay, bx, by)
+                a = _clipped_area(qx[i], qy[i], x0, y0, cell, ax, ay, bx, by)
                 if a > 0.0:
                     out[r, c] += per_m2 * a
 
