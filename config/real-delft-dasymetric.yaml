@@ -20,7 +20,7 @@ census:
   path: resources/delft/population/cbs_buurt_2023_delft.geojson
   column: inw_2017_est
   landcover_path: resources/delft/landcover/esa_worldcover_delft_28992_7m.tif
-  landcover_weights: {"50": 1.0}
+  landcover_weights: [{class: 50, weight: 1.0}]
   landcover_default_weight: 0
 
 wind:

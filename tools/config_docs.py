@@ -53,7 +53,8 @@ def rows(schema, prefix=""):
         default = sub.get("default")
         shown = "" if sub.get("type") == "object" else f"`{json.dumps(default)}`"
         if sub.get("type") == "array" and isinstance(sub.get("items"), dict) and sub["items"].get("type") == "object":
-            shown = "Blom Table 1 (see `workflow/schemas/config.schema.yaml`)"
+            shown = (f"`{json.dumps(default)}`" if len(json.dumps(default)) <= 40
+                     else "Blom Table 1 (see `workflow/schemas/config.schema.yaml`)")
         desc = " ".join(str(sub.get("description", "")).split()).replace("|", "\\|")
         yield f"| `{name}` | {_type(sub)} | {shown} | {desc} |"
         yield from rows(sub, name + ".")

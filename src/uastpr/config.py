@@ -25,6 +25,7 @@ import yaml
 
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
 
+WATER_CLASS = 80  # ESA WorldCover permanent water (uastpr.dasymetric.WATER_CLASS)
 CBS_DEFAULT_COLUMN = {"cbs_grid": "aantal_inwoners", "cbs_polygons": "AANT_INW", "dasymetric": "AANT_INW",
                       "synthetic": "aantal_inwoners"}
 
@@ -164,11 +165,15 @@ def _landcover_checks(census: dict, repo: Path) -> list[str]:
         errs.append(f"config key 'census.landcover_path': file not found: {repo / census['landcover_path']}")
     else:
         errs += _raster_file_checks("census.landcover_path", repo / census["landcover_path"], integer=True)
-    for k, w in census["landcover_weights"].items():
-        if not 0 <= int(str(k)) <= 255:
-            errs.append(f"config key 'census.landcover_weights.{k}': class codes are 0..255")
-        elif int(str(k)) == 80 and w > 0:
-            errs.append(f"config key 'census.landcover_weights.{k}': permanent water (80) always weighs 0, got {w}")
+    seen = set()
+    for i, item in enumerate(census["landcover_weights"]):
+        k, w = item["class"], item["weight"]
+        if k in seen:
+            errs.append(f"config key 'census.landcover_weights[{i}].class': class {k} is listed twice")
+        seen.add(k)
+        if k == WATER_CLASS and w > 0:
+            errs.append(f"config key 'census.landcover_weights[{i}].weight': permanent water (class {k}) always "
+                        f"weighs 0, got {w}")
     return errs
 
 

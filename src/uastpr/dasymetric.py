@@ -38,6 +38,8 @@ DEFAULT_WEIGHTS = {50: 1.0}
 def landcover_densities(path, grid: Grid, weights: dict, *, default_weight: float = 0.0):
     """Weight density (weight per m², dimensionless) and non-water share of every analysis cell.
 
+    ``weights``: {class: weight} or the config's list of {"class", "weight"}.
+
     Returns ``(density, dry_share, info)``: ``density`` = (Σ_k w_k × area of class k in the
     cell + default_weight × uncovered area) / cell area; ``dry_share`` = 1 − water area / cell
     area.  Raises :class:`CensusError` naming the file for a non-integer raster.
@@ -46,7 +48,10 @@ def landcover_densities(path, grid: Grid, weights: dict, *, default_weight: floa
     if not np.issubdtype(np.dtype(dtype), np.integer):
         raise CensusError(f"{path}: land-cover band has type {dtype}; expected integer class codes "
                           "(e.g. ESA WorldCover 10…100)")
-    w = {int(k): float(v) for k, v in weights.items()}
+    if isinstance(weights, dict):
+        w = {int(k): float(v) for k, v in weights.items()}
+    else:  # the config's list of {class, weight}
+        w = {int(item["class"]): float(item["weight"]) for item in weights}
     w[WATER_CLASS] = 0.0
     codes = np.where(mask, -1, values).astype(np.int64)
     cell_w = np.zeros(codes.shape)

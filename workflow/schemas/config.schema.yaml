@@ -106,11 +106,18 @@ properties:
         type: [string, "null"]
         default: null
       landcover_weights:
-        description: "Weight per land-cover class code for 'dasymetric' (dimensionless, relative); classes not listed weigh 0 and permanent water (80) always weighs 0. Write the codes as quoted strings. The default is ESA WorldCover built-up (50) only."
-        type: object
-        default: {"50": 1.0}
-        propertyNames: {pattern: "^[0-9]{1,3}$"}
-        additionalProperties: {type: number, minimum: 0, description: weight of the class, default: 0}
+        description: "Weight of each land-cover class for 'dasymetric' (dimensionless, relative), as a list of {class, weight}; classes not listed weigh 0 and permanent water (class 80) always weighs 0. The default is ESA WorldCover built-up (50) only."
+        type: array
+        default: [{class: 50, weight: 1.0}]
+        items:
+          description: One land-cover class and its weight.
+          type: object
+          additionalProperties: false
+          required: [class, weight]
+          default: {class: 50, weight: 1.0}
+          properties:
+            class: {description: "Land-cover class code of the raster (ESA WorldCover: 10 tree cover, 20 shrubland, 30 grassland, 40 cropland, 50 built-up, 60 bare, 70 snow and ice, 80 permanent water, 90 herbaceous wetland, 95 mangroves, 100 moss and lichen)", type: integer, minimum: 0, maximum: 255, default: 50}
+            weight: {description: Weight of the class (relative; 0 puts no resident on it), type: number, minimum: 0, default: 1.0}
       landcover_default_weight:
         description: Weight per m² of the part of a cell that the land-cover raster does not cover (outside its extent, or nodata), for 'dasymetric'. 0 leaves such parts empty unless their census area has no weighted cell at all; such an area is spread uniformly over its non-water part (and the log names it).
         type: number
