@@ -1,0 +1,277 @@
+"""Census sources 'raster' (gridded persons in any CRS, exact area weights) and 'dasymetric'
+(census areas placed on land cover): conservation, water, fallback, errors."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+from affine import Affine
+
+from conftest import DELFT, REPO
+from uastpr.census import CONSERVATION_RTOL, CensusError, read_census
+from uastpr.census_raster import rasterize_population_raster
+from uastpr.config import ConfigError, validate_config
+from uastpr.dasymetric import dasymetric_population, landcover_densities
+from uastpr.grid import Grid
+from uastpr.regrid import cell_quads, in_extent_totals, spread_totals
+
+WORLDPOP = DELFT / "population" / "worldpop_delft_28992_72m.tif"
+WORLDCOVER = DELFT / "landcover" / "esa_worldcover_delft_28992_7m.tif"
+BUURTEN = DELFT / "population" / "cbs_buurt_2023_delft.geojson"
+
+
+def write_raster(path, values, transform, crs, nodata=None, dtype=None):
+    import rasterio
+
+    values = np.asarray(values)
+    with rasterio.open(path, "w", driver="GTiff", height=values.shape[0], width=values.shape[1], count=1,
+                       dtype=dtype or values.dtype, crs=crs, transform=transform, nodata=nodata) as ds:
+        ds.write(values.astype(dtype or values.dtype), 1)
+    return path
+
+
+def naive_spread(qx, qy, totals, grid):
+    """Slow reference: each quadrilateral ∩ each cell by shapely."""
+    import shapely
+
+    out = np.zeros(grid.shape)
+    for q in range(qx.reshape(-1, 4).shape[0]):
+        t = totals.reshape(-1)[q]
+        poly = shapely.Polygon(np.stack([qx.reshape(-1, 4)[q], qy.reshape(-1, 4)[q]], axis=-1))
+        for r in range(grid.nrows):
+            for c in range(grid.ncols):
+                x0 = grid.xmin + c * grid.cell
+                y1 = grid.ymax - r * grid.cell
+                a = poly.intersection(shapely.box(x0, y1 - grid.cell, x0 + grid.cell, y1)).area
+                out[r, c] += t * a / poly.area
+    return out
+
+
+# ---------------------------------------------------------------- raster
+
+
+def test_worldpop_conserved_on_the_real_delft_grid():
+    grid = Grid(80500, 442000, 88500, 451000, 10)
+    pop, info = rasterize_population_raster(WORLDPOP, grid)
+    assert info["residents_in_file"] == pytest.approx(99684.684, abs=1e-3)  # PROVENANCE: 99,685 persons
+    assert info["nodata_cells"] == 4348
+    assert abs(pop.sum() - info["residents_in_file"]) / info["residents_in_file"] < CONSERVATION_RTOL
+    assert pop.min() >= 0
+
+
+def test_worldpop_cropped_extent_conserves_its_in_extent_share():
+    grid = Grid(83000, 445000, 86000, 448000, 5)  # cuts the 72.154 m cells on every side
+    pop, info = rasterize_population_raster(WORLDPOP, grid)
+    assert 0 < info["residents_in_extent"] < info["residents_in_file"]
+    assert abs(pop.sum() - info["residents_in_extent"]) / info["residents_in_extent"] < CONSERVATION_RTOL
+    # and the shared cell edges tile the source: no double counting along the cut
+    assert info["residents_in_extent"] == pytest.approx(41_000, rel=0.25)
+
+
+def test_utm_raster_with_an_odd_cell_size_is_conserved(tmp_path):
+    """A raster in EPSG:32631 (UTM 31N) with 37.3 m cells on an arbitrary origin, some nodata."""
+    rng = np.random.default_rng(7)
+    vals = rng.uniform(0, 20, (30, 40)).astype("float32")
+    vals[3:6, 10:14] = -9999
+    path = write_raster(tmp_path / "utm.tif", vals, Affine(37.3, 0, 583001.3, 0, -37.3, 5762003.7), "EPSG:32631",
+                        nodata=-9999)
+    valid_total = float(vals[vals != -9999].astype(float).sum())
+    qx, qy = cell_quads(Affine(37.3, 0, 583001.3, 0, -37.3, 5762003.7), vals.shape, "EPSG:32631")
+    x0, y0 = np.floor(qx.min() / 5) * 5, np.floor(qy.min() / 5) * 5
+    whole = Grid(x0 - 100, y0 - 100, x0 + 1800, y0 + 1400, 5)
+    pop, info = rasterize_population_raster(path, whole)
+    assert info["residents_in_file"] == pytest.approx(valid_total, rel=1e-12)
+    assert abs(pop.sum() - valid_total) / valid_total < CONSERVATION_RTOL
+    part = Grid(x0 + 300, y0 + 100, x0 + 1000, y0 + 800, 5)
+    pop_p, info_p = rasterize_population_raster(path, part)
+    assert 0.1 < info_p["residents_in_extent"] / valid_total < 0.5
+    assert abs(pop_p.sum() - info_p["residents_in_extent"]) / info_p["residents_in_extent"] < CONSERVATION_RTOL
+
+
+def test_kernel_equals_a_shapely_reference_cell_by_cell():
+    rng = np.random.default_rng(3)
+    vals = rng.uniform(0, 5, (3, 4))
+    t = Affine(37.3, 0, 583001.3, 0, -37.3, 5762003.7)
+    qx, qy = cell_quads(t, vals.shape, "EPSG:32631")
+    x0, y0 = np.floor(qx.min() / 20) * 20 + 20, np.floor(qy.min() / 20) * 20
+    grid = Grid(x0, y0, x0 + 160, y0 + 140, 20)
+    fast = spread_totals(qx, qy, vals, grid)
+    slow = naive_spread(qx, qy, vals, grid)
+    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
+    assert fast.sum() == pytest.approx(in_extent_totals(qx, qy, vals, grid), rel=1e-12)
+
+
+def test_gdal_sum_resampling_conserves_only_without_reprojection():
+    """Why uastpr.regrid exists: GDAL's sum resampling (the locked GDAL 3.10) conserves a total
+    between grids of one CRS but not to CONSERVATION_RTOL when it reprojects."""
+    from rasterio.warp import Resampling, reproject
+
+    src = np.random.default_rng(1).uniform(0, 10, (20, 20))
+    cases = {"EPSG:28992": Affine(72.154, 0, 84001.3, 0, -72.154, 447003.7),
+             "EPSG:32631": Affine(37.3, 0, 583001.3, 0, -37.3, 5762003.7)}
+    rel = {}
+    for crs, st in cases.items():
+        qx, qy = cell_quads(st, src.shape, crs)
+        x0, y0 = np.floor(qx.min() / 5) * 5 + 300, np.floor(qy.min() / 5) * 5 + 100
+        grid = Grid(x0, y0, x0 + 1000, y0 + 1500, 5)
+        ref = in_extent_totals(qx, qy, src, grid)
+        dst = np.zeros(grid.shape)
+        reproject(src, dst, src_transform=st, src_crs=crs, dst_transform=grid.transform, dst_crs="EPSG:28992",
+                  resampling=Resampling.sum)
+        ours = spread_totals(qx, qy, src, grid).sum()
+        rel[crs] = (abs(dst.sum() - ref) / ref, abs(ours - ref) / ref)
+    assert rel["EPSG:28992"][0] < 1e-12
+    assert rel["EPSG:32631"][0] > CONSERVATION_RTOL
+    assert max(r[1] for r in rel.values()) < 1e-13
+
+
+def test_density_units_give_persons_per_cell(tmp_path):
+    path = write_raster(tmp_path / "dens.tif", np.full((4, 4), 2000.0), Affine(50, 0, 84000, 0, -50, 447000),
+                        "EPSG:28992")
+    grid = Grid(84000, 446800, 84200, 447000, 5)
+    pop, info = rasterize_population_raster(path, grid, units="persons_per_km2")
+    np.testing.assert_allclose(pop, 2000 * 25 / 1e6)
+    assert info["residents_in_file"] == pytest.approx(2000 * 0.04)
+
+
+def test_bad_rasters_are_named(tmp_path):
+    grid = Grid(84000, 446800, 84200, 447000, 5)
+    neg = np.ones((4, 4))
+    neg[2, 1] = -3
+    path = write_raster(tmp_path / "neg.tif", neg, Affine(50, 0, 84000, 0, -50, 447000), "EPSG:28992")
+    with pytest.raises(CensusError, match=r"neg\.tif: band 1 has 1 negative values .* row 2, column 1"):
+        rasterize_population_raster(path, grid)
+    with pytest.raises(CensusError, match=r"cbs_buurt_2023_delft\.geojson: cannot read as a raster"):
+        rasterize_population_raster(BUURTEN, grid)
+    import rasterio
+
+    two = tmp_path / "two.tif"
+    with rasterio.open(two, "w", driver="GTiff", height=2, width=2, count=2, dtype="float32", crs="EPSG:28992",
+                       transform=Affine(50, 0, 84000, 0, -50, 447000)) as ds:
+        ds.write(np.ones((2, 2, 2), dtype="float32"))
+    with pytest.raises(CensusError, match=r"two\.tif: 2 bands; expected a single-band raster"):
+        rasterize_population_raster(two, grid)
+
+
+# ---------------------------------------------------------------- dasymetric
+
+
+WATER, BUILT, GRASS = 80, 50, 30
+
+
+@pytest.fixture
+def toy(tmp_path):
+    """A 200 m × 100 m land cover of 10 m cells (west half built-up with a water block, east half
+    grass) and two census areas on 10 m lines: A over the west half, B over the east half."""
+    import geopandas as gpd
+    from shapely.geometry import box
+
+    lc = np.full((10, 20), GRASS, dtype="uint8")
+    lc[:, :10] = BUILT
+    lc[2:6, 2:6] = WATER
+    path = write_raster(tmp_path / "lc.tif", lc, Affine(10, 0, 84000, 0, -10, 447100), "EPSG:28992", nodata=0)
+    gdf = gpd.GeoDataFrame({"population": [1000.0, 37.0]},
+                           geometry=[box(84000, 447000, 84100, 447100), box(84100, 447000, 84200, 447100)],
+                           crs="EPSG:28992")
+    return path, gdf, Grid(84000, 447000, 84200, 447100, 5)
+
+
+def test_dasymetric_conserves_each_area_and_leaves_water_empty(toy, caplog):
+    path, gdf, grid = toy
+    density, dry, _ = landcover_densities(path, grid, [{"class": BUILT, "weight": 1.0}])
+    with caplog.at_level(logging.WARNING, logger="uastpr.dasymetric"):
+        pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=2)
+    west, east = pop[:, :20], pop[:, 20:]
+    assert west.sum() == pytest.approx(1000.0, rel=1e-12)
+    assert east.sum() == pytest.approx(37.0, rel=1e-12)
+    water = pop[4:12, 4:12]
+    assert water.max() == 0.0
+    built = np.ones((20, 20), bool)
+    built[4:12, 4:12] = False
+    np.testing.assert_allclose(west[built], 1000.0 / built.sum())  # 336 built-up 5 m cells
+    # B has no built-up cell: it falls back to uniform over its (dry) area, and the log names it
+    assert fallback == [1]
+    np.testing.assert_allclose(east, 37.0 / east.size)
+    assert "area FID 1 (37.0 persons) has no cell of positive land-cover weight" in caplog.text
+
+
+def test_dasymetric_outside_the_land_cover_takes_the_default_weight(toy):
+    import geopandas as gpd
+    from shapely.geometry import box
+
+    path, _, _ = toy
+    grid = Grid(84000, 447000, 84300, 447100, 5)  # 100 m east of the land cover
+    gdf = gpd.GeoDataFrame({"population": [60.0]}, geometry=[box(84100, 447000, 84300, 447100)], crs="EPSG:28992")
+    for w, covered_share in ((0.0, 0.0), (1.0, 1.0)):
+        density, dry, info = landcover_densities(path, grid, {GRASS: 0.0}, default_weight=w)
+        assert info["uncovered_share_of_extent"] == pytest.approx(1 / 3)
+        pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=2)
+        assert pop.sum() == pytest.approx(60.0, rel=1e-12)
+        assert pop[:, 40:].sum() == pytest.approx(60.0 * covered_share if w else 30.0)
+        assert fallback == ([] if w else [0])
+
+
+def test_dasymetric_points_stay_in_their_cell(toy):
+    import geopandas as gpd
+    import pandas as pd
+    from shapely.geometry import Point
+
+    path, gdf, grid = toy
+    pts = gpd.GeoDataFrame({"population": [7.0]}, geometry=[Point(84032.5, 447062.5)], crs="EPSG:28992")
+    both = gpd.GeoDataFrame(pd.concat([gdf, pts], ignore_index=True), crs="EPSG:28992")
+    density, dry, _ = landcover_densities(path, grid, {BUILT: 1.0})
+    pop, _ = dasymetric_population(both, grid, density, dry, supersample=2)
+    assert pop[7, 6] == pytest.approx(7.0)  # a water cell: only the point's persons
+    assert pop.sum() == pytest.approx(1044.0, rel=1e-12)
+
+
+def test_dasymetric_delft_buurten():
+    grid = Grid(80500, 442000, 88500, 451000, 10)
+    density, dry, info = landcover_densities(WORLDCOVER, grid, [{"class": BUILT, "weight": 1.0}])
+    assert info["landcover_classes"][BUILT] == 188134
+    gdf = read_census(BUURTEN, "inw_2017_est")
+    assert len(gdf) == 91
+    pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=3)
+    assert pop.sum() == pytest.approx(101354.6, rel=CONSERVATION_RTOL)
+    assert fallback == []
+    assert pop[dry == 0].sum() == 0.0  # no resident on a cell that is all water
+    assert (dry == 0).sum() > 100
+    assert pop[density == 0].sum() == 0.0  # nor on a cell without built-up land
+
+
+def test_dasymetric_landcover_must_be_classes(tmp_path, toy):
+    _, _, grid = toy
+    path = write_raster(tmp_path / "float.tif", np.full((4, 4), 50.0), Affine(50, 0, 84000, 0, -50, 447100),
+                        "EPSG:28992")
+    with pytest.raises(CensusError, match=r"float\.tif: land-cover band has type float64; expected integer"):
+        landcover_densities(path, grid, {BUILT: 1.0})
+
+
+# ---------------------------------------------------------------- config
+
+
+def _real(**census):
+    import yaml
+
+    with open(REPO / "config" / "real-delft-dasymetric.yaml") as fh:
+        cfg = yaml.safe_load(fh)
+    cfg["census"].update(census)
+    return cfg
+
+
+@pytest.mark.parametrize("census, expect", [
+    ({"landcover_path": None}, "'census.landcover_path': required for census.source 'dasymetric'"),
+    ({"landcover_path": "resources/delft/population/worldpop_delft_28992_72m.tif"},
+     "'census.landcover_path': .*worldpop_delft_28992_72m.tif has band type float32; expected integer"),
+    ({"landcover_weights": [{"class": 80, "weight": 0.5}]},
+     r"'census.landcover_weights\[0\].weight': permanent water \(class 80\) always weighs 0"),
+    ({"source": "raster", "path": "resources/delft/population/cbs_buurt_2023_delft.geojson"},
+     "'census.path': .*cbs_buurt_2023_delft.geojson: cannot read as a raster"),
+    ({"path": "resources/delft/landcover/esa_worldcover_delft_28992_7m.tif"},
+     "'census.path': .*esa_worldcover_delft_28992_7m.tif: cannot read as a vector file"),
+])
+def test_bad_census_config_is_refused_before_any_job(census, expect):
+    with pytest.raises(ConfigError, match=expect):
+        validate_config(_real(**census), repo=REPO)
