@@ -35,12 +35,14 @@ DEFAULT_CSV_COLUMNS = {"time": "time_utc", "direction": "dd_deg", "speed": "spee
 ERA5_TIME_DIMS = ("time", "valid_time")
 
 
-def _refuse_repeats(path, times: pd.DatetimeIndex, where) -> None:
+def _refuse_repeats(path, times: pd.DatetimeIndex, at, ref) -> None:
+    """Raise :class:`WindError` at the first repeated time; ``at(i)`` / ``ref(i)`` name row ``i``
+    after the path and in the text (a line number, or a time index)."""
     dup = times.duplicated(keep="first")
     if dup.any():
         i = int(np.flatnonzero(dup)[0])
         j = int(np.flatnonzero(times == times[i])[0])
-        raise WindError(f"{path}:{where(i)}: time {times[i]} repeats {where(j)} ({int(dup.sum())} repeated "
+        raise WindError(f"{path}:{at(i)}: time {times[i]} repeats {ref(j)} ({int(dup.sum())} repeated "
                         "hour(s) in all); a repeated hour is usually two records concatenated")
 
 
@@ -102,7 +104,7 @@ def read_wind_csv(path, columns: dict | None = None) -> tuple[pd.DataFrame, dict
         raise WindError(f"{path}:{lines[i]}: time {times[i]!r} is not an ISO 8601 date-time "
                         f"(column '{cols['time']}')")
     idx = pd.DatetimeIndex(parsed.dt.tz_convert("UTC").dt.tz_localize(None))
-    _refuse_repeats(path, idx, lambda i: lines[i])
+    _refuse_repeats(path, idx, lines.__getitem__, lambda j: f"line {lines[j]}")
     table = pd.DataFrame({"time_utc": idx, "dd_deg": dds, "speed_ms": sps})
     keep = table["dd_deg"].notna().to_numpy()
     return table[keep].reset_index(drop=True), {"rows": rows, "dropped_blank": blank}
@@ -169,7 +171,7 @@ def read_era5(path, hub_xy) -> tuple[pd.DataFrame, dict]:
                             "expected m/s or missing (NaN)")
     if times.tz is not None:
         times = times.tz_convert("UTC").tz_localize(None)
-    _refuse_repeats(path, times, lambda i: f"{tdim} index {i}")
+    _refuse_repeats(path, times, lambda i: f" {tdim} index {i}", lambda j: f"{tdim} index {j}")
     missing = np.isnan(uu) | np.isnan(vv)
     if missing.any():
         log.warning("%s: %d hours with u10 or v10 missing (e.g. %s index %d)", path, int(missing.sum()), tdim,
