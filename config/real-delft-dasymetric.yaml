@@ -2,8 +2,10 @@
 # `inw_2017_est` = the 2023 buurt shares re-based on the 2017 wijk totals, 101,355 in all),
 # each buurt's residents placed on the ESA WorldCover built-up cells (class 50) inside it, and
 # the raw KNMI station 344 Rotterdam record 2013-2018 (resources/delft/PROVENANCE.md).
-# Buurten only: the 2017 wijken of the neighbouring municipalities are not added, so no
-# resident lies outside Delft (about 6,000 of them within 2.5 km of the hub).
+# Around Delft, census.supplement_path adds the 2017 wijken of the neighbouring
+# municipalities (the 13 Delft wijken, whose representative points lie inside the buurten, are
+# dropped; the others are clipped to outside the buurten); no land cover covers them, so each
+# is spread uniformly (the log names them).
 seed: 20210526
 
 scenario:
@@ -19,9 +21,10 @@ census:
   source: dasymetric
   path: resources/delft/population/cbs_buurt_2023_delft.geojson
   column: inw_2017_est
+  supplement_path: resources/delft/population/cbs_wijk_2017_attrs_on_2016_generalized_geom_delft_region.geojson
+  supplement_column: AANT_INW
   landcover_path: resources/delft/landcover/esa_worldcover_delft_28992_7m.tif
   landcover_weights: [{class: 50, weight: 1.0}]
-  landcover_default_weight: 0
 
 wind:
   source: knmi

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from affine import Affine
 
-from conftest import DELFT, REPO
-from uastpr.census import CONSERVATION_RTOL, CensusError, read_census
+from conftest import CBS_WIJK_2017, DELFT, REPO
+from uastpr.census import CONSERVATION_RTOL, CensusError, add_supplement, read_census
 from uastpr.census_raster import rasterize_population_raster
 from uastpr.config import ConfigError, validate_config
 from uastpr.dasymetric import dasymetric_population, landcover_densities
@@ -180,9 +180,10 @@ def toy(tmp_path):
 
 def test_dasymetric_conserves_each_area_and_leaves_water_empty(toy, caplog):
     path, gdf, grid = toy
-    density, dry, _ = landcover_densities(path, grid, [{"class": BUILT, "weight": 1.0}])
+    density, dry, covered, _ = landcover_densities(path, grid, [{"class": BUILT, "weight": 1.0}])
+    assert covered.min() == 1.0
     with caplog.at_level(logging.WARNING, logger="uastpr.dasymetric"):
-        pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=2)
+        pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=2)
     west, east = pop[:, :20], pop[:, 20:]
     assert west.sum() == pytest.approx(1000.0, rel=1e-12)
     assert east.sum() == pytest.approx(37.0, rel=1e-12)
@@ -192,25 +193,33 @@ def test_dasymetric_conserves_each_area_and_leaves_water_empty(toy, caplog):
     built[4:12, 4:12] = False
     np.testing.assert_allclose(west[built], 1000.0 / built.sum())  # 336 built-up 5 m cells
     # B has no built-up cell: it falls back to uniform over its (dry) area, and the log names it
-    assert fallback == [1]
+    assert names == {"areas_spread_uniformly": [1], "areas_outside_landcover": [],
+                     "areas_partly_outside_landcover": []}
     np.testing.assert_allclose(east, 37.0 / east.size)
-    assert "area FID 1 (37.0 persons) has no cell of positive land-cover weight" in caplog.text
+    assert "area FID 1 (37.0 persons on the land cover) has no cell of positive land-cover weight" in caplog.text
 
 
-def test_dasymetric_outside_the_land_cover_takes_the_default_weight(toy):
+@pytest.mark.parametrize("grass_weight", [0.0, 1.0])
+def test_dasymetric_outside_the_land_cover_is_uniform(toy, grass_weight):
     import geopandas as gpd
     from shapely.geometry import box
 
     path, _, _ = toy
-    grid = Grid(84000, 447000, 84300, 447100, 5)  # 100 m east of the land cover
-    gdf = gpd.GeoDataFrame({"population": [60.0]}, geometry=[box(84100, 447000, 84300, 447100)], crs="EPSG:28992")
-    for w, covered_share in ((0.0, 0.0), (1.0, 1.0)):
-        density, dry, info = landcover_densities(path, grid, {GRASS: 0.0}, default_weight=w)
-        assert info["uncovered_share_of_extent"] == pytest.approx(1 / 3)
-        pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=2)
-        assert pop.sum() == pytest.approx(60.0, rel=1e-12)
-        assert pop[:, 40:].sum() == pytest.approx(60.0 * covered_share if w else 30.0)
-        assert fallback == ([] if w else [0])
+    grid = Grid(84000, 447000, 84400, 447100, 5)  # 200 m east of the land cover
+    gdf = gpd.GeoDataFrame({"population": [60.0, 8.0]},
+                           geometry=[box(84100, 447000, 84300, 447100), box(84300, 447000, 84400, 447100)],
+                           crs="EPSG:28992")
+    density, dry, covered, info = landcover_densities(path, grid, {GRASS: grass_weight})
+    assert info["landcover_covered_share_of_extent"] == pytest.approx(0.5)
+    pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=2)
+    assert pop.sum() == pytest.approx(68.0, rel=1e-12)
+    # area 0: half on grass (its 30 persons uniform there, weighted or by fallback), half outside (30 uniform)
+    np.testing.assert_allclose(pop[:, 20:40], 30.0 / 400)
+    np.testing.assert_allclose(pop[:, 40:60], 30.0 / 400)
+    np.testing.assert_allclose(pop[:, 60:], 8.0 / 400)
+    assert names["areas_outside_landcover"] == [1]
+    assert names["areas_partly_outside_landcover"] == [0]
+    assert names["areas_spread_uniformly"] == ([] if grass_weight else [0])
 
 
 def test_dasymetric_points_stay_in_their_cell(toy):
@@ -221,24 +230,46 @@ def test_dasymetric_points_stay_in_their_cell(toy):
     path, gdf, grid = toy
     pts = gpd.GeoDataFrame({"population": [7.0]}, geometry=[Point(84032.5, 447062.5)], crs="EPSG:28992")
     both = gpd.GeoDataFrame(pd.concat([gdf, pts], ignore_index=True), crs="EPSG:28992")
-    density, dry, _ = landcover_densities(path, grid, {BUILT: 1.0})
-    pop, _ = dasymetric_population(both, grid, density, dry, supersample=2)
+    density, dry, covered, _ = landcover_densities(path, grid, {BUILT: 1.0})
+    pop, _ = dasymetric_population(both, grid, density, dry, covered, supersample=2)
     assert pop[7, 6] == pytest.approx(7.0)  # a water cell: only the point's persons
     assert pop.sum() == pytest.approx(1044.0, rel=1e-12)
 
 
-def test_dasymetric_delft_buurten():
+def test_dasymetric_delft_buurten_with_the_wijken_around():
     grid = Grid(80500, 442000, 88500, 451000, 10)
-    density, dry, info = landcover_densities(WORLDCOVER, grid, [{"class": BUILT, "weight": 1.0}])
+    density, dry, covered, info = landcover_densities(WORLDCOVER, grid, [{"class": BUILT, "weight": 1.0}])
     assert info["landcover_classes"][BUILT] == 188134
-    gdf = read_census(BUURTEN, "inw_2017_est")
-    assert len(gdf) == 91
-    pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=3)
+    buurten = read_census(BUURTEN, "inw_2017_est")
+    assert len(buurten) == 91
+    pop, names = dasymetric_population(buurten, grid, density, dry, covered, supersample=3)
     assert pop.sum() == pytest.approx(101354.6, rel=CONSERVATION_RTOL)
-    assert fallback == []
-    assert pop[dry == 0].sum() == 0.0  # no resident on a cell that is all water
-    assert (dry == 0).sum() > 100
-    assert pop[density == 0].sum() == 0.0  # nor on a cell without built-up land
+    assert names["areas_spread_uniformly"] == [] and names["areas_outside_landcover"] == []
+    on_lc = covered == 1.0
+    assert pop[on_lc & (dry == 0)].sum() == 0.0  # no resident on a cell that is all water
+    assert (on_lc & (dry == 0)).sum() > 100
+    assert pop[on_lc & (density == 0)].sum() == 0.0  # nor on a covered cell without built-up land
+    wijken = read_census(CBS_WIJK_2017, "AANT_INW")
+    both, sup = add_supplement(buurten, wijken, "wijken")
+    assert sup["supplement_areas_inside_primary"] == 13  # the Delft wijken
+    assert sup["supplement_residents_inside_primary"] == 101355
+    assert sup["supplement_areas_added"] == 62
+    pop2, names2 = dasymetric_population(both, grid, density, dry, covered, supersample=3)
+    # 9 neighbouring wijken in the extent lie wholly outside the land cover (clipped to Delft)
+    assert len(names2["areas_outside_landcover"]) == 9
+    assert sum(str(f).startswith("wijken:") for f in names2["areas_partly_outside_landcover"]) > 0
+    # the buurten are placed as before (a neighbour's wijk may share a boundary cell)
+    assert pop2.sum() == pytest.approx(101354.6 + sup["supplement_residents_added"] - _outside_extent(both, grid),
+                                       rel=1e-9)
+    assert pop2.max() / grid.cell_area * 1e6 < 1e5  # no wijk piled onto a few boundary cells
+
+
+def _outside_extent(gdf, grid):
+    from shapely.geometry import box
+
+    a = gdf.geometry.area.to_numpy()
+    inside = gdf.geometry.intersection(box(*grid.bounds)).area.to_numpy()
+    return float((gdf["population"].to_numpy() * (1 - inside / a)).sum())
 
 
 def test_dasymetric_landcover_must_be_classes(tmp_path, toy):
@@ -271,6 +302,10 @@ def _real(**census):
      "'census.path': .*cbs_buurt_2023_delft.geojson: cannot read as a raster"),
     ({"path": "resources/delft/landcover/esa_worldcover_delft_28992_7m.tif"},
      "'census.path': .*esa_worldcover_delft_28992_7m.tif: cannot read as a vector file"),
+    ({"supplement_path": "resources/delft/population/worldpop_delft_28992_72m.tif"},
+     "'census.supplement_path': .*worldpop_delft_28992_72m.tif: cannot read as a vector file"),
+    ({"source": "raster", "path": "resources/delft/population/worldpop_delft_28992_72m.tif"},
+     "'census.supplement_path': only for census.source cbs_polygons or dasymetric, not 'raster'"),
 ])
 def test_bad_census_config_is_refused_before_any_job(census, expect):
     with pytest.raises(ConfigError, match=expect):

@@ -115,6 +115,48 @@ def read_census(path, column: str, *, source: str = "cbs_polygons", layer: str |
     return out
 
 
+def add_supplement(primary, supplement, path="supplement"):
+    """``primary`` with the areas of ``supplement`` that lie outside it (census.supplement_path).
+
+    A supplement area whose representative point lies inside the union of the primary areas is
+    dropped (the primary census counts those residents); every other one is clipped to the
+    outside of that union, keeping its residents per m², so the residents of a clipped-off
+    sliver are dropped too.  Returns the combined GeoDataFrame and what was kept and dropped.
+    """
+    import geopandas as gpd
+    import pandas as pd
+
+    is_area = primary.geom_type.isin(AREA_TYPES)
+    union = primary.geometry[is_area].union_all()
+    sup_area = supplement.geom_type.isin(AREA_TYPES)
+    if not sup_area.all():
+        raise CensusError(f"{path}: the supplement holds {int((~sup_area).sum())} non-area features (e.g. FID "
+                          f"{supplement.index[~sup_area][:5].tolist()}); expected areas (Polygon / MultiPolygon)")
+    inside = supplement.representative_point().within(union).to_numpy()
+    rest = supplement[~inside]
+    area = rest.geometry.area.to_numpy()
+    clipped = rest.geometry.difference(union)
+    share = np.where(area > 0, clipped.area.to_numpy() / np.maximum(area, 1e-300), 0.0)
+    kept = rest[["geometry"]].copy()
+    kept["geometry"] = clipped.to_numpy()
+    kept["population"] = rest["population"].to_numpy(dtype=float) * share
+    kept = kept[~kept.geometry.is_empty]
+    kept.index = [f"{path}:{i}" for i in kept.index]
+    info = {"supplement_path": str(path), "supplement_areas_inside_primary": int(inside.sum()),
+            "supplement_residents_inside_primary": float(supplement["population"][inside].sum()),
+            "supplement_areas_added": int(len(kept)),
+            "supplement_residents_added": float(kept["population"].sum()),
+            "supplement_residents_clipped_off": float((rest["population"].to_numpy(dtype=float) * (1 - share)).sum())}
+    log.info("%s: %d areas inside the primary census dropped (%.0f residents); %d added outside it (%.1f residents, "
+             "%.1f clipped off where they overlap it)", path, info["supplement_areas_inside_primary"],
+             info["supplement_residents_inside_primary"], info["supplement_areas_added"],
+             info["supplement_residents_added"], info["supplement_residents_clipped_off"])
+    out = gpd.GeoDataFrame(pd.concat([primary[["geometry", "population"]], kept]), geometry="geometry",
+                           crs=primary.crs)
+    out.attrs = dict(primary.attrs)
+    return out, info
+
+
 def _aligned_rectangles(gdf, grid: Grid) -> bool:
     """True when every geometry is an axis-aligned rectangle with edges on grid lines."""
     b = gdf.geometry.bounds.to_numpy()

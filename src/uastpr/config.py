@@ -238,6 +238,16 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
             errs += _census_file_checks(census, repo / census["path"])
     if census["source"] == "dasymetric":
         errs += _landcover_checks(census, repo)
+    if census["supplement_path"]:
+        sp = repo / census["supplement_path"]
+        if census["source"] not in ("cbs_polygons", "dasymetric"):
+            errs.append(f"config key 'census.supplement_path': only for census.source cbs_polygons or dasymetric, "
+                        f"not '{census['source']}'")
+        elif not sp.is_file():
+            errs.append(f"config key 'census.supplement_path': file not found: {sp}")
+        else:
+            errs += [e.replace("'census.path'", "'census.supplement_path'")
+                     for e in _census_file_checks({**census, "layer": None}, sp)]
     if census["source"] == "synthetic":
         g = census["synthetic"]["grid_cell_m"]
         for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):

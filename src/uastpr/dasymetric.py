@@ -4,17 +4,18 @@ analysis cells it covers in proportion to (land-cover weight) × (area), instead
 The land cover is a single-band raster of integer class codes in any CRS (e.g. ESA WorldCover:
 10 tree cover, 30 grassland, 40 cropland, 50 built-up, 60 bare, 80 permanent water, 90
 herbaceous wetland).  Each class has a weight (``census.landcover_weights``; classes not listed
-weigh 0; water, class ``WATER_CLASS``, always weighs 0).  The weighted area of every analysis
-cell is found by exact area weighting of the land-cover cells (:mod:`uastpr.regrid`); the part
-of a cell that the land cover does not cover (outside its extent, or nodata) weighs
-``census.landcover_default_weight`` per m².
+weigh 0; water, class ``WATER_CLASS``, always weighs 0).  The weighted area, the covered area
+and the water area of every analysis cell are found by exact area weighting of the land-cover
+cells (:mod:`uastpr.regrid`).
 
-Within an area, the covered share of each cell is found by supersampling (as for
-``cbs_polygons``) and the area's in-extent residents are divided over its sub-cells in
-proportion to their cell's weight density, so each area's in-extent total is conserved.  An
-area with no weighted sub-cell falls back to a uniform spread over its non-water part (water
-area known from the land cover), or over all of it when that is empty too; the log names every
-such area.  Points keep their persons in the cell holding them.
+Where the land cover says nothing (outside its extent, or nodata) the residents are spread
+uniformly: an area's residents are first split by area between the part of it the land cover
+covers and the part it does not; the uncovered part's share is spread uniformly over that part,
+the covered part's share in proportion to weight × area.  A covered part without any weighted
+cell falls back to a uniform spread over its non-water part (or over all of it when it is all
+water).  The log names every area that is spread uniformly, wholly or in part.  Within an area
+the covered share of each cell is found by supersampling (as for ``cbs_polygons``), so each
+area's in-extent total is conserved.  Points keep their persons in the cell holding them.
 """
 
 from __future__ import annotations
@@ -35,14 +36,14 @@ WATER_CLASS = 80
 DEFAULT_WEIGHTS = {50: 1.0}
 
 
-def landcover_densities(path, grid: Grid, weights: dict, *, default_weight: float = 0.0):
-    """Weight density (weight per m², dimensionless) and non-water share of every analysis cell.
+def landcover_densities(path, grid: Grid, weights):
+    """Per analysis cell: weight density, dry covered share and covered share (each per cell area).
 
-    ``weights``: {class: weight} or the config's list of {"class", "weight"}.
-
-    Returns ``(density, dry_share, info)``: ``density`` = (Σ_k w_k × area of class k in the
-    cell + default_weight × uncovered area) / cell area; ``dry_share`` = 1 − water area / cell
-    area.  Raises :class:`CensusError` naming the file for a non-integer raster.
+    ``weights``: {class: weight} or the config's list of {"class", "weight"}.  Returns
+    ``(density, dry, covered, info)``: ``density`` = Σ_k w_k × (area of class k in the cell) /
+    cell area; ``dry`` = (covered area − water area) / cell area; ``covered`` = area the land
+    cover covers (not nodata) / cell area.  Raises :class:`CensusError` naming the file for a
+    non-integer raster.
     """
     values, mask, transform, crs, dtype = open_single_band(path, "land-cover raster")
     if not np.issubdtype(np.dtype(dtype), np.integer):
@@ -59,33 +60,35 @@ def landcover_densities(path, grid: Grid, weights: dict, *, default_weight: floa
         cell_w[codes == k] = v
     qx, qy = cell_quads(transform, codes.shape, crs)
     area = quad_areas(qx, qy)
-    weighted = spread_totals(qx, qy, cell_w * area, grid)
-    covered = spread_totals(qx, qy, np.where(mask, 0.0, area), grid)
-    water = spread_totals(qx, qy, np.where(codes == WATER_CLASS, area, 0.0), grid)
     ca = grid.cell_area
-    uncovered = np.clip(ca - covered, 0.0, ca)
-    uncovered[uncovered < 1e-9 * ca] = 0.0
-    density = (weighted + default_weight * uncovered) / ca
-    dry = np.clip(1.0 - water / ca, 0.0, 1.0)
+    density = spread_totals(qx, qy, cell_w * area, grid) / ca
+    covered = np.clip(spread_totals(qx, qy, np.where(mask, 0.0, area), grid) / ca, 0.0, 1.0)
+    water = spread_totals(qx, qy, np.where(codes == WATER_CLASS, area, 0.0), grid) / ca
+    covered[covered > 1 - 1e-9] = 1.0
+    covered[covered < 1e-9] = 0.0
+    dry = np.clip(covered - water, 0.0, 1.0)
     present = {int(k): int(n) for k, n in zip(*np.unique(codes[codes >= 0], return_counts=True))}
     info = {"landcover_path": str(path), "landcover_classes": present,
             "landcover_weights": {str(k): v for k, v in sorted(w.items())},
-            "landcover_default_weight": default_weight,
-            "uncovered_share_of_extent": float(uncovered.sum() / (ca * grid.nrows * grid.ncols))}
-    log.info("%s: classes (cells) %s; weights %s; %.1f %% of the extent not covered (weight %g)", path, present,
-             info["landcover_weights"], 100 * info["uncovered_share_of_extent"], default_weight)
-    return density, dry, info
+            "landcover_covered_share_of_extent": float(covered.mean())}
+    log.info("%s: classes (cells) %s; weights %s; the land cover covers %.1f %% of the extent", path, present,
+             info["landcover_weights"], 100 * info["landcover_covered_share_of_extent"])
+    return density, dry, covered, info
 
 
 def _upsample(a: np.ndarray, ss: int) -> np.ndarray:
     return np.repeat(np.repeat(a, ss, axis=0), ss, axis=1)
 
 
-def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray, *, supersample: int = 5,
-                          path: str = "census") -> tuple[np.ndarray, list]:
-    """Persons per cell: each area's in-extent residents in proportion to ``density`` × area.
+def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray, covered: np.ndarray, *,
+                          supersample: int = 5, path: str = "census") -> tuple[np.ndarray, dict]:
+    """Persons per cell: each area's in-extent residents in proportion to ``density`` × area
+    where the land cover covers it, uniformly where it does not (arrays of
+    :func:`landcover_densities`).
 
-    Returns the array and the FIDs of the areas that fell back to a uniform spread.
+    Returns the array and the FIDs of the areas spread uniformly: ``areas_spread_uniformly``
+    (covered, but no weighted cell), ``areas_outside_landcover`` (not covered at all) and
+    ``areas_partly_outside_landcover`` (their uncovered part uniform).
     """
     from affine import Affine
     from rasterio.features import rasterize
@@ -111,43 +114,59 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
     n = len(areas)
     fine_t = grid.transform @ Affine.scale(1.0 / ss)
     out = np.zeros(grid.shape)
-    fallback: list = []
+    names = {"areas_spread_uniformly": [], "areas_outside_landcover": [], "areas_partly_outside_landcover": []}
     if n:
         ids = rasterize(((g, i + 1) for i, g in enumerate(areas.geometry)),
                         out_shape=(grid.nrows * ss, grid.ncols * ss), transform=fine_t,
                         fill=0, dtype="int32", all_touched=False)
         strip = max(1, 4_000_000 // (grid.ncols * ss * ss))
+        fields = (density, dry, covered)
 
         def blocks():
             for r in range(0, grid.nrows, strip):
                 sl = slice(r, r + strip)
-                yield sl, ids[r * ss:(r + strip) * ss], _upsample(density[sl], ss), _upsample(dry[sl], ss)
+                yield sl, ids[r * ss:(r + strip) * ss], [_upsample(a[sl], ss) for a in fields]
 
-        s_w = np.zeros(n + 1)
-        s_dry = np.zeros(n + 1)
-        count = np.zeros(n + 1)
-        for _, idb, d, f in blocks():
-            s_w += np.bincount(idb.ravel(), weights=d.ravel(), minlength=n + 1)
-            s_dry += np.bincount(idb.ravel(), weights=f.ravel(), minlength=n + 1)
-            count += np.bincount(idb.ravel(), minlength=n + 1)
+        sums = np.zeros((4, n + 1))  # Σ density, Σ dry, Σ covered, sub-cells
+        for _, idb, (d, f, c) in blocks():
+            flat = idb.ravel()
+            for k, a in enumerate((d, f, c)):
+                sums[k] += np.bincount(flat, weights=a.ravel(), minlength=n + 1)
+            sums[3] += np.bincount(flat, minlength=n + 1)
+        s_w, s_dry, s_cov, count = sums
         pop = np.concatenate([[0.0], pop_in])
-        k_w, k_dry, k_one = np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)
-        use_w = s_w > 0
-        use_dry = ~use_w & (s_dry > 0)
-        use_one = ~use_w & ~use_dry & (count > 0)
-        k_w[use_w] = pop[use_w] / s_w[use_w]
-        k_dry[use_dry] = pop[use_dry] / s_dry[use_dry]
-        k_one[use_one] = pop[use_one] / count[use_one]
-        k_w[0] = k_dry[0] = k_one[0] = 0.0
-        for sl, idb, d, f in blocks():
-            v = k_w[idb] * d + k_dry[idb] * f + k_one[idb]
+        hit = count > 0
+        cov_share = np.where(hit, s_cov / np.maximum(count, 1), 0.0)
+        n_cov, n_unc = pop * cov_share, pop * (1 - cov_share)
+        k_w, k_dry, k_cov, k_unc = (np.zeros(n + 1) for _ in range(4))
+        use_w = hit & (s_w > 0)
+        use_dry = hit & ~use_w & (s_dry > 0)
+        use_cov = hit & ~use_w & ~use_dry & (s_cov > 0)
+        k_w[use_w] = n_cov[use_w] / s_w[use_w]
+        k_dry[use_dry] = n_cov[use_dry] / s_dry[use_dry]
+        k_cov[use_cov] = n_cov[use_cov] / s_cov[use_cov]
+        unc = hit & (count - s_cov > 0)
+        k_unc[unc] = n_unc[unc] / (count[unc] - s_cov[unc])
+        for sl, idb, (d, f, c) in blocks():
+            v = k_w[idb] * d + k_dry[idb] * f + k_cov[idb] * c + k_unc[idb] * (1.0 - c)
             out[sl] = v.reshape(-1, ss, grid.ncols, ss).sum(axis=(1, 3))
-        fids = areas.index.to_numpy()
-        for i in np.flatnonzero((use_dry | use_one)[1:] & (pop_in > 0)):
-            how = "its non-water part" if use_dry[i + 1] else "all of it (no land-cover cell of it is dry)"
-            fallback.append(fids[i].item() if hasattr(fids[i], "item") else fids[i])
-            log.warning("%s: area FID %s (%.1f persons) has no cell of positive land-cover weight; spread uniformly "
-                        "over %s", path, fids[i], pop_in[i], how)
+        fids = [f.item() if hasattr(f, "item") else f for f in areas.index]
+        for i in np.flatnonzero(hit[1:] & (pop_in > 0)):
+            j = i + 1
+            if s_cov[j] == 0:
+                names["areas_outside_landcover"].append(fids[i])
+                log.warning("%s: area FID %s (%.1f persons) lies outside the land cover (or on its nodata); spread "
+                            "uniformly", path, fids[i], pop_in[i])
+                continue
+            if unc[j]:
+                names["areas_partly_outside_landcover"].append(fids[i])
+                log.info("%s: area FID %s: %.1f %% of it outside the land cover, its %.1f persons there spread "
+                         "uniformly", path, fids[i], 100 * (1 - cov_share[j]), n_unc[j])
+            if not use_w[j]:
+                names["areas_spread_uniformly"].append(fids[i])
+                how = "its non-water part" if use_dry[j] else "all of it (no land-cover cell of it is dry)"
+                log.warning("%s: area FID %s (%.1f persons on the land cover) has no cell of positive land-cover "
+                            "weight; spread uniformly over %s", path, fids[i], n_cov[j], how)
         missed = np.flatnonzero((count[1:] == 0) & (pop_in > 0))
         if missed.size:
             pts = areas.geometry.iloc[missed].intersection(extent).representative_point()
@@ -159,9 +178,11 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
     np.add.at(out, (pt_rows, pt_cols), pt_pop)
     got = float(out.sum())
     rel = abs(got - expected) / expected if expected > 0 else abs(got)
-    log.info("%s: dasymetric over %d areas (%d fell back to uniform) and %d points: %.1f persons on the grid, "
-             "%.2e relative to the in-extent total", path, n, len(fallback), pt_pop.size, got, rel)
+    log.info("%s: dasymetric over %d areas (%d without a weighted cell spread uniformly, %d outside the land cover, "
+             "%d partly outside) and %d points: %.1f persons on the grid, %.2e relative to the in-extent total", path,
+             n, len(names["areas_spread_uniformly"]), len(names["areas_outside_landcover"]),
+             len(names["areas_partly_outside_landcover"]), pt_pop.size, got, rel)
     if not rel <= CONSERVATION_RTOL:
         raise CensusError(f"{path}: dasymetric mapping lost persons: {expected:.6f} inside the extent but "
                           f"{got:.6f} on the grid (relative error {rel:.3g} > {CONSERVATION_RTOL:g})")
-    return out, fallback
+    return out, names

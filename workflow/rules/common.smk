@@ -40,17 +40,19 @@ def repo_path(p):
 
 
 def census_input(wildcards):
-    """The census file(s) of rasterize_census: ``census`` (the population file) and, for the
-    dasymetric source, ``landcover``."""
+    """The census file(s) of rasterize_census: ``census`` (the population file), for the
+    dasymetric source ``landcover``, and ``supplement`` (census.supplement_path) if set."""
     src = config["census"]["source"]
     if src == "synthetic":
         return {"census": f"results/{wildcards.scenario}/inputs/synthetic_census_100m.gpkg"}
-    if src in ("cbs_grid", "cbs_polygons", "raster"):
-        return {"census": repo_path(config["census"]["path"])}
+    files = {}
+    if src in ("cbs_grid", "cbs_polygons", "raster", "dasymetric"):
+        files["census"] = repo_path(config["census"]["path"])
     if src == "dasymetric":
-        return {"census": repo_path(config["census"]["path"]),
-                "landcover": repo_path(config["census"]["landcover_path"])}
-    return {}
+        files["landcover"] = repo_path(config["census"]["landcover_path"])
+    if src in ("cbs_polygons", "dasymetric") and config["census"]["supplement_path"]:
+        files["supplement"] = repo_path(config["census"]["supplement_path"])
+    return files
 
 
 def wind_input(wildcards):

@@ -96,13 +96,21 @@ properties:
         minimum: 1
         maximum: 20
         default: 5
+      supplement_path:
+        description: "A second census file of areas (read as cbs_polygons) around the first, for census.source cbs_polygons or dasymetric, e.g. the neighbouring municipalities' wijken around a city's buurten. Its areas whose representative point lies inside the first file's areas are dropped (counted there); the others are clipped to outside them, keeping their residents per m². Relative to the repository root; null for none."
+        type: [string, "null"]
+        default: null
+      supplement_column:
+        description: "Population column of census.supplement_path; null means 'AANT_INW'."
+        type: [string, "null"]
+        default: null
       raster_units:
         description: "What a cell of the census.source 'raster' file holds: 'persons_per_cell' (e.g. WorldPop counts) or 'persons_per_km2' (a density, turned into persons with each source cell's area in EPSG:28992)."
         type: string
         enum: [persons_per_cell, persons_per_km2]
         default: persons_per_cell
       landcover_path:
-        description: Land-cover raster for census.source 'dasymetric' (single band, integer class codes, any CRS; e.g. ESA WorldCover); relative to the repository root.
+        description: Land-cover raster for census.source 'dasymetric' (single band, integer class codes, any CRS; e.g. ESA WorldCover); relative to the repository root. Where it says nothing (outside its extent, or nodata) residents are spread uniformly, each area's residents first split by area between its covered and uncovered parts; an area whose covered part has no weighted cell is spread uniformly over its non-water part. The log names these areas.
         type: [string, "null"]
         default: null
       landcover_weights:
@@ -118,11 +126,6 @@ properties:
           properties:
             class: {description: "Land-cover class code of the raster (ESA WorldCover: 10 tree cover, 20 shrubland, 30 grassland, 40 cropland, 50 built-up, 60 bare, 70 snow and ice, 80 permanent water, 90 herbaceous wetland, 95 mangroves, 100 moss and lichen)", type: integer, minimum: 0, maximum: 255, default: 50}
             weight: {description: Weight of the class (relative; 0 puts no resident on it), type: number, minimum: 0, default: 1.0}
-      landcover_default_weight:
-        description: Weight per m² of the part of a cell that the land-cover raster does not cover (outside its extent, or nodata), for 'dasymetric'. 0 leaves such parts empty unless their census area has no weighted cell at all; such an area is spread uniformly over its non-water part (and the log names it).
-        type: number
-        minimum: 0
-        default: 0
       synthetic:
         description: Calibration targets of the synthetic Delft-like city.
         type: object

@@ -57,19 +57,21 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
         total_file = extra.pop("residents_in_file")
         extra["raster_units"] = census["raster_units"]
     elif source == "dasymetric":
-        density, dry, extra = landcover_densities(inputs["landcover"], grid, census["landcover_weights"],
-                                                  default_weight=census["landcover_default_weight"])
+        density, dry, covered, extra = landcover_densities(inputs["landcover"], grid, census["landcover_weights"])
         gdf = cen.read_census(path, column, source=source, layer=census["layer"], secret_value=census["secret_value"])
         n_secret = gdf.attrs["n_secret"]
         total_file = float(gdf["population"].sum())
-        pop, fallback = dasymetric_population(gdf, grid, density, dry, supersample=census["supersample"],
-                                              path=str(path))
-        extra["areas_spread_uniformly"] = fallback
+        gdf, sup = _supplement(gdf, inputs, census)
+        extra.update(sup)
+        pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=census["supersample"],
+                                           path=str(path))
+        extra.update(names)
     else:
         src = "cbs_grid" if source == "synthetic" else source
         gdf = cen.read_census(path, column, source=src, layer=census["layer"], secret_value=census["secret_value"])
         n_secret = gdf.attrs["n_secret"]
         total_file = float(gdf["population"].sum())
+        gdf, extra = _supplement(gdf, inputs, census)
         pop = cen.rasterize_population(gdf, grid, supersample=census["supersample"], path=str(path))
     hub = scenario["hub_xy"]
     summary = {
@@ -96,6 +98,15 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
     write_raster(outputs["raster"], pop, grid, units="persons per cell", description="residents per analysis cell",
                  tags={"census_source": source})
     write_json(summary, outputs["summary"])
+
+
+def _supplement(gdf, inputs, census: dict):
+    """``gdf`` plus the supplement census around it (census.supplement_path), if one is given."""
+    if "supplement" not in inputs:
+        return gdf, {}
+    column = census["supplement_column"] or "AANT_INW"
+    sup = cen.read_census(inputs["supplement"], column, source="cbs_polygons", secret_value=census["secret_value"])
+    return cen.add_supplement(gdf, sup, inputs["supplement"])
 
 
 def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy=None) -> None:
