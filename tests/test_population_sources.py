@@ -310,3 +310,49 @@ def _real(**census):
 def test_bad_census_config_is_refused_before_any_job(census, expect):
     with pytest.raises(ConfigError, match=expect):
         validate_config(_real(**census), repo=REPO)
+
+
+# ---------------------------------------------------------------- the rule function
+
+
+SCENARIO = {"hub_xy": [84500, 446500], "extent": [80500, 442000, 88500, 451000], "cell_size_m": 20,
+            "service_radius_m": 2500, "square_side_m": 6600}
+
+
+def _census(**kw):
+    base = {"source": "cbs_polygons", "layer": None, "secret_value": 0, "supersample": 3, "raster_units":
+            "persons_per_cell", "landcover_weights": [{"class": 50, "weight": 1.0}], "supplement_column": None}
+    return {**base, **kw}
+
+
+def test_rule_reports_raster_totals_before_and_after(tmp_path, caplog):
+    from uastpr.io import read_json
+    from uastpr.stages.inputs import rasterize_census
+
+    out = {"raster": tmp_path / "pop.tif", "summary": tmp_path / "pop.json"}
+    with caplog.at_level(logging.INFO):
+        rasterize_census({"census": str(WORLDPOP)}, out, census=_census(source="raster"), column=None,
+                         scenario=SCENARIO, he_radius_m=3100)
+    s = read_json(out["summary"])
+    assert s["residents_in_file"] == pytest.approx(99684.684, abs=1e-3)
+    assert s["residents_in_extent"] == pytest.approx(s["residents_in_file"], rel=1e-12)
+    assert s["residents_on_grid"] == pytest.approx(s["residents_in_file"], rel=CONSERVATION_RTOL)
+    assert s["residents_within_service_radius"] == pytest.approx(84220, rel=2e-3)  # 5 m grid: 84,220
+    assert "99684.684 persons in the file, 99684.684 inside the extent, 99684.684 on the grid" in caplog.text
+
+
+def test_rule_adds_the_supplement_around_the_buurten(tmp_path):
+    from uastpr.io import read_json
+    from uastpr.stages.inputs import rasterize_census
+
+    out = {"raster": tmp_path / "pop.tif", "summary": tmp_path / "pop.json"}
+    rasterize_census({"census": str(BUURTEN), "supplement": str(CBS_WIJK_2017)}, out, census=_census(),
+                     column="inw_2017_est", scenario=SCENARIO, he_radius_m=3100)
+    s = read_json(out["summary"])
+    assert s["residents_in_file"] == pytest.approx(101354.6)
+    assert s["supplement_areas_inside_primary"] == 13 and s["supplement_areas_added"] == 62
+    wijken = read_census(CBS_WIJK_2017, "AANT_INW")
+    both, _ = add_supplement(read_census(BUURTEN, "inw_2017_est"), wijken, "w")
+    expected = float(both["population"].sum()) - _outside_extent(both, Grid.from_config(SCENARIO))
+    assert s["residents_on_grid"] == pytest.approx(expected, rel=CONSERVATION_RTOL)
+    assert s["residents_on_grid"] == pytest.approx(176191, rel=1e-4)  # as the 5 m dasymetric run
