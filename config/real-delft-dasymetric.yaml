@@ -4,8 +4,8 @@
 # the raw KNMI station 344 Rotterdam record 2013-2018 (resources/delft/PROVENANCE.md).
 # Around Delft, census.supplement_path adds the 2017 wijken of the neighbouring
 # municipalities (the 13 Delft wijken, whose representative points lie inside the buurten, are
-# dropped; the others are clipped to outside the buurten); no land cover covers them, so each
-# is spread uniformly (the log names them).
+# dropped; the others are clipped to outside the buurten). The land cover is clipped to Delft,
+# so their residents are spread uniformly where it does not cover them (the log names them).
 seed: 20210526
 
 scenario:
