@@ -28,6 +28,9 @@ _S27 = np.uint64(27)
 _S31 = np.uint64(31)
 _S11 = np.uint64(11)
 _TWO_M53 = 1.0 / 9007199254740992.0  # 2**-53
+#: The largest double below 1: the top 53-bit value, (2^53 − 1 + ½)·2^-53, rounds to 1.0 in
+#: double precision, so it is taken to this value instead (every other value is unchanged).
+_BELOW_ONE = 1.0 - _TWO_M53
 
 
 @njit
@@ -53,9 +56,11 @@ def run_key(seed, flight, run):
 
 @njit
 def uniform(key, draw):
-    """Uniform on the open interval (0, 1) for draw index ``draw`` of ``key``."""
+    """Uniform on the open interval (0, 1) for draw index ``draw`` of ``key``: the top 53 bits
+    of the mixed counter, centred in their cell, ``(⌊z/2^11⌋ + ½)·2^-53``; at most
+    ``1 − 2^-53`` (the top cell would round to 1.0, an infinite normal deviate)."""
     z = mix64(np.uint64(key) + (np.uint64(draw) + np.uint64(1)) * _GOLDEN)
-    return (float(z >> _S11) + 0.5) * _TWO_M53
+    return min((float(z >> _S11) + 0.5) * _TWO_M53, _BELOW_ONE)
 
 
 # Acklam's rational approximation of the inverse normal CDF (relative error < 1.2e-9).
