@@ -230,6 +230,7 @@ def test_streamed_reduction_equals_one_table(tmp_path):
     with pytest.raises(ValueError, match="overlap"):
         list(store.iter_chunks([paths[1], paths[0]], GRID))
 
+
 MODEL_FIELDS = [f.name for f in dataclasses.fields(ModelParams)]
 
 
