@@ -123,16 +123,26 @@ def test_ir_product_equals_sum_where_small_and_fn_sums_to_cgr():
     assert np.sum(sums.fn_lin) == pytest.approx(res.cgrf.sum(), rel=1e-9)
 
 
-def test_per_flight_results_do_not_depend_on_chunking_or_threads():
+def test_per_flight_results_do_not_depend_on_chunking():
     whole = _run(n=90, threads=1)
-    a = _run(n=90, sl=slice(0, 37), threads=2)
-    b = _run(n=90, sl=slice(37, 90), threads=2)
+    a = _run(n=90, sl=slice(0, 37), threads=1)
+    b = _run(n=90, sl=slice(37, 90), threads=1)
     for name in ("cgrf", "cgrf_var", "sum_pf", "n_runs", "n_outside", "p_crash"):
         np.testing.assert_array_equal(getattr(whole, name), np.concatenate([getattr(a, name), getattr(b, name)]))
     np.testing.assert_array_equal(whole.fn, np.concatenate([a.fn, b.fn]))
     ir1 = -np.expm1(whole.log1m_ir)
     ir2 = -np.expm1(a.log1m_ir + b.log1m_ir)
     np.testing.assert_allclose(ir2, ir1, rtol=1e-12, atol=0)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 Numba threads (NUMBA_NUM_THREADS=1)")
+def test_per_flight_results_do_not_depend_on_threads():
+    whole = _run(n=90, threads=1)
+    ir1 = -np.expm1(whole.log1m_ir)
+    a = _run(n=90, sl=slice(0, 37), threads=2)
+    b = _run(n=90, sl=slice(37, 90), threads=2)
+    np.testing.assert_array_equal(whole.cgrf, np.concatenate([a.cgrf, b.cgrf]))
+    np.testing.assert_allclose(-np.expm1(a.log1m_ir + b.log1m_ir), ir1, rtol=1e-12, atol=0)
     t2 = _run(n=90, threads=2)
     np.testing.assert_array_equal(t2.cgrf, whole.cgrf)
     np.testing.assert_allclose(-np.expm1(t2.log1m_ir), ir1, rtol=1e-12, atol=0)

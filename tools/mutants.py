@@ -1,0 +1,435 @@
+#!/usr/bin/env python
+"""Mutation harness: plant one small, plausible bug at a time in the model code and check
+that the unit tests notice.
+
+    .venv/bin/python tools/mutants.py               # every mutation, then the table
+    .venv/bin/python tools/mutants.py --list        # the mutations, their files and tests
+    .venv/bin/python tools/mutants.py --check       # only check that every snippet matches once
+    .venv/bin/python tools/mutants.py --only NAME   # one mutation (repeat --only for several)
+
+Each mutation in :data:`MUTANTS` names a file, an exact snippet of it, its replacement and the
+test files that should catch it.  Before anything runs, every snippet must occur exactly once
+in its file (the harness stops, listing each that does not, so the list cannot rot silently as
+the code changes; ``tests/test_mutants.py`` checks the same).
+
+The harness first copies the repository (without ``.git``, ``.venv`` and outputs) to a
+scratch snapshot, so that edits to the worktree during a run change nothing.  For each
+mutation it copies the snapshot, applies the edit to the copy and runs
+``python -m pytest -x -q -p no:cacheprovider -m "not slow" <tests>`` in that copy with
+
+* ``PYTHONPATH`` = the copy's ``src`` (ahead of the ``.pth`` file that puts this worktree's
+  ``src`` on the path), and a canary plugin that stops the run (exit 97) unless the mutated
+  module is imported from the copy and holds the replacement;
+* a fresh, empty ``NUMBA_CACHE_DIR`` (Numba's cache does not notice an edit in a module whose
+  kernel another module's kernel inlines), ``NUMBA_NUM_THREADS=1``, no bytecode written;
+* a timeout (``--timeout``, 300 s): a mutant that hangs the tests counts as killed.
+
+First a baseline run of the union of the selected tests on the unmutated copy must pass (a
+failing baseline would "kill" every mutant).  Then the table: mutation, module, killed or
+survived, the first failing test, seconds.  Exit status 0 when every mutation was killed, 1
+when some survived, 2 for a harness error (a snippet that does not match, a failed baseline,
+a canary that fired).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+_IGNORE = shutil.ignore_patterns(".git", ".venv", "results", "logs", "benchmarks", ".snakemake", "__pycache__",
+                                 ".pytest_cache", "*.pyc", ".ruff_cache")
+#: Exit status of the canary plugin when the mutated code is not what the tests import.
+_CANARY_EXIT = 97
+
+S = "src/uastpr/"
+T_DESCENT = ("tests/test_descent.py", "tests/test_exact.py")
+T_FATALITY = ("tests/test_fatality.py", "tests/test_exact.py")
+T_SIM = ("tests/test_exact.py", "tests/test_simulate.py")
+T_RNG = ("tests/test_exact.py", "tests/test_simulate.py", "tests/test_demand.py")
+T_PROFILE = ("tests/test_profile.py", "tests/test_exact.py")
+T_DEMAND = ("tests/test_demand.py",)
+T_CENSUS = ("tests/test_census.py",)
+T_WIND = ("tests/test_wind.py",)
+T_IND = ("tests/test_indicators.py", "tests/test_simulate.py")
+T_REUSE = ("tests/test_simulate.py", "tests/test_stages.py")
+T_STORE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
+T_REDUCE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One planted bug: in ``file`` (relative to the repository), ``original`` (which must occur
+    exactly once) becomes ``replacement``; ``tests`` are the test files that should fail."""
+
+    name: str
+    file: str
+    original: str
+    replacement: str
+    tests: tuple[str, ...]
+
+    @property
+    def module(self) -> str:
+        return self.file.removeprefix(S).removesuffix(".py").replace("/", ".")
+
+    @property
+    def import_name(self) -> str:
+        return "uastpr." + self.module
+
+
+M = Mutant
+MUTANTS: tuple[Mutant, ...] = (
+    # --- descent: the ballistic kernel and its public wrapper
+    M("descent-drag-factor-no-half", S + "descent.py",
+      "kdrag = c * a * float(air_density) / (2.0 * m)", "kdrag = c * a * float(air_density) / m", T_DESCENT),
+    M("descent-wind-y-sign", S + "descent.py",
+      "ry = vy - wv * s", "ry = vy + wv * s", T_DESCENT),
+    M("descent-wind-floor-1m", S + "descent.py",
+      "WIND_FLOOR_M = 2.0", "WIND_FLOOR_M = 1.0", T_DESCENT),
+    M("descent-octave-factor-off-by-one", S + "descent.py",
+      "f = (2.0 ** np.arange(1, _OCT_N + 1) / z_ref) ** alpha", "f = (2.0 ** np.arange(0, _OCT_N) / z_ref) ** alpha",
+      T_DESCENT),
+    M("descent-lane-stage3-height", S + "descent.py",
+      "z3 = w[_Z * L + j] + (0.5 * h) * w[(_V2 + 2) * L + j]", "z3 = w[_Z * L + j] + (0.5 * h) * w[_VZ * L + j]",
+      T_DESCENT),
+    M("descent-impact-velocity-end-of-step", S + "descent.py",
+      "wz = _hermite3(th, h, vz, az, uz, bz)", "wz = uz", T_DESCENT),
+    M("descent-energy-no-half", S + "descent.py",
+      'energy = 0.5 * m * np.einsum("ij,ij->i", out[:, 3:], out[:, 3:])',
+      'energy = m * np.einsum("ij,ij->i", out[:, 3:], out[:, 3:])', T_DESCENT),
+    # --- fatality
+    M("fatality-sqrt2-dropped", S + "fatality.py",
+      "_INV_SQRT2 = 1.0 / math.sqrt(2.0)", "_INV_SQRT2 = 1.0 / 2.0", T_FATALITY),
+    M("fatality-log-sign", S + "fatality.py",
+      "0.5 * math.erfc(-math.log(e / a) / b * _INV_SQRT2)", "0.5 * math.erfc(math.log(e / a) / b * _INV_SQRT2)",
+      T_FATALITY),
+    M("fatality-default-a-103", S + "fatality.py",
+      "def p_fatality(energy_j, a_j: float = 101.6", "def p_fatality(energy_j, a_j: float = 103.0", T_FATALITY),
+    # --- simulate: the crash kernel and its wrappers
+    M("simulate-energy-no-half", S + "simulate.py",
+      "e = 0.5 * runs[_RUN_MASS, k] * (", "e = runs[_RUN_MASS, k] * (", T_SIM),
+    M("simulate-energy-drops-vz", S + "simulate.py",
+      "runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)", "runs[_RUN_VY, k] ** 2)", T_SIM),
+    M("simulate-cell-column-rounded", S + "simulate.py",
+      "col = int(math.floor((xi - xmin) / cell))", "col = int(math.floor((xi - xmin) / cell + 0.5))", T_SIM),
+    M("simulate-cell-flat-index-nrows", S + "simulate.py",
+      "c = row * ncols + col", "c = row * nrows + col", T_SIM),
+    M("simulate-kdrag-no-half", S + "simulate.py",
+      "runs[_RUN_KDRAG, c] = cd * frontal * rho_air / (2.0 * m)", "runs[_RUN_KDRAG, c] = cd * frontal * rho_air / m",
+      T_SIM),
+    M("simulate-kdrag-constant-air-density", S + "simulate.py",
+      "rho_air = model.air_density_kgm3", "rho_air = 1.225", T_SIM),
+    M("simulate-p-crash-linearised", S + "simulate.py",
+      "return -np.expm1(-failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0)",
+      "return failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0", T_SIM),
+    M("simulate-p-crash-minutes", S + "simulate.py",
+      "np.asarray(duration_s, dtype=float) / 3600.0)", "np.asarray(duration_s, dtype=float) / 60.0)", T_SIM),
+    M("simulate-n-runs-round", S + "simulate.py",
+      "np.ceil(duration_s * self.runs_per_second - 1e-9)", "np.round(duration_s * self.runs_per_second)", T_SIM),
+    M("simulate-cd-second-candidate-reuses-first", S + "simulate.py",
+      "            cd = cd_mean + cd_sd * c2\n", "            cd = cd_mean + cd_sd * c1\n", T_SIM),
+    M("simulate-altitude-error-uses-horizontal-sigma", S + "simulate.py",
+      "max(z + sv * e3, 0.0)", "max(z + sh * e3, 0.0)", T_SIM),
+    M("simulate-failure-time-draw-index", S + "simulate.py",
+      "t = rng.uniform(key, DRAW_FAILURE_TIME) * T", "t = rng.uniform(key, DRAW_STATE) * T", T_SIM),
+    M("simulate-wind-v-from-u", S + "simulate.py",
+      "runs[_RUN_WIND_V, c] = hours_v[h]", "runs[_RUN_WIND_V, c] = hours_u[h]", T_SIM),
+    M("simulate-ir-coef-drops-planform", S + "simulate.py",
+      "coef = p_crash[i] * planform[i] / (area * Ki)", "coef = p_crash[i] / (area * Ki)", T_SIM),
+    M("simulate-ir-sum-unweighted", S + "simulate.py",
+      "sums[c, _CELL_SUM_IR] += w * r", "sums[c, _CELL_SUM_IR] += r", T_SIM),
+    M("simulate-fn-mu-sheltered", S + "simulate.py",
+      "unshelt = 1.0 - model.shelter_probability", "unshelt = model.shelter_probability", T_SIM),
+    M("simulate-cgrf-var-biased", S + "simulate.py",
+      "(sum_x2 - K * mean_x ** 2) / np.maximum(K - 1, 1)", "(sum_x2 - K * mean_x ** 2) / K", T_SIM),
+    # --- rng: counter-based keys and draws
+    M("rng-run-key-flight-and-run-swapped", S + "rng.py",
+      "return hash2(hash2(np.uint64(seed), np.uint64(flight)), np.uint64(run))",
+      "return hash2(hash2(np.uint64(seed), np.uint64(run)), np.uint64(flight))", T_RNG),
+    M("rng-run-key-ignores-flight", S + "rng.py",
+      "return hash2(hash2(np.uint64(seed), np.uint64(flight)), np.uint64(run))",
+      "return hash2(np.uint64(seed), np.uint64(run))", T_RNG),
+    M("rng-uniform-draw-offset", S + "rng.py",
+      "(np.uint64(draw) + np.uint64(1)) * _GOLDEN", "np.uint64(draw) * _GOLDEN", T_RNG),
+    M("rng-uniform-no-half-ulp", S + "rng.py",
+      "return (float(z >> _S11) + 0.5) * _TWO_M53", "return float(z >> _S11) * _TWO_M53", T_RNG),
+    M("rng-mix-shift", S + "rng.py",
+      "_S27 = np.uint64(27)", "_S27 = np.uint64(29)", T_RNG),
+    M("rng-ndtri-tail-sign", S + "rng.py",
+      "return x if p < _P_LOW else -x", "return -x if p < _P_LOW else x", T_RNG),
+    # --- profile: nominal flights
+    M("profile-leg-masses-swapped", S + "profile.py",
+      "vc, va, vd, m_out, 0,", "vc, va, vd, m_in, 0,", T_PROFILE),
+    M("profile-inbound-extra-height-dropped", S + "profile.py",
+      "return h_hover, h_cruise, h_cruise + extra", "return h_hover, h_cruise, h_cruise", T_PROFILE),
+    M("profile-short-leg-peak-uses-ascent-twice", S + "profile.py",
+      "dh = length / (vc * (1.0 / va + 1.0 / vd))", "dh = length / (vc * (1.0 / va + 1.0 / va))", T_PROFILE),
+    M("profile-state-at-boundary-earlier-segment", S + "profile.py",
+      "        if t0[mid] <= t:\n", "        if t0[mid] < t:\n", T_PROFILE),
+    M("profile-hover-up-at-descent-speed", S + "profile.py",
+      "t_hover_up = h_hover / va", "t_hover_up = h_hover / vd", T_PROFILE),
+    # --- demand
+    M("demand-y-in-cell-uses-x-stream", S + "demand.py",
+      'dest_y = grid.ymax - (row + draw("y_in_cell")) * grid.cell',
+      'dest_y = grid.ymax - (row + draw("x_in_cell")) * grid.cell', T_DEMAND),
+    M("demand-range-one-way", S + "demand.py",
+      "ua_type = choose_ua_type(payload, 2.0 * distance, types)", "ua_type = choose_ua_type(payload, distance, types)",
+      T_DEMAND),
+    M("demand-key-ignores-domain", S + "demand.py",
+      "key = rng.hash2(np.uint64(seed), np.uint64(DEMAND_DOMAIN))", "key = np.uint64(seed)", T_DEMAND),
+    M("demand-payload-scale", S + "demand.py",
+      'payload = a + (b - a) * draw("payload")', 'payload = a + b * draw("payload")', T_DEMAND),
+    M("demand-he-radius-strict", S + "demand.py",
+      "is_dest = (distance <= radius_m) & (distance > 0)", "is_dest = (distance < radius_m) & (distance > 0)",
+      T_DEMAND),
+    M("demand-he-density-per-m2", S + "demand.py",
+      "density = od_pop / (n_cells * grid.cell_area / 1e6)", "density = od_pop / (n_cells * grid.cell_area / 1e3)",
+      T_DEMAND),
+    # --- census
+    M("census-aligned-columns-clipped-by-nrows", S + "census.py",
+      "cc0, cc1 = max(c0[i], 0), min(c1[i], grid.ncols)", "cc0, cc1 = max(c0[i], 0), min(c1[i], grid.nrows)",
+      T_CENSUS),
+    M("census-uniform-density-units", S + "census.py",
+      "density_per_km2 * grid.cell_area / 1e6", "density_per_km2 * grid.cell_area / 1e4", T_CENSUS),
+    M("census-residents-within-strict", S + "census.py",
+      "return float(population[grid.distance_from(*xy) <= radius_m].sum())",
+      "return float(population[grid.distance_from(*xy) < radius_m].sum())", T_CENSUS),
+    # --- wind
+    M("wind-u-sign", S + "wind.py",
+      "return -s * np.sin(rad), -s * np.cos(rad)", "return s * np.sin(rad), -s * np.cos(rad)", T_WIND),
+    M("wind-shear-ratio-inverted", S + "wind.py",
+      "(REFERENCE_HEIGHT_M / measurement_height_m) ** shear_exponent",
+      "(measurement_height_m / REFERENCE_HEIGHT_M) ** shear_exponent", T_WIND),
+    M("wind-cutoff-inclusive", S + "wind.py",
+      '"above_cutoff": s120 > cutoff_speed_ms,', '"above_cutoff": s120 >= cutoff_speed_ms,', T_WIND),
+    M("wind-calm-keeps-speed", S + "wind.py",
+      "fh10 = np.where(calm, 0.0, fh10)", "fh10 = fh10", T_WIND),
+    M("wind-variable-direction-ignores-seed", S + "wind.py",
+      "dd[variable] = 360.0 * uniforms_for(seed,", "dd[variable] = 360.0 * uniforms_for(0,", T_WIND),
+    # --- indicators
+    M("indicators-se-weights-not-squared", S + "indicators.py",
+      "self.var += float(np.sum(w * w * var))", "self.var += float(np.sum(w * var))", T_IND),
+    M("indicators-cgrfh-var-hours-not-squared", S + "indicators.py",
+      "self.fh_var += float(np.sum(w * w * var / hours ** 2))", "self.fh_var += float(np.sum(w * w * var / hours))",
+      T_IND),
+    M("indicators-ci-z-1645", S + "indicators.py",
+      '"annual_cgr_ci95": [annual - 1.96 * se, annual + 1.96 * se]',
+      '"annual_cgr_ci95": [annual - 1.645 * se, annual + 1.645 * se]', T_IND),
+    M("indicators-fn-sum-form", S + "indicators.py",
+      '"r_fn": float(-np.expm1(v))', '"r_fn": float(-v)', T_IND),
+    M("indicators-contour-inclusive", S + "indicators.py",
+      "        m = ir > level\n        contours.append", "        m = ir >= level\n        contours.append", T_IND),
+    M("indicators-service-area-strict", S + "indicators.py",
+      "in_area = grid.distance_from(*hub_xy) <= service_radius_m",
+      "in_area = grid.distance_from(*hub_xy) < service_radius_m", T_IND),
+    # --- reuse: estimators from stored runs
+    M("reuse-poisson-tail-off-by-one", S + "reuse.py",
+      "poisson.sf(n - 1, mu)", "poisson.sf(n, mu)", T_REUSE),
+    M("reuse-sum-ir-unweighted", S + "reuse.py",
+      "lin = np.bincount(uc, weights=w[up] * r,", "lin = np.bincount(uc, weights=r,", T_REUSE),
+    M("reuse-sum-pf-weighted-by-density", S + "reuse.py",
+      '"sum_pf": np.bincount(run_path, weights=pf,', '"sum_pf": np.bincount(run_path, weights=x,', T_REUSE),
+    # --- store
+    M("store-fn-columns-off-by-one", S + "store.py",
+      'cols[f"fn_ge_{n + 1}"] = fn[:, n]', 'cols[f"fn_ge_{n}"] = fn[:, n]', T_STORE),
+    M("store-overlap-check-misses-shared-flight", S + "store.py",
+      "(last is not None and ids[0] <= last)", "(last is not None and ids[0] < last)", T_STORE),
+    # --- the reduction (stages.indicators.reduce_simulation)
+    M("reduce-cgrfh-per-minute", S + "stages/indicators.py",
+      'table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)',
+      'table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 60.0)', T_REDUCE),
+    M("reduce-ir-raster-sum-form", S + "stages/indicators.py",
+      "ir = -np.expm1(log_sum)", "ir = sum_ir", T_REDUCE),
+    M("reduce-sum-ir-last-chunk-only", S + "stages/indicators.py",
+      "sum_ir += lin", "sum_ir = lin", T_REDUCE),
+)
+
+
+def check(mutants=MUTANTS, repo: Path = REPO) -> list[str]:
+    """Problems with the list: a duplicate name, a no-op, a file or snippet that does not exist,
+    a snippet that occurs more than once."""
+    problems = []
+    seen = set()
+    for m in mutants:
+        if m.name in seen:
+            problems.append(f"{m.name}: duplicate name")
+        seen.add(m.name)
+        if m.original == m.replacement:
+            problems.append(f"{m.name}: the replacement equals the original")
+        path = repo / m.file
+        if not path.is_file():
+            problems.append(f"{m.name}: {m.file} does not exist")
+            continue
+        n = path.read_text().count(m.original)
+        if n != 1:
+            problems.append(f"{m.name}: the snippet occurs {n} times in {m.file} (must be exactly once): "
+                            f"{m.original!r}")
+        for t in m.tests:
+            if not (repo / t).is_file():
+                problems.append(f"{m.name}: test file {t} does not exist")
+    return problems
+
+
+_CANARY = f'''"""Canary of tools/mutants.py: stop unless the mutated module is imported from this copy."""
+import importlib
+import os
+from pathlib import Path
+
+import pytest
+
+
+def pytest_configure(config):
+    name, want, mark = (os.environ[k] for k in ("MUTANT_MODULE", "MUTANT_FILE", "MUTANT_MARK"))
+    got = Path(importlib.import_module(name).__file__).resolve()
+    if got != Path(want).resolve() or mark not in got.read_text():
+        pytest.exit(f"canary: {{name}} was imported from {{got}}, not the mutated copy {{want}}",
+                    returncode={_CANARY_EXIT})
+'''
+
+
+def _snapshot(root: Path) -> Path:
+    """One copy of the repository taken at the start, so that every run sees the same tests and
+    code whatever happens to the worktree meanwhile."""
+    base = root / "_snapshot"
+    shutil.copytree(REPO, base, ignore=_IGNORE, symlinks=True)
+    (base / "_mutant_canary.py").write_text(_CANARY)
+    return base
+
+
+def _scratch_copy(base: Path, label: str) -> Path:
+    dest = base.parent / label
+    shutil.copytree(base, dest, symlinks=True)
+    return dest
+
+
+def _run_pytest(copy: Path, tests, module: str, file: Path, mark: str, timeout: float):
+    """(returncode or None on timeout, output, seconds) of the test selection in ``copy``."""
+    cache = copy / ".numba_cache"
+    cache.mkdir()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(copy / "src"), str(copy)]),
+           "NUMBA_CACHE_DIR": str(cache), "NUMBA_NUM_THREADS": "1", "PYTHONDONTWRITEBYTECODE": "1",
+           "MUTANT_MODULE": module, "MUTANT_FILE": str(file), "MUTANT_MARK": mark}
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "_mutant_canary",
+           "-m", "not slow", "-rfE", *tests]
+    start = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        out = (exc.stdout or b"").decode(errors="replace") if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+        return None, out, time.perf_counter() - start
+    return proc.returncode, proc.stdout + proc.stderr, time.perf_counter() - start
+
+
+def _first_failure(output: str) -> str:
+    m = re.search(r"^(?:FAILED|ERROR) (\S+)", output, re.MULTILINE)
+    return m.group(1) if m else "?"
+
+
+def run_one(m: Mutant, base: Path, timeout: float) -> tuple[str, str, float]:
+    """(result, killing test, seconds) of one mutation in a copy of the snapshot ``base``; raises
+    RuntimeError for a harness error."""
+    copy = _scratch_copy(base, m.name)
+    try:
+        path = copy / m.file
+        text = path.read_text()
+        if text.count(m.original) != 1:
+            raise RuntimeError(f"{m.name}: the snippet does not occur exactly once in the copy of {m.file}")
+        path.write_text(text.replace(m.original, m.replacement))
+        rc, out, secs = _run_pytest(copy, m.tests, m.import_name, path, m.replacement, timeout)
+    finally:
+        shutil.rmtree(copy, ignore_errors=True)
+    if rc is None:
+        return "killed", f"(timeout after {timeout:g} s)", secs
+    if rc == _CANARY_EXIT:
+        raise RuntimeError(f"{m.name}: the canary fired, the tests did not import the mutated copy:\n{out[-2000:]}")
+    if rc == 0:
+        return "survived", "", secs
+    if rc in (1, 2):  # tests failed, or collection / import failed
+        return "killed", _first_failure(out), secs
+    raise RuntimeError(f"{m.name}: pytest exited with status {rc}:\n{out[-3000:]}")
+
+
+def baseline(tests, base: Path, timeout: float) -> float:
+    """Run the selection on an unmutated copy of the snapshot; raises RuntimeError unless it passes."""
+    copy = _scratch_copy(base, "_baseline")
+    try:
+        rc, out, secs = _run_pytest(copy, sorted(tests), "uastpr.simulate", copy / S / "simulate.py",
+                                    "def simulate_chunk", timeout)
+    finally:
+        shutil.rmtree(copy, ignore_errors=True)
+    if rc != 0:
+        raise RuntimeError(f"baseline (no mutation) did not pass (status {rc}); fix the tests first:\n{out[-3000:]}")
+    return secs
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--list", action="store_true", help="list the mutations and exit")
+    ap.add_argument("--check", action="store_true", help="only check that every snippet matches exactly once")
+    ap.add_argument("--only", action="append", metavar="NAME", help="run only this mutation (repeatable)")
+    ap.add_argument("--timeout", type=float, default=300.0, help="seconds per pytest run (default 300)")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated baseline run")
+    args = ap.parse_args(argv)
+
+    problems = check()
+    if problems:
+        print("mutation list out of date:\n  " + "\n  ".join(problems), file=sys.stderr)
+        return 2
+    selected = list(MUTANTS)
+    if args.only:
+        names = {m.name for m in MUTANTS}
+        unknown = [n for n in args.only if n not in names]
+        if unknown:
+            print(f"unknown mutation(s) {unknown}; see --list", file=sys.stderr)
+            return 2
+        selected = [m for m in MUTANTS if m.name in args.only]
+    if args.list:
+        for m in selected:
+            print(f"{m.name:48s} {m.file:30s} {' '.join(m.tests)}")
+        return 0
+    if args.check:
+        print(f"{len(MUTANTS)} mutations, every snippet matches exactly once")
+        return 0
+
+    start = time.perf_counter()
+    root = Path(tempfile.mkdtemp(prefix="uastpr-mutants-"))
+    rows = []
+    try:
+        base = _snapshot(root)
+        if not args.no_baseline:
+            tests = {t for m in selected for t in m.tests}
+            secs = baseline(tests, base, args.timeout)
+            print(f"baseline: {len(tests)} test files pass unmutated ({secs:.0f} s)", flush=True)
+        for m in selected:
+            result, by, secs = run_one(m, base, args.timeout)
+            rows.append((m, result, by, secs))
+            print(f"  {m.name}: {result} {by} ({secs:.0f} s)", flush=True)
+    except RuntimeError as exc:
+        print(f"harness error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+
+    w = max(len(m.name) for m, *_ in rows)
+    print(f"\n{'mutation':{w}s}  {'module':18s}  {'result':8s}  {'seconds':>7s}  killed by")
+    for m, result, by, secs in rows:
+        print(f"{m.name:{w}s}  {m.module:18s}  {result:8s}  {secs:7.1f}  {by}")
+    killed = sum(r == "killed" for _, r, _, _ in rows)
+    print(f"\n{killed} of {len(rows)} killed ({100 * killed / len(rows):.1f} %), "
+          f"{time.perf_counter() - start:.0f} s in all")
+    survivors = [m.name for m, r, _, _ in rows if r != "killed"]
+    if survivors:
+        print("survivors: " + ", ".join(survivors))
+    return 0 if not survivors else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
