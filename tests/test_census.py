@@ -45,6 +45,21 @@ def test_grid_squares_conserved(tmp_path, size):
     np.testing.assert_allclose(blocks, vals, rtol=1e-12)
 
 
+def test_squares_on_a_wide_grid_land_in_their_own_cells(tmp_path):
+    """A grid twice as wide as high (400 × 200 cells): each 100 m square's persons spread evenly
+    over its 20 × 20 cells, also east of the 200th column, where rows and columns differ."""
+    wide = Grid(1000.0, 2000.0, 3000.0, 3000.0, 5.0)
+    geoms = [box(1000.0, 2000.0, 1100.0, 2100.0), box(2500.0, 2800.0, 2600.0, 2900.0),
+             box(2900.0, 2900.0, 3000.0, 3000.0)]
+    gdf = gpd.GeoDataFrame({"population": [400.0, 800.0, 1200.0]}, geometry=geoms, crs="EPSG:28992")
+    pop = rasterize_population(gdf, wide)
+    want = np.zeros(wide.shape)
+    want[180:200, 0:20] = 1.0     # rows from the north edge (y 3000), columns from x 1000
+    want[20:40, 300:320] = 2.0
+    want[0:20, 380:400] = 3.0
+    np.testing.assert_array_equal(pop, want)
+
+
 def test_polygons_conserved_area_weighted(tmp_path):
     rng = np.random.default_rng(2)
     polys, vals = [], []
@@ -204,7 +219,21 @@ def test_bad_rows_are_named_by_plain_feature_ids(tmp_path):
 def test_uniform_density():
     pop = uniform_population(GRID, 4000.0)
     assert pop.sum() == pytest.approx(4000.0)  # 1 km² extent
+    np.testing.assert_array_equal(pop, 4000.0 * 25.0 / 1e6)  # persons per 25 m² cell
     assert residents_within(pop, GRID, (1500.0, 2500.0), 200.0) == pytest.approx(4000.0 * np.pi * 0.04, rel=0.01)
+
+
+def test_residents_within_count_a_centre_on_the_circle():
+    """Cells whose centre is at most the radius away: 13 cells within 10 m of a cell centre on a
+    5 m grid (lattice points i² + j² <= 4), the four at exactly 10 m included."""
+    pop = np.zeros(GRID.shape)
+    r0, c0 = 100, 100                    # centre (1502.5, 2497.5)
+    for dr in range(-3, 4):
+        for dc in range(-3, 4):
+            pop[r0 + dr, c0 + dc] = 1.0 + 100.0 * (dr * dr + dc * dc == 4)
+    xy = (GRID.x_centres()[c0], GRID.y_centres()[r0])
+    assert residents_within(pop, GRID, xy, 10.0) == 9.0 + 4 * 101.0
+    assert residents_within(pop, GRID, xy, 9.99) == 9.0
 
 
 def test_real_delft_wijken_sum_to_cbs_total():

@@ -5,6 +5,7 @@ import logging
 import numpy as np
 import pandas as pd
 import pytest
+from naive import demand_uniform
 
 from uastpr.demand import (
     blom_flight_count,
@@ -150,6 +151,33 @@ def test_deterministic_for_a_seed_and_independent_of_n(population, wind, flights
     assert not np.array_equal(other["dest_x_m"], few["dest_x_m"])
 
 
+def test_every_draw_of_a_flight_follows_its_stream(population, wind, flights):
+    """Flight i's destination cell, offsets in the cell, payload and wind hour are the draws
+    uniform(hash2(hash2(seed, "demand"), i), stream) of streams 0-4 (docs/model.md §7), rebuilt
+    in plain Python: so the x and y offsets are separate streams and the key is the demand's."""
+    cells = [(r, c, n) for r, c, n in sorted(CELLS) if np.hypot(c * 10 + 5 - 500, 1000 - (r * 10 + 5) - 500) <= RADIUS]
+    cdf = np.cumsum([n for _, _, n in cells])
+    hours = np.flatnonzero(~wind["above_cutoff"].to_numpy())
+    for i in (0, 1, 2, 777, 99_999):
+        u = [demand_uniform(7, i, s) for s in range(5)]
+        r, c, _ = cells[int(np.searchsorted(cdf, u[0] * cdf[-1], side="right"))]
+        row = flights.iloc[i]
+        assert row["dest_x_m"] == pytest.approx(GRID.xmin + (c + u[1]) * GRID.cell, abs=1e-9)
+        assert row["dest_y_m"] == pytest.approx(GRID.ymax - (r + u[2]) * GRID.cell, abs=1e-9)
+        assert row["payload_kg"] == pytest.approx(0.1 + 2.1 * u[3], rel=1e-15)
+        assert row["wind_hour"] == hours[int(u[4] * hours.size)]
+
+
+def test_range_is_compared_with_the_round_trip(population, wind):
+    """With a 0.5 km range, flights into the cell 245-257 m from the hub are partly out of reach
+    there and back, those into the cells about 221 m away are not: served is exactly 2 d <= range."""
+    short = [dict(t, range_km=0.5) for t in UA_TYPES]
+    got = _sample(population, wind, n=5000, ua_types=short, payload_range_kg=(0.1, 0.9))
+    reach = 2.0 * got["distance_m"] <= 500.0
+    assert 0 < reach.sum() < len(got)
+    np.testing.assert_array_equal(got["served"], reach)
+
+
 def test_zero_flights_gives_an_empty_table(population, wind):
     got = _sample(population, wind, n=0)
     assert len(got) == 0 and got["flight_id"].dtype == np.int64
@@ -228,6 +256,9 @@ def test_he_destinations_on_a_hand_made_raster(he_population):
 def test_he_threshold_and_radius_change_the_count(he_population):
     assert len(he_destinations(he_population, HE_GRID, HE_HUB, 1600.0, density_threshold_per_km2=900)) == 4
     assert len(he_destinations(he_population, HE_GRID, HE_HUB, 1000.0)) == 1
+    # a centre exactly at the radius is inside (distance <= radius)
+    assert len(he_destinations(he_population, HE_GRID, HE_HUB, float(np.hypot(1000.0, 1000.0)))) == 2
+    assert len(he_destinations(he_population, HE_GRID, HE_HUB, 500.0)) == 1
 
 
 @pytest.mark.parametrize(

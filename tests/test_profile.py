@@ -185,3 +185,16 @@ def test_bad_input_is_rejected(kwargs, match):
     args = dict(polylines=[STRAIGHT], payloads=[0.5], ua_params=SMALL, profile_cfg=CFG)
     with pytest.raises(ValueError, match=match):
         build_profiles(**{**args, **kwargs})
+
+
+def test_state_at_a_segment_start_is_the_later_segment(mixed):
+    """At the start time of segment k the state is segment k's: its position, velocity and mass
+    (docs/model.md §2: at a boundary the later segment applies)."""
+    prof = mixed[0]
+    for i in range(prof.n_flights):
+        for k in range(prof.seg_start[i] + 1, prof.seg_end[i]):
+            if prof.t0[k] == prof.t0[k - 1]:
+                continue  # a zero-length segment: the last one starting there applies
+            st = prof.state_at(i, prof.t0[k])
+            assert st[3:6] == tuple(prof.v[k]) and st[6] == prof.mass[k]
+            assert st[:3] == tuple(prof.p0[k])

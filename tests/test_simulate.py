@@ -193,6 +193,8 @@ def test_estimates_from_stored_runs_equal_the_kernel():
     np.testing.assert_allclose(est["fn"], res.fn, rtol=1e-9, atol=1e-300)
     np.testing.assert_allclose(est["log1m_ir"], res.log1m_ir, rtol=1e-12, atol=1e-300)
     np.testing.assert_array_equal(est["n_outside"], res.n_outside)
+    np.testing.assert_allclose(est["sum_ir"], res.sum_ir, rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(est["sum_pf"], res.sum_pf, rtol=1e-12)
     # a changed fatality model changes P(F) only: a larger a lowers every CGRf
     est2 = estimate_from_runs(np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)]),
                               np.concatenate([r["cell"] for r in runs]),

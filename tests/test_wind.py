@@ -77,6 +77,17 @@ def test_bare_csv_with_and_without_header(tmp_path):
     assert t1.loc[1, "v120_ms"] > 0
 
 
+def test_cutoff_keeps_an_hour_exactly_at_it_and_calm_is_still(tmp_path):
+    """At or below the cut-off is flyable (Blom §5.3): with α = 0 an FH of 100 is exactly 10 m/s
+    at 120 m and not above it, 101 is.  A calm hour (DD = 0) is zero wind whatever FH says."""
+    rows = "344,20130101,1,270,100\n344,20130101,2,270,101\n344,20130101,3,0,50\n"
+    t, s = ingest_knmi(_write(tmp_path, rows, "c.csv"), seed=1, shear_exponent=0.0, cutoff_speed_ms=10.0)
+    assert t["speed120_ms"].tolist() == [10.0, 10.1, 0.0]
+    assert t["above_cutoff"].tolist() == [False, True, False]
+    assert t.loc[2, "speed10_ms"] == 0.0 and t.loc[2, "u120_ms"] == 0.0 and t.loc[2, "v120_ms"] == 0.0
+    assert s["calm_hours"] == 1 and s["above_cutoff_hours"] == 1
+
+
 def test_shear_power_law():
     assert to_reference_height(5.0, 10.0, 0.27) == pytest.approx(5.0 * 12 ** 0.27)
     assert to_reference_height(5.0, 10.0, 0.0) == 5.0
