@@ -9,12 +9,10 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
 
-from uastpr import census
-from uastpr.census import (CensusError, rasterize_population, read_census, residents_within,
-                           uniform_population)
-from uastpr.grid import Grid
-
 from conftest import CBS_WIJK_2017
+from uastpr import census
+from uastpr.census import CensusError, rasterize_population, read_census, residents_within, uniform_population
+from uastpr.grid import Grid
 
 GRID = Grid(1000.0, 2000.0, 2000.0, 3000.0, 5.0)
 
@@ -65,7 +63,8 @@ def test_polygons_conserved_area_weighted(tmp_path):
     polys, vals = [], []
     xs = np.linspace(1023.3, 1997.1, 7)
     for i in range(6):
-        polys.append(Polygon([(xs[i], 2011.7), (xs[i + 1], 2011.7), (xs[i + 1] - 17.3, 2988.9), (xs[i] - 17.3, 2988.9)]))
+        polys.append(Polygon([(xs[i], 2011.7), (xs[i + 1], 2011.7), (xs[i + 1] - 17.3, 2988.9),
+                              (xs[i] - 17.3, 2988.9)]))
         vals.append(float(rng.integers(100, 5000)))
     gdf = gpd.GeoDataFrame({"AANT_INW": vals}, geometry=polys, crs="EPSG:28992")
     g = _read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons")
@@ -96,7 +95,8 @@ def test_cbs_secret_codes_become_secret_value(tmp_path, caplog):
 
 
 def test_polygon_no_data_code(tmp_path):
-    gdf = gpd.GeoDataFrame({"AANT_INW": [10.0, -99999999.0]}, geometry=[box(1000, 2000, 1500, 2500), box(1500, 2000, 2000, 2500)], crs="EPSG:28992")
+    gdf = gpd.GeoDataFrame({"AANT_INW": [10.0, -99999999.0]},
+                           geometry=[box(1000, 2000, 1500, 2500), box(1500, 2000, 2000, 2500)], crs="EPSG:28992")
     g = _read(tmp_path, gdf, column="AANT_INW", source="cbs_polygons")
     assert g["population"].tolist() == [10.0, 0.0]
 

@@ -164,7 +164,7 @@ def test_every_draw_of_a_flight_follows_its_stream(population, wind, flights):
         row = flights.iloc[i]
         assert row["dest_x_m"] == pytest.approx(GRID.xmin + (c + u[1]) * GRID.cell, abs=1e-9)
         assert row["dest_y_m"] == pytest.approx(GRID.ymax - (r + u[2]) * GRID.cell, abs=1e-9)
-        assert row["payload_kg"] == pytest.approx(0.1 + 2.1 * u[3], rel=1e-15)
+        assert row["payload_kg"] == pytest.approx(0.1 + 2.1 * u[3], rel=1e-15, abs=0)
         assert row["wind_hour"] == hours[int(u[4] * hours.size)]
 
 

@@ -26,7 +26,7 @@ from uastpr import rng
 from uastpr.config import validate_config
 from uastpr.grid import Grid
 from uastpr.profile import build_straight_profiles, reference_state
-from uastpr.simulate import ModelParams, crash_runs, p_crash, simulate_chunk
+from uastpr.simulate import ModelParams, _log1m, crash_runs, p_crash, simulate_chunk
 
 CFG = validate_config({})
 SMALL = CFG["ua_types"][0]
@@ -218,9 +218,9 @@ def test_per_flight_outputs_equal_the_estimators_applied_to_its_runs():
     x = pf * rho
     c = pe * planform * (1.0 - params.shelter_probability)
     assert res.n_outside[0] == 0
-    assert res.sum_pf[0] == pytest.approx(pf.sum(), rel=1e-13)
-    assert res.cgrf[0] == pytest.approx(c * x.mean(), rel=1e-13)
-    assert res.cgrf_var[0] == pytest.approx(c * c * x.var(ddof=1) / K, rel=1e-9)
+    assert res.sum_pf[0] == pytest.approx(pf.sum(), rel=1e-13, abs=0)
+    assert res.cgrf[0] == pytest.approx(c * x.mean(), rel=1e-13, abs=0)
+    assert res.cgrf_var[0] == pytest.approx(c * c * x.var(ddof=1) / K, rel=1e-9, abs=0)
     mu = rho * (1.0 - params.shelter_probability) * planform * pf
     fn = [pe / K * poisson.sf(n - 1, mu).sum() for n in range(1, params.fn_max + 1)]
     np.testing.assert_allclose(res.fn[0], fn, rtol=1e-10, atol=1e-300)
@@ -232,11 +232,18 @@ def test_per_flight_outputs_equal_the_estimators_applied_to_its_runs():
 
 def test_p_crash_and_run_count_closed_forms():
     """P(e|i) = 1 − exp(−λ T / 3600 s) (λ per hour) and K = max(1, ⌈r T − 1e-9⌉)."""
-    assert p_crash(1.0, 3600.0) == pytest.approx(1.0 - math.exp(-1.0), rel=1e-15)
-    assert p_crash(2.0, 1800.0) == pytest.approx(1.0 - math.exp(-1.0), rel=1e-15)
-    assert p_crash(3.42e-4, 1000.0) == pytest.approx(-math.expm1(-3.42e-4 / 3.6), rel=1e-15)
+    assert p_crash(1.0, 3600.0) == pytest.approx(1.0 - math.exp(-1.0), rel=1e-15, abs=0)
+    assert p_crash(2.0, 1800.0) == pytest.approx(1.0 - math.exp(-1.0), rel=1e-15, abs=0)
+    assert p_crash(3.42e-4, 1000.0) == pytest.approx(-math.expm1(-3.42e-4 / 3.6), rel=1e-15, abs=0)
     params = _params()
     np.testing.assert_array_equal(params.n_runs(np.array([0.2, 1.0, 100.2, 100.5, 100.7, 250.0])),
                                   [1, 1, 101, 101, 101, 250])
     np.testing.assert_array_equal(_params(runs_per_second=50.0).n_runs(np.array([100.01, 0.001])), [5001, 1])
     np.testing.assert_array_equal(_params(runs_per_flight=7).n_runs(np.array([3.0, 900.0])), [7, 7])
+
+
+@pytest.mark.parametrize("r", [0.0, 1e-12, 1e-8, 1e-6, 3e-5, 9.99e-5, 1e-4, 0.01, 0.5])
+def test_log1m_is_log1p_of_minus_r_to_rounding(r):
+    """The series below 1e-4 is log1p(−r) to ~1e-17 relative (docs/model.md §6.1): a dropped r⁴
+    term would be off by r³/4 = 2.5e-13 at 1e-4."""
+    assert _log1m(r) == pytest.approx(math.log1p(-r), rel=2e-16, abs=0.0)

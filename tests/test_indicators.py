@@ -42,20 +42,23 @@ def test_annual_cgr_cgrfh_and_their_errors_by_hand():
     res = compute(np.zeros(GRID.shape), t, np.ones(GRID.shape), GRID, HUB, 20.0)
     cgr = float(np.sum(w * cgrf))
     se = math.sqrt(float(np.sum(w * w * var)))
-    assert res["n_flights"] == pytest.approx(291.0, rel=1e-15) and res["n_paths"] == 3
-    assert res["annual_cgr"] == pytest.approx(cgr, rel=1e-14)
-    assert res["annual_cgr_se"] == pytest.approx(se, rel=1e-14)
+    assert res["n_flights"] == pytest.approx(291.0, rel=1e-15, abs=0) and res["n_paths"] == 3
+    assert res["annual_cgr"] == pytest.approx(cgr, rel=1e-14, abs=0)
+    assert res["annual_cgr_se"] == pytest.approx(se, rel=1e-14, abs=0)
     np.testing.assert_allclose(res["annual_cgr_ci95"], [cgr - 1.96 * se, cgr + 1.96 * se], rtol=1e-14)
     fh = cgrf / h
     mean = float(np.sum(w * fh) / w.sum())
     se_fh = math.sqrt(float(np.sum(w * w * var / h ** 2))) / w.sum()
-    assert res["cgrfh_mean"] == pytest.approx(mean, rel=1e-14)
+    assert res["cgrfh_mean"] == pytest.approx(mean, rel=1e-14, abs=0)
     np.testing.assert_allclose(res["cgrfh_mean_ci95"], [mean - 1.96 * se_fh, mean + 1.96 * se_fh], rtol=1e-14)
-    assert res["cgrfh_max"] == pytest.approx(fh.max(), rel=1e-15)
+    assert res["cgrfh_max"] == pytest.approx(fh.max(), rel=1e-15, abs=0)
     above = fh > CGRFH_THRESHOLD
-    assert res["cgrfh_share_above_1e-6"] == pytest.approx(w[above].sum() / w.sum(), rel=1e-15)
-    assert res["flight_hours"] == pytest.approx(float(np.sum(w * h)), rel=1e-15)
-    assert res["runs_outside_raster_share"] == pytest.approx(12 / 8100, rel=1e-15)
+    assert res["cgrfh_share_above_1e-6"] == pytest.approx(w[above].sum() / w.sum(), rel=1e-15, abs=0)
+    assert res["flight_hours"] == pytest.approx(float(np.sum(w * h)), rel=1e-15, abs=0)
+    assert res["runs_outside_raster_share"] == pytest.approx(12 / 8100, rel=1e-15, abs=0)
+    # the FN limit line C/n^α summed over n: C ζ(2) = 10⁻³ π²/6 (Blom Eq. (3.5)), unrounded
+    assert res["annual_cgr_threshold"] == pytest.approx(1e-3 * math.pi ** 2 / 6, rel=1e-15, abs=0)
+    assert res["annual_cgr_ratio_to_threshold"] == pytest.approx(cgr / (1e-3 * math.pi ** 2 / 6), rel=1e-14, abs=0)
 
 
 def test_fn_curve_is_the_weighted_product_form():
@@ -65,15 +68,15 @@ def test_fn_curve_is_the_weighted_product_form():
     for n, col in ((1, "fn_ge_1"), (2, "fn_ge_2")):
         p = t[col].to_numpy()
         want = 1.0 - np.prod((1.0 - p) ** w)
-        assert res["fn"][n - 1] == {"n": n, "r_fn": pytest.approx(want, rel=1e-12)}
+        assert res["fn"][n - 1] == {"n": n, "r_fn": pytest.approx(want, rel=1e-12, abs=0)}
     assert res["fn_sum_linear"] == pytest.approx(float(np.sum(w[:, None] * t[["fn_ge_1", "fn_ge_2"]].to_numpy())),
-                                                 rel=1e-14)
+                                                 rel=1e-14, abs=0)
     sums = FlightSums()  # chunk by chunk, the same curve
     sums.add(t.iloc[:2])
     sums.add(t.iloc[2:])
     chunked = compute(np.zeros(GRID.shape), sums, np.ones(GRID.shape), GRID, HUB, 20.0)
     for a, b in zip(chunked["fn"], res["fn"]):
-        assert a["r_fn"] == pytest.approx(b["r_fn"], rel=1e-14)
+        assert a["r_fn"] == pytest.approx(b["r_fn"], rel=1e-14, abs=0)
 
 
 def test_contours_count_cells_strictly_above_a_level_and_the_disc_inclusively():
@@ -88,16 +91,16 @@ def test_contours_count_cells_strictly_above_a_level_and_the_disc_inclusively():
     pop[r0, c0], pop[r0, c0 + 2], pop[r0 + 1, c0 + 3] = 7.0, 3.0, 11.0
     res = compute(ir, _table(), pop, GRID, HUB, 10.0)
     # cells with centre within 10 m: lattice points i² + j² <= 4 → 13 cells
-    assert res["service_area_km2"] == pytest.approx(13 * 25.0 / 1e6, rel=1e-15)
+    assert res["service_area_km2"] == pytest.approx(13 * 25.0 / 1e6, rel=1e-15, abs=0)
     assert res["residents_in_service_area"] == 10.0
     lvl6, lvl5, lvl4 = res["contours"]
-    assert lvl6["area_km2"] == pytest.approx(2 * 25.0 / 1e6, rel=1e-15) and lvl6["residents"] == 14.0
-    assert lvl6["area_share"] == pytest.approx(1 / 13, rel=1e-15)
-    assert lvl6["residents_share"] == pytest.approx(3 / 10, rel=1e-15)
-    assert lvl5["area_km2"] == pytest.approx(25.0 / 1e6, rel=1e-15) and lvl5["area_share"] == 0.0
+    assert lvl6["area_km2"] == pytest.approx(2 * 25.0 / 1e6, rel=1e-15, abs=0) and lvl6["residents"] == 14.0
+    assert lvl6["area_share"] == pytest.approx(1 / 13, rel=1e-15, abs=0)
+    assert lvl6["residents_share"] == pytest.approx(3 / 10, rel=1e-15, abs=0)
+    assert lvl5["area_km2"] == pytest.approx(25.0 / 1e6, rel=1e-15, abs=0) and lvl5["area_share"] == 0.0
     assert lvl4["area_km2"] == 0.0
     assert res["ir_max"] == 5e-5 and res["ir_max_xy"] == [67.5, 27.5]
-    assert res["ir_max_distance_from_hub_m"] == pytest.approx(math.hypot(15.0, 5.0), rel=1e-15)
+    assert res["ir_max_distance_from_hub_m"] == pytest.approx(math.hypot(15.0, 5.0), rel=1e-15, abs=0)
 
 
 class _Chunk:
@@ -173,5 +176,5 @@ def test_reduction_of_chunks_by_hand(tmp_path):
     np.testing.assert_allclose(table["cgrfh"], cgrf / (T / 3600.0), rtol=1e-15)
     res = read_json(out["indicators"])
     w = np.concatenate([c.weight for c in chunks])
-    assert res["annual_cgr"] == pytest.approx(float(np.sum(w * cgrf)), rel=1e-13)
+    assert res["annual_cgr"] == pytest.approx(float(np.sum(w * cgrf)), rel=1e-13, abs=0)
     assert res["n_runs"] == sum(c.runs_done for c in chunks)

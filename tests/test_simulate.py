@@ -113,14 +113,14 @@ def test_ir_product_equals_sum_where_small_and_fn_sums_to_cgr():
 
     # Σ_n Σ_i P{n_F^i >= n} = Σ_i CGRf_i exactly (E[Poisson] = Σ_n P(N >= n)); the product form
     # R_FN differs from the sum by O(Σ_i P) relative
-    assert res.fn.sum() == pytest.approx(res.cgrf.sum(), rel=1e-9)
+    assert res.fn.sum() == pytest.approx(res.cgrf.sum(), rel=1e-9, abs=0)
     table = pd.DataFrame({"weight": res.weight, "duration_s": res.duration_s, "cgrf": res.cgrf,
                           "cgrf_var": res.cgrf_var, "n_runs": res.n_runs, "n_outside": res.n_outside,
                           **{f"fn_ge_{n + 1}": res.fn[:, n] for n in range(res.fn.shape[1])}})
     sums = FlightSums()
     sums.add(table)
-    assert sum(p["r_fn"] for p in sums.fn()) == pytest.approx(res.cgrf.sum(), rel=1e-5)
-    assert np.sum(sums.fn_lin) == pytest.approx(res.cgrf.sum(), rel=1e-9)
+    assert sum(p["r_fn"] for p in sums.fn()) == pytest.approx(res.cgrf.sum(), rel=1e-5, abs=0)
+    assert np.sum(sums.fn_lin) == pytest.approx(res.cgrf.sum(), rel=1e-9, abs=0)
 
 
 def test_per_flight_results_do_not_depend_on_chunking():
@@ -237,8 +237,8 @@ def test_streamed_reduction_equals_one_table(tmp_path):
     a = compute(ir, whole, pop, GRID, HUB, 900.0)
     assert a["n_flights"] == b["n_flights"] == 60 and a["n_runs"] == b["n_runs"] > 0
     for key in ("annual_cgr", "annual_cgr_se", "cgrfh_mean", "cgrfh_max", "fn_sum", "fn_sum_linear", "ir_max"):
-        assert b[key] == pytest.approx(a[key], rel=1e-12), key
-    assert b["annual_cgr"] == pytest.approx(sum(float(r.cgrf.sum()) for r in results), rel=1e-12)
+        assert b[key] == pytest.approx(a[key], rel=1e-12, abs=0), key
+    assert b["annual_cgr"] == pytest.approx(sum(float(r.cgrf.sum()) for r in results), rel=1e-12, abs=0)
     with pytest.raises(ValueError, match="overlap"):
         list(store.iter_chunks([paths[1], paths[0]], GRID))
 

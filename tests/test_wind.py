@@ -6,9 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uastpr.wind import WindError, direction_to_uv, ingest_knmi, read_knmi, to_reference_height
-
 from conftest import KNMI_CSV, KNMI_RAW
+from uastpr.wind import WindError, direction_to_uv, ingest_knmi, read_knmi, to_reference_height
 
 OFFICIAL = """\
 BRON: KONINKLIJK NEDERLANDS METEOROLOGISCH INSTITUUT (KNMI)
@@ -29,7 +28,7 @@ FH       = Uurgemiddelde windsnelheid (in 0.1 m/s)
   344,20130101,    5,     ,   40,   40,   50
   344,20130101,    6,  360,  120,  130,  180
   344,20130101,    7,  180,   10,   10,   20
-"""
+"""  # noqa: E501 (the KNMI header verbatim)
 
 
 def _write(tmp_path, text, name="k.txt"):
@@ -95,7 +94,8 @@ def test_shear_power_law():
 
 
 def test_malformed_row_reports_line(tmp_path):
-    text = OFFICIAL.replace("  344,20130101,    6,  360,  120,  130,  180", "  344,20130101,    6,  3x0,  120,  130,  180")
+    text = OFFICIAL.replace("  344,20130101,    6,  360,  120,  130,  180",
+                            "  344,20130101,    6,  3x0,  120,  130,  180")
     with pytest.raises(WindError, match=r"k\.txt:17: malformed row"):
         read_knmi(_write(tmp_path, text))
 

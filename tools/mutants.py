@@ -90,6 +90,8 @@ MUTANTS: tuple[Mutant, ...] = (
     # --- descent: the ballistic kernel and its public wrapper
     M("descent-drag-factor-no-half", S + "descent.py",
       "kdrag = c * a * float(air_density) / (2.0 * m)", "kdrag = c * a * float(air_density) / m", T_DESCENT),
+    M("descent-default-gravity-9.8", S + "descent.py",
+      "    gravity: float = 9.81,\n) -> dict:", "    gravity: float = 9.8,\n) -> dict:", T_DESCENT),
     M("descent-wind-y-sign", S + "descent.py",
       "ry = vy - wv * s", "ry = vy + wv * s", T_DESCENT),
     M("descent-wind-floor-1m", S + "descent.py",
@@ -148,6 +150,11 @@ MUTANTS: tuple[Mutant, ...] = (
       "sums[c, _CELL_SUM_IR] += w * r", "sums[c, _CELL_SUM_IR] += r", T_SIM),
     M("simulate-fn-mu-sheltered", S + "simulate.py",
       "unshelt = 1.0 - model.shelter_probability", "unshelt = model.shelter_probability", T_SIM),
+    M("simulate-fn-mu-drops-planform", S + "simulate.py",
+      "mu = dens * unshelt * planform * pf", "mu = dens * unshelt * pf", T_SIM),
+    M("simulate-log1m-series-truncated", S + "simulate.py",
+      "return -r * (1.0 + r * (0.5 + r * (1.0 / 3.0 + r * 0.25)))", "return -r * (1.0 + r * (0.5 + r * (1.0 / 3.0)))",
+      T_SIM),
     M("simulate-cgrf-var-biased", S + "simulate.py",
       "(sum_x2 - K * mean_x ** 2) / np.maximum(K - 1, 1)", "(sum_x2 - K * mean_x ** 2) / K", T_SIM),
     # --- rng: counter-based keys and draws
@@ -165,6 +172,9 @@ MUTANTS: tuple[Mutant, ...] = (
       "_S27 = np.uint64(27)", "_S27 = np.uint64(29)", T_RNG),
     M("rng-ndtri-tail-sign", S + "rng.py",
       "return x if p < _P_LOW else -x", "return -x if p < _P_LOW else x", T_RNG),
+    M("rng-uniforms-for-key-swapped", S + "rng.py",
+      "out[i] = uniform(hash2(np.uint64(seed), np.uint64(ids[i])), stream)",
+      "out[i] = uniform(hash2(np.uint64(ids[i]), np.uint64(seed)), stream)", T_RNG),
     # --- profile: nominal flights
     M("profile-leg-masses-swapped", S + "profile.py",
       "vc, va, vd, m_out, 0,", "vc, va, vd, m_in, 0,", T_PROFILE),
@@ -202,6 +212,9 @@ MUTANTS: tuple[Mutant, ...] = (
     M("census-residents-within-strict", S + "census.py",
       "return float(population[grid.distance_from(*xy) <= radius_m].sum())",
       "return float(population[grid.distance_from(*xy) < radius_m].sum())", T_CENSUS),
+    M("census-multipoint-persons-not-shared", S + "census.py",
+      'pop = np.repeat(points["population"].to_numpy(dtype=float) / np.maximum(parts, 1), parts)',
+      'pop = np.repeat(points["population"].to_numpy(dtype=float), parts)', T_CENSUS),
     # --- wind
     M("wind-u-sign", S + "wind.py",
       "return -s * np.sin(rad), -s * np.cos(rad)", "return s * np.sin(rad), -s * np.cos(rad)", T_WIND),
@@ -214,6 +227,9 @@ MUTANTS: tuple[Mutant, ...] = (
       "fh10 = np.where(calm, 0.0, fh10)", "fh10 = fh10", T_WIND),
     M("wind-variable-direction-ignores-seed", S + "wind.py",
       "dd[variable] = 360.0 * uniforms_for(seed,", "dd[variable] = 360.0 * uniforms_for(0,", T_WIND),
+    M("wind-hour-block-start", S + "wind.py",
+      'time = date + pd.to_timedelta(raw["HH"], unit="h")', 'time = date + pd.to_timedelta(raw["HH"] - 1, unit="h")',
+      T_WIND),
     # --- indicators
     M("indicators-se-weights-not-squared", S + "indicators.py",
       "self.var += float(np.sum(w * w * var))", "self.var += float(np.sum(w * var))", T_IND),
@@ -230,6 +246,8 @@ MUTANTS: tuple[Mutant, ...] = (
     M("indicators-service-area-strict", S + "indicators.py",
       "in_area = grid.distance_from(*hub_xy) <= service_radius_m",
       "in_area = grid.distance_from(*hub_xy) < service_radius_m", T_IND),
+    M("indicators-cgr-threshold-rounded", S + "indicators.py",
+      "return float(c * zeta(alpha))", "return 1.65e-3", T_IND),
     # --- reuse: estimators from stored runs
     M("reuse-poisson-tail-off-by-one", S + "reuse.py",
       "poisson.sf(n - 1, mu)", "poisson.sf(n, mu)", T_REUSE),
@@ -333,7 +351,7 @@ def _first_failure(output: str) -> str:
     return m.group(1) if m else "?"
 
 
-def run_one(m: Mutant, base: Path, timeout: float) -> tuple[str, str, float]:
+def run_one(m: Mutant, base: Path, timeout: float, show: bool = False) -> tuple[str, str, float]:
     """(result, killing test, seconds) of one mutation in a copy of the snapshot ``base``; raises
     RuntimeError for a harness error."""
     copy = _scratch_copy(base, m.name)
@@ -346,6 +364,8 @@ def run_one(m: Mutant, base: Path, timeout: float) -> tuple[str, str, float]:
         rc, out, secs = _run_pytest(copy, m.tests, m.import_name, path, m.replacement, timeout)
     finally:
         shutil.rmtree(copy, ignore_errors=True)
+    if show:
+        print("\n".join(out.splitlines()[-40:]), flush=True)
     if rc is None:
         return "killed", f"(timeout after {timeout:g} s)", secs
     if rc == _CANARY_EXIT:
@@ -377,6 +397,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", action="append", metavar="NAME", help="run only this mutation (repeatable)")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per pytest run (default 300)")
     ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated baseline run")
+    ap.add_argument("--show", action="store_true", help="print the end of each pytest run's output")
     args = ap.parse_args(argv)
 
     problems = check()
@@ -409,7 +430,7 @@ def main(argv=None) -> int:
             secs = baseline(tests, base, args.timeout)
             print(f"baseline: {len(tests)} test files pass unmutated ({secs:.0f} s)", flush=True)
         for m in selected:
-            result, by, secs = run_one(m, base, args.timeout)
+            result, by, secs = run_one(m, base, args.timeout, args.show)
             rows.append((m, result, by, secs))
             print(f"  {m.name}: {result} {by} ({secs:.0f} s)", flush=True)
     except RuntimeError as exc:
