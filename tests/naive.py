@@ -35,3 +35,19 @@ def uniform(key: int, draw: int) -> float:
 def demand_uniform(seed: int, flight: int, stream: int) -> float:
     """Demand draw ``stream`` of flight ``flight``: uniform(hash2(hash2(seed, DOMAIN), flight), stream)."""
     return uniform(hash2(hash2(seed, DEMAND_DOMAIN), flight), stream)
+
+
+def _unxorshift(z: int, s: int) -> int:
+    x = z
+    for _ in range(64 // s + 1):
+        x = z ^ (x >> s)
+    return x & MASK
+
+
+def unmix64(z: int) -> int:
+    """The inverse of :func:`mix64` (a bijection of 64-bit integers)."""
+    z = _unxorshift(z, 31)
+    z = (z * pow(0x94D049BB133111EB, -1, 1 << 64)) & MASK
+    z = _unxorshift(z, 27)
+    z = (z * pow(0xBF58476D1CE4E5B9, -1, 1 << 64)) & MASK
+    return _unxorshift(z, 30)

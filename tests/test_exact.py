@@ -18,7 +18,7 @@ import math
 import numba
 import numpy as np
 import pytest
-from naive import MASK, PHI, mix64, run_key, uniform
+from naive import MASK, PHI, mix64, run_key, uniform, unmix64
 from scipy.special import ndtri as exact_ndtri
 from scipy.stats import norm, poisson
 
@@ -64,6 +64,19 @@ def test_uniform_is_strictly_inside_the_unit_interval():
     low = got[got < 0.5]  # where a double resolves half of 2⁻⁵³
     assert low.size > 500 and np.all(low * 2.0 ** 53 % 1.0 == 0.5)
     assert rng.uniform(np.uint64(0), np.uint64(0)) == uniform(0, 0) > 0.0
+
+
+def test_unmix64_inverts_mix64():
+    for z in (0, 1, PHI, MASK, 2**63, 987654321987654321):
+        assert unmix64(mix64(z)) == z and mix64(unmix64(z)) == z
+
+
+@pytest.mark.xfail(strict=True, reason="real bug, reported, not fixed here: (2^53 - 1 + 0.5) 2^-53 rounds to 1.0, so "
+                   "1 draw in 2^53 is exactly 1 and its normal is NaN (a NaN failure state never lands)")
+def test_the_largest_draw_is_below_one():
+    key = (unmix64(MASK) - PHI) & MASK  # the key whose draw 0 mixes to the largest 64-bit value
+    assert mix64(key + PHI) == MASK
+    assert rng.uniform(np.uint64(key), np.uint64(0)) < 1.0
 
 
 @pytest.mark.parametrize("p", [1e-12, 1e-6, 0.001, 0.02, 0.02425, 0.03, 0.3, 0.5, 0.7, 0.97, 0.98, 0.999,

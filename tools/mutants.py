@@ -6,6 +6,8 @@ that the unit tests notice.
     .venv/bin/python tools/mutants.py --list        # the mutations, their files and tests
     .venv/bin/python tools/mutants.py --check       # only check that every snippet matches once
     .venv/bin/python tools/mutants.py --only NAME   # one mutation (repeat --only for several)
+    .venv/bin/python tools/mutants.py --self-test   # the canary fires when the copy is not imported
+    .venv/bin/python tools/mutants.py --only NAME --show   # ... with the end of its pytest output
 
 Each mutation in :data:`MUTANTS` names a file, an exact snippet of it, its replacement and the
 test files that should catch it.  Before anything runs, every snippet must occur exactly once
@@ -328,11 +330,13 @@ def _scratch_copy(base: Path, label: str) -> Path:
     return dest
 
 
-def _run_pytest(copy: Path, tests, module: str, file: Path, mark: str, timeout: float):
-    """(returncode or None on timeout, output, seconds) of the test selection in ``copy``."""
+def _run_pytest(copy: Path, tests, module: str, file: Path, mark: str, timeout: float, pythonpath: bool = True):
+    """(returncode or None on timeout, output, seconds) of the test selection in ``copy``;
+    ``pythonpath=False`` leaves the copy's ``src`` off the path (for ``--self-test``)."""
     cache = copy / ".numba_cache"
     cache.mkdir()
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(copy / "src"), str(copy)]),
+    path = [str(copy / "src"), str(copy)] if pythonpath else [str(copy)]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(path),
            "NUMBA_CACHE_DIR": str(cache), "NUMBA_NUM_THREADS": "1", "PYTHONDONTWRITEBYTECODE": "1",
            "MUTANT_MODULE": module, "MUTANT_FILE": str(file), "MUTANT_MARK": mark}
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "_mutant_canary",
@@ -377,6 +381,21 @@ def run_one(m: Mutant, base: Path, timeout: float, show: bool = False) -> tuple[
     raise RuntimeError(f"{m.name}: pytest exited with status {rc}:\n{out[-3000:]}")
 
 
+def self_test(base: Path, timeout: float) -> None:
+    """The canary must fire when the copy's ``src`` is not on the path (the ``.pth`` file then
+    imports this worktree's unmutated code); raises RuntimeError if it does not."""
+    m = MUTANTS[0]
+    copy = _scratch_copy(base, "_self_test")
+    try:
+        path = copy / m.file
+        path.write_text(path.read_text().replace(m.original, m.replacement))
+        rc, out, _ = _run_pytest(copy, m.tests, m.import_name, path, m.replacement, timeout, pythonpath=False)
+    finally:
+        shutil.rmtree(copy, ignore_errors=True)
+    if rc != _CANARY_EXIT:
+        raise RuntimeError(f"self-test: without PYTHONPATH the canary did not fire (status {rc}):\n{out[-2000:]}")
+
+
 def baseline(tests, base: Path, timeout: float) -> float:
     """Run the selection on an unmutated copy of the snapshot; raises RuntimeError unless it passes."""
     copy = _scratch_copy(base, "_baseline")
@@ -398,6 +417,8 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per pytest run (default 300)")
     ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated baseline run")
     ap.add_argument("--show", action="store_true", help="print the end of each pytest run's output")
+    ap.add_argument("--self-test", action="store_true",
+                    help="only check that the canary fires when the scratch copy is not what gets imported")
     args = ap.parse_args(argv)
 
     problems = check()
@@ -425,6 +446,10 @@ def main(argv=None) -> int:
     rows = []
     try:
         base = _snapshot(root)
+        if args.self_test:
+            self_test(base, args.timeout)
+            print("self-test: the canary fires when the scratch copy is not imported")
+            return 0
         if not args.no_baseline:
             tests = {t for m in selected for t in m.tests}
             secs = baseline(tests, base, args.timeout)
