@@ -193,18 +193,28 @@ def test_impact_cell_and_fatality_of_each_run():
     assert got["p_fatality"].min() < 0.5 < got["p_fatality"].max()
 
 
-def test_an_impact_beyond_the_grid_edge_is_outside():
-    """A flight along the south-east corner: impacts east of xmax or south of ymin are −1."""
+@pytest.mark.parametrize("dest, wind, band", [((1190.0, 10.0), (5.0, -5.0), None),
+                                             ((600.0, 795.0), (0.0, 5.0), "north"),
+                                             ((5.0, 400.0), (-5.0, 0.0), "west")])
+def test_an_impact_beyond_the_grid_edge_is_outside(dest, wind, band):
+    """Flights to the south-east corner and to the north and west edges: impacts beyond an edge
+    are −1, also those less than a cell beyond the north or west edge (where truncation towards
+    0 instead of the floor would still give row or column 0)."""
     grid = Grid(0.0, 0.0, 1200.0, 800.0, 5.0)
-    prof = build_straight_profiles((600.0, 400.0), np.array([1190.0]), np.array([10.0]), np.array([PAYLOAD]),
+    prof = build_straight_profiles((600.0, 400.0), np.array([dest[0]]), np.array([dest[1]]), np.array([PAYLOAD]),
                                    SMALL, CFG["profile"])
     got = crash_runs(prof, 0, 5, 0.1, 1.1, np.ones(grid.shape), grid, _params(runs_per_flight=400), SEED,
-                     wind_uv=(5.0, -5.0))
-    col = np.floor((got["x_m"] - grid.xmin) / grid.cell).astype(int)
-    row = np.floor((grid.ymax - got["y_m"]) / grid.cell).astype(int)
+                     wind_uv=wind)
+    x, y = got["x_m"].to_numpy(), got["y_m"].to_numpy()
+    col = np.floor((x - grid.xmin) / grid.cell).astype(int)
+    row = np.floor((grid.ymax - y) / grid.cell).astype(int)
     inside = (0 <= col) & (col < grid.ncols) & (0 <= row) & (row < grid.nrows)
     assert 0 < inside.sum() < len(got)
     np.testing.assert_array_equal(got["cell"], np.where(inside, row * grid.ncols + col, -1))
+    if band == "north":
+        assert ((y > grid.ymax) & (y < grid.ymax + grid.cell) & (x > grid.xmin) & (x < grid.xmax)).any()
+    if band == "west":
+        assert ((x < grid.xmin) & (x > grid.xmin - grid.cell) & (y > grid.ymin) & (y < grid.ymax)).any()
 
 
 def test_per_flight_outputs_equal_the_estimators_applied_to_its_runs():

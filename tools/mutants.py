@@ -124,6 +124,8 @@ MUTANTS: tuple[Mutant, ...] = (
       "runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)", "runs[_RUN_VY, k] ** 2)", T_SIM),
     M("simulate-cell-column-rounded", S + "simulate.py",
       "col = int(math.floor((xi - xmin) / cell))", "col = int(math.floor((xi - xmin) / cell + 0.5))", T_SIM),
+    M("simulate-cell-row-truncated", S + "simulate.py",
+      "row = int(math.floor((ymax - yi) / cell))", "row = int((ymax - yi) / cell)", T_SIM),
     M("simulate-cell-flat-index-nrows", S + "simulate.py",
       "c = row * ncols + col", "c = row * nrows + col", T_SIM),
     M("simulate-kdrag-no-half", S + "simulate.py",
