@@ -8,9 +8,8 @@ import re
 import pytest
 import yaml
 
-from uastpr.config import ConfigError, load_schema, validate_config
-
 from conftest import REPO, snakemake
+from uastpr.config import ConfigError, load_schema, validate_config
 
 
 def _walk(schema, path="config"):
@@ -30,8 +29,8 @@ def test_every_key_has_description_and_default():
 def test_every_object_rejects_unknown_keys():
     objs = [p for p, sub in _walk(load_schema()) if sub.get("type") == "object"]
     # experiment.vary is a map from config keys to values: its keys are checked by uastpr.experiment
-    assert objs and all(sub.get("additionalProperties") is False
-                        for p, sub in _walk(load_schema()) if sub.get("type") == "object" and p != "config.experiment.vary")
+    assert objs and all(sub.get("additionalProperties") is False for p, sub in _walk(load_schema())
+                        if sub.get("type") == "object" and p != "config.experiment.vary")
 
 
 def test_defaults_fill_an_empty_config():
@@ -167,7 +166,8 @@ def test_a_census_of_lines_or_a_missing_layer_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"'census.path': .*lines\.gpkg holds LineString geometries"):
         validate_config({"census": {"source": "cbs_polygons", "path": str(lines)}})
     ok = _gpkg(tmp_path / "ok.gpkg", [box(84000, 446000, 84100, 446100)], [10.0], layer="wijken")
-    with pytest.raises(ConfigError, match=r"'census.layer': .*ok\.gpkg has no layer 'buurten'; its layers are \['wijken'\]"):
+    with pytest.raises(ConfigError,
+                       match=r"'census.layer': .*ok\.gpkg has no layer 'buurten'; its layers are \['wijken'\]"):
         validate_config({"census": {"source": "cbs_polygons", "path": str(ok), "layer": "buurten"}})
     validate_config({"census": {"source": "cbs_polygons", "path": str(ok)}})
 
@@ -205,7 +205,8 @@ def test_the_memory_model_is_the_one_the_rules_declare():
     declared = {}
     for smk in (REPO / "workflow" / "rules").glob("*.smk"):
         text = smk.read_text()
-        for m in re.finditer(r"^\s*(?:rule|checkpoint) (\w+):(.*?)(?=^\s*(?:rule|checkpoint) \w+:|\Z)", text, re.M | re.S):
+        for m in re.finditer(r"^\s*(?:rule|checkpoint) (\w+):(.*?)(?=^\s*(?:rule|checkpoint) \w+:|\Z)", text,
+                             re.M | re.S):
             call = re.search(r"mem_mb=mem_mb\(([^)]*)\)", m.group(2))
             if call:
                 declared[m.group(1)] = call.group(1)
@@ -222,7 +223,8 @@ def test_a_number_yaml_reads_as_a_string_gets_a_hint():
         validate_config({"model": {"failure_rate_per_h": "1e-3"}})
     # PyYAML reads 2.5E4 (no exponent sign) and 5e+3 (no dot) as strings too
     for text, hint in (("2.5E4", "2.5E+4"), ("5e+3", "5.0e+3")):
-        assert isinstance(yaml.safe_load(f"x: {text}")["x"], str) and isinstance(yaml.safe_load(f"x: {hint}")["x"], float)
+        assert isinstance(yaml.safe_load(f"x: {text}")["x"], str)
+        assert isinstance(yaml.safe_load(f"x: {hint}")["x"], float)
         with pytest.raises(ConfigError, match=f"write {re.escape(hint)}"):
             validate_config({"model": {"fatality_a_j": text}})
     with pytest.raises(ConfigError, match=r"YAML reads 1e3 as a string, not a number; write 1000\."):
@@ -270,7 +272,8 @@ def test_a_yaml_syntax_error_names_file_line_and_column(tmp_path):
     from uastpr.config import check_config_files, configfile_args, load_config_file, main
 
     bad = _write(tmp_path / "bad.yaml", "model:\n  failure_rate_per_h: 1.0e-3\n   cd_mean: 2\n")
-    with pytest.raises(ConfigError, match=re.escape(f"{bad}:3:11: not valid YAML: mapping values are not allowed here")):
+    with pytest.raises(ConfigError,
+                       match=re.escape(f"{bad}:3:11: not valid YAML: mapping values are not allowed here")):
         load_config_file(bad)
     good = _write(tmp_path / "good.json", '{"model": {"cd_mean": 0.5}}')
     assert load_config_file(good) == {"model": {"cd_mean": 0.5}}
@@ -284,7 +287,8 @@ def test_a_bad_experiment_value_is_located_in_its_vary_list(tmp_path):
     base = _write(tmp_path / "base.yaml", "model:\n  cd_mean: 0.7\n")
     exp = _write(tmp_path / "exp.yaml", "experiment:\n  name: drag\n  vary:\n    model.cd_mean: [0.5, -0.5]\n")
     with pytest.raises(ConfigError) as err:
-        validate_config({"model": {"cd_mean": 0.7}, "experiment": {"name": "drag", "vary": {"model.cd_mean": [0.5, -0.5]}}},
+        validate_config({"model": {"cd_mean": 0.7},
+                         "experiment": {"name": "drag", "vary": {"model.cd_mean": [0.5, -0.5]}}},
                         configfiles=[base, exp])
     assert f"experiment variant cd_mean = -0.5: config key 'model.cd_mean' (at {exp}:4)" in str(err.value)
 
@@ -296,11 +300,13 @@ def test_a_bad_memory_limit_in_the_environment_is_a_config_error(monkeypatch):
 
 
 @pytest.mark.parametrize("patch, key, fix", [
-    ({"demand": {"blom": {"n_flights": 100_000_000}}}, "demand.blom.n_flights': 100,000,000 flights", "use fewer flights"),
+    ({"demand": {"blom": {"n_flights": 100_000_000}}}, "demand.blom.n_flights': 100,000,000 flights",
+     "use fewer flights"),
     ({"simulation": {"chunk_size_flights": 20_000_000}}, "simulation.chunk_size_flights': 20,000,000 flights per chunk",
      "use smaller chunks"),
 ])
 def test_the_memory_refusal_names_the_key_that_makes_the_job_large(patch, key, fix):
     with pytest.raises(ConfigError) as err:
         validate_config(patch, mem_limit_mb=50_000)
-    assert f"config key '{key}" in str(err.value) and fix in str(err.value) and "48.8 GiB are available (the given limit)" in str(err.value)
+    assert f"config key '{key}" in str(err.value) and fix in str(err.value)
+    assert "48.8 GiB are available (the given limit)" in str(err.value)

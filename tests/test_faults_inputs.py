@@ -20,9 +20,8 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Point, box
 
-from uastpr.io import read_raster
-
 from conftest import REPO, snakemake
+from uastpr.io import read_raster
 
 QUICK = REPO / "config" / "quick.yaml"
 WIND = "results/quick/inputs/wind_120m.parquet"  # a cheap target that no refused config may build
@@ -131,7 +130,8 @@ def test_repeated_knmi_hours_fail_the_wind_job_naming_file_line_and_hour(tmp_pat
 
 
 def test_a_number_read_as_a_string_names_file_line_and_the_fix(tmp_path):
-    proc, out, wd, cfg = _run(tmp_path, "# lambda from the FHA\nmodel:\n  cd_mean: 0.7\n  failure_rate_per_h: 1e-3\n", WIND)
+    proc, out, wd, cfg = _run(tmp_path, "# lambda from the FHA\nmodel:\n  cd_mean: 0.7\n  failure_rate_per_h: 1e-3\n",
+                              WIND)
     _refused_before_any_job(proc, out, wd)
     assert (f"config key 'model.failure_rate_per_h' (at {cfg}:4): expected number, got '1e-3' (str). "
             "YAML 1.1 reads 1e-3 as a string") in out and "write 1.0e-3" in out
@@ -180,7 +180,8 @@ def test_bad_census_rows_print_plain_numbers(tmp_path):
                      geometry=[box(84000, 446000, 84100, 446100), box(84100, 446000, 84200, 446100),
                                box(84200, 446000, 84300, 446100)], crs="EPSG:28992").to_file(
         path, driver="GPKG", engine="pyogrio")
-    proc, out, wd, _ = _run(tmp_path, f"census:\n  source: cbs_grid\n  path: {path}\nwind:\n  source: calm\n", POPULATION)
+    proc, out, wd, _ = _run(tmp_path, f"census:\n  source: cbs_grid\n  path: {path}\nwind:\n  source: calm\n",
+                            POPULATION)
     assert proc.returncode != 0
     log = (wd / "logs/rasterize_census/quick.log").read_text()
     assert "missing (NaN) values (features with FID [3]…)" in log and "np.int64" not in log

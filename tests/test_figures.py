@@ -62,7 +62,8 @@ def test_risk_figures_draw_a_dollar_label_and_description_as_written(tmp_path, d
     result = {"fn": [{"n": n, "r_fn": 1e-4 / n ** 2} for n in range(1, 6)], "fn_sum": 1.5e-4,
               "fn_sum_linear": 1.5e-4, "annual_cgr": 1e-4}
     figures_risk.fn_curve(result, tmp_path / "fn.png", label=LABEL)
-    table = pd.DataFrame({"model.cd_mean": [0.5, 0.9], "annual_cgr": [1e-4, 2e-4], "annual_cgr_ci95_low": [9e-5, 1.8e-4],
+    table = pd.DataFrame({"model.cd_mean": [0.5, 0.9], "annual_cgr": [1e-4, 2e-4],
+                          "annual_cgr_ci95_low": [9e-5, 1.8e-4],
                           "annual_cgr_ci95_high": [1.1e-4, 2.2e-4], "ir_gt_1e-6_area_km2": [0.1, 0.2]})
     figures_risk.experiment_summary(table, ["model.cd_mean"], tmp_path / "exp.png", label=LABEL, name="drag",
                                     description="costs $5 and $6")
