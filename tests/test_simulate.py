@@ -113,26 +113,36 @@ def test_ir_product_equals_sum_where_small_and_fn_sums_to_cgr():
 
     # Σ_n Σ_i P{n_F^i >= n} = Σ_i CGRf_i exactly (E[Poisson] = Σ_n P(N >= n)); the product form
     # R_FN differs from the sum by O(Σ_i P) relative
-    assert res.fn.sum() == pytest.approx(res.cgrf.sum(), rel=1e-9)
+    assert res.fn.sum() == pytest.approx(res.cgrf.sum(), rel=1e-9, abs=0)
     table = pd.DataFrame({"weight": res.weight, "duration_s": res.duration_s, "cgrf": res.cgrf,
                           "cgrf_var": res.cgrf_var, "n_runs": res.n_runs, "n_outside": res.n_outside,
                           **{f"fn_ge_{n + 1}": res.fn[:, n] for n in range(res.fn.shape[1])}})
     sums = FlightSums()
     sums.add(table)
-    assert sum(p["r_fn"] for p in sums.fn()) == pytest.approx(res.cgrf.sum(), rel=1e-5)
-    assert np.sum(sums.fn_lin) == pytest.approx(res.cgrf.sum(), rel=1e-9)
+    assert sum(p["r_fn"] for p in sums.fn()) == pytest.approx(res.cgrf.sum(), rel=1e-5, abs=0)
+    assert np.sum(sums.fn_lin) == pytest.approx(res.cgrf.sum(), rel=1e-9, abs=0)
 
 
-def test_per_flight_results_do_not_depend_on_chunking_or_threads():
+def test_per_flight_results_do_not_depend_on_chunking():
     whole = _run(n=90, threads=1)
-    a = _run(n=90, sl=slice(0, 37), threads=2)
-    b = _run(n=90, sl=slice(37, 90), threads=2)
+    a = _run(n=90, sl=slice(0, 37), threads=1)
+    b = _run(n=90, sl=slice(37, 90), threads=1)
     for name in ("cgrf", "cgrf_var", "sum_pf", "n_runs", "n_outside", "p_crash"):
         np.testing.assert_array_equal(getattr(whole, name), np.concatenate([getattr(a, name), getattr(b, name)]))
     np.testing.assert_array_equal(whole.fn, np.concatenate([a.fn, b.fn]))
     ir1 = -np.expm1(whole.log1m_ir)
     ir2 = -np.expm1(a.log1m_ir + b.log1m_ir)
     np.testing.assert_allclose(ir2, ir1, rtol=1e-12, atol=0)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 Numba threads (NUMBA_NUM_THREADS=1)")
+def test_per_flight_results_do_not_depend_on_threads():
+    whole = _run(n=90, threads=1)
+    ir1 = -np.expm1(whole.log1m_ir)
+    a = _run(n=90, sl=slice(0, 37), threads=2)
+    b = _run(n=90, sl=slice(37, 90), threads=2)
+    np.testing.assert_array_equal(whole.cgrf, np.concatenate([a.cgrf, b.cgrf]))
+    np.testing.assert_allclose(-np.expm1(a.log1m_ir + b.log1m_ir), ir1, rtol=1e-12, atol=0)
     t2 = _run(n=90, threads=2)
     np.testing.assert_array_equal(t2.cgrf, whole.cgrf)
     np.testing.assert_allclose(-np.expm1(t2.log1m_ir), ir1, rtol=1e-12, atol=0)
@@ -183,6 +193,8 @@ def test_estimates_from_stored_runs_equal_the_kernel():
     np.testing.assert_allclose(est["fn"], res.fn, rtol=1e-9, atol=1e-300)
     np.testing.assert_allclose(est["log1m_ir"], res.log1m_ir, rtol=1e-12, atol=1e-300)
     np.testing.assert_array_equal(est["n_outside"], res.n_outside)
+    np.testing.assert_allclose(est["sum_ir"], res.sum_ir, rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(est["sum_pf"], res.sum_pf, rtol=1e-12)
     # a changed fatality model changes P(F) only: a larger a lowers every CGRf
     est2 = estimate_from_runs(np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)]),
                               np.concatenate([r["cell"] for r in runs]),
@@ -225,8 +237,8 @@ def test_streamed_reduction_equals_one_table(tmp_path):
     a = compute(ir, whole, pop, GRID, HUB, 900.0)
     assert a["n_flights"] == b["n_flights"] == 60 and a["n_runs"] == b["n_runs"] > 0
     for key in ("annual_cgr", "annual_cgr_se", "cgrfh_mean", "cgrfh_max", "fn_sum", "fn_sum_linear", "ir_max"):
-        assert b[key] == pytest.approx(a[key], rel=1e-12), key
-    assert b["annual_cgr"] == pytest.approx(sum(float(r.cgrf.sum()) for r in results), rel=1e-12)
+        assert b[key] == pytest.approx(a[key], rel=1e-12, abs=0), key
+    assert b["annual_cgr"] == pytest.approx(sum(float(r.cgrf.sum()) for r in results), rel=1e-12, abs=0)
     with pytest.raises(ValueError, match="overlap"):
         list(store.iter_chunks([paths[1], paths[0]], GRID))
 
