@@ -71,12 +71,16 @@ def test_unmix64_inverts_mix64():
         assert unmix64(mix64(z)) == z and mix64(unmix64(z)) == z
 
 
-@pytest.mark.xfail(strict=True, reason="real bug, reported, not fixed here: (2^53 - 1 + 0.5) 2^-53 rounds to 1.0, so "
-                   "1 draw in 2^53 is exactly 1 and its normal is NaN (a NaN failure state never lands)")
 def test_the_largest_draw_is_below_one():
+    """(2^53 − 1 + ½)·2^-53 rounds to 1.0 in double precision, whose normal deviate is not finite
+    (a failure state that never lands): the top cell is the largest double below 1 instead."""
     key = (unmix64(MASK) - PHI) & MASK  # the key whose draw 0 mixes to the largest 64-bit value
     assert mix64(key + PHI) == MASK
-    assert rng.uniform(np.uint64(key), np.uint64(0)) < 1.0
+    u = rng.uniform(np.uint64(key), np.uint64(0))
+    assert u == 1.0 - 2.0**-53 and np.isfinite(rng.ndtri(u))
+    # the next cell down is unchanged: (2^53 − 2 + ½)·2^-53 rounds to 1 − 2^-52
+    below = (unmix64(MASK - (1 << 11)) - PHI) & MASK
+    assert rng.uniform(np.uint64(below), np.uint64(0)) == 1.0 - 2.0**-52
 
 
 @pytest.mark.parametrize("p", [1e-12, 1e-6, 0.001, 0.02, 0.02425, 0.03, 0.3, 0.5, 0.7, 0.97, 0.98, 0.999,
