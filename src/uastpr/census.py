@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -179,6 +180,41 @@ def check_geometry_types(gdf, path="census") -> None:
                           "with a population each")
 
 
+class InExtent(NamedTuple):
+    """The part of a census inside the grid: its areas (with their in-extent persons ``pop_in``,
+    spread uniformly over each area's in-extent part), its points in cells, and the persons the
+    grid must end up holding (``expected``)."""
+
+    areas: object
+    pop_in: np.ndarray
+    pt_rows: np.ndarray
+    pt_cols: np.ndarray
+    pt_pop: np.ndarray
+    expected: float
+
+
+def census_in_extent(gdf, grid: Grid, path="census") -> InExtent:
+    """Split a census into areas and points and keep what lies inside ``grid``; raise
+    :class:`CensusError` for an empty census, a geometry that is neither, or no overlap."""
+    from shapely.geometry import box
+
+    if len(gdf) == 0:
+        raise CensusError(f"{path}: the census has no features")
+    check_geometry_types(gdf, path)
+    is_point = gdf.geom_type.isin(POINT_TYPES).to_numpy()
+    areas, points = gdf[~is_point], gdf[is_point]
+    extent = box(*grid.bounds)
+    areas = areas[areas.geometry.intersects(extent)]
+    area = areas.geometry.area.to_numpy()
+    share_in = np.where(area > 0, areas.geometry.intersection(extent).area.to_numpy() / np.maximum(area, 1e-300), 1.0)
+    pop_in = areas["population"].to_numpy(dtype=float) * share_in
+    pt_rows, pt_cols, pt_pop = _points_in_grid(points, grid)
+    if len(areas) == 0 and pt_pop.size == 0:
+        tb = [round(v) for v in gdf.total_bounds]
+        raise CensusError(f"{path}: the census (bounds {tb}) does not overlap the analysis extent {list(grid.bounds)}")
+    return InExtent(areas, pop_in, pt_rows, pt_cols, pt_pop, float(pop_in.sum()) + float(pt_pop.sum()))
+
+
 def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "census") -> np.ndarray:
     """Persons per cell on ``grid`` from areas and points with a ``population`` column (EPSG:28992).
 
@@ -190,23 +226,8 @@ def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "
     """
     from shapely.geometry import box
 
-    if len(gdf) == 0:
-        raise CensusError(f"{path}: the census has no features")
-    check_geometry_types(gdf, path)
+    areas, pop_in, pt_rows, pt_cols, pt_pop, expected = census_in_extent(gdf, grid, path)
     total_all = float(gdf["population"].sum())
-    is_point = gdf.geom_type.isin(POINT_TYPES).to_numpy()
-    areas, points = gdf[~is_point], gdf[is_point]
-
-    extent = box(*grid.bounds)
-    areas = areas[areas.geometry.intersects(extent)]
-    area = areas.geometry.area.to_numpy()
-    share_in = np.where(area > 0, areas.geometry.intersection(extent).area.to_numpy() / np.maximum(area, 1e-300), 1.0)
-    pop_in = areas["population"].to_numpy(dtype=float) * share_in
-    pt_rows, pt_cols, pt_pop = _points_in_grid(points, grid)
-    if len(areas) == 0 and pt_pop.size == 0:
-        tb = [round(v) for v in gdf.total_bounds]
-        raise CensusError(f"{path}: the census (bounds {tb}) does not overlap the analysis extent {list(grid.bounds)}")
-    expected = float(pop_in.sum()) + float(pt_pop.sum())
     if total_all > 0:
         log.info("%s: %.1f of %.1f persons (%.3f %%) lie inside the extent", path, expected, total_all,
                  100 * expected / total_all)
@@ -218,7 +239,7 @@ def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "
         out = _rasterize_aligned(areas, grid, pop_in)
         method = "aligned squares (exact)"
     else:
-        out = _rasterize_supersampled(areas, grid, pop_in, supersample, extent)
+        out = _rasterize_supersampled(areas, grid, pop_in, supersample, box(*grid.bounds))
         method = f"polygons supersampled {supersample}x{supersample}"
     np.add.at(out, (pt_rows, pt_cols), pt_pop)
     got = float(out.sum())

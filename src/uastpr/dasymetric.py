@@ -24,7 +24,7 @@ import logging
 
 import numpy as np
 
-from .census import CONSERVATION_RTOL, CensusError, _points_in_grid, check_geometry_types
+from .census import CONSERVATION_RTOL, CensusError, census_in_extent
 from .census_raster import open_single_band
 from .grid import Grid
 from .regrid import cell_quads, quad_areas, spread_totals
@@ -94,21 +94,7 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
     from rasterio.features import rasterize
     from shapely.geometry import box
 
-    if len(gdf) == 0:
-        raise CensusError(f"{path}: the census has no features")
-    check_geometry_types(gdf, path)
-    is_point = gdf.geom_type.isin(("Point", "MultiPoint")).to_numpy()
-    areas, points = gdf[~is_point], gdf[is_point]
-    extent = box(*grid.bounds)
-    areas = areas[areas.geometry.intersects(extent)]
-    area = areas.geometry.area.to_numpy()
-    share_in = np.where(area > 0, areas.geometry.intersection(extent).area.to_numpy() / np.maximum(area, 1e-300), 1.0)
-    pop_in = areas["population"].to_numpy(dtype=float) * share_in
-    pt_rows, pt_cols, pt_pop = _points_in_grid(points, grid)
-    if len(areas) == 0 and pt_pop.size == 0:
-        raise CensusError(f"{path}: the census (bounds {[round(v) for v in gdf.total_bounds]}) does not overlap "
-                          f"the analysis extent {list(grid.bounds)}")
-    expected = float(pop_in.sum()) + float(pt_pop.sum())
+    areas, pop_in, pt_rows, pt_cols, pt_pop, expected = census_in_extent(gdf, grid, path)
 
     ss = supersample
     n = len(areas)
@@ -169,7 +155,7 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
                             "weight; spread uniformly over %s", path, fids[i], n_cov[j], how)
         missed = np.flatnonzero((count[1:] == 0) & (pop_in > 0))
         if missed.size:
-            pts = areas.geometry.iloc[missed].intersection(extent).representative_point()
+            pts = areas.geometry.iloc[missed].intersection(box(*grid.bounds)).representative_point()
             rows, cols = grid.rowcol(pts.x.to_numpy(), pts.y.to_numpy())
             ok = rows >= 0
             np.add.at(out, (rows[ok], cols[ok]), pop_in[missed][ok])
