@@ -141,6 +141,8 @@ def _hand_runs(T, params, flight_id, n_runs, hours=None, wind=(0.0, 0.0)):
             if cd >= params.cd_min:
                 break
             d += 1
+            if d == 39:  # candidates skip draws 39 and 40 (40 is the wind hour)
+                d = 41
         if hours is None:
             wu, wv = wind
         else:
@@ -156,15 +158,16 @@ def _hand_runs(T, params, flight_id, n_runs, hours=None, wind=(0.0, 0.0)):
     return {c: np.array([r[c] for r in rows]) for c in rows[0]}
 
 
-@pytest.mark.parametrize("per_run_wind", [False, True])
-def test_failure_states_drag_mass_and_wind_equal_the_hand_computation(per_run_wind):
+@pytest.mark.parametrize(("per_run_wind", "cd_min"), [(False, 0.7), (True, 0.7), (True, 1.1)])
+def test_failure_states_drag_mass_and_wind_equal_the_hand_computation(per_run_wind, cd_min):
     """Per run: the nominal state at t = u₀ T plus the σ-scaled normals of draws 1–6 (altitude
     clamped at 0), C_D from draws 7, 8, 9, … redrawn below cd_min, k = C_D A ρ / (2 m) with the
     mass at the failure time, the wind of the flight or of hour ⌊u₄₀ n⌋."""
     # cd_min at the mean rejects half the first candidates, so the redraw order matters; an air
     # density other than 1.225 shows that the kernel uses the parameter; a large vertical σ makes
-    # the altitude clamp act
-    params = _params(cd_min=0.7, air_density_kgm3=1.1, nav_sigma_v_m=30.0, runs_per_flight=400)
+    # the altitude clamp act; cd_min = 1.1 (2σ above the mean) makes about half the runs need more
+    # than 16 candidate pairs, so their C_D comes from draws past the wind hour's
+    params = _params(cd_min=cd_min, air_density_kgm3=1.1, nav_sigma_v_m=30.0, runs_per_flight=400)
     prof = _profile()
     hours = [(3.0, 1.0), (-2.0, 4.0), (0.5, -5.0)]
     kw = {"wind_hours_uv": np.array(hours)} if per_run_wind else {"wind_uv": (4.0, -2.5)}

@@ -142,6 +142,8 @@ MUTANTS: tuple[Mutant, ...] = (
       "np.ceil(duration_s * self.runs_per_second - 1e-9)", "np.round(duration_s * self.runs_per_second)", T_SIM),
     M("simulate-cd-second-candidate-reuses-first", S + "simulate.py",
       "            cd = cd_mean + cd_sd * c2\n", "            cd = cd_mean + cd_sd * c1\n", T_SIM),
+    M("simulate-cd-candidates-share-the-wind-hour-draw", S + "simulate.py",
+      "            if d == DRAW_WIND_HOUR - 1:", "            if d == -1:", T_SIM),
     M("simulate-altitude-error-uses-horizontal-sigma", S + "simulate.py",
       "max(z + sv * e3, 0.0)", "max(z + sh * e3, 0.0)", T_SIM),
     M("simulate-failure-time-draw-index", S + "simulate.py",

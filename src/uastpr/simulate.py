@@ -8,7 +8,7 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
   draw 0 the failure time ``t = u·T_i``; draws 1–6 three normal pairs for the position
   errors (σ_H, σ_H, σ_V) and velocity errors (σ_H^v, σ_H^v, σ_V^v) added to the nominal state
   (altitude clamped at 0); draws 7, 8, … normal pairs for ``C_D ~ N(mean, sd)``, redrawn
-  below ``cd_min``; for shared OD paths draw 40 the wind hour.  The failure state descends
+  below ``cd_min`` (pairs 7–38, then from 41 on); for shared OD paths draw 40 the wind hour.  The failure state descends
   ballistically (:mod:`uastpr.descent`) to the ground; the impact energy ``½ m ‖v‖²`` uses the
   mass at the failure time (payload outbound, none inbound) and gives ``P(F|E)``
   (:mod:`uastpr.fatality`).
@@ -67,7 +67,7 @@ log = logging.getLogger(__name__)
 #: Draw indices of a run (part of the reproducibility contract).
 DRAW_FAILURE_TIME = 0
 DRAW_STATE = 1          # 1..6: three normal pairs
-DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing
+DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing (skipping DRAW_WIND_HOUR)
 DRAW_WIND_HOUR = 40
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
@@ -375,6 +375,8 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o):
             if cd >= cd_min:
                 break
             d += 2
+            if d == DRAW_WIND_HOUR - 1:  # the 17th pair would share draw 40 with the wind hour
+                d = DRAW_WIND_HOUR + 1
         runs[_RUN_KDRAG, c] = cd * frontal * rho_air / (2.0 * m)
         runs[_RUN_MASS, c] = m
         if per_run_wind:
