@@ -215,6 +215,37 @@ def census_in_extent(gdf, grid: Grid, path="census") -> InExtent:
     return InExtent(areas, pop_in, pt_rows, pt_cols, pt_pop, float(pop_in.sum()) + float(pt_pop.sum()))
 
 
+def conservation_error(got: float, expected: float) -> float:
+    """|got − expected| / expected (|got| when nothing is expected): persons on the grid against
+    the persons that should be there."""
+    return abs(got - expected) / expected if expected > 0 else abs(got)
+
+
+def check_conserved(path, what: str, expected: float, got: float, where: str = "inside the extent") -> None:
+    """Raise :class:`CensusError` naming ``path`` and ``what`` (the step that lost persons) when
+    ``got`` persons on the grid differ from the ``expected`` persons ``where`` by more than
+    ``CONSERVATION_RTOL`` (relative)."""
+    rel = conservation_error(got, expected)
+    if not rel <= CONSERVATION_RTOL:
+        raise CensusError(f"{path}: {what} lost persons: {expected:.6f} {where} but {got:.6f} on the grid "
+                          f"(relative error {rel:.3g} > {CONSERVATION_RTOL:g})")
+
+
+def place_missed_areas(out: np.ndarray, areas, missed: np.ndarray, pop_in: np.ndarray, grid: Grid) -> None:
+    """Add the persons of the ``missed`` areas (indices into ``areas``: too small to catch a
+    sub-cell) to ``out`` at a point inside each one's in-extent part."""
+    from shapely.geometry import box
+
+    if missed.size == 0:
+        return
+    pts = areas.geometry.iloc[missed].intersection(box(*grid.bounds)).representative_point()
+    rows, cols = grid.rowcol(pts.x.to_numpy(), pts.y.to_numpy())
+    ok = rows >= 0
+    np.add.at(out, (rows[ok], cols[ok]), pop_in[missed][ok])
+    log.warning("%d small areas caught no sub-cell; their %.1f persons were put at a point inside each",
+                missed.size, pop_in[missed].sum())
+
+
 def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "census") -> np.ndarray:
     """Persons per cell on ``grid`` from areas and points with a ``population`` column (EPSG:28992).
 
@@ -224,8 +255,6 @@ def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "
     persons on the grid differ from those of the features inside it by more than
     ``CONSERVATION_RTOL`` (relative).
     """
-    from shapely.geometry import box
-
     areas, pop_in, pt_rows, pt_cols, pt_pop, expected = census_in_extent(gdf, grid, path)
     total_all = float(gdf["population"].sum())
     if total_all > 0:
@@ -239,17 +268,15 @@ def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "
         out = _rasterize_aligned(areas, grid, pop_in)
         method = "aligned squares (exact)"
     else:
-        out = _rasterize_supersampled(areas, grid, pop_in, supersample, box(*grid.bounds))
+        out = _rasterize_supersampled(areas, grid, pop_in, supersample)
         method = f"polygons supersampled {supersample}x{supersample}"
     np.add.at(out, (pt_rows, pt_cols), pt_pop)
     got = float(out.sum())
-    rel = abs(got - expected) / expected if expected > 0 else abs(got)
+    rel = conservation_error(got, expected)
     log.info("%s: rasterised %d areas (%s) and %d points: %.1f persons on the grid, %.2e relative to the "
              "in-extent total", path, len(areas), method, pt_pop.size, got, rel)
-    if not rel <= CONSERVATION_RTOL:
-        raise CensusError(f"{path}: rasterisation lost persons: {expected:.6f} persons in the features inside the "
-                          f"grid ({len(areas)} areas, {pt_pop.size} points) but {got:.6f} on the grid "
-                          f"(relative error {rel:.3g} > {CONSERVATION_RTOL:g})")
+    check_conserved(path, "rasterisation", expected, got,
+                    f"persons in the features inside the grid ({len(areas)} areas, {pt_pop.size} points)")
     return out
 
 
@@ -281,7 +308,7 @@ def _rasterize_aligned(gdf, grid: Grid, pop_in: np.ndarray) -> np.ndarray:
     return out
 
 
-def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int, extent) -> np.ndarray:
+def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int) -> np.ndarray:
     from affine import Affine
     from rasterio.features import rasterize
 
@@ -298,14 +325,7 @@ def _rasterize_supersampled(gdf, grid: Grid, pop_in: np.ndarray, ss: int, extent
     for r in range(0, grid.nrows, strip):
         block = weight[ids[r * ss:(r + strip) * ss]]
         out[r:r + strip] = block.reshape(-1, ss, grid.ncols, ss).sum(axis=(1, 3))
-    missed = np.flatnonzero(~hit & (pop_in > 0))
-    if missed.size:  # polygons smaller than a sub-cell: put their persons at a point inside their in-extent part
-        pts = gdf.geometry.iloc[missed].intersection(extent).representative_point()
-        rows, cols = grid.rowcol(pts.x.to_numpy(), pts.y.to_numpy())
-        ok = rows >= 0
-        np.add.at(out, (rows[ok], cols[ok]), pop_in[missed][ok])
-        log.warning("%d small areas caught no sub-cell; their %.1f persons were put at a point inside each",
-                    missed.size, pop_in[missed].sum())
+    place_missed_areas(out, gdf, np.flatnonzero(~hit & (pop_in > 0)), pop_in, grid)
     return out
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .census import CONSERVATION_RTOL, CensusError
+from .census import CensusError, check_conserved, conservation_error
 from .grid import Grid
 from .regrid import cell_quads, in_extent_totals, quad_areas, spread_totals
 
@@ -73,11 +73,9 @@ def rasterize_population_raster(path, grid: Grid, *, units: str = "persons_per_c
         raise CensusError(f"{path}: the raster does not overlap the analysis extent {list(grid.bounds)}")
     out = spread_totals(qx, qy, persons, grid)
     got = float(out.sum())
-    rel = abs(got - expected) / expected if expected > 0 else abs(got)
+    rel = conservation_error(got, expected)
     log.info("%s: %d x %d cells, %d nodata; %.3f persons in the file, %.3f inside the extent, %.3f on the grid "
              "(%.2e relative)", path, values.shape[0], values.shape[1], int(mask.sum()), total_file, expected, got,
              rel)
-    if not rel <= CONSERVATION_RTOL:
-        raise CensusError(f"{path}: regridding lost persons: {expected:.6f} inside the extent but {got:.6f} on the "
-                          f"grid (relative error {rel:.3g} > {CONSERVATION_RTOL:g})")
+    check_conserved(path, "regridding", expected, got)
     return out, {"residents_in_file": total_file, "residents_in_extent": expected, "nodata_cells": int(mask.sum())}

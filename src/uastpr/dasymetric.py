@@ -24,7 +24,7 @@ import logging
 
 import numpy as np
 
-from .census import CONSERVATION_RTOL, CensusError, census_in_extent
+from .census import CensusError, census_in_extent, check_conserved, conservation_error, place_missed_areas
 from .census_raster import open_single_band
 from .grid import Grid
 from .regrid import cell_quads, quad_areas, spread_totals
@@ -92,7 +92,6 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
     """
     from affine import Affine
     from rasterio.features import rasterize
-    from shapely.geometry import box
 
     areas, pop_in, pt_rows, pt_cols, pt_pop, expected = census_in_extent(gdf, grid, path)
 
@@ -153,22 +152,13 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
                 how = "its non-water part" if use_dry[j] else "all of it (no land-cover cell of it is dry)"
                 log.warning("%s: area FID %s (%.1f persons on the land cover) has no cell of positive land-cover "
                             "weight; spread uniformly over %s", path, fids[i], n_cov[j], how)
-        missed = np.flatnonzero((count[1:] == 0) & (pop_in > 0))
-        if missed.size:
-            pts = areas.geometry.iloc[missed].intersection(box(*grid.bounds)).representative_point()
-            rows, cols = grid.rowcol(pts.x.to_numpy(), pts.y.to_numpy())
-            ok = rows >= 0
-            np.add.at(out, (rows[ok], cols[ok]), pop_in[missed][ok])
-            log.warning("%d small areas caught no sub-cell; their %.1f persons were put at a point inside each",
-                        missed.size, pop_in[missed].sum())
+        place_missed_areas(out, areas, np.flatnonzero((count[1:] == 0) & (pop_in > 0)), pop_in, grid)
     np.add.at(out, (pt_rows, pt_cols), pt_pop)
     got = float(out.sum())
-    rel = abs(got - expected) / expected if expected > 0 else abs(got)
+    rel = conservation_error(got, expected)
     log.info("%s: dasymetric over %d areas (%d without a weighted cell spread uniformly, %d outside the land cover, "
              "%d partly outside) and %d points: %.1f persons on the grid, %.2e relative to the in-extent total", path,
              n, len(names["areas_spread_uniformly"]), len(names["areas_outside_landcover"]),
              len(names["areas_partly_outside_landcover"]), pt_pop.size, got, rel)
-    if not rel <= CONSERVATION_RTOL:
-        raise CensusError(f"{path}: dasymetric mapping lost persons: {expected:.6f} inside the extent but "
-                          f"{got:.6f} on the grid (relative error {rel:.3g} > {CONSERVATION_RTOL:g})")
+    check_conserved(path, "dasymetric mapping", expected, got)
     return out, names
