@@ -8,8 +8,8 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
   draw 0 the failure time ``t = u·T_i``; draws 1–6 three normal pairs for the position
   errors (σ_H, σ_H, σ_V) and velocity errors (σ_H^v, σ_H^v, σ_V^v) added to the nominal state
   (altitude clamped at 0); draws 7, 8, … normal pairs for ``C_D ~ N(mean, sd)``, redrawn
-  below ``cd_min`` (pairs 7–38, then from 41 on); for shared OD paths draw 40 the wind hour.  The failure state descends
-  ballistically (:mod:`uastpr.descent`) to the ground; the impact energy ``½ m ‖v‖²`` uses the
+  below ``cd_min`` (pairs 7–38, then from 41 on); for shared OD paths draw 40 the wind hour.
+  The failure state descends ballistically (:mod:`uastpr.descent`) to the ground; the impact energy ``½ m ‖v‖²`` uses the
   mass at the failure time (payload outbound, none inbound) and gives ``P(F|E)``
   (:mod:`uastpr.fatality`).
 * estimators (``docs/model.md``), with ``ρ(s)`` persons per m² of the cell holding the impact:
@@ -50,7 +50,8 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
+from collections import namedtuple
+from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import numba
@@ -128,6 +129,14 @@ class ModelParams:
         return p_crash(self.failure_rate_per_h, duration_s)
 
 
+def ua_areas(ua_types, ua_index) -> tuple[np.ndarray, np.ndarray]:
+    """Frontal (drag) and planform (crash) areas (m²) of each flight's UA type, ``ua_index``
+    indexing ``ua_types`` (the config's list)."""
+    frontal = np.array([u["frontal_area_m2"] for u in ua_types])[ua_index]
+    planform = np.array([u["planform_area_m2"] for u in ua_types])[ua_index]
+    return frontal, planform
+
+
 def p_crash(failure_rate_per_h: float, duration_s) -> np.ndarray:
     """``P(e|i) = 1 − exp(−λ T_i)`` (Blom Step 2), λ per hour, T_i in seconds."""
     return -np.expm1(-failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0)
@@ -143,32 +152,16 @@ def cgrf_estimate(p_crash, planform_m2, shelter_probability: float, sum_x, sum_x
     return c * mean_x, c ** 2 * np.maximum(var_x, 0.0) / K
 
 
-class KernelModel(NamedTuple):
-    """The :class:`ModelParams` fields the kernel reads (same names and units; see
-    :func:`_kernel_model`), plus ``shear_table = descent._shear_table(shear_exponent,
-    wind_ref_height_m)``.  The other fields act in the wrappers (``_WRAPPER_FIELDS``)."""
-
-    nav_sigma_h_m: float
-    nav_sigma_v_m: float
-    vel_sigma_h_ms: float
-    vel_sigma_v_ms: float
-    cd_mean: float
-    cd_sd: float
-    cd_min: float
-    gravity_ms2: float
-    air_density_kgm3: float
-    fatality_a_j: float
-    fatality_b: float
-    shelter_probability: float
-    shear_exponent: float
-    wind_ref_height_m: float
-    fn_max: int
-    shear_table: np.ndarray
-
-
 #: ModelParams fields used by the wrappers before the kernel: P(e|i) and K_i per flight
 #: (:class:`KernelFlights`), the wind scaled by ``wind_speed_factor``.
 _WRAPPER_FIELDS = ("failure_rate_per_h", "runs_per_second", "runs_per_flight", "wind_speed_factor")
+
+#: The kernel's view of :class:`ModelParams`: every other field under its own name and unit
+#: (made by :func:`_kernel_model`), plus ``shear_table = descent._shear_table(shear_exponent,
+#: wind_ref_height_m)``.  Derived from the dataclass, so a new model parameter reaches the
+#: kernel's type unless it is listed in ``_WRAPPER_FIELDS``.
+KernelModel = namedtuple("KernelModel", [*(f.name for f in fields(ModelParams) if f.name not in _WRAPPER_FIELDS),
+                                         "shear_table"])
 
 
 class KernelFlights(NamedTuple):
@@ -229,8 +222,8 @@ class KernelOut(NamedTuple):
 
 def _kernel_model(params: ModelParams) -> KernelModel:
     """The kernel's view of ``params`` (floats as float, ``fn_max`` as int: one compiled type)."""
-    fields = {f: float(getattr(params, f)) for f in KernelModel._fields if f not in ("fn_max", "shear_table")}
-    return KernelModel(**fields, fn_max=int(params.fn_max),
+    values = {f: float(getattr(params, f)) for f in KernelModel._fields if f not in ("fn_max", "shear_table")}
+    return KernelModel(**values, fn_max=int(params.fn_max),
                        shear_table=_shear_table(params.shear_exponent, params.wind_ref_height_m))
 
 
