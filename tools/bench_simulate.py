@@ -22,7 +22,7 @@ from uastpr.config import validate_config
 from uastpr.demand import sample_blom_flights
 from uastpr.grid import Grid
 from uastpr.profile import build_straight_profiles
-from uastpr.simulate import ModelParams, simulate_chunk
+from uastpr.simulate import ModelParams, simulate_chunk, ua_areas
 from uastpr.synthetic import synthetic_city, synthetic_wind
 from uastpr.wind import calm_table
 
@@ -48,15 +48,19 @@ def blom_inputs(n: int):
     return cfg, grid, pop, f, wind
 
 
+def blom_profiles(cfg: dict, flights):
+    """The straight profiles of a Blom demand sample and the frontal and planform areas of its
+    flights' UA types: ``(profiles, frontal, planform)``."""
+    t = flights["ua_type"].to_numpy()
+    prof = build_straight_profiles(cfg["scenario"]["hub_xy"], flights["dest_x_m"].to_numpy(),
+                                   flights["dest_y_m"].to_numpy(), flights["payload_kg"].to_numpy(),
+                                   cfg["ua_types"], cfg["profile"], t)
+    return (prof, *ua_areas(cfg["ua_types"], t))
+
+
 def main(n: int = 20000, repeats: int = 5) -> None:
     cfg, grid, pop, f, _ = blom_inputs(n)
-    sc = cfg["scenario"]
-    ua = cfg["ua_types"]
-    t = f["ua_type"].to_numpy()
-    prof = build_straight_profiles(sc["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
-                                   f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
-    frontal = np.array([u["frontal_area_m2"] for u in ua])[t]
-    planform = np.array([u["planform_area_m2"] for u in ua])[t]
+    prof, frontal, planform = blom_profiles(cfg, f)
     params = ModelParams.from_config(cfg)
     print(f"{n} Blom flights, {numba.config.NUMBA_NUM_THREADS} cores available")
     for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):

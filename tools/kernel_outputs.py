@@ -20,9 +20,9 @@ import sys
 
 import numba
 import numpy as np
-from bench_simulate import blom_inputs  # tools/ is on the path of a script run from it
+from bench_simulate import blom_inputs, blom_profiles  # tools/ is on the path of a script run from it
 
-from uastpr.profile import build_profiles, build_straight_profiles
+from uastpr.profile import build_profiles
 from uastpr.simulate import ModelParams, crash_runs, simulate_chunk
 
 _RESULT_ARRAYS = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var",
@@ -32,11 +32,7 @@ _RESULT_ARRAYS = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_o
 def compute(n: int = 2000) -> dict[str, np.ndarray]:
     cfg, grid, pop, f, wind = blom_inputs(n)
     sc, ua = cfg["scenario"], cfg["ua_types"]
-    t = f["ua_type"].to_numpy()
-    prof = build_straight_profiles(sc["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
-                                   f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
-    frontal = np.array([u["frontal_area_m2"] for u in ua])[t]
-    planform = np.array([u["planform_area_m2"] for u in ua])[t]
+    prof, frontal, planform = blom_profiles(cfg, f)
     params = ModelParams.from_config(cfg)
     ids = f["flight_id"].to_numpy()
     wu, wv = f["wind_u120_ms"].to_numpy(), f["wind_v120_ms"].to_numpy()

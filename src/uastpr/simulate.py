@@ -9,9 +9,9 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
   errors (σ_H, σ_H, σ_V) and velocity errors (σ_H^v, σ_H^v, σ_V^v) added to the nominal state
   (altitude clamped at 0); draws 7, 8, … normal pairs for ``C_D ~ N(mean, sd)``, redrawn
   below ``cd_min`` (pairs 7–38, then from 41 on); for shared OD paths draw 40 the wind hour.
-  The failure state descends ballistically (:mod:`uastpr.descent`) to the ground; the impact energy ``½ m ‖v‖²`` uses the
-  mass at the failure time (payload outbound, none inbound) and gives ``P(F|E)``
-  (:mod:`uastpr.fatality`).
+  The failure state descends ballistically (:mod:`uastpr.descent`) to the ground; the
+  impact energy ``½ m ‖v‖²`` uses the mass at the failure time (payload outbound, none
+  inbound) and gives ``P(F|E)`` (:mod:`uastpr.fatality`).
 * estimators (``docs/model.md``), with ``ρ(s)`` persons per m² of the cell holding the impact:
 
   - ``R_I^i(j) = P(e|i)·|A_i| / (|G| K_i) · Σ_k 1[s_k ∈ G_j] P(F_k)``, accumulated over the

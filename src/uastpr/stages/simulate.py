@@ -23,7 +23,7 @@ from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
 from ..profile import build_profiles, build_straight_profiles
 from ..reuse import HE_SENSITIVITY_REUSED, REUSABLE_MODEL_KEYS, estimate_from_runs
-from ..simulate import ChunkResult, ModelParams, crash_runs, simulate_chunk
+from ..simulate import ChunkResult, ModelParams, crash_runs, simulate_chunk, ua_areas
 from ..wind import direction_to_uv, to_reference_height
 
 log = logging.getLogger(__name__)
@@ -62,8 +62,7 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     t = f["ua_type"].to_numpy()
     prof = build_straight_profiles(cfg["scenario"]["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
                                    f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
-    frontal = np.array([u["frontal_area_m2"] for u in ua])[t]
-    planform = np.array([u["planform_area_m2"] for u in ua])[t]
+    frontal, planform = ua_areas(ua, t)
     log.info("chunk %d: flights %d..%d (%d served), %d threads", chunk, sl.start, sl.stop - 1, len(f), threads)
     res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(len(f)), frontal, planform, pop, grid, _model(cfg),
                          cfg["seed"], wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
