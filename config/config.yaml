@@ -1,61 +1,44 @@
-# Default scenario: a synthetic Delft-like city and wind climate that the pipeline
-# generates itself (written as a CBS-style 100 m grid GeoPackage and a KNMI-format hourly
-# file, so the real ingestion code reads them).  Labelled "synthetic" everywhere.
+# Default scenario: real Delft from open data shipped in resources/delft/ (PROVENANCE.md).
+# The census is the 91 CBS buurten of Delft (2023 outlines, residents `inw_2017_est` = the
+# 2023 buurt shares re-based on the 2017 wijk totals, 101,355 in all), each buurt's residents
+# placed on the ESA WorldCover built-up cells (class 50) inside it; around Delft,
+# census.supplement_path adds the 2017 wijken of the neighbouring municipalities (the 13 Delft
+# wijken, whose representative points lie inside the buurten, are dropped; the others are
+# clipped to outside the buurten). The land cover is clipped to Delft, so their residents are
+# spread uniformly where it does not cover them (the log names them). The wind is the raw
+# KNMI station 344 Rotterdam hourly record 2013-2018.
 # Every key is documented in config/README.md; omitted keys take the schema default.
+# Other shipped scenarios are --configfile overlays merged over this file: synthetic.yaml,
+# real-delft.yaml (2017 wijken), real-delft-worldpop.yaml, quick.yaml (a synthetic smoke run).
 seed: 20210526
 
 scenario:
-  name: synthetic-delft
-  label: synthetic
-  hub_xy: [84500, 446500]          # EPSG:28992 m, an industrial zone
-  service_radius_m: 2500           # Blom 2021
-  extent: [81000, 443000, 88000, 450000]
+  name: delft
+  label: "real Delft: CBS buurten on WorldCover built-up, KNMI 344"
+  hub_xy: [84500, 446500]
+  service_radius_m: 2500
+  extent: [80500, 442000, 88500, 451000]
   cell_size_m: 5
-  square_side_m: 6600              # He 2022 analysis square
+  square_side_m: 6600
 
 census:
-  source: synthetic
-  synthetic:
-    residents_in_radius: 120838    # Blom 2021 §5.1
-    residents_in_square: 130000    # He 2022 §3.1
-    grid_cell_m: 100
+  source: dasymetric
+  path: resources/delft/population/cbs_buurt_2023_delft.geojson
+  column: inw_2017_est
+  supplement_path: resources/delft/population/cbs_wijk_2017_attrs_on_2016_generalized_geom_delft_region.geojson
+  supplement_column: AANT_INW
+  landcover_path: resources/delft/landcover/esa_worldcover_delft_28992_7m.tif
+  landcover_weights: [{class: 50, weight: 1.0}]
 
 wind:
-  source: synthetic
+  source: knmi
+  path: resources/delft/knmi/KNMI_344_hourly_2013-2018_DD_FH_raw.txt
   shear_exponent: 0.27
   cutoff_speed_ms: 10
-  synthetic:
-    first_year: 2013
-    last_year: 2018
-    weibull_k: 1.86
-    weibull_c_ms: 4.9
-    sector_shares: [0.063, 0.061, 0.081, 0.068, 0.038, 0.061, 0.126, 0.135, 0.142, 0.107, 0.058, 0.060]
-    calm_share: 0.016
-
-model:
-  failure_rate_per_h: 3.42e-4
-  runs_per_second: 1.0
-  nav_sigma_h_m: 3.68
-  nav_sigma_v_m: 7.65
-  vel_sigma_h_ms: 2.0
-  vel_sigma_v_ms: 2.0
-  cd_mean: 0.7
-  cd_sd: 0.2
-  cd_min: 0.05
-  fatality_a_j: 101.6
-  fatality_b: 0.538
-  shelter_probability: 0.9
 
 demand:
   blom:
-    parcels_per_person_per_year: 13.1
-    # Blom's N. 13.1 x the 120,838 calibrated residents gives 1,582,978; the paper's
-    # 1,582,985 is used so that the experiment reproduces its flight count exactly.
+    # Blom's N (1,582,985 = 13.1 parcels x the paper's 120,838 residents, §5.2): the census has
+    # ~99,600 residents within 2.5 km of the hub, so 13.1 x residents would fly 18 % fewer
+    # flights than the paper; the paper's explicit N keeps its demand.
     n_flights: 1582985
-    payload_min_kg: 0.1
-    payload_max_kg: 2.2
-  he:
-    service_radius_m: 3100
-    od_cell_m: 500
-    density_threshold_per_km2: 2000
-    packages_per_person_per_year: 1.0

@@ -286,7 +286,7 @@ def test_dasymetric_landcover_must_be_classes(tmp_path, toy):
 def _real(**census):
     import yaml
 
-    with open(REPO / "config" / "real-delft-dasymetric.yaml") as fh:
+    with open(REPO / "config" / "config.yaml") as fh:
         cfg = yaml.safe_load(fh)
     cfg["census"].update(census)
     return cfg
