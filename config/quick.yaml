@@ -3,21 +3,15 @@
 # default; the indicators are noisy and the annual figures are for 20,000 flights only;
 # He Experiment III sweeps two values of each parameter.
 # Merged over config/config.yaml (the real default): the census and wind sources are the
-# synthetic ones of config/synthetic.yaml, on its extent, with the default's file keys reset.
+# synthetic ones of config/synthetic.yaml, on its extent.
 scenario:
   name: quick
   label: "synthetic (quick smoke run)"
   extent: [81000, 443000, 88000, 450000]
 census:
   source: synthetic
-  path: null
-  column: null
-  supplement_path: null
-  supplement_column: null
-  landcover_path: null
 wind:
   source: synthetic
-  path: null
 demand:
   blom:
     n_flights: 20000

@@ -18,11 +18,6 @@ census:
   source: raster
   path: resources/delft/population/worldpop_delft_28992_72m.tif
   raster_units: persons_per_cell
-  # merged over config/config.yaml: the default's polygon keys are reset
-  column: null
-  supplement_path: null
-  supplement_column: null
-  landcover_path: null
 
 wind:
   source: knmi

@@ -16,10 +16,6 @@ census:
   source: cbs_polygons
   path: resources/delft/population/cbs_wijk_2017_attrs_on_2016_generalized_geom_delft_region.geojson
   column: AANT_INW
-  # merged over config/config.yaml: the default's dasymetric keys are reset
-  supplement_path: null
-  supplement_column: null
-  landcover_path: null
 
 wind:
   source: knmi

@@ -3,8 +3,8 @@
 # hourly file, so the real ingestion code reads them), calibrated to Blom's 120,838 residents
 # within 2.5 km and He's ~130,000 in the 6.6 km square.  Labelled "synthetic" everywhere.
 #   snakemake --cores 2 --configfile config/synthetic.yaml
-# It is merged over config/config.yaml (the real default), so the census and wind file keys
-# that the default sets are reset to null here.
+# It is merged over config/config.yaml (the real default); naming other census and wind
+# sources starts those sections afresh (the default's file keys are dropped).
 seed: 20210526
 
 scenario:
@@ -18,11 +18,6 @@ scenario:
 
 census:
   source: synthetic
-  path: null
-  column: null
-  supplement_path: null
-  supplement_column: null
-  landcover_path: null
   synthetic:
     residents_in_radius: 120838    # Blom 2021 §5.1
     residents_in_square: 130000    # He 2022 §3.1
@@ -30,7 +25,6 @@ census:
 
 wind:
   source: synthetic
-  path: null
   shear_exponent: 0.27
   cutoff_speed_ms: 10
   synthetic:

@@ -43,12 +43,21 @@ def test_defaults_fill_an_empty_config():
 
 @pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "config").glob("*.yaml")))
 def test_shipped_configs_validate(name):
-    """Every shipped config validates, its scenario is named, and each file it reads is in the
-    repository."""
-    with open(REPO / "config" / name) as fh:
+    """Every shipped config validates as Snakemake reads it (an overlay merged over the default
+    config/config.yaml), its scenario is named, and each file it reads is in the repository."""
+    from snakemake.utils import update_config
+
+    with open(REPO / "config" / "config.yaml") as fh:
         raw = yaml.safe_load(fh)
-    cfg = validate_config(raw, repo=REPO)
-    assert cfg["scenario"]["name"] == raw.get("scenario", {}).get("name", "synthetic-delft")
+    with open(REPO / "config" / name) as fh:
+        overlay = yaml.safe_load(fh)
+    update_config(raw, overlay)
+    cfg = validate_config(raw, repo=REPO, configfiles=[REPO / "config" / "config.yaml", REPO / "config" / name])
+    assert cfg["scenario"]["name"] == overlay["scenario"]["name"]
+    if name != "config.yaml" and overlay["census"]["source"] != "dasymetric":
+        # a changed census source starts the section afresh: none of the default's file keys remain
+        assert cfg["census"]["supplement_path"] is None and cfg["census"]["landcover_path"] is None
+        assert cfg["census"]["column"] == overlay["census"].get("column")
     for section in ("census", "wind"):
         path = cfg[section].get("path")
         if path:
@@ -310,3 +319,29 @@ def test_the_memory_refusal_names_the_key_that_makes_the_job_large(patch, key, f
         validate_config(patch, mem_limit_mb=50_000)
     assert f"config key '{key}" in str(err.value) and fix in str(err.value)
     assert "48.8 GiB are available (the given limit)" in str(err.value)
+
+
+def test_a_layer_changing_a_source_starts_its_section_afresh(tmp_path):
+    """restart_changed_sources: a later layer naming another census/wind source drops the keys of
+    the layers below it; one naming the same source (or none) merges key by key as Snakemake does."""
+    from uastpr.config import restart_changed_sources
+
+    base = tmp_path / "base.yaml"
+    base.write_text("census:\n  source: dasymetric\n  path: a.geojson\n  column: inw\n  supplement_path: b.geojson\n"
+                    "wind:\n  source: knmi\n  path: w.txt\n  shear_exponent: 0.3\n")
+    other = tmp_path / "other.yaml"
+    other.write_text("census:\n  source: raster\n  path: p.tif\nwind:\n  shear_exponent: 0.2\n")
+    merged = {"census": {"source": "raster", "path": "p.tif", "column": "inw", "supplement_path": "b.geojson"},
+              "wind": {"source": "knmi", "path": "w.txt", "shear_exponent": 0.2}, "seed": 3}
+    out = restart_changed_sources(merged, [base, other])
+    assert out["census"] == {"source": "raster", "path": "p.tif"}
+    assert out["wind"] == merged["wind"] and out["seed"] == 3
+    # --config on the command line is the last layer; switching back restarts again
+    cli = {**merged, "census": {**merged["census"], "source": "dasymetric", "path": "c.gpkg"}}
+    out = restart_changed_sources(cli, [base, other], {"census": {"source": "dasymetric", "path": "c.gpkg"}})
+    assert out["census"] == {"source": "dasymetric", "path": "c.gpkg"}
+    assert restart_changed_sources(merged) is merged
+    same = tmp_path / "same.yaml"
+    same.write_text("census:\n  source: dasymetric\n  column: pop\n")
+    m2 = {"census": {"source": "dasymetric", "path": "a.geojson", "column": "pop", "supplement_path": "b.geojson"}}
+    assert restart_changed_sources(m2, [base, same])["census"] == m2["census"]

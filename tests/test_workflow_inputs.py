@@ -19,9 +19,9 @@ TARGETS = ["population.tif", "population_summary.json", "wind_120m.parquet", "wi
 FIGURES = ["population_map.png", "wind_speed_120m.png", "wind_rose_120m.png"]
 
 
-S = "results/synthetic-delft"
-# The default scenario's inputs, demand and plans (its full simulation is the default
-# target, minutes long; tests/test_workflow_simulation.py runs the quick config instead).
+S = "results/delft"
+# The default (real Delft) scenario's inputs, demand and plans (its full simulation is the
+# default target, minutes long; tests/test_workflow_simulation.py runs the quick config instead).
 STAGE = [f"{S}/inputs/{n}" for n in TARGETS] + [f"{S}/figures/{n}" for n in FIGURES] + [
     f"{S}/blom2021/demand/flights.parquet", f"{S}/he2022/demand/od_destinations.parquet",
     f"{S}/he2022/plans/paths.gpkg", f"{S}/he2022/figures/paths_by_ratio.png"]
@@ -31,23 +31,41 @@ STAGE = [f"{S}/inputs/{n}" for n in TARGETS] + [f"{S}/figures/{n}" for n in FIGU
 def default_run(tmp_path_factory):
     wd = tmp_path_factory.mktemp("default")
     snakemake("--cores", "2", "-d", str(wd), *STAGE)
-    return wd / "results" / "synthetic-delft"
+    return wd / "results" / "delft"
 
 
 def test_default_outputs(default_run):
+    """The default is real Delft: the 91 CBS buurten (2017 estimates, 101,355 residents) on the
+    WorldCover built-up cells, the 2017 wijken around them, the KNMI 344 record."""
     for name in TARGETS:
         assert (default_run / "inputs" / name).is_file()
     for name in FIGURES:
         assert (default_run / "figures" / name).stat().st_size > 10_000
     pop, grid, tags = read_raster(default_run / "inputs" / "population.tif")
-    assert grid.shape == (1400, 1400) and grid.cell == 5.0
-    assert tags["census_source"] == "synthetic" and tags["units"] == "persons per cell"
+    assert grid.shape == (1800, 1600) and grid.cell == 5.0
+    assert tags["census_source"] == "dasymetric" and tags["units"] == "persons per cell"
     s = json.loads((default_run / "inputs" / "population_summary.json").read_text())
-    assert s["residents_within_service_radius"] == pytest.approx(120838, rel=0.005)
-    assert s["residents_in_square"] == pytest.approx(130000, rel=0.01)
+    assert s["residents_within_service_radius"] == pytest.approx(99571, rel=0.002)
+    assert s["residents_on_grid"] == pytest.approx(176191, rel=0.002)
     w = pd.read_parquet(default_run / "inputs" / "wind_120m.parquet")
     assert len(w) == 52584 and {"u120_ms", "v120_ms", "speed120_ms", "above_cutoff"} <= set(w.columns)
     np.testing.assert_allclose(np.hypot(w.u120_ms, w.v120_ms), w.speed120_ms, atol=1e-9)
+    ws = json.loads((default_run / "inputs" / "wind_summary.json").read_text())
+    assert ws["hours"] == 52584 and ws["calm_hours"] == 818
+
+
+def test_synthetic_config_inputs(tmp_path):
+    """config/synthetic.yaml (wave 1's default), merged over the real default, still builds the
+    calibrated synthetic city and wind."""
+    snakemake("--cores", "2", "-d", str(tmp_path), "results/synthetic-delft/inputs/population_summary.json",
+              "results/synthetic-delft/inputs/wind_summary.json", "--configfile", str(REPO / "config/synthetic.yaml"))
+    out = tmp_path / "results/synthetic-delft/inputs"
+    pop, grid, tags = read_raster(out / "population.tif")
+    assert grid.shape == (1400, 1400) and tags["census_source"] == "synthetic"
+    s = json.loads((out / "population_summary.json").read_text())
+    assert s["residents_within_service_radius"] == pytest.approx(120838, rel=0.005)
+    assert s["residents_in_square"] == pytest.approx(130000, rel=0.01)
+    assert json.loads((out / "wind_summary.json").read_text())["hours"] == 52584
 
 
 def test_rerun_plans_nothing(default_run):
@@ -76,8 +94,10 @@ def test_bad_census_fails_and_leaves_no_output(tmp_path):
     proc = snakemake("--cores", "1", "-d", str(tmp_path), "results/bad/inputs/population.tif", "--configfile",
                      str(cfg), check=False)
     assert proc.returncode != 0
-    log = (tmp_path / "logs/rasterize_census/bad.log").read_text()
-    assert "census.gpkg: population column 'aantal_inwoners' not found" in log
+    # refused by the config check before any job, naming key, file and the columns it has
+    assert (f"config key 'census.column': {bad} has no population column 'aantal_inwoners' (the file); "
+            "its columns are inwoners") in proc.stdout + proc.stderr
+    assert not (tmp_path / "logs/rasterize_census").exists()
     assert not (tmp_path / "results/bad/inputs/population.tif").exists()
     assert not list((tmp_path / "results/bad/inputs").glob("*.partial*"))
 

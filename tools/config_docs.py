@@ -23,10 +23,18 @@ key.  Coordinates are EPSG:28992 (RD New) metres.  Units are in the key names
 (`_m` metres, `_ms` m/s, `_kg`, `_j` joules, `_per_h` per flight hour, `_per_km2`
 persons per km²) or stated in the description.
 
-Shipped configurations: `config/config.yaml` (the default synthetic Delft-like scenario)
-and `config/real-delft.yaml` (the real Delft inputs shipped in `resources/delft/`).
+Shipped configurations (inputs in `resources/delft/`, see its `PROVENANCE.md`):
+`config/config.yaml`, the default: real Delft, the CBS 2023 buurten with their 2017
+estimates placed on the ESA WorldCover built-up cells, the CBS 2017 wijken around them, the
+KNMI 344 record; and overlays of it: `config/real-delft.yaml` (wave 1's CBS 2017 wijken),
+`config/real-delft-worldpop.yaml` (the WorldPop raster), `config/synthetic.yaml` (the
+synthetic Delft-like city) and `config/quick.yaml` (a small synthetic smoke run).
 Run another with `snakemake --cores 2 --configfile path/to/file.yaml`; it is merged over
-the default file, so it only needs the keys it changes.
+the default file (mappings key by key, lists replaced), so it only needs the keys it
+changes. One exception: a file (or `--config`) that names another `census.source` or
+`wind.source` than the layers below it starts that section afresh (their keys take the
+defaults below), so switching the census to a raster does not inherit the default's
+`census.supplement_path` or `census.landcover_path`.
 
 | key | type | default | description |
 |---|---|---|---|

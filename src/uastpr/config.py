@@ -136,6 +136,12 @@ def _census_file_checks(census: dict, path: Path) -> list[str]:
     if gtype not in ("Unknown", "Point", "MultiPoint", "Polygon", "MultiPolygon"):
         return [f"config key 'census.path': {path} holds {gtype} geometries ({where}); expected areas "
                 "(Polygon / MultiPolygon) or points (Point / MultiPoint) with a population each"]
+    column = census.get("column_checked")
+    fields = [str(f) for f in info.get("fields", [])]
+    if column and column not in fields:
+        shown = ", ".join(fields[:12]) + (f", … ({len(fields)} in all)" if len(fields) > 12 else "")
+        return [f"config key '{census.get('column_key', 'census.column')}': {path} has no population column "
+                f"'{column}' ({where}); its columns are {shown or 'none'}"]
     return []
 
 
@@ -235,7 +241,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         elif census["source"] == "raster":
             errs += _raster_file_checks("census.path", repo / census["path"], integer=False)
         else:
-            errs += _census_file_checks(census, repo / census["path"])
+            errs += _census_file_checks({**census, "column_checked": census_column(cfg)}, repo / census["path"])
     if census["source"] == "dasymetric":
         errs += _landcover_checks(census, repo)
     if census["supplement_path"]:
@@ -248,7 +254,8 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
             errs.append(f"config key 'census.supplement_path': file not found: {sp}")
         else:
             errs += [e.replace("'census.path'", "'census.supplement_path'")
-                     for e in _census_file_checks({**census, "layer": None}, sp)]
+                     for e in _census_file_checks({**census, "layer": None, "column_key": "census.supplement_column",
+                                                   "column_checked": census["supplement_column"] or "AANT_INW"}, sp)]
     if census["source"] == "synthetic":
         g = census["synthetic"]["grid_cell_m"]
         for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):
@@ -325,6 +332,49 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     return errs
 
 
+SOURCE_SECTIONS = ("census", "wind")
+
+
+def restart_changed_sources(config: dict, configfiles: Sequence[Path | str] = (),
+                            cli_config: dict | None = None) -> dict:
+    """``config`` with each of ``census`` and ``wind`` rebuilt so that a layer changing its source starts it afresh.
+
+    Snakemake merges the config layers (``configfiles``, lowest precedence first, then
+    ``cli_config``) key by key, so an overlay that switches ``census.source`` from the
+    default's ``dasymetric`` to ``raster`` would inherit the default's ``supplement_path``,
+    ``column`` and ``landcover_path``.  Here, a layer whose ``<section>.source`` differs from
+    the source merged so far drops the section's keys of the layers below it (they take the
+    schema defaults); a layer naming the same source, or none, merges as Snakemake does.
+    Without layers (a config given as a dict) ``config`` is returned unchanged.
+    """
+    layers = [load_config_file(f) for f in configfiles]
+    if cli_config:
+        layers.append(cli_config)
+    if not layers:
+        return config
+    out = dict(config)
+    for section in SOURCE_SECTIONS:
+        merged: dict = {}
+        for layer in layers:
+            part = layer.get(section) if isinstance(layer, dict) else None
+            if not isinstance(part, dict):
+                continue
+            if "source" in part and "source" in merged and part["source"] != merged["source"]:
+                merged = {}
+            merged = _merge(merged, part)
+        if section in out and isinstance(out[section], dict) and merged.get("source") == out[section].get("source"):
+            out[section] = merged
+    return out
+
+
+def _merge(base: dict, over: dict) -> dict:
+    """``over`` merged into a copy of ``base`` as Snakemake merges configs (mappings key by key)."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 def validate_config(config: dict | None, repo: Path | str | None = None, schema: dict | None = None, *,
                     configfiles: Sequence[Path | str] = (), cli_config: dict | None = None,
                     mem_limit_mb: int | None = None) -> dict:
@@ -340,7 +390,8 @@ def validate_config(config: dict | None, repo: Path | str | None = None, schema:
 
     schema = schema or load_schema()
     repo = Path(repo) if repo is not None else SCHEMA_PATH.parents[2]
-    cfg = fill_defaults(config or {}, schema)
+    config = restart_changed_sources(config or {}, configfiles, cli_config)
+    cfg = fill_defaults(config, schema)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: [str(p) for p in e.absolute_path])
     msgs = [_describe(e) for e in errors]
