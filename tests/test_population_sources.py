@@ -194,7 +194,7 @@ def test_dasymetric_conserves_each_area_and_leaves_water_empty(toy, caplog):
     np.testing.assert_allclose(west[built], 1000.0 / built.sum())  # 336 built-up 5 m cells
     # B has no built-up cell: it falls back to uniform over its (dry) area, and the log names it
     assert names == {"areas_spread_uniformly": [1], "areas_outside_landcover": [],
-                     "areas_partly_outside_landcover": []}
+                     "areas_mostly_outside_landcover": [], "areas_partly_outside_landcover": []}
     np.testing.assert_allclose(east, 37.0 / east.size)
     assert "area FID 1 (37.0 persons on the land cover) has no cell of positive land-cover weight" in caplog.text
 
@@ -220,6 +220,29 @@ def test_dasymetric_outside_the_land_cover_is_uniform(toy, grass_weight):
     assert names["areas_outside_landcover"] == [1]
     assert names["areas_partly_outside_landcover"] == [0]
     assert names["areas_spread_uniformly"] == ([] if grass_weight else [0])
+
+
+@pytest.mark.parametrize("min_coverage", [0.0, 0.5])
+def test_dasymetric_an_area_mostly_outside_the_land_cover_is_uniform(toy, min_coverage):
+    """An area 1/4 on the land cover: below census.landcover_min_coverage it is spread uniformly
+    over all of it; with 0, its covered quarter gets 1/4 of its residents on the built-up cells."""
+    import geopandas as gpd
+    from shapely.geometry import box
+
+    path, _, _ = toy
+    grid = Grid(84000, 447000, 84400, 447100, 5)  # the land cover covers x < 84200
+    gdf = gpd.GeoDataFrame({"population": [80.0]}, geometry=[box(84150, 447000, 84350, 447100)], crs="EPSG:28992")
+    density, dry, covered, _ = landcover_densities(path, grid, {BUILT: 1.0})
+    pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=2, min_coverage=min_coverage)
+    assert pop.sum() == pytest.approx(80.0, rel=1e-12)
+    inside = pop[:, 30:70]  # the area's 40 x 20 cells
+    if min_coverage:
+        np.testing.assert_allclose(inside, 80.0 / 800)
+        assert names["areas_mostly_outside_landcover"] == [0] and names["areas_partly_outside_landcover"] == []
+    else:
+        np.testing.assert_allclose(pop[:, 40:70], 60.0 / 600)  # the uncovered 3/4, uniform
+        assert pop[:, 30:40].sum() == pytest.approx(20.0, rel=1e-12)  # the covered 1/4, on built-up cells
+        assert names["areas_mostly_outside_landcover"] == [] and names["areas_partly_outside_landcover"] == [0]
 
 
 def test_dasymetric_points_stay_in_their_cell(toy):
@@ -257,11 +280,15 @@ def test_dasymetric_delft_buurten_with_the_wijken_around():
     pop2, names2 = dasymetric_population(both, grid, density, dry, covered, supersample=3)
     # 9 neighbouring wijken in the extent lie wholly outside the land cover (clipped to Delft)
     assert len(names2["areas_outside_landcover"]) == 9
-    assert sum(str(f).startswith("wijken:") for f in names2["areas_partly_outside_landcover"]) > 0
+    # the 9 others in the extent overlap it in a strip (under 0.3 % of each): spread uniformly, not on the strip
+    assert len(names2["areas_mostly_outside_landcover"]) == 9
+    assert not any(str(f).startswith("wijken:") for f in names2["areas_partly_outside_landcover"])
     # the buurten are placed as before (a neighbour's wijk may share a boundary cell)
     assert pop2.sum() == pytest.approx(101354.6 + sup["supplement_residents_added"] - _outside_extent(both, grid),
                                        rel=1e-9)
-    assert pop2.max() / grid.cell_area * 1e6 < 1e5  # no wijk piled onto a few boundary cells
+    # no wijk piled onto a few boundary cells (with min_coverage 0 its strip reached 98,000 persons/km²)
+    assert pop2.max() <= pop.max() * (1 + 1e-9)
+    assert np.max(pop2[pop == 0]) / grid.cell_area * 1e6 < 10_000  # outside the buurten: wijk densities
 
 
 def _outside_extent(gdf, grid):

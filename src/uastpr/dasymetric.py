@@ -11,7 +11,9 @@ cells (:mod:`uastpr.regrid`).
 Where the land cover says nothing (outside its extent, or nodata) the residents are spread
 uniformly: an area's residents are first split by area between the part of it the land cover
 covers and the part it does not; the uncovered part's share is spread uniformly over that part,
-the covered part's share in proportion to weight × area.  A covered part without any weighted
+the covered part's share in proportion to weight × area; an area less than
+``census.landcover_min_coverage`` (default half) covered is spread uniformly over all of it.  A
+covered part without any weighted
 cell falls back to a uniform spread over its non-water part (or over all of it when it is all
 water).  The log names every area that is spread uniformly, wholly or in part.  Within an area
 the covered share of each cell is found by supersampling (as for ``cbs_polygons``), so each
@@ -34,6 +36,8 @@ log = logging.getLogger(__name__)
 WATER_CLASS = 80
 #: ESA WorldCover default: built-up 1, every other class 0.
 DEFAULT_WEIGHTS = {50: 1.0}
+#: Below this covered share of its area, an area is spread uniformly (census.landcover_min_coverage).
+DEFAULT_MIN_COVERAGE = 0.5
 
 
 def landcover_densities(path, grid: Grid, weights):
@@ -81,13 +85,21 @@ def _upsample(a: np.ndarray, ss: int) -> np.ndarray:
 
 
 def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray, covered: np.ndarray, *,
-                          supersample: int = 5, path: str = "census") -> tuple[np.ndarray, dict]:
+                          supersample: int = 5, min_coverage: float = DEFAULT_MIN_COVERAGE,
+                          path: str = "census") -> tuple[np.ndarray, dict]:
     """Persons per cell: each area's in-extent residents in proportion to ``density`` × area
     where the land cover covers it, uniformly where it does not (arrays of
     :func:`landcover_densities`).
 
+    An area of which the land cover covers less than ``min_coverage`` (share of its in-extent
+    area) is spread uniformly over all of it: the covered part of such an area is a strip
+    along the land cover's edge (e.g. a neighbouring municipality's generalised outline
+    overlapping a city's land cover), too small a sample of the area's land use to put its
+    share of the residents on it.  ``min_coverage=0`` weights every covered part.
+
     Returns the array and the FIDs of the areas spread uniformly: ``areas_spread_uniformly``
-    (covered, but no weighted cell), ``areas_outside_landcover`` (not covered at all) and
+    (covered, but no weighted cell), ``areas_outside_landcover`` (not covered at all),
+    ``areas_mostly_outside_landcover`` (covered below ``min_coverage``: all uniform) and
     ``areas_partly_outside_landcover`` (their uncovered part uniform).
     """
     from affine import Affine
@@ -99,7 +111,8 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
     n = len(areas)
     fine_t = grid.transform @ Affine.scale(1.0 / ss)
     out = np.zeros(grid.shape)
-    names = {"areas_spread_uniformly": [], "areas_outside_landcover": [], "areas_partly_outside_landcover": []}
+    names = {"areas_spread_uniformly": [], "areas_outside_landcover": [], "areas_mostly_outside_landcover": [],
+             "areas_partly_outside_landcover": []}
     if n:
         ids = rasterize(((g, i + 1) for i, g in enumerate(areas.geometry)),
                         out_shape=(grid.nrows * ss, grid.ncols * ss), transform=fine_t,
@@ -122,18 +135,20 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
         pop = np.concatenate([[0.0], pop_in])
         hit = count > 0
         cov_share = np.where(hit, s_cov / np.maximum(count, 1), 0.0)
+        mostly_out = hit & (s_cov > 0) & (cov_share < min_coverage)
         n_cov, n_unc = pop * cov_share, pop * (1 - cov_share)
-        k_w, k_dry, k_cov, k_unc = (np.zeros(n + 1) for _ in range(4))
-        use_w = hit & (s_w > 0)
-        use_dry = hit & ~use_w & (s_dry > 0)
-        use_cov = hit & ~use_w & ~use_dry & (s_cov > 0)
+        k_w, k_dry, k_cov, k_unc, k_all = (np.zeros(n + 1) for _ in range(5))
+        use_w = hit & ~mostly_out & (s_w > 0)
+        use_dry = hit & ~mostly_out & ~use_w & (s_dry > 0)
+        use_cov = hit & ~mostly_out & ~use_w & ~use_dry & (s_cov > 0)
         k_w[use_w] = n_cov[use_w] / s_w[use_w]
         k_dry[use_dry] = n_cov[use_dry] / s_dry[use_dry]
         k_cov[use_cov] = n_cov[use_cov] / s_cov[use_cov]
-        unc = hit & (count - s_cov > 0)
+        unc = hit & ~mostly_out & (count - s_cov > 0)
         k_unc[unc] = n_unc[unc] / (count[unc] - s_cov[unc])
+        k_all[mostly_out] = pop[mostly_out] / count[mostly_out]
         for sl, idb, (d, f, c) in blocks():
-            v = k_w[idb] * d + k_dry[idb] * f + k_cov[idb] * c + k_unc[idb] * (1.0 - c)
+            v = k_w[idb] * d + k_dry[idb] * f + k_cov[idb] * c + k_unc[idb] * (1.0 - c) + k_all[idb]
             out[sl] = v.reshape(-1, ss, grid.ncols, ss).sum(axis=(1, 3))
         fids = [f.item() if hasattr(f, "item") else f for f in areas.index]
         for i in np.flatnonzero(hit[1:] & (pop_in > 0)):
@@ -142,6 +157,12 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
                 names["areas_outside_landcover"].append(fids[i])
                 log.warning("%s: area FID %s (%.1f persons) lies outside the land cover (or on its nodata); spread "
                             "uniformly", path, fids[i], pop_in[i])
+                continue
+            if mostly_out[j]:
+                names["areas_mostly_outside_landcover"].append(fids[i])
+                log.warning("%s: area FID %s (%.1f persons): only %.1f %% of it on the land cover (below "
+                            "census.landcover_min_coverage = %g); spread uniformly", path, fids[i], pop_in[i],
+                            100 * cov_share[j], min_coverage)
                 continue
             if unc[j]:
                 names["areas_partly_outside_landcover"].append(fids[i])
@@ -157,8 +178,9 @@ def dasymetric_population(gdf, grid: Grid, density: np.ndarray, dry: np.ndarray,
     got = float(out.sum())
     rel = conservation_error(got, expected)
     log.info("%s: dasymetric over %d areas (%d without a weighted cell spread uniformly, %d outside the land cover, "
-             "%d partly outside) and %d points: %.1f persons on the grid, %.2e relative to the in-extent total", path,
-             n, len(names["areas_spread_uniformly"]), len(names["areas_outside_landcover"]),
-             len(names["areas_partly_outside_landcover"]), pt_pop.size, got, rel)
+             "%d mostly outside, %d partly outside) and %d points: %.1f persons on the grid, %.2e relative to the "
+             "in-extent total", path, n, len(names["areas_spread_uniformly"]), len(names["areas_outside_landcover"]),
+             len(names["areas_mostly_outside_landcover"]), len(names["areas_partly_outside_landcover"]),
+             pt_pop.size, got, rel)
     check_conserved(path, "dasymetric mapping", expected, got)
     return out, names

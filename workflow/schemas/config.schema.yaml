@@ -113,6 +113,12 @@ properties:
         description: Land-cover raster for census.source 'dasymetric' (single band, integer class codes, any CRS; e.g. ESA WorldCover); relative to the repository root. Where it says nothing (outside its extent, or nodata) residents are spread uniformly, each area's residents first split by area between its covered and uncovered parts; an area whose covered part has no weighted cell is spread uniformly over its non-water part. The log names these areas.
         type: [string, "null"]
         default: null
+      landcover_min_coverage:
+        description: "For census.source 'dasymetric': an area of which the land cover covers less than this share (of its in-extent area) is spread uniformly over all of it, not weighted on the strip the land cover covers (e.g. a neighbouring municipality's generalised outline overlapping a city's land cover); the log and population_summary.json (areas_mostly_outside_landcover) name these areas. 0 weights every covered part."
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.5
       landcover_weights:
         description: "Weight of each land-cover class for 'dasymetric' (dimensionless, relative), as a list of {class, weight}; classes not listed weigh 0 and permanent water (class 80) always weighs 0. The default is ESA WorldCover built-up (50) only."
         type: array

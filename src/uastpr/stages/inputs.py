@@ -64,7 +64,7 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
         gdf, sup = _supplement(gdf, inputs, census)
         extra.update(sup)
         pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=census["supersample"],
-                                           path=str(path))
+                                           min_coverage=census["landcover_min_coverage"], path=str(path))
         extra.update(names)
     else:
         src = "cbs_grid" if source == "synthetic" else source
