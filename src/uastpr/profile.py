@@ -415,3 +415,48 @@ def reference_state(
     else:
         z, vz = h_hover + vd * (length - arc) / vc, -vd
     return x, y, z, vc * u[0], vc * u[1], vz, m
+
+
+# ----------------------------------------------------------------------------- waypoints
+
+
+def leg_waypoints(
+    polyline: np.ndarray, ua: Mapping, profile_cfg: Mapping, inbound: bool = False
+) -> dict[str, np.ndarray]:
+    """The points where one leg's nominal profile changes: its vertices and phase changes.
+
+    ``polyline`` (n >= 2, 2) x, y (m) from the hub to the destination; the inbound leg flies
+    it reversed at the inbound cruise height.  Between two consecutive points the profile is
+    a straight line in 3D (the horizontal speed is ``cruise_speed_ms`` and the vertical speed
+    is constant within a phase), so a mission through these points at these heights flies
+    the same track as :func:`build_profiles` (hover-ascent and hover-descent excepted: they
+    are the vertical legs at the first and last point).  Returns arrays ``xy`` (m, 2) m,
+    ``z_m`` (m,) height above ground at the point (``hover_height_m`` at both ends),
+    ``arc_m`` (m,) distance along the leg, ``vertex`` (m,) bool, True at a polyline vertex,
+    False at the top of climb or the start of descent where those fall between vertices.
+    """
+    h_hover, h_out, h_in = _check_profile_cfg(profile_cfg)
+    h_cruise = h_in if inbound else h_out
+    vc, va, vd = (float(ua[key]) for key in _UA_KEYS[1:])
+    pts = np.asarray(polyline, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+        raise ValueError("polyline must be a finite (n >= 2, 2) array of x, y in m")
+    if inbound:
+        pts = pts[::-1]
+    vertex_arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    length = float(vertex_arc[-1])
+    # as in _leg: full climb, or the peak where climb and descent meet on a short leg
+    dh = min(h_cruise - h_hover, length / (vc * (1.0 / va + 1.0 / vd)))
+    climb_end = vc * dh / va
+    descent_start = max(length - vc * dh / vd, climb_end)
+    extra = [s for s in (climb_end, descent_start)
+             if _EPS_M < s < length - _EPS_M and np.min(np.abs(vertex_arc - s)) > _EPS_M]
+    arc = np.concatenate([vertex_arc, np.unique(extra)])
+    order = np.argsort(arc, kind="stable")
+    arc = arc[order]
+    vertex = np.concatenate([np.ones(len(vertex_arc), bool), np.zeros(len(np.unique(extra)), bool)])[order]
+    xy = np.column_stack([np.interp(arc, vertex_arc, pts[:, 0]), np.interp(arc, vertex_arc, pts[:, 1])])
+    xy[vertex] = pts  # vertices exactly, not interpolated
+    z = h_hover + np.minimum.reduce([arc * va / vc, np.full(arc.shape, dh), (length - arc) * vd / vc])
+    z = np.clip(z, h_hover, h_hover + dh)
+    return {"xy": xy, "z_m": z, "arc_m": arc, "vertex": vertex}
