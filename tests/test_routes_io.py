@@ -1,0 +1,328 @@
+"""Routes out: GeoJSON (EPSG:4326) and QGroundControl plans of the evaluated routes (uastpr.routes_io).
+
+Every plan written is validated against workflow/schemas/qgc_plan.schema.json (the documented
+format, checked against QGroundControl's loader); waypoints are checked against the route's
+vertices (through pyproj) and the nominal profile's heights (profile.reference_state, an
+independent evaluation); corrupted plans must fail.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import geopandas as gpd
+import jsonschema
+import numpy as np
+import pandas as pd
+import pytest
+import shapely
+from pyproj import Transformer
+
+from uastpr import profile, routes_io
+from uastpr.stages.indicators import export_he_routes
+
+UA = [
+    {"name": "small", "mass_kg": 2.7, "payload_max_kg": 1.0, "range_km": 15, "cruise_speed_ms": 12,
+     "ascent_speed_ms": 7.5, "descent_speed_ms": 6, "frontal_area_m2": 0.1, "planform_area_m2": 1.1},
+    {"name": "large", "mass_kg": 6.0, "payload_max_kg": 3.0, "range_km": 25, "cruise_speed_ms": 20,
+     "ascent_speed_ms": 10, "descent_speed_ms": 8, "frontal_area_m2": 0.4, "planform_area_m2": 3.9},
+]
+PROFILE = {"hover_height_m": 50.0, "cruise_height_m": 120.0, "inbound_extra_height_m": 10.0}
+CFG = {"profile": PROFILE, "ua_types": UA, "demand": {"he": {"ua_type": "small"}}}
+HUB = (84500.0, 446500.0)
+#: Delft, generously: every coordinate written must fall in it.
+LON_RANGE, LAT_RANGE = (4.25, 4.45), (51.95, 52.07)
+
+#: Three paths from the hub (EPSG:28992 m): a bent long one, a straight one, and one too short
+#: to reach cruise height (climb and descent meet below 120 m).
+LINES = [
+    np.array([HUB, (85300.0, 446900.0), (86100.0, 447050.0), (86800.0, 447800.0)]),
+    np.array([HUB, (83000.0, 445200.0)]),
+    np.array([HUB, (84620.0, 446560.0), (84700.0, 446520.0)]),
+]
+
+
+def _paths(crs="EPSG:28992", lines=LINES):
+    gdf = gpd.GeoDataFrame(
+        {"dest_id": [3, 7, 11], "ratio": "1:4",
+         "length_m": [float(np.sum(np.hypot(*np.diff(pl, axis=0).T))) for pl in LINES],
+         "risk_integral": [1.0, 2.0, 3.0], "n_waypoints": [len(pl) for pl in LINES]},
+        geometry=[shapely.LineString(pl) for pl in lines], crs="EPSG:28992")
+    other = gdf.assign(ratio="0:1")  # another ratio in the same file, to be left out
+    return gpd.GeoDataFrame(pd.concat([gdf, other], ignore_index=True), crs="EPSG:28992").to_crs(crs)
+
+
+def _risk():
+    prof = profile.build_profiles(LINES, np.full(3, 0.5), UA[0], PROFILE)
+    rng = np.random.default_rng(1)
+    cgrf = rng.uniform(1e-9, 1e-7, 3)
+    t = pd.DataFrame({
+        "flight_id": np.array([11, 3, 7]),  # not in path order: the join must sort
+        "weight": [120.0, 40.0, 900.0],
+        "duration_s": prof.duration[[2, 0, 1]],
+        "p_crash": 1e-4, "n_runs": np.array([30, 80, 60]), "n_outside": 0, "sum_pf": 0.0,
+        "cgrf": cgrf, "cgrf_var": (0.3 * cgrf) ** 2,
+        "ua_type": np.zeros(3, dtype=np.int8),
+        "cgrfh_ci95_hi_from_another_branch": 1.0,  # extra columns are ignored
+    })
+    t["ua_name"] = pd.Categorical.from_codes(t["ua_type"], categories=["small", "large"])
+    t["cgrfh"] = t["cgrf"] / (t["duration_s"] / 3600.0)
+    return t
+
+
+@pytest.fixture
+def exported(tmp_path):
+    paths = tmp_path / "paths.gpkg"
+    _paths().to_file(paths, layer="paths", driver="GPKG", engine="pyogrio")
+    table = tmp_path / "path_risk.parquet"
+    _risk().to_parquet(table)
+    out = {"geojson": tmp_path / "risk_ratio~1-4" / "routes.geojson", "plans": tmp_path / "risk_ratio~1-4" / "plans"}
+    export_he_routes({"paths": str(paths), "table": str(table)}, {k: str(v) for k, v in out.items()}, cfg=CFG,
+                     ratio="1-4")
+    return out
+
+
+def _plans(out):
+    return {p.stem: json.loads(p.read_text()) for p in sorted(out["plans"].glob("*.plan"))}
+
+
+def _validator():
+    schema = json.loads(routes_io.PLAN_SCHEMA_PATH.read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(schema)
+
+
+# ------------------------------------------------------------------------------ profile waypoints
+
+
+@pytest.mark.parametrize("inbound", [False, True])
+@pytest.mark.parametrize("line", range(len(LINES)))
+def test_leg_waypoints_lie_on_the_nominal_profile(line, inbound):
+    pl, ua = LINES[line], UA[0]
+    wp = profile.leg_waypoints(pl, ua, PROFILE, inbound=inbound)
+    h, va, vd, vc = PROFILE["hover_height_m"], ua["ascent_speed_ms"], ua["descent_speed_ms"], ua["cruise_speed_ms"]
+    length = float(np.sum(np.hypot(*np.diff(pl, axis=0).T)))
+    t_out = h / va + length / vc + h / vd
+    t0 = (t_out if inbound else 0.0) + h / va
+    for xy, z, s in zip(wp["xy"], wp["z_m"], wp["arc_m"]):
+        t = min(t0 + s / vc, t0 + length / vc - 1e-9)  # the end: just before the hover-descent starts
+        x, y, zr, *_ = profile.reference_state(pl, 0.5, ua, PROFILE, t)
+        assert np.hypot(x - xy[0], y - xy[1]) < 1e-6
+        assert z == pytest.approx(zr, abs=1e-6)
+    # every vertex in order, exactly; ends at the hover height; the profile is linear in between
+    order = pl[::-1] if inbound else pl
+    np.testing.assert_array_equal(wp["xy"][wp["vertex"]], order)
+    assert wp["z_m"][0] == wp["z_m"][-1] == h
+    mids = (wp["arc_m"][:-1] + wp["arc_m"][1:]) / 2
+    for s, za, zb, sa, sb in zip(mids, wp["z_m"][:-1], wp["z_m"][1:], wp["arc_m"][:-1], wp["arc_m"][1:]):
+        zr = profile.reference_state(pl, 0.5, ua, PROFILE, t0 + s / vc)[2]
+        assert zr == pytest.approx(za + (zb - za) * (s - sa) / (sb - sa), abs=1e-6)
+    top = PROFILE["cruise_height_m"] + (PROFILE["inbound_extra_height_m"] if inbound else 0.0)
+    if line == 2:
+        assert wp["z_m"].max() < PROFILE["cruise_height_m"]  # too short to reach cruise height
+    else:
+        assert wp["z_m"].max() == pytest.approx(top)
+
+
+# ------------------------------------------------------------------------------ plans
+
+
+def test_every_plan_validates_against_the_documented_schema(exported):
+    plans = _plans(exported)
+    assert sorted(plans) == ["r1-4_d11", "r1-4_d3", "r1-4_d7"]
+    validator = _validator()
+    for name, plan in plans.items():
+        errors = list(validator.iter_errors(plan))
+        assert not errors, f"{name}: {errors[0].message}"
+        routes_io.check_route_plan(plan, name)
+        assert plan["fileType"] == "Plan" and plan["version"] == 1 and plan["mission"]["version"] == 2
+        items = plan["mission"]["items"]
+        assert [it["doJumpId"] for it in items] == list(range(1, len(items) + 1))
+        assert all(it["frame"] == routes_io.MAV_FRAME_GLOBAL_RELATIVE_ALT for it in items)
+        assert all(it["AltitudeMode"] == 1 and it["Altitude"] == it["params"][6] for it in items)
+
+
+@pytest.mark.parametrize("crs", ["EPSG:28992", "EPSG:32631"])
+def test_waypoints_are_the_route_vertices_at_the_profile_heights(tmp_path, crs):
+    """Lat/lon of the route's vertices within 1e-7 deg, whatever CRS the path file has."""
+    paths = _paths(crs)
+    routes = routes_io.route_table(paths, _risk(), "1:4")
+    to_ll = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
+    for (_, row), pl in zip(routes.iterrows(), LINES):
+        plan = routes_io.route_plan(np.asarray(row.geometry.coords), routes.crs, UA[0], PROFILE)
+        routes_io.validate_plan(plan, row.route_id)
+        items = plan["mission"]["items"]
+        cmds = [it["command"] for it in items]
+        i_land = cmds.index(routes_io.MAV_CMD_NAV_LAND)
+        legs = [items[: i_land + 1], items[i_land + 1:]]
+        for inbound, leg in zip((False, True), legs):
+            order = pl[::-1] if inbound else pl
+            lon, lat = to_ll.transform(order[:, 0], order[:, 1])
+            # the profile along the route as given (in its own CRS's metres, as the simulation flies it)
+            wp = profile.leg_waypoints(np.asarray(row.geometry.coords), UA[0], PROFILE, inbound=inbound)
+            # takeoff at the first vertex, a waypoint at every later point, land at the last vertex
+            flown = leg[:-1]
+            assert len(flown) == len(wp["z_m"])
+            got = np.array([[it["params"][4], it["params"][5]] for it in flown])
+            vert = got[wp["vertex"]]
+            np.testing.assert_allclose(vert[:, 0], lat, atol=1e-7, rtol=0)
+            np.testing.assert_allclose(vert[:, 1], lon, atol=1e-7, rtol=0)
+            np.testing.assert_allclose([leg[-1]["params"][4], leg[-1]["params"][5]], [lat[-1], lon[-1]], atol=1e-7,
+                                       rtol=0)
+            alts = [it["params"][6] for it in flown]
+            assert alts[0] == PROFILE["hover_height_m"]  # takeoff to the hover height
+            np.testing.assert_allclose(alts, wp["z_m"], atol=1e-9)
+            assert leg[-1]["params"][6] == 0.0
+        home = plan["mission"]["plannedHomePosition"]
+        hl, hb = to_ll.transform(*HUB)
+        assert home[0] == pytest.approx(hb, abs=1e-7) and home[1] == pytest.approx(hl, abs=1e-7)
+
+
+def test_waypoint_heights_are_the_profile_at_that_point(exported):
+    """Each waypoint's height is the nominal profile's where the profile passes it (reference_state)."""
+    plans = _plans(exported)
+    to_xy = Transformer.from_crs("EPSG:4326", "EPSG:28992", always_xy=True)
+    ua, h = UA[0], PROFILE["hover_height_m"]
+    for name, pl in zip(["r1-4_d3", "r1-4_d7", "r1-4_d11"], LINES):
+        line = shapely.LineString(pl)
+        items = plans[name]["mission"]["items"]
+        length = line.length
+        t_out = h / ua["ascent_speed_ms"] + length / ua["cruise_speed_ms"] + h / ua["descent_speed_ms"]
+        inbound = False
+        for it in items:
+            x, y = to_xy.transform(it["params"][5], it["params"][4])
+            assert line.distance(shapely.Point(x, y)) < 1e-3  # on the track (mm)
+            if it["command"] == routes_io.MAV_CMD_NAV_WAYPOINT:
+                s = line.project(shapely.Point(x, y))
+                s = length - s if inbound else s
+                t = (t_out if inbound else 0.0) + h / ua["ascent_speed_ms"] + s / ua["cruise_speed_ms"]
+                t = min(t, (t_out if inbound else 0.0) + h / ua["ascent_speed_ms"] + length / ua["cruise_speed_ms"]
+                        - 1e-9)
+                zr = profile.reference_state(pl, 0.5, ua, PROFILE, t)[2]
+                assert it["params"][6] == pytest.approx(zr, abs=1e-3)
+            if it["command"] == routes_io.MAV_CMD_NAV_LAND:
+                inbound = True
+        alts = [it["params"][6] for it in items]
+        if name != "r1-4_d11":
+            assert max(alts[: len(alts) // 2]) == pytest.approx(120.0)
+            assert max(alts) == pytest.approx(130.0)  # the return leg
+
+
+def test_outbound_only_plan(tmp_path):
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, round_trip=False)
+    routes_io.validate_plan(plan)
+    routes_io.check_route_plan(plan)
+    cmds = [it["command"] for it in plan["mission"]["items"]]
+    assert cmds[0] == 22 and cmds[-1] == 21 and cmds.count(21) == 1
+    assert max(it["params"][6] for it in plan["mission"]["items"]) == pytest.approx(120.0)
+    assert plan["mission"]["cruiseSpeed"] == UA[1]["cruise_speed_ms"]
+
+
+def _corrupt(plan, how):
+    p = copy.deepcopy(plan)
+    items = p["mission"]["items"]
+    if how == "no fileType":
+        del p["fileType"]
+    elif how == "no geoFence":
+        del p["geoFence"]
+    elif how == "no firmwareType":
+        del p["mission"]["firmwareType"]
+    elif how == "no plannedHomePosition":
+        del p["mission"]["plannedHomePosition"]
+    elif how == "no items":
+        p["mission"]["items"] = []
+    elif how == "item without params":
+        del items[1]["params"]
+    elif how == "item without autoContinue":
+        del items[2]["autoContinue"]
+    elif how == "six params":
+        items[1]["params"] = items[1]["params"][:6]
+    elif how == "command as text":
+        items[0]["command"] = "22"
+    elif how == "command out of range":
+        items[0]["command"] = 70000
+    elif how == "Altitude without AltitudeMode":
+        del items[1]["AltitudeMode"]
+    elif how == "wrong type":
+        items[1]["type"] = "MissionItem"
+    elif how == "file version 2":
+        p["version"] = 2
+    elif how == "latitude out of range":
+        p["mission"]["plannedHomePosition"][0] = 95.0
+    return p
+
+
+CORRUPTIONS = ["no fileType", "no geoFence", "no firmwareType", "no plannedHomePosition", "no items",
+               "item without params", "item without autoContinue", "six params", "command as text",
+               "command out of range", "Altitude without AltitudeMode", "wrong type", "file version 2",
+               "latitude out of range"]
+
+
+@pytest.mark.parametrize("how", CORRUPTIONS)
+def test_a_corrupted_plan_fails_validation(how):
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    routes_io.validate_plan(plan)
+    with pytest.raises(ValueError, match="not a QGroundControl plan"):
+        routes_io.validate_plan(_corrupt(plan, how), "bad.plan")
+    assert list(_validator().iter_errors(_corrupt(plan, how)))
+
+
+@pytest.mark.parametrize("where", [0, 1, -1])
+def test_a_wrong_command_fails_the_route_check(where):
+    """A valid QGC item with the wrong command (a waypoint for the takeoff, a loiter, a waypoint for the land)."""
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    bad = copy.deepcopy(plan)
+    bad["mission"]["items"][where]["command"] = 16 if where != 1 else 17
+    routes_io.validate_plan(bad)  # still a QGC plan
+    with pytest.raises(ValueError, match="expected"):
+        routes_io.check_route_plan(bad, "bad.plan")
+
+
+# ------------------------------------------------------------------------------ GeoJSON
+
+
+def test_geojson_is_rfc7946_lonlat_in_delft_with_intervals(exported):
+    fc = json.loads(exported["geojson"].read_text())
+    assert fc["type"] == "FeatureCollection" and "crs" not in fc
+    assert [f["properties"]["route_id"] for f in fc["features"]] == ["r1-4_d3", "r1-4_d7", "r1-4_d11"]
+    risk = _risk().set_index("flight_id")
+    to_ll = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
+    for f, pl in zip(fc["features"], LINES):
+        pr = f["properties"]
+        coords = np.array(f["geometry"]["coordinates"])
+        assert f["geometry"]["type"] == "LineString" and coords.shape == (len(pl), 2)
+        assert np.all((coords[:, 0] > LON_RANGE[0]) & (coords[:, 0] < LON_RANGE[1]))  # lon first
+        assert np.all((coords[:, 1] > LAT_RANGE[0]) & (coords[:, 1] < LAT_RANGE[1]))
+        lon, lat = to_ll.transform(pl[:, 0], pl[:, 1])
+        np.testing.assert_allclose(coords, np.column_stack([lon, lat]), atol=1e-9, rtol=0)
+        r = risk.loc[pr["dest_id"]]
+        hours = r["duration_s"] / 3600
+        assert pr["ratio"] == "1:4" and pr["ua_type"] == "small"
+        assert pr["flights_per_year"] == r["weight"] and pr["length_m"] == pytest.approx(shapely.LineString(pl).length)
+        assert pr["cgrfh"] == pytest.approx(r["cgrf"] / hours, rel=1e-12)
+        assert pr["cgrfh_ci95_lo"] < pr["cgrfh"] < pr["cgrfh_ci95_hi"]
+        assert pr["cgrf_ci95_lo"] < pr["cgrf"] < pr["cgrf_ci95_hi"]
+        half = 1.96 * np.sqrt(r["cgrf_var"]) / hours
+        assert pr["cgrfh_ci95_hi"] - pr["cgrfh"] == pytest.approx(half, rel=1e-9)
+        assert pr["annual_cgr"] == pytest.approx(r["weight"] * r["cgrf"], rel=1e-12)
+        assert (exported["geojson"].parent / pr["plan"]).is_file()
+    assert sum(f["properties"]["annual_cgr_share"] for f in fc["features"]) == pytest.approx(1.0)
+    # GDAL reads it as WGS 84 lines that project back onto the routes
+    back = gpd.read_file(exported["geojson"], engine="pyogrio")
+    assert back.crs.to_epsg() == 4326
+    for g, pl in zip(back.to_crs("EPSG:28992").geometry, LINES):
+        np.testing.assert_allclose(np.asarray(g.coords)[:, :2], pl, atol=1e-4)
+
+
+def test_route_table_refuses_unmatched_rows():
+    risk = _risk()
+    with pytest.raises(ValueError, match="without a risk row"):
+        routes_io.route_table(_paths(), risk[risk["flight_id"] != 7], "1:4")
+    with pytest.raises(ValueError, match="lacks columns"):
+        routes_io.route_table(_paths(), risk.drop(columns="cgrf_var"), "1:4")
+    with pytest.raises(ValueError, match="no paths for ratio"):
+        routes_io.route_table(_paths(), risk, "1:1")
+    no_crs = _paths().set_crs(None, allow_override=True)
+    with pytest.raises(ValueError, match="no CRS"):
+        routes_io.route_table(no_crs, risk, "1:4")
