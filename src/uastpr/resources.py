@@ -48,6 +48,7 @@ RULE_MEMORY: dict[str, MemoryModel] = {
     "reuse_he_runs": MemoryModel(2000, per_mcell=300),
     "reduce_blom": MemoryModel(2000, per_mcell=300, per_flight=0.001),
     "reduce_he_variant": MemoryModel(2000, per_mcell=300),
+    "export_he_routes": MemoryModel(1000),
     "reuse_experiment_runs": MemoryModel(2000, per_mcell=300),
     "simulate_experiment_variant": MemoryModel(2000, per_mcell=100),
     "reduce_experiment_variant": MemoryModel(2000, per_mcell=300),

@@ -13,7 +13,7 @@ from uastpr.config import ConfigError, census_column, config_subset, snakemake_s
 from uastpr.plan import ratio_tag
 from uastpr.resources import job_mem_mb
 from uastpr.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
-from uastpr.stages.indicators import REDUCE_KEYS
+from uastpr.stages.indicators import REDUCE_KEYS, ROUTE_KEYS
 from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS
 
 try:
@@ -155,6 +155,10 @@ def he2022_targets():
             "results/{scenario}/he2022/figures/paths_by_ratio.png",
         ],
         scenario=SCENARIO,
+    ) + expand(
+        "results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
+        scenario=SCENARIO,
+        ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
     )
 
 

@@ -51,6 +51,26 @@ rule reduce_he_variant:
         "../../scripts/reduce_he_variant.py"
 
 
+rule export_he_routes:
+    resources:
+        mem_mb=mem_mb("export_he_routes"),
+        runtime=runtime_min(10),
+    input:
+        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
+    output:
+        geojson="results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
+        plans=directory("results/{scenario}/he2022/risk_ratio~{ratio}/plans"),
+    params:
+        cfg=cfg_keys(*ROUTE_KEYS),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/export_he_routes/{scenario}_{ratio}.log",
+    script:
+        "../../scripts/export_he_routes.py"
+
+
 rule plot_blom_risk:
     localrule: True
     input:

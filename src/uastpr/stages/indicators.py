@@ -30,6 +30,9 @@ log = logging.getLogger(__name__)
 #: The config keys a reduction reads.
 REDUCE_KEYS = ("seed", "scenario.hub_xy", "ua_types")
 
+#: The config keys the route export reads (the profile's heights, the UA types' speeds).
+ROUTE_KEYS = ("profile", "ua_types", "demand.he.ua_type")
+
 #: He's figure of the IR maps per Experiment III parameter (He 2022 Fig 10 and Figs A5–A9).
 HE_EXPERIMENT3_FIGURES = {"cd_mean": "fig10", "failure_rate_per_h": "figA5", "frontal_area_m2": "figA6",
                           "wind_speed_factor": "figA7", "fatality_a_j": "figA8", "fatality_b": "figA9"}
@@ -189,3 +192,38 @@ def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_ua, air_d
         fr.ir_maps_by_variant({f"{param} = {v:g}": read_raster(ir_file[(param, float(v))])[0] for v in values}, grid,
                               maps / f"{fig}_ir_by_{param}.png", label=label,
                               title=f"Annual IR per {param} (He {fig.replace('fig', 'Fig ')})", hub_xy=hub_xy)
+
+
+def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
+    """One He ratio's routes out: ``routes.geojson`` (EPSG:4326, per route its flights, UA type,
+    length, CGRf and CGRfh with 95 % intervals) and one QGroundControl ``.plan`` round-trip
+    mission per route in ``plans/`` (wildcard ``ratio`` is its tag, "1-4")."""
+    import shutil
+
+    from .. import routes_io
+    from ..paths_io import read_paths
+    from ..plan import ratio_from_tag
+
+    r = ratio_from_tag(ratio)
+    paths = read_paths(inputs["paths"])
+    risk = pd.read_parquet(inputs["table"])
+    names = [u["name"] for u in cfg["ua_types"]]
+    routes = routes_io.route_table(paths, risk, r, ua_names=names, ua_type=cfg["demand"]["he"]["ua_type"])
+    fc = routes_io.routes_feature_collection(routes)
+    ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
+    plans_dir = Path(outputs["plans"])
+    with atomic_path(plans_dir) as tmp:
+        tmp.mkdir()
+        for row, geom in zip(routes.itertuples(index=False), routes.geometry):
+            plan = routes_io.route_plan(np.asarray(geom.coords)[:, :2], routes.crs, ua_by_name[row.ua_type],
+                                        cfg["profile"])
+            name = f"{row.route_id}.plan"
+            routes_io.validate_plan(plan, name)
+            routes_io.check_route_plan(plan, name)
+            (tmp / name).write_text(routes_io.dumps(plan))
+        if plans_dir.exists():
+            shutil.rmtree(plans_dir)
+    with atomic_path(outputs["geojson"]) as tmp:
+        tmp.write_text(routes_io.dumps(fc))
+    log.info("ratio %s: %d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour",
+             r, len(routes), float(routes["cgrfh"].min()), float(routes["cgrfh"].max()))
