@@ -44,7 +44,7 @@ def table(dirs: list[Path]) -> str:
              "|---|---|---|" + "---|" * len(dirs)]
     for study in FILES:
         base = frames[dirs[0]][study]
-        for i, row in base.iterrows():
+        for _, row in base.iterrows():
             cells = []
             for d in dirs:
                 df = frames[d][study]
