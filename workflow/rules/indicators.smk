@@ -59,7 +59,8 @@ rule export_he_routes:
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
     output:
-        geojson="results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
+        geojson=report("results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
+                       caption="../report/he_routes.rst", category="He 2022"),
         plans=directory("results/{scenario}/he2022/risk_ratio~{ratio}/plans"),
     params:
         cfg=cfg_keys(*ROUTE_KEYS),
