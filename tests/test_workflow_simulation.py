@@ -196,3 +196,36 @@ def test_quick_comparison_tables(quick_run):
         assert np.isfinite(table[["paper", "this_run"]].to_numpy(dtype=float)).all(), path
         cgr = table[table["quantity"].str.startswith("annual_cgr @")]
         assert ((cgr["ci95_low"] < cgr["this_run"]) & (cgr["this_run"] < cgr["ci95_high"])).all(), path
+
+
+def check_routes_out(ratio_dir: Path) -> int:
+    """The routes out of one He ratio directory: one feature and one valid plan per simulated path,
+    in Delft's longitude/latitude range, intervals around their estimates; returns the route count."""
+    import jsonschema
+
+    from uastpr import routes_io
+
+    fc = json.loads((ratio_dir / "routes.geojson").read_text())
+    risk = pd.read_parquet(ratio_dir / "path_risk.parquet")
+    assert fc["type"] == "FeatureCollection" and len(fc["features"]) == len(risk) > 0
+    validator = jsonschema.Draft202012Validator(json.loads(routes_io.PLAN_SCHEMA_PATH.read_text()))
+    plans = sorted((ratio_dir / "plans").glob("*.plan"))
+    assert len(plans) == len(risk)
+    for f in fc["features"]:
+        pr, xy = f["properties"], np.array(f["geometry"]["coordinates"])
+        assert np.all((4.25 < xy[:, 0]) & (xy[:, 0] < 4.45) & (51.95 < xy[:, 1]) & (xy[:, 1] < 52.07))
+        assert pr["cgrfh_ci95_lo"] <= pr["cgrfh"] <= pr["cgrfh_ci95_hi"] and pr["flights_per_year"] > 0
+        plan = json.loads((ratio_dir / pr["plan"]).read_text())
+        assert not list(validator.iter_errors(plan)), pr["plan"]
+        routes_io.check_route_plan(plan, pr["plan"])
+        items = plan["mission"]["items"]
+        # the takeoff at the hub is the route's first vertex, the first landing its last
+        assert [items[0]["params"][5], items[0]["params"][4]] == pytest.approx(xy[0].tolist(), abs=1e-7)
+        land = next(it for it in items if it["command"] == routes_io.MAV_CMD_NAV_LAND)
+        assert [land["params"][5], land["params"][4]] == pytest.approx(xy[-1].tolist(), abs=1e-7)
+    return len(plans)
+
+
+def test_quick_routes_out(quick_run):
+    res = quick_run / "results" / "quick" / "he2022"
+    assert all(check_routes_out(res / f"risk_ratio~{r}") > 0 for r in ("0-1", "1-4", "1-1", "4-1", "1-0"))
