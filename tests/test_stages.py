@@ -43,7 +43,8 @@ def he_inputs(tmp_path_factory):
                               "population": [50.0, 80.0, 20.0], "flights_per_year": [500.0, 800.0, 200.0]}),
                 d / "od.parquet")
     t = np.arange(40)
-    write_table(pd.DataFrame({"speed10_ms": 2.0 + 0.1 * t, "dd_deg": 9.0 * t}), d / "wind.parquet")
+    write_table(pd.DataFrame({"speed10_ms": 2.0 + 0.1 * t, "dd_deg": 9.0 * t, "dd_grid_deg": 9.0 * t}),
+                d / "wind.parquet")
     cfg = validate_config({"simulation": {"he_runs_per_second": 2}})
     sim_cfg = config_subset(cfg, HE_SIM_KEYS)
     base = {"paths": d / "paths.gpkg", "od": d / "od.parquet", "population": d / "population.tif",
@@ -106,13 +107,15 @@ def test_reused_runs_with_unchanged_model_equal_the_base(he_inputs):
 
 def test_he_wind_hours_follow_the_shear_exponent():
     """The hours a He run draws come from the measured record with the config's α: the
-    table's own α reproduces its 120 m winds exactly, another α scales them by 12^Δα."""
+    table's own α reproduces its 120 m winds (rotated into the grid) exactly, another α scales
+    them by 12^Δα."""
     from conftest import KNMI_RAW
     from uastpr.demand import eligible_hours
     from uastpr.stages.simulate import he_wind_hours
-    from uastpr.wind import ingest_knmi
+    from uastpr.wind import ingest_knmi, rotate_to_grid
 
     table, _ = ingest_knmi(KNMI_RAW, seed=1, measurement_height_m=10.0, shear_exponent=0.27, cutoff_speed_ms=10.0)
+    table = rotate_to_grid(table, -0.81)
     wind_cfg = {"measurement_height_m": 10.0, "shear_exponent": 0.27, "cutoff_speed_ms": 10.0}
     np.testing.assert_array_equal(he_wind_hours(table, wind_cfg),
                                   table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)])

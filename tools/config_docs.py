@@ -19,12 +19,16 @@ Generated from `workflow/schemas/config.schema.yaml` by `python tools/config_doc
 a test fails when the two disagree.  Every key is optional: a missing key takes the
 default shown.  The workflow validates the merged configuration before any job starts;
 an unknown key, a wrong type or a value out of range stops it with a message naming the
-key.  Coordinates are EPSG:28992 (RD New) metres.  Units are in the key names
+key.  Coordinates are metres of `scenario.crs` (default EPSG:28992, RD New).  Units are in the key names
 (`_m` metres, `_ms` m/s, `_kg`, `_j` joules, `_per_h` per flight hour, `_per_km2`
 persons per km²) or stated in the description.
 
-Shipped configurations: `config/config.yaml` (the default synthetic Delft-like scenario)
-and `config/real-delft.yaml` (the real Delft inputs shipped in `resources/delft/`).
+Shipped configurations: `config/config.yaml` (the default: real Delft, CBS buurten on
+ESA WorldCover built-up and KNMI 344, from `resources/delft/`), and overlays merged over it:
+`config/synthetic.yaml` (the synthetic Delft-like city), `config/real-delft.yaml` (CBS 2017
+wijken), `config/real-delft-worldpop.yaml` (the WorldPop raster), `config/real-delft-utm.yaml`
+(the default in UTM 31N, EPSG:32631, its hub in longitude/latitude and its extent derived)
+and `config/quick.yaml` (a synthetic smoke run).
 Run another with `snakemake --cores 2 --configfile path/to/file.yaml`; it is merged over
 the default file, so it only needs the keys it changes.
 

@@ -52,8 +52,9 @@ class CensusError(ValueError):
 
 
 def read_census(path, column: str, *, source: str = "cbs_polygons", layer: str | None = None,
-                secret_value: float = 0.0):
-    """Read a CBS census file as a GeoDataFrame in EPSG:28992 with a float ``population`` column.
+                secret_value: float = 0.0, crs=CRS):
+    """Read a CBS census file as a GeoDataFrame in ``crs`` (the analysis CRS, default
+    EPSG:28992; a file in another CRS is reprojected) with a float ``population`` column.
 
     Raises :class:`CensusError` for a file without CRS, a missing column, NaN values or
     negative values other than the CBS codes of ``source``.
@@ -72,11 +73,10 @@ def read_census(path, column: str, *, source: str = "cbs_polygons", layer: str |
     if column not in gdf.columns:
         cols = [c for c in gdf.columns if c != "geometry"]
         raise CensusError(f"{path}: population column '{column}' not found; columns are {cols}")
-    epsg = gdf.crs.to_epsg()
-    if epsg != 28992:
+    if not gdf.crs.equals(crs):
         kind = "geographic" if gdf.crs.is_geographic else "projected"
-        log.warning("%s: census is in %s CRS %s; reprojecting to %s", path, kind, gdf.crs.to_string(), CRS)
-        gdf = gdf.to_crs(CRS)
+        log.warning("%s: census is in %s CRS %s; reprojecting to %s", path, kind, gdf.crs.to_string(), crs)
+        gdf = gdf.to_crs(crs)
     empty = gdf.geometry.is_empty | gdf.geometry.isna()
     if empty.any():
         log.warning("%s: dropping %d features with empty geometry", path, int(empty.sum()))
@@ -247,7 +247,7 @@ def place_missed_areas(out: np.ndarray, areas, missed: np.ndarray, pop_in: np.nd
 
 
 def rasterize_population(gdf, grid: Grid, *, supersample: int = 5, path: str = "census") -> np.ndarray:
-    """Persons per cell on ``grid`` from areas and points with a ``population`` column (EPSG:28992).
+    """Persons per cell on ``grid`` from areas and points with a ``population`` column (in the grid's CRS).
 
     Conserves each area's in-extent population and puts each point's persons in the cell
     holding it; logs the share outside the extent.  Raises :class:`CensusError` for a

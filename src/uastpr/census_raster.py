@@ -4,7 +4,7 @@ analysis grid by exact area weights (:mod:`uastpr.regrid`).
 
 Nodata cells and NaN are zero persons.  Any other negative value is an error naming the file,
 the band and the first cell.  Persons per km² are turned into persons per source cell with the
-cell's area in EPSG:28992.  The persons on the grid must equal the persons of the source cells'
+cell's area in the analysis CRS.  The persons on the grid must equal the persons of the source cells'
 in-extent parts (an independent shapely computation) to ``census.CONSERVATION_RTOL``.
 """
 
@@ -65,7 +65,7 @@ def rasterize_population_raster(path, grid: Grid, *, units: str = "persons_per_c
         raise CensusError(f"{path}: band 1 has {int(negative.sum())} negative values that are not nodata "
                           f"(e.g. {values[r, c]:g} at row {r}, column {c}); expected {units.replace('_', ' ')} >= 0")
     values = np.where(mask, 0.0, values)
-    qx, qy = cell_quads(transform, values.shape, crs)
+    qx, qy = cell_quads(transform, values.shape, crs, grid.crs)
     persons = values * quad_areas(qx, qy) / 1e6 if units == "persons_per_km2" else values
     total_file = float(persons.sum())
     expected = in_extent_totals(qx, qy, persons, grid)

@@ -203,6 +203,64 @@ def _era5_checks(path: Path) -> list[str]:
     return []
 
 
+def _raw_scenario_nulls(config: dict | None) -> dict | None:
+    """A hub given only as ``scenario.hub_lonlat`` leaves ``hub_xy`` and ``extent`` to be derived
+    (their schema defaults are RD coordinates): set the keys the raw config omits to null."""
+    sc = (config or {}).get("scenario")
+    if not isinstance(sc, dict) or sc.get("hub_lonlat") is None:
+        return config
+    config = {**config, "scenario": dict(sc)}
+    for key in ("hub_xy", "extent"):
+        config["scenario"].setdefault(key, None)
+    return config
+
+
+def resolve_scenario(cfg: dict) -> list[str]:
+    """Resolve the analysis CRS, the hub and the extent of ``cfg["scenario"]`` in place.
+
+    ``crs`` must be a projected CRS in metres (:func:`uastpr.grid.crs_problem`); it is
+    normalised ('EPSG:32631').  ``hub_lonlat`` (WGS 84 degrees) gives ``hub_xy`` in that CRS; a
+    ``hub_xy`` given beside it must be that point (to 0.01 m), so a resolved config resolves to
+    itself.  A null ``extent`` becomes the square around the hub of half side the largest of
+    ``service_radius_m``, ``demand.he.service_radius_m`` and ``square_side_m / 2``, plus
+    ``extent_margin_m``, snapped outward to multiples of the cell size, ``plan.cell_m`` and (for
+    the synthetic census) ``census.synthetic.grid_cell_m``.  Returns the problems found.
+    """
+    from .grid import crs_problem, derived_extent, lonlat_to_xy, normalize_crs, snap_unit
+
+    sc = cfg["scenario"]
+    problem = crs_problem(sc["crs"])
+    if problem:
+        return [f"config key 'scenario.crs': {problem}"]
+    sc["crs"] = normalize_crs(sc["crs"])
+    ll = sc["hub_lonlat"]
+    if ll is not None:
+        lon, lat = ll
+        if not (-180 <= lon <= 180 and -90 < lat < 90):
+            return [f"config key 'scenario.hub_lonlat': expected [longitude, latitude] in degrees (WGS 84), "
+                    f"longitude in [-180, 180] and latitude in (-90, 90), got {ll}"]
+        x, y = lonlat_to_xy(sc["crs"], lon, lat)
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return [f"config key 'scenario.hub_lonlat': {ll} has no coordinates in scenario.crs {sc['crs']}"]
+        if sc["hub_xy"] is not None and math.hypot(sc["hub_xy"][0] - x, sc["hub_xy"][1] - y) > 0.01:
+            return [f"config keys 'scenario.hub_xy' and 'scenario.hub_lonlat': give one of them; hub_lonlat {ll} "
+                    f"is [{x:.2f}, {y:.2f}] in {sc['crs']}, hub_xy is {sc['hub_xy']} (a config merged over "
+                    "config/config.yaml inherits its hub_xy and extent: set scenario.hub_xy: null, and "
+                    "scenario.extent: null to derive the extent)"]
+        sc["hub_xy"] = [x, y]
+    elif sc["hub_xy"] is None:
+        return ["config key 'scenario.hub_xy': the hub is required, as scenario.hub_xy (in scenario.crs) or "
+                "scenario.hub_lonlat (degrees)"]
+    if sc["extent"] is None:
+        cell = sc["cell_size_m"]
+        lengths = [cell, cfg["plan"]["cell_m"]]
+        if cfg["census"]["source"] == "synthetic":
+            lengths.append(cfg["census"]["synthetic"]["grid_cell_m"])
+        reach = max(sc["service_radius_m"], cfg["demand"]["he"]["service_radius_m"], sc["square_side_m"] / 2)
+        sc["extent"] = derived_extent(sc["hub_xy"], reach + sc["extent_margin_m"], snap_unit(*lengths))
+    return []
+
+
 def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     """Checks one key cannot express alone (units, geometry, files)."""
     errs: list[str] = []
@@ -218,6 +276,13 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     if not (xmin <= hx < xmax and ymin <= hy < ymax):
         errs.append(f"config key 'scenario.hub_xy': hub {sc['hub_xy']} lies outside scenario.extent {sc['extent']}")
     else:
+        from .grid import outside_area_of_use
+
+        where = outside_area_of_use(sc["crs"], hx, hy)
+        if where:
+            errs.append(f"config key 'scenario.hub_xy': hub {sc['hub_xy']} in scenario.crs {sc['crs']} lies {where}; "
+                        "is it in another CRS? (a config merged over config/config.yaml inherits its RD hub_xy and "
+                        "extent: set them to null and give scenario.hub_lonlat, or give them in scenario.crs)")
         margin = min(hx - xmin, xmax - hx, hy - ymin, ymax - hy)
         radii = {"scenario.service_radius_m": sc["service_radius_m"],
                  "demand.he.service_radius_m": cfg["demand"]["he"]["service_radius_m"],
@@ -340,10 +405,12 @@ def validate_config(config: dict | None, repo: Path | str | None = None, schema:
 
     schema = schema or load_schema()
     repo = Path(repo) if repo is not None else SCHEMA_PATH.parents[2]
-    cfg = fill_defaults(config or {}, schema)
+    cfg = fill_defaults(_raw_scenario_nulls(config) or {}, schema)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: [str(p) for p in e.absolute_path])
     msgs = [_describe(e) for e in errors]
+    if not msgs:
+        msgs = resolve_scenario(cfg)
     if not msgs:
         msgs = _cross_checks(cfg, repo)
         if not msgs:

@@ -58,7 +58,7 @@ def landcover_densities(path, grid: Grid, weights):
     cell_w = np.zeros(codes.shape)
     for k, v in w.items():
         cell_w[codes == k] = v
-    qx, qy = cell_quads(transform, codes.shape, crs)
+    qx, qy = cell_quads(transform, codes.shape, crs, grid.crs)
     area = quad_areas(qx, qy)
     ca = grid.cell_area
     density = spread_totals(qx, qy, cell_w * area, grid) / ca

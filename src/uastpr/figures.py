@@ -18,6 +18,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import LogNorm
 from matplotlib.patches import Circle, Rectangle
 
+from .grid import crs_label
 from .io import atomic_path
 
 
@@ -67,8 +68,8 @@ def population_map(population, grid, hub_xy, path, *, label: str, radii_m=(2500.
         h = square_side_m / 2e3
         ax.add_patch(Rectangle((hx - h, hy - h), 2 * h, 2 * h, fill=False, color="orange", lw=1.2,
                                label=f"{square_side_m / 1e3:g} km analysis square"))
-    ax.set_xlabel("x (km, EPSG:28992)")
-    ax.set_ylabel("y (km, EPSG:28992)")
+    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
+    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
     ax.set_title(f"Population and service area [{plain_text(label)}]\n{population.sum():,.0f} residents on the grid")
     ax.legend(loc="lower left", fontsize=8)
     ax.set_aspect("equal")
@@ -187,8 +188,8 @@ def paths_by_ratio(population, grid, lines_by_ratio, hub_xy, path, *, label: str
                 ms=11, ls="none")
         note = "" if len(pick) == len(lines) else f", {len(pick)} of {len(lines)} shown"
         ax.set_title(f"ω_r:ω_l = {name} ({len(lines)} paths{note})", fontsize=10)
-        ax.set_xlabel("x RD (km)")
-        ax.set_ylabel("y RD (km)")
+        ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
+        ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
         ax.set_xlim(extent[:2])
         ax.set_ylim(extent[2:])
     for ax in axes.flat[n:]:

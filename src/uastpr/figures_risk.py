@@ -11,6 +11,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import LogNorm
 
 from .figures import _save, block_density, plain_text
+from .grid import crs_label
 from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C, cgr_threshold
 
 _LEVEL_COLOURS = ("white", "orange", "red")
@@ -72,8 +73,8 @@ def paths_above_threshold(flights, table, hub_xy, population, grid, path, *, lab
     ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14)
     shown = f" ({len(pick):,} drawn)" if len(pick) < len(f) else ""
     ax.set_title(f"Flights with CGRfh > 1e-6: {len(f):,} of {len(table):,}{shown} [{plain_text(label)}]")
-    ax.set_xlabel("x (km, EPSG:28992)")
-    ax.set_ylabel("y (km, EPSG:28992)")
+    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
+    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
     _save(fig, path)
 
 
@@ -90,8 +91,8 @@ def ir_map(ir, grid, path, *, label: str, hub_xy=None, title="Annual individual 
         ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="cyan", mec="black", ms=12)
     ax.set_facecolor("black")
     ax.set_title(f"{title}, contours 1e-6 / 1e-5 / 1e-4 [{plain_text(label)}]\nmax {ir.max():.3g} per year")
-    ax.set_xlabel("x (km, EPSG:28992)")
-    ax.set_ylabel("y (km, EPSG:28992)")
+    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
+    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
     ax.legend(fontsize=8, loc="lower left")
     _save(fig, path)
 
@@ -118,8 +119,8 @@ def contours_on_population(ir, population, grid, hub_xy, path, *, label: str):
             ax.plot([], [], color=colour, label=f"IR = {level:g} per year")
     ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14, ls="none", label="hub")
     ax.set_title(f"Individual-risk contours on the population map [{plain_text(label)}]")
-    ax.set_xlabel("x (km, EPSG:28992)")
-    ax.set_ylabel("y (km, EPSG:28992)")
+    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
+    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
     ax.legend(fontsize=8, loc="lower left")
     _save(fig, path)
 
@@ -159,8 +160,8 @@ def ir_maps_by_variant(irs: dict, grid, path, *, label: str, title: str, hub_xy=
         ax.set_facecolor("black")
         area = (ir > 1e-6).sum() * grid.cell_area / 1e6
         ax.set_title(f"{name}: IR > 1e-6 on {area:.2f} km²", fontsize=10)
-        ax.set_xlabel("x (km, RD)")
-        ax.set_ylabel("y (km, RD)")
+        ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
+        ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
         if hub_xy is not None:
             ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="cyan", mec="black", ms=9)
     for ax in axes.flat[n:]:

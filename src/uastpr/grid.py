@@ -1,19 +1,148 @@
-"""The analysis grid: square cells in EPSG:28992 aligned to multiples of the cell size."""
+"""The analysis grid: square cells in a projected CRS in metres (``scenario.crs``, default
+EPSG:28992, RD New) aligned to multiples of the cell size; and the CRS helpers: checking a
+CRS, hub longitude/latitude to grid coordinates, the derived extent, and the meridian
+convergence (the angle between true and grid north) that rotates the wind into the grid.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 from affine import Affine
+
+#: The default analysis CRS (RD New).
+DEFAULT_CRS = "EPSG:28992"
+
+
+def crs_problem(value) -> str | None:
+    """Why ``value`` cannot be the analysis CRS (None if it can): it must be a projected CRS
+    (anything :meth:`pyproj.CRS.from_user_input` accepts) whose both axes are in metres."""
+    from pyproj import CRS
+    from pyproj.exceptions import CRSError
+
+    try:
+        crs = CRS.from_user_input(value)
+    except CRSError as exc:
+        return f"'{value}' is not a CRS pyproj knows ({exc})"
+    if crs.is_geographic:
+        return (f"'{value}' ({crs.name}) is a geographic CRS in degrees; expected a projected CRS in metres, "
+                "e.g. EPSG:28992 (RD New) or the UTM zone of the hub (EPSG:326zz north, 327zz south); "
+                "give the hub in degrees as scenario.hub_lonlat instead")
+    if not crs.is_projected:
+        return f"'{value}' ({crs.name}) is not a projected CRS; expected a projected CRS in metres"
+    units = {a.unit_name for a in crs.axis_info[:2]}
+    if units != {"metre"}:
+        return (f"'{value}' ({crs.name}) has axes in {', '.join(sorted(units))}; expected a projected CRS "
+                "whose axes are in metres")
+    return None
+
+
+def normalize_crs(value) -> str:
+    """The analysis CRS as a string: 'AUTH:CODE' when it has one (e.g. 'EPSG:32631'), else WKT.
+    Raises ValueError (with :func:`crs_problem`'s reason) for a CRS that cannot be the analysis CRS."""
+    from pyproj import CRS
+
+    problem = crs_problem(value)
+    if problem:
+        raise ValueError(problem)
+    crs = CRS.from_user_input(value)
+    auth = crs.to_authority(min_confidence=100)
+    return f"{auth[0]}:{auth[1]}" if auth else crs.to_wkt()
+
+
+def crs_label(crs) -> str:
+    """A short name of a CRS for axis labels: 'EPSG:32631', else its name."""
+    from pyproj import CRS
+
+    c = CRS.from_user_input(crs)
+    auth = c.to_authority(min_confidence=100)
+    return f"{auth[0]}:{auth[1]}" if auth else c.name
+
+
+def outside_area_of_use(crs, x: float, y: float, tol_deg: float = 0.1) -> str | None:
+    """Where (lon, lat) the point (x, y) of ``crs`` lies, if it lies outside the CRS's area of use
+    (by more than ``tol_deg``), e.g. RD coordinates given in a UTM CRS; None when inside or when
+    the CRS states no area of use."""
+    from pyproj import CRS
+
+    area = CRS.from_user_input(crs).area_of_use
+    if area is None:
+        return None
+    lon, lat = xy_to_lonlat(crs, x, y)
+    if not (math.isfinite(lon) and math.isfinite(lat)):
+        return "not a point on the Earth"
+    if (area.west - tol_deg <= lon <= area.east + tol_deg) and (area.south - tol_deg <= lat <= area.north + tol_deg):
+        return None
+    return (f"at longitude {lon:.3f}, latitude {lat:.3f}, outside the area of use of {crs} ({area.name}: "
+            f"longitude {area.west:g} to {area.east:g}, latitude {area.south:g} to {area.north:g})")
+
+
+def lonlat_to_xy(crs, lon: float, lat: float) -> tuple[float, float]:
+    """(x, y) in ``crs`` (m) of a WGS 84 longitude/latitude (degrees)."""
+    from pyproj import Transformer
+
+    tr = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+    x, y = tr.transform(float(lon), float(lat))
+    return float(x), float(y)
+
+
+def xy_to_lonlat(crs, x: float, y: float) -> tuple[float, float]:
+    """WGS 84 (lon, lat) in degrees of a point (x, y) of ``crs``."""
+    from pyproj import Transformer
+
+    tr = Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    lon, lat = tr.transform(float(x), float(y))
+    return float(lon), float(lat)
+
+
+def meridian_convergence_deg(crs, x: float, y: float) -> float:
+    """Meridian convergence γ (degrees) of ``crs`` at the point (x, y): the angle from true north
+    to grid north, positive clockwise (grid north east of true north; PROJ's sign).
+
+    A direction with azimuth α from true north has the grid bearing α − γ (clockwise from grid
+    north): true north itself points along the grid bearing −γ.  γ ≈ (λ − λ₀) sin φ for a
+    transverse Mercator: +1.07° at Delft in UTM 31N, −0.81° in RD New (docs/model.md §2).
+    PROJ's value for the CRS's own datum (Bessel for RD); the meridians of WGS 84 differ from
+    Bessel's by the datum's rotation, about 0.0005° at Delft.
+    """
+    from pyproj import CRS, Proj, Transformer
+
+    c = CRS.from_user_input(crs)
+    lon, lat = Transformer.from_crs(c, c.geodetic_crs, always_xy=True).transform(float(x), float(y))
+    return float(Proj(c).get_factors(lon, lat).meridian_convergence)
+
+
+def snap_unit(*lengths_m: float) -> float:
+    """The least common multiple (m) of the given lengths (cell sizes): extents snapped to its
+    multiples are multiples of each."""
+    fr = [Fraction(str(float(v))).limit_denominator(10**6) for v in lengths_m]
+    num = fr[0].numerator
+    den = fr[0].denominator
+    for f in fr[1:]:
+        num = num * f.numerator // math.gcd(num, f.numerator)
+        den = math.gcd(den, f.denominator)
+    return num / den
+
+
+def derived_extent(hub_xy, reach_m: float, unit_m: float) -> list[float]:
+    """[xmin, ymin, xmax, ymax]: the square of half side ``reach_m`` around the hub, snapped
+    outward to multiples of ``unit_m``."""
+    hx, hy = (float(v) for v in hub_xy)
+    return [math.floor((hx - reach_m) / unit_m) * unit_m, math.floor((hy - reach_m) / unit_m) * unit_m,
+            math.ceil((hx + reach_m) / unit_m) * unit_m, math.ceil((hy + reach_m) / unit_m) * unit_m]
 
 
 @dataclass(frozen=True)
 class Grid:
     """A north-up raster grid. Row 0 is the northern edge (GeoTIFF convention).
 
-    ``xmin, ymin, xmax, ymax`` are cell edges in metres (EPSG:28992) and must be
-    multiples of ``cell``; ``cell`` is the side of a square cell in metres.
+    ``xmin, ymin, xmax, ymax`` are cell edges in metres of ``crs`` (the analysis CRS, a
+    string from :func:`normalize_crs`; default EPSG:28992) and must be multiples of ``cell``;
+    ``cell`` is the side of a square cell in metres.  Every raster, GeoPackage and Zarr
+    output written on the grid carries ``crs``.
     """
 
     xmin: float
@@ -21,6 +150,7 @@ class Grid:
     xmax: float
     ymax: float
     cell: float
+    crs: str = DEFAULT_CRS
 
     def __post_init__(self):
         if self.cell <= 0:
@@ -36,8 +166,14 @@ class Grid:
 
     @classmethod
     def from_config(cls, scenario: dict) -> Grid:
+        """The grid of a validated config's ``scenario`` (its ``extent`` resolved, ``crs`` optional)."""
         xmin, ymin, xmax, ymax = scenario["extent"]
-        return cls(float(xmin), float(ymin), float(xmax), float(ymax), float(scenario["cell_size_m"]))
+        crs = normalize_crs(scenario.get("crs") or DEFAULT_CRS)
+        return cls(float(xmin), float(ymin), float(xmax), float(ymax), float(scenario["cell_size_m"]), crs)
+
+    def with_cell(self, cell: float) -> Grid:
+        """The same extent and CRS with another cell size."""
+        return Grid(self.xmin, self.ymin, self.xmax, self.ymax, float(cell), self.crs)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

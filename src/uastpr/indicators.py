@@ -158,7 +158,7 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
 
 
 def contour_polygons(ir: np.ndarray, population: np.ndarray, grid, levels=CONTOUR_LEVELS):
-    """IR > level regions as (multi)polygons, one row per level (GeoDataFrame, EPSG:28992)."""
+    """IR > level regions as (multi)polygons, one row per level (GeoDataFrame in the grid's CRS)."""
     import geopandas as gpd
     from rasterio.features import shapes
     from shapely.geometry import shape
@@ -171,4 +171,4 @@ def contour_polygons(ir: np.ndarray, population: np.ndarray, grid, levels=CONTOU
         rows.append({"level": level, "area_km2": float(m.sum() * grid.cell_area / 1e6),
                      "residents": float(population[m].sum()),
                      "geometry": unary_union(geoms) if geoms else None})
-    return gpd.GeoDataFrame(rows, geometry="geometry", crs="EPSG:28992")
+    return gpd.GeoDataFrame(rows, geometry="geometry", crs=grid.crs)

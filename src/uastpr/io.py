@@ -12,8 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import CRS
-
 log = logging.getLogger("uastpr")
 
 
@@ -85,7 +83,7 @@ def read_json(path):
 
 
 def write_raster(path, array: np.ndarray, grid, *, units: str, description: str, tags: dict | None = None) -> None:
-    """Write a single-band float64 GeoTIFF on ``grid`` (EPSG:28992), atomically."""
+    """Write a single-band float64 GeoTIFF on ``grid`` (in the grid's CRS), atomically."""
     import rasterio
 
     arr = np.asarray(array, dtype=np.float64)
@@ -94,7 +92,7 @@ def write_raster(path, array: np.ndarray, grid, *, units: str, description: str,
     with atomic_path(path) as tmp:
         with rasterio.open(
             tmp, "w", driver="GTiff", height=grid.nrows, width=grid.ncols, count=1, dtype="float64",
-            crs=CRS, transform=grid.transform, compress="deflate", predictor=3, tiled=True,
+            crs=grid.crs, transform=grid.transform, compress="deflate", predictor=3, tiled=True,
             blockxsize=256, blockysize=256,
         ) as dst:
             dst.write(arr, 1)
@@ -103,21 +101,34 @@ def write_raster(path, array: np.ndarray, grid, *, units: str, description: str,
             dst.set_band_unit(1, units)
 
 
-def read_raster(path):
-    """Read a single-band raster written by :func:`write_raster`: (array, Grid, tags)."""
-    import rasterio
+def read_raster(path, crs=None):
+    """Read a single-band raster written by :func:`write_raster`: (array, Grid, tags).
 
-    from .grid import Grid
+    The grid carries the raster's CRS, which must be a projected CRS in metres; with ``crs``
+    (the analysis CRS) given, the raster must be in it."""
+    import rasterio
+    from pyproj import CRS as PCRS
+
+    from .grid import Grid, crs_problem, normalize_crs
 
     with rasterio.open(path) as src:
-        if src.crs is None or src.crs.to_epsg() != 28992:
-            raise ValueError(f"{path}: expected a raster in EPSG:28992, got {src.crs}")
+        if src.crs is None:
+            raise ValueError(f"{path}: the raster has no CRS; expected the analysis CRS "
+                             f"({crs or 'a projected CRS in metres'})")
+        epsg = src.crs.to_epsg()
+        file_crs = f"EPSG:{epsg}" if epsg else src.crs.to_wkt()
+        problem = crs_problem(file_crs)
+        if problem:
+            raise ValueError(f"{path}: {problem}")
+        file_crs = normalize_crs(file_crs)
+        if crs is not None and not PCRS.from_user_input(file_crs).equals(PCRS.from_user_input(crs)):
+            raise ValueError(f"{path}: expected a raster in the analysis CRS {crs}, got {file_crs}")
         t = src.transform
         if t.b != 0 or t.d != 0 or t.a != -t.e:
             raise ValueError(f"{path}: expected a north-up raster with square cells, got transform {t}")
         arr = src.read(1).astype(np.float64)
         b = src.bounds
-        grid = Grid(b.left, b.bottom, b.right, b.top, t.a)
+        grid = Grid(b.left, b.bottom, b.right, b.top, t.a, file_crs)
         return arr, grid, src.tags()
 
 

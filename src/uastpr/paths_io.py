@@ -1,4 +1,4 @@
-"""Path files: planned nominal paths as GeoPackage LineStrings (EPSG:28992), written and read.
+"""Path files: planned nominal paths as GeoPackage LineStrings (in the analysis CRS), written and read.
 
 The planning search (:mod:`uastpr.plan`) works on arrays; this module turns its
 :class:`~uastpr.plan.PathSet` into a GeoDataFrame, writes it, and reads the polylines of one
@@ -18,8 +18,8 @@ from . import CRS
 from .plan import PathSet
 
 
-def paths_to_geodataframe(paths: PathSet | Mapping[str, PathSet], dest_ids=None) -> gpd.GeoDataFrame:
-    """LineStrings (EPSG:28992), one row per destination and ratio.
+def paths_to_geodataframe(paths: PathSet | Mapping[str, PathSet], dest_ids=None, crs=CRS) -> gpd.GeoDataFrame:
+    """LineStrings in ``crs`` (the analysis CRS, default EPSG:28992), one row per destination and ratio.
 
     Columns ``dest_id`` (``dest_ids`` or 0…n−1), ``ratio`` ("1:4"), ``length_m`` (m),
     ``risk_integral`` (∫ρ ds, persons/km), ``n_waypoints``.
@@ -39,10 +39,10 @@ def paths_to_geodataframe(paths: PathSet | Mapping[str, PathSet], dest_ids=None)
                     "n_waypoints": ps.n_waypoints,
                 },
                 geometry=lines,
-                crs=CRS,
+                crs=crs,
             )
         )
-    return gpd.GeoDataFrame(pd.concat(frames, ignore_index=True), crs=CRS)
+    return gpd.GeoDataFrame(pd.concat(frames, ignore_index=True), crs=crs)
 
 
 def write_paths_gpkg(gdf: gpd.GeoDataFrame, path, layer: str = "paths") -> None:

@@ -175,7 +175,7 @@ def aggregate_population(population: np.ndarray, grid: Grid, cell_m: float = 50.
             f"{grid.ncols}×{grid.nrows} cells (extent {grid.bounds}) into whole blocks"
         )
     try:
-        pgrid = Grid(grid.xmin, grid.ymin, grid.xmax, grid.ymax, float(cell_m))
+        pgrid = grid.with_cell(cell_m)
     except ValueError as err:
         raise ValueError(f"planning cell {cell_m} m does not divide the extent {grid.bounds}: {err}") from None
     sums = population.reshape(pgrid.nrows, k, pgrid.ncols, k).sum(axis=(1, 3))

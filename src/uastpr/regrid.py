@@ -1,6 +1,7 @@
-"""Exact area-weighted regridding of a raster in any CRS onto the analysis grid (EPSG:28992).
+"""Exact area-weighted regridding of a raster in any CRS onto the analysis grid (in the
+analysis CRS, ``scenario.crs``; default EPSG:28992).
 
-Each source cell is mapped to EPSG:28992 as the quadrilateral of its four corners (the corner
+Each source cell is mapped to the analysis CRS as the quadrilateral of its four corners (the corner
 lattice is transformed once, so neighbouring cells share their corners and the quadrilaterals
 tile the source exactly: no gap, no overlap).  A source cell's value is a total (persons, or a
 weighted area) spread uniformly over its quadrilateral; each analysis cell gets the share of
@@ -25,11 +26,12 @@ from .grid import Grid
 _MAX_VERTS = 16  # a quadrilateral clipped to a rectangle has at most 8 vertices
 
 
-def cell_quads(transform, shape, crs) -> tuple[np.ndarray, np.ndarray]:
-    """Corners (x, y) in EPSG:28992 of every cell of a raster, each of shape (nrows, ncols, 4).
+def cell_quads(transform, shape, crs, dst_crs="EPSG:28992") -> tuple[np.ndarray, np.ndarray]:
+    """Corners (x, y) in ``dst_crs`` (the analysis CRS) of every cell of a raster in ``crs``,
+    each of shape (nrows, ncols, 4).
 
     Corner order: upper left, upper right, lower right, lower left (in the source's rows and
-    columns).  ``crs`` is anything :class:`pyproj.CRS` accepts.
+    columns).  ``crs`` and ``dst_crs`` are anything :class:`pyproj.CRS` accepts.
     """
     from pyproj import CRS, Transformer
 
@@ -39,14 +41,15 @@ def cell_quads(transform, shape, crs) -> tuple[np.ndarray, np.ndarray]:
     xs = a * cols + b * rows + c
     ys = d * cols + e * rows + f
     src = CRS.from_user_input(crs)
-    if src.to_epsg() != 28992:
-        tr = Transformer.from_crs(src, CRS.from_epsg(28992), always_xy=True)
+    dst = CRS.from_user_input(dst_crs)
+    if not src.equals(dst):
+        tr = Transformer.from_crs(src, dst, always_xy=True)
         xs, ys = tr.transform(xs, ys)
         xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
     qx = np.stack([xs[:-1, :-1], xs[:-1, 1:], xs[1:, 1:], xs[1:, :-1]], axis=-1)
     qy = np.stack([ys[:-1, :-1], ys[:-1, 1:], ys[1:, 1:], ys[1:, :-1]], axis=-1)
     if not (np.isfinite(qx).all() and np.isfinite(qy).all()):
-        raise ValueError(f"raster corners in CRS {src.to_string()} do not all transform to EPSG:28992")
+        raise ValueError(f"raster corners in CRS {src.to_string()} do not all transform to {dst.to_string()}")
     return qx, qy
 
 
@@ -107,7 +110,7 @@ def _clipped_area(qx, qy, x0, y0, side, ax, ay, bx, by):
 def _spread_quads(qx, qy, total, area, xmin, ymax, cell, nrows, ncols, out):
     """Add each quadrilateral's ``total`` to ``out`` in proportion to the area it covers of each cell.
 
-    qx, qy: (n, 4) corners (m, EPSG:28992); total, area: (n,) value and area (m²) of each
+    qx, qy: (n, 4) corners (m, analysis CRS); total, area: (n,) value and area (m²) of each
     quadrilateral; the grid's cell (r, c) spans x in [xmin + c·cell, xmin + (c+1)·cell] and
     y in [ymax − (r+1)·cell, ymax − r·cell].  Quadrilaterals with total 0 are skipped.
     """
@@ -140,7 +143,7 @@ def _spread_quads(qx, qy, total, area, xmin, ymax, cell, nrows, ncols, out):
 def spread_totals(qx: np.ndarray, qy: np.ndarray, totals: np.ndarray, grid: Grid) -> np.ndarray:
     """Totals of source quadrilaterals spread over ``grid`` by exact area weights.
 
-    ``qx, qy``: corners (…, 4) in EPSG:28992 (from :func:`cell_quads`); ``totals``: the value of
+    ``qx, qy``: corners (…, 4) in the analysis CRS (from :func:`cell_quads`); ``totals``: the value of
     each quadrilateral (shape ``qx.shape[:-1]``).  Returns an array of ``grid.shape`` whose sum is
     Σ totals × (share of each quadrilateral inside the extent).
     """

@@ -271,7 +271,7 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
             for name, a in runs.items():
                 g.create_array(name, data=np.asarray(a), chunks=(max(1, min(len(a), 1 << 22)),))
         root.attrs.update({"runs_done": int(result.runs_done), "seconds": float(result.seconds),
-                           "grid": [*grid.bounds, grid.cell], **(attrs or {})})
+                           "grid": [*grid.bounds, grid.cell], "crs": grid.crs, **(attrs or {})})
         _write_manifest(tmp)
 
 
@@ -288,6 +288,9 @@ def iter_chunks(paths, grid):
         root = open_store(p)
         if list(root.attrs["grid"]) != [*grid.bounds, grid.cell]:
             raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
+        if root.attrs.get("crs") != grid.crs:
+            raise ValueError(f"{p}: chunk CRS {root.attrs.get('crs')} differs from the analysis CRS {grid.crs} "
+                             "(remove the store and rerun to recompute it)")
         extra = sorted(set(member_names(root)[0]) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn"})
         cols = {name: root[name][:] for name in (*PER_FLIGHT, *extra)}  # a fixed column order
         fn = root["fn"][:]
@@ -304,11 +307,11 @@ def iter_chunks(paths, grid):
 
 
 def write_ir_dataset(ir, sum_ir, grid, path, attrs: dict) -> None:
-    """The annual IR as an xarray Dataset in Zarr with CF attributes (EPSG:28992 grid mapping)."""
+    """The annual IR as an xarray Dataset in Zarr with CF attributes (the grid's CRS as its grid mapping)."""
     import xarray as xr
     from pyproj import CRS as PCRS
 
-    crs = PCRS.from_epsg(28992)
+    crs = PCRS.from_user_input(grid.crs)
     ds = xr.Dataset(
         {
             "individual_risk": (("y", "x"), ir, {
@@ -318,7 +321,7 @@ def write_ir_dataset(ir, sum_ir, grid, path, attrs: dict) -> None:
             "individual_risk_sum": (("y", "x"), sum_ir, {
                 "long_name": "sum over flights of per-flight individual risk", "units": "1 / year",
                 "grid_mapping": "spatial_ref"}),
-            "spatial_ref": ((), 0, crs.to_cf()),
+            "spatial_ref": ((), 0, {**crs.to_cf(), "crs": grid.crs}),
         },
         coords={
             "x": ("x", grid.x_centres(), {"standard_name": "projection_x_coordinate", "units": "m"}),

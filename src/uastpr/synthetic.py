@@ -87,10 +87,12 @@ def city_density(dx: np.ndarray, dy: np.ndarray, rng: np.random.Generator) -> np
 
 def synthetic_city(hub_xy, extent, *, seed: int, radius_m: float, residents_in_radius: float,
                    square_side_m: float, residents_in_square: float, grid_cell_m: float = 100.0,
-                   analysis_cell_m: float = 5.0):
-    """CBS-style squares (GeoDataFrame, EPSG:28992, column ``aantal_inwoners``), calibrated.
+                   analysis_cell_m: float = 5.0, crs=CRS):
+    """CBS-style squares (GeoDataFrame in ``crs``, column ``aantal_inwoners``), calibrated.
 
-    Returns only squares with residents, as CBS does.
+    Returns only squares with residents, as CBS does.  The city is laid out by offsets from
+    the hub along the grid axes, so in another projected CRS (``crs``, the analysis CRS) it
+    is the same Delft-like city around that CRS's hub, its canal along grid north.
     """
     import geopandas as gpd
     from shapely import box
@@ -134,7 +136,7 @@ def synthetic_city(hub_xy, extent, *, seed: int, radius_m: float, residents_in_r
     geoms = box(X0[keep], Y0[keep], X0[keep] + g, Y0[keep] + g)
     ids = [f"E{int(x) // 100:04d}N{int(y) // 100:04d}" for x, y in zip(X0[keep], Y0[keep])]
     return gpd.GeoDataFrame({"crs28992res100m": ids, "aantal_inwoners": pop[keep].astype(np.int64)},
-                            geometry=geoms, crs=CRS)
+                            geometry=geoms, crs=crs)
 
 
 def _fix_total(pop: np.ndarray, mask: np.ndarray, residue: float) -> None:

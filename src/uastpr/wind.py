@@ -16,6 +16,12 @@ timestamp, so it does not depend on which other rows the file holds).  Rows with
 DD or FH are dropped and counted.  Hours above the cut-off are flagged, not deleted.  An
 hour (YYYYMMDD, HH) that occurs twice is refused, naming the file, line and hour: a
 repeated hour is a concatenation mistake, and would be weighted as two hours.
+
+Directions are from true north; the grid's north differs by the meridian convergence γ of
+the analysis CRS at the hub.  :func:`rotate_to_grid` is the one place where the wind is turned
+into the grid: ``dd_grid_deg`` = DD − γ, and ``u120_ms``/``v120_ms`` become the components
+along the grid's x and y axes (docs/model.md §2).  Every consumer of the table (demand, crash
+kernel, He wind hours) reads the rotated columns.
 """
 
 from __future__ import annotations
@@ -143,6 +149,33 @@ def direction_to_uv(speed_ms, dd_from_deg):
     rad = np.deg2rad(np.asarray(dd_from_deg, dtype=float))
     s = np.asarray(speed_ms, dtype=float)
     return -s * np.sin(rad), -s * np.cos(rad)
+
+
+def grid_direction(dd_from_deg, convergence_deg: float) -> np.ndarray:
+    """The direction the wind comes from, clockwise from grid north (degrees, (0, 360]; calm 0
+    stays 0): DD − γ, for ``dd_from_deg`` measured from true north and the meridian convergence
+    γ (``grid.meridian_convergence_deg``; grid north γ clockwise of true north).  With γ = 0
+    the directions are returned unchanged, bit for bit."""
+    dd = np.asarray(dd_from_deg, dtype=float)
+    g = np.mod(dd - float(convergence_deg), 360.0)
+    return np.where(dd == 0.0, 0.0, np.where(g == 0.0, 360.0, g))
+
+
+def rotate_to_grid(table: pd.DataFrame, convergence_deg: float) -> pd.DataFrame:
+    """The wind table in grid axes: adds ``dd_grid_deg`` (:func:`grid_direction`) and sets
+    ``u120_ms``, ``v120_ms`` to the components along grid x and y of the direction blown
+    towards.  ``dd_deg`` (true north) is kept for the wind rose; speeds and random draws are
+    unchanged.  With γ = 0 ``u120_ms``, ``v120_ms`` equal the unrotated ones bit for bit."""
+    out = table.copy()
+    dd_grid = grid_direction(out["dd_deg"].to_numpy(), convergence_deg)
+    u, v = direction_to_uv(out["speed120_ms"].to_numpy(), dd_grid)
+    cols = list(out.columns)
+    out["dd_grid_deg"] = dd_grid
+    out["u120_ms"] = u
+    out["v120_ms"] = v
+    out = out[cols[:cols.index("dd_deg") + 1] + ["dd_grid_deg"] + cols[cols.index("dd_deg") + 1:]]
+    out.attrs = {**table.attrs, "grid_convergence_deg": float(convergence_deg)}
+    return out
 
 
 def ingest_knmi(path, *, seed: int, measurement_height_m: float = 10.0, shear_exponent: float = 0.27,

@@ -10,7 +10,7 @@ and line.
 
 ERA5: the variables ``u10`` and ``v10`` (m/s, 10 m, eastward and northward: the direction the
 wind blows towards) on dims (``time`` or ``valid_time``, ``latitude``, ``longitude``), read at
-the grid point nearest the hub (EPSG:28992 → lon/lat by pyproj).  The speed is √(u² + v²) and
+the grid point nearest the hub (analysis CRS → lon/lat by pyproj).  The speed is √(u² + v²) and
 the direction it comes from (270° − atan2(v, u)) mod 360 in (0, 360]; a zero vector is calm.
 An hour with u10 or v10 missing (NaN) is dropped and counted; an infinite value or a repeated
 time is an error naming the variable and index.  The locked environment has no netCDF4 or
@@ -136,20 +136,19 @@ def open_era5(path):
     return ds
 
 
-def hub_lonlat(hub_xy) -> tuple[float, float]:
-    """(lon, lat) in degrees (WGS 84) of a point in EPSG:28992."""
-    from pyproj import Transformer
+def hub_lonlat(hub_xy, crs="EPSG:28992") -> tuple[float, float]:
+    """(lon, lat) in degrees (WGS 84) of a point in ``crs`` (the analysis CRS)."""
+    from .grid import xy_to_lonlat
 
-    tr = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
-    lon, lat = tr.transform(float(hub_xy[0]), float(hub_xy[1]))
-    return float(lon), float(lat)
+    return xy_to_lonlat(crs, hub_xy[0], hub_xy[1])
 
 
-def read_era5(path, hub_xy) -> tuple[pd.DataFrame, dict]:
-    """u10, v10 at the grid point nearest the hub as columns time_utc, dd_deg, speed_ms, and counts."""
+def read_era5(path, hub_xy, crs="EPSG:28992") -> tuple[pd.DataFrame, dict]:
+    """u10, v10 at the grid point nearest the hub (``hub_xy`` in ``crs``) as columns time_utc,
+    dd_deg, speed_ms, and counts."""
     ds = open_era5(path)
     with ds:
-        lon, lat = hub_lonlat(hub_xy)
+        lon, lat = hub_lonlat(hub_xy, crs)
         lons = ds["longitude"].to_numpy()
         if lons.max() > 180:  # 0..360 longitudes
             lon = lon % 360.0
@@ -189,14 +188,14 @@ def read_era5(path, hub_xy) -> tuple[pd.DataFrame, dict]:
 
 
 def ingest_wind_file(path, source: str, *, seed: int, measurement_height_m: float, shear_exponent: float,
-                     cutoff_speed_ms: float, csv_columns: dict | None = None, hub_xy=None):
+                     cutoff_speed_ms: float, csv_columns: dict | None = None, hub_xy=None, crs="EPSG:28992"):
     """Hourly wind table at 120 m and summary from a ``csv`` or ``era5`` file."""
     if source == "csv":
         raw, counts = read_wind_csv(path, csv_columns)
     elif source == "era5":
         if hub_xy is None:
             raise WindError(f"{path}: an ERA5 record needs the hub (scenario.hub_xy) to pick its grid point")
-        raw, counts = read_era5(path, hub_xy)
+        raw, counts = read_era5(path, hub_xy, crs)
     else:
         raise WindError(f"{path}: wind source '{source}' is not 'csv' or 'era5'")
     table, summary = wind_table(path, raw["time_utc"], raw["dd_deg"].to_numpy(), raw["speed_ms"].to_numpy(),

@@ -10,7 +10,7 @@ rule generate_synthetic_census:
         census="results/{scenario}/inputs/synthetic_census_100m.gpkg",
     params:
         seed=config["seed"],
-        scenario=cfg_keys("scenario.hub_xy", "scenario.extent", "scenario.service_radius_m",
+        scenario=cfg_keys("scenario.crs", "scenario.hub_xy", "scenario.extent", "scenario.service_radius_m",
                           "scenario.square_side_m", "scenario.cell_size_m")["scenario"],
         synthetic=config["census"]["synthetic"],
     conda:
@@ -50,8 +50,8 @@ rule rasterize_census:
     params:
         census=config["census"],
         column=census_column(config),
-        scenario=cfg_keys("scenario.hub_xy", "scenario.extent", "scenario.cell_size_m", "scenario.service_radius_m",
-                          "scenario.square_side_m")["scenario"],
+        scenario=cfg_keys("scenario.crs", "scenario.hub_xy", "scenario.extent", "scenario.cell_size_m",
+                          "scenario.service_radius_m", "scenario.square_side_m")["scenario"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
@@ -75,7 +75,8 @@ rule ingest_wind:
     params:
         seed=config["seed"],
         wind=config["wind"],
-        hub_xy=config["scenario"]["hub_xy"] if config["wind"]["source"] == "era5" else None,
+        hub_xy=config["scenario"]["hub_xy"],
+        crs=config["scenario"]["crs"],
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -28,25 +28,42 @@ properties:
         type: string
         minLength: 1
         default: synthetic
+      crs:
+        description: "Analysis CRS: any projected CRS whose axes are in metres, as pyproj reads it (e.g. 'EPSG:28992' RD New, 'EPSG:32631' UTM 31N, or WKT); a geographic CRS (degrees) or one in feet is refused. scenario.hub_xy and scenario.extent are in it, every census file and raster in another CRS is reprojected into it, and every GeoTIFF, GeoPackage and Zarr output carries it. Wind directions (from true north) are rotated into the grid by the CRS's meridian convergence at the hub."
+        type: string
+        minLength: 1
+        default: "EPSG:28992"
       hub_xy:
-        description: Hub coordinates [x, y] in EPSG:28992 (RD New) metres.
-        type: array
+        description: "Hub coordinates [x, y] in metres of scenario.crs (the default is in EPSG:28992, RD New). null when the hub is given as scenario.hub_lonlat (a config merged over config/config.yaml must set it to null then)."
+        type: [array, "null"]
         items: {type: number}
         minItems: 2
         maxItems: 2
         default: [84500, 446500]
+      hub_lonlat:
+        description: "Hub as [longitude, latitude] in degrees (WGS 84), instead of scenario.hub_xy: it is transformed to scenario.crs, which gives hub_xy. Give one of the two (both only when they are the same point to 0.01 m). null: the hub is scenario.hub_xy. With hub_lonlat and no extent in the config, the extent is derived (scenario.extent null)."
+        type: [array, "null"]
+        items: {type: number}
+        minItems: 2
+        maxItems: 2
+        default: null
       service_radius_m:
         description: Blom service radius around the hub (m); destinations and resident counts are taken inside it.
         type: number
         exclusiveMinimum: 0
         default: 2500
       extent:
-        description: Analysis extent [xmin, ymin, xmax, ymax] in EPSG:28992 metres, each a multiple of cell_size_m. Crash runs outside it meet no population.
-        type: array
+        description: "Analysis extent [xmin, ymin, xmax, ymax] in metres of scenario.crs (the default is in EPSG:28992), each a multiple of cell_size_m. Crash runs outside it meet no population. null derives it: the square centred on the hub of half side max(scenario.service_radius_m, demand.he.service_radius_m, scenario.square_side_m / 2) + scenario.extent_margin_m, snapped outward to multiples of cell_size_m, plan.cell_m and (census.source synthetic) census.synthetic.grid_cell_m."
+        type: [array, "null"]
         items: {type: number}
         minItems: 4
         maxItems: 4
         default: [81000, 443000, 88000, 450000]
+      extent_margin_m:
+        description: "Margin (m) beyond the largest service radius or half square of a derived extent (scenario.extent null); crash runs beyond the extent meet no population, and Blom's descents land within a few hundred metres of the track. Not used when scenario.extent is given."
+        type: number
+        minimum: 0
+        default: 1200
       cell_size_m:
         description: Side of a square analysis-grid cell (m); Blom uses 5 m (|G| = 25 m²). The largest grid-sized job must fit this machine's memory (or the UASTPR_MEM_LIMIT_MB environment variable, in MB); a grid that does not is refused before any job, naming its cells and the GiB it needs.
         type: number

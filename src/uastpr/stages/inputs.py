@@ -11,10 +11,10 @@ from .. import census as cen
 from ..census_raster import rasterize_population_raster
 from ..dasymetric import dasymetric_population, landcover_densities
 from ..figures import population_map, wind_rose, wind_speed_distribution
-from ..grid import Grid
+from ..grid import Grid, meridian_convergence_deg
 from ..io import read_raster, write_json, write_raster, write_table
 from ..synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
-from ..wind import calm_table, ingest_knmi
+from ..wind import calm_table, ingest_knmi, rotate_to_grid
 from ..wind_sources import ingest_wind_file
 
 log = logging.getLogger(__name__)
@@ -26,7 +26,7 @@ def generate_synthetic_census(inputs, outputs, *, seed: int, scenario: dict, syn
         scenario["hub_xy"], scenario["extent"], seed=seed, radius_m=scenario["service_radius_m"],
         residents_in_radius=synthetic["residents_in_radius"], square_side_m=scenario["square_side_m"],
         residents_in_square=synthetic["residents_in_square"], grid_cell_m=synthetic["grid_cell_m"],
-        analysis_cell_m=scenario["cell_size_m"],
+        analysis_cell_m=scenario["cell_size_m"], crs=Grid.from_config(scenario).crs,
     )
     log.info("synthetic city: %d squares with residents, %d persons", len(gdf), gdf["aantal_inwoners"].sum())
     write_cbs_grid(gdf, outputs["census"])
@@ -58,20 +58,22 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
         extra["raster_units"] = census["raster_units"]
     elif source == "dasymetric":
         density, dry, covered, extra = landcover_densities(inputs["landcover"], grid, census["landcover_weights"])
-        gdf = cen.read_census(path, column, source=source, layer=census["layer"], secret_value=census["secret_value"])
+        gdf = cen.read_census(path, column, source=source, layer=census["layer"], secret_value=census["secret_value"],
+                              crs=grid.crs)
         n_secret = gdf.attrs["n_secret"]
         total_file = float(gdf["population"].sum())
-        gdf, sup = _supplement(gdf, inputs, census)
+        gdf, sup = _supplement(gdf, inputs, census, grid.crs)
         extra.update(sup)
         pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=census["supersample"],
                                            path=str(path))
         extra.update(names)
     else:
         src = "cbs_grid" if source == "synthetic" else source
-        gdf = cen.read_census(path, column, source=src, layer=census["layer"], secret_value=census["secret_value"])
+        gdf = cen.read_census(path, column, source=src, layer=census["layer"], secret_value=census["secret_value"],
+                              crs=grid.crs)
         n_secret = gdf.attrs["n_secret"]
         total_file = float(gdf["population"].sum())
-        gdf, extra = _supplement(gdf, inputs, census)
+        gdf, extra = _supplement(gdf, inputs, census, grid.crs)
         pop = cen.rasterize_population(gdf, grid, supersample=census["supersample"], path=str(path))
     hub = scenario["hub_xy"]
     summary = {
@@ -100,19 +102,22 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
     write_json(summary, outputs["summary"])
 
 
-def _supplement(gdf, inputs, census: dict):
+def _supplement(gdf, inputs, census: dict, crs):
     """``gdf`` plus the supplement census around it (census.supplement_path), if one is given."""
     if "supplement" not in inputs:
         return gdf, {}
     column = census["supplement_column"] or "AANT_INW"
-    sup = cen.read_census(inputs["supplement"], column, source="cbs_polygons", secret_value=census["secret_value"])
+    sup = cen.read_census(inputs["supplement"], column, source="cbs_polygons", secret_value=census["secret_value"],
+                          crs=crs)
     return cen.add_supplement(gdf, sup, inputs["supplement"])
 
 
-def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy=None) -> None:
-    """Hourly wind at 120 m (``outputs["table"]``) and what was read (``outputs["summary"]``).
+def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = "EPSG:28992") -> None:
+    """Hourly wind at 120 m in grid axes (``outputs["table"]``) and what was read (``outputs["summary"]``).
 
-    ``hub_xy`` (EPSG:28992) picks the grid point of an ERA5 record."""
+    ``hub_xy`` (in the analysis CRS ``crs``) picks the grid point of an ERA5 record and is where
+    the meridian convergence that rotates the wind from true into grid north is taken
+    (:func:`uastpr.wind.rotate_to_grid`, the one place the wind is rotated)."""
     if wind["source"] == "calm":
         table, summary = calm_table(wind["cutoff_speed_ms"])
     elif wind["source"] in ("csv", "era5"):
@@ -120,11 +125,16 @@ def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy=None) -> None:
                                           measurement_height_m=wind["measurement_height_m"],
                                           shear_exponent=wind["shear_exponent"],
                                           cutoff_speed_ms=wind["cutoff_speed_ms"], csv_columns=wind["csv_columns"],
-                                          hub_xy=hub_xy)
+                                          hub_xy=hub_xy, crs=crs)
     else:
         table, summary = ingest_knmi(inputs["wind"], seed=seed, measurement_height_m=wind["measurement_height_m"],
                                      shear_exponent=wind["shear_exponent"], cutoff_speed_ms=wind["cutoff_speed_ms"])
     summary["wind_source"] = wind["source"]
+    gamma = meridian_convergence_deg(crs, hub_xy[0], hub_xy[1])
+    table = rotate_to_grid(table, gamma)
+    summary.update(crs=crs, grid_convergence_deg=gamma)
+    log.info("wind rotated into the grid of %s: meridian convergence %.4f° at the hub %s (direction from grid "
+             "north = direction from true north - convergence)", crs, gamma, list(hub_xy))
     write_table(table, outputs["table"])
     write_json(summary, outputs["summary"])
 

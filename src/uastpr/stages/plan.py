@@ -25,7 +25,7 @@ def plan_he_paths(inputs, outputs, *, hub_xy, plan: dict, he_radius_m: float) ->
     sweep = plan_sweep(population, grid, hub_xy, dest_xy, plan["ratios"], cell_m=plan["cell_m"],
                        service_radius_m=he_radius_m, simplify_tol_cells=plan["simplify_tol_cells"],
                        max_cost_change=plan["max_cost_change"])
-    gdf = paths_to_geodataframe(sweep, dest_ids=od["od_id"].to_numpy())
+    gdf = paths_to_geodataframe(sweep, dest_ids=od["od_id"].to_numpy(), crs=grid.crs)
     with atomic_path(outputs["paths"]) as tmp:
         write_paths_gpkg(gdf, tmp)
     summary = (gdf.groupby("ratio", sort=False)

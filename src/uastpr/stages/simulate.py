@@ -111,8 +111,9 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
 
 
 def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
-    """(u, v) at 120 m (m/s) of the hours a He run may draw (at or below the cut-off), from the
-    measured speed and direction of the wind table with ``wind_cfg``'s shear exponent.
+    """(u, v) at 120 m (m/s, grid axes) of the hours a He run may draw (at or below the cut-off),
+    from the measured speed and the grid direction (``dd_grid_deg``, :func:`uastpr.wind.rotate_to_grid`)
+    of the wind table with ``wind_cfg``'s shear exponent.
 
     The same exponent then converts the record to 120 m and shapes the descent's wind profile,
     so a ``wind.shear_exponent`` variant changes both; with the exponent the table was built
@@ -120,7 +121,7 @@ def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
     """
     s120 = to_reference_height(wind["speed10_ms"].to_numpy(), wind_cfg["measurement_height_m"],
                                wind_cfg["shear_exponent"])
-    u, v = direction_to_uv(s120, wind["dd_deg"].to_numpy())
+    u, v = direction_to_uv(s120, wind["dd_grid_deg"].to_numpy())
     table = pd.DataFrame({"speed120_ms": s120, "u120_ms": u, "v120_ms": v,
                           "above_cutoff": s120 > wind_cfg["cutoff_speed_ms"]})
     return table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)]
