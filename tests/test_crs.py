@@ -286,7 +286,7 @@ def test_census_is_reprojected_into_the_analysis_crs_and_rasterised_there(tmp_pa
     rd = read_census(CBS_WIJK_2017, "AANT_INW")
     utm = read_census(CBS_WIJK_2017, "AANT_INW", crs=UTM)
     assert utm.crs.to_epsg() == 32631 and utm["population"].sum() == rd["population"].sum()
-    # areas agree to the UTM scale factor (k² ≈ 0.99929 at Delft, against RD's ≈ 1.0000)
+    # areas agree to the scale factors (k² = 0.99941 at Delft in UTM 31N, 0.99988 in RD)
     ratio = utm.geometry.area.sum() / rd.geometry.area.sum()
     assert 0.998 < ratio < 1.0
     # the rule function writes a population raster in UTM, conserving the in-extent total

@@ -104,7 +104,7 @@ def meridian_convergence_deg(crs, x: float, y: float) -> float:
 
     A direction with azimuth α from true north has the grid bearing α − γ (clockwise from grid
     north): true north itself points along the grid bearing −γ.  γ ≈ (λ − λ₀) sin φ for a
-    transverse Mercator: +1.07° at Delft in UTM 31N, −0.81° in RD New (docs/model.md §2).
+    transverse Mercator: +1.07° at Delft in UTM 31N, −0.81° in RD New (docs/model.md §0).
     PROJ's value for the CRS's own datum (Bessel for RD); the meridians of WGS 84 differ from
     Bessel's by the datum's rotation, about 0.0005° at Delft.
     """

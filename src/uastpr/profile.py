@@ -25,7 +25,7 @@ There is no dwell at the destination; the mass switches from ``m_UA + payload`` 
 
 Representation (for Numba kernels): the profile of every flight is a run of linear
 segments in flat arrays — segment ``k`` starts at time ``t0[k]`` (s after take-off) at
-position ``p0[k]`` (x, y in EPSG:28992 m, z in m above ground) and moves at constant
+position ``p0[k]`` (x, y in m of the analysis CRS, z in m above ground) and moves at constant
 velocity ``v[k]`` (m/s) with mass ``mass[k]`` (kg) — and flight ``i`` owns segments
 ``seg_start[i] <= k < seg_end[i]``.  A phase is split at every polyline vertex it crosses,
 so a phase may own several segments.  :func:`_state_at` evaluates a flight at a time by

@@ -20,7 +20,7 @@ repeated hour is a concatenation mistake, and would be weighted as two hours.
 Directions are from true north; the grid's north differs by the meridian convergence γ of
 the analysis CRS at the hub.  :func:`rotate_to_grid` is the one place where the wind is turned
 into the grid: ``dd_grid_deg`` = DD − γ, and ``u120_ms``/``v120_ms`` become the components
-along the grid's x and y axes (docs/model.md §2).  Every consumer of the table (demand, crash
+along the grid's x and y axes (docs/model.md §0).  Every consumer of the table (demand, crash
 kernel, He wind hours) reads the rotated columns.
 """
 
