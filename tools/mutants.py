@@ -61,6 +61,7 @@ T_PROFILE = ("tests/test_profile.py", "tests/test_exact.py")
 T_DEMAND = ("tests/test_demand.py",)
 T_CENSUS = ("tests/test_census.py",)
 T_WIND = ("tests/test_wind.py",)
+T_CRS = ("tests/test_crs.py",)
 T_IND = ("tests/test_indicators.py", "tests/test_simulate.py")
 T_REUSE = ("tests/test_simulate.py", "tests/test_stages.py")
 T_STORE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
@@ -241,6 +242,11 @@ MUTANTS: tuple[Mutant, ...] = (
     M("wind-hour-block-start", S + "wind.py",
       'time = date + pd.to_timedelta(raw["HH"], unit="h")', 'time = date + pd.to_timedelta(raw["HH"] - 1, unit="h")',
       T_WIND),
+    M("wind-grid-rotation-sign", S + "wind.py",
+      "g = np.mod(dd - float(convergence_deg), 360.0)", "g = np.mod(dd + float(convergence_deg), 360.0)", T_CRS),
+    M("wind-grid-rotation-dropped", S + "wind.py",
+      'u, v = direction_to_uv(out["speed120_ms"].to_numpy(), dd_grid)',
+      'u, v = direction_to_uv(out["speed120_ms"].to_numpy(), out["dd_deg"].to_numpy())', T_CRS),
     # --- indicators
     M("indicators-se-weights-not-squared", S + "indicators.py",
       "self.var += float(np.sum(w * w * var))", "self.var += float(np.sum(w * var))", T_IND),
