@@ -313,3 +313,19 @@ def test_figure_axes_name_the_crs(tmp_path, monkeypatch):
     pop = np.ones(UGRID.shape)
     figures.population_map(pop, UGRID, (593400.0, 5762200.0), tmp_path / "m.png", label="t")
     assert seen["labels"] == [("x (km, EPSG:32631)", "y (km, EPSG:32631)")]
+
+
+def test_synthetic_city_is_generated_around_the_hub_in_the_analysis_crs(tmp_path):
+    import geopandas as gpd
+
+    from uastpr.stages.inputs import generate_synthetic_census
+
+    cfg = validate_config({"scenario": {"crs": UTM, "hub_lonlat": list(RD_HUB_LONLAT)}})
+    sc = cfg["scenario"]
+    out = {"census": tmp_path / "syn.gpkg"}
+    generate_synthetic_census({}, out, seed=cfg["seed"], scenario=sc, synthetic=cfg["census"]["synthetic"])
+    gdf = gpd.read_file(out["census"])
+    assert gdf.crs.to_epsg() == 32631
+    c = gdf.geometry.centroid
+    near = np.hypot(c.x - sc["hub_xy"][0], c.y - sc["hub_xy"][1]) <= sc["service_radius_m"]
+    assert gdf.loc[near, "aantal_inwoners"].sum() == pytest.approx(120838, rel=0.02)
