@@ -299,7 +299,9 @@ def test_census_is_reprojected_into_the_analysis_crs_and_rasterised_there(tmp_pa
                      scenario=cfg["scenario"], he_radius_m=1000)
     pop, g, _ = read_raster(out["raster"], crs=UTM)
     assert g.crs == UTM and g.bounds == tuple(cfg["scenario"]["extent"])
-    assert read_json(out["summary"])["residents_on_grid"] == pytest.approx(pop.sum())
+    s = read_json(out["summary"])
+    assert s["residents_on_grid"] == pytest.approx(pop.sum()) and s["grid"]["crs"] == UTM
+    assert s["hub_xy"] == cfg["scenario"]["hub_xy"]
 
 
 def test_figure_axes_name_the_crs(tmp_path, monkeypatch):

@@ -58,7 +58,7 @@ def test_utm_outputs_carry_their_crs_and_the_wind_is_rotated(runs):
         wind = _json(run, "inputs/wind_summary.json")
         assert wind["crs"] == f"EPSG:{epsg}" and wind["grid_convergence_deg"] == pytest.approx(gamma, abs=1e-4)
     utm = _json(runs["delft-utm"], "inputs/population_summary.json")
-    assert utm["grid"]["extent"] == [588850.0, 5757650.0, 597900.0, 5766700.0]
+    assert utm["grid"]["extent"] == [588850.0, 5757650.0, 597900.0, 5766700.0] and utm["grid"]["crs"] == "EPSG:32631"
     rd = _json(runs["delft"], "inputs/population_summary.json")
     # the same census in both grids: residents within 2.5 km of the hub agree to 0.1 %
     assert utm["residents_within_service_radius"] == pytest.approx(rd["residents_within_service_radius"], rel=1e-3)

@@ -79,7 +79,8 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
     summary = {
         "census_source": source,
         "census_path": str(path) if path else None,
-        "grid": {"extent": list(grid.bounds), "cell_size_m": grid.cell, "shape": list(grid.shape)},
+        "grid": {"crs": grid.crs, "extent": list(grid.bounds), "cell_size_m": grid.cell, "shape": list(grid.shape)},
+        "hub_xy": list(hub),
         "residents_on_grid": float(pop.sum()),
         "residents_in_file": total_file,
         "areas_with_secret_code": n_secret,
