@@ -19,7 +19,7 @@ Generated from `workflow/schemas/config.schema.yaml` by `python tools/config_doc
 a test fails when the two disagree.  Every key is optional: a missing key takes the
 default shown.  The workflow validates the merged configuration before any job starts;
 an unknown key, a wrong type or a value out of range stops it with a message naming the
-key.  Coordinates are EPSG:28992 (RD New) metres.  Units are in the key names
+key.  Coordinates are metres of `scenario.crs` (default EPSG:28992, RD New).  Units are in the key names
 (`_m` metres, `_ms` m/s, `_kg`, `_j` joules, `_per_h` per flight hour, `_per_km2`
 persons per km²) or stated in the description.
 
@@ -27,8 +27,10 @@ Shipped configurations (inputs in `resources/delft/`, see its `PROVENANCE.md`):
 `config/config.yaml`, the default: real Delft, the CBS 2023 buurten with their 2017
 estimates placed on the ESA WorldCover built-up cells, the CBS 2017 wijken around them, the
 KNMI 344 record; and overlays of it: `config/real-delft.yaml` (wave 1's CBS 2017 wijken),
-`config/real-delft-worldpop.yaml` (the WorldPop raster), `config/synthetic.yaml` (the
-synthetic Delft-like city) and `config/quick.yaml` (a small synthetic smoke run).
+`config/real-delft-worldpop.yaml` (the WorldPop raster), `config/real-delft-utm.yaml` (the
+default in UTM 31N, EPSG:32631, its hub in longitude/latitude and its extent derived),
+`config/synthetic.yaml` (the synthetic Delft-like city) and `config/quick.yaml` (a small
+synthetic smoke run).
 Run another with `snakemake --cores 2 --configfile path/to/file.yaml`; it is merged over
 the default file (mappings key by key, lists replaced), so it only needs the keys it
 changes. One exception: a file (or `--config`) that names another `census.source` or
