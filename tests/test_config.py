@@ -54,7 +54,7 @@ def test_shipped_configs_validate(name):
     update_config(raw, overlay)
     cfg = validate_config(raw, repo=REPO, configfiles=[REPO / "config" / "config.yaml", REPO / "config" / name])
     assert cfg["scenario"]["name"] == overlay["scenario"]["name"]
-    if name != "config.yaml" and overlay["census"]["source"] != "dasymetric":
+    if overlay.get("census", {}).get("source", "dasymetric") != "dasymetric":
         # a changed census source starts the section afresh: none of the default's file keys remain
         assert cfg["census"]["supplement_path"] is None and cfg["census"]["landcover_path"] is None
         assert cfg["census"]["column"] == overlay["census"].get("column")
