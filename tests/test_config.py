@@ -345,3 +345,17 @@ def test_a_layer_changing_a_source_starts_its_section_afresh(tmp_path):
     same.write_text("census:\n  source: dasymetric\n  column: pop\n")
     m2 = {"census": {"source": "dasymetric", "path": "a.geojson", "column": "pop", "supplement_path": "b.geojson"}}
     assert restart_changed_sources(m2, [base, same])["census"] == m2["census"]
+
+
+def test_a_key_of_a_restarted_section_is_not_located_in_the_layers_below(tmp_path):
+    """KeyLocator: after a layer changes census.source, a census key is never traced to a file below it."""
+    from uastpr.config import KeyLocator
+
+    base = tmp_path / "base.yaml"
+    base.write_text("census:\n  source: dasymetric\n  column: inw\nwind:\n  source: knmi\n  path: w.txt\n")
+    other = tmp_path / "other.yaml"
+    other.write_text("census:\n  source: cbs_grid\n  path: c.gpkg\n")
+    loc = KeyLocator([base, other])
+    assert loc.locate("census.column") is None
+    assert loc.locate("census.path") == f"at {other}:3"
+    assert loc.locate("wind.path") == f"at {base}:6"

@@ -418,18 +418,30 @@ def restart_changed_sources(config: dict, configfiles: Sequence[Path | str] = ()
     if not layers:
         return config
     out = dict(config)
-    for section in SOURCE_SECTIONS:
+    for section, start in source_restarts(layers).items():
         merged: dict = {}
-        for layer in layers:
+        for layer in layers[start:]:
             part = layer.get(section) if isinstance(layer, dict) else None
-            if not isinstance(part, dict):
-                continue
-            if "source" in part and "source" in merged and part["source"] != merged["source"]:
-                merged = {}
-            merged = _merge(merged, part)
+            if isinstance(part, dict):
+                merged = _merge(merged, part)
         if section in out and isinstance(out[section], dict) and merged.get("source") == out[section].get("source"):
             out[section] = merged
     return out
+
+
+def source_restarts(layers: Sequence[Any]) -> dict[str, int]:
+    """Per source section, the index of the last layer that started it afresh (0: none did)."""
+    starts = {}
+    for section in SOURCE_SECTIONS:
+        starts[section], source = 0, None
+        for i, layer in enumerate(layers):
+            part = layer.get(section) if isinstance(layer, dict) else None
+            if not isinstance(part, dict) or "source" not in part:
+                continue
+            if source is not None and part["source"] != source:
+                starts[section] = i
+            source = part["source"]
+    return starts
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -546,7 +558,11 @@ class KeyLocator:
         else:
             if tokens:
                 return "set by --config"
-        for path in reversed(self.files):
+        floor = 0
+        if tokens and tokens[0] in SOURCE_SECTIONS:  # layers below a source change do not set its keys
+            layers = [load_config_file(f) for f in self.files] + ([self.cli] if self.cli else [])
+            floor = source_restarts(layers)[tokens[0]]
+        for path in reversed(self.files[floor:]):
             root = self._node(path)
             found = self._walk(root, tokens) if root is not None else None
             if found is not None:
