@@ -133,6 +133,23 @@ def test_per_flight_results_do_not_depend_on_chunking():
     ir1 = -np.expm1(whole.log1m_ir)
     ir2 = -np.expm1(a.log1m_ir + b.log1m_ir)
     np.testing.assert_allclose(ir2, ir1, rtol=1e-12, atol=0)
+    # the replicate grids: the group of a run is a function of (seed, flight, run), so chunking
+    # changes them only by rounding; they add up to the sum form
+    np.testing.assert_allclose(a.group_ir + b.group_ir, whole.group_ir, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(whole.group_ir.sum(axis=0), whole.sum_ir, rtol=1e-12, atol=0)
+    assert whole.group_ir.shape == (10, *GRID.shape) and (whole.group_ir > 0).sum(axis=(1, 2)).min() > 0
+
+
+def test_runs_fall_in_balanced_replicate_groups_keyed_by_flight_and_run():
+    from uastpr.simulate import N_GROUPS, run_group
+
+    g = run_group(3, 17, np.arange(245))
+    assert set(np.bincount(g, minlength=N_GROUPS)) == {24, 25}
+    np.testing.assert_array_equal(np.diff(g) % N_GROUPS, 1)  # consecutive runs, consecutive groups
+    offsets = run_group(3, np.arange(2000), 0)
+    assert np.bincount(offsets, minlength=N_GROUPS).min() > 150  # the offsets spread over the groups
+    assert not np.array_equal(offsets, run_group(4, np.arange(2000), 0))
+    np.testing.assert_array_equal(run_group(3, np.arange(2000), 5), (offsets + 5) % N_GROUPS)
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 Numba threads (NUMBA_NUM_THREADS=1)")
@@ -146,6 +163,8 @@ def test_per_flight_results_do_not_depend_on_threads():
     t2 = _run(n=90, threads=2)
     np.testing.assert_array_equal(t2.cgrf, whole.cgrf)
     np.testing.assert_allclose(-np.expm1(t2.log1m_ir), ir1, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(t2.group_ir, whole.group_ir, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(a.group_ir + b.group_ir, whole.group_ir, rtol=1e-12, atol=0)
 
 
 def test_runs_outside_the_raster_are_counted():
@@ -187,8 +206,10 @@ def test_estimates_from_stored_runs_equal_the_kernel():
                              6, res.duration_s, res.n_runs, w, np.full(6, 1.1), pop, GRID,
                              failure_rate_per_h=params.failure_rate_per_h, fatality_a_j=params.fatality_a_j,
                              fatality_b=params.fatality_b, shelter_probability=params.shelter_probability,
-                             fn_max=params.fn_max)
+                             fn_max=params.fn_max, flight_id=ids, seed=8)
     np.testing.assert_allclose(est["cgrf"], res.cgrf, rtol=1e-12)
+    np.testing.assert_allclose(est["group_ir"], res.group_ir, rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(est["group_ir"].sum(axis=0), res.sum_ir, rtol=1e-12, atol=1e-300)
     np.testing.assert_allclose(est["cgrf_var"], res.cgrf_var, rtol=1e-9)
     np.testing.assert_allclose(est["fn"], res.fn, rtol=1e-9, atol=1e-300)
     np.testing.assert_allclose(est["log1m_ir"], res.log1m_ir, rtol=1e-12, atol=1e-300)

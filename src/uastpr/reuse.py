@@ -39,8 +39,12 @@ HE_SENSITIVITY_RESIMULATED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p not
 
 def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2,
                        population, grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
-                       shelter_probability: float, fn_max: int):
-    """Per-path p_crash, CGRf, its variance and FN, and the IR grids, from stored runs."""
+                       shelter_probability: float, fn_max: int, flight_id=None, seed: int = 0):
+    """Per-path p_crash, CGRf, its variance and FN, and the IR grids, from stored runs.
+
+    With ``flight_id`` (per path) and ``seed``, also the replicate grids ``group_ir``
+    (:func:`uastpr.simulate.run_group`; the runs of a path stored in run order, paths in order).
+    """
     run_path = np.asarray(run_path, dtype=np.int64)
     run_cell = np.asarray(run_cell, dtype=np.int64)
     T = np.asarray(duration_s, dtype=float)
@@ -69,6 +73,17 @@ def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s,
     r = p_crash[up] * A[up] / (grid.cell_area * K[up]) * s
     log1m = np.bincount(uc, weights=w[up] * np.log1p(-r), minlength=ncell).reshape(grid.shape)
     lin = np.bincount(uc, weights=w[up] * r, minlength=ncell).reshape(grid.shape)
+    group_ir = None
+    if flight_id is not None:
+        if np.any(np.diff(run_path) < 0):
+            raise ValueError("stored runs must be in path order to place them in the replicate groups")
+        first = np.concatenate([[0], np.cumsum(np.bincount(run_path, minlength=n_paths))[:-1]])
+        k = np.arange(run_path.size) - first[run_path]
+        g = simulate.run_group(seed, np.asarray(flight_id, dtype=np.int64)[run_path], k)
+        term = (w * p_crash * A / (grid.cell_area * K))[run_path] * pf
+        group_ir = np.bincount(g[inside] * ncell + run_cell[inside], weights=term[inside],
+                               minlength=simulate.N_GROUPS * ncell).reshape(simulate.N_GROUPS, *grid.shape)
     return {"p_crash": p_crash, "cgrf": cgrf, "cgrf_var": cgrf_var, "fn": fn, "log1m_ir": log1m, "sum_ir": lin,
+            "group_ir": group_ir,
             "n_outside": np.bincount(run_path, weights=~inside, minlength=n_paths).astype(np.int64),
             "sum_pf": np.bincount(run_path, weights=pf, minlength=n_paths)}

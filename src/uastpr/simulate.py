@@ -70,6 +70,10 @@ DRAW_FAILURE_TIME = 0
 DRAW_STATE = 1          # 1..6: three normal pairs
 DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing (skipping DRAW_WIND_HOUR)
 DRAW_WIND_HOUR = 40
+#: Replicate groups of the runs (docs/model.md §6.6): run k of flight i is in group
+#: (o_i + k) mod N_GROUPS, o_i = ⌊N_GROUPS · uniform(run_key(seed, i, GROUP_KEY), 0)⌋ (``run_group``).
+N_GROUPS = 10
+GROUP_KEY = 0x47524F5550  # "GROUP": the run index of the key that places a flight's runs in the groups
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
 _INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
@@ -85,9 +89,11 @@ _RUN_MU = 16
 _RUN_ROWS = 17
 #: Columns of the per-thread cell table (one row per grid cell, so that an impact touches one
 #: cache line): persons in the cell; the current flight's Σ P(F) in the cell (zero between
-#: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i.
+#: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i; then, from ``_CELL_GROUP`` on, the
+#: N_GROUPS replicate grids Σ_i w_i R_I^i over the runs of each group (``ChunkResult.group_ir``).
 _CELL_POP, _CELL_FLIGHT_PF, _CELL_LOG1M_IR, _CELL_SUM_IR = range(4)
-_CELL_COLS = 4
+_CELL_GROUP = 4
+_CELL_COLS = _CELL_GROUP + N_GROUPS
 
 
 @dataclass(frozen=True)
@@ -265,6 +271,32 @@ class ChunkResult:
     sum_ir: np.ndarray        # grid: Σ_i w_i R_I^i
     runs_done: int
     seconds: float
+    #: (N_GROUPS, nrows, ncols): Σ_i w_i R_I^i restricted to the runs of each replicate group
+    #: (:func:`run_group`), the terms P(e|i)|A_i|/(|G| K_i)·P(F_k) of the runs in the group: the
+    #: groups add up to ``sum_ir`` (to rounding).  None only for results made without groups.
+    group_ir: np.ndarray | None = None
+
+
+@njit
+def _group_offset(seed, fid):
+    """The replicate group of run 0 of flight ``fid`` (run k: ``(offset + k) mod N_GROUPS``)."""
+    return min(int(rng.uniform(rng.run_key(seed, fid, GROUP_KEY), 0) * N_GROUPS), N_GROUPS - 1)
+
+
+@njit
+def _run_groups(seed, fids, ks):
+    out = np.empty(fids.size, dtype=np.int64)
+    for q in range(fids.size):
+        out[q] = (_group_offset(seed, fids[q]) + ks[q]) % N_GROUPS
+    return out
+
+
+def run_group(seed: int, flight_id, k) -> np.ndarray:
+    """The replicate group (0 … N_GROUPS−1) of run ``k`` of flight ``flight_id`` (arrays broadcast):
+    a function of (seed, flight id, run index) only, so of no chunking or thread count."""
+    f, kk = np.broadcast_arrays(np.asarray(flight_id, dtype=np.int64), np.asarray(k, dtype=np.int64))
+    return _run_groups(np.uint64(seed), np.ascontiguousarray(f).ravel(), np.ascontiguousarray(kk).ravel()
+                       ).reshape(f.shape)
 
 
 @njit
@@ -454,6 +486,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
     # the fields the prange body indexes, as local names: Numba's parfor loses stores into an
     # array reached through a named tuple's attribute (numba/numba#5872); calls may take tuples
     K, weight, p_crash, planform = flights.n_runs, flights.weight, flights.p_crash, flights.planform_area_m2
+    fids = flights.flight_id
     n_outside, sum_pf, sum_x, sum_x2, fn = out
     n = K.size
     n_blocks = cell_sums.shape[0]
@@ -495,6 +528,8 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
                 # per-cell sums of P(F) for this flight, then log1p of its IR contribution per cell touched
                 coef = p_crash[i] * planform[i] / (area * Ki)
                 w = weight[i]
+                wcoef = w * coef
+                g = _CELL_GROUP + _group_offset(seed, fids[i])
                 nt = 0
                 for k in range(o, o + Ki):
                     c = impact_cell[k]
@@ -504,6 +539,10 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
                             touched[nt] = c
                             nt += 1
                         sums[c, _CELL_FLIGHT_PF] += pf
+                        sums[c, g] += wcoef * pf
+                    g += 1
+                    if g == _CELL_COLS:
+                        g = _CELL_GROUP
                 for q in range(nt):
                     c = touched[q]
                     r = coef * sums[c, _CELL_FLIGHT_PF]
@@ -572,6 +611,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         log1m_ir=cell_sums[:, :, _CELL_LOG1M_IR].sum(axis=0).reshape(grid.shape),
         sum_ir=cell_sums[:, :, _CELL_SUM_IR].sum(axis=0).reshape(grid.shape),
         runs_done=total, seconds=seconds,
+        group_ir=np.ascontiguousarray(cell_sums[:, :, _CELL_GROUP:].sum(axis=0).T).reshape(N_GROUPS, *grid.shape),
     )
 
 

@@ -3,7 +3,8 @@
 A chunk store (Zarr v3 directory) holds per-flight arrays (``flight_id``, ``weight``,
 ``duration_s``, ``p_crash``, ``n_runs``, ``n_outside``, ``sum_pf``, ``cgrf``, ``cgrf_var``, ``fn``)
 and two grids on the analysis grid, ``log1m_ir`` = Σ_i w_i log1p(−R_I^i) and ``sum_ir`` =
-Σ_i w_i R_I^i, in 256×256 compressed chunks; all-zero chunks are not written, so sparse grids
+Σ_i w_i R_I^i, in 256×256 compressed chunks, and the replicate grids ``group_ir`` (one
+``sum_ir`` per group of runs, ``uastpr.simulate.run_group``); all-zero chunks are not written, so sparse grids
 cost little.  Stores are written to a temporary directory and renamed into place only when
 complete, so a killed job leaves nothing a rerun could take for finished.
 
@@ -266,6 +267,11 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
             arr = root.create_array(name, shape=grid.shape, dtype="float64", chunks=(GRID_CHUNK, GRID_CHUNK),
                                     fill_value=0.0, config={"write_empty_chunks": False})
             arr[:] = getattr(result, name)
+        if getattr(result, "group_ir", None) is not None:  # the replicate grids (docs/model.md §6.6)
+            g = np.asarray(result.group_ir, dtype=np.float64)
+            arr = root.create_array("group_ir", shape=g.shape, dtype="float64", chunks=(1, GRID_CHUNK, GRID_CHUNK),
+                                    fill_value=0.0, config={"write_empty_chunks": False})
+            arr[:] = g
         if runs:
             g = root.create_group("runs")
             for name, a in runs.items():
@@ -275,8 +281,10 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
         _write_manifest(tmp)
 
 
-def iter_chunks(paths, grid):
-    """Chunk by chunk, in the order given: (Σ log1p(−R) grid, Σ R grid, per-flight table, attrs).
+def iter_chunks(paths, grid, groups: bool = False):
+    """Chunk by chunk, in the order given: (Σ log1p(−R) grid, Σ R grid, per-flight table, attrs),
+    and with ``groups`` the replicate grids ``group_ir`` (G × nrows × ncols) as a fifth item
+    (a store without them raises ``ValueError`` naming it).
 
     The per-flight table of a chunk is sorted by ``flight_id``; a flight id that repeats, or
     chunks whose flight ranges overlap, raise ``ValueError`` (naming the store).  Each store is
@@ -288,7 +296,7 @@ def iter_chunks(paths, grid):
         root = open_store(p)
         if list(root.attrs["grid"]) != [*grid.bounds, grid.cell]:
             raise ValueError(f"{p}: chunk grid {root.attrs['grid']} differs from the analysis grid")
-        extra = sorted(set(member_names(root)[0]) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn"})
+        extra = sorted(set(member_names(root)[0]) - set(PER_FLIGHT) - {"log1m_ir", "sum_ir", "fn", "group_ir"})
         cols = {name: root[name][:] for name in (*PER_FLIGHT, *extra)}  # a fixed column order
         fn = root["fn"][:]
         for n in range(fn.shape[1]):
@@ -300,7 +308,13 @@ def iter_chunks(paths, grid):
                              "(chunks must hold disjoint, increasing flight ranges)")
         if len(ids):
             last = ids[-1]
-        yield root["log1m_ir"][:], root["sum_ir"][:], table, dict(root.attrs)
+        if not groups:
+            yield root["log1m_ir"][:], root["sum_ir"][:], table, dict(root.attrs)
+            continue
+        if "group_ir" not in root:
+            raise ValueError(f"{p}: the store has no replicate grids (group_ir): it was written by an older uastpr; "
+                             "remove it and rerun snakemake to recompute it")
+        yield root["log1m_ir"][:], root["sum_ir"][:], table, dict(root.attrs), root["group_ir"][:]
 
 
 def write_ir_dataset(ir, sum_ir, grid, path, attrs: dict) -> None:

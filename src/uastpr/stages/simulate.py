@@ -131,7 +131,8 @@ def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) 
     est = estimate_from_runs(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"],
                              len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"],
                              per_path["weight"], per_path["planform_m2"], population, grid,
-                             **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS}, fn_max=cfg["simulation"]["fn_max"])
+                             **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS}, fn_max=cfg["simulation"]["fn_max"],
+                             flight_id=per_path["flight_id"], seed=cfg["seed"])
     return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
                        n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0, **est)
 
