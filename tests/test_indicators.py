@@ -16,7 +16,7 @@ import pytest
 
 from uastpr import store
 from uastpr.grid import Grid
-from uastpr.indicators import CGRFH_THRESHOLD, FlightSums, compute
+from uastpr.indicators import CGRFH_THRESHOLD, FlightSums, compute, jackknife
 
 GRID = Grid(0.0, 0.0, 100.0, 60.0, 5.0)  # 20 columns, 12 rows
 HUB = (52.5, 32.5)                       # a cell centre
@@ -121,6 +121,7 @@ class _Chunk:
         self.fn = np.sort(r.uniform(0, 1e-6, (n, fn_max)), axis=1)[:, ::-1].copy()
         self.log1m_ir = -r.uniform(0, 1e-5, GRID.shape)
         self.sum_ir = -self.log1m_ir
+        self.group_ir = np.moveaxis(r.dirichlet(np.ones(10), size=GRID.shape), -1, 0) * self.sum_ir  # 10 replicates
         self.runs_done = int(self.n_runs.sum())
         self.seconds = 0.5
 
@@ -178,3 +179,8 @@ def test_reduction_of_chunks_by_hand(tmp_path):
     w = np.concatenate([c.weight for c in chunks])
     assert res["annual_cgr"] == pytest.approx(float(np.sum(w * cgrf)), rel=1e-13, abs=0)
     assert res["n_runs"] == sum(c.runs_done for c in chunks)
+    # the intervals of the IR-grid indicators come from the chunks' replicate grids, summed
+    groups = sum(c.group_ir for c in chunks)
+    jk = jackknife(lambda x: np.array([x.max()]), groups)
+    assert res["ir_max_se"] == pytest.approx(float(jk["se"][0]), rel=1e-12, abs=0)
+    assert res["replicates"]["groups"] == 10

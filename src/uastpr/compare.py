@@ -1,7 +1,12 @@
 """Paper values and comparison tables: this run against Blom 2021 and He 2022.
 
-Every row: quantity, the paper's value, this run's value, its 95 % Monte Carlo interval
+Every row: quantity, the paper's value, this run's value, its 95 % Monte Carlo intervals
 where the quantity is a Monte Carlo estimate with a computed variance, and the scenario.
+``ci95_low``/``ci95_high`` cover the crash-run sampling given the demand (the per-flight
+variances for the annual CGR and the mean CGRfh, the jackknife over the run groups for the
+IR-grid indicators); ``ci95_whole_mc_low``/``ci95_whole_mc_high`` the whole Monte Carlo, the
+demand draws included (empty where not computed: the Blom IR-grid indicators);
+``ci95_method`` says how each was made (``docs/model.md`` §6.6).
 """
 
 from __future__ import annotations
@@ -54,15 +59,35 @@ def _values(ind: dict) -> dict:
     return v
 
 
+_JACKKNIFE = "jackknife over the run groups"
+_NORMAL = "normal, from the per-flight variances"
+
+
 def _ci(ind: dict, key: str):
-    if key == "annual_cgr":
-        return ind["annual_cgr_ci95"]
-    if key == "cgrfh_mean":
-        return ind["cgrfh_mean_ci95"]
+    """(low, high) given the demand, (low, high) of the whole Monte Carlo, method; None where absent."""
+    none = [None, None]
+    if key in ("annual_cgr", "cgrfh_mean"):
+        whole = ind.get(f"{key}_ci95_whole_mc", none)
+        return ind[f"{key}_ci95"], whole, _NORMAL
     if key == "annual_cgr_ratio_to_threshold":
         t = ind["annual_cgr_threshold"]
-        return [x / t for x in ind["annual_cgr_ci95"]]
-    return [None, None]
+        whole = ind.get("annual_cgr_ci95_whole_mc")
+        return [x / t for x in ind["annual_cgr_ci95"]], [x / t for x in whole] if whole else none, _NORMAL
+    jk = ind.get("replicates")
+    if key == "ir_max" and "ir_max_ci95" in ind:
+        return ind["ir_max_ci95"], _whole_if_fixed(ind, ind["ir_max_ci95"]), _JACKKNIFE
+    if key.startswith("ir_gt_") and jk:
+        tag, stat = key[6:].split("_", 1)
+        c = _contour(ind, float(tag))
+        if f"{stat}_ci95" in c:
+            return c[f"{stat}_ci95"], _whole_if_fixed(ind, c[f"{stat}_ci95"]), _JACKKNIFE
+    return none, none, None
+
+
+def _whole_if_fixed(ind: dict, ci):
+    """The whole-Monte-Carlo interval of an IR-grid indicator: the run groups' one where the
+    demand is fixed (He), none where it is sampled (Blom)."""
+    return [None, None] if ind.get("demand_sampled") else ci
 
 
 def blom_comparison(ind: dict, scenario: str) -> pd.DataFrame:
@@ -70,10 +95,15 @@ def blom_comparison(ind: dict, scenario: str) -> pd.DataFrame:
     v = _values(ind)
     rows = []
     for key, paper in BLOM_2021.items():
-        lo, hi = _ci(ind, key)
-        rows.append({"quantity": key, "paper": paper, "this_run": v[key], "ci95_low": lo, "ci95_high": hi,
+        rows.append({"quantity": key, "paper": paper, "this_run": v[key], **_ci_columns(ind, key),
                      "scenario": scenario})
     return pd.DataFrame(rows)
+
+
+def _ci_columns(ind: dict, key: str) -> dict:
+    (lo, hi), (wlo, whi), method = _ci(ind, key)
+    return {"ci95_low": lo, "ci95_high": hi, "ci95_whole_mc_low": wlo, "ci95_whole_mc_high": whi,
+            "ci95_method": method}
 
 
 def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -82,7 +112,12 @@ def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple
     base = indicators_by_ratio.get("0:1")
     for ratio, ind in indicators_by_ratio.items():
         v = _values(ind)
-        row = {"ratio": ratio, "ir_gt_1e-6_area_km2": v["ir_gt_1e-6_area_km2"], "annual_cgr": ind["annual_cgr"],
+        c = _contour(ind, 1e-6)
+        row = {"ratio": ratio, "ir_gt_1e-6_area_km2": v["ir_gt_1e-6_area_km2"],
+               "ir_gt_1e-6_area_km2_ci95_low": c.get("area_km2_ci95", [None, None])[0],
+               "ir_gt_1e-6_area_km2_ci95_high": c.get("area_km2_ci95", [None, None])[1],
+               "ir_gt_1e-6_area_km2_jackknife_bias": c.get("area_km2_jackknife_bias"),
+               "annual_cgr": ind["annual_cgr"],
                "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0], "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
                "cgrfh_mean": ind["cgrfh_mean"], "cgrfh_max": ind["cgrfh_max"], "scenario": scenario}
         if base is not None:
@@ -95,21 +130,24 @@ def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple
     for ratio, ind in indicators_by_ratio.items():
         v = _values(ind)
         for key, paper in HE_2022_EXP1.get(ratio, {}).items():
-            lo, hi = _ci(ind, key)
             comp.append({"quantity": f"{key} @ {ratio}", "paper": paper, "this_run": v.get(key, ind.get(key)),
-                         "ci95_low": lo, "ci95_high": hi, "scenario": scenario})
+                         **_ci_columns(ind, key), "scenario": scenario})
     return table, pd.DataFrame(comp)
 
 
-def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: float, scenario: str):
+def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: float, scenario: str,
+                   group_ir=None):
     """He Experiment II from one simulation: every flight weight scales with the volume.
 
     With weights ``f·w_i`` the annual IR is ``−expm1(f Σ_i w_i log1p(−R_I^i))`` and the annual
     CGR ``f Σ_i w_i CGRf_i`` exactly, so no run is repeated.  Returns the table (per volume:
     annual CGR with its interval, area with IR > 1e-6, IR quantiles over the cells with
-    IR > 0 for the box plots) and the IR grids.
+    IR > 0 for the box plots) and the IR grids.  With the store's replicate grids
+    ``group_ir`` (scaled by the same factor), the area and IR max get their jackknife intervals.
     """
     import numpy as np
+
+    from .indicators import jackknife, t95
 
     rows, irs = [], {}
     w = table["weight"].to_numpy()
@@ -122,11 +160,20 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
         q = np.quantile(pos, [0.0, 0.25, 0.5, 0.75, 1.0]) if pos.size else [0.0] * 5
         cgr = float(f * np.sum(w * cgrf))
         se = float(f * np.sqrt(np.sum(w * w * var)))
+        area = float((ir > 1e-6).sum() * grid.cell_area / 1e6)
+        ci = {}
+        if group_ir is not None:
+            jk = jackknife(lambda x: np.array([(x > 1e-6).sum() * grid.cell_area / 1e6, x.max()]), f * group_ir)
+            t = t95(jk["df"])
+            (se_a, se_m), top = jk["se"], float(ir.max())
+            ci = {"ir_gt_1e-6_area_km2_ci95_low": max(area - t * se_a, 0.0),
+                  "ir_gt_1e-6_area_km2_ci95_high": area + t * se_a,
+                  "ir_max_ci95_low": max(top - t * se_m, 0.0), "ir_max_ci95_high": top + t * se_m}
         rows.append({"packages_per_person_per_year": v, "n_flights": float(f * w.sum()), "annual_cgr": cgr,
                      "annual_cgr_ci95_low": cgr - 1.96 * se, "annual_cgr_ci95_high": cgr + 1.96 * se,
-                     "ir_gt_1e-6_area_km2": float((ir > 1e-6).sum() * grid.cell_area / 1e6),
+                     "ir_gt_1e-6_area_km2": area,
                      "ir_max": float(ir.max()), "ir_min_pos": q[0], "ir_q25": q[1], "ir_median": q[2],
-                     "ir_q75": q[3], "scenario": scenario})
+                     "ir_q75": q[3], **ci, "scenario": scenario})
         irs[v] = ir
     return pd.DataFrame(rows), irs
 
@@ -160,7 +207,12 @@ def he_experiment3(indicators: dict[tuple[str, float], dict], scenario: str) -> 
                      "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0],
                      "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
                      "paper_annual_cgr": match[0] if match else None, "ir_max": ind["ir_max"],
-                     "ir_gt_1e-6_area_km2": _contour(ind, 1e-6)["area_km2"], "scenario": scenario})
+                     "ir_max_ci95_low": ind.get("ir_max_ci95", [None, None])[0],
+                     "ir_max_ci95_high": ind.get("ir_max_ci95", [None, None])[1],
+                     "ir_gt_1e-6_area_km2": _contour(ind, 1e-6)["area_km2"],
+                     "ir_gt_1e-6_area_km2_ci95_low": _contour(ind, 1e-6).get("area_km2_ci95", [None, None])[0],
+                     "ir_gt_1e-6_area_km2_ci95_high": _contour(ind, 1e-6).get("area_km2_ci95", [None, None])[1],
+                     "scenario": scenario})
     return pd.DataFrame(rows)
 
 

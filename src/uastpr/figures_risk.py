@@ -105,8 +105,10 @@ def _contours(ax, ir, grid):
             ax.plot([], [], color=colour, label=f"IR = {level:g}")
 
 
-def contours_on_population(ir, population, grid, hub_xy, path, *, label: str):
-    """IR contours over the population map (Blom Fig 8)."""
+def contours_on_population(ir, population, grid, hub_xy, path, *, label: str, contours=None):
+    """IR contours over the population map (Blom Fig 8); with ``contours`` (indicators.json's),
+    each level's shares of the service area and its residents, with their 95 % intervals, in the legend."""
+    shares = {c["level"]: c for c in contours or []}
     fig, ax = plt.subplots(figsize=(7.5, 6.5))
     im = _population_background(ax, population, grid)
     fig.colorbar(im, ax=ax, label="population density (persons/km²)")
@@ -115,13 +117,23 @@ def contours_on_population(ir, population, grid, hub_xy, path, *, label: str):
     for level, colour in zip(CONTOUR_LEVELS, ("tab:blue", "tab:orange", "tab:red")):
         if ir.max() > level:
             ax.contour(x, y, ir, levels=[level], colors=[colour], linewidths=1.2)
-            ax.plot([], [], color=colour, label=f"IR = {level:g} per year")
+            ax.plot([], [], color=colour, label=f"IR = {level:g} per year" + _share_text(shares.get(level)))
     ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14, ls="none", label="hub")
     ax.set_title(f"Individual-risk contours on the population map [{plain_text(label)}]")
     ax.set_xlabel("x (km, EPSG:28992)")
     ax.set_ylabel("y (km, EPSG:28992)")
     ax.legend(fontsize=8, loc="lower left")
     _save(fig, path)
+
+
+def _share_text(c) -> str:
+    """': area a % [lo, hi], residents r % [lo, hi]' of a contour of indicators.json ('' without it)."""
+    if not c:
+        return ""
+    def one(k):
+        ci = c.get(f"{k}_ci95")
+        return f"{100 * c[k]:.1f} %" + (f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]" if ci else "")
+    return f": area {one('area_share')}, residents {one('residents_share')}"
 
 
 def fn_curve(result: dict, path, *, label: str):
@@ -185,11 +197,21 @@ def _annual_cgr_with_threshold(ax, x, table, *, fmt: str, label: str, threshold_
     ax.axhline(thr, color=threshold_colour, ls=threshold_ls, label=f"CGR threshold C·ζ(2) = {thr:.3e}")
 
 
+def _area_yerr(table):
+    """Error bars of the area with IR > 1e-6 from its 95 % interval columns (None without them)."""
+    lo, hi = "ir_gt_1e-6_area_km2_ci95_low", "ir_gt_1e-6_area_km2_ci95_high"
+    if lo not in table or table[lo].isna().any():
+        return None
+    a = table["ir_gt_1e-6_area_km2"]
+    return [a - table[lo], table[hi] - a]
+
+
 def tradeoff(table, path, *, label: str):
     """Area with IR > 1e-6 and annual CGR against the risk-weight ratio (He Fig 7)."""
     fig, ax1 = plt.subplots(figsize=(7, 4.3))
     x = np.arange(len(table))
-    ax1.plot(x, table["ir_gt_1e-6_area_km2"], "o-", color="tab:orange", label="area with IR > 1e-6 (km²)")
+    ax1.errorbar(x, table["ir_gt_1e-6_area_km2"], yerr=_area_yerr(table), fmt="o-", color="tab:orange", capsize=3,
+                 label="area with IR > 1e-6 (km²), 95 % jackknife interval")
     ax1.set_ylabel("area with annual IR > 1e-6 (km²)", color="tab:orange")
     ax2 = ax1.twinx()
     _annual_cgr_with_threshold(ax2, x, table, fmt="s-", label="annual CGR", threshold_colour="tab:blue",
@@ -245,8 +267,8 @@ def experiment_summary(table, params: list[str], path, *, label: str, name: str,
     ax1.set_yscale("log")
     ax1.set_ylabel("annual CGR (fatalities / year)")
     ax1.legend(fontsize=8)
-    ax2.bar(x, table["ir_gt_1e-6_area_km2"], color="tab:orange")
-    ax2.set_ylabel("area with annual IR > 1e-6 (km²)")
+    ax2.bar(x, table["ir_gt_1e-6_area_km2"], yerr=_area_yerr(table), capsize=3, color="tab:orange")
+    ax2.set_ylabel("area with annual IR > 1e-6 (km², 95 % interval)")
     ticks = ["\n".join(f"{v:g}" for v in row) for row in table[params].to_numpy()]
     ax2.set_xticks(x, ticks, fontsize=8)
     ax2.set_xlabel("variant: " + " / ".join(params) + " (top to bottom)")

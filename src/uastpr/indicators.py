@@ -10,7 +10,16 @@ within-flight sample variance (``cgrf_var``); flights are independent, so
 * ``Var(mean CGRfh) = Σ_i w_i² Var(CGRf_i) / T_i² / (Σ_i w_i)²``,
 
 and the 95 % intervals are ±1.96 standard errors.  They cover the crash-run sampling given
-the sampled demand (destinations, payloads, wind hours), not the demand sampling itself.
+the sampled demand (destinations, payloads, wind hours), not the demand sampling itself
+(keys ``*_given_demand``).  When the flights are independent draws of the demand (Blom), the
+per-flight estimates ``CGRf_i`` are iid across flights, and their spread gives the standard
+error of the whole Monte Carlo, demand and crash runs together (keys ``*_whole_mc``):
+
+* ``SE(annual CGR) = (N s²_CGRf)^½``, ``SE(mean CGRfh) = (s²_CGRfh / N)^½``.
+
+The IR-grid indicators (contour areas and resident shares, IR max) are nonlinear in the grid:
+their intervals come from a delete-one-group jackknife over the replicate grids of
+:attr:`uastpr.simulate.ChunkResult.group_ir` (:func:`jackknife`, ``docs/model.md`` §6.6).
 """
 
 from __future__ import annotations
@@ -21,6 +30,9 @@ import numpy as np
 import pandas as pd
 
 CONTOUR_LEVELS = (1e-6, 1e-5, 1e-4)
+#: The contour statistics that carry a jackknife interval (``<stat>_se``, ``<stat>_ci95``,
+#: ``<stat>_jackknife_bias``), and the upper bound of each (the interval is clipped to it and 0).
+CONTOUR_STATS = {"area_km2": math.inf, "area_share": 1.0, "residents": math.inf, "residents_share": 1.0}
 CGRFH_THRESHOLD = 1e-6       # fatalities per flight hour
 FN_C = 1e-3
 FN_ALPHA = 2.0
@@ -49,6 +61,9 @@ class FlightSums:
         self.fn_log = None
         self.fn_lin = None
         self.by_type = {}
+        # unweighted count, mean and sum of squared deviations of CGRf_i and CGRfh_i over the rows
+        # (Chan et al.'s pairwise update, chunk by chunk): the between-flight spread
+        self.spread = {"cgrf": (0, 0.0, 0.0), "cgrfh": (0, 0.0, 0.0)}
 
     def add(self, table: pd.DataFrame) -> None:
         w = table["weight"].to_numpy(dtype=float)
@@ -66,6 +81,8 @@ class FlightSums:
         if len(table):
             self.fh_max = max(self.fh_max, float(fh.max()))
         self.w_above += float(w[fh > CGRFH_THRESHOLD].sum())
+        for name, v in (("cgrf", cgrf), ("cgrfh", fh)):
+            self.spread[name] = _merge_spread(self.spread[name], v)
         self.runs += int(table["n_runs"].sum())
         self.outside += int(table["n_outside"].sum())
         _, log, lin = _fn_sums(table, w)
@@ -85,6 +102,74 @@ class FlightSums:
         return [{"n": n + 1, "r_fn": float(-np.expm1(v))} for n, v in enumerate(self.fn_log)]
 
 
+def _merge_spread(acc, v: np.ndarray):
+    """(count, mean, Σ (x − mean)²) of the values of ``acc`` and those of ``v`` together."""
+    n_a, mean_a, m2_a = acc
+    n_b = int(v.size)
+    if n_b == 0:
+        return acc
+    mean_b = float(v.mean())
+    m2_b = float(np.sum((v - mean_b) ** 2))
+    n = n_a + n_b
+    delta = mean_b - mean_a
+    return n, mean_a + delta * n_b / n, m2_a + m2_b + delta * delta * n_a * n_b / n
+
+
+def t95(df: int) -> float:
+    """The 97.5 % quantile of Student's t with ``df`` degrees of freedom (a two-sided 95 % interval)."""
+    from scipy.stats import t
+
+    return float(t.ppf(0.975, df))
+
+
+def jackknife(stat, group_ir: np.ndarray) -> dict:
+    """Delete-one-group jackknife of ``stat`` over G replicate grids (``docs/model.md`` §6.6).
+
+    ``group_ir``: (G, nrows, ncols), group g's Σ_i w_i R_I^i over its runs (the groups sum to
+    the full sum form); ``stat``: an IR grid → a 1-D array of statistics.  Replicate ``−g`` is
+    the IR of the other G−1 groups, ``−expm1(−G/(G−1)·(S − S_g))`` with S = Σ_g S_g, so it
+    holds (G−1)/G of every flight's runs.  Returns ``se`` = ((G−1)/G Σ_g (θ_{−g} − θ̄)²)^½,
+    ``bias`` = (G−1)(θ̄ − θ(S)) (the jackknife estimate of the bias of θ from too few runs), ``df``
+    = G − 1, and ``replicates`` (G × statistics).
+    """
+    G = int(group_ir.shape[0])
+    if G < 2:
+        raise ValueError("the jackknife needs at least two replicate groups")
+    total = group_ir.sum(axis=0)
+    full = np.asarray(stat(-np.expm1(-total)), dtype=float)
+    thetas = np.array([stat(-np.expm1(-(total - group_ir[g]) * (G / (G - 1)))) for g in range(G)], dtype=float)
+    mean = thetas.mean(axis=0)
+    var = (G - 1) / G * np.sum((thetas - mean) ** 2, axis=0)
+    return {"se": np.sqrt(var), "bias": (G - 1) * (mean - full), "df": G - 1, "replicates": thetas}
+
+
+def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid, residents_area: float) -> list:
+    """Per level of CONTOUR_LEVELS: the cells with IR > level, their area and residents, and
+    the shares of the service disc's cells and residents (``in_area``)."""
+    area_cells = int(in_area.sum())
+    contours = []
+    for level in CONTOUR_LEVELS:
+        m = ir > level
+        contours.append({
+            "level": level,
+            "area_km2": float(m.sum() * grid.cell_area / 1e6),
+            "area_share": float((m & in_area).sum() / area_cells),
+            "residents": float(population[m].sum()),
+            "residents_share": float(population[m & in_area].sum() / residents_area) if residents_area else 0.0,
+        })
+    return contours
+
+
+def _grid_stats(ir, population, in_area, grid, residents_area) -> np.ndarray:
+    """The IR-grid statistics that get a jackknife interval: each level's CONTOUR_STATS, then IR max."""
+    c = _contours(ir, population, in_area, grid, residents_area)
+    return np.array([d[k] for d in c for k in CONTOUR_STATS] + [float(ir.max())])
+
+
+def _interval(value: float, se: float, t: float, hi: float = math.inf) -> list[float]:
+    return [max(value - t * se, 0.0), min(value + t * se, hi)]
+
+
 def _fn_sums(table: pd.DataFrame, w: np.ndarray):
     """n of the fn_ge_<n> columns, Σ_i w_i log1p(−P{n_F^i ≥ n}) and Σ_i w_i P{n_F^i ≥ n}, per n."""
     cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
@@ -93,10 +178,16 @@ def _fn_sums(table: pd.DataFrame, w: np.ndarray):
     return [int(c[6:]) for c in cols], log, lin
 
 
-def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float) -> dict:
+def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
+            group_ir: np.ndarray | None = None, demand_sampled: bool = False) -> dict:
     """The indicators.json content (see README, "Indicators").
 
-    ``table``: the per-flight table, or a :class:`FlightSums` over it.
+    ``table``: the per-flight table, or a :class:`FlightSums` over it.  ``group_ir``: the
+    replicate grids (G × grid), which give the IR-grid indicators their jackknife intervals;
+    without them those intervals are absent.  ``demand_sampled``: the rows are independent
+    draws of the demand, one flight each (Blom); then the ``*_whole_mc`` intervals come from
+    the between-flight spread, else (He's fixed OD paths, whose only randomness is in the runs)
+    they equal the ``*_given_demand`` ones.
     """
     if isinstance(table, FlightSums):
         s = table
@@ -113,16 +204,31 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     in_area = grid.distance_from(*hub_xy) <= service_radius_m
     area_cells = int(in_area.sum())
     residents_area = float(population[in_area].sum())
-    contours = []
-    for level in CONTOUR_LEVELS:
-        m = ir > level
-        contours.append({
-            "level": level,
-            "area_km2": float(m.sum() * grid.cell_area / 1e6),
-            "area_share": float((m & in_area).sum() / area_cells),
-            "residents": float(population[m].sum()),
-            "residents_share": float(population[m & in_area].sum() / residents_area) if residents_area else 0.0,
-        })
+    contours = _contours(ir, population, in_area, grid, residents_area)
+    jk = {}
+    if group_ir is not None:
+        res = jackknife(lambda x: _grid_stats(x, population, in_area, grid, residents_area), group_ir)
+        t = t95(res["df"])
+        q = 0
+        for d in contours:
+            for k, hi in CONTOUR_STATS.items():
+                d[f"{k}_se"] = float(res["se"][q])
+                d[f"{k}_ci95"] = _interval(d[k], res["se"][q], t, hi)
+                d[f"{k}_jackknife_bias"] = float(res["bias"][q])
+                q += 1
+        jk = {"ir_max_se": float(res["se"][q]), "ir_max_ci95": _interval(float(ir[r, c]), res["se"][q], t),
+              "ir_max_jackknife_bias": float(res["bias"][q]),
+              "replicates": {"groups": int(group_ir.shape[0]), "method": "delete-one-group jackknife",
+                             "t95": t, "covers": "crash-run sampling given the demand"}}
+    if demand_sampled:
+        if s.w != s.n:
+            raise ValueError("whole-Monte-Carlo intervals need one row per sampled flight (every weight 1)")
+        n_y, _, m2_y = s.spread["cgrf"]
+        n_z, _, m2_z = s.spread["cgrfh"]
+        se_mc = math.sqrt(n_y * m2_y / (n_y - 1)) if n_y > 1 else math.nan
+        se_fh_mc = math.sqrt(m2_z / (n_z - 1) / n_z) if n_z > 1 else math.nan
+    else:
+        se_mc, se_fh_mc = se, se_fh
     fn = s.fn()
     by_type = {name: {"n_flights": v[0], "cgrfh_mean": v[1] / v[0], "cgrfh_max": v[2],
                       "cgrfh_share_above_1e-6": v[3] / v[0]} for name, v in s.by_type.items()}
@@ -134,14 +240,24 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
         "annual_cgr": annual,
         "annual_cgr_se": se,
         "annual_cgr_ci95": [annual - 1.96 * se, annual + 1.96 * se],
+        "demand_sampled": bool(demand_sampled),
+        "annual_cgr_se_given_demand": se,
+        "annual_cgr_ci95_given_demand": [annual - 1.96 * se, annual + 1.96 * se],
+        "annual_cgr_se_whole_mc": se_mc,
+        "annual_cgr_ci95_whole_mc": [annual - 1.96 * se_mc, annual + 1.96 * se_mc],
         "annual_cgr_threshold": thr,
         "annual_cgr_ratio_to_threshold": annual / thr,
         "ir_max": float(ir[r, c]),
         "ir_max_xy": [float(grid.x_centres()[c]), float(grid.y_centres()[r])],
         "ir_max_distance_from_hub_m": float(math.hypot(grid.x_centres()[c] - hub_xy[0],
                                                        grid.y_centres()[r] - hub_xy[1])),
+        **jk,
         "cgrfh_mean": mean_fh,
         "cgrfh_mean_ci95": [mean_fh - 1.96 * se_fh, mean_fh + 1.96 * se_fh],
+        "cgrfh_mean_se_given_demand": se_fh,
+        "cgrfh_mean_ci95_given_demand": [mean_fh - 1.96 * se_fh, mean_fh + 1.96 * se_fh],
+        "cgrfh_mean_se_whole_mc": se_fh_mc,
+        "cgrfh_mean_ci95_whole_mc": [mean_fh - 1.96 * se_fh_mc, mean_fh + 1.96 * se_fh_mc],
         "cgrfh_max": s.fh_max,
         "cgrfh_share_above_1e-6": s.w_above / n_flights,
         "cgrfh_count_above_1e-6": s.w_above,

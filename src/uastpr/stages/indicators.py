@@ -53,6 +53,8 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     names = [u["name"] for u in cfg["ua_types"]]
     log_sum = np.zeros(grid.shape)
     sum_ir = np.zeros(grid.shape)
+    group_ir = None  # the replicate grids (G × grid), summed over the chunks in chunk order
+    kinds = set()
     sums = ind.FlightSums()
     totals = {"runs_done": 0, "kernel_seconds": 0.0}
     # chunk by chunk: grids summed, per-flight rows appended to the Parquet file (one row group
@@ -60,9 +62,14 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     with atomic_path(outputs["table"]) as tmp:
         writer = None
         try:
-            for log1m, lin, table, attrs in store.iter_chunks(chunk_paths, grid):
+            for log1m, lin, table, attrs, groups in store.iter_chunks(chunk_paths, grid, groups=True):
                 log_sum += log1m
                 sum_ir += lin
+                if group_ir is None:
+                    group_ir = groups
+                else:
+                    group_ir += groups
+                kinds.add(attrs.get("kind"))
                 table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=names)
                 table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
                 sums.add(table)
@@ -80,7 +87,9 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     write_raster(outputs["ir_tif"], ir, grid, units="1/year", description="annual individual risk",
                  tags={"seed": cfg["seed"]})
     store.write_ir_dataset(ir, sum_ir, grid, outputs["ir_zarr"], meta)
-    result = ind.compute(ir, sums, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m)
+    # Blom flights are independent draws of the demand, one row each; He paths are fixed
+    result = ind.compute(ir, sums, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m, group_ir=group_ir,
+                         demand_sampled=kinds == {"blom2021"})
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     share = result["runs_outside_raster_share"]
     if share > 1e-3:
@@ -116,7 +125,7 @@ def plot_blom_risk(inputs, outputs, *, hub_xy, label: str) -> None:
     fr.paths_above_threshold(pd.read_parquet(inputs["flights"]), table, hub_xy, pop, grid, outputs["fig6"],
                              label=label)
     fr.ir_map(ir, grid, outputs["fig7"], label=label, hub_xy=hub_xy)
-    fr.contours_on_population(ir, pop, grid, hub_xy, outputs["fig8"], label=label)
+    fr.contours_on_population(ir, pop, grid, hub_xy, outputs["fig8"], label=label, contours=result["contours"])
     fr.fn_curve(result, outputs["fn"], label=label)
 
 
@@ -153,9 +162,11 @@ def summarize_he_experiment2(inputs, outputs, *, volumes, base_volume: float, la
     """He Experiment II: the flight-volume sweep (from the swept ratio's runs: IR and CGR scale
     with the volume), its comparison, Figs 8a, 8b and A3."""
     _, grid, _ = read_raster(inputs["population"])
-    log1m = store.open_store(inputs["store"])["log1m_ir"][:]
+    root = store.open_store(inputs["store"])
+    log1m = root["log1m_ir"][:]
+    groups = root["group_ir"][:] if "group_ir" in root else None
     table = pd.read_parquet(inputs["table"])
-    sweep, irs = he_experiment2(log1m, table, grid, volumes, base_volume, label)
+    sweep, irs = he_experiment2(log1m, table, grid, volumes, base_volume, label, group_ir=groups)
     _write_csv(sweep, outputs["table"])
     _write_csv(he_experiment2_comparison(sweep, label), outputs["comparison"])
     log.info("\n%s", sweep.to_string(index=False))
