@@ -60,6 +60,7 @@ def _values(ind: dict) -> dict:
 
 
 _JACKKNIFE = "jackknife over the run groups"
+_CELLS = "per-cell variance from the run groups"
 _NORMAL = "normal, from the per-flight variances"
 
 
@@ -80,7 +81,7 @@ def _ci(ind: dict, key: str):
         tag, stat = key[6:].split("_", 1)
         c = _contour(ind, float(tag))
         if f"{stat}_ci95" in c:
-            return c[f"{stat}_ci95"], _whole_if_fixed(ind, c[f"{stat}_ci95"]), _JACKKNIFE
+            return c[f"{stat}_ci95"], _whole_if_fixed(ind, c[f"{stat}_ci95"]), _CELLS
     return none, none, None
 
 
@@ -116,7 +117,6 @@ def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple
         row = {"ratio": ratio, "ir_gt_1e-6_area_km2": v["ir_gt_1e-6_area_km2"],
                "ir_gt_1e-6_area_km2_ci95_low": c.get("area_km2_ci95", [None, None])[0],
                "ir_gt_1e-6_area_km2_ci95_high": c.get("area_km2_ci95", [None, None])[1],
-               "ir_gt_1e-6_area_km2_jackknife_bias": c.get("area_km2_jackknife_bias"),
                "annual_cgr": ind["annual_cgr"],
                "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0], "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
                "cgrfh_mean": ind["cgrfh_mean"], "cgrfh_max": ind["cgrfh_max"], "scenario": scenario}
@@ -147,10 +147,11 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
     """
     import numpy as np
 
-    from .indicators import jackknife, t95
+    from .indicators import cell_variance, contour_se, jackknife, t95
 
     rows, irs = [], {}
     w = table["weight"].to_numpy()
+    var_sum = cell_variance(group_ir) if group_ir is not None else None
     cgrf = table["cgrf"].to_numpy()
     var = table["cgrf_var"].to_numpy()
     for v in volumes:
@@ -163,11 +164,12 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
         area = float((ir > 1e-6).sum() * grid.cell_area / 1e6)
         ci = {}
         if group_ir is not None:
-            jk = jackknife(lambda x: np.array([(x > 1e-6).sum() * grid.cell_area / 1e6, x.max()]), f * group_ir)
+            jk = jackknife(lambda x: np.array([x.max()]), f * group_ir)
             t = t95(jk["df"])
-            (se_a, se_m), top = jk["se"], float(ir.max())
-            ci = {"ir_gt_1e-6_area_km2_ci95_low": max(area - t * se_a, 0.0),
-                  "ir_gt_1e-6_area_km2_ci95_high": area + t * se_a,
+            se_m, top = jk["se"][0], float(ir.max())
+            se_a = contour_se(ir, f * f * var_sum, 1e-6, jk["df"], {"a": np.full(ir.shape, grid.cell_area / 1e6)})["a"]
+            ci = {"ir_gt_1e-6_area_km2_ci95_low": max(area - 1.96 * se_a, 0.0),
+                  "ir_gt_1e-6_area_km2_ci95_high": area + 1.96 * se_a,
                   "ir_max_ci95_low": max(top - t * se_m, 0.0), "ir_max_ci95_high": top + t * se_m}
         rows.append({"packages_per_person_per_year": v, "n_flights": float(f * w.sum()), "annual_cgr": cgr,
                      "annual_cgr_ci95_low": cgr - 1.96 * se, "annual_cgr_ci95_high": cgr + 1.96 * se,

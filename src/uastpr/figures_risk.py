@@ -211,7 +211,7 @@ def tradeoff(table, path, *, label: str):
     fig, ax1 = plt.subplots(figsize=(7, 4.3))
     x = np.arange(len(table))
     ax1.errorbar(x, table["ir_gt_1e-6_area_km2"], yerr=_area_yerr(table), fmt="o-", color="tab:orange", capsize=3,
-                 label="area with IR > 1e-6 (km²), 95 % jackknife interval")
+                 label="area with IR > 1e-6 (km²), 95 % interval")
     ax1.set_ylabel("area with annual IR > 1e-6 (km²)", color="tab:orange")
     ax2 = ax1.twinx()
     _annual_cgr_with_threshold(ax2, x, table, fmt="s-", label="annual CGR", threshold_colour="tab:blue",

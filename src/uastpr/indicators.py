@@ -17,9 +17,10 @@ error of the whole Monte Carlo, demand and crash runs together (keys ``*_whole_m
 
 * ``SE(annual CGR) = (N s²_CGRf)^½``, ``SE(mean CGRfh) = (s²_CGRfh / N)^½``.
 
-The IR-grid indicators (contour areas and resident shares, IR max) are nonlinear in the grid:
-their intervals come from a delete-one-group jackknife over the replicate grids of
-:attr:`uastpr.simulate.ChunkResult.group_ir` (:func:`jackknife`, ``docs/model.md`` §6.6).
+The IR-grid indicators (contour areas and resident shares, IR max) are nonlinear in the grid;
+their intervals come from the replicate grids of :attr:`uastpr.simulate.ChunkResult.group_ir`
+(``docs/model.md`` §6.6): per cell, the variance from the groups and the probability of
+lying above a level (:func:`contour_se`); for IR max a delete-one-group :func:`jackknife`.
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ import numpy as np
 import pandas as pd
 
 CONTOUR_LEVELS = (1e-6, 1e-5, 1e-4)
-#: The contour statistics that carry a jackknife interval (``<stat>_se``, ``<stat>_ci95``,
-#: ``<stat>_jackknife_bias``), and the upper bound of each (the interval is clipped to it and 0).
+#: The contour statistics that carry an interval (``<stat>_se``, ``<stat>_ci95``), and the
+#: upper bound of each (the interval is clipped to it and 0).
 CONTOUR_STATS = {"area_km2": math.inf, "area_share": 1.0, "residents": math.inf, "residents_share": 1.0}
 CGRFH_THRESHOLD = 1e-6       # fatalities per flight hour
 FN_C = 1e-3
@@ -129,8 +130,9 @@ def jackknife(stat, group_ir: np.ndarray) -> dict:
     the full sum form); ``stat``: an IR grid → a 1-D array of statistics.  Replicate ``−g`` is
     the IR of the other G−1 groups, ``−expm1(−G/(G−1)·(S − S_g))`` with S = Σ_g S_g, so it
     holds (G−1)/G of every flight's runs.  Returns ``se`` = ((G−1)/G Σ_g (θ_{−g} − θ̄)²)^½,
-    ``bias`` = (G−1)(θ̄ − θ(S)) (the jackknife estimate of the bias of θ from too few runs), ``df``
-    = G − 1, and ``replicates`` (G × statistics).
+    ``bias`` = (G−1)(θ̄ − θ(S)), ``df`` = G − 1 and ``replicates`` (G × statistics).  Valid for
+    statistics smooth in the grid (IR max at a distinct peak); not for counts of cells above a
+    level, whose SE it overstates (1.6× at G = 10, tested): those use :func:`cell_variance`.
     """
     G = int(group_ir.shape[0])
     if G < 2:
@@ -141,6 +143,41 @@ def jackknife(stat, group_ir: np.ndarray) -> dict:
     mean = thetas.mean(axis=0)
     var = (G - 1) / G * np.sum((thetas - mean) ** 2, axis=0)
     return {"se": np.sqrt(var), "bias": (G - 1) * (mean - full), "df": G - 1, "replicates": thetas}
+
+
+def cell_variance(group_ir: np.ndarray) -> np.ndarray:
+    """Per cell, the Monte Carlo variance of the sum form S_j = Σ_g S_gj from the G independent
+    groups: ``G/(G−1) Σ_g (S_gj − S_j/G)²`` (unbiased; one group's grid in memory at a time)."""
+    G = int(group_ir.shape[0])
+    if G < 2:
+        raise ValueError("the cell variance needs at least two replicate groups")
+    mean = group_ir.sum(axis=0) / G
+    acc = np.zeros_like(mean)
+    for g in range(G):
+        acc += (group_ir[g] - mean) ** 2
+    return G / (G - 1) * acc
+
+
+def p_above(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int) -> np.ndarray:
+    """Per cell, the probability that the cell's estimate lies above ``level``: Student's t with
+    ``df`` degrees of freedom at (IR_j − level)/SE_j, SE_j = (1 − IR_j)·√var_sum_j (the IR's
+    derivative in the sum form); a cell with no variance is above or not, 1 or 0."""
+    from scipy.stats import t
+
+    se = (1.0 - ir) * np.sqrt(var_sum)
+    out = (ir > level).astype(float)
+    pos = se > 0
+    out[pos] = t.cdf((ir[pos] - level) / se[pos], df)
+    return out
+
+
+def contour_se(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int, weights: dict) -> dict:
+    """Standard errors of Σ_j a_j 1[IR_j > level] for each array a of ``weights`` (cell areas,
+    residents, masked to the service disc, …): the cells' estimates are independent (a run
+    hits one cell), so Var = Σ_j a_j² p_j (1 − p_j), p_j = :func:`p_above` (``docs/model.md`` §6.6)."""
+    p = p_above(ir, var_sum, level, df)
+    q = p * (1.0 - p)
+    return {k: float(np.sqrt(np.sum(q * np.asarray(a, dtype=float) ** 2))) for k, a in weights.items()}
 
 
 def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid, residents_area: float) -> list:
@@ -158,12 +195,6 @@ def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid,
             "residents_share": float(population[m & in_area].sum() / residents_area) if residents_area else 0.0,
         })
     return contours
-
-
-def _grid_stats(ir, population, in_area, grid, residents_area) -> np.ndarray:
-    """The IR-grid statistics that get a jackknife interval: each level's CONTOUR_STATS, then IR max."""
-    c = _contours(ir, population, in_area, grid, residents_area)
-    return np.array([d[k] for d in c for k in CONTOUR_STATS] + [float(ir.max())])
 
 
 def _interval(value: float, se: float, t: float, hi: float = math.inf) -> list[float]:
@@ -207,19 +238,24 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     contours = _contours(ir, population, in_area, grid, residents_area)
     jk = {}
     if group_ir is not None:
-        res = jackknife(lambda x: _grid_stats(x, population, in_area, grid, residents_area), group_ir)
-        t = t95(res["df"])
-        q = 0
+        G = int(group_ir.shape[0])
+        var_sum = cell_variance(group_ir)
+        km2 = grid.cell_area / 1e6
+        weights = {"area_km2": np.full(ir.shape, km2), "area_share": in_area / area_cells,
+                   "residents": population,
+                   "residents_share": population * in_area / residents_area if residents_area else 0 * population}
         for d in contours:
+            se_d = contour_se(ir, var_sum, d["level"], G - 1, weights)
             for k, hi in CONTOUR_STATS.items():
-                d[f"{k}_se"] = float(res["se"][q])
-                d[f"{k}_ci95"] = _interval(d[k], res["se"][q], t, hi)
-                d[f"{k}_jackknife_bias"] = float(res["bias"][q])
-                q += 1
-        jk = {"ir_max_se": float(res["se"][q]), "ir_max_ci95": _interval(float(ir[r, c]), res["se"][q], t),
-              "ir_max_jackknife_bias": float(res["bias"][q]),
-              "replicates": {"groups": int(group_ir.shape[0]), "method": "delete-one-group jackknife",
-                             "t95": t, "covers": "crash-run sampling given the demand"}}
+                d[f"{k}_se"] = se_d[k]
+                d[f"{k}_ci95"] = _interval(d[k], se_d[k], 1.96, hi)
+        del var_sum
+        res = jackknife(lambda x: np.array([x.max()]), group_ir)
+        t = t95(res["df"])
+        jk = {"ir_max_se": float(res["se"][0]), "ir_max_ci95": _interval(float(ir[r, c]), res["se"][0], t),
+              "replicates": {"groups": G, "t95": t, "covers": "crash-run sampling given the demand",
+                             "contours": "per-cell t approximation from the groups, cells independent, normal sum",
+                             "ir_max": "delete-one-group jackknife, t with G - 1 df"}}
     if demand_sampled:
         if s.w != s.n:
             raise ValueError("whole-Monte-Carlo intervals need one row per sampled flight (every weight 1)")
