@@ -177,8 +177,8 @@ def test_a_grid_too_large_for_the_memory_is_refused_with_cells_and_gib():
         validate_config({"scenario": {"cell_size_m": 0.1}})
     msg = str(err.value)
     assert "config key 'scenario.cell_size_m'" in msg and "4,900,000,000 cells" in msg
-    # reduce_blom: 2000 MB + 300 MB per million cells + 0.001 MB per flight (2,000,000 while N is derived)
-    need = (2000 + 300 * 4900 + 0.001 * 2_000_000) / 1024
+    # reduce_blom: 2000 MB + 500 MB per million cells + 0.001 MB per flight (2,000,000 while N is derived)
+    need = (2000 + 500 * 4900 + 0.001 * 2_000_000) / 1024
     assert f"needs {need:,.1f} GiB" in msg and "GiB are available (the memory of this machine)" in msg
 
 
@@ -187,7 +187,7 @@ def test_the_memory_limit_comes_from_the_environment_or_the_machine(monkeypatch)
 
     cfg = validate_config({})
     rule, need = resources.largest_job(cfg)
-    assert rule == "reduce_blom" and need == int(2000 + 300 * 1.96 + 0.001 * 2_000_000)
+    assert rule == "reduce_blom" and need == int(2000 + 500 * 1.96 + 0.001 * 2_000_000)
     assert resources.check_memory(cfg, need) == [] and resources.check_memory(cfg, need - 1)
     monkeypatch.setenv(resources.MEM_LIMIT_ENV, str(need - 1))
     with pytest.raises(ConfigError, match=r"set UASTPR_MEM_LIMIT_MB"):

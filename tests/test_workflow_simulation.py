@@ -51,6 +51,15 @@ def test_quick_indicators(quick_run):
     assert blom["fn_sum_linear"] == pytest.approx(blom["annual_cgr"], rel=1e-9)
     assert blom["ir_max_distance_from_hub_m"] < 50          # the hub's climb/descent dominates IR (Blom §6.4)
     assert blom["cgrfh_by_ua_type"]["small"]["cgrfh_share_above_1e-6"] == 0
+    # intervals (docs/model.md §6.6): every contour statistic, IR max, both CGR intervals
+    assert blom["demand_sampled"] and blom["replicates"]["groups"] == 10
+    for c in blom["contours"]:
+        for k in ("area_km2", "area_share", "residents", "residents_share"):
+            assert c[f"{k}_ci95"][0] <= c[k] <= c[f"{k}_ci95"][1], (c["level"], k)
+    assert blom["contours"][0]["area_share_se"] > 0
+    assert blom["ir_max_ci95"][0] <= blom["ir_max"] <= blom["ir_max_ci95"][1]
+    lo, hi = blom["annual_cgr_ci95_whole_mc"]
+    assert lo < blom["annual_cgr"] < hi and hi - lo > blom["annual_cgr_ci95"][1] - blom["annual_cgr_ci95"][0]
     ir, grid, _ = read_raster(res / "blom2021/ir.tif")
     assert ir.max() == pytest.approx(blom["ir_max"])
     table = pd.read_parquet(res / "blom2021/flight_risk.parquet")
@@ -196,3 +205,9 @@ def test_quick_comparison_tables(quick_run):
         assert np.isfinite(table[["paper", "this_run"]].to_numpy(dtype=float)).all(), path
         cgr = table[table["quantity"].str.startswith("annual_cgr @")]
         assert ((cgr["ci95_low"] < cgr["this_run"]) & (cgr["this_run"] < cgr["ci95_high"])).all(), path
+        area = table[table["quantity"].str.startswith("ir_gt_")]
+        assert ((area["ci95_low"] <= area["this_run"]) & (area["this_run"] <= area["ci95_high"])).all(), path
+    t23 = pd.read_csv(res / "he2022/experiment1/tables_2_3.csv")
+    a = t23["ir_gt_1e-6_area_km2"]
+    assert ((t23["ir_gt_1e-6_area_km2_ci95_low"] <= a) & (a <= t23["ir_gt_1e-6_area_km2_ci95_high"])).all()
+    assert (t23["ir_gt_1e-6_area_km2_ci95_high"] > t23["ir_gt_1e-6_area_km2_ci95_low"]).all()

@@ -604,6 +604,9 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         log.info("%d of %d runs (%.0f %%), %.2f M runs/s, ETA %.0f s", done, total, 100 * done / max(total, 1),
                  rate / 1e6, (total - done) / rate if rate > 0 else float("nan"))
     seconds = time.perf_counter() - start
+    group_ir = np.empty((N_GROUPS, grid.nrows * grid.ncols))
+    for g in range(N_GROUPS):  # one group's column at a time: no second copy of the groups
+        group_ir[g] = cell_sums[:, :, _CELL_GROUP + g].sum(axis=0)
     cgrf, cgrf_var = cgrf_estimate(p_crash, planform, params.shelter_probability, out.sum_x, out.sum_x2, K)
     return ChunkResult(
         flight_id=flight_id, weight=weight, duration_s=T, p_crash=p_crash, n_runs=K, n_outside=out.n_outside,
@@ -611,7 +614,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         log1m_ir=cell_sums[:, :, _CELL_LOG1M_IR].sum(axis=0).reshape(grid.shape),
         sum_ir=cell_sums[:, :, _CELL_SUM_IR].sum(axis=0).reshape(grid.shape),
         runs_done=total, seconds=seconds,
-        group_ir=np.ascontiguousarray(cell_sums[:, :, _CELL_GROUP:].sum(axis=0).T).reshape(N_GROUPS, *grid.shape),
+        group_ir=group_ir.reshape(N_GROUPS, *grid.shape),
     )
 
 
