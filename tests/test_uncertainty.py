@@ -220,3 +220,16 @@ def test_every_indicator_and_comparison_row_carries_its_intervals(tmp_path):
     assert (table["ir_gt_1e-6_area_km2"] <= table["ir_gt_1e-6_area_km2_ci95_high"]).all()
     area_rows = he_comp[he_comp["quantity"].str.startswith("ir_gt_1e-6_area_km2")]
     assert len(area_rows) == 2 and area_rows["ci95_whole_mc_low"].notna().all()  # fixed demand: the same interval
+
+
+@pytest.mark.parametrize("truth, n_runs", [
+    (np.linspace(0.0, 4e-6, 401)[1:], 240),  # about 0.3 hits a cell at the level: one hit may pass it
+    (np.full(400, 1e-7), 20),               # far below the level: every area cell is one run's hit
+], ids=["ramp-sparse", "single-hits"])
+def test_contour_area_se_holds_where_single_runs_pass_the_level(truth, n_runs):
+    """Few runs (He's setting: one run on a busy path pushes a cell past 1e-6): the SE from the
+    groups still matches the spread of the area over 300 repetitions to 25 %."""
+    r = _repeat(truth, n_runs, 300, 5)
+    spread = r[:, 0].std(ddof=1)
+    assert spread > 0
+    assert 0.75 < np.sqrt(np.mean(r[:, 1] ** 2)) / spread < 1.25
