@@ -554,6 +554,27 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
             i0 = i1
 
 
+@njit
+def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
+    """The grids of the per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``),
+    each cell summed over the blocks in block order, into ``log1m_ir``, ``sum_ir`` (cells,) and
+    ``group_ir`` (N_GROUPS, cells): one pass over the tables, cell by cell."""
+    n_blocks, n_cells = cell_sums.shape[0], cell_sums.shape[1]
+    for c in range(n_cells):
+        a = cell_sums[0, c, _CELL_LOG1M_IR]
+        s = cell_sums[0, c, _CELL_SUM_IR]
+        for b in range(1, n_blocks):
+            a += cell_sums[b, c, _CELL_LOG1M_IR]
+            s += cell_sums[b, c, _CELL_SUM_IR]
+        log1m_ir[c] = a
+        sum_ir[c] = s
+        for g in range(N_GROUPS):
+            v = cell_sums[0, c, _CELL_GROUP + g]
+            for b in range(1, n_blocks):
+                v += cell_sums[b, c, _CELL_GROUP + g]
+            group_ir[g, c] = v
+
+
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
                    seed: int, *, wind_u=None, wind_v=None, wind_hours_uv=None, threads: int = 1,
                    progress_batches: int = 20) -> ChunkResult:
@@ -588,6 +609,11 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     blocks = max(1, int(threads))
     cell_sums = np.zeros((blocks, grid.nrows * grid.ncols, _CELL_COLS))
     cell_sums[:, :, _CELL_POP] = np.asarray(population, dtype=np.float64).ravel()
+    # the output grids, allocated (and their pages touched) with the tables, before the kernel
+    log1m_ir, sum_ir = np.empty(grid.nrows * grid.ncols), np.empty(grid.nrows * grid.ncols)
+    group_ir = np.empty((N_GROUPS, grid.nrows * grid.ncols))
+    for a in (log1m_ir, sum_ir, group_ir):
+        a.fill(0.0)
     out = KernelOut(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, params.fn_max)))
     model, segments, kgrid = _kernel_model(params), _kernel_segments(profiles), _kernel_grid(grid)
     total = int(K.sum())
@@ -604,15 +630,12 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         log.info("%d of %d runs (%.0f %%), %.2f M runs/s, ETA %.0f s", done, total, 100 * done / max(total, 1),
                  rate / 1e6, (total - done) / rate if rate > 0 else float("nan"))
     seconds = time.perf_counter() - start
-    group_ir = np.empty((N_GROUPS, grid.nrows * grid.ncols))
-    for g in range(N_GROUPS):  # one group's column at a time: no second copy of the groups
-        group_ir[g] = cell_sums[:, :, _CELL_GROUP + g].sum(axis=0)
+    _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir)
     cgrf, cgrf_var = cgrf_estimate(p_crash, planform, params.shelter_probability, out.sum_x, out.sum_x2, K)
     return ChunkResult(
         flight_id=flight_id, weight=weight, duration_s=T, p_crash=p_crash, n_runs=K, n_outside=out.n_outside,
         sum_pf=out.sum_pf, cgrf=cgrf, cgrf_var=cgrf_var, fn=out.fn,
-        log1m_ir=cell_sums[:, :, _CELL_LOG1M_IR].sum(axis=0).reshape(grid.shape),
-        sum_ir=cell_sums[:, :, _CELL_SUM_IR].sum(axis=0).reshape(grid.shape),
+        log1m_ir=log1m_ir.reshape(grid.shape), sum_ir=sum_ir.reshape(grid.shape),
         runs_done=total, seconds=seconds,
         group_ir=group_ir.reshape(N_GROUPS, *grid.shape),
     )
