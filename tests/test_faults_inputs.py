@@ -73,7 +73,7 @@ def test_a_grid_too_large_for_the_memory_is_refused(tmp_path):
     _refused_before_any_job(proc, out, wd)
     assert f"config key 'scenario.cell_size_m' (at {cfg}:2): 0.1 m cells over scenario.extent" in out
     assert "4,900,000,000 cells" in out and "GiB are available (the memory of this machine)" in out
-    assert "needs 1,437.5 GiB" in out  # reduce_blom: 2000 MB + 300 MB x 4900 Mcells + 20,000 flights x 0.001 MB
+    assert "needs 2,394.6 GiB" in out  # reduce_blom: 2000 MB + 500 MB x 4900 Mcells + 20,000 flights x 0.001 MB
 
 
 # ---------------------------------------------------------------- defect 2: points, lines, conservation
