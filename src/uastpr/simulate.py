@@ -22,6 +22,9 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
     ``(P(e|i)|A_i|(1 − P(S)))² · s²_X / K_i``;
   - ``P{n_F^i ≥ n} = P(e|i)/K_i · Σ_k P(Poisson(μ_k) ≥ n)``, ``μ_k = ρ(s_k)(1 − P(S))|A_i| P(F_k)``,
     for n = 1 … fn_max.
+  - the replicate grids: ``Σ_i w_i R_I^i`` over the runs of each of ``N_GROUPS`` groups, run k of
+    flight i in group ``run_group(seed, i, k)`` (``docs/model.md`` §6.6), for the intervals of
+    the IR-grid indicators.
 
 Runs landing outside the population raster meet no population and are counted.
 
@@ -480,7 +483,8 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
     ``segments``: :class:`KernelSegments`; ``wind``: :class:`KernelWind`; ``grid``:
     :class:`KernelGrid`; ``out``: :class:`KernelOut` (n rows, ``fn`` zero on entry);
     ``cell_sums``: (n_blocks, nrows·ncols, ``_CELL_COLS``) per-thread cell tables, column
-    ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry; the flights are split
+    ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry, the replicate groups from
+    ``_CELL_GROUP`` on; the flights are split
     into n_blocks contiguous blocks, one per table (see the module docstring).
     """
     # the fields the prange body indexes, as local names: Numba's parfor loses stores into an
