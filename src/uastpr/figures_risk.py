@@ -132,7 +132,7 @@ def _share_text(c) -> str:
         return ""
     def one(k):
         ci = c.get(f"{k}_ci95")
-        return f"{100 * c[k]:.1f} %" + (f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]" if ci else "")
+        return f"{100 * c[k]:.3g} %" + (f" [{100 * ci[0]:.3g}, {100 * ci[1]:.3g}]" if ci else "")
     return f": area {one('area_share')}, residents {one('residents_share')}"
 
 
