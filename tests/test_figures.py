@@ -74,3 +74,20 @@ def test_risk_figures_draw_a_dollar_label_and_description_as_written(tmp_path, d
 def test_plain_text_leaves_text_without_dollars_alone():
     assert figures.plain_text("synthetic (quick smoke run)") == "synthetic (quick smoke run)"
     assert figures.plain_text("a $b$") == r"a \$b\$"
+
+
+def test_area_error_bars_and_contour_legend_show_the_intervals(tmp_path):
+    table = pd.DataFrame({"ratio": ["0:1", "1:0"], "ir_gt_1e-6_area_km2": [1.0, 2.0],
+                          "ir_gt_1e-6_area_km2_ci95_low": [0.9, 1.7], "ir_gt_1e-6_area_km2_ci95_high": [1.2, 2.1],
+                          "annual_cgr": [2e-3, 1e-3], "annual_cgr_ci95_low": [1.9e-3, 0.9e-3],
+                          "annual_cgr_ci95_high": [2.1e-3, 1.1e-3]})
+    low, high = figures_risk._area_yerr(table)
+    np.testing.assert_allclose(low, [0.1, 0.3])
+    np.testing.assert_allclose(high, [0.2, 0.1])
+    assert figures_risk._area_yerr(table.drop(columns="ir_gt_1e-6_area_km2_ci95_low")) is None
+    figures_risk.tradeoff(table, tmp_path / "fig7.png", label=LABEL)
+    assert (tmp_path / "fig7.png").stat().st_size > 10_000
+    c = {"level": 1e-6, "area_share": 0.645, "area_share_ci95": [0.641, 0.649], "residents_share": 0.815,
+         "residents_share_ci95": [0.81, 0.82]}
+    assert figures_risk._share_text(c) == ": area 64.5 % [64.1, 64.9], residents 81.5 % [81, 82]"
+    assert figures_risk._share_text(None) == ""
