@@ -98,6 +98,11 @@ def test_jackknife_of_a_linear_statistic_is_the_batch_means_standard_error():
         jackknife(lambda x: np.array([x.sum()]), groups[:1])
     # the per-cell variance of the sum is the same batch-means formula, cell by cell
     np.testing.assert_allclose(cell_variance(groups), np.var(G * groups, axis=0, ddof=1) / G, rtol=1e-12)
+    # a weighted count's SE scales with the weights (Var = Σ a² p(1 − p)), cell by cell
+    ir = -np.expm1(-groups.sum(axis=0))
+    level = float(np.median(ir))
+    one = contour_se(ir, cell_variance(groups), level, G - 1, {"a": np.ones(ir.shape), "b": np.full(ir.shape, 3.0)})
+    assert one["a"] > 0 and one["b"] == pytest.approx(3.0 * one["a"], rel=1e-12)
 
 
 def _flight_table(n=500, seed=7):

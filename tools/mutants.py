@@ -65,6 +65,7 @@ T_IND = ("tests/test_indicators.py", "tests/test_simulate.py")
 T_REUSE = ("tests/test_simulate.py", "tests/test_stages.py")
 T_STORE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
 T_REDUCE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
+T_UNC = ("tests/test_uncertainty.py", "tests/test_indicators.py")
 
 
 @dataclass(frozen=True)
@@ -259,6 +260,15 @@ MUTANTS: tuple[Mutant, ...] = (
       "in_area = grid.distance_from(*hub_xy) < service_radius_m", T_IND),
     M("indicators-cgr-threshold-rounded", S + "indicators.py",
       "return float(c * zeta(alpha))", "return 1.65e-3", T_IND),
+    # --- intervals (docs/model.md 6.6)
+    M("simulate-groups-ignore-the-flight-offset", S + "simulate.py",
+      "g = _CELL_GROUP + _group_offset(seed, fids[i])", "g = _CELL_GROUP", T_SIM),
+    M("indicators-cell-variance-biased", S + "indicators.py",
+      "return G / (G - 1) * acc", "return acc", T_UNC),
+    M("indicators-whole-mc-se-of-the-mean", S + "indicators.py",
+      "se_mc = math.sqrt(n_y * m2_y / (n_y - 1))", "se_mc = math.sqrt(m2_y / (n_y - 1))", T_UNC),
+    M("indicators-contour-se-weights-not-squared", S + "indicators.py",
+      "np.sum(q * np.asarray(a, dtype=float) ** 2)", "np.sum(q * np.asarray(a, dtype=float))", T_UNC),
     # --- reuse: estimators from stored runs
     M("reuse-poisson-tail-off-by-one", S + "reuse.py",
       "poisson.sf(n - 1, mu)", "poisson.sf(n, mu)", T_REUSE),
