@@ -22,6 +22,9 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
     ``(P(e|i)|A_i|(1 − P(S)))² · s²_X / K_i``;
   - ``P{n_F^i ≥ n} = P(e|i)/K_i · Σ_k P(Poisson(μ_k) ≥ n)``, ``μ_k = ρ(s_k)(1 − P(S))|A_i| P(F_k)``,
     for n = 1 … fn_max.
+  - the replicate grids: ``Σ_i w_i R_I^i`` over the runs of each of ``N_GROUPS`` groups, run k of
+    flight i in group ``run_group(seed, i, k)`` (``docs/model.md`` §6.6), for the intervals of
+    the IR-grid indicators.
 
 Runs landing outside the population raster meet no population and are counted.
 
@@ -70,6 +73,10 @@ DRAW_FAILURE_TIME = 0
 DRAW_STATE = 1          # 1..6: three normal pairs
 DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing (skipping DRAW_WIND_HOUR)
 DRAW_WIND_HOUR = 40
+#: Replicate groups of the runs (docs/model.md §6.6): run k of flight i is in group
+#: (o_i + k) mod N_GROUPS, o_i = ⌊N_GROUPS · uniform(run_key(seed, i, GROUP_KEY), 0)⌋ (``run_group``).
+N_GROUPS = 10
+GROUP_KEY = 0x47524F5550  # "GROUP": the run index of the key that places a flight's runs in the groups
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
 _INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
@@ -85,9 +92,11 @@ _RUN_MU = 16
 _RUN_ROWS = 17
 #: Columns of the per-thread cell table (one row per grid cell, so that an impact touches one
 #: cache line): persons in the cell; the current flight's Σ P(F) in the cell (zero between
-#: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i.
+#: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i; then, from ``_CELL_GROUP`` on, the
+#: N_GROUPS replicate grids Σ_i w_i R_I^i over the runs of each group (``ChunkResult.group_ir``).
 _CELL_POP, _CELL_FLIGHT_PF, _CELL_LOG1M_IR, _CELL_SUM_IR = range(4)
-_CELL_COLS = 4
+_CELL_GROUP = 4
+_CELL_COLS = _CELL_GROUP + N_GROUPS
 
 
 @dataclass(frozen=True)
@@ -265,6 +274,32 @@ class ChunkResult:
     sum_ir: np.ndarray        # grid: Σ_i w_i R_I^i
     runs_done: int
     seconds: float
+    #: (N_GROUPS, nrows, ncols): Σ_i w_i R_I^i restricted to the runs of each replicate group
+    #: (:func:`run_group`), the terms P(e|i)|A_i|/(|G| K_i)·P(F_k) of the runs in the group: the
+    #: groups add up to ``sum_ir`` (to rounding).  None only for results made without groups.
+    group_ir: np.ndarray | None = None
+
+
+@njit
+def _group_offset(seed, fid):
+    """The replicate group of run 0 of flight ``fid`` (run k: ``(offset + k) mod N_GROUPS``)."""
+    return min(int(rng.uniform(rng.run_key(seed, fid, GROUP_KEY), 0) * N_GROUPS), N_GROUPS - 1)
+
+
+@njit
+def _run_groups(seed, fids, ks):
+    out = np.empty(fids.size, dtype=np.int64)
+    for q in range(fids.size):
+        out[q] = (_group_offset(seed, fids[q]) + ks[q]) % N_GROUPS
+    return out
+
+
+def run_group(seed: int, flight_id, k) -> np.ndarray:
+    """The replicate group (0 … N_GROUPS−1) of run ``k`` of flight ``flight_id`` (arrays broadcast):
+    a function of (seed, flight id, run index) only, so of no chunking or thread count."""
+    f, kk = np.broadcast_arrays(np.asarray(flight_id, dtype=np.int64), np.asarray(k, dtype=np.int64))
+    return _run_groups(np.uint64(seed), np.ascontiguousarray(f).ravel(), np.ascontiguousarray(kk).ravel()
+                       ).reshape(f.shape)
 
 
 @njit
@@ -448,12 +483,14 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
     ``segments``: :class:`KernelSegments`; ``wind``: :class:`KernelWind`; ``grid``:
     :class:`KernelGrid`; ``out``: :class:`KernelOut` (n rows, ``fn`` zero on entry);
     ``cell_sums``: (n_blocks, nrows·ncols, ``_CELL_COLS``) per-thread cell tables, column
-    ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry; the flights are split
+    ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry, the replicate groups from
+    ``_CELL_GROUP`` on; the flights are split
     into n_blocks contiguous blocks, one per table (see the module docstring).
     """
     # the fields the prange body indexes, as local names: Numba's parfor loses stores into an
     # array reached through a named tuple's attribute (numba/numba#5872); calls may take tuples
     K, weight, p_crash, planform = flights.n_runs, flights.weight, flights.p_crash, flights.planform_area_m2
+    fids = flights.flight_id
     n_outside, sum_pf, sum_x, sum_x2, fn = out
     n = K.size
     n_blocks = cell_sums.shape[0]
@@ -495,6 +532,8 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
                 # per-cell sums of P(F) for this flight, then log1p of its IR contribution per cell touched
                 coef = p_crash[i] * planform[i] / (area * Ki)
                 w = weight[i]
+                wcoef = w * coef
+                g = _CELL_GROUP + _group_offset(seed, fids[i])
                 nt = 0
                 for k in range(o, o + Ki):
                     c = impact_cell[k]
@@ -504,6 +543,10 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
                             touched[nt] = c
                             nt += 1
                         sums[c, _CELL_FLIGHT_PF] += pf
+                        sums[c, g] += wcoef * pf
+                    g += 1
+                    if g == _CELL_COLS:
+                        g = _CELL_GROUP
                 for q in range(nt):
                     c = touched[q]
                     r = coef * sums[c, _CELL_FLIGHT_PF]
@@ -513,6 +556,27 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
                 for n_ in range(fn_max):
                     fn[i, n_] *= p_crash[i] / Ki
             i0 = i1
+
+
+@njit
+def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
+    """The grids of the per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``),
+    each cell summed over the blocks in block order, into ``log1m_ir``, ``sum_ir`` (cells,) and
+    ``group_ir`` (N_GROUPS, cells): one pass over the tables, cell by cell."""
+    n_blocks, n_cells = cell_sums.shape[0], cell_sums.shape[1]
+    for c in range(n_cells):
+        a = cell_sums[0, c, _CELL_LOG1M_IR]
+        s = cell_sums[0, c, _CELL_SUM_IR]
+        for b in range(1, n_blocks):
+            a += cell_sums[b, c, _CELL_LOG1M_IR]
+            s += cell_sums[b, c, _CELL_SUM_IR]
+        log1m_ir[c] = a
+        sum_ir[c] = s
+        for g in range(N_GROUPS):
+            v = cell_sums[0, c, _CELL_GROUP + g]
+            for b in range(1, n_blocks):
+                v += cell_sums[b, c, _CELL_GROUP + g]
+            group_ir[g, c] = v
 
 
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
@@ -549,6 +613,11 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     blocks = max(1, int(threads))
     cell_sums = np.zeros((blocks, grid.nrows * grid.ncols, _CELL_COLS))
     cell_sums[:, :, _CELL_POP] = np.asarray(population, dtype=np.float64).ravel()
+    # the output grids, allocated (and their pages touched) with the tables, before the kernel
+    log1m_ir, sum_ir = np.empty(grid.nrows * grid.ncols), np.empty(grid.nrows * grid.ncols)
+    group_ir = np.empty((N_GROUPS, grid.nrows * grid.ncols))
+    for a in (log1m_ir, sum_ir, group_ir):
+        a.fill(0.0)
     out = KernelOut(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, params.fn_max)))
     model, segments, kgrid = _kernel_model(params), _kernel_segments(profiles), _kernel_grid(grid)
     total = int(K.sum())
@@ -565,13 +634,14 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
         log.info("%d of %d runs (%.0f %%), %.2f M runs/s, ETA %.0f s", done, total, 100 * done / max(total, 1),
                  rate / 1e6, (total - done) / rate if rate > 0 else float("nan"))
     seconds = time.perf_counter() - start
+    _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir)
     cgrf, cgrf_var = cgrf_estimate(p_crash, planform, params.shelter_probability, out.sum_x, out.sum_x2, K)
     return ChunkResult(
         flight_id=flight_id, weight=weight, duration_s=T, p_crash=p_crash, n_runs=K, n_outside=out.n_outside,
         sum_pf=out.sum_pf, cgrf=cgrf, cgrf_var=cgrf_var, fn=out.fn,
-        log1m_ir=cell_sums[:, :, _CELL_LOG1M_IR].sum(axis=0).reshape(grid.shape),
-        sum_ir=cell_sums[:, :, _CELL_SUM_IR].sum(axis=0).reshape(grid.shape),
+        log1m_ir=log1m_ir.reshape(grid.shape), sum_ir=sum_ir.reshape(grid.shape),
         runs_done=total, seconds=seconds,
+        group_ir=group_ir.reshape(N_GROUPS, *grid.shape),
     )
 
 
