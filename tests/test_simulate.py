@@ -47,6 +47,27 @@ def _run(n=60, pop=None, params=None, threads=1, ids=None, sl=slice(None), wind=
                           wind_u=np.full(m, wind[0]), wind_v=np.full(m, wind[1]), threads=threads)
 
 
+
+def reduce_chunks(tmp_path, results, attrs=None):
+    """Write ``results`` (kernel results on ``GRID``) as chunk stores and reduce them with the
+    ``reduce_blom`` stage over 0.25 persons per cell; returns (outputs, population)."""
+    from uastpr import store
+    from uastpr.io import write_raster
+    from uastpr.stages.indicators import reduce_blom
+
+    paths = []
+    for k, res in enumerate(results):
+        p = tmp_path / f"chunk_{k}.zarr"
+        store.write_chunk(res, p, GRID, extra={"ua_type": np.zeros(res.flight_id.size, dtype=np.int8)}, attrs=attrs)
+        paths.append(p)
+    pop = np.full(GRID.shape, 0.25)
+    write_raster(tmp_path / "pop.tif", pop, GRID, units="persons per cell", description="test")
+    out = {k: tmp_path / name for k, name in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
+                                              ("indicators", "ind.json"), ("contours", "c.gpkg"))}
+    cfg = {"seed": 1, "scenario": {"hub_xy": list(HUB)}, "ua_types": [{"name": "small"}]}
+    reduce_blom({"chunks": paths, "population": tmp_path / "pop.tif"}, out, cfg=cfg, service_radius_m=900.0)
+    return out, pop
+
 def test_uniform_city_calm_no_noise_matches_hand_computation():
     """CGRf = P(crash)|A|(1−P(S)) ρ · mean P(F), with mean P(F) from an independent slow reference."""
     params = _params(nav_sigma_h_m=0.0, nav_sigma_v_m=0.0, vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, cd_sd=0.0,
@@ -234,22 +255,10 @@ def test_streamed_reduction_equals_one_table(tmp_path):
 
     from uastpr import store
     from uastpr.indicators import compute
-    from uastpr.io import read_json, read_raster, write_raster
-    from uastpr.stages.indicators import reduce_blom
+    from uastpr.io import read_json, read_raster
 
-    paths, results = [], []
-    for k, sl in enumerate((slice(0, 20), slice(20, 45), slice(45, 60))):
-        res = _run(n=60, sl=sl)
-        p = tmp_path / f"chunk_{k}.zarr"
-        store.write_chunk(res, p, GRID, extra={"ua_type": np.zeros(res.flight_id.size, dtype=np.int8)})
-        paths.append(p)
-        results.append(res)
-    pop = np.full(GRID.shape, 0.25)
-    write_raster(tmp_path / "pop.tif", pop, GRID, units="persons per cell", description="test")
-    out = {k: tmp_path / name for k, name in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
-                                              ("indicators", "ind.json"), ("contours", "c.gpkg"))}
-    cfg = {"seed": 1, "scenario": {"hub_xy": list(HUB)}, "ua_types": [{"name": "small"}]}
-    reduce_blom({"chunks": paths, "population": tmp_path / "pop.tif"}, out, cfg=cfg, service_radius_m=900.0)
+    results = [_run(n=60, sl=sl) for sl in (slice(0, 20), slice(20, 45), slice(45, 60))]
+    out, pop = reduce_chunks(tmp_path, results)
     b = read_json(out["indicators"])
     whole = pd.read_parquet(out["table"])
     assert whole["flight_id"].is_monotonic_increasing and len(whole) == 60
@@ -261,7 +270,7 @@ def test_streamed_reduction_equals_one_table(tmp_path):
         assert b[key] == pytest.approx(a[key], rel=1e-12, abs=0), key
     assert b["annual_cgr"] == pytest.approx(sum(float(r.cgrf.sum()) for r in results), rel=1e-12, abs=0)
     with pytest.raises(ValueError, match="overlap"):
-        list(store.iter_chunks([paths[1], paths[0]], GRID))
+        list(store.iter_chunks([tmp_path / "chunk_1.zarr", tmp_path / "chunk_0.zarr"], GRID))
 
 
 MODEL_FIELDS = [f.name for f in dataclasses.fields(ModelParams)]

@@ -170,28 +170,13 @@ def test_every_indicator_and_comparison_row_carries_its_intervals(tmp_path):
     """A reduction of real kernel chunks (Blom kind): every contour statistic, IR max, the annual
     CGR and the mean CGRfh carry their intervals (bracketing the value), and so do the rows of
     the Blom comparison and He's Tables 2/3 and their comparison."""
-    from test_simulate import GRID as SGRID
-    from test_simulate import HUB as SHUB
-    from test_simulate import _run
+    from test_simulate import _run, reduce_chunks
 
-    from uastpr import store
     from uastpr.compare import blom_comparison, he_experiment1
-    from uastpr.io import read_json, write_raster
-    from uastpr.stages.indicators import reduce_blom
+    from uastpr.io import read_json
 
-    paths = []
-    for k, sl in enumerate((slice(0, 30), slice(30, 60))):
-        p = tmp_path / f"chunk_{k}.zarr"
-        res = _run(n=60, sl=sl)
-        store.write_chunk(res, p, SGRID, extra={"ua_type": np.zeros(res.flight_id.size, dtype=np.int8)},
-                          attrs={"kind": "blom2021"})
-        paths.append(p)
-    pop = np.full(SGRID.shape, 0.25)
-    write_raster(tmp_path / "pop.tif", pop, SGRID, units="persons per cell", description="test")
-    out = {k: tmp_path / name for k, name in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
-                                              ("indicators", "ind.json"), ("contours", "c.gpkg"))}
-    cfg = {"seed": 1, "scenario": {"hub_xy": list(SHUB)}, "ua_types": [{"name": "small"}]}
-    reduce_blom({"chunks": paths, "population": tmp_path / "pop.tif"}, out, cfg=cfg, service_radius_m=900.0)
+    out, _ = reduce_chunks(tmp_path, [_run(n=60, sl=sl) for sl in (slice(0, 30), slice(30, 60))],
+                             attrs={"kind": "blom2021"})
     ind = read_json(out["indicators"])
     assert ind["demand_sampled"] is True and ind["replicates"]["groups"] == G
     assert ind["replicates"]["t95"] == pytest.approx(2.2622, abs=1e-4)

@@ -4,8 +4,9 @@
 
 Reads ``blom2021/comparison.csv`` and ``he2022/experiment1/comparison.csv`` of each results
 directory (written by the ``compare_blom`` and ``summarize_he_experiment1`` rules) and prints
-one table: the paper's value, then this run's value with each 95 % interval the file carries
-(every pair of ``<name>_low`` / ``<name>_high`` columns), one column per results directory.
+one table: the paper's value, the first directory's value with its 95 % intervals (the crash
+runs given the demand, ``ci95_low``/``_high``; the whole Monte Carlo, ``ci95_whole_mc_*``),
+and the value of each further directory.
 Nothing is typed by hand: rerun it after a run and paste its output.
 """
 
@@ -28,28 +29,27 @@ def _fmt(v: float) -> str:
     return f"{v:.3g}" if 0 < a < 1e-3 else f"{v:.4g}"
 
 
-def _cell(row: pd.Series) -> str:
-    s = _fmt(row["this_run"])
-    for low in [c for c in row.index if c.endswith("_low")]:
-        high = low[: -len("_low")] + "_high"
-        if high in row.index and not pd.isna(row[low]):
-            s += f" [{_fmt(row[low])}, {_fmt(row[high])}]"
-    return s
+def _interval(row: pd.Series, prefix: str) -> str:
+    low, high = row.get(f"{prefix}_low"), row.get(f"{prefix}_high")
+    if low is None or pd.isna(low):
+        return ""
+    return f"{_fmt(low)} – {_fmt(high)}"
 
 
 def table(dirs: list[Path]) -> str:
-    """The Markdown table of the comparison files under each of ``dirs``."""
+    """The Markdown table of the comparison files under each of ``dirs``: the first with its
+    intervals (crash runs given the demand; whole Monte Carlo), the others' estimates beside it."""
     frames = {d: {study: pd.read_csv(d / rel) for study, rel in FILES.items()} for d in dirs}
-    lines = ["| study | quantity | paper | " + " | ".join(f"this run: `{d.name}`" for d in dirs) + " |",
-             "|---|---|---|" + "---|" * len(dirs)]
+    others = "".join(f" `{d.name}` |" for d in dirs[1:])
+    lines = [f"| study | quantity | paper | `{dirs[0].name}` | 95 % (runs, given demand) | 95 % (whole MC) |{others}",
+             "|---|---|---|---|---|---|" + "---|" * (len(dirs) - 1)]
     for study in FILES:
-        base = frames[dirs[0]][study]
-        for _, row in base.iterrows():
-            cells = []
-            for d in dirs:
+        for _, row in frames[dirs[0]][study].iterrows():
+            cells = [_fmt(row["this_run"]), _interval(row, "ci95"), _interval(row, "ci95_whole_mc")]
+            for d in dirs[1:]:
                 df = frames[d][study]
                 match = df[df["quantity"] == row["quantity"]]
-                cells.append(_cell(match.iloc[0]) if len(match) else "")
+                cells.append(_fmt(match["this_run"].iloc[0]) if len(match) else "")
             lines.append(f"| {study} | {row['quantity']} | {_fmt(row['paper'])} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
