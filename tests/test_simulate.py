@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import subprocess
+import sys
 
 import numba
 import numpy as np
@@ -308,3 +311,19 @@ def test_every_model_param_changes_the_result(name):
     from_kernel = ("n_outside", "sum_pf", "fn", "log1m_ir", "sum_ir")
     assert any(not np.array_equal(getattr(res, a), getattr(base, a)) for a in from_kernel), name
     np.testing.assert_array_equal(res.duration_s, base.duration_s)  # the profile is not a model parameter
+
+
+def test_fewer_threads_than_the_default_still_compile():
+    """set_threads below Numba's default (snakemake --cores 1, or 2 threads on a bigger node)
+    leaves the next compilation working: it used to write NUMBA_NUM_THREADS into the
+    environment, which Numba refuses once its thread pool runs."""
+    code = ("import numba, numpy as np\n"
+            "from uastpr._numba import set_threads\n"
+            "n = set_threads(1)\n"
+            "f = numba.njit(parallel=True)(lambda a: a.sum())\n"
+            "print(n, numba.get_num_threads(), f(np.ones(10)))\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    env["NUMBA_NUM_THREADS"] = "2"  # a default above the 1 thread set, on any machine
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == ["1", "1", "10.0"]

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import numba
 
 #: Options shared by every kernel (njit is always nopython): cached on disk, GIL released.
@@ -18,8 +16,13 @@ def jit(**extra):
 
 
 def set_threads(n: int) -> int:
-    """Set the Numba thread count (Snakemake's ``threads:`` does not reach Numba by itself)."""
+    """Set the Numba thread count (Snakemake's ``threads:`` does not reach Numba by itself).
+
+    Only through ``numba.set_num_threads``: writing ``NUMBA_NUM_THREADS`` into the environment
+    once the thread pool runs makes the next compilation fail ("Cannot set NUMBA_NUM_THREADS to
+    a different value once the threads have been launched") whenever ``n`` is below the
+    machine's default, e.g. ``snakemake --cores 1`` or a 2-thread job on a 16-core node.
+    """
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
     numba.set_num_threads(n)
-    os.environ["NUMBA_NUM_THREADS"] = str(n)
     return n
