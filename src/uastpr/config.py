@@ -313,8 +313,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         sp = repo / census["supplement_path"]
         if census["source"] not in ("cbs_polygons", "dasymetric"):
             errs.append(f"config key 'census.supplement_path': only for census.source cbs_polygons or dasymetric, "
-                        f"not '{census['source']}' (a config merged over config/config.yaml inherits its "
-                        f"supplement_path: set it to null)")
+                        f"not '{census['source']}'")
         elif not sp.is_file():
             errs.append(f"config key 'census.supplement_path': file not found: {sp}")
         else:
