@@ -359,3 +359,21 @@ def test_a_key_of_a_restarted_section_is_not_located_in_the_layers_below(tmp_pat
     assert loc.locate("census.column") is None
     assert loc.locate("census.path") == f"at {other}:3"
     assert loc.locate("wind.path") == f"at {base}:6"
+
+
+def test_a_source_change_keeps_the_sections_model_keys(tmp_path):
+    """Only the record keys (files, columns, layer, units, measurement height) are dropped on a
+    source change; wind shear and cut-off, census supersampling set below stay (review R1)."""
+    from uastpr.config import restart_changed_sources
+
+    base = tmp_path / "base.yaml"
+    base.write_text("census:\n  source: dasymetric\n  path: a.geojson\n  supersample: 9\n"
+                    "wind:\n  source: csv\n  path: w.csv\n  measurement_height_m: 40\n  shear_exponent: 0.14\n"
+                    "  cutoff_speed_ms: 12\n")
+    cli = {"census": {"source": "synthetic"}, "wind": {"source": "synthetic"}}
+    merged = {"census": {"source": "synthetic", "path": "a.geojson", "supersample": 9},
+              "wind": {"source": "synthetic", "path": "w.csv", "measurement_height_m": 40, "shear_exponent": 0.14,
+                       "cutoff_speed_ms": 12}}
+    out = restart_changed_sources(merged, [base], cli)
+    assert out["census"] == {"source": "synthetic", "supersample": 9}
+    assert out["wind"] == {"source": "synthetic", "shear_exponent": 0.14, "cutoff_speed_ms": 12}

@@ -331,3 +331,13 @@ def test_synthetic_city_is_generated_around_the_hub_in_the_analysis_crs(tmp_path
     c = gdf.geometry.centroid
     near = np.hypot(c.x - sc["hub_xy"][0], c.y - sc["hub_xy"][1]) <= sc["service_radius_m"]
     assert gdf.loc[near, "aantal_inwoners"].sum() == pytest.approx(120838, rel=0.02)
+
+
+def test_a_hub_outside_the_crs_area_of_use_names_the_zone_to_use():
+    """Enschede (6.89 E) lies beyond UTM 31N's 0-6 E band: refused, pointing to the hub's own UTM
+    zone; in UTM 32N (EPSG:32632) it validates."""
+    sc = {"hub_xy": None, "hub_lonlat": [6.893, 52.221], "extent": None}
+    with pytest.raises(ConfigError, match=r"outside the area of use of EPSG:32631.*the UTM zone of its longitude"):
+        validate_config({"scenario": {**sc, "crs": UTM}})
+    ok = validate_config({"scenario": {**sc, "crs": "EPSG:32632"}})["scenario"]
+    assert ok["crs"] == "EPSG:32632" and 300_000 < ok["hub_xy"][0] < 400_000

@@ -34,9 +34,11 @@ synthetic smoke run).
 Run another with `snakemake --cores 2 --configfile path/to/file.yaml`; it is merged over
 the default file (mappings key by key, lists replaced), so it only needs the keys it
 changes. One exception: a file (or `--config`) that names another `census.source` or
-`wind.source` than the layers below it starts that section afresh (their keys take the
+`wind.source` than the layers below it drops their input-record keys of that section
+(census `path`, `column`, `layer`, `supplement_path`, `supplement_column`, `raster_units`,
+`landcover_path`; wind `path`, `measurement_height_m`, `csv_columns`: they take the
 defaults below), so switching the census to a raster does not inherit the default's
-`census.supplement_path` or `census.landcover_path`.
+buurten, wijken or land cover; the section's other keys merge as usual.
 
 | key | type | default | description |
 |---|---|---|---|

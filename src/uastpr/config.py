@@ -288,7 +288,8 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         if where:
             errs.append(f"config key 'scenario.hub_xy': hub {sc['hub_xy']} in scenario.crs {sc['crs']} lies {where}; "
                         "is it in another CRS? (a config merged over config/config.yaml inherits its RD hub_xy and "
-                        "extent: set them to null and give scenario.hub_lonlat, or give them in scenario.crs)")
+                        "extent: set them to null and give scenario.hub_lonlat, or give them in scenario.crs; if the hub "
+                        "is right, choose a CRS whose area of use holds it, e.g. the UTM zone of its longitude)")
         margin = min(hx - xmin, xmax - hx, hy - ymin, ymax - hy)
         radii = {"scenario.service_radius_m": sc["service_radius_m"],
                  "demand.he.service_radius_m": cfg["demand"]["he"]["service_radius_m"],
@@ -396,20 +397,29 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     return errs
 
 
-SOURCE_SECTIONS = ("census", "wind")
+#: The keys of a source section that describe its input record (a file, its columns, layer,
+#: units, measurement height): a layer that names another source drops these from the layers
+#: below it; the model keys of the section (wind shear, cut-off, supersampling, weights) stay.
+SOURCE_FILE_KEYS = {
+    "census": ("path", "column", "layer", "supplement_path", "supplement_column", "raster_units", "landcover_path"),
+    "wind": ("path", "measurement_height_m", "csv_columns"),
+}
+SOURCE_SECTIONS = tuple(SOURCE_FILE_KEYS)
 
 
 def restart_changed_sources(config: dict, configfiles: Sequence[Path | str] = (),
                             cli_config: dict | None = None) -> dict:
-    """``config`` with each of ``census`` and ``wind`` rebuilt so that a layer changing its source starts it afresh.
+    """``config`` with the input-record keys of ``census`` and ``wind`` dropped where a later layer changed the source.
 
     Snakemake merges the config layers (``configfiles``, lowest precedence first, then
     ``cli_config``) key by key, so an overlay that switches ``census.source`` from the
     default's ``dasymetric`` to ``raster`` would inherit the default's ``supplement_path``,
     ``column`` and ``landcover_path``.  Here, a layer whose ``<section>.source`` differs from
-    the source merged so far drops the section's keys of the layers below it (they take the
-    schema defaults); a layer naming the same source, or none, merges as Snakemake does.
-    Without layers (a config given as a dict) ``config`` is returned unchanged.
+    the source merged so far drops the section's :data:`SOURCE_FILE_KEYS` (the record: files,
+    columns, layer, units, measurement height) of the layers below it, which take the schema
+    defaults; the section's other keys (model parameters such as ``wind.shear_exponent``) and
+    a layer naming the same source, or none, merge as Snakemake merges them.  Without layers (a
+    config given as a dict) ``config`` is returned unchanged.
     """
     layers = [load_config_file(f) for f in configfiles]
     if cli_config:
@@ -418,13 +428,17 @@ def restart_changed_sources(config: dict, configfiles: Sequence[Path | str] = ()
         return config
     out = dict(config)
     for section, start in source_restarts(layers).items():
-        merged: dict = {}
-        for layer in layers[start:]:
-            part = layer.get(section) if isinstance(layer, dict) else None
-            if isinstance(part, dict):
-                merged = _merge(merged, part)
-        if section in out and isinstance(out[section], dict) and merged.get("source") == out[section].get("source"):
-            out[section] = merged
+        if start == 0 or not isinstance(out.get(section), dict):
+            continue
+        merged = dict(out[section])
+        for key in SOURCE_FILE_KEYS[section]:
+            merged.pop(key, None)
+            for layer in layers[start:]:
+                part = layer.get(section) if isinstance(layer, dict) else None
+                if isinstance(part, dict) and key in part:
+                    merged[key] = _merge(merged[key], part[key]) if isinstance(part[key], dict) and isinstance(
+                        merged.get(key), dict) else part[key]
+        out[section] = merged
     return out
 
 
@@ -558,7 +572,8 @@ class KeyLocator:
             if tokens:
                 return "set by --config"
         floor = 0
-        if tokens and tokens[0] in SOURCE_SECTIONS:  # layers below a source change do not set its keys
+        if len(tokens) > 1 and tokens[1] in SOURCE_FILE_KEYS.get(tokens[0], ()):
+            # layers below a source change do not set the section's record keys
             layers = [load_config_file(f) for f in self.files] + ([self.cli] if self.cli else [])
             floor = source_restarts(layers)[tokens[0]]
         for path in reversed(self.files[floor:]):
