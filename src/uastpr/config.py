@@ -288,8 +288,9 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         if where:
             errs.append(f"config key 'scenario.hub_xy': hub {sc['hub_xy']} in scenario.crs {sc['crs']} lies {where}; "
                         "is it in another CRS? (a config merged over config/config.yaml inherits its RD hub_xy and "
-                        "extent: set them to null and give scenario.hub_lonlat, or give them in scenario.crs; if the hub "
-                        "is right, choose a CRS whose area of use holds it, e.g. the UTM zone of its longitude)")
+                        "extent: set them to null and give scenario.hub_lonlat, or give them in scenario.crs; "
+                        "if the hub is right, choose a CRS whose area of use holds it, e.g. the UTM zone of its "
+                        "longitude)")
         margin = min(hx - xmin, xmax - hx, hy - ymin, ymax - hy)
         radii = {"scenario.service_radius_m": sc["service_radius_m"],
                  "demand.he.service_radius_m": cfg["demand"]["he"]["service_radius_m"],
