@@ -13,8 +13,10 @@ from fractions import Fraction
 import numpy as np
 from affine import Affine
 
-#: The default analysis CRS (RD New).
-DEFAULT_CRS = "EPSG:28992"
+from . import CRS
+
+#: The default analysis CRS (RD New): the package's one constant.
+DEFAULT_CRS = CRS
 
 
 def crs_problem(value) -> str | None:
@@ -89,12 +91,16 @@ def lonlat_to_xy(crs, lon: float, lat: float) -> tuple[float, float]:
     return float(x), float(y)
 
 
-def xy_to_lonlat(crs, x: float, y: float) -> tuple[float, float]:
-    """WGS 84 (lon, lat) in degrees of a point (x, y) of ``crs``."""
+def lonlat_transformer(crs):
+    """The pyproj Transformer from ``crs`` to WGS 84 longitude, latitude (degrees; arrays too)."""
     from pyproj import Transformer
 
-    tr = Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
-    lon, lat = tr.transform(float(x), float(y))
+    return Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+
+
+def xy_to_lonlat(crs, x: float, y: float) -> tuple[float, float]:
+    """WGS 84 (lon, lat) in degrees of a point (x, y) of ``crs``."""
+    lon, lat = lonlat_transformer(crs).transform(float(x), float(y))
     return float(lon), float(lat)
 
 

@@ -109,18 +109,17 @@ def read_raster(path, crs=None):
     import rasterio
     from pyproj import CRS as PCRS
 
-    from .grid import Grid, crs_problem, normalize_crs
+    from .grid import Grid, normalize_crs
 
     with rasterio.open(path) as src:
         if src.crs is None:
             raise ValueError(f"{path}: the raster has no CRS; expected the analysis CRS "
                              f"({crs or 'a projected CRS in metres'})")
         epsg = src.crs.to_epsg()
-        file_crs = f"EPSG:{epsg}" if epsg else src.crs.to_wkt()
-        problem = crs_problem(file_crs)
-        if problem:
-            raise ValueError(f"{path}: {problem}")
-        file_crs = normalize_crs(file_crs)
+        try:
+            file_crs = normalize_crs(f"EPSG:{epsg}" if epsg else src.crs.to_wkt())
+        except ValueError as exc:  # not a projected CRS in metres (grid.crs_problem says why)
+            raise ValueError(f"{path}: {exc}") from None
         if crs is not None and not PCRS.from_user_input(file_crs).equals(PCRS.from_user_input(crs)):
             raise ValueError(f"{path}: expected a raster in the analysis CRS {crs}, got {file_crs}")
         t = src.transform

@@ -21,12 +21,12 @@ from __future__ import annotations
 import numpy as np
 
 from ._numba import njit
-from .grid import Grid
+from .grid import DEFAULT_CRS, Grid
 
 _MAX_VERTS = 16  # a quadrilateral clipped to a rectangle has at most 8 vertices
 
 
-def cell_quads(transform, shape, crs, dst_crs="EPSG:28992") -> tuple[np.ndarray, np.ndarray]:
+def cell_quads(transform, shape, crs, dst_crs=DEFAULT_CRS) -> tuple[np.ndarray, np.ndarray]:
     """Corners (x, y) in ``dst_crs`` (the analysis CRS) of every cell of a raster in ``crs``,
     each of shape (nrows, ncols, 4).
 

@@ -40,8 +40,8 @@ import geopandas as gpd
 import jsonschema
 import numpy as np
 import pandas as pd
-from pyproj import CRS, Transformer
 
+from .grid import lonlat_transformer
 from .plan import ratio_tag
 from .profile import leg_waypoints
 
@@ -137,10 +137,6 @@ def route_table(paths: gpd.GeoDataFrame, risk: pd.DataFrame, ratio, ua_names: Se
     return gpd.GeoDataFrame(table, geometry=p.geometry.to_numpy(), crs=p.crs)
 
 
-def _to_lonlat(crs) -> Transformer:
-    return Transformer.from_crs(CRS.from_user_input(crs), CRS.from_epsg(4326), always_xy=True)
-
-
 def routes_feature_collection(routes: gpd.GeoDataFrame) -> dict:
     """The routes of :func:`route_table` as an RFC 7946 GeoJSON FeatureCollection (dict).
 
@@ -149,7 +145,7 @@ def routes_feature_collection(routes: gpd.GeoDataFrame) -> dict:
     """
     if routes.crs is None:
         raise ValueError("routes have no CRS")
-    tr = _to_lonlat(routes.crs)
+    tr = lonlat_transformer(routes.crs)
     features = []
     props = [c for c in routes.columns if c != routes.geometry.name]
     for row, geom in zip(routes[props].itertuples(index=False), routes.geometry):
@@ -201,7 +197,7 @@ def route_plan(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, r
     one plan is one delivery as the crash simulation flies it.  ``ua`` gives the speeds:
     ``cruise_speed_ms`` becomes the plan's ``cruiseSpeed`` and ``hoverSpeed``.
     """
-    tr = _to_lonlat(crs)
+    tr = lonlat_transformer(crs)
     hover = float(profile_cfg["hover_height_m"])
     items: list[dict] = []
     for inbound in ((False, True) if round_trip else (False,)):

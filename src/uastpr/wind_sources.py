@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .grid import DEFAULT_CRS, xy_to_lonlat
 from .wind import WindError, wind_table
 
 log = logging.getLogger(__name__)
@@ -136,14 +137,12 @@ def open_era5(path):
     return ds
 
 
-def hub_lonlat(hub_xy, crs="EPSG:28992") -> tuple[float, float]:
+def hub_lonlat(hub_xy, crs=DEFAULT_CRS) -> tuple[float, float]:
     """(lon, lat) in degrees (WGS 84) of a point in ``crs`` (the analysis CRS)."""
-    from .grid import xy_to_lonlat
-
     return xy_to_lonlat(crs, hub_xy[0], hub_xy[1])
 
 
-def read_era5(path, hub_xy, crs="EPSG:28992") -> tuple[pd.DataFrame, dict]:
+def read_era5(path, hub_xy, crs=DEFAULT_CRS) -> tuple[pd.DataFrame, dict]:
     """u10, v10 at the grid point nearest the hub (``hub_xy`` in ``crs``) as columns time_utc,
     dd_deg, speed_ms, and counts."""
     ds = open_era5(path)
@@ -188,7 +187,7 @@ def read_era5(path, hub_xy, crs="EPSG:28992") -> tuple[pd.DataFrame, dict]:
 
 
 def ingest_wind_file(path, source: str, *, seed: int, measurement_height_m: float, shear_exponent: float,
-                     cutoff_speed_ms: float, csv_columns: dict | None = None, hub_xy=None, crs="EPSG:28992"):
+                     cutoff_speed_ms: float, csv_columns: dict | None = None, hub_xy=None, crs=DEFAULT_CRS):
     """Hourly wind table at 120 m and summary from a ``csv`` or ``era5`` file."""
     if source == "csv":
         raw, counts = read_wind_csv(path, csv_columns)

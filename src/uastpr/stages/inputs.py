@@ -11,7 +11,7 @@ from .. import census as cen
 from ..census_raster import rasterize_population_raster
 from ..dasymetric import dasymetric_population, landcover_densities
 from ..figures import population_map, wind_rose, wind_speed_distribution
-from ..grid import Grid, meridian_convergence_deg
+from ..grid import DEFAULT_CRS, Grid, meridian_convergence_deg
 from ..io import read_raster, write_json, write_raster, write_table
 from ..synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
 from ..wind import calm_table, ingest_knmi, rotate_to_grid
@@ -113,7 +113,7 @@ def _supplement(gdf, inputs, census: dict, crs):
     return cen.add_supplement(gdf, sup, inputs["supplement"])
 
 
-def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = "EPSG:28992") -> None:
+def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = DEFAULT_CRS) -> None:
     """Hourly wind at 120 m in grid axes (``outputs["table"]``) and what was read (``outputs["summary"]``).
 
     ``hub_xy`` (in the analysis CRS ``crs``) picks the grid point of an ERA5 record and is where
