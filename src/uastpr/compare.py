@@ -3,8 +3,8 @@
 Every row: quantity, the paper's value, this run's value, its 95 % Monte Carlo intervals
 where the quantity is a Monte Carlo estimate with a computed variance, and the scenario.
 ``ci95_low``/``ci95_high`` cover the crash-run sampling given the demand (the per-flight
-variances for the annual CGR and the mean CGRfh, the jackknife over the run groups for the
-IR-grid indicators); ``ci95_whole_mc_low``/``ci95_whole_mc_high`` the whole Monte Carlo, the
+variances for the annual CGR and the mean CGRfh; for the IR-grid indicators, per-cell
+variances from the run groups for the contours and the jackknife over the groups for IR max); ``ci95_whole_mc_low``/``ci95_whole_mc_high`` the whole Monte Carlo, the
 demand draws included (empty where not computed: the Blom IR-grid indicators);
 ``ci95_method`` says how each was made (``docs/model.md`` §6.6).
 """
@@ -85,6 +85,12 @@ def _ci(ind: dict, key: str):
     return none, none, None
 
 
+def ci95_columns(name: str, ci) -> dict:
+    """``{name}_ci95_low`` and ``{name}_ci95_high`` of an interval [low, high] (None for both without one)."""
+    low, high = ci if ci is not None else (None, None)
+    return {f"{name}_ci95_low": low, f"{name}_ci95_high": high}
+
+
 def _whole_if_fixed(ind: dict, ci):
     """The whole-Monte-Carlo interval of an IR-grid indicator: the run groups' one where the
     demand is fixed (He), none where it is sampled (Blom)."""
@@ -115,8 +121,7 @@ def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple
         v = _values(ind)
         c = _contour(ind, 1e-6)
         row = {"ratio": ratio, "ir_gt_1e-6_area_km2": v["ir_gt_1e-6_area_km2"],
-               "ir_gt_1e-6_area_km2_ci95_low": c.get("area_km2_ci95", [None, None])[0],
-               "ir_gt_1e-6_area_km2_ci95_high": c.get("area_km2_ci95", [None, None])[1],
+               **ci95_columns("ir_gt_1e-6_area_km2", c.get("area_km2_ci95")),
                "annual_cgr": ind["annual_cgr"],
                "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0], "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
                "cgrfh_mean": ind["cgrfh_mean"], "cgrfh_max": ind["cgrfh_max"], "scenario": scenario}
@@ -147,7 +152,7 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
     """
     import numpy as np
 
-    from .indicators import cell_variance, contour_se, jackknife, t95
+    from .indicators import cell_variance, contour_se, interval, ir_max_interval
 
     rows, irs = [], {}
     w = table["weight"].to_numpy()
@@ -164,13 +169,11 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
         area = float((ir > 1e-6).sum() * grid.cell_area / 1e6)
         ci = {}
         if group_ir is not None:
-            jk = jackknife(lambda x: np.array([x.max()]), f * group_ir)
-            t = t95(jk["df"])
-            se_m, top = jk["se"][0], float(ir.max())
-            se_a = contour_se(ir, f * f * var_sum, 1e-6, jk["df"], {"a": np.full(ir.shape, grid.cell_area / 1e6)})["a"]
-            ci = {"ir_gt_1e-6_area_km2_ci95_low": max(area - 1.96 * se_a, 0.0),
-                  "ir_gt_1e-6_area_km2_ci95_high": area + 1.96 * se_a,
-                  "ir_max_ci95_low": max(top - t * se_m, 0.0), "ir_max_ci95_high": top + t * se_m}
+            _, ci_max, _ = ir_max_interval(float(ir.max()), f * group_ir)
+            se_a = contour_se(ir, f * f * var_sum, 1e-6, group_ir.shape[0] - 1,
+                              {"a": np.full(ir.shape, grid.cell_area / 1e6)})["a"]
+            ci = {**ci95_columns("ir_gt_1e-6_area_km2", interval(area, se_a, 1.96)),
+                  **ci95_columns("ir_max", ci_max)}
         rows.append({"packages_per_person_per_year": v, "n_flights": float(f * w.sum()), "annual_cgr": cgr,
                      "annual_cgr_ci95_low": cgr - 1.96 * se, "annual_cgr_ci95_high": cgr + 1.96 * se,
                      "ir_gt_1e-6_area_km2": area,
@@ -205,15 +208,14 @@ def he_experiment3(indicators: dict[tuple[str, float], dict], scenario: str) -> 
     for (param, value), ind in indicators.items():
         paper = HE_2022_EXP3.get(param, {})
         match = [p for v, p in paper.items() if abs(v - value) <= 1e-9 * max(abs(v), 1e-12) or f"{v:g}" == f"{value:g}"]
+        c = _contour(ind, 1e-6)
         rows.append({"parameter": param, "value": value, "annual_cgr": ind["annual_cgr"],
                      "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0],
                      "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
                      "paper_annual_cgr": match[0] if match else None, "ir_max": ind["ir_max"],
-                     "ir_max_ci95_low": ind.get("ir_max_ci95", [None, None])[0],
-                     "ir_max_ci95_high": ind.get("ir_max_ci95", [None, None])[1],
-                     "ir_gt_1e-6_area_km2": _contour(ind, 1e-6)["area_km2"],
-                     "ir_gt_1e-6_area_km2_ci95_low": _contour(ind, 1e-6).get("area_km2_ci95", [None, None])[0],
-                     "ir_gt_1e-6_area_km2_ci95_high": _contour(ind, 1e-6).get("area_km2_ci95", [None, None])[1],
+                     **ci95_columns("ir_max", ind.get("ir_max_ci95")),
+                     "ir_gt_1e-6_area_km2": c["area_km2"],
+                     **ci95_columns("ir_gt_1e-6_area_km2", c.get("area_km2_ci95")),
                      "scenario": scenario})
     return pd.DataFrame(rows)
 

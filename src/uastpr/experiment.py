@@ -15,6 +15,7 @@ import itertools
 
 import pandas as pd
 
+from .compare import ci95_columns
 from .reuse import REUSABLE_MODEL_KEYS
 
 #: Keys whose variants reuse the stored crash runs of the base simulation (they change no
@@ -99,14 +100,11 @@ def summary_table(points_rows: list[dict], names: list[str], indicators: list[di
             "annual_cgr": ind["annual_cgr"], "annual_cgr_ci95_low": ind["annual_cgr_ci95"][0],
             "annual_cgr_ci95_high": ind["annual_cgr_ci95"][1],
             "annual_cgr_ratio_to_threshold": ind["annual_cgr_ratio_to_threshold"],
-            "ir_max": ind["ir_max"], "ir_max_ci95_low": ind.get("ir_max_ci95", [None, None])[0],
-            "ir_max_ci95_high": ind.get("ir_max_ci95", [None, None])[1],
+            "ir_max": ind["ir_max"], **ci95_columns("ir_max", ind.get("ir_max_ci95")),
             "ir_gt_1e-6_area_km2": c[1e-6]["area_km2"],
-            "ir_gt_1e-6_area_km2_ci95_low": c[1e-6].get("area_km2_ci95", [None, None])[0],
-            "ir_gt_1e-6_area_km2_ci95_high": c[1e-6].get("area_km2_ci95", [None, None])[1],
+            **ci95_columns("ir_gt_1e-6_area_km2", c[1e-6].get("area_km2_ci95")),
             "ir_gt_1e-6_residents": c[1e-6]["residents"],
-            "ir_gt_1e-6_residents_ci95_low": c[1e-6].get("residents_ci95", [None, None])[0],
-            "ir_gt_1e-6_residents_ci95_high": c[1e-6].get("residents_ci95", [None, None])[1],
+            **ci95_columns("ir_gt_1e-6_residents", c[1e-6].get("residents_ci95")),
             "cgrfh_mean": ind["cgrfh_mean"], "cgrfh_mean_ci95_low": ind["cgrfh_mean_ci95"][0],
             "cgrfh_mean_ci95_high": ind["cgrfh_mean_ci95"][1],
             "cgrfh_share_above_1e-6": ind["cgrfh_share_above_1e-6"],

@@ -197,8 +197,18 @@ def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid,
     return contours
 
 
-def _interval(value: float, se: float, t: float, hi: float = math.inf) -> list[float]:
+def interval(value: float, se: float, t: float, hi: float = math.inf) -> list[float]:
+    """value ± t·se, clipped to [0, hi] (a non-negative indicator)."""
     return [max(value - t * se, 0.0), min(value + t * se, hi)]
+
+
+def ir_max_interval(ir_max: float, group_ir: np.ndarray) -> tuple[float, list[float], float]:
+    """(SE, 95 % interval, t quantile) of IR max from the replicate grids: the delete-one-group
+    :func:`jackknife` of the grid maximum, t with G − 1 degrees of freedom."""
+    res = jackknife(lambda x: np.array([x.max()]), group_ir)
+    t = t95(res["df"])
+    se = float(res["se"][0])
+    return se, interval(ir_max, se, t), t
 
 
 def _fn_sums(table: pd.DataFrame, w: np.ndarray):
@@ -248,11 +258,10 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
             se_d = contour_se(ir, var_sum, d["level"], G - 1, weights)
             for k, hi in CONTOUR_STATS.items():
                 d[f"{k}_se"] = se_d[k]
-                d[f"{k}_ci95"] = _interval(d[k], se_d[k], 1.96, hi)
+                d[f"{k}_ci95"] = interval(d[k], se_d[k], 1.96, hi)
         del var_sum
-        res = jackknife(lambda x: np.array([x.max()]), group_ir)
-        t = t95(res["df"])
-        jk = {"ir_max_se": float(res["se"][0]), "ir_max_ci95": _interval(float(ir[r, c]), res["se"][0], t),
+        se_max, ci_max, t = ir_max_interval(float(ir[r, c]), group_ir)
+        jk = {"ir_max_se": se_max, "ir_max_ci95": ci_max,
               "replicates": {"groups": G, "t95": t, "covers": "crash-run sampling given the demand",
                              "contours": "per-cell t approximation from the groups, cells independent, normal sum",
                              "ir_max": "delete-one-group jackknife, t with G - 1 df"}}
