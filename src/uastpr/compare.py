@@ -4,8 +4,9 @@ Every row: quantity, the paper's value, this run's value, its 95 % Monte Carlo i
 where the quantity is a Monte Carlo estimate with a computed variance, and the scenario.
 ``ci95_low``/``ci95_high`` cover the crash-run sampling given the demand (the per-flight
 variances for the annual CGR and the mean CGRfh; for the IR-grid indicators, per-cell
-variances from the run groups for the contours and the jackknife over the groups for IR max); ``ci95_whole_mc_low``/``ci95_whole_mc_high`` the whole Monte Carlo, the
-demand draws included (empty where not computed: the Blom IR-grid indicators);
+variances from the run groups for the contours and the jackknife over the groups for IR
+max); ``ci95_whole_mc_low``/``ci95_whole_mc_high`` the whole Monte Carlo, the demand draws
+included (empty where not computed: the Blom IR-grid indicators);
 ``ci95_method`` says how each was made (``docs/model.md`` §6.6).
 """
 

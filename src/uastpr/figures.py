@@ -31,6 +31,13 @@ def plain_text(text) -> str:
     return str(text).replace("$", r"\$")
 
 
+def map_axis_labels(ax, grid) -> None:
+    """x and y axis labels of a map in km of the grid's CRS ("x (km, EPSG:28992)")."""
+    name = crs_label(grid.crs)
+    ax.set_xlabel(f"x (km, {name})")
+    ax.set_ylabel(f"y (km, {name})")
+
+
 def _save(fig, path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=150, bbox_inches="tight", format="png")
@@ -68,8 +75,7 @@ def population_map(population, grid, hub_xy, path, *, label: str, radii_m=(2500.
         h = square_side_m / 2e3
         ax.add_patch(Rectangle((hx - h, hy - h), 2 * h, 2 * h, fill=False, color="orange", lw=1.2,
                                label=f"{square_side_m / 1e3:g} km analysis square"))
-    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
-    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
+    map_axis_labels(ax, grid)
     ax.set_title(f"Population and service area [{plain_text(label)}]\n{population.sum():,.0f} residents on the grid")
     ax.legend(loc="lower left", fontsize=8)
     ax.set_aspect("equal")
@@ -188,8 +194,7 @@ def paths_by_ratio(population, grid, lines_by_ratio, hub_xy, path, *, label: str
                 ms=11, ls="none")
         note = "" if len(pick) == len(lines) else f", {len(pick)} of {len(lines)} shown"
         ax.set_title(f"ω_r:ω_l = {name} ({len(lines)} paths{note})", fontsize=10)
-        ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
-        ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
+        map_axis_labels(ax, grid)
         ax.set_xlim(extent[:2])
         ax.set_ylim(extent[2:])
     for ax in axes.flat[n:]:

@@ -10,8 +10,7 @@ import matplotlib.pyplot as plt
 from matplotlib.collections import LineCollection
 from matplotlib.colors import LogNorm
 
-from .figures import _save, block_density, plain_text
-from .grid import crs_label
+from .figures import _save, block_density, map_axis_labels, plain_text
 from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C, cgr_threshold
 
 _LEVEL_COLOURS = ("white", "orange", "red")
@@ -73,8 +72,7 @@ def paths_above_threshold(flights, table, hub_xy, population, grid, path, *, lab
     ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14)
     shown = f" ({len(pick):,} drawn)" if len(pick) < len(f) else ""
     ax.set_title(f"Flights with CGRfh > 1e-6: {len(f):,} of {len(table):,}{shown} [{plain_text(label)}]")
-    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
-    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
+    map_axis_labels(ax, grid)
     _save(fig, path)
 
 
@@ -91,8 +89,7 @@ def ir_map(ir, grid, path, *, label: str, hub_xy=None, title="Annual individual 
         ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="cyan", mec="black", ms=12)
     ax.set_facecolor("black")
     ax.set_title(f"{title}, contours 1e-6 / 1e-5 / 1e-4 [{plain_text(label)}]\nmax {ir.max():.3g} per year")
-    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
-    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
+    map_axis_labels(ax, grid)
     ax.legend(fontsize=8, loc="lower left")
     _save(fig, path)
 
@@ -121,8 +118,7 @@ def contours_on_population(ir, population, grid, hub_xy, path, *, label: str, co
             ax.plot([], [], color=colour, label=f"IR = {level:g} per year" + _share_text(shares.get(level)))
     ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="yellow", mec="black", ms=14, ls="none", label="hub")
     ax.set_title(f"Individual-risk contours on the population map [{plain_text(label)}]")
-    ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
-    ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
+    map_axis_labels(ax, grid)
     ax.legend(fontsize=8, loc="lower left")
     _save(fig, path)
 
@@ -172,8 +168,7 @@ def ir_maps_by_variant(irs: dict, grid, path, *, label: str, title: str, hub_xy=
         ax.set_facecolor("black")
         area = (ir > 1e-6).sum() * grid.cell_area / 1e6
         ax.set_title(f"{name}: IR > 1e-6 on {area:.2f} km²", fontsize=10)
-        ax.set_xlabel(f"x (km, {crs_label(grid.crs)})")
-        ax.set_ylabel(f"y (km, {crs_label(grid.crs)})")
+        map_axis_labels(ax, grid)
         if hub_xy is not None:
             ax.plot(hub_xy[0] / 1e3, hub_xy[1] / 1e3, "*", color="cyan", mec="black", ms=9)
     for ax in axes.flat[n:]:
