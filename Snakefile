@@ -29,6 +29,7 @@ include: "workflow/rules/plan.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/indicators.smk"
 include: "workflow/rules/experiment.smk"
+include: "workflow/rules/operation.smk"
 
 
 rule all:
@@ -36,6 +37,7 @@ rule all:
         inputs_targets(),
         blom2021_targets(),
         he2022_targets(),
+        operation_targets(),
     default_target: True
 
 
@@ -47,6 +49,12 @@ rule blom2021:
 rule he2022:
     input:
         he2022_targets(),
+
+
+# the operator's network: snakemake --cores 2 operation --configfile config/examples/delft-operator.yaml
+rule operation:
+    input:
+        operation_required_targets,
 
 
 # a user sweep: snakemake --cores 2 experiment --configfile config/experiments/<file>.yaml

@@ -160,3 +160,12 @@ def test_a_folder_needs_its_table_and_a_row_per_file(tmp_path):
     (folder / "a.plan").write_text(json.dumps(bad))
     with pytest.raises(RouteError, match=r"a.plan: not a QGroundControl plan: at fileType"):
         _read(folder)
+
+
+def test_payload_defaults_and_is_checked(tmp_path):
+    light = ({**ROUTE_A[0], "payload_kg": 0}, ROUTE_A[1])
+    r = _read(_write(tmp_path, [light, ROUTE_B]), default_payload_kg=2.5)
+    assert r["payload_kg"].tolist() == [0.0, 2.5]
+    bad = ({**ROUTE_A[0], "payload_kg": -1}, ROUTE_A[1])
+    with pytest.raises(RouteError, match=r"field 'payload_kg' is -1; expected a finite number >= 0"):
+        _read(_write(tmp_path, [bad], "bad.geojson"))

@@ -395,7 +395,33 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     if blom["payload_min_kg"] > cap:
         errs.append(f"config key 'demand.blom.payload_min_kg': {blom['payload_min_kg']} kg exceeds every UA type's "
                     f"payload capacity (largest {cap} kg)")
-    return errs
+    return errs + _operation_checks(cfg, repo, names)
+
+
+def _operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
+    """The operator's hubs (inside the extent) and route file (read and checked in full: it is small)."""
+    from .routes_in import RouteError, operation_hubs, read_operation_routes
+
+    op = cfg["operation"]
+    try:
+        hubs = operation_hubs(cfg)
+    except ValueError as exc:
+        return [str(exc)]
+    xmin, ymin, xmax, ymax = cfg["scenario"]["extent"]
+    errs = [f"config key 'operation.hubs': hub '{h.name}' at [{h.x:.1f}, {h.y:.1f}] lies outside scenario.extent "
+            f"{cfg['scenario']['extent']}" for h in hubs if not (xmin <= h.x < xmax and ymin <= h.y < ymax)]
+    rc = op["routes"]
+    if rc["ua_type"] is not None and rc["ua_type"] not in ua_names:
+        errs.append(f"config key 'operation.routes.ua_type': '{rc['ua_type']}' is not one of ua_types {ua_names}")
+    if errs or rc["path"] is None:
+        return errs
+    if not (repo / rc["path"]).exists():
+        return [f"config key 'operation.routes.path': {repo / rc['path']} does not exist"]
+    try:
+        read_operation_routes(cfg, repo)
+    except RouteError as exc:
+        return [f"config key 'operation.routes.path': {exc}"]
+    return []
 
 
 #: The keys of a source section that describe its input record (a file, its columns, layer,

@@ -18,6 +18,7 @@ attributes:
 ``ua_type``          a name from ``ua_types`` (or the file-wide default);
 ``cruise_height_m``  optional outbound cruise height (m above ground), else the profile's;
                      a ``.plan`` without the column takes the highest waypoint of its first leg;
+``payload_kg``       optional outbound payload (kg), else the file-wide default;
 ``hub``              optional hub name: the route must start within ``hub_snap_m`` of it; without
                      it the route belongs to the hub within ``hub_snap_m`` of its first vertex.
 
@@ -49,11 +50,12 @@ ROUTE_FIELDS = {
     "flights_per_year": (True, "positive"),
     "ua_type": (True, "name"),
     "cruise_height_m": (False, "positive"),
+    "payload_kg": (False, "nonnegative"),
     "hub": (False, "name"),
 }
 #: Columns of :func:`read_routes`' table, in order (the geometry follows).
-ROUTE_TABLE_COLUMNS = ("route", "flight_id", "flights_per_year", "ua_type", "cruise_height_m", "hub", "length_m",
-                       "source")
+ROUTE_TABLE_COLUMNS = ("route", "flight_id", "flights_per_year", "ua_type", "cruise_height_m", "payload_kg", "hub",
+                       "length_m", "source")
 #: The attribute table of a folder of .plan / KML files.
 FOLDER_TABLE = "routes.csv"
 #: File suffixes read as one route each in a folder.
@@ -180,24 +182,26 @@ def _check_field(value, field: str, kind: str, where: str) -> object:
         if value is None or (isinstance(value, float) and math.isnan(value)) or not str(value).strip():
             raise RouteError(f"{where}: field '{field}' is empty; expected a name")
         return str(value).strip()
+    bound = ">= 0" if kind == "nonnegative" else "> 0"
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise RouteError(f"{where}: field '{field}' is {value!r}; expected a number > 0") from None
-    if not (math.isfinite(v) and v > 0):
-        raise RouteError(f"{where}: field '{field}' is {value!r}; expected a finite number > 0")
+        raise RouteError(f"{where}: field '{field}' is {value!r}; expected a number {bound}") from None
+    if not (math.isfinite(v) and (v >= 0 if kind == "nonnegative" else v > 0)):
+        raise RouteError(f"{where}: field '{field}' is {value!r}; expected a finite number {bound}")
     return v
 
 
 def read_routes(path, crs, *, hubs: Sequence[Hub], ua_names: Sequence[str], extent, layer: str | None = None,
-                default_ua_type: str | None = None, hub_snap_m: float = 50.0,
+                default_ua_type: str | None = None, default_payload_kg: float = 1.0, hub_snap_m: float = 50.0,
                 min_cruise_height_m: float = 0.0) -> gpd.GeoDataFrame:
     """The routes of ``path`` (file or folder, see the module docstring) in ``crs``, checked.
 
     ``hubs``: the operation's hubs; ``ua_names``: the known UA types; ``extent``: (xmin, ymin,
     xmax, ymax) of the analysis grid in ``crs``; ``default_ua_type``: for features without
-    ``ua_type``; ``min_cruise_height_m``: the lowest cruise height a route may ask (the
-    profile's hover height).  Returns one row per route (columns :data:`ROUTE_TABLE_COLUMNS`,
+    ``ua_type``; ``default_payload_kg``: for features without ``payload_kg``;
+    ``min_cruise_height_m``: the lowest cruise height a route may ask (the profile's hover
+    height).  Returns one row per route (columns :data:`ROUTE_TABLE_COLUMNS`,
     LineStrings in ``crs``, the first vertex on the hub), in file order.  Raises
     :class:`RouteError` naming the file, the feature and the field of the first problem.
     """
@@ -258,6 +262,7 @@ def read_routes(path, crs, *, hubs: Sequence[Hub], ua_names: Sequence[str], exte
         rows.append({"route": out["route"], "flight_id": route_flight_id(out["route"]),
                      "flights_per_year": out["flights_per_year"], "ua_type": out["ua_type"],
                      "cruise_height_m": np.nan if out["cruise_height_m"] is None else out["cruise_height_m"],
+                     "payload_kg": float(default_payload_kg) if out["payload_kg"] is None else out["payload_kg"],
                      "hub": hub.name, "length_m": float(line.length), "source": src})
         geoms.append(line)
     ids = [r["flight_id"] for r in rows]
@@ -282,3 +287,44 @@ def _route_hub(name, first, hub_by_name: Mapping[str, Hub], snap_m: float, where
         raise RouteError(f"{where}: no field 'hub' and the first vertex is {dist[near]:.0f} m from the nearest hub "
                          f"'{near}'; a route starts within {snap_m:g} m of a hub, or names its hub")
     return hub_by_name[near]
+
+
+def operation_hubs(cfg: Mapping) -> list[Hub]:
+    """The hubs of ``cfg["operation"]["hubs"]`` in the analysis CRS (``lonlat`` transformed);
+    null: one hub named ``hub`` at ``scenario.hub_xy``.  Raises ``ValueError`` for a hub with
+    neither or both of ``xy`` and ``lonlat``, or a repeated name."""
+    from .grid import lonlat_to_xy
+
+    sc = cfg["scenario"]
+    spec = cfg["operation"]["hubs"]
+    if spec is None:
+        return [Hub("hub", float(sc["hub_xy"][0]), float(sc["hub_xy"][1]))]
+    hubs = []
+    for k, h in enumerate(spec):
+        if ("xy" in h) == ("lonlat" in h):
+            raise ValueError(f"config key 'operation.hubs[{k}]' ('{h['name']}'): give one of xy and lonlat")
+        x, y = h["xy"] if "xy" in h else lonlat_to_xy(sc["crs"], *h["lonlat"])
+        hubs.append(Hub(h["name"], float(x), float(y)))
+    names = [h.name for h in hubs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"config key 'operation.hubs': hub names must be unique, '{dup[0]}' repeats")
+    return hubs
+
+
+def read_operation_routes(cfg: Mapping, repo) -> gpd.GeoDataFrame:
+    """The routes of ``cfg["operation"]["routes"]`` (path relative to ``repo``), checked against the
+    config: UA types, hubs, extent, the profile's hover height and each UA type's payload capacity."""
+    rc = cfg["operation"]["routes"]
+    path = Path(repo) / rc["path"]
+    ua = {u["name"]: u for u in cfg["ua_types"]}
+    routes = read_routes(path, cfg["scenario"]["crs"], hubs=operation_hubs(cfg), ua_names=list(ua),
+                         extent=cfg["scenario"]["extent"], layer=rc["layer"], default_ua_type=rc["ua_type"],
+                         default_payload_kg=rc["payload_kg"], hub_snap_m=rc["hub_snap_m"],
+                         min_cruise_height_m=cfg["profile"]["hover_height_m"])
+    for row in routes.itertuples(index=False):
+        cap = ua[row.ua_type]["payload_max_kg"]
+        if row.payload_kg > cap:
+            raise RouteError(f"{row.source}: route '{row.route}': field 'payload_kg' is {row.payload_kg:g} kg, above "
+                             f"the payload capacity of UA type '{row.ua_type}' ({cap:g} kg)")
+    return routes

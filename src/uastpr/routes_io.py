@@ -100,10 +100,6 @@ def route_table(paths: gpd.GeoDataFrame, risk: pd.DataFrame, ratio, ua_names: Se
         raise ValueError(f"ratio {ratio}: paths without a risk row (dest_id {unknown[:5]}) or risk rows without a "
                          f"path (flight_id {extra[:5]})")
     r = r.loc[ids]
-    hours = r["duration_s"].to_numpy(dtype=float) / 3600.0
-    cgrf = r["cgrf"].to_numpy(dtype=float)
-    se = np.sqrt(np.maximum(r["cgrf_var"].to_numpy(dtype=float), 0.0))
-    w = r["weight"].to_numpy(dtype=float)
     if "ua_name" in r.columns:
         ua = r["ua_name"].astype(str).to_numpy()
     elif "ua_type" in r.columns and ua_names is not None:
@@ -112,16 +108,26 @@ def route_table(paths: gpd.GeoDataFrame, risk: pd.DataFrame, ratio, ua_names: Se
         ua = np.full(len(r), ua_type, dtype=object)
     else:
         raise ValueError("risk table has no ua_name and no ua_type with ua_names, and no ua_type was given")
+    rid = [route_id(ratio, d) for d in ids]
+    table = {"route_id": rid, "ratio": str(ratio), "dest_id": ids.astype(int), "ua_type": ua,
+             "length_m": p["length_m"].to_numpy(dtype=float), **_risk_columns(r)}
+    table = {c: table[c] for c in ROUTE_COLUMNS[:-1]}
+    table["plan"] = [f"plans/{i}.plan" for i in rid]
+    return gpd.GeoDataFrame(table, geometry=p.geometry.to_numpy(), crs=p.crs)
+
+
+def _risk_columns(r: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The risk columns of a route table from its routes' rows of a simulation's per-path table
+    (in route order): flights per year, duration, runs, CGRf and CGRfh with 95 % intervals, the
+    annual CGR and its share."""
+    hours = r["duration_s"].to_numpy(dtype=float) / 3600.0
+    cgrf = r["cgrf"].to_numpy(dtype=float)
+    se = np.sqrt(np.maximum(r["cgrf_var"].to_numpy(dtype=float), 0.0))
+    w = r["weight"].to_numpy(dtype=float)
     annual = w * cgrf
     total = float(annual.sum())
-    rid = [route_id(ratio, d) for d in ids]
-    table = {
-        "route_id": rid,
-        "ratio": str(ratio),
-        "dest_id": ids.astype(int),
+    return {
         "flights_per_year": w,
-        "ua_type": ua,
-        "length_m": p["length_m"].to_numpy(dtype=float),
         "duration_s": r["duration_s"].to_numpy(dtype=float),
         "n_runs": r["n_runs"].to_numpy(dtype=int) if "n_runs" in r.columns else np.full(len(r), -1),
         "cgrf": cgrf,
@@ -132,9 +138,64 @@ def route_table(paths: gpd.GeoDataFrame, risk: pd.DataFrame, ratio, ua_names: Se
         "cgrfh_ci95_hi": (cgrf + 1.96 * se) / hours,
         "annual_cgr": annual,
         "annual_cgr_share": annual / total if total > 0 else np.zeros(len(r)),
-        "plan": [f"plans/{i}.plan" for i in rid],
     }
-    return gpd.GeoDataFrame(table, geometry=p.geometry.to_numpy(), crs=p.crs)
+
+
+#: Columns of the operator's route table (:func:`operation_route_table`), in order.
+OPERATION_ROUTE_COLUMNS = ("route_id", "hub", "flights_per_year", "ua_type", "payload_kg", "cruise_height_m",
+                           "length_m", "duration_s", "n_runs", "cgrf", "cgrf_ci95_lo", "cgrf_ci95_hi", "cgrfh",
+                           "cgrfh_ci95_lo", "cgrfh_ci95_hi", "annual_cgr", "annual_cgr_share", "plan")
+
+
+def operation_route_table(routes: gpd.GeoDataFrame, risk: pd.DataFrame) -> gpd.GeoDataFrame:
+    """One row per operator route (columns :data:`OPERATION_ROUTE_COLUMNS`), in the CRS of ``routes``.
+
+    ``routes``: :func:`uastpr.routes_in.read_routes`' table; ``risk``: the simulation's per-path
+    table (``flight_id`` = the route's ``flight_id``).  ``route_id`` is the route's name (and
+    its plan's file stem); ``cruise_height_m`` is NaN where the route flies the profile's.
+    """
+    if routes.crs is None:
+        raise ValueError("routes have no CRS: cannot place the routes on the globe")
+    missing = [c for c in RISK_COLUMNS if c not in risk.columns]
+    if missing:
+        raise ValueError(f"risk table lacks columns {missing} (needs {list(RISK_COLUMNS)})")
+    r = risk.set_index("flight_id")
+    ids = routes["flight_id"].to_numpy()
+    unknown = sorted(set(routes["route"][~np.isin(ids, r.index)]))
+    if unknown or len(r) != len(routes):
+        raise ValueError(f"routes without a risk row ({unknown[:5]}) or {len(r)} risk rows for {len(routes)} routes")
+    cols = _risk_columns(r.loc[ids])
+    if not np.allclose(cols["flights_per_year"], routes["flights_per_year"].to_numpy(dtype=float), rtol=1e-12):
+        raise ValueError("the risk table's flights per year differ from the routes': a stale simulation?")
+    table = {"route_id": routes["route"].astype(str).to_numpy(), "hub": routes["hub"].astype(str).to_numpy(),
+             "ua_type": routes["ua_type"].astype(str).to_numpy(),
+             "payload_kg": routes["payload_kg"].to_numpy(dtype=float),
+             "cruise_height_m": routes["cruise_height_m"].to_numpy(dtype=float),
+             "length_m": routes["length_m"].to_numpy(dtype=float), **cols}
+    table = {c: table[c] for c in OPERATION_ROUTE_COLUMNS[:-1]}
+    table["plan"] = [f"plans/{i}.plan" for i in table["route_id"]]
+    return gpd.GeoDataFrame(table, geometry=routes.geometry.to_numpy(), crs=routes.crs)
+
+
+def write_routes(table: gpd.GeoDataFrame, plans: Mapping[str, dict], geojson_path, plans_dir) -> None:
+    """Write a route table as GeoJSON (:func:`routes_feature_collection`) and its plans
+    (``route_id`` → plan) as ``plans_dir/<route_id>.plan``, each validated, both atomically."""
+    import shutil
+
+    from .io import atomic_path
+
+    plans_dir = Path(plans_dir)
+    with atomic_path(plans_dir) as tmp:
+        tmp.mkdir()
+        for rid in table["route_id"]:
+            name = f"{rid}.plan"
+            validate_plan(plans[rid], name)
+            check_route_plan(plans[rid], name)
+            (tmp / name).write_text(dumps(plans[rid]))
+        if plans_dir.exists():
+            shutil.rmtree(plans_dir)
+    with atomic_path(geojson_path) as tmp:
+        tmp.write_text(dumps(routes_feature_collection(table)))
 
 
 def routes_feature_collection(routes: gpd.GeoDataFrame) -> dict:

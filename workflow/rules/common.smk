@@ -14,6 +14,7 @@ from uastpr.plan import ratio_tag
 from uastpr.resources import job_mem_mb
 from uastpr.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.stages.indicators import REDUCE_KEYS, ROUTE_KEYS
+from uastpr.stages.operation import OPERATION_KEYS
 from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS
 
 try:
@@ -75,6 +76,33 @@ def inputs_targets():
         ],
         scenario=SCENARIO,
     )
+
+
+def operation_route_input(wildcards):
+    """The operator's route file or folder (operation.routes.path)."""
+    return repo_path(config["operation"]["routes"]["path"])
+
+
+def operation_targets(required=False):
+    """The operator's network outputs when operation.routes.path is set (``required``: an error
+    otherwise, for the ``operation`` target)."""
+    if config["operation"]["routes"]["path"] is None:
+        if required:
+            raise WorkflowError("target 'operation' needs config key operation.routes.path (a route file); see "
+                                "config/examples/delft-operator.yaml")
+        return []
+    return expand(
+        [
+            "results/{scenario}/operation/indicators.json",
+            "results/{scenario}/operation/routes.geojson",
+        ],
+        scenario=SCENARIO,
+    )
+
+
+def operation_required_targets(wildcards):
+    """The ``operation`` target's inputs (an input function, so that only that target needs a route file)."""
+    return operation_targets(required=True)
 
 
 def cfg_keys(*keys):

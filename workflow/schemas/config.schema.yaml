@@ -549,6 +549,53 @@ properties:
               wind_speed_factor: {description: factors on the wind speed, type: array, items: {type: number, minimum: 0, description: factor, default: 1.0}, default: [0.5, 0.75, 1.0, 1.25, 1.5]}
               fatality_a_j: {description: a values (J), type: array, items: {type: number, exclusiveMinimum: 0, description: J, default: 101.6}, default: [53, 103, 153, 203, 253]}
               fatality_b: {description: b values, type: array, items: {type: number, exclusiveMinimum: 0, description: spread of ln E, default: 0.538}, default: [0.138, 0.338, 0.538, 0.738, 0.938]}
+  operation:
+    description: "The operator's own network (README, 'Your own routes'): hubs and a route file, evaluated by the same crash Monte Carlo as He's paths (an hour of the wind record drawn per run, simulation.he_runs_per_second runs per second of flight). Results go to results/<scenario>/operation/. Target: snakemake operation (also part of the default target when operation.routes.path is set)."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      hubs:
+        description: "The operator's hubs, each {name, xy: [x, y] in metres of scenario.crs} or {name, lonlat: [longitude, latitude]}; a route starts at one of them. null: one hub named 'hub' at scenario.hub_xy."
+        type: [array, "null"]
+        minItems: 1
+        default: null
+        items:
+          type: object
+          additionalProperties: false
+          required: [name]
+          properties:
+            name: {description: "Hub name (letters, digits, '-', '_'), unique.", type: string, pattern: "^[A-Za-z0-9_-]+$"}
+            xy: {description: "[x, y] in metres of scenario.crs.", type: array, items: {type: number}, minItems: 2, maxItems: 2}
+            lonlat: {description: "[longitude, latitude] in degrees (WGS 84), instead of xy.", type: array, items: {type: number}, minItems: 2, maxItems: 2}
+      routes:
+        description: The route file and the defaults of its routes.
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          path:
+            description: "Route file relative to the repository root: a GeoJSON or GeoPackage of LineStrings (one feature per route; properties route, flights_per_year, ua_type, optional cruise_height_m, payload_kg, hub), or a folder of QGroundControl .plan and KML files (one route per file, named by its stem) with a routes.csv of the same columns (route = the file stem). Each route is flown as a delivery round trip from its hub (the first vertex) to its last vertex and back; its runs depend only on its name and the seed. null: no operator network."
+            type: [string, "null"]
+            default: null
+          layer:
+            description: GeoPackage layer of the routes (null = the only or first layer).
+            type: [string, "null"]
+            default: null
+          ua_type:
+            description: "UA type (from ua_types) of the routes that give none (null: every route must give ua_type)."
+            type: [string, "null"]
+            default: null
+          payload_kg:
+            description: Outbound payload (kg) of the routes that give no payload_kg; inbound legs fly empty.
+            type: number
+            minimum: 0
+            default: 1.0
+          hub_snap_m:
+            description: "A route starts at the hub within this distance (m) of its first vertex (or at the hub it names, which must be this close); its first vertex is moved onto the hub."
+            type: number
+            exclusiveMinimum: 0
+            default: 50
   experiment:
     description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter_probability~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
     type: object

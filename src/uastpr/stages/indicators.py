@@ -209,8 +209,6 @@ def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     """One He ratio's routes out: ``routes.geojson`` (EPSG:4326, per route its flights, UA type,
     length, CGRf and CGRfh with 95 % intervals) and one QGroundControl ``.plan`` round-trip
     mission per route in ``plans/`` (wildcard ``ratio`` is its tag, "1-4")."""
-    import shutil
-
     from .. import routes_io
     from ..paths_io import read_paths
     from ..plan import ratio_from_tag
@@ -220,21 +218,10 @@ def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     risk = pd.read_parquet(inputs["table"])
     names = [u["name"] for u in cfg["ua_types"]]
     routes = routes_io.route_table(paths, risk, r, ua_names=names, ua_type=cfg["demand"]["he"]["ua_type"])
-    fc = routes_io.routes_feature_collection(routes)
     ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
-    plans_dir = Path(outputs["plans"])
-    with atomic_path(plans_dir) as tmp:
-        tmp.mkdir()
-        for row, geom in zip(routes.itertuples(index=False), routes.geometry):
-            plan = routes_io.route_plan(np.asarray(geom.coords)[:, :2], routes.crs, ua_by_name[row.ua_type],
-                                        cfg["profile"])
-            name = f"{row.route_id}.plan"
-            routes_io.validate_plan(plan, name)
-            routes_io.check_route_plan(plan, name)
-            (tmp / name).write_text(routes_io.dumps(plan))
-        if plans_dir.exists():
-            shutil.rmtree(plans_dir)
-    with atomic_path(outputs["geojson"]) as tmp:
-        tmp.write_text(routes_io.dumps(fc))
+    plans = {row.route_id: routes_io.route_plan(np.asarray(geom.coords)[:, :2], routes.crs, ua_by_name[row.ua_type],
+                                                cfg["profile"])
+             for row, geom in zip(routes.itertuples(index=False), routes.geometry)}
+    routes_io.write_routes(routes, plans, outputs["geojson"], outputs["plans"])
     log.info("ratio %s: %d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour",
              r, len(routes), float(routes["cgrfh"].min()), float(routes["cgrfh"].max()))

@@ -1,0 +1,13 @@
+# Worked example (README, "Your own routes"): the real Delft default with a second hub and the
+# operator's own six routes (config/examples/delft-routes.geojson, WGS 84 LineStrings drawn for
+# this example; coordinates rounded to 1e-7 degrees, about 1 cm). Each route starts at its hub
+# (the first vertex, within operation.routes.hub_snap_m of it) and is flown as a delivery round
+# trip; flights per year, UA type and optional payload and cruise height are the features'
+# properties. Results go to results/delft/operation/.
+#   snakemake --cores 2 operation --configfile config/examples/delft-operator.yaml
+operation:
+  hubs:
+    - {name: centrum, xy: [84500, 446500]}
+    - {name: campus, lonlat: [4.37691, 51.98546]}  # TU Delft campus (RD 85600, 444600)
+  routes:
+    path: config/examples/delft-routes.geojson

@@ -1,0 +1,111 @@
+"""The operator's own network stage (``workflow/rules/operation.smk``): routes in, their crash
+Monte Carlo, their indicators and their routes out.
+
+The routes (:mod:`uastpr.routes_in`) are flown as He's shared paths are: each route is one
+path with ``flights_per_year`` flights, ``simulation.he_runs_per_second`` runs per second of
+its round trip, an hour of the wind record drawn per run (:func:`uastpr.stages.simulate.he_wind_hours`),
+its runs keyed by the route's flight id (a hash of its name), so a route's runs do not change
+when another route is added.  Each route flies its own UA type, payload and cruise height.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+
+import geopandas as gpd
+import numpy as np
+import pandas as pd
+
+from .. import store
+from ..io import atomic_path, read_raster
+from ..paths_io import polylines
+from ..profile import build_profiles
+from ..simulate import crash_runs
+from .indicators import reduce_simulation
+from .simulate import _model, chunk_from_runs, he_wind_hours
+
+log = logging.getLogger(__name__)
+
+#: The config keys the operation's jobs read.
+OPERATION_KEYS = ("seed", "scenario", "model", "profile", "ua_types", "wind.shear_exponent",
+                  "wind.measurement_height_m", "wind.cutoff_speed_ms", "simulation.he_runs_per_second",
+                  "simulation.fn_max", "operation")
+
+
+def route_profile_cfg(profile_cfg: dict, cruise_height_m) -> dict:
+    """The profile of a route: ``profile_cfg`` with its own outbound cruise height if given (the
+    inbound leg keeps ``inbound_extra_height_m`` above it)."""
+    if cruise_height_m is None or not np.isfinite(cruise_height_m):
+        return dict(profile_cfg)
+    return {**profile_cfg, "cruise_height_m": float(cruise_height_m)}
+
+
+def ingest_routes(inputs, outputs, *, cfg: dict, repo: str) -> None:
+    """The operator's routes (``operation.routes``), checked, in the analysis CRS, to a GeoPackage."""
+    from ..routes_in import read_operation_routes
+
+    routes = read_operation_routes(cfg, repo)
+    with atomic_path(outputs["routes"]) as tmp:
+        routes.to_file(tmp, layer="routes", driver="GPKG", engine="pyogrio")
+    log.info("%d routes from %d hubs, %.0f flights a year, %.1f km of routes", len(routes), routes["hub"].nunique(),
+             routes["flights_per_year"].sum(), routes["length_m"].sum() / 1000)
+
+
+def simulate_operation(inputs, outputs, *, cfg: dict) -> None:
+    """Every run of every route (one thread), each run's impact kept, to a Zarr store."""
+    routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
+    hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
+    pop, grid, _ = read_raster(inputs["population"])
+    names = [u["name"] for u in cfg["ua_types"]]
+    ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
+    params = dataclasses.replace(_model(cfg), runs_per_second=cfg["simulation"]["he_runs_per_second"],
+                                 runs_per_flight=None)
+    start = time.perf_counter()
+    runs, durations = [], []
+    for row, line in zip(routes.itertuples(index=False), polylines(routes)):
+        ua = ua_by_name[row.ua_type]
+        prof = build_profiles([line], np.array([row.payload_kg]), ua, route_profile_cfg(cfg["profile"],
+                                                                                        row.cruise_height_m))
+        durations.append(float(prof.duration[0]))
+        runs.append(crash_runs(prof, 0, int(row.flight_id), ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid,
+                               params, cfg["seed"], wind_hours_uv=hours))
+    n = len(routes)
+    per_run = {"run_path": np.concatenate([np.full(len(r), i, dtype=np.int32) for i, r in enumerate(runs)]),
+               "run_cell": np.concatenate([r["cell"].to_numpy() for r in runs]),
+               "run_energy_j": np.concatenate([r["energy_j"].to_numpy() for r in runs])}
+    T = np.asarray(durations)
+    per_path = {"flight_id": routes["flight_id"].to_numpy(dtype=np.int64),
+                "weight": routes["flights_per_year"].to_numpy(dtype=float), "duration_s": T,
+                "n_runs": params.n_runs(T),
+                "planform_m2": np.array([ua_by_name[u]["planform_area_m2"] for u in routes["ua_type"]], dtype=float),
+                "ua_type": np.array([names.index(u) for u in routes["ua_type"]], dtype=np.int8)}
+    res = chunk_from_runs(per_run, per_path, pop, grid, cfg)
+    res.seconds = time.perf_counter() - start
+    log.info("%d routes, %d runs in %.1f s; annual CGR %.4g", n, res.runs_done, res.seconds,
+             float(np.sum(res.weight * res.cgrf)))
+    store.write_chunk(res, outputs["store"], grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
+                      attrs={"kind": "operation"}, runs=per_run)
+
+
+def reduce_operation(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:
+    """The operation's store reduced to its IR map, per-route table and indicators."""
+    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs)
+
+
+def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:
+    """The operator's routes out: ``routes.geojson`` (EPSG:4326, per route its hub, flights, UA
+    type, length, CGRf and CGRfh with 95 % intervals) and one QGroundControl ``.plan`` per route."""
+    from .. import routes_io
+
+    routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
+    risk = pd.read_parquet(inputs["table"])
+    table = routes_io.operation_route_table(routes, risk)
+    ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
+    plans = {row.route_id: routes_io.route_plan(np.asarray(geom.coords)[:, :2], table.crs, ua_by_name[row.ua_type],
+                                                route_profile_cfg(cfg["profile"], row.cruise_height_m))
+             for row, geom in zip(table.itertuples(index=False), table.geometry)}
+    routes_io.write_routes(table, plans, outputs["geojson"], outputs["plans"])
+    log.info("%d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour", len(table),
+             float(table["cgrfh"].min()), float(table["cgrfh"].max()))

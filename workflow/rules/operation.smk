@@ -1,0 +1,89 @@
+# The operator's own network (config key operation; README, "Your own routes"): routes in,
+# their crash Monte Carlo, indicators and routes out, under results/{scenario}/operation/.
+# The route file is checked in full when the config is validated, before any job.
+
+
+rule ingest_routes:
+    localrule: True
+    input:
+        routes=operation_route_input,
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        routes="results/{scenario}/operation/routes.gpkg",
+    params:
+        cfg=cfg_keys(*OPERATION_KEYS),
+        repo=str(REPO),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/ingest_routes/{scenario}.log",
+    script:
+        "../../scripts/ingest_routes.py"
+
+
+rule simulate_operation:
+    resources:
+        mem_mb=mem_mb("simulate_operation"),
+        runtime=runtime_min(30),
+    input:
+        routes="results/{scenario}/operation/routes.gpkg",
+        population="results/{scenario}/inputs/population.tif",
+        wind="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        store=directory("results/{scenario}/operation/sim.zarr"),
+    params:
+        cfg=cfg_keys(*OPERATION_KEYS),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/simulate_operation/{scenario}.log",
+    benchmark:
+        "benchmarks/simulate_operation/{scenario}.tsv"
+    script:
+        "../../scripts/simulate_operation.py"
+
+
+rule reduce_operation:
+    resources:
+        mem_mb=mem_mb("reduce_operation"),
+        runtime=runtime_min(20),
+    input:
+        store="results/{scenario}/operation/sim.zarr",
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        ir_tif="results/{scenario}/operation/ir.tif",
+        ir_zarr=directory("results/{scenario}/operation/ir.zarr"),
+        table="results/{scenario}/operation/route_risk.parquet",
+        indicators=report("results/{scenario}/operation/indicators.json", caption="../report/operation.rst",
+                          category="Operation"),
+        contours="results/{scenario}/operation/ir_contours.gpkg",
+    params:
+        cfg=cfg_keys(*REDUCE_KEYS),
+        service_radius_m=config["scenario"]["service_radius_m"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/reduce_operation/{scenario}.log",
+    script:
+        "../../scripts/reduce_operation.py"
+
+
+rule export_operation_routes:
+    resources:
+        mem_mb=mem_mb("export_operation_routes"),
+        runtime=runtime_min(10),
+    input:
+        routes="results/{scenario}/operation/routes.gpkg",
+        table="results/{scenario}/operation/route_risk.parquet",
+    output:
+        geojson=report("results/{scenario}/operation/routes.geojson", caption="../report/operation_routes.rst",
+                       category="Operation"),
+        plans=directory("results/{scenario}/operation/plans"),
+    params:
+        cfg=cfg_keys("ua_types", "profile"),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/export_operation_routes/{scenario}.log",
+    script:
+        "../../scripts/export_operation_routes.py"
