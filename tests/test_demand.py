@@ -60,8 +60,10 @@ def flights(population, wind):
 def test_columns_and_dtypes(flights):
     assert list(flights.columns) == [
         "flight_id", "dest_x_m", "dest_y_m", "distance_m", "payload_kg", "ua_type", "ua_name",
-        "served", "wind_hour", "wind_u120_ms", "wind_v120_ms"]
+        "served", "wind_hour", "wind_u120_ms", "wind_v120_ms", "hub", "hub_x_m", "hub_y_m"]
     assert flights["flight_id"].dtype == np.int64
+    assert flights["hub"].dtype == np.int8 and (flights["hub"] == 0).all()
+    assert (flights["hub_x_m"] == HUB[0]).all() and (flights["hub_y_m"] == HUB[1]).all()
     assert flights["ua_type"].dtype == np.int8
     np.testing.assert_array_equal(flights["flight_id"], np.arange(len(flights)))
     assert flights.attrs["seed"] == 7 and flights.attrs["n_unserved"] == 0
@@ -242,7 +244,7 @@ def he_population():
 def test_he_destinations_on_a_hand_made_raster(he_population):
     got = he_destinations(he_population, HE_GRID, HE_HUB, 1600.0, packages_per_person=10.0)
     assert list(got.columns) == ["od_id", "dest_x_m", "dest_y_m", "distance_m", "population",
-                                 "density_per_km2", "flights_per_year"]
+                                 "density_per_km2", "flights_per_year", "hub"]
     # North to south: (2, 2) at y = 3000 first, then (1, 0).
     np.testing.assert_array_equal(got["od_id"], [0, 1])
     np.testing.assert_allclose(got["dest_x_m"], [3000.0, 2500.0])

@@ -3,8 +3,13 @@
 # this example; coordinates rounded to 1e-7 degrees, about 1 cm). Each route starts at its hub
 # (the first vertex, within operation.routes.hub_snap_m of it) and is flown as a delivery round
 # trip; flights per year, UA type and optional payload and cruise height are the features'
-# properties. Results go to results/delft/operation/.
-#   snakemake --cores 2 operation --configfile config/examples/delft-operator.yaml
+# properties. The hubs are also the demand's: Blom's destinations and He's OD pairs are flown
+# from their nearest hub. Results go to results/delft-operator/.
+#   snakemake --cores 2 operation --configfile config/examples/delft-operator.yaml   (the routes only)
+#   snakemake --cores 2 --configfile config/examples/delft-operator.yaml             (everything)
+scenario:
+  name: delft-operator
+  label: "real Delft, two hubs: CBS buurten on WorldCover built-up, KNMI 344"
 operation:
   hubs:
     - {name: centrum, xy: [84500, 446500]}

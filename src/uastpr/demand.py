@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from . import census, rng
-from .grid import Grid
+from .grid import Grid, hubs_array, nearest_hub
 
 log = logging.getLogger(__name__)
 
@@ -67,16 +67,27 @@ def _check_service_area(grid: Grid, hub_xy, radius_m: float) -> tuple[float, flo
     return hx, hy
 
 
-def _within_radius(grid: Grid, hx: float, hy: float, radius_m: float) -> np.ndarray:
-    """Cells whose centre lies within ``radius_m`` of the hub."""
-    return grid.distance_from(hx, hy) <= radius_m
+def _check_hubs(grid: Grid, hub_xy, radius_m: float) -> np.ndarray:
+    """The hubs (:func:`uastpr.grid.hubs_array`), each with its service disc inside the grid."""
+    hubs = hubs_array(hub_xy)
+    for h in hubs:
+        _check_service_area(grid, h, radius_m)
+    return hubs
+
+
+def _within_radius(grid: Grid, hubs, radius_m: float) -> np.ndarray:
+    """Cells whose centre lies within ``radius_m`` of a hub."""
+    return grid.distance_from_hubs(hubs) <= radius_m
 
 
 def residents_within(population: np.ndarray, grid: Grid, hub_xy, radius_m: float) -> float:
-    """Persons in the cells whose centre lies within ``radius_m`` (m) of the hub (checked inputs)."""
+    """Persons in the cells whose centre lies within ``radius_m`` (m) of the hub, or of any of
+    several hubs (checked inputs)."""
     pop = _check_population(population, grid)
-    _check_service_area(grid, hub_xy, radius_m)
-    return census.residents_within(pop, grid, hub_xy, radius_m)
+    hubs = _check_hubs(grid, hub_xy, radius_m)
+    if len(hubs) == 1:
+        return census.residents_within(pop, grid, hubs[0], radius_m)
+    return float(pop[_within_radius(grid, hubs, radius_m)].sum())
 
 
 # ----------------------------------------------------------------------------- Blom
@@ -174,7 +185,9 @@ def sample_blom_flights(
 
     Destinations: a population cell whose centre is within ``radius_m`` of the hub, drawn
     with probability ∝ its persons, then a uniform point inside that cell (so a destination
-    may lie up to half a cell diagonal beyond the radius).  Payload ``U(a, b)`` kg.  UA type:
+    may lie up to half a cell diagonal beyond the radius).  With several hubs (``hub_xy`` a
+    list of (x, y)), the cells within ``radius_m`` of any hub, each destination flown from
+    its nearest hub (the first on a tie); one hub gives the one-hub demand exactly.  Payload ``U(a, b)`` kg.  UA type:
     :func:`choose_ua_type` on the straight round trip; flights no type can serve keep their
     row with ``served`` False, ``ua_type`` −1 and ``ua_name`` missing, and are counted in
     ``attrs["n_unserved"]`` and the log.  Wind: one hour per flight, uniform over the rows of
@@ -183,11 +196,13 @@ def sample_blom_flights(
 
     Columns: ``flight_id`` int64, ``dest_x_m``, ``dest_y_m``, ``distance_m`` (straight hub →
     destination), ``payload_kg``, ``ua_type`` int8, ``ua_name`` (categorical), ``served``,
-    ``wind_hour`` int64, ``wind_u120_ms``, ``wind_v120_ms``.  ``attrs``: ``seed``,
-    ``hub_x_m``, ``hub_y_m``, ``radius_m``, ``n_unserved``.
+    ``wind_hour`` int64, ``wind_u120_ms``, ``wind_v120_ms``, ``hub`` int8 (index into the hubs),
+    ``hub_x_m``, ``hub_y_m`` (its hub).  ``attrs``: ``seed``, ``hub_x_m``, ``hub_y_m`` (the first
+    hub), ``radius_m``, ``n_unserved``.
     """
     pop = _check_population(population, grid)
-    hx, hy = _check_service_area(grid, hub_xy, radius_m)
+    hubs = _check_hubs(grid, hub_xy, radius_m)
+    hx, hy = (float(c) for c in hubs[0])
     n = _check_n_flights(n_flights)
     a, b = (float(p) for p in payload_range_kg)
     if not (0.0 <= a <= b and math.isfinite(b)):
@@ -200,9 +215,9 @@ def sample_blom_flights(
         )
     hours = eligible_hours(wind_table, cutoff)
 
-    cells = np.flatnonzero(_within_radius(grid, hx, hy, radius_m).ravel() & (pop.ravel() > 0))
+    cells = np.flatnonzero(_within_radius(grid, hubs, radius_m).ravel() & (pop.ravel() > 0))
     if cells.size == 0:
-        raise ValueError(f"population is zero within radius_m={radius_m} m of hub_xy {(hx, hy)}")
+        raise ValueError(f"population is zero within radius_m={radius_m} m of hub_xy {hubs.tolist()}")
     cdf = np.cumsum(pop.ravel()[cells])
 
     key = rng.hash2(np.uint64(seed), np.uint64(DEMAND_DOMAIN))
@@ -217,7 +232,7 @@ def sample_blom_flights(
     row, col = np.divmod(cells[pick], grid.ncols)
     dest_x = grid.xmin + (col + draw("x_in_cell")) * grid.cell
     dest_y = grid.ymax - (row + draw("y_in_cell")) * grid.cell
-    distance = np.hypot(dest_x - hx, dest_y - hy)
+    hub, distance = nearest_hub(hubs, dest_x, dest_y)
     payload = a + (b - a) * draw("payload")
     ua_type = choose_ua_type(payload, 2.0 * distance, types)
     served = ua_type >= 0
@@ -237,6 +252,9 @@ def sample_blom_flights(
             "wind_hour": wind_hour,
             "wind_u120_ms": wind_table["u120_ms"].to_numpy(dtype=float)[wind_hour],
             "wind_v120_ms": wind_table["v120_ms"].to_numpy(dtype=float)[wind_hour],
+            "hub": hub,
+            "hub_x_m": hubs[hub, 0],
+            "hub_y_m": hubs[hub, 1],
         }
     )
     n_unserved = int(n - served.sum())
@@ -269,15 +287,20 @@ def he_destinations(
     population cell belongs to the OD cell holding its centre; ``hub_xy`` must put the OD
     cell edges on population-cell edges so this is exact.  A destination is an OD cell whose
     centre is within ``radius_m`` of the hub and whose density (persons over the part of the
-    cell covered by the raster) exceeds ``density_threshold_per_km2``.
+    cell covered by the raster) exceeds ``density_threshold_per_km2``.  With several hubs
+    (``hub_xy`` a list of (x, y)), the OD grid is centred on the first; a destination is an OD
+    cell within ``radius_m`` of any hub that holds no hub, flown from its nearest hub (the first
+    on a tie); one hub gives the one-hub destinations exactly.
 
     Columns, one row per destination, north to south then west to east: ``od_id`` int64
-    (0 …), ``dest_x_m``, ``dest_y_m`` (OD cell centre), ``distance_m`` (from the hub),
+    (0 …), ``dest_x_m``, ``dest_y_m`` (OD cell centre), ``distance_m`` (from its hub),
     ``population`` (persons in the OD cell), ``density_per_km2``, ``flights_per_year``
-    (``packages_per_person × population``, He eq. 8, not rounded).
+    (``packages_per_person × population``, He eq. 8, not rounded), ``hub`` int8 (index into
+    the hubs).
     """
     pop = _check_population(population, grid)
-    hx, hy = _check_service_area(grid, hub_xy, radius_m)
+    hubs = _check_hubs(grid, hub_xy, radius_m)
+    hx, hy = (float(c) for c in hubs[0])
     od = float(od_cell_m)
     ratio = od / grid.cell
     if not (od > 0 and abs(ratio - round(ratio)) < 1e-9):
@@ -303,12 +326,21 @@ def he_destinations(
 
     di = i_of_col[col_starts][None, :] * od
     dj = j_of_row[row_starts][:, None] * od
-    distance = np.hypot(di, dj)
-    is_dest = (distance <= radius_m) & (distance > 0) & (density > density_threshold_per_km2)
+    distance = np.hypot(di, dj)  # from the first hub, at the centre of OD cell (0, 0)
+    hub = np.zeros(distance.shape, dtype=np.int8)
+    holds_hub = distance == 0
+    for k, (xk, yk) in enumerate(hubs[1:], start=1):
+        dk = np.hypot(hx + di - xk, hy + dj - yk)
+        closer = dk < distance
+        hub[closer] = k
+        distance = np.where(closer, dk, distance)
+        ik, jk = (math.floor((xk - hx) / od + 0.5), math.floor((yk - hy) / od + 0.5))
+        holds_hub |= (i_of_col[col_starts][None, :] == ik) & (j_of_row[row_starts][:, None] == jk)
+    is_dest = (distance <= radius_m) & ~holds_hub & (density > density_threshold_per_km2)
     jj, ii = np.nonzero(is_dest)  # row-major: north to south, then west to east
     if jj.size == 0:
         raise ValueError(
-            f"no OD cell within radius_m={radius_m} m of hub_xy {(hx, hy)} exceeds "
+            f"no OD cell within radius_m={radius_m} m of hub_xy {hubs.tolist()} exceeds "
             f"density_threshold_per_km2={density_threshold_per_km2}"
         )
     persons = od_pop[jj, ii]
@@ -321,6 +353,7 @@ def he_destinations(
             "population": persons,
             "density_per_km2": density[jj, ii],
             "flights_per_year": packages_per_person * persons,
+            "hub": hub[jj, ii],
         }
     )
     log.info("%d He destinations within %.0f m (threshold %.0f /km², %.0f flights a year)",

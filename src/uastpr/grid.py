@@ -229,3 +229,37 @@ class Grid:
         xx = self.x_centres()[None, :] - x0
         yy = self.y_centres()[:, None] - y0
         return np.hypot(xx, yy)
+
+    def distance_from_hubs(self, hubs) -> np.ndarray:
+        """Distance (m) of every cell centre from the nearest of ``hubs`` (:func:`hubs_array`)."""
+        h = hubs_array(hubs)
+        d = self.distance_from(h[0, 0], h[0, 1])
+        for x0, y0 in h[1:]:
+            np.minimum(d, self.distance_from(x0, y0), out=d)
+        return d
+
+
+def hubs_array(hubs) -> np.ndarray:
+    """Hub coordinates as an (n, 2) float array (m): one hub ``(x, y)`` or several ``[(x, y), …]``."""
+    h = np.asarray(hubs, dtype=np.float64)
+    if h.shape == (2,):
+        h = h[None, :]
+    if h.ndim != 2 or h.shape[1] != 2 or h.shape[0] == 0 or not np.all(np.isfinite(h)):
+        raise ValueError(f"hubs must be (x, y) or a non-empty list of (x, y) in m, got {hubs!r}")
+    return h
+
+
+def nearest_hub(hubs, x, y) -> tuple[np.ndarray, np.ndarray]:
+    """The index of the nearest of ``hubs`` to each point (x, y) (the first on a tie) and its
+    distance (m); with one hub, index 0 and ``hypot(x − hx, y − hy)``."""
+    h = hubs_array(hubs)
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    best = np.hypot(x - h[0, 0], y - h[0, 1])
+    index = np.zeros(best.shape, dtype=np.int8)
+    for k in range(1, h.shape[0]):
+        d = np.hypot(x - h[k, 0], y - h[k, 1])
+        closer = d < best
+        index[closer] = k
+        best = np.where(closer, d, best)
+    return index, best

@@ -30,6 +30,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from .grid import hubs_array
+
 CONTOUR_LEVELS = (1e-6, 1e-5, 1e-4)
 #: The contour statistics that carry an interval (``<stat>_se``, ``<stat>_ci95``), and the
 #: upper bound of each (the interval is clipped to it and 0).
@@ -228,7 +230,9 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     without them those intervals are absent.  ``demand_sampled``: the rows are independent
     draws of the demand, one flight each (Blom); then the ``*_whole_mc`` intervals come from
     the between-flight spread, else (He's fixed OD paths, whose only randomness is in the runs)
-    they equal the ``*_given_demand`` ones.
+    they equal the ``*_given_demand`` ones.  ``hub_xy``: the hub, or a list of several: the
+    service area is then the cells within ``service_radius_m`` of any, and the IR maximum's
+    distance is to the nearest.
     """
     if isinstance(table, FlightSums):
         s = table
@@ -242,7 +246,8 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     se_fh = math.sqrt(s.fh_var) / n_flights
     thr = cgr_threshold()
     r, c = np.unravel_index(int(np.argmax(ir)), ir.shape)
-    in_area = grid.distance_from(*hub_xy) <= service_radius_m
+    hubs = hubs_array(hub_xy)
+    in_area = grid.distance_from_hubs(hubs) <= service_radius_m
     area_cells = int(in_area.sum())
     residents_area = float(population[in_area].sum())
     contours = _contours(ir, population, in_area, grid, residents_area)
@@ -294,8 +299,8 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
         "annual_cgr_ratio_to_threshold": annual / thr,
         "ir_max": float(ir[r, c]),
         "ir_max_xy": [float(grid.x_centres()[c]), float(grid.y_centres()[r])],
-        "ir_max_distance_from_hub_m": float(math.hypot(grid.x_centres()[c] - hub_xy[0],
-                                                       grid.y_centres()[r] - hub_xy[1])),
+        "ir_max_distance_from_hub_m": float(min(math.hypot(grid.x_centres()[c] - hx, grid.y_centres()[r] - hy)
+                                                for hx, hy in hubs)),
         **jk,
         "cgrfh_mean": mean_fh,
         "cgrfh_mean_ci95": [mean_fh - 1.96 * se_fh, mean_fh + 1.96 * se_fh],

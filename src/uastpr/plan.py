@@ -183,7 +183,8 @@ def aggregate_population(population: np.ndarray, grid: Grid, cell_m: float = 50.
 
 
 def reference_density(density: np.ndarray, pgrid: Grid, hub_xy, service_radius_m: float | None = None) -> float:
-    """ρ_ref (persons/km²): mean density of the cells whose centre is within the service radius.
+    """ρ_ref (persons/km²): mean density of the cells whose centre is within the service radius
+    of the hub (or of any of several hubs, ``hub_xy`` a list of (x, y)).
 
     ``service_radius_m=None`` takes every cell of the grid.
     """
@@ -191,9 +192,10 @@ def reference_density(density: np.ndarray, pgrid: Grid, hub_xy, service_radius_m
     if service_radius_m is None:
         inside = np.ones(pgrid.shape, dtype=bool)
     else:
-        inside = pgrid.distance_from(float(hub_xy[0]), float(hub_xy[1])) <= service_radius_m
+        inside = pgrid.distance_from_hubs(hub_xy) <= service_radius_m
     if not inside.any():
-        raise ValueError(f"no planning cell centre lies within {service_radius_m} m of the hub {tuple(hub_xy)}")
+        raise ValueError(f"no planning cell centre lies within {service_radius_m} m of the hub "
+                         f"{np.asarray(hub_xy).tolist()}")
     rho_ref = float(density[inside].mean())
     if not rho_ref > 0:
         raise ValueError("the service area holds no population: the risk weight cannot be normalised")
@@ -532,11 +534,13 @@ def plan_sweep(
     service_radius_m: float | None = None,
     simplify_tol_cells: float = 0.5,
     max_cost_change: float = 0.01,
+    rho_ref: float | None = None,
 ) -> dict[str, PathSet]:
     """Paths for each ratio (He Experiment I), consistent across the sweep.
 
     Aggregates ``population`` (persons per cell on ``grid``) to ``cell_m`` cells, takes ρ_ref
-    as the mean density within ``service_radius_m`` of the hub, and plans each ratio with
+    as the mean density within ``service_radius_m`` of the hub (unless ``rho_ref`` is given:
+    the planning of one of several hubs takes the service area of all), and plans each ratio with
     :func:`plan_paths`.  Then every ratio gets, per destination, the least-cost (by its own
     weights, evaluated exactly) of all the sweep's planned polylines, its own first.  This
     can only lower each ratio's cost g, and because all ratios now choose from one set of
@@ -547,7 +551,8 @@ def plan_sweep(
     centres by the true points and simplifying perturb each path by up to about 1 %.
     """
     density, pgrid = aggregate_population(population, grid, cell_m)
-    rho_ref = reference_density(density, pgrid, hub_xy, service_radius_m)
+    if rho_ref is None:
+        rho_ref = reference_density(density, pgrid, hub_xy, service_radius_m)
     planned = {
         ratio_label(r): plan_paths(
             density, pgrid, hub_xy, dest_xy, r, rho_ref,

@@ -351,13 +351,21 @@ def build_straight_profiles(
     profile_cfg: Mapping,
     ua_type: np.ndarray | None = None,
 ) -> Profiles:
-    """:func:`build_profiles` for straight hub → destination paths, without Python loops."""
+    """:func:`build_profiles` for straight hub → destination paths, without Python loops.
+
+    ``hub_xy``: one hub (x, y) for every flight, or an (n, 2) array of each flight's hub."""
     dest_x = np.asarray(dest_x, dtype=np.float64)
     dest_y = np.asarray(dest_y, dtype=np.float64)
     if dest_x.ndim != 1 or dest_x.shape != dest_y.shape:
         raise ValueError("dest_x and dest_y must be 1-D arrays of equal length (m)")
-    hx, hy = (float(c) for c in hub_xy)
-    if not np.all(np.isfinite(dest_x) & np.isfinite(dest_y)) or not math.isfinite(hx + hy):
+    hub = np.asarray(hub_xy, dtype=np.float64)
+    if hub.shape == (2,):
+        hx, hy = float(hub[0]), float(hub[1])
+    elif hub.shape == (dest_x.size, 2):
+        hx, hy = hub[:, 0], hub[:, 1]
+    else:
+        raise ValueError(f"hub_xy must be (x, y) or one (x, y) per flight, shape {(dest_x.size, 2)}; got {hub.shape}")
+    if not np.all(np.isfinite(dest_x) & np.isfinite(dest_y)) or not np.all(np.isfinite(hub)):
         raise ValueError("hub_xy, dest_x and dest_y must be finite (m)")
     n = dest_x.size
     px = np.empty((n, 2))

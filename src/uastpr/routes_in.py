@@ -301,9 +301,10 @@ def operation_hubs(cfg: Mapping) -> list[Hub]:
         return [Hub("hub", float(sc["hub_xy"][0]), float(sc["hub_xy"][1]))]
     hubs = []
     for k, h in enumerate(spec):
-        if ("xy" in h) == ("lonlat" in h):
+        xy, ll = h.get("xy"), h.get("lonlat")
+        if (xy is None) == (ll is None):
             raise ValueError(f"config key 'operation.hubs[{k}]' ('{h['name']}'): give one of xy and lonlat")
-        x, y = h["xy"] if "xy" in h else lonlat_to_xy(sc["crs"], *h["lonlat"])
+        x, y = xy if xy is not None else lonlat_to_xy(sc["crs"], *ll)
         hubs.append(Hub(h["name"], float(x), float(y)))
     names = [h.name for h in hubs]
     dup = sorted({n for n in names if names.count(n) > 1})
@@ -328,3 +329,11 @@ def read_operation_routes(cfg: Mapping, repo) -> gpd.GeoDataFrame:
             raise RouteError(f"{row.source}: route '{row.route}': field 'payload_kg' is {row.payload_kg:g} kg, above "
                              f"the payload capacity of UA type '{row.ua_type}' ({cap:g} kg)")
     return routes
+
+
+def hubs_xy(cfg: Mapping) -> list[list[float]]:
+    """``[[x, y], …]`` (m) of the hubs the demand flies from: ``operation.hubs`` (see
+    :func:`operation_hubs`), or the one hub ``scenario.hub_xy`` when it is null or absent."""
+    if (cfg.get("operation") or {}).get("hubs") is None:
+        return [[float(c) for c in cfg["scenario"]["hub_xy"]]]
+    return [[h.x, h.y] for h in operation_hubs(cfg)]

@@ -11,6 +11,7 @@ sys.path.insert(0, str(REPO / "src"))
 
 from uastpr.config import ConfigError, census_column, config_subset, snakemake_sources, validate_config
 from uastpr.plan import ratio_tag
+from uastpr.routes_in import hubs_xy
 from uastpr.resources import job_mem_mb
 from uastpr.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.stages.indicators import REDUCE_KEYS, ROUTE_KEYS
@@ -25,6 +26,8 @@ config.clear()
 config.update(_validated)
 
 SCENARIO = config["scenario"]["name"]
+# The hubs the demand flies from (operation.hubs, or the one scenario.hub_xy), as [[x, y], ...]
+HUBS_XY = hubs_xy(config)
 
 
 wildcard_constraints:

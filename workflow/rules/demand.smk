@@ -13,7 +13,7 @@ checkpoint sample_blom_demand:
         summary="results/{scenario}/blom2021/demand/summary.json",
     params:
         seed=config["seed"],
-        hub_xy=config["scenario"]["hub_xy"],
+        hubs_xy=HUBS_XY,
         service_radius_m=config["scenario"]["service_radius_m"],
         blom=config["demand"]["blom"],
         ua_types=config["ua_types"],
@@ -38,7 +38,7 @@ rule build_he_destinations:
         od="results/{scenario}/he2022/demand/od_destinations.parquet",
         summary="results/{scenario}/he2022/demand/summary.json",
     params:
-        hub_xy=config["scenario"]["hub_xy"],
+        hubs_xy=HUBS_XY,
         he=cfg_keys(*(f"demand.he.{k}" for k in ("service_radius_m", "od_cell_m", "density_threshold_per_km2",
                                                   "packages_per_person_per_year")))["demand"]["he"],
     conda:

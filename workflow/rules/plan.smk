@@ -12,7 +12,7 @@ rule plan_he_paths:
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         summary="results/{scenario}/he2022/plans/summary.csv",
     params:
-        hub_xy=config["scenario"]["hub_xy"],
+        hubs_xy=HUBS_XY,
         plan=config["plan"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:

@@ -565,9 +565,9 @@ properties:
           additionalProperties: false
           required: [name]
           properties:
-            name: {description: "Hub name (letters, digits, '-', '_'), unique.", type: string, pattern: "^[A-Za-z0-9_-]+$"}
-            xy: {description: "[x, y] in metres of scenario.crs.", type: array, items: {type: number}, minItems: 2, maxItems: 2}
-            lonlat: {description: "[longitude, latitude] in degrees (WGS 84), instead of xy.", type: array, items: {type: number}, minItems: 2, maxItems: 2}
+            name: {description: "Hub name (letters, digits, '-', '_'), unique.", type: string, pattern: "^[A-Za-z0-9_-]+$", default: hub}
+            xy: {description: "[x, y] in metres of scenario.crs (give this or lonlat).", type: [array, "null"], items: {type: number}, minItems: 2, maxItems: 2, default: null}
+            lonlat: {description: "[longitude, latitude] in degrees (WGS 84), instead of xy.", type: [array, "null"], items: {type: number}, minItems: 2, maxItems: 2, default: null}
       routes:
         description: The route file and the defaults of its routes.
         type: object

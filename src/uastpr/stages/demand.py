@@ -14,12 +14,14 @@ from ..io import read_raster, write_json, write_table
 log = logging.getLogger(__name__)
 
 
-def sample_blom_demand(inputs, outputs, *, seed: int, hub_xy, service_radius_m: float, blom: dict, ua_types,
+def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m: float, blom: dict, ua_types,
                        cutoff_ms: float) -> None:
     """One row per Blom flight (``outputs["flights"]``) and a summary (``outputs["summary"]``:
-    N and how it was set, flights per UA type, unserved flights)."""
+    N and how it was set, flights per UA type and per hub, unserved flights).  ``hubs_xy``:
+    [[x, y], …]; each destination is flown from its nearest hub."""
     population, grid, _ = read_raster(inputs["population"])
     wind_table = pd.read_parquet(inputs["wind"])
+    hub_xy = hubs_xy[0] if len(hubs_xy) == 1 else hubs_xy
     residents = residents_within(population, grid, hub_xy, service_radius_m)
     n = blom_flight_count(population, grid, hub_xy, service_radius_m, blom["parcels_per_person_per_year"],
                           blom["n_flights"])
@@ -34,6 +36,7 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hub_xy, service_radius_m: 
         "n_flights_source": "explicit demand.blom.n_flights" if blom["n_flights"] is not None
         else f"{blom['parcels_per_person_per_year']} parcels/person/year x residents",
         "flights_by_ua_type": {k: int(v) for k, v in by_type.items()},
+        "flights_by_hub": [int(v) for v in flights["hub"].value_counts().reindex(range(len(hubs_xy)), fill_value=0)],
         "n_unserved": flights.attrs["n_unserved"],
         "mean_distance_m": float(flights["distance_m"].mean()) if n else None,
         "mean_payload_kg": float(flights["payload_kg"].mean()) if n else None,
@@ -44,10 +47,12 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hub_xy, service_radius_m: 
     write_json(summary, outputs["summary"])
 
 
-def build_he_destinations(inputs, outputs, *, hub_xy, he: dict) -> None:
-    """He's OD destinations with their population and flights a year (``outputs["od"]``) and a
-    summary (``outputs["summary"]``)."""
+def build_he_destinations(inputs, outputs, *, hubs_xy, he: dict) -> None:
+    """He's OD destinations with their population, flights a year and hub (``outputs["od"]``)
+    and a summary (``outputs["summary"]``).  ``hubs_xy``: [[x, y], …]; each destination is
+    flown from its nearest hub."""
     population, grid, _ = read_raster(inputs["population"])
+    hub_xy = hubs_xy[0] if len(hubs_xy) == 1 else hubs_xy
     od = he_destinations(population, grid, hub_xy, he["service_radius_m"], he["od_cell_m"],
                          he["density_threshold_per_km2"], he["packages_per_person_per_year"])
     summary = {
@@ -59,6 +64,7 @@ def build_he_destinations(inputs, outputs, *, hub_xy, he: dict) -> None:
         "packages_per_person_per_year": he["packages_per_person_per_year"],
         "flights_per_year": float(od["flights_per_year"].sum()),
         "population_served": float(od["population"].sum()),
+        "destinations_by_hub": [int(v) for v in od["hub"].value_counts().reindex(range(len(hubs_xy)), fill_value=0)],
     }
     log.info("He demand: %d destinations (paper: 71), %.0f flights a year", len(od), summary["flights_per_year"])
     write_table(od, outputs["od"])

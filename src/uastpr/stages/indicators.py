@@ -24,11 +24,12 @@ from ..compare import (
 )
 from ..figures import flight_profiles
 from ..io import atomic_path, read_json, read_raster, write_json, write_raster
+from ..routes_in import hubs_xy
 
 log = logging.getLogger(__name__)
 
 #: The config keys a reduction reads.
-REDUCE_KEYS = ("seed", "scenario.hub_xy", "ua_types")
+REDUCE_KEYS = ("seed", "scenario.hub_xy", "scenario.crs", "operation.hubs", "ua_types")
 
 #: The config keys the route export reads (the profile's heights, the UA types' speeds).
 ROUTE_KEYS = ("profile", "ua_types", "demand.he.ua_type")
@@ -91,7 +92,8 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
                  tags={"seed": cfg["seed"]})
     store.write_ir_dataset(ir, sum_ir, grid, outputs["ir_zarr"], meta)
     # Blom flights are independent draws of the demand, one row each; He paths are fixed
-    result = ind.compute(ir, sums, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m, group_ir=group_ir,
+    hubs = hubs_xy(cfg)
+    result = ind.compute(ir, sums, pop, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m, group_ir=group_ir,
                          demand_sampled=kinds == {"blom2021"})
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     share = result["runs_outside_raster_share"]

@@ -5,27 +5,49 @@ from __future__ import annotations
 
 import logging
 
+import geopandas as gpd
+import numpy as np
 import pandas as pd
 
 from ..figures import paths_by_ratio
+from ..grid import hubs_array
 from ..io import atomic_path, read_raster
 from ..paths_io import paths_to_geodataframe, polylines, read_paths, write_paths_gpkg
-from ..plan import plan_sweep
+from ..plan import aggregate_population, plan_sweep, ratio_label, reference_density
 
 log = logging.getLogger(__name__)
 
 
-def plan_he_paths(inputs, outputs, *, hub_xy, plan: dict, he_radius_m: float) -> None:
-    """Plan every He destination for every configured ratio: the paths (``outputs["paths"]``,
-    GeoPackage) and per ratio their count, mean length, risk integral and waypoints
-    (``outputs["summary"]``, CSV)."""
+def plan_he_paths(inputs, outputs, *, hubs_xy, plan: dict, he_radius_m: float) -> None:
+    """Plan every He destination for every configured ratio from its hub (``od``'s ``hub``
+    column indexes ``hubs_xy``): the paths (``outputs["paths"]``, GeoPackage) and per ratio
+    their count, mean length, risk integral and waypoints (``outputs["summary"]``, CSV).
+
+    With several hubs each hub's destinations are planned from it, with one ρ_ref: the mean
+    density within ``he_radius_m`` of any hub."""
     population, grid, _ = read_raster(inputs["population"])
     od = pd.read_parquet(inputs["od"])
-    dest_xy = od[["dest_x_m", "dest_y_m"]].to_numpy()
-    sweep = plan_sweep(population, grid, hub_xy, dest_xy, plan["ratios"], cell_m=plan["cell_m"],
-                       service_radius_m=he_radius_m, simplify_tol_cells=plan["simplify_tol_cells"],
-                       max_cost_change=plan["max_cost_change"])
-    gdf = paths_to_geodataframe(sweep, dest_ids=od["od_id"].to_numpy(), crs=grid.crs)
+    hubs = hubs_array(hubs_xy)
+    kw = {"cell_m": plan["cell_m"], "service_radius_m": he_radius_m,
+          "simplify_tol_cells": plan["simplify_tol_cells"], "max_cost_change": plan["max_cost_change"]}
+    if len(hubs) == 1:
+        sweep = plan_sweep(population, grid, hubs[0], od[["dest_x_m", "dest_y_m"]].to_numpy(), plan["ratios"], **kw)
+        gdf = paths_to_geodataframe(sweep, dest_ids=od["od_id"].to_numpy(), crs=grid.crs)
+    else:
+        density, pgrid = aggregate_population(population, grid, plan["cell_m"])
+        rho_ref = reference_density(density, pgrid, hubs, he_radius_m)
+        frames = []
+        for k, hub in enumerate(hubs):
+            mine = od[od["hub"] == k]
+            if mine.empty:
+                continue
+            sweep = plan_sweep(population, grid, hub, mine[["dest_x_m", "dest_y_m"]].to_numpy(), plan["ratios"],
+                               rho_ref=rho_ref, **kw)
+            frames.append(paths_to_geodataframe(sweep, dest_ids=mine["od_id"].to_numpy(), crs=grid.crs))
+        order = {ratio_label(r): i for i, r in enumerate(plan["ratios"])}
+        gdf = pd.concat(frames, ignore_index=True)
+        gdf = gdf.iloc[np.lexsort((gdf["dest_id"].to_numpy(), gdf["ratio"].map(order).to_numpy()))]
+        gdf = gpd.GeoDataFrame(gdf.reset_index(drop=True), crs=grid.crs)
     with atomic_path(outputs["paths"]) as tmp:
         write_paths_gpkg(gdf, tmp)
     summary = (gdf.groupby("ratio", sort=False)

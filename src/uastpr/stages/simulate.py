@@ -60,7 +60,9 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     pop, grid, _ = read_raster(inputs["population"])
     ua = cfg["ua_types"]
     t = f["ua_type"].to_numpy()
-    prof = build_straight_profiles(cfg["scenario"]["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
+    # each flight from its hub (demand tables of several hubs; an older table: the scenario's hub)
+    hub = f[["hub_x_m", "hub_y_m"]].to_numpy() if "hub_x_m" in f.columns else cfg["scenario"]["hub_xy"]
+    prof = build_straight_profiles(hub, f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
                                    f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
     frontal, planform = ua_areas(ua, t)
     log.info("chunk %d: flights %d..%d (%d served), %d threads", chunk, sl.start, sl.stop - 1, len(f), threads)
