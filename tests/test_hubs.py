@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import shapely
 import yaml
 
 from uastpr import indicators as ind
@@ -18,7 +19,7 @@ from uastpr.grid import Grid, hubs_array, nearest_hub
 from uastpr.io import write_raster, write_table
 from uastpr.paths_io import read_paths
 from uastpr.profile import build_straight_profiles
-from uastpr.routes_in import hubs_xy
+from uastpr.routes_in import Hub, RouteError, hubs_xy, service_area_hubs
 from uastpr.stages.plan import plan_he_paths
 
 UA = [dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12, ascent_speed_ms=7.5,
@@ -152,3 +153,80 @@ def test_hubs_from_the_config():
                                                         {"name": "a", "xy": [84000, 446000]}]}})
     with pytest.raises(ConfigError, match=r"hub 'far' at \[90000.0, 446500.0\] lies outside scenario.extent"):
         validate_config({**base, "operation": {"hubs": [{"name": "far", "xy": [90000, 446500]}]}})
+
+
+def _areas(tmp_path, polys, name="areas.geojson"):
+    """A service-area GeoJSON in the grid's CRS (GRID is in EPSG:28992) from (hub, polygon) pairs."""
+    import geopandas as gpd
+
+    p = tmp_path / name
+    gpd.GeoDataFrame({"hub": [h for h, _ in polys]}, geometry=[g for _, g in polys], crs=GRID.crs).to_file(
+        p, driver="GeoJSON", engine="pyogrio")
+    return p
+
+
+WEST = shapely.box(0, 1000, 1900, 2000)
+EAST = shapely.box(2000, 500, 4000, 2500)
+NAMED = [Hub("west", *HUBS[0]), Hub("east", *HUBS[1])]
+
+
+def test_service_areas_replace_the_discs(population, wind, tmp_path):
+    sh = service_area_hubs(_areas(tmp_path, [("west", WEST), ("east", EAST)]), GRID, NAMED)
+    assert sh.dtype == np.int8 and set(np.unique(sh)) == {-1, 0, 1}
+    x, y = GRID.x_centres()[None, :] + 0 * GRID.y_centres()[:, None], GRID.y_centres()[:, None] + 0 * GRID.x_centres()
+    np.testing.assert_array_equal(sh == 0, (x < 1900) & (y > 1000) & (y < 2000))
+    np.testing.assert_array_equal(sh == 1, (x > 2000) & (y > 500) & (y < 2500))
+    f = sample_blom_flights(population, GRID, HUBS, RADIUS, 200_000, (0.2, 1.0), UA, wind, None, seed=11,
+                            service_hub=sh)
+    r, c = GRID.rowcol(f["dest_x_m"], f["dest_y_m"])
+    cell_hub = sh[r, c]
+    # every destination in an area (the drawn cell's centre is; the point within half a cell of it)
+    np.testing.assert_array_equal(f["hub"].to_numpy()[cell_hub >= 0], cell_hub[cell_hub >= 0])
+    assert (cell_hub >= 0).mean() > 0.99
+    np.testing.assert_allclose(f["distance_m"], np.hypot(f["dest_x_m"] - f["hub_x_m"], f["dest_y_m"] - f["hub_y_m"]))
+    assert f["distance_m"].max() > RADIUS  # the areas reach beyond the discs
+    share = population[sh == 1].sum() / population[sh >= 0].sum()
+    assert abs((f["hub"] == 1).mean() - share) < 4 * np.sqrt(share * (1 - share) / len(f))
+    assert residents_within(population, GRID, HUBS, RADIUS, sh) == pytest.approx(population[sh >= 0].sum())
+    od = he_destinations(population, GRID, HUBS, RADIUS, 200.0, 0.0, service_hub=sh)
+    rr, cc = GRID.rowcol(od["dest_x_m"], od["dest_y_m"])
+    np.testing.assert_array_equal(od["hub"].to_numpy(), sh[rr, cc])
+    assert (od["hub"] >= 0).all()
+
+
+def test_bad_service_areas_are_refused_naming_the_feature(tmp_path):
+    with pytest.raises(RouteError, match=r"feature 1: field 'hub' is 'north'; expected one of \['east', 'west'\]"):
+        service_area_hubs(_areas(tmp_path, [("west", WEST), ("north", EAST)], "a.geojson"), GRID, NAMED)
+    with pytest.raises(RouteError, match=r"feature 1: overlaps an earlier service area at the cell centred on"):
+        service_area_hubs(_areas(tmp_path, [("west", WEST), ("east", shapely.box(1800, 1000, 4000, 2000))],
+                                 "b.geojson"), GRID, NAMED)
+    with pytest.raises(RouteError, match=r"feature 0: geometry is a LineString; expected a Polygon"):
+        service_area_hubs(_areas(tmp_path, [("west", shapely.LineString([(0, 0), (10, 10)]))], "c.geojson"),
+                          GRID, NAMED)
+    with pytest.raises(RouteError, match=r"feature 0: the service area holds no cell centre"):
+        service_area_hubs(_areas(tmp_path, [("west", shapely.box(1, 1, 3, 3))], "d.geojson"), GRID, NAMED)
+
+
+def test_the_service_area_stage_writes_the_grid_and_the_reduction_uses_it(population, tmp_path):
+    from uastpr.io import read_raster, read_service_areas
+    from uastpr.stages.inputs import rasterize_service_areas
+
+    write_raster(tmp_path / "population.tif", population, GRID, units="persons per cell", description="test")
+    cfg = {"scenario": {"crs": GRID.crs, "hub_xy": list(HUBS[0])},
+           "operation": {"hubs": [{"name": "west", "xy": list(HUBS[0])}, {"name": "east", "xy": list(HUBS[1])}],
+                         "service_areas": {"path": "x", "layer": None, "hub_field": "hub"}}}
+    areas = _areas(tmp_path, [("west", WEST), ("east", EAST)])
+    rasterize_service_areas({"areas": areas, "population": tmp_path / "population.tif"},
+                            {"raster": tmp_path / "sa.tif"}, cfg=cfg)
+    sh = read_service_areas({"service_areas": tmp_path / "sa.tif"}, GRID)
+    np.testing.assert_array_equal(sh, service_area_hubs(areas, GRID, NAMED))
+    assert read_service_areas({}, GRID) is None
+    other = Grid(0.0, 0.0, 4000.0, 3000.0, 20.0)
+    with pytest.raises(ValueError, match=r"sa.tif: the service areas are on grid"):
+        read_service_areas({"service_areas": tmp_path / "sa.tif"}, other)
+    table = pd.DataFrame({"weight": [1.0], "cgrf": [1e-7], "cgrf_var": [0.0], "duration_s": [600.0], "n_runs": [600],
+                          "n_outside": [0], "fn_ge_1": [1e-7]})
+    res = ind.compute(np.zeros(GRID.shape), table, population, GRID, HUBS, RADIUS, service_area=sh >= 0)
+    assert res["service_area_km2"] == pytest.approx((1.9 * 1.0) + (2.0 * 2.0), rel=1e-9)
+    assert res["residents_in_service_area"] == pytest.approx(population[sh >= 0].sum(), rel=1e-12)
+    assert read_raster(tmp_path / "sa.tif")[2]["hubs"] == "west,east"

@@ -413,6 +413,18 @@ def _operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
     rc = op["routes"]
     if rc["ua_type"] is not None and rc["ua_type"] not in ua_names:
         errs.append(f"config key 'operation.routes.ua_type': '{rc['ua_type']}' is not one of ua_types {ua_names}")
+    sa = op["service_areas"]
+    if sa["path"] is not None:
+        from .grid import Grid
+        from .routes_in import service_area_hubs
+
+        if not (repo / sa["path"]).exists():
+            return errs + [f"config key 'operation.service_areas.path': {repo / sa['path']} does not exist"]
+        try:
+            service_area_hubs(repo / sa["path"], Grid.from_config(cfg["scenario"]), hubs, layer=sa["layer"],
+                              hub_field=sa["hub_field"])
+        except RouteError as exc:
+            errs.append(f"config key 'operation.service_areas.path': {exc}")
     if errs or rc["path"] is None:
         return errs
     if not (repo / rc["path"]).exists():

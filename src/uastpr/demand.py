@@ -80,14 +80,26 @@ def _within_radius(grid: Grid, hubs, radius_m: float) -> np.ndarray:
     return grid.distance_from_hubs(hubs) <= radius_m
 
 
-def residents_within(population: np.ndarray, grid: Grid, hub_xy, radius_m: float) -> float:
+def _served(grid: Grid, hubs, radius_m: float, service_hub=None) -> np.ndarray:
+    """The served cells: within ``radius_m`` of a hub, or in a service area (``service_hub`` ≥ 0)."""
+    if service_hub is None:
+        return _within_radius(grid, hubs, radius_m)
+    sh = np.asarray(service_hub)
+    if sh.shape != grid.shape:
+        raise ValueError(f"service_hub has shape {sh.shape}, the grid needs {grid.shape}")
+    if sh.max() >= len(hubs):
+        raise ValueError(f"service_hub names hub {int(sh.max())}, but there are {len(hubs)} hubs")
+    return sh >= 0
+
+
+def residents_within(population: np.ndarray, grid: Grid, hub_xy, radius_m: float, service_hub=None) -> float:
     """Persons in the cells whose centre lies within ``radius_m`` (m) of the hub, or of any of
-    several hubs (checked inputs)."""
+    several hubs, or in the service areas of ``service_hub`` (checked inputs)."""
     pop = _check_population(population, grid)
     hubs = _check_hubs(grid, hub_xy, radius_m)
-    if len(hubs) == 1:
+    if len(hubs) == 1 and service_hub is None:
         return census.residents_within(pop, grid, hubs[0], radius_m)
-    return float(pop[_within_radius(grid, hubs, radius_m)].sum())
+    return float(pop[_served(grid, hubs, radius_m, service_hub)].sum())
 
 
 # ----------------------------------------------------------------------------- Blom
@@ -100,13 +112,15 @@ def blom_flight_count(
     radius_m: float,
     parcels_per_person: float,
     n_flights: int | None = None,
+    service_hub: np.ndarray | None = None,
 ) -> int:
-    """Flights a year: ``n_flights`` if given, else ``round(parcels_per_person × residents)``."""
+    """Flights a year: ``n_flights`` if given, else ``round(parcels_per_person × residents)``
+    (residents served: :func:`residents_within`)."""
     if n_flights is not None:
         return _check_n_flights(n_flights)
     if not (parcels_per_person >= 0 and math.isfinite(parcels_per_person)):
         raise ValueError(f"parcels_per_person must be finite and >= 0, got {parcels_per_person}")
-    return int(round(parcels_per_person * residents_within(population, grid, hub_xy, radius_m)))
+    return int(round(parcels_per_person * residents_within(population, grid, hub_xy, radius_m, service_hub)))
 
 
 def _check_n_flights(n_flights) -> int:
@@ -180,6 +194,7 @@ def sample_blom_flights(
     wind_table: pd.DataFrame,
     cutoff: float | None,
     seed: int,
+    service_hub: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """Sample the annual Blom demand: one row per flight, ``flight_id`` 0 … N−1.
 
@@ -187,7 +202,10 @@ def sample_blom_flights(
     with probability ∝ its persons, then a uniform point inside that cell (so a destination
     may lie up to half a cell diagonal beyond the radius).  With several hubs (``hub_xy`` a
     list of (x, y)), the cells within ``radius_m`` of any hub, each destination flown from
-    its nearest hub (the first on a tie); one hub gives the one-hub demand exactly.  Payload ``U(a, b)`` kg.  UA type:
+    its nearest hub (the first on a tie); one hub gives the one-hub demand exactly.  With
+    ``service_hub`` (a grid of hub indices, −1 outside: :func:`uastpr.routes_in.service_area_hubs`)
+    the service areas replace the discs: the cells of any area, each flown from its area's hub.
+    Payload ``U(a, b)`` kg.  UA type:
     :func:`choose_ua_type` on the straight round trip; flights no type can serve keep their
     row with ``served`` False, ``ua_type`` −1 and ``ua_name`` missing, and are counted in
     ``attrs["n_unserved"]`` and the log.  Wind: one hour per flight, uniform over the rows of
@@ -215,9 +233,11 @@ def sample_blom_flights(
         )
     hours = eligible_hours(wind_table, cutoff)
 
-    cells = np.flatnonzero(_within_radius(grid, hubs, radius_m).ravel() & (pop.ravel() > 0))
+    served_cells = _served(grid, hubs, radius_m, service_hub)
+    cells = np.flatnonzero(served_cells.ravel() & (pop.ravel() > 0))
     if cells.size == 0:
-        raise ValueError(f"population is zero within radius_m={radius_m} m of hub_xy {hubs.tolist()}")
+        raise ValueError(f"population is zero within radius_m={radius_m} m of hub_xy {hubs.tolist()}"
+                         if service_hub is None else "population is zero in every service area")
     cdf = np.cumsum(pop.ravel()[cells])
 
     key = rng.hash2(np.uint64(seed), np.uint64(DEMAND_DOMAIN))
@@ -232,7 +252,11 @@ def sample_blom_flights(
     row, col = np.divmod(cells[pick], grid.ncols)
     dest_x = grid.xmin + (col + draw("x_in_cell")) * grid.cell
     dest_y = grid.ymax - (row + draw("y_in_cell")) * grid.cell
-    hub, distance = nearest_hub(hubs, dest_x, dest_y)
+    if service_hub is None:
+        hub, distance = nearest_hub(hubs, dest_x, dest_y)
+    else:
+        hub = np.asarray(service_hub, dtype=np.int8).ravel()[cells[pick]]
+        distance = np.hypot(dest_x - hubs[hub, 0], dest_y - hubs[hub, 1])
     payload = a + (b - a) * draw("payload")
     ua_type = choose_ua_type(payload, 2.0 * distance, types)
     served = ua_type >= 0
@@ -279,6 +303,7 @@ def he_destinations(
     od_cell_m: float = 500.0,
     density_threshold_per_km2: float = 2000.0,
     packages_per_person: float = 1.0,
+    service_hub: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """He 2022 OD destinations: centres of OD cells with mean density above a threshold.
 
@@ -290,7 +315,9 @@ def he_destinations(
     cell covered by the raster) exceeds ``density_threshold_per_km2``.  With several hubs
     (``hub_xy`` a list of (x, y)), the OD grid is centred on the first; a destination is an OD
     cell within ``radius_m`` of any hub that holds no hub, flown from its nearest hub (the first
-    on a tie); one hub gives the one-hub destinations exactly.
+    on a tie); one hub gives the one-hub destinations exactly.  With ``service_hub`` (a grid of
+    hub indices, −1 outside) an OD cell is served by the area holding its centre, instead of
+    ``radius_m``.
 
     Columns, one row per destination, north to south then west to east: ``od_id`` int64
     (0 …), ``dest_x_m``, ``dest_y_m`` (OD cell centre), ``distance_m`` (from its hub),
@@ -336,7 +363,16 @@ def he_destinations(
         distance = np.where(closer, dk, distance)
         ik, jk = (math.floor((xk - hx) / od + 0.5), math.floor((yk - hy) / od + 0.5))
         holds_hub |= (i_of_col[col_starts][None, :] == ik) & (j_of_row[row_starts][:, None] == jk)
-    is_dest = (distance <= radius_m) & ~holds_hub & (density > density_threshold_per_km2)
+    if service_hub is None:
+        in_area = distance <= radius_m
+    else:  # the area holding the OD cell's centre; centres outside the grid are served by none
+        sh = np.asarray(service_hub, dtype=np.int8)
+        r, c = grid.rowcol(hx + di + 0 * dj, hy + dj + 0 * di)
+        hub = np.where(r >= 0, sh[np.maximum(r, 0), np.maximum(c, 0)], -1).astype(np.int8)
+        in_area = hub >= 0
+        hk = hubs[np.maximum(hub, 0)]
+        distance = np.hypot(hx + di - hk[..., 0], hy + dj - hk[..., 1])
+    is_dest = in_area & ~holds_hub & (density > density_threshold_per_km2)
     jj, ii = np.nonzero(is_dest)  # row-major: north to south, then west to east
     if jj.size == 0:
         raise ValueError(

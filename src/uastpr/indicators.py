@@ -222,7 +222,8 @@ def _fn_sums(table: pd.DataFrame, w: np.ndarray):
 
 
 def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
-            group_ir: np.ndarray | None = None, demand_sampled: bool = False) -> dict:
+            group_ir: np.ndarray | None = None, demand_sampled: bool = False,
+            service_area: np.ndarray | None = None) -> dict:
     """The indicators.json content (see README, "Indicators").
 
     ``table``: the per-flight table, or a :class:`FlightSums` over it.  ``group_ir``: the
@@ -232,7 +233,7 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     the between-flight spread, else (He's fixed OD paths, whose only randomness is in the runs)
     they equal the ``*_given_demand`` ones.  ``hub_xy``: the hub, or a list of several: the
     service area is then the cells within ``service_radius_m`` of any, and the IR maximum's
-    distance is to the nearest.
+    distance is to the nearest.  ``service_area`` (a boolean grid) replaces the discs.
     """
     if isinstance(table, FlightSums):
         s = table
@@ -247,7 +248,7 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     thr = cgr_threshold()
     r, c = np.unravel_index(int(np.argmax(ir)), ir.shape)
     hubs = hubs_array(hub_xy)
-    in_area = grid.distance_from_hubs(hubs) <= service_radius_m
+    in_area = grid.distance_from_hubs(hubs) <= service_radius_m if service_area is None else service_area
     area_cells = int(in_area.sum())
     residents_area = float(population[in_area].sum())
     contours = _contours(ir, population, in_area, grid, residents_area)

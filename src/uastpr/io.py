@@ -135,3 +135,16 @@ def write_table(df, path) -> None:
     """Write a DataFrame as Parquet atomically (``attrs`` are kept in the file's metadata)."""
     with atomic_path(path) as tmp:
         df.to_parquet(tmp, index=False)
+
+
+def read_service_areas(inputs, grid):
+    """The service-area hub grid of a job (``inputs["service_areas"]``, rule
+    ``rasterize_service_areas``: int8 hub index per cell, −1 outside), or None when the job has
+    none; on another grid than ``grid``, an error naming the file."""
+    path = inputs.get("service_areas")
+    if not path:
+        return None
+    arr, g, _ = read_raster(path)
+    if g != grid:
+        raise ValueError(f"{path}: the service areas are on grid {g}, the population on {grid}")
+    return arr.astype(np.int8)

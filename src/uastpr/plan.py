@@ -182,14 +182,18 @@ def aggregate_population(population: np.ndarray, grid: Grid, cell_m: float = 50.
     return sums / (pgrid.cell_area / 1e6), pgrid
 
 
-def reference_density(density: np.ndarray, pgrid: Grid, hub_xy, service_radius_m: float | None = None) -> float:
+def reference_density(density: np.ndarray, pgrid: Grid, hub_xy, service_radius_m: float | None = None,
+                      inside: np.ndarray | None = None) -> float:
     """ρ_ref (persons/km²): mean density of the cells whose centre is within the service radius
-    of the hub (or of any of several hubs, ``hub_xy`` a list of (x, y)).
+    of the hub (or of any of several hubs, ``hub_xy`` a list of (x, y)), or of the planning cells
+    ``inside`` (a boolean grid: the service areas).
 
     ``service_radius_m=None`` takes every cell of the grid.
     """
     density = np.asarray(density, dtype=float)
-    if service_radius_m is None:
+    if inside is not None:
+        inside = np.asarray(inside, dtype=bool)
+    elif service_radius_m is None:
         inside = np.ones(pgrid.shape, dtype=bool)
     else:
         inside = pgrid.distance_from_hubs(hub_xy) <= service_radius_m

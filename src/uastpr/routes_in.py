@@ -337,3 +337,52 @@ def hubs_xy(cfg: Mapping) -> list[list[float]]:
     if (cfg.get("operation") or {}).get("hubs") is None:
         return [[float(c) for c in cfg["scenario"]["hub_xy"]]]
     return [[h.x, h.y] for h in operation_hubs(cfg)]
+
+
+def service_area_hubs(path, grid, hubs: Sequence[Hub], *, layer: str | None = None,
+                      hub_field: str = "hub") -> np.ndarray:
+    """The hub serving each cell of ``grid`` from a polygon layer of service areas: an int8 grid
+    of the index into ``hubs`` of the polygon holding the cell's centre, −1 outside every polygon.
+
+    Each feature is a Polygon or MultiPolygon whose ``hub_field`` names one of ``hubs``; several
+    features may name one hub.  Refused, naming the file and the feature: no CRS, another
+    geometry, a missing or unknown hub, a polygon holding no cell centre, two polygons sharing
+    a cell centre.
+    """
+    from rasterio.enums import MergeAlg
+    from rasterio.features import rasterize
+
+    path = Path(path)
+    if not path.exists():
+        raise RouteError(f"{path}: service-area file does not exist")
+    gdf = _read_vector(path, layer)
+    if gdf.empty:
+        raise RouteError(f"{path}: no service areas (empty layer)")
+    if hub_field not in gdf.columns:
+        raise RouteError(f"{path}: no field '{hub_field}' (the hub each service area belongs to)")
+    gdf = gdf.to_crs(grid.crs)
+    index = {h.name: k for k, h in enumerate(hubs)}
+    shapes = []
+    for rec, geom in zip(gdf.to_dict("records"), gdf.geometry):
+        where = _where(path, rec["feature"])
+        name = rec[hub_field]
+        if name is None or (isinstance(name, float) and math.isnan(name)) or str(name) not in index:
+            raise RouteError(f"{where}: field '{hub_field}' is {name!r}; expected one of {sorted(index)}")
+        if geom is None or geom.is_empty or geom.geom_type not in ("Polygon", "MultiPolygon"):
+            kind = "empty" if geom is None or geom.is_empty else f"a {geom.geom_type}"
+            raise RouteError(f"{where}: geometry is {kind}; expected a Polygon or MultiPolygon service area")
+        shapes.append((geom, index[str(name)], where))
+    kw = {"out_shape": grid.shape, "transform": grid.transform}
+    count = np.zeros(grid.shape, dtype=np.uint8)
+    for geom, _, where in shapes:
+        one = rasterize([(geom, 1)], fill=0, dtype="uint8", **kw)
+        if not one.any():
+            raise RouteError(f"{where}: the service area holds no cell centre of the {grid.cell:g} m grid")
+        both = np.argwhere((one > 0) & (count > 0))
+        if both.size:
+            r, c = both[0]
+            raise RouteError(f"{where}: overlaps an earlier service area at the cell centred on "
+                             f"({grid.x_centres()[c]:.1f}, {grid.y_centres()[r]:.1f}); service areas must not overlap")
+        count += one
+    out = rasterize([(g, k) for g, k, _ in shapes], fill=-1, dtype="int16", merge_alg=MergeAlg.replace, **kw)
+    return out.astype(np.int8)

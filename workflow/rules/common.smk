@@ -81,6 +81,19 @@ def inputs_targets():
     )
 
 
+def service_area_file(wildcards):
+    """The service-area polygon file (operation.service_areas.path)."""
+    return repo_path(config["operation"]["service_areas"]["path"])
+
+
+def service_area_input(wildcards):
+    """``service_areas``: the service-area grid of a demand, planning or reduction job when
+    operation.service_areas is set (the areas replace the service discs), else nothing."""
+    if config["operation"]["service_areas"]["path"] is None:
+        return {}
+    return {"service_areas": f"results/{wildcards.scenario}/inputs/service_areas.tif"}
+
+
 def operation_route_input(wildcards):
     """The operator's route file or folder (operation.routes.path)."""
     return repo_path(config["operation"]["routes"]["path"])

@@ -6,6 +6,7 @@ checkpoint sample_blom_demand:
         mem_mb=mem_mb("sample_blom_demand"),
         runtime=runtime_min(20),
     input:
+        unpack(service_area_input),
         population="results/{scenario}/inputs/population.tif",
         wind="results/{scenario}/inputs/wind_120m.parquet",
     output:
@@ -33,6 +34,7 @@ rule build_he_destinations:
         mem_mb=mem_mb("build_he_destinations"),
         runtime=runtime_min(10),
     input:
+        unpack(service_area_input),
         population="results/{scenario}/inputs/population.tif",
     output:
         od="results/{scenario}/he2022/demand/od_destinations.parquet",

@@ -54,6 +54,7 @@ if EXPERIMENT:
             mem_mb=mem_mb("reduce_experiment_variant"),
             runtime=runtime_min(20),
         input:
+            unpack(service_area_input),
             store=f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr",
             population="results/{scenario}/inputs/population.tif",
         output:

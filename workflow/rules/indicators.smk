@@ -6,6 +6,7 @@ rule reduce_blom:
         mem_mb=mem_mb("reduce_blom"),
         runtime=runtime_min(30),
     input:
+        unpack(service_area_input),
         chunks=blom_chunk_stores,
         population="results/{scenario}/inputs/population.tif",
     output:
@@ -32,6 +33,7 @@ rule reduce_he_variant:
         mem_mb=mem_mb("reduce_he_variant"),
         runtime=runtime_min(20),
     input:
+        unpack(service_area_input),
         store="results/{scenario}/he2022/{variant}/sim.zarr",
         population="results/{scenario}/inputs/population.tif",
     output:

@@ -63,6 +63,23 @@ rule rasterize_census:
         "../../scripts/rasterize_census.py"
 
 
+rule rasterize_service_areas:
+    localrule: True
+    input:
+        areas=service_area_file,
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        raster="results/{scenario}/inputs/service_areas.tif",
+    params:
+        cfg=cfg_keys("scenario.crs", "scenario.hub_xy", "operation.hubs", "operation.service_areas"),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/rasterize_service_areas/{scenario}.log",
+    script:
+        "../../scripts/rasterize_service_areas.py"
+
+
 rule ingest_wind:
     resources:
         mem_mb=mem_mb("ingest_wind"),

@@ -48,6 +48,7 @@ rule reduce_operation:
         mem_mb=mem_mb("reduce_operation"),
         runtime=runtime_min(20),
     input:
+        unpack(service_area_input),
         store="results/{scenario}/operation/sim.zarr",
         population="results/{scenario}/inputs/population.tif",
     output:

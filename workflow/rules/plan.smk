@@ -6,6 +6,7 @@ rule plan_he_paths:
         mem_mb=mem_mb("plan_he_paths"),
         runtime=runtime_min(30),
     input:
+        unpack(service_area_input),
         population="results/{scenario}/inputs/population.tif",
         od="results/{scenario}/he2022/demand/od_destinations.parquet",
     output:

@@ -568,6 +568,25 @@ properties:
             name: {description: "Hub name (letters, digits, '-', '_'), unique.", type: string, pattern: "^[A-Za-z0-9_-]+$", default: hub}
             xy: {description: "[x, y] in metres of scenario.crs (give this or lonlat).", type: [array, "null"], items: {type: number}, minItems: 2, maxItems: 2, default: null}
             lonlat: {description: "[longitude, latitude] in degrees (WGS 84), instead of xy.", type: [array, "null"], items: {type: number}, minItems: 2, maxItems: 2, default: null}
+      service_areas:
+        description: "Service areas instead of the service discs: a polygon layer (GeoPackage or GeoJSON; any CRS the file declares) whose features each name a hub of operation.hubs in hub_field. A cell is served by the area holding its centre; Blom destinations are drawn from the cells of every area (the residents there give N when demand.blom.n_flights is null) and flown from their area's hub, He OD cells are served by the area holding their centre, and the area and resident shares of indicators.json are of the areas. Areas must not overlap. null: each destination is flown from its nearest hub within scenario.service_radius_m (Blom) or demand.he.service_radius_m (He)."
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          path:
+            description: Service-area file relative to the repository root (null = the service discs).
+            type: [string, "null"]
+            default: null
+          layer:
+            description: GeoPackage layer of the areas (null = the only or first layer).
+            type: [string, "null"]
+            default: null
+          hub_field:
+            description: The field naming each area's hub.
+            type: string
+            minLength: 1
+            default: hub
       routes:
         description: The route file and the defaults of its routes.
         type: object

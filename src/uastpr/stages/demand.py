@@ -9,7 +9,7 @@ import pandas as pd
 
 from ..census import residents_within
 from ..demand import blom_flight_count, he_destinations, sample_blom_flights
-from ..io import read_raster, write_json, write_table
+from ..io import read_raster, read_service_areas, write_json, write_table
 
 log = logging.getLogger(__name__)
 
@@ -22,12 +22,13 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m:
     population, grid, _ = read_raster(inputs["population"])
     wind_table = pd.read_parquet(inputs["wind"])
     hub_xy = hubs_xy[0] if len(hubs_xy) == 1 else hubs_xy
-    residents = residents_within(population, grid, hub_xy, service_radius_m)
+    sh = read_service_areas(inputs, grid)
+    residents = residents_within(population, grid, hub_xy, service_radius_m, sh)
     n = blom_flight_count(population, grid, hub_xy, service_radius_m, blom["parcels_per_person_per_year"],
-                          blom["n_flights"])
+                          blom["n_flights"], sh)
     flights = sample_blom_flights(population, grid, hub_xy, service_radius_m, n,
                                   (blom["payload_min_kg"], blom["payload_max_kg"]), ua_types, wind_table,
-                                  cutoff_ms, seed)
+                                  cutoff_ms, seed, service_hub=sh)
     by_type = flights["ua_name"].value_counts().reindex([t["name"] for t in ua_types], fill_value=0)
     summary = {
         "residents_within_radius": residents,
@@ -54,7 +55,8 @@ def build_he_destinations(inputs, outputs, *, hubs_xy, he: dict) -> None:
     population, grid, _ = read_raster(inputs["population"])
     hub_xy = hubs_xy[0] if len(hubs_xy) == 1 else hubs_xy
     od = he_destinations(population, grid, hub_xy, he["service_radius_m"], he["od_cell_m"],
-                         he["density_threshold_per_km2"], he["packages_per_person_per_year"])
+                         he["density_threshold_per_km2"], he["packages_per_person_per_year"],
+                         service_hub=read_service_areas(inputs, grid))
     summary = {
         "n_destinations": len(od),
         "paper_n_destinations": 71,

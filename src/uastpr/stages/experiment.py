@@ -34,7 +34,8 @@ def simulate_experiment_variant(inputs, outputs, *, cfg: dict, ratio: str) -> No
 
 def reduce_experiment_variant(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:
     """One variant's store reduced to its IR map, path table and indicators."""
-    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs)
+    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs,
+                             inputs.get("service_areas"))
 
 
 def summarize_experiment(inputs, outputs, *, experiment: dict, points: list[dict], names: list[str], reuse: bool,

@@ -23,7 +23,7 @@ from ..compare import (
     he_table6,
 )
 from ..figures import flight_profiles
-from ..io import atomic_path, read_json, read_raster, write_json, write_raster
+from ..io import atomic_path, read_json, read_raster, read_service_areas, write_json, write_raster
 from ..routes_in import hubs_xy
 
 log = logging.getLogger(__name__)
@@ -44,11 +44,14 @@ def _write_csv(df: pd.DataFrame, path) -> None:
         df.to_csv(tmp, index=False)
 
 
-def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m: float, outputs) -> dict:
+def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m: float, outputs,
+                      service_areas_path=None) -> dict:
     """Reduce chunk stores to the IR raster/dataset and per-flight table; compute indicators and contours.
 
     Streams the chunks: memory holds the grids and one chunk, whatever the number of flights.
     ``outputs`` maps ``ir_tif``, ``ir_zarr``, ``table``, ``indicators``, ``contours`` to paths.
+    ``service_areas_path``: the service-area grid (rule ``rasterize_service_areas``) whose areas
+    replace the service discs of the shares, if any.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -93,7 +96,9 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     store.write_ir_dataset(ir, sum_ir, grid, outputs["ir_zarr"], meta)
     # Blom flights are independent draws of the demand, one row each; He paths are fixed
     hubs = hubs_xy(cfg)
+    sh = read_service_areas({"service_areas": service_areas_path}, grid)
     result = ind.compute(ir, sums, pop, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m, group_ir=group_ir,
+                         service_area=None if sh is None else sh >= 0,
                          demand_sampled=kinds == {"blom2021"})
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     share = result["runs_outside_raster_share"]
@@ -112,12 +117,14 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
 
 def reduce_blom(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:
     """The Blom simulation's chunk stores reduced to its IR map, flight table and indicators."""
-    return reduce_simulation(list(inputs["chunks"]), inputs["population"], cfg, service_radius_m, outputs)
+    return reduce_simulation(list(inputs["chunks"]), inputs["population"], cfg, service_radius_m, outputs,
+                             inputs.get("service_areas"))
 
 
 def reduce_he_variant(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:
     """One He simulation's store (a ratio or an Experiment III value) reduced to its indicators."""
-    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs)
+    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs,
+                             inputs.get("service_areas"))
 
 
 def plot_blom_risk(inputs, outputs, *, hub_xy, label: str) -> None:

@@ -40,6 +40,21 @@ def generate_synthetic_wind(inputs, outputs, *, seed: int, synthetic: dict) -> N
                weibull_c_ms=synthetic["weibull_c_ms"], calm_share=synthetic["calm_share"])
 
 
+def rasterize_service_areas(inputs, outputs, *, cfg: dict) -> None:
+    """The hub serving each analysis cell from the service-area polygons (``operation.service_areas``):
+    a GeoTIFF of hub indices into ``operation.hubs`` (−1 outside every area) on the population's grid."""
+    from ..routes_in import operation_hubs, service_area_hubs
+
+    _, grid, _ = read_raster(inputs["population"])
+    hubs = operation_hubs(cfg)
+    sa = cfg["operation"]["service_areas"]
+    sh = service_area_hubs(inputs["areas"], grid, hubs, layer=sa["layer"], hub_field=sa["hub_field"])
+    write_raster(outputs["raster"], sh, grid, units="hub index", description="hub serving the cell (-1: none)",
+                 tags={"hubs": ",".join(h.name for h in hubs)})
+    for k, h in enumerate(hubs):
+        log.info("hub %s serves %.2f km²", h.name, float((sh == k).sum()) * grid.cell_area / 1e6)
+
+
 def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scenario: dict,
                      he_radius_m: float) -> None:
     """Residents per analysis cell (``outputs["raster"]``, every area's total conserved) and the

@@ -91,7 +91,8 @@ def simulate_operation(inputs, outputs, *, cfg: dict) -> None:
 
 def reduce_operation(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:
     """The operation's store reduced to its IR map, per-route table and indicators."""
-    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs)
+    return reduce_simulation([inputs["store"]], inputs["population"], cfg, service_radius_m, outputs,
+                             inputs.get("service_areas"))
 
 
 def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:

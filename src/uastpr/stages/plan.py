@@ -11,7 +11,7 @@ import pandas as pd
 
 from ..figures import paths_by_ratio
 from ..grid import hubs_array
-from ..io import atomic_path, read_raster
+from ..io import atomic_path, read_raster, read_service_areas
 from ..paths_io import paths_to_geodataframe, polylines, read_paths, write_paths_gpkg
 from ..plan import aggregate_population, plan_sweep, ratio_label, reference_density
 
@@ -24,18 +24,25 @@ def plan_he_paths(inputs, outputs, *, hubs_xy, plan: dict, he_radius_m: float) -
     their count, mean length, risk integral and waypoints (``outputs["summary"]``, CSV).
 
     With several hubs each hub's destinations are planned from it, with one ρ_ref: the mean
-    density within ``he_radius_m`` of any hub."""
+    density within ``he_radius_m`` of any hub, or of the service areas (``inputs["service_areas"]``,
+    rule ``rasterize_service_areas``) when given."""
     population, grid, _ = read_raster(inputs["population"])
     od = pd.read_parquet(inputs["od"])
     hubs = hubs_array(hubs_xy)
+    service_hub = read_service_areas(inputs, grid)
     kw = {"cell_m": plan["cell_m"], "service_radius_m": he_radius_m,
           "simplify_tol_cells": plan["simplify_tol_cells"], "max_cost_change": plan["max_cost_change"]}
-    if len(hubs) == 1:
+    if len(hubs) == 1 and service_hub is None:
         sweep = plan_sweep(population, grid, hubs[0], od[["dest_x_m", "dest_y_m"]].to_numpy(), plan["ratios"], **kw)
         gdf = paths_to_geodataframe(sweep, dest_ids=od["od_id"].to_numpy(), crs=grid.crs)
     else:
         density, pgrid = aggregate_population(population, grid, plan["cell_m"])
-        rho_ref = reference_density(density, pgrid, hubs, he_radius_m)
+        inside = None
+        if service_hub is not None:  # the planning cells whose centre is in a service area
+            r, c = grid.rowcol(pgrid.x_centres()[None, :] + 0 * pgrid.y_centres()[:, None],
+                               pgrid.y_centres()[:, None] + 0 * pgrid.x_centres()[None, :])
+            inside = (r >= 0) & (service_hub[np.maximum(r, 0), np.maximum(c, 0)] >= 0)
+        rho_ref = reference_density(density, pgrid, hubs, he_radius_m, inside=inside)
         frames = []
         for k, hub in enumerate(hubs):
             mine = od[od["hub"] == k]
