@@ -37,6 +37,22 @@ HE_SENSITIVITY_REUSED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p in REUSA
 HE_SENSITIVITY_RESIMULATED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p not in REUSABLE_MODEL_KEYS)
 
 
+def path_cell_ir(run_path, run_cell, pf, p_crash, planform_m2, n_runs, grid):
+    """One flight's IR contribution R_I^i(j) per (path i, cell j) it reaches, from stored runs:
+    ``(path, cell, r)`` with ``r = P(e|i)·|A_i| / (|G| K_i) · Σ_k 1[s_k ∈ G_j] P(F_k)`` (Blom Eq. (4.4)),
+    sorted by path then cell; runs outside the grid (cell −1) are dropped."""
+    run_path = np.asarray(run_path, dtype=np.int64)
+    run_cell = np.asarray(run_cell, dtype=np.int64)
+    inside = run_cell >= 0
+    ncell = grid.nrows * grid.ncols
+    uniq, inv = np.unique(run_path[inside] * ncell + run_cell[inside], return_inverse=True)
+    s = np.bincount(inv, weights=np.asarray(pf, dtype=float)[inside])
+    up, uc = np.divmod(uniq, ncell)
+    A = np.asarray(planform_m2, dtype=float)
+    K = np.asarray(n_runs, dtype=float)
+    return up, uc, np.asarray(p_crash, dtype=float)[up] * A[up] / (grid.cell_area * K[up]) * s
+
+
 def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2,
                        population, grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
                        shelter_probability: float, fn_max: int, flight_id=None, seed: int = 0):
@@ -64,13 +80,9 @@ def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s,
     fn = np.empty((n_paths, fn_max))
     for n in range(1, fn_max + 1):
         fn[:, n - 1] = np.bincount(run_path, weights=poisson.sf(n - 1, mu), minlength=n_paths) * p_crash / K
-    # IR: per (path, cell) sums of P(F), then log1p per path and cell
+    # IR: per (path, cell) contributions of one flight, then log1p per path and cell
     ncell = grid.nrows * grid.ncols
-    key = run_path[inside] * ncell + run_cell[inside]
-    uniq, inv = np.unique(key, return_inverse=True)
-    s = np.bincount(inv, weights=pf[inside])
-    up, uc = np.divmod(uniq, ncell)
-    r = p_crash[up] * A[up] / (grid.cell_area * K[up]) * s
+    up, uc, r = path_cell_ir(run_path, run_cell, pf, p_crash, A, K, grid)
     log1m = np.bincount(uc, weights=w[up] * np.log1p(-r), minlength=ncell).reshape(grid.shape)
     lin = np.bincount(uc, weights=w[up] * r, minlength=ncell).reshape(grid.shape)
     group_ir = None
