@@ -28,6 +28,7 @@ include: "workflow/rules/demand.smk"
 include: "workflow/rules/plan.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/indicators.smk"
+include: "workflow/rules/sora.smk"
 include: "workflow/rules/experiment.smk"
 
 
@@ -36,6 +37,7 @@ rule all:
         inputs_targets(),
         blom2021_targets(),
         he2022_targets(),
+        sora_targets(),
     default_target: True
 
 

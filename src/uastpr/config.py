@@ -379,6 +379,15 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     names = [u["name"] for u in cfg["ua_types"]]
     if len(set(names)) != len(names):
         errs.append(f"config key 'ua_types': names must be unique, got {names}")
+    # the SORA 2.5 iGRC keys (not schema-required, so that the message names the UA type)
+    for i, u in enumerate(cfg["ua_types"]):
+        for key, unit in (("characteristic_dimension_m", "m"), ("max_speed_ms", "m/s")):
+            if key not in u:
+                errs.append(f"config key 'ua_types[{i}]' (UA type '{u['name']}'): missing '{key}' ({unit}), needed "
+                            f"by the SORA 2.5 iGRC (rules assess_he_sora, assess_blom_sora)")
+    dc = cfg["sora"]["density_cell_m"]
+    if dc is not None and abs(dc / cell - round(dc / cell)) > 1e-9:
+        errs.append(f"config key 'sora.density_cell_m': {dc} m is not a multiple of scenario.cell_size_m={cell}")
     blom = cfg["demand"]["blom"]
     if blom["payload_max_kg"] < blom["payload_min_kg"]:
         errs.append("config key 'demand.blom.payload_max_kg': must be >= payload_min_kg")

@@ -394,8 +394,8 @@ properties:
     type: array
     minItems: 1
     default:
-      - {name: small, mass_kg: 2.7, payload_max_kg: 1.0, range_km: 15, cruise_speed_ms: 12, ascent_speed_ms: 7.5, descent_speed_ms: 6, frontal_area_m2: 0.1, planform_area_m2: 1.1}
-      - {name: large, mass_kg: 6.0, payload_max_kg: 3.0, range_km: 25, cruise_speed_ms: 20, ascent_speed_ms: 10, descent_speed_ms: 8, frontal_area_m2: 0.4, planform_area_m2: 3.9}
+      - {name: small, mass_kg: 2.7, payload_max_kg: 1.0, range_km: 15, cruise_speed_ms: 12, ascent_speed_ms: 7.5, descent_speed_ms: 6, frontal_area_m2: 0.1, planform_area_m2: 1.1, characteristic_dimension_m: 1.48, max_speed_ms: 15}
+      - {name: large, mass_kg: 6.0, payload_max_kg: 3.0, range_km: 25, cruise_speed_ms: 20, ascent_speed_ms: 10, descent_speed_ms: 8, frontal_area_m2: 0.4, planform_area_m2: 3.9, characteristic_dimension_m: 2.79, max_speed_ms: 20}
     items:
       type: object
       additionalProperties: false
@@ -410,6 +410,54 @@ properties:
         descent_speed_ms: {description: Vertical descent speed (m/s), type: number, exclusiveMinimum: 0, default: 6}
         frontal_area_m2: {description: Frontal (drag) area A_s (m²), type: number, minimum: 0, default: 0.1}
         planform_area_m2: {description: Planform area = crash impact area |A| (m²), type: number, minimum: 0, default: 1.1}
+        characteristic_dimension_m: {description: "Maximum characteristic dimension (m) for the SORA 2.5 iGRC (Table 2): the largest distance between blade tips of a multirotor, the wingspan of a fixed wing. Needed by the SORA rules; a UA type without it is refused before any job.", type: number, exclusiveMinimum: 0, default: 1.48}
+        max_speed_ms: {description: "Maximum speed (m/s) for the SORA 2.5 iGRC (Table 2): the maximum commanded airspeed the designer allows, not the mission's cruise speed. Needed by the SORA rules; a UA type without it is refused before any job.", type: number, exclusiveMinimum: 0, default: 15}
+  sora:
+    description: "The SORA 2.5 intrinsic ground-risk class beside the TPR indicators (docs/model.md §12): per He route and for Blom's service area, the iGRC from the UA column (ua_types characteristic_dimension_m, max_speed_ms) and the highest population density in the iGRC footprint (the flight geography buffered by the operational-volume half-width plus the ground-risk buffer)."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      buffer_rule:
+        description: "The ground-risk buffer the iGRC uses: 'simulation' (the distance from the track within which buffer_share of the simulated crash impacts fall) or 'one_to_one' (SORA's 1:1 rule: the maximum flight height plus half the characteristic dimension). Both are reported either way."
+        type: string
+        enum: [simulation, one_to_one]
+        default: simulation
+      buffer_share:
+        description: Share of the crash impacts the simulated ground-risk buffer contains (its quantile of the impacts' distance from the nominal track).
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.99
+      buffer_runs:
+        description: Crash runs measuring the simulated buffer, per UA type and mode, split evenly over buffer_headings straight reference round trips; more runs narrow the buffer's 95 % interval.
+        type: integer
+        minimum: 100
+        default: 40000
+      buffer_headings:
+        description: Headings (evenly spaced) of the straight reference round trips whose crash runs measure the buffer (the wind rose is not even, so one heading would not do).
+        type: integer
+        minimum: 1
+        default: 8
+      reference_length_m:
+        description: One-way length (m) of each reference round trip from the hub.
+        type: number
+        exclusiveMinimum: 0
+        default: 1500
+      operational_volume_half_width_m:
+        description: "Half-width (m) of the operational volume (flight geography plus contingency volume) around a route or the service area, before the ground-risk buffer: an assumption, about 3 x model.nav_sigma_h_m (SORA gives no number)."
+        type: number
+        minimum: 0
+        default: 11
+      density_cell_m:
+        description: "Side (m) of the population-density cells whose highest density sets the iGRC row; null: SORA 2.5 Table 4 by the maximum flight height (200 m up to 500 ft). A multiple of scenario.cell_size_m."
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+      controlled_ground_area:
+        description: Treat the footprint as a controlled ground area (Table 2's first row, only involved persons present) whatever its density.
+        type: boolean
+        default: false
   simulation:
     description: How the crash Monte Carlo is split into jobs and sized (science, not resources).
     type: object

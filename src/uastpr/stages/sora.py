@@ -1,0 +1,189 @@
+"""SORA stage (``workflow/rules/sora.smk``): the SORA 2.5 intrinsic ground-risk class beside the
+TPR indicators, per He route (``assess_he_sora``) and for Blom's service area
+(``assess_blom_sora``); the model is :mod:`uastpr.sora`."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+import pandas as pd
+
+from .. import sora
+from ..indicators import CGRFH_THRESHOLD
+from ..io import atomic_path, read_raster
+from ..simulate import ModelParams
+
+log = logging.getLogger(__name__)
+
+#: The config keys the SORA assessment reads.
+SORA_KEYS = ("seed", "sora", "model", "profile", "ua_types", "wind.shear_exponent", "wind.measurement_height_m",
+             "wind.cutoff_speed_ms", "simulation.fn_max", "demand.he.ua_type", "demand.he.payload_kg",
+             "scenario.hub_xy", "scenario.service_radius_m")
+
+#: Columns of ``sora.csv``, in order.
+SORA_COLUMNS = ("route_id", "ua_type", "flights_per_year", "length_m", "characteristic_dimension_m", "max_speed_ms",
+                "ua_column", "max_height_m", "density_cell_m", "footprint_half_width_m", "buffer_rule",
+                "buffer_used_m", "buffer_sim_m", "buffer_sim_ci95_lo_m", "buffer_sim_ci95_hi_m", "buffer_one_to_one_m",
+                "footprint_area_km2", "footprint_persons", "footprint_density_max_per_km2",
+                "footprint_density_mean_per_km2", "density_band", "igrc", "igrc_buffer_sim_ci95_hi",
+                "igrc_one_to_one", "cgrfh", "cgrfh_ci95_lo", "cgrfh_ci95_hi", "meets_1e-6_per_fh")
+
+
+def max_height_m(profile_cfg) -> float:
+    """The highest point of the nominal profile above ground (m): the inbound cruise height."""
+    return float(profile_cfg["cruise_height_m"]) + float(profile_cfg["inbound_extra_height_m"])
+
+
+def _params(cfg) -> ModelParams:
+    return dataclasses.replace(ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"]),
+                               runs_per_flight=None)
+
+
+def _buffers(ua, cfg, grid, wind_uv, payload_kg) -> dict:
+    """The simulated and the 1:1 buffer of UA type ``ua`` and the one the config uses."""
+    s = cfg["sora"]
+    sim = sora.simulated_buffer(ua, cfg["profile"], _params(cfg), cfg["seed"], cfg["scenario"]["hub_xy"], wind_uv,
+                                grid, payload_kg=payload_kg, share=s["buffer_share"], n_runs=s["buffer_runs"],
+                                n_headings=s["buffer_headings"], length_m=s["reference_length_m"])
+    dim, _ = sora.ua_values(ua)
+    one = sora.one_to_one_buffer(max_height_m(cfg["profile"]), dim)
+    used = sim["buffer_m"] if s["buffer_rule"] == "simulation" else one
+    log.info("UA type %s: ground-risk buffer from %d crash runs (%.2f of impacts within) %.1f m [%.1f, %.1f]; "
+             "1:1 rule %.1f m; using %s", ua["name"], sim["n_runs"], sim["share"], sim["buffer_m"], sim["ci95_lo"],
+             sim["ci95_hi"], one, s["buffer_rule"])
+    return {"sim": sim, "one_to_one": one, "used": used}
+
+
+def _assess(geom, population, grid, ua, buffers, cfg) -> dict:
+    """One row of ``sora.csv`` (without the route and CGRfh columns) and the footprint."""
+    s = cfg["sora"]
+    dim, speed = sora.ua_values(ua)
+    col = sora.ua_column(dim, speed)
+    small = sora.is_small_ua(ua["mass_kg"] + ua["payload_max_kg"], speed)
+    h = max_height_m(cfg["profile"])
+    cell = s["density_cell_m"] or sora.density_cell_m(h)
+    kw = {"column": col, "half_width_m": s["operational_volume_half_width_m"], "cell_m": cell,
+          "controlled": s["controlled_ground_area"], "small_ua": small}
+    used = sora.assess_footprint(geom, population, grid, buffer_m=buffers["used"], **kw)
+    hi = sora.assess_footprint(geom, population, grid, buffer_m=buffers["sim"]["ci95_hi"], **kw)
+    one = sora.assess_footprint(geom, population, grid, buffer_m=buffers["one_to_one"], **kw)
+    row = {"ua_type": ua["name"], "characteristic_dimension_m": dim, "max_speed_ms": speed,
+           "ua_column": sora.column_label(col), "max_height_m": h, "density_cell_m": cell,
+           "footprint_half_width_m": s["operational_volume_half_width_m"], "buffer_rule": s["buffer_rule"],
+           "buffer_used_m": buffers["used"], "buffer_sim_m": buffers["sim"]["buffer_m"],
+           "buffer_sim_ci95_lo_m": buffers["sim"]["ci95_lo"], "buffer_sim_ci95_hi_m": buffers["sim"]["ci95_hi"],
+           "buffer_one_to_one_m": buffers["one_to_one"], "footprint_area_km2": used["area_km2"],
+           "footprint_persons": used["persons"], "footprint_density_max_per_km2": used["max_per_km2"],
+           "footprint_density_mean_per_km2": used["mean_per_km2"], "density_band": used["band"],
+           "igrc": used["igrc"], "igrc_buffer_sim_ci95_hi": hi["igrc"], "igrc_one_to_one": one["igrc"]}
+    return row, used["footprint"]
+
+
+def _ua_by_name(cfg, name):
+    names = [u["name"] for u in cfg["ua_types"]]
+    if name not in names:
+        raise ValueError(f"UA type '{name}' is not one of ua_types {names}")
+    return cfg["ua_types"][names.index(name)]
+
+
+def _write_csv(rows, path) -> pd.DataFrame:
+    df = pd.DataFrame(rows, columns=list(SORA_COLUMNS))
+    with atomic_path(path) as tmp:
+        df.to_csv(tmp, index=False, float_format="%.6g")
+    return df
+
+
+def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
+    """One He ratio's SORA 2.5 iGRC per route: ``sora.csv`` (columns :data:`SORA_COLUMNS`: the
+    footprint density, band, UA column, iGRC with the simulated buffer, at its interval's upper
+    end and with the 1:1 buffer, CGRfh with its 95 % interval, whether it meets 1e-6 per
+    flight hour) and ``sora_footprints.geojson`` (EPSG:4326 footprint polygons with route,
+    iGRC and density); wildcard ``ratio`` is the ratio's tag ("1-4")."""
+    import geopandas as gpd
+
+    from .. import routes_io
+    from ..paths_io import read_paths
+    from ..plan import ratio_from_tag
+    from .simulate import he_wind_hours
+
+    r = ratio_from_tag(ratio)
+    pop, grid, _ = read_raster(inputs["population"])
+    he = cfg["demand"]["he"]
+    ua = _ua_by_name(cfg, he["ua_type"])
+    sora.ua_values(ua)
+    routes = routes_io.route_table(read_paths(inputs["paths"]), pd.read_parquet(inputs["table"]), r,
+                                   ua_names=[u["name"] for u in cfg["ua_types"]], ua_type=he["ua_type"])
+    if str(routes.crs) != str(grid.crs) and not routes.crs.equals(grid.crs):
+        raise ValueError(f"{inputs['paths']}: paths in {routes.crs}, population raster in {grid.crs}")
+    hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
+    buffers = _buffers(ua, cfg, grid, hours, he["payload_kg"])
+    rows, polys = [], []
+    for row, geom in zip(routes.itertuples(index=False), routes.geometry):
+        out, fp = _assess(geom, pop, grid, _ua_by_name(cfg, row.ua_type), buffers, cfg)
+        out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
+                   cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
+        out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
+        rows.append(out)
+        polys.append(fp)
+    df = _write_csv(rows, outputs["csv"])
+    fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": df["igrc"].astype(str),
+                            "density_per_km2": df["footprint_density_max_per_km2"],
+                            "density_band": df["density_band"], "buffer_m": df["buffer_used_m"]},
+                           geometry=polys, crs=routes.crs).to_crs("EPSG:4326")
+    with atomic_path(outputs["footprints"]) as tmp:
+        tmp.write_text(fps.to_json(drop_id=True))
+    log.info("ratio %s: %d routes; iGRC %s; CGRfh meets 1e-6/fh: %s", r, len(df),
+             df["igrc"].astype(str).value_counts().to_dict(), df["meets_1e-6_per_fh"].value_counts().to_dict())
+    return df
+
+
+def blom_cgrfh_by_type(table: pd.DataFrame) -> dict[str, dict]:
+    """Per UA type of the Blom flights (``ua_name``, ``cgrfh``; one row per sampled flight):
+    the mean CGRfh with its whole-Monte-Carlo 95 % interval (the spread of the iid per-flight
+    estimates, as ``cgrfh_mean_ci95_whole_mc`` of indicators.json), the largest, and the share
+    of flights above 1e-6 per flight hour."""
+    out = {}
+    for name, g in table.groupby(table["ua_name"].astype(str), observed=True):
+        fh = g["cgrfh"].to_numpy(dtype=float)
+        mean = float(fh.mean())
+        se = float(fh.std(ddof=1) / np.sqrt(fh.size)) if fh.size > 1 else float("nan")
+        out[name] = {"n_flights": int(fh.size), "cgrfh": mean, "cgrfh_ci95_lo": mean - 1.96 * se,
+                     "cgrfh_ci95_hi": mean + 1.96 * se, "cgrfh_max": float(fh.max()),
+                     "share_above": float((fh > CGRFH_THRESHOLD).mean())}
+    return out
+
+
+def assess_blom_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
+    """The SORA 2.5 iGRC of Blom's service area (the disc of ``scenario.service_radius_m``
+    around the hub), one row per UA type flown: ``sora.csv`` (columns :data:`SORA_COLUMNS`,
+    route ``service_area``; the buffer from runs of the type's flights' mean payload and
+    winds; CGRfh the mean over the type's flights with its 95 % interval)."""
+    import shapely
+
+    pop, grid, _ = read_raster(inputs["population"])
+    flights = pd.read_parquet(inputs["flights"], columns=["ua_name", "payload_kg", "distance_m", "wind_u120_ms",
+                                                          "wind_v120_ms", "served"])
+    flights = flights[flights["served"].to_numpy(dtype=bool)]
+    risk = blom_cgrfh_by_type(pd.read_parquet(inputs["table"], columns=["ua_name", "cgrfh"]))
+    hub = cfg["scenario"]["hub_xy"]
+    area = shapely.Point(float(hub[0]), float(hub[1])).buffer(float(cfg["scenario"]["service_radius_m"]), quad_segs=64)
+    rows = []
+    for name, f in flights.groupby(flights["ua_name"].astype(str), observed=True):
+        ua = _ua_by_name(cfg, name)
+        sora.ua_values(ua)
+        wind = f[["wind_u120_ms", "wind_v120_ms"]].to_numpy(dtype=float)
+        buffers = _buffers(ua, cfg, grid, wind, float(f["payload_kg"].mean()))
+        out, _ = _assess(area, pop, grid, ua, buffers, cfg)
+        fh = risk[name]
+        out.update(route_id="service_area", flights_per_year=float(len(f)), length_m=float(f["distance_m"].mean()),
+                   cgrfh=fh["cgrfh"], cgrfh_ci95_lo=fh["cgrfh_ci95_lo"], cgrfh_ci95_hi=fh["cgrfh_ci95_hi"])
+        out["meets_1e-6_per_fh"] = sora.meets_target(fh["cgrfh_ci95_lo"], fh["cgrfh_ci95_hi"], CGRFH_THRESHOLD)
+        log.info("UA type %s: %d flights, CGRfh mean %.3g [%.3g, %.3g], max %.3g, %.1f %% of flights above 1e-6/fh",
+                 name, fh["n_flights"], fh["cgrfh"], fh["cgrfh_ci95_lo"], fh["cgrfh_ci95_hi"], fh["cgrfh_max"],
+                 100 * fh["share_above"])
+        rows.append(out)
+    df = _write_csv(rows, outputs["csv"])
+    log.info("Blom service area: iGRC %s", dict(zip(df["ua_type"], df["igrc"])))
+    return df

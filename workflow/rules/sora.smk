@@ -1,0 +1,57 @@
+# SORA stage: the SORA 2.5 intrinsic ground-risk class (iGRC) beside the TPR indicators, per He
+# route and for Blom's service area (docs/model.md §12; uastpr.sora, uastpr.stages.sora).
+
+from uastpr.stages.sora import SORA_KEYS
+
+
+def sora_targets():
+    return expand(
+        "results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv",
+        scenario=SCENARIO,
+        ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
+    ) + expand("results/{scenario}/blom2021/sora.csv", scenario=SCENARIO)
+
+
+rule assess_he_sora:
+    resources:
+        runtime=runtime_min(10),
+    input:
+        paths=rules.plan_he_paths.output.paths,
+        table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
+        population="results/{scenario}/inputs/population.tif",
+        wind="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        csv=report("results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv", caption="../report/sora_he.rst",
+                   category="SORA 2.5"),
+        footprints="results/{scenario}/he2022/risk_ratio~{ratio}/sora_footprints.geojson",
+    params:
+        cfg=cfg_keys(*SORA_KEYS),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/assess_he_sora/{scenario}_{ratio}.log",
+    benchmark:
+        "benchmarks/assess_he_sora/{scenario}_{ratio}.tsv"
+    script:
+        "../../scripts/assess_he_sora.py"
+
+
+rule assess_blom_sora:
+    resources:
+        runtime=runtime_min(10),
+    input:
+        flights="results/{scenario}/blom2021/demand/flights.parquet",
+        table="results/{scenario}/blom2021/flight_risk.parquet",
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        csv=report("results/{scenario}/blom2021/sora.csv", caption="../report/sora_blom.rst", category="SORA 2.5"),
+    params:
+        cfg=cfg_keys(*SORA_KEYS),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/assess_blom_sora/{scenario}.log",
+    benchmark:
+        "benchmarks/assess_blom_sora/{scenario}.tsv"
+    script:
+        "../../scripts/assess_blom_sora.py"
