@@ -37,7 +37,7 @@ rule all:
         inputs_targets(),
         blom2021_targets(),
         he2022_targets(),
-        sora_targets(),
+        SORA_TARGETS,
     default_target: True
 
 

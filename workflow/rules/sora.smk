@@ -4,12 +4,12 @@
 from uastpr.stages.sora import SORA_KEYS
 
 
-def sora_targets():
-    return expand(
-        "results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv",
-        scenario=SCENARIO,
-        ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
-    ) + expand("results/{scenario}/blom2021/sora.csv", scenario=SCENARIO)
+# the stage's targets (in rule all): every He ratio's routes and Blom's service area
+SORA_TARGETS = expand(
+    "results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv",
+    scenario=SCENARIO,
+    ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
+) + expand("results/{scenario}/blom2021/sora.csv", scenario=SCENARIO)
 
 
 rule assess_he_sora:

@@ -128,8 +128,9 @@ def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
         rows.append(out)
         polys.append(fp)
     df = _write_csv(rows, outputs["csv"])
-    fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": df["igrc"].astype(str),
-                            "density_per_km2": df["footprint_density_max_per_km2"],
+    # properties as the interactive map reads them: igrc an int, or "not in SORA"; density in persons/km²
+    fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": pd.Series(list(df["igrc"]), dtype=object),
+                            "density": df["footprint_density_max_per_km2"],
                             "density_band": df["density_band"], "buffer_m": df["buffer_used_m"]},
                            geometry=polys, crs=routes.crs).to_crs("EPSG:4326")
     with atomic_path(outputs["footprints"]) as tmp:
