@@ -243,3 +243,73 @@ def test_config_refuses_a_ua_type_without_the_sora_keys():
         validate_config({"ua_types": cfg["ua_types"] + [extra]})
     with pytest.raises(ConfigError, match="sora.density_cell_m"):
         validate_config({"sora": {"density_cell_m": 202}})
+
+
+# ----------------------------------------------------------------------------- the rule functions
+
+HUB = (84500.0, 446500.0)
+#: 4 km square around the hub, 5 m cells; 0.01 persons per cell (400 persons/km²) and one
+#: 200 m block of 0.5 persons per cell (20,000 persons/km²) at x 85500-85700, y 446500-446700 (aligned with the 200 m cells).
+STAGE_GRID = Grid(82500.0, 444500.0, 86500.0, 448500.0, 5.0, "EPSG:28992")
+HOT = (85500.0, 446500.0, 85700.0, 446700.0)
+
+
+def _stage_inputs(tmp_path):
+    import geopandas as gpd
+    import pandas as pd
+
+    from uastpr import profile
+    from uastpr.io import write_raster
+
+    pop = np.full(STAGE_GRID.shape, 0.01)
+    r0, c0 = int((STAGE_GRID.ymax - HOT[3]) / 5), int((HOT[0] - STAGE_GRID.xmin) / 5)
+    pop[r0:r0 + 40, c0:c0 + 40] = 0.5
+    write_raster(tmp_path / "population.tif", pop, STAGE_GRID, units="persons_per_cell", description="residents")
+    # an east route over the hot block, a west one away from it (the hub's cells are background)
+    lines = [np.array([HUB, (86000.0, 446500.0)]), np.array([HUB, (83300.0, 447000.0)])]
+    gpd.GeoDataFrame({"dest_id": [1, 2], "ratio": "1:1",
+                      "length_m": [float(np.hypot(*np.diff(pl, axis=0)[0])) for pl in lines]},
+                     geometry=[shapely.LineString(pl) for pl in lines], crs="EPSG:28992").to_file(
+        tmp_path / "paths.gpkg", layer="paths", driver="GPKG", engine="pyogrio")
+    prof = profile.build_profiles(lines, np.full(2, 1.0), SMALL, PROFILE)
+    cgrf = np.array([3e-7, 2e-8])                           # per flight: CGRfh about 4e-6 and 2e-7
+    pd.DataFrame({"flight_id": [1, 2], "weight": [100.0, 50.0], "duration_s": prof.duration, "n_runs": [500, 500],
+                  "cgrf": cgrf, "cgrf_var": (0.01 * cgrf) ** 2, "ua_name": ["small", "small"]}).to_parquet(
+        tmp_path / "path_risk.parquet")
+    pd.DataFrame({"speed10_ms": [3.0, 5.0, 20.0], "dd_grid_deg": [270.0, 90.0, 0.0]}).to_parquet(tmp_path / "wind.parquet")
+    return {k: str(tmp_path / f) for k, f in (("population", "population.tif"), ("paths", "paths.gpkg"),
+                                              ("table", "path_risk.parquet"), ("wind", "wind.parquet"))}
+
+
+def test_assess_he_sora_writes_the_table_and_the_footprints(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from uastpr.config import config_subset
+    from uastpr.stages.sora import SORA_COLUMNS, SORA_KEYS, assess_he_sora
+
+    cfg = config_subset(validate_config({"sora": {"buffer_runs": 2000, "buffer_headings": 4}}), SORA_KEYS)
+    out = {"csv": str(tmp_path / "sora.csv"), "footprints": str(tmp_path / "sora_footprints.geojson")}
+    assess_he_sora(_stage_inputs(tmp_path), out, cfg=cfg, ratio="1-1")
+    df = pd.read_csv(out["csv"], dtype={"igrc": str, "igrc_one_to_one": str, "igrc_buffer_sim_ci95_hi": str})
+    assert tuple(df.columns) == SORA_COLUMNS
+    assert list(df["route_id"]) == ["r1-1_d1", "r1-1_d2"]
+    east, west = df.iloc[0], df.iloc[1]
+    assert east["footprint_density_max_per_km2"] == pytest.approx(20000.0)       # 0.5 persons / 25 m²
+    assert west["footprint_density_max_per_km2"] == pytest.approx(400.0)
+    assert (east["density_band"], east["igrc"]) == ("< 50,000", "7")            # 3 m / 35 m/s column
+    assert (west["density_band"], west["igrc"]) == ("< 500", "5")
+    assert set(df["ua_column"]) == {"3 m / 35 m/s"} and set(df["density_cell_m"]) == {200.0}
+    assert np.allclose(df["buffer_one_to_one_m"], 130.74)
+    assert 0 < east["buffer_sim_ci95_lo_m"] <= east["buffer_used_m"] <= east["buffer_sim_ci95_hi_m"] < 130
+    # the footprint's mean: the background plus the hot block's share of the route's buffered strip
+    assert east["footprint_density_mean_per_km2"] > west["footprint_density_mean_per_km2"] == pytest.approx(400.0, rel=0.01)
+    assert list(df["meets_1e-6_per_fh"]) == ["no", "yes"]
+    assert np.allclose(df["cgrfh_ci95_hi"] / df["cgrfh"], 1 + 1.96 * 0.01, rtol=1e-5)   # the routes' own interval
+    fc = json.loads((tmp_path / "sora_footprints.geojson").read_text())
+    props = [f["properties"] for f in fc["features"]]
+    assert [(p["route"], p["igrc"]) for p in props] == [("r1-1_d1", 7), ("r1-1_d2", 5)]
+    assert props[0]["density"] == pytest.approx(20000.0)
+    lon, lat = np.array(fc["features"][0]["geometry"]["coordinates"][0]).T
+    assert 4.3 < lon.min() < lon.max() < 4.4 and 51.9 < lat.min() < lat.max() < 52.1
