@@ -28,6 +28,7 @@ include: "workflow/rules/demand.smk"
 include: "workflow/rules/plan.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/indicators.smk"
+include: "workflow/rules/sora.smk"
 include: "workflow/rules/experiment.smk"
 include: "workflow/rules/operation.smk"
 
@@ -38,6 +39,7 @@ rule all:
         blom2021_targets(),
         he2022_targets(),
         operation_targets(),
+        SORA_TARGETS,
     default_target: True
 
 
