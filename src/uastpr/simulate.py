@@ -89,7 +89,9 @@ _RUN_X0, _RUN_Y0, _RUN_Z0, _RUN_VX0, _RUN_VY0, _RUN_VZ0 = range(6)
 _RUN_KDRAG, _RUN_MASS, _RUN_WIND_U, _RUN_WIND_V = 6, 7, 8, 9
 _RUN_X, _RUN_Y, _RUN_T, _RUN_VX, _RUN_VY, _RUN_VZ = range(10, 16)
 _RUN_MU = 16
-_RUN_ROWS = 17
+#: the nominal (unperturbed) horizontal failure position (m), for the smoothed estimator
+_RUN_XN, _RUN_YN = 17, 18
+_RUN_ROWS = 19
 #: Columns of the per-thread cell table (one row per grid cell, so that an impact touches one
 #: cache line): persons in the cell; the current flight's Σ P(F) in the cell (zero between
 #: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i; then, from ``_CELL_GROUP`` on, the
@@ -389,6 +391,8 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o):
         c = o + k
         runs[_RUN_X0, c] = x + sh * e1
         runs[_RUN_Y0, c] = y + sh * e2
+        runs[_RUN_XN, c] = x
+        runs[_RUN_YN, c] = y
         runs[_RUN_Z0, c] = max(z + sv * e3, 0.0)
         runs[_RUN_VX0, c] = vx + svh * e4
         runs[_RUN_VY0, c] = vy + svh * e5
@@ -474,8 +478,112 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
     return n_out, s_pf, s_x, s_x2
 
 
+#: Estimators of the crash kernel (``simulation.estimator``; docs/model.md §6.7): the paper's
+#: histogram of the drawn impacts, or the same runs with the horizontal navigation error
+#: integrated out (each run spread over the cells by the exact cell integrals of N(0, σ_H²)).
+ESTIMATORS = ("histogram", "smoothed")
+#: Half-width of the smoothed estimator's kernel in σ_H: each axis keeps [−z σ_H, z σ_H], so the
+#: neglected mass of a run is 1 − (1 − 2 Q(z))² < 4 Q(z) = 2.5e-12 at z = 7.2 (Q the normal tail).
+_SMOOTH_Z = 7.2
+_INV_SQRT2 = 1.0 / math.sqrt(2.0)
+
+
+@njit
+def smooth_patch_cells(sigma_m, cell_m):
+    """Most cells per axis that the smoothed estimator's kernel of one run covers."""
+    if sigma_m <= 0.0:
+        return 1
+    return int(math.floor(2.0 * _SMOOTH_Z * sigma_m / cell_m)) + 2
+
+
+@njit
+def _axis_weights(u, lo_edge, cell, n, sigma, out):
+    """Cell integrals of N(u, σ²) over cells ``[lo_edge + j·cell, lo_edge + (j+1)·cell)`` of an
+    axis of ``n`` cells, kept within ``u ± _SMOOTH_Z σ``: writes them to ``out[0 .. m-1]`` and
+    returns (first cell, m); m = 0 when the kept interval misses the axis.  σ = 0: the cell
+    holding u, weight 1.  Each weight is a difference of normal tails Q(a) − Q(b) (a < b)."""
+    if sigma <= 0.0:
+        j = int(math.floor((u - lo_edge) / cell))
+        if 0 <= j < n:
+            out[0] = 1.0
+            return j, 1
+        return 0, 0
+    h = _SMOOTH_Z * sigma
+    j0 = max(int(math.floor((u - h - lo_edge) / cell)), 0)
+    j1 = min(int(math.floor((u + h - lo_edge) / cell)), n - 1)
+    if j1 < j0:
+        return 0, 0
+    inv = _INV_SQRT2 / sigma
+    q_prev = 0.5 * math.erfc((lo_edge + j0 * cell - u) * inv)
+    for j in range(j0, j1 + 1):
+        q = 0.5 * math.erfc((lo_edge + (j + 1) * cell - u) * inv)
+        out[j - j0] = q_prev - q
+        q_prev = q
+    return j0, j1 - j0 + 1
+
+
+@njit
+def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx, wy):
+    """The smoothed estimator's per-cell sums of one flight's K descended runs (columns
+    ``o .. o+K-1`` of ``runs``, ``p_fatal`` from :func:`_score_runs`).
+
+    Run k's impact without its horizontal navigation error, ``s_k − δ_k`` (``δ_k`` = perturbed
+    minus nominal failure position, rows ``_RUN_X0 − _RUN_XN``), is the centre of N(·, σ_H² I);
+    the run adds ``P(F_k)·W_kj`` to cell j's ``_CELL_FLIGHT_PF`` and ``wcoef·P(F_k)·W_kj`` to its
+    replicate group's column (``g``: the column of run 0's group), ``W_kj`` the separable cell
+    integrals (:func:`_axis_weights`).  The flight's ``log1p`` and sum terms are then added per
+    cell touched (as in :func:`_simulate`, ``coef`` = P(e|i)|A_i|/(|G| K_i)).  ``touched``,
+    ``wx``, ``wy``: scratch.  Returns (Σ X, Σ X²) with X_k = P(F_k)·Σ_j W_kj ρ_j.
+    """
+    nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
+    sigma = model.nav_sigma_h_m
+    area = cell * cell
+    ymin = ymax - nrows * cell
+    wcoef = w * coef
+    s_x = 0.0
+    s_x2 = 0.0
+    nt = 0
+    for k in range(o, o + K):
+        pf = p_fatal[k]
+        if pf > 0.0:
+            ux = runs[_RUN_X, k] - (runs[_RUN_X0, k] - runs[_RUN_XN, k])
+            uy = runs[_RUN_Y, k] - (runs[_RUN_Y0, k] - runs[_RUN_YN, k])
+            c0, mx = _axis_weights(ux, xmin, cell, ncols, sigma, wx)
+            # rows count down from ymax: axis from ymin upwards, row = nrows − 1 − j
+            r0, my = _axis_weights(uy, ymin, cell, nrows, sigma, wy)
+            wg = wcoef * pf
+            dens = 0.0
+            for a in range(my):
+                base = (nrows - 1 - (r0 + a)) * ncols + c0
+                pa = pf * wy[a]
+                ga = wg * wy[a]
+                for b in range(mx):
+                    v = pa * wx[b]
+                    if v > 0.0:
+                        c = base + b
+                        if sums[c, _CELL_FLIGHT_PF] == 0.0:
+                            touched[nt] = c
+                            nt += 1
+                        sums[c, _CELL_FLIGHT_PF] += v
+                        sums[c, g] += ga * wx[b]
+                        dens += wy[a] * wx[b] * sums[c, _CELL_POP]
+            xk = pf * dens / area
+            s_x += xk
+            s_x2 += xk * xk
+        g += 1
+        if g == _CELL_COLS:
+            g = _CELL_GROUP
+    for q in range(nt):
+        c = touched[q]
+        r = coef * sums[c, _CELL_FLIGHT_PF]
+        sums[c, _CELL_FLIGHT_PF] = 0.0
+        sums[c, _CELL_LOG1M_IR] += w * _log1m(r)
+        sums[c, _CELL_SUM_IR] += w * r
+    return s_x, s_x2
+
+
 @jit(parallel=True)
-def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
+def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smoothed=False):
     """Every run of every flight of ``flights``; per-flight results into ``out``, grid sums into
     ``cell_sums``.
 
@@ -485,7 +593,9 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
     ``cell_sums``: (n_blocks, nrows·ncols, ``_CELL_COLS``) per-thread cell tables, column
     ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry, the replicate groups from
     ``_CELL_GROUP`` on; the flights are split
-    into n_blocks contiguous blocks, one per table (see the module docstring).
+    into n_blocks contiguous blocks, one per table (see the module docstring).  ``smoothed``:
+    the grid sums and CGRf sums of the smoothed estimator (:func:`_spread_runs`) instead of the
+    histogram's; the draws, ``n_outside``, ``sum_pf`` and the FN sums are the same.
     """
     # the fields the prange body indexes, as local names: Numba's parfor loses stores into an
     # array reached through a named tuple's attribute (numba/numba#5872); calls may take tuples
@@ -507,6 +617,9 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
         offs = np.empty(cap + 1, dtype=np.int64)
         terms = np.empty((fn_max + _POISSON_TERMS + 1, kmax))
         touched = np.empty(kmax, dtype=np.int64)
+        patch = smooth_patch_cells(model.nav_sigma_h_m, grid.cell) if smoothed else 1
+        touched_s = np.empty(min(kmax * patch * patch, grid.nrows * grid.ncols) if smoothed else 1, dtype=np.int64)
+        wx, wy = np.empty(patch), np.empty(patch)
         sums = cell_sums[b]
         population = sums[:, _CELL_POP]
         i0 = lo
@@ -534,6 +647,12 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
                 w = weight[i]
                 wcoef = w * coef
                 g = _CELL_GROUP + _group_offset(seed, fids[i])
+                if smoothed:
+                    sum_x[i], sum_x2[i] = _spread_runs(model, grid, Ki, sums, runs, o, p_fatal, coef, w, g, touched_s,
+                                                       wx, wy)
+                    for n_ in range(fn_max):
+                        fn[i, n_] *= p_crash[i] / Ki
+                    continue
                 nt = 0
                 for k in range(o, o + Ki):
                     c = impact_cell[k]
@@ -581,13 +700,17 @@ def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
 
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
                    seed: int, *, wind_u=None, wind_v=None, wind_hours_uv=None, threads: int = 1,
-                   progress_batches: int = 20) -> ChunkResult:
+                   progress_batches: int = 20, estimator: str = "histogram") -> ChunkResult:
     """Simulate every run of a chunk of flights (or OD paths) and return its per-flight arrays and grids.
 
     Wind: per flight (``wind_u``, ``wind_v`` at 120 m, Blom) or, with ``wind_hours_uv`` (n×2),
     an hour drawn per run (He's shared OD paths).  Progress (runs done, rate, ETA) is logged
-    after each of ``progress_batches`` batches of flights.
+    after each of ``progress_batches`` batches of flights.  ``estimator``: one of
+    :data:`ESTIMATORS` (``simulation.estimator``, docs/model.md §6.7); the runs drawn are the same.
     """
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator '{estimator}' is not one of {', '.join(ESTIMATORS)}")
+    smoothed = estimator == "smoothed"
     n = profiles.n_flights
     flight_id = np.ascontiguousarray(flight_id, dtype=np.int64)
     if flight_id.shape != (n,):
@@ -627,7 +750,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     for lo in range(0, n, step):  # batches only for progress reports; each flight's result is unchanged
         sl = slice(lo, min(lo + step, n))
         _simulate(model, np.uint64(seed), KernelFlights(*(a[sl] for a in flights)), segments, wind, kgrid,
-                  KernelOut(*(a[sl] for a in out)), cell_sums)
+                  KernelOut(*(a[sl] for a in out)), cell_sums, smoothed)
         done += int(K[sl].sum())
         el = time.perf_counter() - start
         rate = done / el if el > 0 else float("nan")
