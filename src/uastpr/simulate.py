@@ -538,7 +538,6 @@ def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx
     nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
     sigma = model.nav_sigma_h_m
     area = cell * cell
-    ymin = ymax - nrows * cell
     wcoef = w * coef
     s_x = 0.0
     s_x2 = 0.0
@@ -549,12 +548,13 @@ def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx
             ux = runs[_RUN_X, k] - (runs[_RUN_X0, k] - runs[_RUN_XN, k])
             uy = runs[_RUN_Y, k] - (runs[_RUN_Y0, k] - runs[_RUN_YN, k])
             c0, mx = _axis_weights(ux, xmin, cell, ncols, sigma, wx)
-            # rows count down from ymax: axis from ymin upwards, row = nrows − 1 − j
-            r0, my = _axis_weights(uy, ymin, cell, nrows, sigma, wy)
+            # rows count down from ymax: the axis of −y from −ymax (the normal is symmetric), so
+            # that cell j is row j, with the histogram's floor((ymax − y)/cell) at σ_H = 0
+            r0, my = _axis_weights(-uy, -ymax, cell, nrows, sigma, wy)
             wg = wcoef * pf
             dens = 0.0
             for a in range(my):
-                base = (nrows - 1 - (r0 + a)) * ncols + c0
+                base = (r0 + a) * ncols + c0
                 pa = pf * wy[a]
                 ga = wg * wy[a]
                 for b in range(mx):

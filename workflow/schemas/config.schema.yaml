@@ -432,6 +432,18 @@ properties:
         minimum: 1
         maximum: 100
         default: 10
+      estimator:
+        description: >-
+          Estimator of the Blom chunk jobs from the same crash runs. histogram is the paper's
+          (each run scores the cell of its drawn impact). smoothed integrates the horizontal
+          navigation error out (each run spread over the cells by the exact cell integrals of
+          N(0, nav_sigma_h_m²) around its impact without that error) for the IR grids, their
+          replicate groups and CGRf, with the same expectation and a lower variance; FN and
+          the runs outside the raster are scored as by histogram (docs/model.md §6.7). He
+          simulations always use histogram.
+        type: string
+        enum: [histogram, smoothed]
+        default: histogram
   plan:
     description: Risk-aware path planning (He 2022 eq. 7) on a coarser planning grid.
     type: object

@@ -30,7 +30,7 @@ log = logging.getLogger(__name__)
 
 #: The config keys a Blom chunk job reads (its rule's params; a change elsewhere does not rerun it).
 BLOM_SIM_KEYS = ("seed", "scenario.hub_xy", "model", "profile", "ua_types", "wind.shear_exponent",
-                 "simulation.chunk_size_flights", "simulation.fn_max")
+                 "simulation.chunk_size_flights", "simulation.fn_max", "simulation.estimator")
 #: The config keys a He simulation reads (not the sweep lists of Experiments II and III).
 HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "wind.measurement_height_m",
                "wind.cutoff_speed_ms", "simulation.he_runs_per_second", "simulation.fn_max", "demand.he.ua_type",
@@ -63,10 +63,11 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     prof = build_straight_profiles(cfg["scenario"]["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
                                    f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
     frontal, planform = ua_areas(ua, t)
-    log.info("chunk %d: flights %d..%d (%d served), %d threads", chunk, sl.start, sl.stop - 1, len(f), threads)
+    log.info("chunk %d: flights %d..%d (%d served), %d threads, %s estimator", chunk, sl.start, sl.stop - 1, len(f),
+             threads, cfg["simulation"]["estimator"])
     res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(len(f)), frontal, planform, pop, grid, _model(cfg),
                          cfg["seed"], wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
-                         threads=threads)
+                         threads=threads, estimator=cfg["simulation"]["estimator"])
     log.info("chunk %d: %d runs in %.1f s (%.2f M runs/s)", chunk, res.runs_done, res.seconds,
              res.runs_done / max(res.seconds, 1e-9) / 1e6)
     store.write_chunk(res, outputs["store"], grid, extra={"ua_type": t.astype(np.int8)},
