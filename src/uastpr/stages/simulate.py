@@ -71,7 +71,8 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     log.info("chunk %d: %d runs in %.1f s (%.2f M runs/s)", chunk, res.runs_done, res.seconds,
              res.runs_done / max(res.seconds, 1e-9) / 1e6)
     store.write_chunk(res, outputs["store"], grid, extra={"ua_type": t.astype(np.int8)},
-                      attrs={"chunk": chunk, "threads": threads, "kind": "blom2021"})
+                      attrs={"chunk": chunk, "threads": threads, "kind": "blom2021",
+                             "estimator": cfg["simulation"]["estimator"]})
     return res
 
 
