@@ -575,10 +575,10 @@ def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx
             g = _CELL_GROUP
     for q in range(nt):
         c = touched[q]
-        r = coef * sums[c, _CELL_FLIGHT_PF]
+        ir_c = coef * sums[c, _CELL_FLIGHT_PF]
         sums[c, _CELL_FLIGHT_PF] = 0.0
-        sums[c, _CELL_LOG1M_IR] += w * _log1m(r)
-        sums[c, _CELL_SUM_IR] += w * r
+        sums[c, _CELL_LOG1M_IR] += w * _log1m(ir_c)
+        sums[c, _CELL_SUM_IR] += w * ir_c
     return s_x, s_x2
 
 
