@@ -33,6 +33,7 @@ flights (all by default: the real default, ~335 M runs per estimator).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 from pathlib import Path
@@ -82,6 +83,28 @@ def cost(cfg, f, pop, grid, params, threads, repeats=3):
     return {e: res.runs_done / statistics.median(t) / 1e6 for e, t in times.items()}, res.runs_done
 
 
+_SUMS_FIELDS = ("n", "w", "cgr", "var", "fh", "fh_var", "hours", "fh_max", "w_above", "runs", "outside")
+
+
+def _sums_to(sums: ind.FlightSums) -> np.ndarray:
+    """The scalar running sums of ``sums`` and its spreads and FN sums, flattened (for --save)."""
+    return np.array([*(getattr(sums, k) for k in _SUMS_FIELDS), *sums.spread["cgrf"], *sums.spread["cgrfh"],
+                     len(sums.fn_log), *sums.fn_log, *sums.fn_lin], dtype=float)
+
+
+def _sums_from(z) -> ind.FlightSums:
+    t = z["table"]
+    s = ind.FlightSums()
+    for i, k in enumerate(_SUMS_FIELDS):
+        setattr(s, k, int(t[i]) if k in ("n", "runs", "outside") else float(t[i]))
+    i = len(_SUMS_FIELDS)
+    s.spread["cgrf"] = (int(t[i]), t[i + 1], t[i + 2])
+    s.spread["cgrfh"] = (int(t[i + 3]), t[i + 4], t[i + 5])
+    m = int(t[i + 6])
+    s.fn_log, s.fn_lin = t[i + 7:i + 7 + m], t[i + 7 + m:i + 7 + 2 * m]
+    return s
+
+
 def shares(ir, pop, in_area, residents_area):
     out = []
     for level in ind.CONTOUR_LEVELS:
@@ -107,6 +130,12 @@ def main() -> None:
     ap.add_argument("--flights", type=int, default=None)
     ap.add_argument("--rate-flights", type=int, default=20000)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--runs-per-second", type=float, default=None,
+                    help="model.runs_per_second instead of the config's (1: the real default)")
+    ap.add_argument("--skip-cost", action="store_true", help="skip the cost-per-run measurement")
+    ap.add_argument("--save", default=None, help="folder for each estimator's grids (npz), reused by a rerun")
+    ap.add_argument("--reference", default=None,
+                    help="an indicators.json of converged contour shares: print each estimator's error against it")
     a = ap.parse_args()
     cfg = validate_config(load_config_file(a.config))
     numba.set_num_threads(a.threads)
@@ -117,13 +146,17 @@ def main() -> None:
     if a.flights:
         flights = flights.iloc[:a.flights]
     params = ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"])
+    if a.runs_per_second is not None:
+        params = dataclasses.replace(params, runs_per_second=a.runs_per_second)
+    print(f"runs_per_second {params.runs_per_second:g}")
     print(f"{len(flights):,} served flights of {res_dir}, grid {grid.nrows}x{grid.ncols} cells of "
           f"{grid.cell:g} m, sigma_H {params.nav_sigma_h_m} m, {a.threads} threads")
 
-    rates, nr = cost(cfg, flights.iloc[:a.rate_flights], pop, grid, params, a.threads)
-    print(f"cost per run ({a.rate_flights:,} flights, {nr:,} runs, median of 3, same call): " + ", ".join(
-        f"{e} {r:.3f} M runs/s ({1 / r:.3f} us/run)" for e, r in rates.items())
-          + f"; smoothed/histogram time per run {rates['histogram'] / rates['smoothed']:.2f}")
+    if not a.skip_cost:
+        rates, nr = cost(cfg, flights.iloc[:a.rate_flights], pop, grid, params, a.threads)
+        print(f"cost per run ({a.rate_flights:,} flights, {nr:,} runs, median of 3, same call): " + ", ".join(
+            f"{e} {r:.3f} M runs/s ({1 / r:.3f} us/run)" for e, r in rates.items())
+              + f"; smoothed/histogram time per run {rates['histogram'] / rates['smoothed']:.2f}", flush=True)
 
     step = cfg["simulation"]["chunk_size_flights"]
     hub, radius = cfg["scenario"]["hub_xy"], cfg["scenario"]["service_radius_m"]
@@ -132,6 +165,16 @@ def main() -> None:
     out = {}
     for e in ESTIMATORS:
         t0 = time.perf_counter()
+        saved = Path(a.save) / f"{e}_rps{params.runs_per_second:g}_n{len(flights)}.npz" if a.save else None
+        if saved is not None and saved.exists():
+            z = np.load(saved)
+            out[e] = {"ir": z["ir"], "var_cell": ind.cell_variance(z["group_ir"]), "fn_sum": z["fn_sum"],
+                      "result": ind.compute(z["ir"], _sums_from(z), pop, grid, hub, radius, group_ir=z["group_ir"],
+                                            demand_sampled=True),
+                      "rep1": replicate_stats(z["group_ir"], pop, in_area, residents_area, 1),
+                      "rep2": replicate_stats(z["group_ir"], pop, in_area, residents_area, 2)}
+            print(f"{e}: read {saved}")
+            continue
         log_sum = np.zeros(grid.shape)
         group_ir = np.zeros((N_GROUPS, *grid.shape))
         sums = ind.FlightSums()
@@ -142,8 +185,12 @@ def main() -> None:
             group_ir += r.group_ir
             sums.add(table(r))
             fn_sum = r.fn.sum(axis=0) if fn_sum is None else fn_sum + r.fn.sum(axis=0)
+            print(f"  {e}: flights {lo:,}.. done, {sums.runs:,} runs, {time.perf_counter() - t0:.0f} s", flush=True)
             del r
         ir = -np.expm1(log_sum)
+        if saved is not None:
+            saved.parent.mkdir(parents=True, exist_ok=True)
+            np.savez(saved, ir=ir, group_ir=group_ir, fn_sum=fn_sum, table=_sums_to(sums))
         result = ind.compute(ir, sums, pop, grid, hub, radius, group_ir=group_ir, demand_sampled=True)
         var_cell = ind.cell_variance(group_ir)
         out[e] = {"result": result, "ir": ir, "var_cell": var_cell, "fn_sum": fn_sum,
@@ -171,16 +218,36 @@ def main() -> None:
                 sd1 = o["rep1"][:, li, si].std(ddof=1)
                 sd2 = o["rep2"][:, li, si].std(ddof=1)
                 beta = np.log(sd1 / sd2) / np.log(2.0) if sd1 > 1e-12 and sd2 > 1e-12 else float("nan")
-                row.append((d[stat], d[f"{stat}_ci95"], sd1, sd2, o["rep1"][:, li, si].mean(), beta))
-            (vh, cih, h1, h2, mh, bh), (vs, cis, s1, s2, ms, bs) = row
+                row.append((d[stat], d[f"{stat}_ci95"], sd1, sd2, o["rep1"][:, li, si].mean(), beta,
+                            o["rep2"][:, li, si].mean()))
+            (vh, cih, h1, h2, mh, bh, mh2), (vs, cis, s1, s2, ms, bs, ms2) = row
             r1 = (h1 / s1) ** 2 if s1 > 1e-12 else float("nan")
             r2 = (h2 / s2) ** 2 if s2 > 1e-12 else float("nan")
             beta = np.nanmean([bh, bs]) if np.isfinite([bh, bs]).any() else float("nan")
-            print(f"IR>{level:g} {stat:16s} hist {vh:.5f} [{cih[0]:.5f}, {cih[1]:.5f}] sd1 {h1:.2e} sd2 {h2:.2e} "
-                  f"mean1 {mh:.5f} | smooth {vs:.5f} [{cis[0]:.5f}, {cis[1]:.5f}] sd1 {s1:.2e} sd2 {s2:.2e} "
-                  f"mean1 {ms:.5f} | var ratio 1/10: {r1:.2f}, 1/5: {r2:.2f}; beta hist {bh:.2f} smooth {bs:.2f}; "
+            print(f"IR>{level:g} {stat:16s} hist {vh:.5f} [{cih[0]:.5f}, {cih[1]:.5f}] sd1 {h1:.2e} "
+                  f"sd2 {h2:.2e} mean1 {mh:.5f} mean2 {mh2:.5f} | smooth {vs:.5f} [{cis[0]:.5f}, {cis[1]:.5f}] "
+                  f"sd1 {s1:.2e} sd2 {s2:.2e} mean1 {ms:.5f} mean2 {ms2:.5f} | var ratio 1/10: {r1:.2f}, "
+                  f"1/5: {r2:.2f}; beta hist {bh:.2f} smooth {bs:.2f}; "
                   f"runs needed smooth/hist: beta=1/2 {1 / r1:.3f}, beta={beta:.2f} "
                   f"{(1 / r1) ** (0.5 / beta) if beta > 0 else float('nan'):.3f}")
+    if a.reference:
+        import json
+
+        ref = json.loads(Path(a.reference).read_text())["contours"]
+        print(f"\nerror against the converged shares of {a.reference}: full run, and the RMS error of the "
+              "replicates at 1/10 and 1/5 of the runs")
+        for li, level in enumerate(ind.CONTOUR_LEVELS):
+            for si, stat in enumerate(STATS):
+                r = ref[li][stat]
+                parts = []
+                for e, o in out.items():
+                    d = o["result"]["contours"][li]
+                    rms1 = np.sqrt(np.mean((o["rep1"][:, li, si] - r) ** 2))
+                    rms2 = np.sqrt(np.mean((o["rep2"][:, li, si] - r) ** 2))
+                    inside = d[f"{stat}_ci95"][0] <= r <= d[f"{stat}_ci95"][1]
+                    parts.append(f"{e} {d[stat] - r:+.2e} (ref inside CI: {inside}) rms 1/10 {rms1:.2e} "
+                                 f"1/5 {rms2:.2e}")
+                print(f"IR>{level:g} {stat:16s} ref {r:.5f}: " + "; ".join(parts))
     print("\nper-cell variance ratio hist/smooth in each contour's band (IR within a factor 2 of the level):")
     for level in ind.CONTOUR_LEVELS:
         band = (h["ir"] > level / 2) & (h["ir"] < level * 2) & in_area & (s["var_cell"] > 0)

@@ -26,6 +26,12 @@ For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
     flight i in group ``run_group(seed, i, k)`` (``docs/model.md`` §6.6), for the intervals of
     the IR-grid indicators.
 
+With ``estimator="smoothed"`` (``docs/model.md`` §6.7) the IR sums, the replicate grids and the
+CGRf sums score each run by the exact cell integrals ``W_j`` of N(s_k − δ_k, σ_H² I) (δ_k the
+run's horizontal navigation error, which only shifts the impact) instead of the impact's cell,
+and ``ρ(s_k)`` by ``Σ_j W_j ρ_j`` (:func:`_spread_runs`); the draws, the FN sums and the outside
+count are the histogram's.
+
 Runs landing outside the population raster meet no population and are counted.
 
 Per-flight results depend only on (seed, flight id, inputs): the same whatever the chunk
@@ -483,7 +489,7 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
 #: integrated out (each run spread over the cells by the exact cell integrals of N(0, σ_H²)).
 ESTIMATORS = ("histogram", "smoothed")
 #: Half-width of the smoothed estimator's kernel in σ_H: each axis keeps [−z σ_H, z σ_H], so the
-#: neglected mass of a run is 1 − (1 − 2 Q(z))² < 4 Q(z) = 2.5e-12 at z = 7.2 (Q the normal tail).
+#: neglected mass of a run is 1 − (1 − 2 Q(z))² = 1.2e-12 at z = 7.2 (Q the normal tail).
 _SMOOTH_Z = 7.2
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 
