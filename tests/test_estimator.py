@@ -237,3 +237,34 @@ def test_both_estimators_agree_within_their_intervals_on_the_quick_config(quick_
     z = diff[mask] / se[mask]
     assert np.abs(z).max() < 5.0 and abs(z.mean()) < 0.2, (np.abs(z).max(), z.mean())
     assert N_GROUPS == rs.group_ir.shape[0]
+
+
+def test_blom_chunk_stage_passes_the_estimator_through(tmp_path):
+    """``simulation.estimator`` reaches the kernel from the stage and is recorded in the store."""
+    from uastpr import store
+    from uastpr.io import write_raster
+    from uastpr.stages.simulate import BLOM_SIM_KEYS, simulate_blom_chunk
+
+    assert "simulation.estimator" in BLOM_SIM_KEYS  # a change reruns the chunk jobs
+    r = np.random.default_rng(2)
+    n = 12
+    hub = (500.0, 500.0)
+    ang = r.uniform(0, 2 * np.pi, n)
+    flights = pd.DataFrame({"flight_id": np.arange(n), "dest_x_m": hub[0] + 100 * np.cos(ang),
+                            "dest_y_m": hub[1] + 100 * np.sin(ang), "payload_kg": r.uniform(0.1, 1.0, n),
+                            "ua_type": np.zeros(n, dtype=np.int64), "served": True,
+                            "wind_u120_ms": np.full(n, 2.0), "wind_v120_ms": np.full(n, -1.0)})
+    flights.to_parquet(tmp_path / "flights.parquet")
+    write_raster(tmp_path / "pop.tif", np.full(CITY.shape, 0.5), CITY, units="persons per cell", description="t")
+    grids = {}
+    for est in ("histogram", "smoothed"):
+        cfg = validate_config({"simulation": {"estimator": est}})
+        cfg["scenario"]["hub_xy"] = list(hub)  # the test's small grid (validated configs keep the hub inside theirs)
+        out = tmp_path / f"{est}.zarr"
+        simulate_blom_chunk({"flights": tmp_path / "flights.parquet", "population": tmp_path / "pop.tif"},
+                            {"store": out}, cfg=cfg, chunk=0)
+        root = store.open_store(out)
+        assert root.attrs["estimator"] == est
+        grids[est] = root["sum_ir"][:]
+    assert grids["smoothed"].sum() == pytest.approx(grids["histogram"].sum(), rel=1e-9)
+    assert np.count_nonzero(grids["smoothed"]) > 5 * np.count_nonzero(grids["histogram"])

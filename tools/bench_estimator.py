@@ -133,6 +133,7 @@ def main() -> None:
     ap.add_argument("--runs-per-second", type=float, default=None,
                     help="model.runs_per_second instead of the config's (1: the real default)")
     ap.add_argument("--skip-cost", action="store_true", help="skip the cost-per-run measurement")
+    ap.add_argument("--cost-only", action="store_true", help="only the cost-per-run measurement")
     ap.add_argument("--save", default=None, help="folder for each estimator's grids (npz), reused by a rerun")
     ap.add_argument("--reference", default=None,
                     help="an indicators.json of converged contour shares: print each estimator's error against it")
@@ -157,6 +158,8 @@ def main() -> None:
         print(f"cost per run ({a.rate_flights:,} flights, {nr:,} runs, median of 3, same call): " + ", ".join(
             f"{e} {r:.3f} M runs/s ({1 / r:.3f} us/run)" for e, r in rates.items())
               + f"; smoothed/histogram time per run {rates['histogram'] / rates['smoothed']:.2f}", flush=True)
+    if a.cost_only:
+        return
 
     step = cfg["simulation"]["chunk_size_flights"]
     hub, radius = cfg["scenario"]["hub_xy"], cfg["scenario"]["service_radius_m"]
