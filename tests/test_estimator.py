@@ -268,3 +268,18 @@ def test_blom_chunk_stage_passes_the_estimator_through(tmp_path):
         grids[est] = root["sum_ir"][:]
     assert grids["smoothed"].sum() == pytest.approx(grids["histogram"].sum(), rel=1e-9)
     assert np.count_nonzero(grids["smoothed"]) > 5 * np.count_nonzero(grids["histogram"])
+    # the reduction names the estimator and flags the contour intervals (cells independent) as too narrow
+    from uastpr.io import read_json
+    from uastpr.stages.indicators import reduce_blom
+
+    for est in ("histogram", "smoothed"):
+        out = {k: tmp_path / f"{est}_{name}" for k, name in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"),
+                                                             ("table", "t.parquet"), ("indicators", "ind.json"),
+                                                             ("contours", "c.gpkg"))}
+        cfg = validate_config({})
+        cfg["scenario"]["hub_xy"] = list(hub)
+        reduce_blom({"chunks": [tmp_path / f"{est}.zarr"], "population": tmp_path / "pop.tif"}, out, cfg=cfg,
+                    service_radius_m=300.0)
+        res = read_json(out["indicators"])
+        assert res["estimator"] == est
+        assert ("too narrow" in res["replicates"]["contours"]) == (est == "smoothed")

@@ -58,6 +58,7 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     sum_ir = np.zeros(grid.shape)
     group_ir = None  # the replicate grids (G × grid), summed over the chunks in chunk order
     kinds = set()
+    estimators = set()  # simulation.estimator of the chunks (docs/model.md §6.7); older stores: histogram
     sums = ind.FlightSums()
     totals = {"runs_done": 0, "kernel_seconds": 0.0}
     # chunk by chunk: grids summed, per-flight rows appended to the Parquet file (one row group
@@ -73,6 +74,7 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
                 else:
                     group_ir += groups
                 kinds.add(attrs.get("kind"))
+                estimators.add(attrs.get("estimator", "histogram"))
                 table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=names)
                 table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
                 sums.add(table)
@@ -94,6 +96,12 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     result = ind.compute(ir, sums, pop, grid, cfg["scenario"]["hub_xy"], service_radius_m, group_ir=group_ir,
                          demand_sampled=kinds == {"blom2021"})
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
+    result["estimator"] = "+".join(sorted(estimators))
+    if "smoothed" in estimators and "replicates" in result:
+        # a smoothed run adds to neighbouring cells at once, so their errors are correlated
+        result["replicates"]["contours"] += "; too narrow for the smoothed estimator (correlated cells, §6.7)"
+        log.warning("smoothed estimator: the contour intervals assume independent cells and are too narrow "
+                    "(docs/model.md §6.7); the IR-max and CGR intervals hold")
     share = result["runs_outside_raster_share"]
     if share > 1e-3:
         log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
