@@ -27,7 +27,15 @@ flights (all by default: the real default, ~335 M runs per estimator).
    Runs needed for the same interval width, relative to the histogram: (σ_smoothed/σ_hist)^(1/β)
    with σ ∝ runs^(−β); β = 1/2 (the variance ∝ 1/runs of a linear statistic) and β measured
    from the 1/10- and 1/5-run replicates are both printed.
-3. The per-cell variance ratio in each contour's band (cells within a factor 2 of the level).
+3. With ``--reference`` (an indicators.json of converged shares, e.g. a histogram run at many
+   more runs): each estimator's error against it, at the full run count and as the RMS error of
+   the 1/10- and 1/5-run replicates; the noise bias of the area above a level shows there.
+4. The per-cell variance ratio in each contour's band (cells within a factor 2 of the level).
+
+``--runs-per-second`` runs the same flights with fewer runs (the real default is 1); ``--save``
+keeps each estimator's grids so that a rerun only recomputes the statistics.  The figures of
+docs/model.md §6.7 come from ``--runs-per-second 0.1`` and ``0.25 --reference`` the lead's
+histogram run at 1 run/s, and ``--cost-only``.
 """
 
 from __future__ import annotations
