@@ -535,11 +535,12 @@ def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx
 
     Run k's impact without its horizontal navigation error, ``s_k − δ_k`` (``δ_k`` = perturbed
     minus nominal failure position, rows ``_RUN_X0 − _RUN_XN``), is the centre of N(·, σ_H² I);
-    the run adds ``P(F_k)·W_kj`` to cell j's ``_CELL_FLIGHT_PF`` and ``wcoef·P(F_k)·W_kj`` to its
+    the run adds ``P(F_k)·W_kj`` to cell j's ``_CELL_FLIGHT_PF`` and ``w·coef·P(F_k)·W_kj`` to its
     replicate group's column (``g``: the column of run 0's group), ``W_kj`` the separable cell
     integrals (:func:`_axis_weights`).  The flight's ``log1p`` and sum terms are then added per
-    cell touched (as in :func:`_simulate`, ``coef`` = P(e|i)|A_i|/(|G| K_i)).  ``touched``,
-    ``wx``, ``wy``: scratch.  Returns (Σ X, Σ X²) with X_k = P(F_k)·Σ_j W_kj ρ_j.
+    cell touched, as in :func:`_simulate` (``coef`` = P(e|i)|A_i|/(|G| K_i), ``w`` the flight's
+    weight w_i).  ``touched`` (≥ K·``smooth_patch_cells``² or the cell count), ``wx``, ``wy``
+    (≥ ``smooth_patch_cells``): scratch.  Returns (Σ X, Σ X²) with X_k = P(F_k)·Σ_j W_kj ρ_j.
     """
     nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
     sigma = model.nav_sigma_h_m
