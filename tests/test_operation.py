@@ -151,3 +151,26 @@ def test_a_bad_route_stops_the_configuration_naming_file_feature_and_field(tmp_p
         validate_config(_example_config(path=str(bad)), repo=REPO)
     with pytest.raises(ConfigError, match=r"operation.routes.path': .*nowhere.geojson does not exist"):
         validate_config(_example_config(path=str(tmp_path / "nowhere.geojson")), repo=REPO)
+
+
+def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
+    from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
+    from uastpr.stages.sora import SORA_KEYS, assess_operation_sora
+
+    d, cfg = city
+    _simulate(d, cfg, "sora", [(0, 10, np.nan), (1, 11, 90.0)])
+    out = {k: tmp_path / f for k, f in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
+                                        ("indicators", "ind.json"), ("contours", "c.gpkg"))}
+    reduce_simulation([d / "sora.zarr"], d / "population.tif",
+                      {**config_subset(cfg, REDUCE_KEYS), "scenario": {"hub_xy": HUB}}, 900.0, out)
+    scfg = {**config_subset(cfg, SORA_KEYS), "scenario": {"hub_xy": HUB}}
+    scfg["sora"] = {**scfg["sora"], "buffer_runs": 4000}
+    df = assess_operation_sora({"routes": d / "sora.gpkg", "table": out["table"], "population": d / "population.tif",
+                                "wind": d / "wind.parquet"},
+                               {"csv": tmp_path / "sora.csv", "footprints": tmp_path / "fp.geojson"}, cfg=scfg)
+    assert list(df["route_id"]) == ["r10", "r11"]
+    risk = pd.read_parquet(out["table"]).set_index("flight_id")
+    np.testing.assert_allclose(df["cgrfh"], risk.loc[[10, 11], "cgrfh"], rtol=1e-12)
+    assert set(df["igrc"].astype(str)) <= {str(k) for k in range(1, 11)} | {"not in SORA"}
+    fp = gpd.read_file(tmp_path / "fp.geojson")
+    assert fp.crs.to_epsg() == 4326 and list(fp["route"]) == ["r10", "r11"]

@@ -111,6 +111,7 @@ def operation_targets(required=False):
         [
             "results/{scenario}/operation/indicators.json",
             "results/{scenario}/operation/routes.geojson",
+            "results/{scenario}/operation/sora.csv",
         ],
         scenario=SCENARIO,
     )

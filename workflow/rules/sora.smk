@@ -55,3 +55,25 @@ rule assess_blom_sora:
         "benchmarks/assess_blom_sora/{scenario}.tsv"
     script:
         "../../scripts/assess_blom_sora.py"
+
+
+rule assess_operation_sora:
+    resources:
+        runtime=runtime_min(10),
+    input:
+        routes="results/{scenario}/operation/routes.gpkg",
+        table="results/{scenario}/operation/route_risk.parquet",
+        population="results/{scenario}/inputs/population.tif",
+        wind="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        csv=report("results/{scenario}/operation/sora.csv", caption="../report/sora_operation.rst",
+                   category="Operation"),
+        footprints="results/{scenario}/operation/sora_footprints.geojson",
+    params:
+        cfg=cfg_keys(*SORA_KEYS),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/assess_operation_sora/{scenario}.log",
+    script:
+        "../../scripts/assess_operation_sora.py"

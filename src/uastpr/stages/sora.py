@@ -140,6 +140,45 @@ def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
     return df
 
 
+def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
+    """The operator's routes' SORA 2.5 iGRC (``operation.routes``), as :func:`assess_he_sora` for a
+    He ratio: ``sora.csv`` and ``sora_footprints.geojson``; each route with its own UA type, and
+    the ground-risk buffer simulated once per (UA type, payload) at the profile's heights."""
+    import geopandas as gpd
+
+    from .. import routes_io
+    from .simulate import he_wind_hours
+
+    pop, grid, _ = read_raster(inputs["population"])
+    routes = routes_io.operation_route_table(gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio"),
+                                             pd.read_parquet(inputs["table"]))
+    hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
+    cache: dict = {}
+    rows, polys = [], []
+    for row, geom in zip(routes.itertuples(index=False), routes.geometry):
+        ua = _ua_by_name(cfg, row.ua_type)
+        sora.ua_values(ua)
+        key = (row.ua_type, float(row.payload_kg))
+        if key not in cache:
+            cache[key] = _buffers(ua, cfg, grid, hours, float(row.payload_kg))
+        out, fp = _assess(geom, pop, grid, ua, cache[key], cfg)
+        out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
+                   cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
+        out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
+        rows.append(out)
+        polys.append(fp)
+    df = _write_csv(rows, outputs["csv"])
+    fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": pd.Series(list(df["igrc"]), dtype=object),
+                            "density": df["footprint_density_max_per_km2"],
+                            "density_band": df["density_band"], "buffer_m": df["buffer_used_m"]},
+                           geometry=polys, crs=routes.crs).to_crs("EPSG:4326")
+    with atomic_path(outputs["footprints"]) as tmp:
+        tmp.write_text(fps.to_json(drop_id=True))
+    log.info("operation: %d routes; iGRC %s; CGRfh meets 1e-6/fh: %s", len(df),
+             df["igrc"].astype(str).value_counts().to_dict(), df["meets_1e-6_per_fh"].value_counts().to_dict())
+    return df
+
+
 def blom_cgrfh_by_type(table: pd.DataFrame) -> dict[str, dict]:
     """Per UA type of the Blom flights (``ua_name``, ``cgrfh``; one row per sampled flight):
     the mean CGRfh with its whole-Monte-Carlo 95 % interval (the spread of the iid per-flight
