@@ -142,11 +142,12 @@ def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
 
 def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
     """The operator's routes' SORA 2.5 iGRC (``operation.routes``), as :func:`assess_he_sora` for a
-    He ratio: ``sora.csv`` and ``sora_footprints.geojson``; each route with its own UA type, and
-    the ground-risk buffer simulated once per (UA type, payload) at the profile's heights."""
+    He ratio: ``sora.csv`` and ``sora_footprints.geojson``; each route with its own UA type and
+    heights, the ground-risk buffer simulated once per (UA type, payload, cruise height)."""
     import geopandas as gpd
 
     from .. import routes_io
+    from .operation import route_profile_cfg
     from .simulate import he_wind_hours
 
     pop, grid, _ = read_raster(inputs["population"])
@@ -158,10 +159,11 @@ def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
     for row, geom in zip(routes.itertuples(index=False), routes.geometry):
         ua = _ua_by_name(cfg, row.ua_type)
         sora.ua_values(ua)
-        key = (row.ua_type, float(row.payload_kg))
+        rcfg = {**cfg, "profile": route_profile_cfg(cfg["profile"], row.cruise_height_m)}  # the route's heights
+        key = (row.ua_type, float(row.payload_kg), rcfg["profile"]["cruise_height_m"])
         if key not in cache:
-            cache[key] = _buffers(ua, cfg, grid, hours, float(row.payload_kg))
-        out, fp = _assess(geom, pop, grid, ua, cache[key], cfg)
+            cache[key] = _buffers(ua, rcfg, grid, hours, float(row.payload_kg))
+        out, fp = _assess(geom, pop, grid, ua, cache[key], rcfg)
         out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
                    cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
         out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
