@@ -79,6 +79,7 @@ N_GROUPS = 10
 GROUP_KEY = 0x47524F5550  # "GROUP": the run index of the key that places a flight's runs in the groups
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
+_POISSON_BLOCK = 64    # runs per pass of the Poisson pmf recursion (its scratch stays in L1)
 _INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
 
 #: Rows of the run buffer (one column per run): the perturbed failure state (m, m/s), the drag
@@ -307,47 +308,57 @@ def _poisson_tails(mu, nm, fn, i, t):
     """Add ``Σ_k P(Poisson(mu[k]) >= n)`` over the first ``nm`` runs to ``fn[i, n-1]``, n = 1..fn_max.
 
     ``mu``: (≥ nm,) Poisson means; ``fn``: (n_flights, fn_max) accumulator, row ``i`` the flight's;
-    ``t``: scratch of shape (≥ fn_max + ``_POISSON_TERMS`` + 1, ≥ nm).
+    ``t``: scratch of shape (≥ fn_max + ``_POISSON_TERMS`` + 1, B), any B ≥ 1 (the kernel's:
+    ``_POISSON_BLOCK``): the runs are taken B at a time, so the scratch does not grow with K.
 
     n = 1 is ``−expm1(−μ)``; n ≥ 2 sums each run's pmf backwards from the largest term kept:
     terms beyond n = fn_max are added until, for the largest μ of the flight, they fall below
     1e-17 of the fn_max term (at most ``_POISSON_TERMS``), so the relative truncation error of
-    every tail is below about 1e-16.  The pmf recursion runs over all runs at once, one term
-    at a time (SIMD loops over the runs).
+    every tail is below about 1e-16.  The pmf recursion runs over a block of runs at once, one
+    term at a time (SIMD loops over the runs); every sum over the runs is taken in run order,
+    so the result does not depend on B.
     """
     n_max = fn.shape[1]
     if nm == 0:
         return
-    s1 = 0.0
     mu_max = 0.0
     for k in range(nm):
-        em = math.expm1(-mu[k])
-        s1 -= em
-        t[0, k] = 1.0 + em  # exp(-mu)
         mu_max = max(mu_max, mu[k])
-    fn[i, 0] += s1
-    if n_max == 1:
-        return
     top = n_max
     ratio = 1.0
     while top < n_max + _POISSON_TERMS and ratio > 1e-17:
         top += 1
         ratio *= mu_max * _INV[top]
-    for m in range(1, top + 1):
-        inv = _INV[m]
-        for k in range(nm):
-            t[m, k] = t[m - 1, k] * mu[k] * inv
+    if n_max == 1:
+        top = 1
+    acc = np.zeros(n_max + 1)  # acc[m]: Σ_k P(Poisson(μ_k) >= m), in run order
+    s1 = 0.0
+    B = t.shape[1]
     tail = t[0]
-    for k in range(nm):
-        tail[k] = 0.0
-    for m in range(top, 1, -1):
-        for k in range(nm):
-            tail[k] += t[m, k]
-        if m <= n_max:
-            acc = 0.0
-            for k in range(nm):
-                acc += tail[k]
-            fn[i, m - 1] += acc
+    for b0 in range(0, nm, B):
+        nb = min(B, nm - b0)
+        mb = mu[b0:b0 + nb]
+        for j in range(nb):
+            em = math.expm1(-mb[j])
+            s1 -= em
+            t[0, j] = 1.0 + em  # exp(-mu)
+        for m in range(1, top + 1):
+            inv = _INV[m]
+            for j in range(nb):
+                t[m, j] = t[m - 1, j] * mb[j] * inv
+        for j in range(nb):
+            tail[j] = 0.0
+        for m in range(top, 1, -1):
+            for j in range(nb):
+                tail[j] += t[m, j]
+            if m <= n_max:
+                a = acc[m]
+                for j in range(nb):
+                    a += tail[j]
+                acc[m] = a
+    fn[i, 0] += s1
+    for m in range(2, n_max + 1):
+        fn[i, m - 1] += acc[m]
 
 
 @njit
@@ -447,19 +458,28 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
     s_x = 0.0
     s_x2 = 0.0
     area = cell * cell
+    # pass 1: every run's cell, and its persons gathered into p_fatal (overwritten by pass 2): a
+    # short loop, so that many cache misses into the cell table are in flight at once
     for k in range(o, o + K):
         xi = runs[_RUN_X, k]
         yi = runs[_RUN_Y, k]
-        e = 0.5 * runs[_RUN_MASS, k] * (runs[_RUN_VX, k] ** 2 + runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)
-        pf = _p_fatality(e, fa, fb)
-        p_fatal[k] = pf
-        s_pf += pf
         col = int(math.floor((xi - xmin) / cell))
         row = int(math.floor((ymax - yi) / cell))
         if 0 <= col < ncols and 0 <= row < nrows:
             c = row * ncols + col
             impact_cell[k] = c
-            dens = population[c] / area
+            p_fatal[k] = population[c]
+        else:
+            impact_cell[k] = -1
+            n_out += 1
+    for k in range(o, o + K):
+        e = 0.5 * runs[_RUN_MASS, k] * (runs[_RUN_VX, k] ** 2 + runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)
+        pf = _p_fatality(e, fa, fb)
+        persons = p_fatal[k]
+        p_fatal[k] = pf
+        s_pf += pf
+        if impact_cell[k] >= 0:
+            dens = persons / area
             xk = pf * dens
             s_x += xk
             s_x2 += xk * xk
@@ -467,9 +487,6 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
             if mu > 0.0:
                 mus[nm] = mu
                 nm += 1
-        else:
-            impact_cell[k] = -1
-            n_out += 1
     _poisson_tails(mus, nm, fn, i, terms)
     return n_out, s_pf, s_x, s_x2
 
@@ -505,7 +522,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
         impact_cell = np.empty(cap, dtype=np.int64)
         p_fatal = np.empty(cap)
         offs = np.empty(cap + 1, dtype=np.int64)
-        terms = np.empty((fn_max + _POISSON_TERMS + 1, kmax))
+        terms = np.empty((fn_max + _POISSON_TERMS + 1, _POISSON_BLOCK))
         touched = np.empty(kmax, dtype=np.int64)
         sums = cell_sums[b]
         population = sums[:, _CELL_POP]
@@ -676,7 +693,7 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
     impact_cell = np.empty(K, dtype=np.int64)
     p_fatal = np.empty(K)
     fn = np.zeros((1, params.fn_max))
-    terms = np.empty((params.fn_max + _POISSON_TERMS + 1, K))
+    terms = np.empty((params.fn_max + _POISSON_TERMS + 1, _POISSON_BLOCK))
     _draw_runs(model, np.uint64(seed), flights, 0, _kernel_segments(profiles), _kernel_wind(params, wind_hours_uv),
                runs, 0)
     _descend_buffer(runs, K, model)
