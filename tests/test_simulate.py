@@ -327,3 +327,41 @@ def test_fewer_threads_than_the_default_still_compile():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.split() == ["1", "1", "10.0"]
+
+
+def test_blocked_run_estimates_equal_all_runs_at_once():
+    """uastpr.reuse.RunEstimator, fed the stored runs in blocks of any size (a path's runs split
+    across blocks), gives estimate_from_runs's arrays bit for bit."""
+    from uastpr.reuse import RunEstimator, estimate_from_runs
+
+    params = _params()
+    x, y, _ = _flights(6)
+    prof = build_straight_profiles(HUB, x, y, np.full(6, 1.0), SMALL, CFG["profile"])
+    pop = np.random.default_rng(5).uniform(0, 0.5, GRID.shape)
+    hours = np.array([[3.0, 1.0], [-2.0, 4.0], [0.0, 0.0]])
+    w = np.arange(1.0, 7.0) * 100
+    ids = np.arange(6) + 40
+    runs = [crash_runs(prof, i, ids[i], 0.1, 1.1, pop, GRID, params, 8, wind_hours_uv=hours) for i in range(6)]
+    path = np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)])
+    cell = np.concatenate([r["cell"] for r in runs])
+    energy = np.concatenate([r["energy_j"] for r in runs])
+    K = np.array([len(r) for r in runs])
+    T = prof.duration
+    kw = dict(failure_rate_per_h=params.failure_rate_per_h, fatality_a_j=params.fatality_a_j,
+              fatality_b=params.fatality_b, shelter_probability=params.shelter_probability, fn_max=params.fn_max,
+              flight_id=ids, seed=8)
+    ref = estimate_from_runs(path, cell, energy, 6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
+    assert K.min() > 7
+    for block in (7, 100, path.size):
+        est = RunEstimator(6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
+        for lo in range(0, path.size, block):
+            est.add(path[lo:lo + block], cell[lo:lo + block], energy[lo:lo + block])
+        got = est.result()
+        assert set(got) == set(ref)
+        for k, a in ref.items():
+            assert np.asarray(got[k]).dtype == np.asarray(a).dtype and np.array_equal(got[k], a), (block, k)
+            assert np.asarray(got[k]).tobytes() == np.asarray(a).tobytes(), (block, k)
+    est = RunEstimator(6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
+    est.add(path[:-1], cell[:-1], energy[:-1])
+    with pytest.raises(ValueError, match="1 of 6 paths are missing"):
+        est.result()

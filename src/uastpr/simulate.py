@@ -370,8 +370,10 @@ def _log1m(r):
 
 
 @njit
-def _draw_runs(model, seed, flights, i, segments, wind, runs, o):
-    """Failure states of the K_i runs of flight ``i`` into columns ``o .. o+K_i-1`` of ``runs``.
+def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
+    """Failure states of the K_i runs of flight ``i`` into columns ``o .. o+K_i-1`` of ``runs``
+    (with ``k0``: runs ``k0 .. k0+K_i-1``, ``K_i = flights.n_runs[i]``, as :func:`crash_runs` takes
+    a long flight's runs in blocks).
 
     ``model``: :class:`KernelModel` (σ's, C_D distribution, air density); ``seed``: uint64;
     ``flights``: :class:`KernelFlights` (id, segments, T_i, K_i, frontal area, wind of flight i);
@@ -391,7 +393,7 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o):
     hours_u, hours_v = wind.u_ms, wind.v_ms
     per_run_wind = wind.per_run
     for k in range(flights.n_runs[i]):
-        key = rng.run_key(seed, fid, k)
+        key = rng.run_key(seed, fid, k0 + k)
         t = rng.uniform(key, DRAW_FAILURE_TIME) * T
         x, y, z, vx, vy, vz, m = _state_at(t0, p0, vel, mass, s0, s1, t)
         e1, e2 = rng.normal_pair(key, DRAW_STATE)
@@ -670,8 +672,13 @@ _RUN_COLUMNS = {"x0_m": _RUN_X0, "y0_m": _RUN_Y0, "z0_m": _RUN_Z0, "vx0_ms": _RU
 
 
 def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planform_area: float, population, grid,
-               params: ModelParams, seed: int, *, wind_uv=(0.0, 0.0), wind_hours_uv=None, n_runs: int | None = None):
+               params: ModelParams, seed: int, *, wind_uv=(0.0, 0.0), wind_hours_uv=None, n_runs: int | None = None,
+               first_run: int = 0):
     """Every crash run of one flight, as a table (for checks and diagnostics; the kernel's own code path).
+
+    Runs ``first_run .. first_run+n_runs-1`` of the flight (default: ``first_run`` to K_i − 1),
+    the same rows as in one call for all its runs (the He path jobs take a long path's runs in
+    blocks).
 
     Columns: ``x0_m, y0_m, z0_m, vx0_ms, vy0_ms, vz0_ms`` (perturbed failure state), ``kdrag_per_m``,
     ``mass_kg``, ``wind_u_ms, wind_v_ms`` (at 120 m), ``x_m, y_m, t_s, vx_ms, vy_ms, vz_ms`` (impact),
@@ -680,7 +687,7 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
     import pandas as pd
 
     T = float(profiles.duration[index])
-    K = int(n_runs if n_runs is not None else params.n_runs(np.array([T]))[0])
+    K = int(n_runs if n_runs is not None else params.n_runs(np.array([T]))[0] - first_run)
     f = params.wind_speed_factor
     one = slice(index, index + 1)
     flights = KernelFlights(np.array([flight_id], dtype=np.int64), np.ones(1), profiles.seg_start[one],
@@ -695,7 +702,7 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
     fn = np.zeros((1, params.fn_max))
     terms = np.empty((params.fn_max + _POISSON_TERMS + 1, _POISSON_BLOCK))
     _draw_runs(model, np.uint64(seed), flights, 0, _kernel_segments(profiles), _kernel_wind(params, wind_hours_uv),
-               runs, 0)
+               runs, 0, int(first_run))
     _descend_buffer(runs, K, model)
     _score_runs(model, _kernel_grid(grid), 0, K, float(planform_area),
                 np.ascontiguousarray(population, dtype=np.float64).ravel(), runs, 0, impact_cell, p_fatal, fn, terms)

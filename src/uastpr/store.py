@@ -252,7 +252,9 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
                 runs: dict[str, np.ndarray] | None = None) -> None:
     """Write a :class:`uastpr.simulate.ChunkResult` (and extra per-flight columns) to a Zarr store.
 
-    ``runs`` (optional) are per-run arrays, stored in the group ``runs``.
+    ``runs`` (optional) are per-run arrays, stored in the group ``runs``: NumPy arrays or any
+    sliceable array with ``len`` and ``dtype`` (e.g. a file of the He path jobs' runs), copied a
+    chunk at a time so that they need not be in memory at once.
     """
     with atomic_path(path) as tmp:
         root = zarr.open_group(str(tmp), mode="w", zarr_format=3)
@@ -275,7 +277,10 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
         if runs:
             g = root.create_group("runs")
             for name, a in runs.items():
-                g.create_array(name, data=np.asarray(a), chunks=(max(1, min(len(a), 1 << 22)),))
+                step = max(1, min(len(a), 1 << 22))
+                arr = g.create_array(name, shape=(len(a),), dtype=a.dtype, chunks=(step,))
+                for lo in range(0, len(a), step):
+                    arr[lo:lo + step] = np.asarray(a[lo:lo + step])
         root.attrs.update({"runs_done": int(result.runs_done), "seconds": float(result.seconds),
                            "grid": [*grid.bounds, grid.cell], "crs": grid.crs, **(attrs or {})})
         _write_manifest(tmp)

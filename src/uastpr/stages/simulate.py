@@ -3,7 +3,9 @@ flights, per He ratio and per He Experiment III value.
 
 He simulations keep every run's impact (path, cell, energy) in their store; the estimators
 then come from the stored runs (:mod:`uastpr.reuse`), so failure-rate, fatality-model and
-shelter variants reuse the descents of the base simulation (:func:`reuse_he_runs`).
+shelter variants reuse the descents of the base simulation (:func:`reuse_he_runs`).  Both take
+the runs ``HE_BLOCK_RUNS`` at a time (simulated runs go to files beside the store until it is
+written), so a He job's memory does not grow with ``simulation.he_runs_per_second``.
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ from __future__ import annotations
 import copy
 import dataclasses
 import logging
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -22,7 +26,7 @@ from ..io import read_raster
 from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
 from ..profile import build_profiles, build_straight_profiles
-from ..reuse import HE_SENSITIVITY_REUSED, REUSABLE_MODEL_KEYS, estimate_from_runs
+from ..reuse import HE_SENSITIVITY_REUSED, REUSABLE_MODEL_KEYS, RunEstimator
 from ..simulate import ChunkResult, ModelParams, crash_runs, simulate_chunk, ua_areas
 from ..wind import direction_to_uv, to_reference_height
 
@@ -35,6 +39,11 @@ BLOM_SIM_KEYS = ("seed", "scenario.hub_xy", "model", "profile", "ua_types", "win
 HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "wind.measurement_height_m",
                "wind.cutoff_speed_ms", "simulation.he_runs_per_second", "simulation.fn_max", "demand.he.ua_type",
                "demand.he.payload_kg")
+#: Runs a He path job simulates, and estimates from, at a time (a longer path takes several
+#: blocks): its memory is bounded by this, not by the run count (``uastpr.resources``).
+HE_BLOCK_RUNS = 1 << 19
+#: The per-run arrays a He simulation stores (group ``runs``), with their dtypes.
+HE_RUN_ARRAYS = {"run_path": np.int32, "run_cell": np.int64, "run_energy_j": np.float64}
 
 
 def _model(cfg) -> ModelParams:
@@ -91,22 +100,36 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
                                  runs_per_flight=None)
     ids = paths["dest_id"].to_numpy()
     start = time.perf_counter()
-    # every run's impact, by the kernel's own per-flight code; the estimators then come from
-    # the stored runs, so that failure-rate and fatality-model sweeps reuse the descents
-    runs = [crash_runs(prof, i, fid, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params, cfg["seed"],
-                       wind_hours_uv=hours) for i, fid in enumerate(ids)]
-    per_run = {"run_path": np.concatenate([np.full(len(r), i, dtype=np.int32) for i, r in enumerate(runs)]),
-               "run_cell": np.concatenate([r["cell"].to_numpy() for r in runs]),
-               "run_energy_j": np.concatenate([r["energy_j"].to_numpy() for r in runs])}
     T = np.asarray(prof.duration, dtype=float)
+    K = params.n_runs(T)
     per_path = {"flight_id": ids, "weight": od["flights_per_year"].to_numpy(dtype=float), "duration_s": T,
-                "n_runs": params.n_runs(T), "planform_m2": np.full(n, ua["planform_area_m2"]),
+                "n_runs": K, "planform_m2": np.full(n, ua["planform_area_m2"]),
                 "ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)}
-    res = chunk_from_runs(per_run, per_path, pop, grid, cfg)
-    res.seconds = time.perf_counter() - start
-    log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
-    store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                      attrs={"ratio": ratio, "kind": "he2022"}, runs=per_run)
+    est = run_estimator(per_path, pop, grid, cfg)
+    # every run's impact, by the kernel's own per-flight code, HE_BLOCK_RUNS runs at a time (a long
+    # path in several blocks), into files beside the store and into the estimators, so that memory
+    # does not grow with the run count; the estimators come from the stored runs, so that
+    # failure-rate and fatality-model sweeps reuse the descents
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f".{out_path.name}.runs.", dir=out_path.parent) as tmp:
+        files = {name: _RunFile(Path(tmp) / name, dtype) for name, dtype in HE_RUN_ARRAYS.items()}
+        for i, fid in enumerate(ids):
+            for k0 in range(0, int(K[i]), HE_BLOCK_RUNS):
+                r = crash_runs(prof, i, fid, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params,
+                               cfg["seed"], wind_hours_uv=hours, n_runs=min(HE_BLOCK_RUNS, int(K[i]) - k0),
+                               first_run=k0)
+                block = {"run_path": np.full(len(r), i, dtype=np.int32), "run_cell": r["cell"].to_numpy(),
+                         "run_energy_j": r["energy_j"].to_numpy()}
+                del r
+                for name, f in files.items():
+                    f.append(block[name])
+                est.add(block["run_path"], block["run_cell"], block["run_energy_j"])
+        res = chunk_result(est, per_path)
+        res.seconds = time.perf_counter() - start
+        log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
+        store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
+                          attrs={"ratio": ratio, "kind": "he2022"}, runs=files)
     return res
 
 
@@ -127,28 +150,68 @@ def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
     return table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)]
 
 
+def run_estimator(per_path: dict, population, grid, cfg: dict) -> RunEstimator:
+    """The estimators of stored runs (:class:`uastpr.reuse.RunEstimator`) for the paths of
+    ``per_path`` with the model of ``cfg``; runs are then added block by block."""
+    return RunEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
+                        per_path["planform_m2"], population, grid,
+                        **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS}, fn_max=cfg["simulation"]["fn_max"],
+                        flight_id=per_path["flight_id"], seed=cfg["seed"])
+
+
+def chunk_result(est: RunEstimator, per_path: dict) -> ChunkResult:
+    """The :class:`ChunkResult` of a :class:`uastpr.reuse.RunEstimator` that has every run."""
+    return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
+                       n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0,
+                       **est.result())
+
+
 def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
     """A :class:`ChunkResult` from stored runs (:mod:`uastpr.reuse`) with the model of ``cfg``."""
-    est = estimate_from_runs(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"],
-                             len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"],
-                             per_path["weight"], per_path["planform_m2"], population, grid,
-                             **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS}, fn_max=cfg["simulation"]["fn_max"],
-                             flight_id=per_path["flight_id"], seed=cfg["seed"])
-    return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
-                       n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0, **est)
+    est = run_estimator(per_path, population, grid, cfg)
+    est.add(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"])
+    return chunk_result(est, per_path)
 
 
 def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict) -> None:
     """A chunk store for ``cfg`` from a He simulation's stored runs (``cfg`` may differ from the
-    base only in the keys of :data:`uastpr.reuse.REUSABLE_MODEL_KEYS`: nothing else is applied)."""
+    base only in the keys of :data:`uastpr.reuse.REUSABLE_MODEL_KEYS`: nothing else is applied),
+    read ``HE_BLOCK_RUNS`` runs at a time."""
     root = store.open_store(base_store)
     pop, grid, _ = read_raster(population_path)
-    per_run = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2", "ua_type")}
-    res = chunk_from_runs(per_run, per_path, pop, grid, cfg)
+    est = run_estimator(per_path, pop, grid, cfg)
+    runs = {k: root["runs"][k] for k in HE_RUN_ARRAYS}
+    total = runs["run_path"].shape[0]
+    for lo in range(0, total, HE_BLOCK_RUNS):
+        est.add(*(runs[k][lo:lo + HE_BLOCK_RUNS] for k in HE_RUN_ARRAYS))
+    res = chunk_result(est, per_path)
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
                       attrs={"kind": "he2022-reused", "base": str(base_store), **attrs})
     log.info("%s from %d stored runs: annual CGR %.4g", attrs, res.runs_done, float(np.sum(res.weight * res.cgrf)))
+
+
+class _RunFile:
+    """A per-run array kept in a raw file while a He simulation runs: appended block by block,
+    read back by slices (``len``, ``dtype``, ``[lo:hi]``, what :func:`uastpr.store.write_chunk`
+    needs to copy it into the store a chunk at a time)."""
+
+    def __init__(self, path: Path, dtype):
+        self.path, self.dtype, self.n = Path(path), np.dtype(dtype), 0
+        self.path.write_bytes(b"")
+
+    def append(self, a: np.ndarray) -> None:
+        a = np.ascontiguousarray(a, dtype=self.dtype)
+        with open(self.path, "ab") as fh:
+            fh.write(a.tobytes())
+        self.n += a.size
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, sl: slice) -> np.ndarray:
+        lo, hi, _ = sl.indices(self.n)
+        return np.fromfile(self.path, dtype=self.dtype, count=max(hi - lo, 0), offset=lo * self.dtype.itemsize)
 
 
 def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
