@@ -33,6 +33,14 @@ class MemoryModel(NamedTuple):
     per_flight: float = 0.0
 
 
+#: A He path job (simulation or reuse of stored runs): the runs are taken
+#: ``uastpr.stages.simulate.HE_BLOCK_RUNS`` at a time, so no term grows with the run count.
+#: Measured peak RSS (``/usr/bin/time -v``) on the default real Delft grid (2.88 M cells), ratio 1:1:
+#: simulation 691 / 719 / 828 MB at 5 / 50 / 500 runs/s, reuse 722 / 797 MB at 50 / 500
+#: runs/s, against 1,520 MB declared: ~265 MB of imports, ≤ ~320 MB for a block of runs, and
+#: ~150 MB per million cells (13 float64 grids of the estimators, the population, the store's copies).
+_HE_PATH_JOB = MemoryModel(800, per_mcell=250)
+
 #: The memory model of every rule that declares ``mem_mb`` (rules without one get Snakemake's default).
 RULE_MEMORY: dict[str, MemoryModel] = {
     "generate_synthetic_census": MemoryModel(1000),
@@ -43,14 +51,14 @@ RULE_MEMORY: dict[str, MemoryModel] = {
     "build_he_destinations": MemoryModel(1000, per_mcell=100),
     "plan_he_paths": MemoryModel(1000, per_mcell=300),
     "simulate_blom_chunk": MemoryModel(1000, per_mcell=300, per_chunk_flight=0.005),
-    "simulate_he_ratio": MemoryModel(2000, per_mcell=200),
-    "simulate_he_sensitivity": MemoryModel(2000, per_mcell=200),
-    "reuse_he_runs": MemoryModel(2000, per_mcell=400),
+    "simulate_he_ratio": _HE_PATH_JOB,
+    "simulate_he_sensitivity": _HE_PATH_JOB,
+    "reuse_he_runs": _HE_PATH_JOB,
     "reduce_blom": MemoryModel(2000, per_mcell=500, per_flight=0.001),
     "reduce_he_variant": MemoryModel(2000, per_mcell=500),
     "export_he_routes": MemoryModel(1000),
-    "reuse_experiment_runs": MemoryModel(2000, per_mcell=400),
-    "simulate_experiment_variant": MemoryModel(2000, per_mcell=200),
+    "reuse_experiment_runs": _HE_PATH_JOB,
+    "simulate_experiment_variant": _HE_PATH_JOB,
     "reduce_experiment_variant": MemoryModel(2000, per_mcell=500),
 }
 
