@@ -5,11 +5,15 @@
 
 Builds the synthetic default city and a Blom demand sample in memory, then times
 ``simulate_chunk`` with 1 and 2 threads (median of ``repeats`` after a warm-up call); with
-``NUMBA_NUM_THREADS=1`` only with 1 thread.
+``NUMBA_NUM_THREADS=1`` only with 1 thread.  Besides the wall-clock rates it prints the runs per
+CPU-second of the process (``time.process_time``, all its threads), which a machine shared
+with other jobs disturbs less (the grid is 1,400 × 1,400 cells of 5 m, real Delft's is
+1,600 × 1,800), and the load average before and after.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import time
@@ -62,21 +66,25 @@ def main(n: int = 20000, repeats: int = 5) -> None:
     cfg, grid, pop, f, _ = blom_inputs(n)
     prof, frontal, planform = blom_profiles(cfg, f)
     params = ModelParams.from_config(cfg)
-    print(f"{n} Blom flights, {numba.config.NUMBA_NUM_THREADS} cores available")
+    print(f"{n} Blom flights, {numba.config.NUMBA_NUM_THREADS} cores available, load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
         numba.set_num_threads(threads)
-        times = []
+        times, cpu = [], []
         for r in range(repeats + 1):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(n), frontal, planform, pop, grid, params,
                                  1, wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
                                  threads=threads, progress_batches=1)
             if r:
                 times.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
         med = statistics.median(times)
         rate = res.runs_done / med / 1e6
         print(f"threads {threads}: {res.runs_done:,} runs, median {med:.3f} s: {rate:.2f} M runs/s "
-              f"= {rate / threads:.2f} M runs/s per core (runs {min(times):.3f}-{max(times):.3f} s)")
+              f"= {rate / threads:.2f} M runs/s per core (runs {min(times):.3f}-{max(times):.3f} s); "
+              f"{res.runs_done / statistics.median(cpu) / 1e6:.2f} M runs per CPU-second (median)")
+    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

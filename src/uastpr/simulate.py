@@ -577,13 +577,28 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums):
             i0 = i1
 
 
-@njit
+@jit(parallel=True)
+def _init_tables(cell_sums, population):
+    """The per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``): column
+    ``_CELL_POP`` the persons of ``population`` (cells,), every other column 0; each table
+    written by a thread of its own (their pages are first touched in parallel)."""
+    n_blocks, n_cells = cell_sums.shape[0], cell_sums.shape[1]
+    for b in numba.prange(n_blocks):
+        t = cell_sums[b]
+        for c in range(n_cells):
+            t[c, _CELL_POP] = population[c]
+            for j in range(1, _CELL_COLS):
+                t[c, j] = 0.0
+
+
+@jit(parallel=True)
 def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
     """The grids of the per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``),
     each cell summed over the blocks in block order, into ``log1m_ir``, ``sum_ir`` (cells,) and
-    ``group_ir`` (N_GROUPS, cells): one pass over the tables, cell by cell."""
+    ``group_ir`` (N_GROUPS, cells): one pass over the tables, cells split between the threads
+    (each cell's sum in block order whatever the split)."""
     n_blocks, n_cells = cell_sums.shape[0], cell_sums.shape[1]
-    for c in range(n_cells):
+    for c in numba.prange(n_cells):
         a = cell_sums[0, c, _CELL_LOG1M_IR]
         s = cell_sums[0, c, _CELL_SUM_IR]
         for b in range(1, n_blocks):
@@ -630,8 +645,8 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     flights = KernelFlights(flight_id, weight, profiles.seg_start, profiles.seg_end, T, K, p_crash,
                             np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv)
     blocks = max(1, int(threads))
-    cell_sums = np.zeros((blocks, grid.nrows * grid.ncols, _CELL_COLS))
-    cell_sums[:, :, _CELL_POP] = np.asarray(population, dtype=np.float64).ravel()
+    cell_sums = np.empty((blocks, grid.nrows * grid.ncols, _CELL_COLS))
+    _init_tables(cell_sums, np.ascontiguousarray(population, dtype=np.float64).ravel())
     # the output grids, allocated (and their pages touched) with the tables, before the kernel
     log1m_ir, sum_ir = np.empty(grid.nrows * grid.ncols), np.empty(grid.nrows * grid.ncols)
     group_ir = np.empty((N_GROUPS, grid.nrows * grid.ncols))
