@@ -282,6 +282,12 @@ MUTANTS: tuple[Mutant, ...] = (
       "lin = np.bincount(uc, weights=w[up] * r,", "lin = np.bincount(uc, weights=r,", T_REUSE),
     M("reuse-sum-pf-weighted-by-density", S + "reuse.py",
       '"sum_pf": np.bincount(run_path, weights=pf,', '"sum_pf": np.bincount(run_path, weights=x,', T_REUSE),
+    M("reuse-blocked-poisson-tail-off-by-one", S + "reuse.py",
+      "poisson.sf(n - 1, mu=mu)", "poisson.sf(n, mu=mu)", T_REUSE),
+    M("reuse-blocked-sum-ir-unweighted", S + "reuse.py",
+      "np.add.at(self.lin, cells, self.w[p] * r)", "np.add.at(self.lin, cells, r)", T_REUSE),
+    M("reuse-blocked-run-index-restarts-per-block", S + "reuse.py",
+      "first = np.repeat(starts - self.seen[paths],", "first = np.repeat(starts,", T_REUSE),
     # --- store
     M("store-fn-columns-off-by-one", S + "store.py",
       'cols[f"fn_ge_{n + 1}"] = fn[:, n]', 'cols[f"fn_ge_{n}"] = fn[:, n]', T_STORE),

@@ -145,7 +145,7 @@ class RunEstimator:
         np.add.at(self.sx2, run_path, x * x)
         mu = dens * (1.0 - self.shelter) * self.A[run_path] * pf
         for n in range(1, self.fn_max + 1):
-            np.add.at(self.fn[:, n - 1], run_path, poisson.sf(n - 1, mu))
+            np.add.at(self.fn[:, n - 1], run_path, poisson.sf(n - 1, mu=mu))
         np.add.at(self.n_outside, run_path, ~inside)
         np.add.at(self.sum_pf, run_path, pf)
         paths, starts = np.unique(run_path, return_index=True)
