@@ -35,10 +35,11 @@ class MemoryModel(NamedTuple):
 
 #: A He path job (simulation or reuse of stored runs): the runs are taken
 #: ``uastpr.stages.simulate.HE_BLOCK_RUNS`` at a time, so no term grows with the run count.
-#: Measured peak RSS (``/usr/bin/time -v``) on the default real Delft grid (2.88 M cells), ratio 1:1:
-#: simulation 691 / 719 / 828 MB at 5 / 50 / 500 runs/s, reuse 722 / 797 MB at 50 / 500
-#: runs/s, against 1,520 MB declared: ~265 MB of imports, ≤ ~320 MB for a block of runs, and
-#: ~150 MB per million cells (13 float64 grids of the estimators, the population, the store's copies).
+#: Measured peak RSS (``/usr/bin/time -v``) on the default real Delft grid (2.88 M cells),
+#: ratio 1:1: simulation 691 / 719 / 828 MB at 5 / 50 / 500 runs/s (ratio 1:0 at 500 runs/s,
+#: 47 M runs: 927 MB), reuse 722 / 797 MB at 50 / 500 runs/s, against 1,520 MB declared:
+#: ~265 MB of imports, ≤ ~320 MB for a block of runs and ~150 MB per million cells (13 float64
+#: grids of the estimators, the population, the store's copies).
 _HE_PATH_JOB = MemoryModel(800, per_mcell=250)
 
 #: The memory model of every rule that declares ``mem_mb`` (rules without one get Snakemake's default).
