@@ -85,6 +85,7 @@ N_GROUPS = 10
 GROUP_KEY = 0x47524F5550  # "GROUP": the run index of the key that places a flight's runs in the groups
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
+_POISSON_BLOCK = 64    # runs per pass of the Poisson pmf recursion (its scratch stays in L1)
 _INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
 
 #: Rows of the run buffer (one column per run): the perturbed failure state (m, m/s), the drag
@@ -315,47 +316,57 @@ def _poisson_tails(mu, nm, fn, i, t):
     """Add ``Σ_k P(Poisson(mu[k]) >= n)`` over the first ``nm`` runs to ``fn[i, n-1]``, n = 1..fn_max.
 
     ``mu``: (≥ nm,) Poisson means; ``fn``: (n_flights, fn_max) accumulator, row ``i`` the flight's;
-    ``t``: scratch of shape (≥ fn_max + ``_POISSON_TERMS`` + 1, ≥ nm).
+    ``t``: scratch of shape (≥ fn_max + ``_POISSON_TERMS`` + 1, B), any B ≥ 1 (the kernel's:
+    ``_POISSON_BLOCK``): the runs are taken B at a time, so the scratch does not grow with K.
 
     n = 1 is ``−expm1(−μ)``; n ≥ 2 sums each run's pmf backwards from the largest term kept:
     terms beyond n = fn_max are added until, for the largest μ of the flight, they fall below
     1e-17 of the fn_max term (at most ``_POISSON_TERMS``), so the relative truncation error of
-    every tail is below about 1e-16.  The pmf recursion runs over all runs at once, one term
-    at a time (SIMD loops over the runs).
+    every tail is below about 1e-16.  The pmf recursion runs over a block of runs at once, one
+    term at a time (SIMD loops over the runs); every sum over the runs is taken in run order,
+    so the result does not depend on B.
     """
     n_max = fn.shape[1]
     if nm == 0:
         return
-    s1 = 0.0
     mu_max = 0.0
     for k in range(nm):
-        em = math.expm1(-mu[k])
-        s1 -= em
-        t[0, k] = 1.0 + em  # exp(-mu)
         mu_max = max(mu_max, mu[k])
-    fn[i, 0] += s1
-    if n_max == 1:
-        return
     top = n_max
     ratio = 1.0
     while top < n_max + _POISSON_TERMS and ratio > 1e-17:
         top += 1
         ratio *= mu_max * _INV[top]
-    for m in range(1, top + 1):
-        inv = _INV[m]
-        for k in range(nm):
-            t[m, k] = t[m - 1, k] * mu[k] * inv
+    if n_max == 1:
+        top = 1
+    acc = np.zeros(n_max + 1)  # acc[m]: Σ_k P(Poisson(μ_k) >= m), in run order
+    s1 = 0.0
+    B = t.shape[1]
     tail = t[0]
-    for k in range(nm):
-        tail[k] = 0.0
-    for m in range(top, 1, -1):
-        for k in range(nm):
-            tail[k] += t[m, k]
-        if m <= n_max:
-            acc = 0.0
-            for k in range(nm):
-                acc += tail[k]
-            fn[i, m - 1] += acc
+    for b0 in range(0, nm, B):
+        nb = min(B, nm - b0)
+        mb = mu[b0:b0 + nb]
+        for j in range(nb):
+            em = math.expm1(-mb[j])
+            s1 -= em
+            t[0, j] = 1.0 + em  # exp(-mu)
+        for m in range(1, top + 1):
+            inv = _INV[m]
+            for j in range(nb):
+                t[m, j] = t[m - 1, j] * mb[j] * inv
+        for j in range(nb):
+            tail[j] = 0.0
+        for m in range(top, 1, -1):
+            for j in range(nb):
+                tail[j] += t[m, j]
+            if m <= n_max:
+                a = acc[m]
+                for j in range(nb):
+                    a += tail[j]
+                acc[m] = a
+    fn[i, 0] += s1
+    for m in range(2, n_max + 1):
+        fn[i, m - 1] += acc[m]
 
 
 @njit
@@ -367,8 +378,10 @@ def _log1m(r):
 
 
 @njit
-def _draw_runs(model, seed, flights, i, segments, wind, runs, o):
-    """Failure states of the K_i runs of flight ``i`` into columns ``o .. o+K_i-1`` of ``runs``.
+def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
+    """Failure states of the K_i runs of flight ``i`` into columns ``o .. o+K_i-1`` of ``runs``
+    (with ``k0``: runs ``k0 .. k0+K_i-1``, ``K_i = flights.n_runs[i]``, as :func:`crash_runs` takes
+    a long flight's runs in blocks).
 
     ``model``: :class:`KernelModel` (σ's, C_D distribution, air density); ``seed``: uint64;
     ``flights``: :class:`KernelFlights` (id, segments, T_i, K_i, frontal area, wind of flight i);
@@ -388,7 +401,7 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o):
     hours_u, hours_v = wind.u_ms, wind.v_ms
     per_run_wind = wind.per_run
     for k in range(flights.n_runs[i]):
-        key = rng.run_key(seed, fid, k)
+        key = rng.run_key(seed, fid, k0 + k)
         t = rng.uniform(key, DRAW_FAILURE_TIME) * T
         x, y, z, vx, vy, vz, m = _state_at(t0, p0, vel, mass, s0, s1, t)
         e1, e2 = rng.normal_pair(key, DRAW_STATE)
@@ -457,19 +470,28 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
     s_x = 0.0
     s_x2 = 0.0
     area = cell * cell
+    # pass 1: every run's cell, and its persons gathered into p_fatal (overwritten by pass 2): a
+    # short loop, so that many cache misses into the cell table are in flight at once
     for k in range(o, o + K):
         xi = runs[_RUN_X, k]
         yi = runs[_RUN_Y, k]
-        e = 0.5 * runs[_RUN_MASS, k] * (runs[_RUN_VX, k] ** 2 + runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)
-        pf = _p_fatality(e, fa, fb)
-        p_fatal[k] = pf
-        s_pf += pf
         col = int(math.floor((xi - xmin) / cell))
         row = int(math.floor((ymax - yi) / cell))
         if 0 <= col < ncols and 0 <= row < nrows:
             c = row * ncols + col
             impact_cell[k] = c
-            dens = population[c] / area
+            p_fatal[k] = population[c]
+        else:
+            impact_cell[k] = -1
+            n_out += 1
+    for k in range(o, o + K):
+        e = 0.5 * runs[_RUN_MASS, k] * (runs[_RUN_VX, k] ** 2 + runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)
+        pf = _p_fatality(e, fa, fb)
+        persons = p_fatal[k]
+        p_fatal[k] = pf
+        s_pf += pf
+        if impact_cell[k] >= 0:
+            dens = persons / area
             xk = pf * dens
             s_x += xk
             s_x2 += xk * xk
@@ -477,9 +499,6 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
             if mu > 0.0:
                 mus[nm] = mu
                 nm += 1
-        else:
-            impact_cell[k] = -1
-            n_out += 1
     _poisson_tails(mus, nm, fn, i, terms)
     return n_out, s_pf, s_x, s_x2
 
@@ -622,7 +641,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
         impact_cell = np.empty(cap, dtype=np.int64)
         p_fatal = np.empty(cap)
         offs = np.empty(cap + 1, dtype=np.int64)
-        terms = np.empty((fn_max + _POISSON_TERMS + 1, kmax))
+        terms = np.empty((fn_max + _POISSON_TERMS + 1, _POISSON_BLOCK))
         touched = np.empty(kmax, dtype=np.int64)
         patch = smooth_patch_cells(model.nav_sigma_h_m, grid.cell) if smoothed else 1
         touched_s = np.empty(min(kmax * patch * patch, grid.nrows * grid.ncols) if smoothed else 1, dtype=np.int64)
@@ -684,13 +703,28 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
             i0 = i1
 
 
-@njit
+@jit(parallel=True)
+def _init_tables(cell_sums, population):
+    """The per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``): column
+    ``_CELL_POP`` the persons of ``population`` (cells,), every other column 0; each table
+    written by a thread of its own (their pages are first touched in parallel)."""
+    n_blocks, n_cells = cell_sums.shape[0], cell_sums.shape[1]
+    for b in numba.prange(n_blocks):
+        t = cell_sums[b]
+        for c in range(n_cells):
+            t[c, _CELL_POP] = population[c]
+            for j in range(1, _CELL_COLS):
+                t[c, j] = 0.0
+
+
+@jit(parallel=True)
 def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
     """The grids of the per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``),
     each cell summed over the blocks in block order, into ``log1m_ir``, ``sum_ir`` (cells,) and
-    ``group_ir`` (N_GROUPS, cells): one pass over the tables, cell by cell."""
+    ``group_ir`` (N_GROUPS, cells): one pass over the tables, cells split between the threads
+    (each cell's sum in block order whatever the split)."""
     n_blocks, n_cells = cell_sums.shape[0], cell_sums.shape[1]
-    for c in range(n_cells):
+    for c in numba.prange(n_cells):
         a = cell_sums[0, c, _CELL_LOG1M_IR]
         s = cell_sums[0, c, _CELL_SUM_IR]
         for b in range(1, n_blocks):
@@ -741,8 +775,8 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     flights = KernelFlights(flight_id, weight, profiles.seg_start, profiles.seg_end, T, K, p_crash,
                             np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv)
     blocks = max(1, int(threads))
-    cell_sums = np.zeros((blocks, grid.nrows * grid.ncols, _CELL_COLS))
-    cell_sums[:, :, _CELL_POP] = np.asarray(population, dtype=np.float64).ravel()
+    cell_sums = np.empty((blocks, grid.nrows * grid.ncols, _CELL_COLS))
+    _init_tables(cell_sums, np.ascontiguousarray(population, dtype=np.float64).ravel())
     # the output grids, allocated (and their pages touched) with the tables, before the kernel
     log1m_ir, sum_ir = np.empty(grid.nrows * grid.ncols), np.empty(grid.nrows * grid.ncols)
     group_ir = np.empty((N_GROUPS, grid.nrows * grid.ncols))
@@ -783,8 +817,13 @@ _RUN_COLUMNS = {"x0_m": _RUN_X0, "y0_m": _RUN_Y0, "z0_m": _RUN_Z0, "vx0_ms": _RU
 
 
 def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planform_area: float, population, grid,
-               params: ModelParams, seed: int, *, wind_uv=(0.0, 0.0), wind_hours_uv=None, n_runs: int | None = None):
+               params: ModelParams, seed: int, *, wind_uv=(0.0, 0.0), wind_hours_uv=None, n_runs: int | None = None,
+               first_run: int = 0):
     """Every crash run of one flight, as a table (for checks and diagnostics; the kernel's own code path).
+
+    Runs ``first_run .. first_run+n_runs-1`` of the flight (default: ``first_run`` to K_i − 1),
+    the same rows as in one call for all its runs (the He path jobs take a long path's runs in
+    blocks).
 
     Columns: ``x0_m, y0_m, z0_m, vx0_ms, vy0_ms, vz0_ms`` (perturbed failure state), ``kdrag_per_m``,
     ``mass_kg``, ``wind_u_ms, wind_v_ms`` (at 120 m), ``x_m, y_m, t_s, vx_ms, vy_ms, vz_ms`` (impact),
@@ -793,7 +832,7 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
     import pandas as pd
 
     T = float(profiles.duration[index])
-    K = int(n_runs if n_runs is not None else params.n_runs(np.array([T]))[0])
+    K = int(n_runs if n_runs is not None else params.n_runs(np.array([T]))[0] - first_run)
     f = params.wind_speed_factor
     one = slice(index, index + 1)
     flights = KernelFlights(np.array([flight_id], dtype=np.int64), np.ones(1), profiles.seg_start[one],
@@ -806,9 +845,9 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
     impact_cell = np.empty(K, dtype=np.int64)
     p_fatal = np.empty(K)
     fn = np.zeros((1, params.fn_max))
-    terms = np.empty((params.fn_max + _POISSON_TERMS + 1, K))
+    terms = np.empty((params.fn_max + _POISSON_TERMS + 1, _POISSON_BLOCK))
     _draw_runs(model, np.uint64(seed), flights, 0, _kernel_segments(profiles), _kernel_wind(params, wind_hours_uv),
-               runs, 0)
+               runs, 0, int(first_run))
     _descend_buffer(runs, K, model)
     _score_runs(model, _kernel_grid(grid), 0, K, float(planform_area),
                 np.ascontiguousarray(population, dtype=np.float64).ravel(), runs, 0, impact_cell, p_fatal, fn, terms)
