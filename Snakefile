@@ -29,6 +29,7 @@ include: "workflow/rules/plan.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/indicators.smk"
 include: "workflow/rules/experiment.smk"
+include: "workflow/rules/map.smk"
 
 
 rule all:
@@ -36,6 +37,7 @@ rule all:
         inputs_targets(),
         blom2021_targets(),
         he2022_targets(),
+        map_targets(),
     default_target: True
 
 

@@ -1,0 +1,103 @@
+"""Scenario map and route risk profiles (``workflow/rules/map.smk``).
+
+* :func:`map_scenario` — one self-contained interactive HTML map of the scenario
+  (:mod:`uastpr.webmap`): Blom IR raster with its contours, population, hub, the He routes
+  of every ratio coloured by CGRfh, and, when given, the SORA footprints of each ratio.
+* :func:`profile_he_routes` — per He route, the share of its CGRf per 100 m of track
+  (:mod:`uastpr.route_profile`), from the ratio's stored runs: a CSV of all routes and a
+  small-multiples figure.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from pathlib import Path
+
+import geopandas as gpd
+import numpy as np
+import pandas as pd
+
+from .. import route_profile, store, webmap
+from ..figures_routes import route_profiles_figure
+from ..io import atomic_path, read_raster
+from ..paths_io import polylines, read_paths
+from ..plan import ratio_from_tag
+from ..profile import build_profiles
+from ..reuse import REUSABLE_MODEL_KEYS
+from ..routes_io import route_id
+
+log = logging.getLogger(__name__)
+
+#: The config keys :func:`profile_he_routes` reads (its rule's params).
+PROFILE_KEYS = ("seed", "model", "profile", "ua_types", "demand.he.ua_type", "demand.he.payload_kg")
+
+
+def _files(value) -> list[str]:
+    """A rule input that is one path or a list of them, as a list of paths."""
+    return [str(value)] if isinstance(value, (str, os.PathLike)) else [str(v) for v in value]
+
+
+def _read_geojson(path) -> dict:
+    fc = json.loads(Path(path).read_text(encoding="utf-8"))
+    if fc.get("type") != "FeatureCollection" or not isinstance(fc.get("features"), list):
+        raise ValueError(f"{path}: expected a GeoJSON FeatureCollection")
+    return fc
+
+
+def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str) -> None:
+    """The scenario's interactive map (``outputs["html"]``) from the Blom IR (``ir``,
+    ``contours``), ``population``, the routes.geojson of each ratio (``routes``, in the order of
+    ``ratios``) and, if the inputs have them, the SORA footprint GeoJSONs (``footprints``, same order)."""
+    ir, ir_grid, _ = read_raster(inputs["ir"])
+    pop, pop_grid, _ = read_raster(inputs["population"], crs=ir_grid.crs)
+    contours = gpd.read_file(inputs["contours"], engine="pyogrio")
+    routes_files = _files(inputs["routes"])
+    if len(routes_files) != len(ratios):
+        raise ValueError(f"{len(routes_files)} routes files for {len(ratios)} ratios {list(ratios)}")
+    routes = {str(r): _read_geojson(f) for r, f in zip(ratios, routes_files)}
+    footprints = None
+    if inputs.get("footprints"):
+        fp_files = _files(inputs["footprints"])
+        if len(fp_files) != len(ratios):
+            raise ValueError(f"{len(fp_files)} footprint files for {len(ratios)} ratios {list(ratios)}")
+        footprints = {str(r): _read_geojson(f) for r, f in zip(ratios, fp_files)}
+    layout = webmap.scenario_map(ir, ir_grid, contours, pop, pop_grid, routes, hub_xy, label=label,
+                                 footprints=footprints)
+    size = webmap.write_map(layout, outputs["html"], title=f"uastpr map: {label}")
+    log.info("map of %s: %d ratios, %d routes, %s footprints, %.2f MB", label, len(routes),
+             sum(len(fc["features"]) for fc in routes.values()), "with" if footprints else "no", size / 1e6)
+
+
+def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str, label: str) -> None:
+    """Risk profiles of the routes of one He ratio (wildcard ``ratio`` is its tag, "1-4"): the
+    CSV ``outputs["table"]`` (:data:`uastpr.route_profile.PROFILE_COLUMNS`) and the figure
+    ``outputs["figure"]``, from the ratio's stored runs (``store``), ``paths`` and ``population``."""
+    r = ratio_from_tag(ratio)
+    paths = read_paths(inputs["paths"], r)
+    root = store.open_store(inputs["store"])
+    per_path = {k: root[k][:] for k in ("flight_id", "duration_s", "n_runs", "planform_m2")}
+    runs = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
+    ids = paths["dest_id"].to_numpy()
+    if not np.array_equal(ids, per_path["flight_id"]):
+        raise ValueError(f"{inputs['store']}: its paths (flight_id) are not those of {inputs['paths']} for ratio {r}")
+    pop, grid, _ = read_raster(inputs["population"])
+    he = cfg["demand"]["he"]
+    ua = next(u for u in cfg["ua_types"] if u["name"] == he["ua_type"])
+    prof = build_profiles(polylines(paths), np.full(len(paths), he["payload_kg"]), ua, cfg["profile"])
+    rids = [route_id(r, d) for d in ids]
+    table = route_profile.route_profiles(
+        prof, rids, ids, r, paths["length_m"].to_numpy(), runs["run_path"], runs["run_cell"], runs["run_energy_j"],
+        per_path["flight_id"], per_path["duration_s"], per_path["n_runs"], per_path["planform_m2"], pop, grid,
+        seed=cfg["seed"], **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS})
+    with atomic_path(outputs["table"]) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.9g")
+    cgrf = table.groupby("route_id", sort=False)["cgrf_route"].first()
+    annual = pd.Series(np.asarray(root["weight"][:], dtype=float) * cgrf.loc[rids].to_numpy(), index=rids)
+    share = (annual / annual.sum()).to_dict() if annual.sum() > 0 else None
+    shown = route_profiles_figure(table, outputs["figure"], label=label, ratio=r, annual_cgr_share=share)
+    log.info("ratio %s: profiles of %d routes (%d bins of %g m, %d runs), %d drawn", r, len(rids), len(table),
+             route_profile.BIN_M, len(runs["run_path"]), len(shown))
+
+

@@ -1,0 +1,48 @@
+# The scenario's interactive map and the He routes' risk profiles (uastpr.stages.map).
+
+from uastpr.stages.map import PROFILE_KEYS
+
+
+rule map_scenario:
+    localrule: True
+    input:
+        ir=rules.reduce_blom.output.ir_tif,
+        contours=rules.reduce_blom.output.contours,
+        population="results/{scenario}/inputs/population.tif",
+        routes=he_variant_files("routes.geojson"),
+    output:
+        html=report("results/{scenario}/map.html", caption="../report/map.rst", category="Maps"),
+    params:
+        ratios=config["plan"]["ratios"],
+        hub_xy=config["scenario"]["hub_xy"],
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/map_scenario/{scenario}.log",
+    script:
+        "../../scripts/map_scenario.py"
+
+
+rule profile_he_routes:
+    localrule: True
+    input:
+        store="results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr",
+        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        table=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
+                     caption="../report/map_route_profiles_table.rst", category="He 2022"),
+        figure=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
+                      caption="../report/map_route_profiles.rst", category="He 2022"),
+    params:
+        cfg=cfg_keys(*PROFILE_KEYS),
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/profile_he_routes/{scenario}_{ratio}.log",
+    benchmark:
+        "benchmarks/profile_he_routes/{scenario}_{ratio}.tsv"
+    script:
+        "../../scripts/profile_he_routes.py"
