@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pandas as pd
@@ -162,12 +163,13 @@ def test_route_profiles_of_stored_runs_equal_the_reuse_estimates():
 
 
 def test_profile_he_routes_stage(tmp_path):
-    """The rule's function on a real He store: CSV sums equal the store's CGRf, one figure."""
+    """The rules' functions on a real He store: CSV sums equal the store's CGRf; the figure."""
     import geopandas as gpd
 
     from uastpr import store
+    from uastpr.figures_routes import route_profiles_figure
     from uastpr.io import write_raster
-    from uastpr.stages.map import PROFILE_KEYS, profile_he_routes
+    from uastpr.stages.map import PROFILE_KEYS, plot_route_profiles, profile_he_routes
     from uastpr.stages.simulate import chunk_from_runs
 
     params = _params()
@@ -194,12 +196,28 @@ def test_profile_he_routes_stage(tmp_path):
     cfg = {k: CFG[k] for k in ("seed", "model", "profile", "ua_types")}
     cfg["demand"] = {"he": {k: CFG["demand"]["he"][k] for k in ("ua_type", "payload_kg")}}
     assert set(PROFILE_KEYS) == {"seed", "model", "profile", "ua_types", "demand.he.ua_type", "demand.he.payload_kg"}
-    outputs = {"table": tmp_path / "route_profiles.csv", "figure": tmp_path / "route_profiles.png"}
+    outputs = {"table": tmp_path / "route_profiles.csv"}
     profile_he_routes({"store": tmp_path / "sim.zarr", "paths": tmp_path / "paths.gpkg",
-                       "population": tmp_path / "population.tif"}, outputs, cfg=cfg, ratio="1-1", label="t")
+                       "population": tmp_path / "population.tif"}, outputs, cfg=cfg, ratio="1-1")
     table = pd.read_csv(outputs["table"])
     assert sorted(table["route_id"].unique()) == ["r1-1_d2", "r1-1_d5"]
     g = table.groupby("dest_id")
     np.testing.assert_allclose(g["cgrf"].sum().to_numpy(), res.cgrf, rtol=1e-7)   # CSV: 9 significant digits
     np.testing.assert_allclose(g["share"].sum().to_numpy(), 1.0, rtol=1e-7)
-    assert outputs["figure"].stat().st_size > 10_000
+    # the figure, panels ordered by the routes' share of the annual CGR (routes.geojson)
+    routes = {"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"route_id": rid, "annual_cgr_share": sh}, "geometry": None}
+        for rid, sh in (("r1-1_d2", 0.25), ("r1-1_d5", 0.75))]}
+    (tmp_path / "routes.geojson").write_text(json.dumps(routes))
+    fig = tmp_path / "route_profiles.png"
+    plot_route_profiles({"table": outputs["table"], "routes": tmp_path / "routes.geojson"}, {"figure": fig},
+                        ratio="1-1", label="t")
+    assert fig.stat().st_size > 10_000
+    assert route_profiles_figure(table, tmp_path / "f.png", label="t", ratio="1:1",
+                                 annual_cgr_share={"r1-1_d2": 0.25, "r1-1_d5": 0.75}) == ["r1-1_d5", "r1-1_d2"]
+    assert route_profiles_figure(table, tmp_path / "f.png", label="t", ratio="1:1", max_panels=1) == ["r1-1_d2"]
+    routes["features"].pop()
+    (tmp_path / "routes.geojson").write_text(json.dumps(routes))
+    with pytest.raises(ValueError, match=r"no routes \['r1-1_d5'\]"):
+        plot_route_profiles({"table": outputs["table"], "routes": tmp_path / "routes.geojson"}, {"figure": fig},
+                            ratio="1-1", label="t")

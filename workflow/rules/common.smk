@@ -165,7 +165,10 @@ def he2022_targets():
 def map_targets():
     """The scenario's interactive map and the risk profiles of the He routes of every ratio (map.smk)."""
     return expand("results/{scenario}/map.html", scenario=SCENARIO) + expand(
-        "results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
+        [
+            "results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
+            "results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
+        ],
         scenario=SCENARIO,
         ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
     )

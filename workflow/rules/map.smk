@@ -33,11 +33,8 @@ rule profile_he_routes:
     output:
         table=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
                      caption="../report/map_route_profiles_table.rst", category="He 2022"),
-        figure=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
-                      caption="../report/map_route_profiles.rst", category="He 2022"),
     params:
         cfg=cfg_keys(*PROFILE_KEYS),
-        label=config["scenario"]["label"],
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -46,3 +43,21 @@ rule profile_he_routes:
         "benchmarks/profile_he_routes/{scenario}_{ratio}.tsv"
     script:
         "../../scripts/profile_he_routes.py"
+
+
+rule plot_route_profiles:
+    localrule: True
+    input:
+        table=rules.profile_he_routes.output.table,
+        routes=rules.export_he_routes.output.geojson,
+    output:
+        figure=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
+                      caption="../report/map_route_profiles.rst", category="He 2022"),
+    params:
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/plot_route_profiles/{scenario}_{ratio}.log",
+    script:
+        "../../scripts/plot_route_profiles.py"

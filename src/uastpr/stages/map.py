@@ -4,8 +4,9 @@
   (:mod:`uastpr.webmap`): Blom IR raster with its contours, population, hub, the He routes
   of every ratio coloured by CGRfh, and, when given, the SORA footprints of each ratio.
 * :func:`profile_he_routes` — per He route, the share of its CGRf per 100 m of track
-  (:mod:`uastpr.route_profile`), from the ratio's stored runs: a CSV of all routes and a
-  small-multiples figure.
+  (:mod:`uastpr.route_profile`), from the ratio's stored runs: a CSV of all routes;
+* :func:`plot_route_profiles` — their small-multiples figure (a presentation rule: the
+  scenario label reaches it, not the CSV).
 """
 
 from __future__ import annotations
@@ -70,10 +71,10 @@ def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str) -> None:
              sum(len(fc["features"]) for fc in routes.values()), "with" if footprints else "no", size / 1e6)
 
 
-def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str, label: str) -> None:
+def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     """Risk profiles of the routes of one He ratio (wildcard ``ratio`` is its tag, "1-4"): the
-    CSV ``outputs["table"]`` (:data:`uastpr.route_profile.PROFILE_COLUMNS`) and the figure
-    ``outputs["figure"]``, from the ratio's stored runs (``store``), ``paths`` and ``population``."""
+    CSV ``outputs["table"]`` (:data:`uastpr.route_profile.PROFILE_COLUMNS`) from the ratio's
+    stored runs (``store``), its ``paths`` and the ``population``."""
     r = ratio_from_tag(ratio)
     paths = read_paths(inputs["paths"], r)
     root = store.open_store(inputs["store"])
@@ -93,11 +94,19 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str, label: str) -> 
         seed=cfg["seed"], **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS})
     with atomic_path(outputs["table"]) as tmp:
         table.to_csv(tmp, index=False, float_format="%.9g")
-    cgrf = table.groupby("route_id", sort=False)["cgrf_route"].first()
-    annual = pd.Series(np.asarray(root["weight"][:], dtype=float) * cgrf.loc[rids].to_numpy(), index=rids)
-    share = (annual / annual.sum()).to_dict() if annual.sum() > 0 else None
-    shown = route_profiles_figure(table, outputs["figure"], label=label, ratio=r, annual_cgr_share=share)
-    log.info("ratio %s: profiles of %d routes (%d bins of %g m, %d runs), %d drawn", r, len(rids), len(table),
-             route_profile.BIN_M, len(runs["run_path"]), len(shown))
+    log.info("ratio %s: profiles of %d routes (%d bins of %g m) from %d stored runs", r, len(rids), len(table),
+             route_profile.BIN_M, len(runs["run_path"]))
 
 
+def plot_route_profiles(inputs, outputs, *, ratio: str, label: str) -> None:
+    """The small-multiples figure ``outputs["figure"]`` of one ratio's route profiles (``table``),
+    the routes ordered by their share of the annual CGR (``routes``, routes.geojson)."""
+    table = pd.read_csv(inputs["table"])
+    fc = _read_geojson(inputs["routes"])
+    share = {f["properties"]["route_id"]: f["properties"]["annual_cgr_share"] for f in fc["features"]}
+    missing = sorted(set(table["route_id"]) - set(share))
+    if missing:
+        raise ValueError(f"{inputs['routes']}: no routes {missing[:5]} of {inputs['table']}")
+    shown = route_profiles_figure(table, outputs["figure"], label=label, ratio=ratio_from_tag(ratio),
+                                  annual_cgr_share=share)
+    log.info("ratio %s: %d of %d route profiles drawn", ratio, len(shown), len(share))
