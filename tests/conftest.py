@@ -1,4 +1,5 @@
-"""Shared test fixtures: repository paths and the real Delft inputs shipped in resources/delft."""
+"""Shared test fixtures: repository paths, the real Delft inputs shipped in resources/delft, and the
+quick run of the workflow (a session fixture: one run for every test module that reads it)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[1]
 DELFT = REPO / "resources" / "delft"
 KNMI_RAW = DELFT / "knmi" / "KNMI_344_hourly_2013-2018_DD_FH_raw.txt"
 KNMI_CSV = DELFT / "knmi" / "knmi_344_hourly_2013_2018.csv"
+QUICK = REPO / "config" / "quick.yaml"
 CBS_WIJK_2017 = DELFT / "population" / "cbs_wijk_2017_attrs_on_2016_generalized_geom_delft_region.geojson"
 
 
@@ -23,3 +27,12 @@ def snakemake(*args, cwd=None, check=True, timeout=900):
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+@pytest.fixture(scope="session")
+def quick_run(tmp_path_factory):
+    """The working directory of the workflow's default targets run on config/quick.yaml (minutes;
+    once per session, shared by tests/test_workflow_simulation.py and tests/test_browser.py)."""
+    wd = tmp_path_factory.mktemp("quick")
+    snakemake("--cores", "2", "--configfile", str(QUICK), "-d", str(wd))
+    return wd

@@ -15,19 +15,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import REPO, snakemake
+from conftest import QUICK, REPO, snakemake
 from uastpr.io import read_raster
 
 pytestmark = pytest.mark.slow  # end-to-end runs of the workflow (minutes)
-
-QUICK = REPO / "config" / "quick.yaml"
-
-
-@pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    wd = tmp_path_factory.mktemp("quick")
-    snakemake("--cores", "2", "--configfile", str(QUICK), "-d", str(wd))
-    return wd
 
 
 def _finite(obj):
@@ -136,7 +127,7 @@ def test_a_fatality_sweep_value_plans_no_crash_simulation(quick_run, tmp_path):
 #: Rules that only draw figures or write tables: all a scenario label reaches.
 PRESENTATION_RULES = {"plot_population_map", "plot_wind", "plot_he_paths", "plot_blom_risk", "plot_flight_profiles",
                       "compare_blom", "summarize_he_experiment1", "summarize_he_experiment2",
-                      "summarize_he_experiment3"}
+                      "summarize_he_experiment3", "map_scenario", "plot_route_profiles"}
 
 
 def _planned_rules(out: str) -> set[str]:
