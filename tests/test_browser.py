@@ -1,0 +1,310 @@
+"""The scenario map and the Snakemake report of the quick run in a real headless browser.
+
+A module fixture installs Debian's ``chromium`` if it is missing (``apt-get``, as the SLURM
+test installs SLURM) and starts it headless; the tests drive it through the Chrome DevTools
+protocol (a WebSocket, ``websocket-client``), which reports every console message and
+uncaught exception of the page directly, so no chromedriver/selenium layer is needed.
+
+* the quick run's ``map.html``: loads with no console error or exception, Bokeh has every
+  layer by name with its data (route numbers equal ``routes.geojson``'s), each layer is
+  rendered (has a view), hovering a route shows its numbers, and a screenshot is not blank;
+* the same map with a SORA footprint GeoJSON written here: the footprint layer is drawn;
+* ``snakemake --report``: the report opens with no console error, lists the map and the
+  figures, and one figure opened from it shows its image.
+
+Skipped, with the reason, only where chromium cannot be installed (no root, no network or no
+apt-get); any failure after that is a failure.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import QUICK, snakemake
+from uastpr import webmap
+from uastpr.grid import lonlat_transformer
+from uastpr.plan import ratio_tag
+
+pytestmark = pytest.mark.slow
+
+PACKAGES = ("chromium",)
+S = "results/quick"
+RATIOS = ("0:1", "1:4", "1:1", "4:1", "1:0")   # config/config.yaml's plan.ratios (the quick run's)
+
+
+def _install_chromium() -> str:
+    """The chromium binary, installed with apt-get if missing (pytest.skip where that is impossible)."""
+    exe = shutil.which("chromium")
+    if exe:
+        return exe
+    if os.geteuid() != 0:
+        pytest.skip(f"chromium is not installed and the tests do not run as root, so `apt-get install "
+                    f"{' '.join(PACKAGES)}` is impossible")
+    if not shutil.which("apt-get"):
+        pytest.skip("chromium is not installed and there is no apt-get on this machine")
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    cmd = ["apt-get", "install", "-y", "-q", "--no-install-recommends", *PACKAGES]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+    if proc.returncode != 0:
+        # the package lists may be missing or stale (a fresh container): update once, retry
+        upd = subprocess.run(["apt-get", "update", "-q"], capture_output=True, text=True, env=env, timeout=600)
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+        if upd.returncode != 0 or proc.returncode != 0:
+            pytest.skip(f"cannot install {' '.join(PACKAGES)} with apt-get: {(upd.stderr + proc.stderr)[-600:]}")
+    exe = shutil.which("chromium")
+    assert exe, f"apt-get installed {PACKAGES} but there is no chromium on PATH:\n{proc.stdout[-2000:]}"
+    return exe
+
+
+class Chromium:
+    """Headless chromium driven through the DevTools protocol; console errors collected per page."""
+
+    def __init__(self, exe: str, width: int = 1400, height: int = 1200):
+        import websocket
+
+        self.profile = Path(tempfile.mkdtemp(prefix="uastpr-chromium-"))
+        # --no-sandbox: the tests run as root in CI, where chromium's sandbox refuses to start
+        self.proc = subprocess.Popen(
+            [exe, "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
+             "--no-default-browser-check", "--allow-file-access-from-files", "--remote-debugging-port=0",
+             "--remote-allow-origins=*", f"--user-data-dir={self.profile}", f"--window-size={width},{height}",
+             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        port_file = self.profile / "DevToolsActivePort"   # chromium writes its port here
+        deadline = time.monotonic() + 60
+        while not (port_file.exists() and port_file.read_text().strip()):
+            assert self.proc.poll() is None, f"chromium exited ({self.proc.returncode}) before it listened"
+            assert time.monotonic() < deadline, "chromium did not open its DevTools port within 60 s"
+            time.sleep(0.1)
+        port = int(port_file.read_text().split()[0])
+        tabs = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=30))
+        tab = next(t for t in tabs if t["type"] == "page")
+        self.ws = websocket.create_connection(tab["webSocketDebuggerUrl"], timeout=60)
+        self.n = 0
+        self.events: list[dict] = []
+        for method in ("Page.enable", "Runtime.enable", "Log.enable"):
+            self.call(method)
+
+    def _recv(self) -> dict:
+        msg = json.loads(self.ws.recv())
+        if "method" in msg:
+            self.events.append(msg)
+        return msg
+
+    def call(self, method: str, **params):
+        self.n += 1
+        self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
+        while True:
+            msg = self._recv()
+            if msg.get("id") == self.n:
+                assert "error" not in msg, f"{method}: {msg['error']}"
+                return msg.get("result", {})
+
+    def open(self, path: Path, settle_s: float = 1.5) -> None:
+        """Load ``path`` (file://), wait for its load event, then ``settle_s`` for its scripts to draw."""
+        self.events.clear()
+        self.call("Page.navigate", url=path.resolve().as_uri())
+        deadline = time.monotonic() + 120
+        while not any(e["method"] == "Page.loadEventFired" for e in self.events):
+            assert time.monotonic() < deadline, f"{path} did not load within 120 s"
+            self._recv()
+        self.wait(settle_s)
+
+    def wait(self, seconds: float) -> None:
+        """Let the page run for ``seconds``, collecting its events."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.ws.settimeout(left)
+            try:
+                self._recv()
+            except Exception:  # the timeout: nothing more arrived
+                break
+        self.ws.settimeout(60)
+
+    def js(self, expr: str):
+        r = self.call("Runtime.evaluate", expression=expr, returnByValue=True, awaitPromise=True)
+        assert "exceptionDetails" not in r, f"{expr[:120]}: {r['exceptionDetails']}"
+        return r["result"].get("value")
+
+    def errors(self) -> list[str]:
+        """Console errors (SEVERE), failed assertions, uncaught exceptions and error log entries so far."""
+        out = []
+        for e in self.events:
+            m, p = e["method"], e["params"]
+            if m == "Runtime.exceptionThrown":
+                d = p["exceptionDetails"]
+                out.append(d.get("exception", {}).get("description") or d.get("text", "exception"))
+            elif m == "Runtime.consoleAPICalled" and p["type"] in ("error", "assert"):
+                out.append(" ".join(str(a.get("value", a.get("description", ""))) for a in p["args"]))
+            elif m == "Log.entryAdded" and p["entry"]["level"] == "error":
+                out.append(f"{p['entry']['text']} ({p['entry'].get('url', '')})")
+        return out
+
+    def screenshot(self):
+        from PIL import Image
+
+        png = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+        return Image.open(io.BytesIO(png)).convert("RGB")
+
+    def close(self) -> None:
+        try:
+            self.ws.close()
+        finally:
+            self.proc.terminate()
+            try:
+                self.proc.wait(30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+            shutil.rmtree(self.profile, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    c = Chromium(_install_chromium())
+    yield c
+    c.close()
+    assert c.proc.poll() is not None
+
+
+# JavaScript helpers: the names of the models that have a view (are rendered), a route's point
+# on screen, and the text of Bokeh's tooltips (they live in shadow roots).
+VIEWS = "[...Bokeh.index.all_views()].map(v => v.model.name).filter(Boolean)"
+ROUTE_POINT = """((name, i) => {
+  const rv = [...Bokeh.index.all_views()].find(v => v.model.name === name);
+  const d = rv.model.data_source.data, k = Math.max(1, Math.floor(d.xs[i].length / 2));
+  const x = (d.xs[i][k] + d.xs[i][k - 1]) / 2, y = (d.ys[i][k] + d.ys[i][k - 1]) / 2;
+  const pv = rv.plot_view, b = pv.canvas_view.el.getBoundingClientRect();
+  return [b.left + pv.frame.x_scale.compute(x), b.top + pv.frame.y_scale.compute(y)];
+})"""
+TOOLTIPS = """(() => { const out = [];
+  const walk = (n) => { if (!n) return; if (n.shadowRoot) walk(n.shadowRoot);
+    for (const c of n.children || []) walk(c);
+    if (n.classList && [...n.classList].some(c => c.toLowerCase().includes('tooltip'))) out.push(n.textContent); };
+  walk(document.body); return out.join(' | '); })()"""
+
+
+def _layer_names(footprint_ratios=()) -> list[str]:
+    return [*webmap.LAYER_NAMES, *(webmap.contour_layer(v) for v in (1e-6, 1e-5, 1e-4)),
+            *(webmap.route_layer(r) for r in RATIOS), *(webmap.footprint_layer(r) for r in footprint_ratios)]
+
+
+def _not_blank(img) -> None:
+    a = np.asarray(img).reshape(-1, 3)
+    colours = np.unique(a, axis=0)
+    assert len(colours) > 200, f"screenshot has only {len(colours)} colours"
+    # the IR raster's reds and the routes' colours cover part of the page, not one pixel or two
+    reddish = (a[:, 0] > 180) & (a[:, 1] < 150) & (a[:, 2] < 100)
+    assert reddish.mean() > 0.002, reddish.mean()
+
+
+def test_map_in_browser(quick_run, browser, tmp_path):
+    page = quick_run / S / "map.html"
+    assert page.stat().st_size < 5e6                       # a few MB at most
+    browser.open(page)
+    assert browser.errors() == []
+    assert browser.js("Bokeh.documents.length") == 1
+    doc_types = browser.js(f"{json.dumps(_layer_names())}.map(n => "
+                           "{ const m = Bokeh.documents[0].get_model_by_name(n); return m && m.type; })")
+    assert doc_types == ["GlyphRenderer"] * len(_layer_names())
+    assert set(_layer_names()) <= set(browser.js(VIEWS))    # every layer has a view: it is drawn
+    assert browser.js("Bokeh.documents[0].get_model_by_name('population').visible") is False
+    # the route data in the page are routes.geojson's
+    for ratio in RATIOS:
+        fc = json.loads((quick_run / S / f"he2022/risk_ratio~{ratio_tag(ratio)}/routes.geojson").read_text())
+        got = browser.js(f"(() => {{ const d = Bokeh.documents[0].get_model_by_name({json.dumps(webmap.route_layer(ratio))})"
+                         ".data_source.data; return [d.route_id, d.cgrfh, d.flights_per_year, d.length_m]; })()")
+        props = [f["properties"] for f in fc["features"]]
+        assert got == [[p[k] for p in props] for k in ("route_id", "cgrfh", "flights_per_year", "length_m")]
+    _not_blank(browser.screenshot())
+
+    # hover: only ratio 1:1 shown; the tooltip shows the numbers of the route under the mouse
+    browser.js("Bokeh.documents[0].all_models.forEach(m => { if (m.name && m.name.startsWith('routes ') "
+               "&& m.name !== 'routes 1:1') m.visible = false; })")
+    fc = json.loads((quick_run / S / "he2022/risk_ratio~1-1/routes.geojson").read_text())
+    by_id = {f["properties"]["route_id"]: f["properties"] for f in fc["features"]}
+    x, y = browser.js(f"{ROUTE_POINT}('routes 1:1', {len(by_id) // 2})")
+    browser.call("Input.dispatchMouseEvent", type="mouseMoved", x=x, y=y)
+    browser.wait(1.0)
+    text = browser.js(TOOLTIPS)
+    m = re.search(r"route: (\S+) \(ratio 1:1\).*?CGRfh \(per flight h\): (\S+) \[(\S+), (\S+)\]", text)
+    assert m, text[:500]
+    p = by_id[m.group(1)]
+    for got, key in zip(m.groups()[1:], ("cgrfh", "cgrfh_ci95_lo", "cgrfh_ci95_hi")):
+        assert float(got) == pytest.approx(p[key], rel=1e-3)  # shown with 4 significant digits
+    assert f"UA type: {p['ua_type']}" in re.sub(r"\s+", " ", text)
+    assert browser.errors() == []
+
+
+def test_map_with_sora_footprints_in_browser(quick_run, browser, tmp_path):
+    from uastpr.stages.map import map_scenario
+
+    res = quick_run / S
+    hub = (84500.0, 446500.0)
+    tr = lonlat_transformer("EPSG:28992")
+    fps = []
+    for k, ratio in enumerate(RATIOS):
+        ring = np.array([(-150, -80), (150, -80), (150, 80), (-150, 80), (-150, -80)]) * (1 + 0.3 * k) + hub
+        lon, lat = tr.transform(ring[:, 0], ring[:, 1])
+        fc = {"type": "FeatureCollection", "features": [{
+            "type": "Feature", "properties": {"route": f"r{ratio_tag(ratio)}_d0", "igrc": 4 + k % 2,
+                                              "density": 2500.0},
+            "geometry": {"type": "Polygon", "coordinates": [[[float(a), float(b)] for a, b in zip(lon, lat)]]}}]}
+        fps.append(tmp_path / f"sora_{k}.geojson")
+        fps[-1].write_text(json.dumps(fc))
+    inputs = {"ir": res / "blom2021/ir.tif", "contours": res / "blom2021/ir_contours.gpkg",
+              "population": res / "inputs/population.tif",
+              "routes": [res / f"he2022/risk_ratio~{ratio_tag(r)}/routes.geojson" for r in RATIOS],
+              "footprints": fps}
+    page = tmp_path / "map.html"
+    map_scenario(inputs, {"html": page}, ratios=list(RATIOS), hub_xy=list(hub), label="quick with footprints")
+    browser.open(page)
+    assert browser.errors() == []
+    assert set(_layer_names(RATIOS)) <= set(browser.js(VIEWS))
+    got = browser.js("Bokeh.documents[0].get_model_by_name('sora 1:4').data_source.data.igrc")
+    assert got == [5]
+    _not_blank(browser.screenshot())
+
+
+def test_snakemake_report_in_browser(quick_run, browser, tmp_path):
+    report = tmp_path / "report.html"
+    snakemake("--report", str(report), "--configfile", str(QUICK), "-d", str(quick_run))
+    browser.open(report, settle_s=3.0)
+    assert browser.errors() == []
+    text = browser.js("document.body.innerText")
+    for category in ("Maps", "Blom 2021", "He 2022"):
+        assert category in text, text[:1000]
+    # the report's own data: every result it embeds, the map among them
+    results = browser.js("Object.keys(results)")
+    assert f"{S}/map.html" in results and f"{S}/blom2021/figures/fig7_ir_surface.png" in results
+    # open one figure the way a reader does: its category, then the eye icon of its row
+    click = """(name) => { const els = [...document.querySelectorAll('a, button, li, div, span, td')]
+                 .filter(e => e.innerText && e.innerText.trim() === name);
+                 if (!els.length) return false; els[els.length - 1].click(); return true; }"""
+    eye = """(name) => { const els = [...document.querySelectorAll('td, tr, div, span, a')]
+               .filter(e => e.innerText && e.innerText.trim() === name);
+               if (!els.length) return 'no row'; let row = els[els.length - 1];
+               for (let k = 0; k < 4 && row && !row.querySelector('svg'); k++) row = row.parentElement;
+               const b = row && row.querySelector('svg'); if (!b) return 'no icon';
+               (b.closest('a, button') || b).dispatchEvent(new MouseEvent('click', {bubbles: true})); return true; }"""
+    assert browser.js(f"({click})('Blom 2021')") is True
+    browser.wait(1.5)
+    assert browser.js(f"({eye})('{S}/blom2021/figures/fig7_ir_surface.png')") is True
+    browser.wait(2.0)
+    sizes = browser.js("[...document.querySelectorAll('img')].filter(i => i.complete)"
+                       ".map(i => [i.naturalWidth, i.naturalHeight])")
+    assert any(w > 500 and h > 300 for w, h in sizes), sizes
+    assert browser.errors() == []
+    _not_blank(browser.screenshot())
