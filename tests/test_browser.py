@@ -10,7 +10,9 @@ uncaught exception of the page directly, so no chromedriver/selenium layer is ne
   rendered (has a view), hovering a route shows its numbers, and a screenshot is not blank;
 * the same map with a SORA footprint GeoJSON written here: the footprint layer is drawn;
 * ``snakemake --report``: the report opens with no console error, lists the map and the
-  figures, and one figure opened from it shows its image.
+  figures, and one figure opened from it shows its image; the map opened from the zip report
+  draws its Bokeh document in the report's frame (the single-file report embeds it as a data:
+  URL, which Chromium refuses over 2 MB).
 
 Skipped, with the reason, only where chromium cannot be installed (no root, no network or no
 apt-get); any failure after that is a failure.
@@ -28,6 +30,7 @@ import subprocess
 import tempfile
 import time
 import urllib.request
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -306,5 +309,35 @@ def test_snakemake_report_in_browser(quick_run, browser, tmp_path):
     sizes = browser.js("[...document.querySelectorAll('img')].filter(i => i.complete)"
                        ".map(i => [i.naturalWidth, i.naturalHeight])")
     assert any(w > 500 and h > 300 for w, h in sizes), sizes
+    assert browser.errors() == []
+    _not_blank(browser.screenshot())
+
+    # the map, opened from the report: Chromium loads no data: URL over 2 MB into a frame, which
+    # is how the single-file report embeds an HTML result, so the map is opened from the zip
+    # report (files beside report.html): a frame holding the page, its Bokeh document drawn
+    snakemake("--report", str(tmp_path / "report.zip"), "--configfile", str(QUICK), "-d", str(quick_run))
+    with zipfile.ZipFile(tmp_path / "report.zip") as z:
+        z.extractall(tmp_path / "unzipped")
+    (home,) = (tmp_path / "unzipped").glob("*/report.html")
+    browser.open(home, settle_s=3.0)
+    assert browser.errors() == []
+    assert browser.js(f"({click})('Maps')") is True
+    browser.wait(1.5)
+    n_events = len(browser.events)
+    assert browser.js(f"({eye})('{S}/map.html')") is True
+    browser.wait(4.0)
+    frames = browser.js("[...document.querySelectorAll('iframe')].map(f => f.src)")
+    assert len(frames) == 1 and frames[0].startswith("file://") and frames[0].endswith("/map.html"), frames
+    contexts = [e["params"]["context"] for e in browser.events[n_events:]
+                if e["method"] == "Runtime.executionContextCreated"
+                and e["params"]["context"].get("auxData", {}).get("isDefault")]
+    found = []
+    for ctx in contexts:   # the frame's own JavaScript context (another origin than the report's)
+        r = browser.call("Runtime.evaluate", contextId=ctx["id"], returnByValue=True,
+                         expression="typeof Bokeh === 'undefined' ? null : Bokeh.documents[0]"
+                                    ".get_model_by_name('routes 1:1').data_source.data.route_id.length")
+        found.append(r["result"].get("value"))
+    n_routes = len(json.loads((quick_run / S / "he2022/risk_ratio~1-1/routes.geojson").read_text())["features"])
+    assert n_routes in found, found
     assert browser.errors() == []
     _not_blank(browser.screenshot())
