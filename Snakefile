@@ -31,6 +31,7 @@ include: "workflow/rules/indicators.smk"
 include: "workflow/rules/sora.smk"
 include: "workflow/rules/experiment.smk"
 include: "workflow/rules/operation.smk"
+include: "workflow/rules/map.smk"
 
 
 rule all:
@@ -40,6 +41,7 @@ rule all:
         he2022_targets(),
         operation_targets(),
         SORA_TARGETS,
+        map_targets(),
     default_target: True
 
 

@@ -117,6 +117,14 @@ def operation_targets(required=False):
     )
 
 
+def operation_map_input(wildcards):
+    """The operator's routes and SORA footprints for the map, when operation.routes.path is set."""
+    if config["operation"]["routes"]["path"] is None:
+        return {}
+    return {"operation_routes": f"results/{wildcards.scenario}/operation/routes.geojson",
+            "operation_footprints": f"results/{wildcards.scenario}/operation/sora_footprints.geojson"}
+
+
 def operation_required_targets(wildcards):
     """The ``operation`` target's inputs (an input function, so that only that target needs a route file)."""
     return operation_targets(required=True)
@@ -202,6 +210,18 @@ def he2022_targets():
         scenario=SCENARIO,
     ) + expand(
         "results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
+        scenario=SCENARIO,
+        ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
+    )
+
+
+def map_targets():
+    """The scenario's interactive map and the risk profiles of the He routes of every ratio (map.smk)."""
+    return expand("results/{scenario}/map.html", scenario=SCENARIO) + expand(
+        [
+            "results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
+            "results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
+        ],
         scenario=SCENARIO,
         ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
     )
