@@ -142,8 +142,9 @@ def test_hubs_from_the_config():
     base = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
     cfg = validate_config(base)
     assert hubs_xy(cfg) == [[84500.0, 446500.0]]
-    cfg = validate_config({**base, "operation": {"hubs": [{"name": "a", "xy": [84500, 446500]},
-                                                          {"name": "b", "lonlat": [4.37691, 51.98546]}]}})
+    wide = {**base["scenario"], "extent": [80500, 441000, 89000, 451000]}
+    cfg = validate_config({**base, "scenario": wide, "operation": {"hubs": [{"name": "a", "xy": [84500, 446500]},
+                                                                            {"name": "b", "lonlat": [4.37691, 51.98546]}]}})
     h = hubs_xy(cfg)
     assert h[0] == [84500.0, 446500.0] and h[1] == pytest.approx([85600, 444600], abs=1.0)
     with pytest.raises(ConfigError, match=r"operation.hubs\[0\]' \('a'\): give one of xy and lonlat"):
@@ -230,3 +231,35 @@ def test_the_service_area_stage_writes_the_grid_and_the_reduction_uses_it(popula
     assert res["service_area_km2"] == pytest.approx((1.9 * 1.0) + (2.0 * 2.0), rel=1e-9)
     assert res["residents_in_service_area"] == pytest.approx(population[sh >= 0].sum(), rel=1e-12)
     assert read_raster(tmp_path / "sa.tif")[2]["hubs"] == "west,east"
+
+
+def test_the_demand_stages_fly_from_several_hubs(population, wind, tmp_path):
+    from uastpr.io import read_json
+    from uastpr.stages.demand import build_he_destinations, sample_blom_demand
+
+    write_raster(tmp_path / "population.tif", population, GRID, units="persons per cell", description="test")
+    write_table(wind.assign(speed10_ms=3.0, dd_deg=0.0), tmp_path / "wind.parquet")
+    blom = {"n_flights": None, "parcels_per_person_per_year": 10.0, "payload_min_kg": 0.2, "payload_max_kg": 1.0}
+    out = {"flights": tmp_path / "flights.parquet", "summary": tmp_path / "blom.json"}
+    sample_blom_demand({"population": tmp_path / "population.tif", "wind": tmp_path / "wind.parquet"}, out, seed=5,
+                       hubs_xy=[list(h) for h in HUBS], service_radius_m=RADIUS, blom=blom, ua_types=UA, cutoff_ms=10.0)
+    summary = read_json(out["summary"])
+    union = (GRID.distance_from(*HUBS[0]) <= RADIUS) | (GRID.distance_from(*HUBS[1]) <= RADIUS)
+    assert summary["residents_within_radius"] == pytest.approx(population[union].sum(), rel=1e-12)
+    assert summary["n_flights"] == round(10.0 * population[union].sum())
+    assert sum(summary["flights_by_hub"]) == summary["n_flights"] and min(summary["flights_by_hub"]) > 0
+    he = {"service_radius_m": RADIUS, "od_cell_m": 200.0, "density_threshold_per_km2": 0.0,
+          "packages_per_person_per_year": 1.0}
+    out = {"od": tmp_path / "od.parquet", "summary": tmp_path / "he.json"}
+    build_he_destinations({"population": tmp_path / "population.tif"}, out, hubs_xy=[list(h) for h in HUBS], he=he)
+    s = read_json(out["summary"])
+    assert s["destinations_by_hub"] == [int(v) for v in pd.read_parquet(out["od"])["hub"].value_counts().sort_index()]
+    assert min(s["destinations_by_hub"]) > 0
+
+
+def test_every_hubs_discs_must_fit_the_extent():
+    base = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+    with pytest.raises(ConfigError, match=r"'demand.he.service_radius_m': 3100 m around hub 'south' at \[85600.0, "
+                                          r"443000.0\] reaches outside scenario.extent"):
+        validate_config({**base, "operation": {"hubs": [{"name": "c", "xy": [84500, 446500]},
+                                                        {"name": "south", "xy": [85600, 443000]}]}})

@@ -8,6 +8,9 @@
 #   snakemake --cores 2 operation --configfile config/examples/delft-operator.yaml   (the routes only)
 #   snakemake --cores 2 --configfile config/examples/delft-operator.yaml             (everything)
 scenario:
+  # 1 km further south and 0.5 km further east than the default, so that He's 3.1 km disc
+  # around the campus hub fits
+  extent: [80500, 441000, 89000, 451000]
   name: delft-operator
   label: "real Delft, two hubs: CBS buurten on WorldCover built-up, KNMI 344"
 operation:

@@ -6,6 +6,9 @@
 # Results go to results/delft-areas/.
 #   snakemake --cores 2 --configfile config/examples/delft-service-areas.yaml
 scenario:
+  # 1 km further south and 0.5 km further east than the default, so that He's 3.1 km disc
+  # around the campus hub fits
+  extent: [80500, 441000, 89000, 451000]
   name: delft-areas
   label: "real Delft, two hubs with service areas: CBS buurten on WorldCover built-up, KNMI 344"
 operation:

@@ -419,6 +419,15 @@ def _operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
     xmin, ymin, xmax, ymax = cfg["scenario"]["extent"]
     errs = [f"config key 'operation.hubs': hub '{h.name}' at [{h.x:.1f}, {h.y:.1f}] lies outside scenario.extent "
             f"{cfg['scenario']['extent']}" for h in hubs if not (xmin <= h.x < xmax and ymin <= h.y < ymax)]
+    if op["hubs"] is not None and not errs and op["service_areas"]["path"] is None:
+        # the service discs of every hub must lie in the grid, as the scenario hub's must
+        radii = {"scenario.service_radius_m": cfg["scenario"]["service_radius_m"],
+                 "demand.he.service_radius_m": cfg["demand"]["he"]["service_radius_m"]}
+        for h in hubs:
+            margin = min(h.x - xmin, xmax - h.x, h.y - ymin, ymax - h.y)
+            errs += [f"config key '{key}': {r} m around hub '{h.name}' at [{h.x:.1f}, {h.y:.1f}] reaches outside "
+                     f"scenario.extent {cfg['scenario']['extent']} (widen the extent)"
+                     for key, r in radii.items() if r > margin + 1e-9]
     rc = op["routes"]
     if rc["ua_type"] is not None and rc["ua_type"] not in ua_names:
         errs.append(f"config key 'operation.routes.ua_type': '{rc['ua_type']}' is not one of ua_types {ua_names}")

@@ -67,11 +67,15 @@ def _check_service_area(grid: Grid, hub_xy, radius_m: float) -> tuple[float, flo
     return hx, hy
 
 
-def _check_hubs(grid: Grid, hub_xy, radius_m: float) -> np.ndarray:
-    """The hubs (:func:`uastpr.grid.hubs_array`), each with its service disc inside the grid."""
+def _check_hubs(grid: Grid, hub_xy, radius_m: float, discs: bool = True) -> np.ndarray:
+    """The hubs (:func:`uastpr.grid.hubs_array`), each in the grid with (``discs``: the service
+    discs are the service area) its service disc inside it."""
     hubs = hubs_array(hub_xy)
     for h in hubs:
-        _check_service_area(grid, h, radius_m)
+        if discs:
+            _check_service_area(grid, h, radius_m)
+        elif not grid.contains(float(h[0]), float(h[1])):
+            raise ValueError(f"hub_xy {tuple(h)} lies outside the grid extent {grid.bounds} (m)")
     return hubs
 
 
@@ -96,7 +100,7 @@ def residents_within(population: np.ndarray, grid: Grid, hub_xy, radius_m: float
     """Persons in the cells whose centre lies within ``radius_m`` (m) of the hub, or of any of
     several hubs, or in the service areas of ``service_hub`` (checked inputs)."""
     pop = _check_population(population, grid)
-    hubs = _check_hubs(grid, hub_xy, radius_m)
+    hubs = _check_hubs(grid, hub_xy, radius_m, service_hub is None)
     if len(hubs) == 1 and service_hub is None:
         return census.residents_within(pop, grid, hubs[0], radius_m)
     return float(pop[_served(grid, hubs, radius_m, service_hub)].sum())
@@ -219,7 +223,7 @@ def sample_blom_flights(
     hub), ``radius_m``, ``n_unserved``.
     """
     pop = _check_population(population, grid)
-    hubs = _check_hubs(grid, hub_xy, radius_m)
+    hubs = _check_hubs(grid, hub_xy, radius_m, service_hub is None)
     hx, hy = (float(c) for c in hubs[0])
     n = _check_n_flights(n_flights)
     a, b = (float(p) for p in payload_range_kg)
@@ -326,7 +330,7 @@ def he_destinations(
     the hubs).
     """
     pop = _check_population(population, grid)
-    hubs = _check_hubs(grid, hub_xy, radius_m)
+    hubs = _check_hubs(grid, hub_xy, radius_m, service_hub is None)
     hx, hy = (float(c) for c in hubs[0])
     od = float(od_cell_m)
     ratio = od / grid.cell

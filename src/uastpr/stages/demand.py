@@ -7,8 +7,7 @@ import logging
 
 import pandas as pd
 
-from ..census import residents_within
-from ..demand import blom_flight_count, he_destinations, sample_blom_flights
+from ..demand import blom_flight_count, he_destinations, residents_within, sample_blom_flights
 from ..io import read_raster, read_service_areas, write_json, write_table
 
 log = logging.getLogger(__name__)
