@@ -29,6 +29,7 @@ include: "workflow/rules/plan.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/indicators.smk"
 include: "workflow/rules/experiment.smk"
+include: "workflow/rules/convergence.smk"
 
 
 rule all:
@@ -53,3 +54,9 @@ rule he2022:
 rule experiment:
     input:
         experiment_targets(),
+
+
+# the convergence study (not part of `all`): snakemake --cores 2 convergence
+rule convergence:
+    input:
+        convergence_targets(),

@@ -271,3 +271,36 @@ def experiment_summary(table, params: list[str], path, *, label: str, name: str,
     title = f"Experiment {name}" + (f": {plain_text(description)}" if description else "")
     ax1.set_title(f"{title} [{plain_text(label)}]", fontsize=10)
     _save(fig, path)
+
+
+def convergence_figure(table, path, *, title: str, label: str):
+    """Each indicator of a convergence table (one panel each) against the runs per second, with its
+    95 % interval given the demand as bars, one series per ratio, the paper's value dashed."""
+    names = list(dict.fromkeys(table["indicator"]))
+    ncols = min(4, len(names))
+    nrows = -(-len(names) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.1 * nrows), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        rows = table[table["indicator"] == name]
+        ratios = list(dict.fromkeys(rows["ratio"].fillna("")))
+        for i, ratio in enumerate(ratios):
+            r = rows[rows["ratio"].fillna("") == ratio]
+            x = r["runs_per_second"].to_numpy(float) * 1.06 ** (i - (len(ratios) - 1) / 2)
+            y = r["estimate"].to_numpy(float)
+            err = [y - r["ci95_low"].to_numpy(float), r["ci95_high"].to_numpy(float) - y]
+            line = ax.errorbar(x, y, yerr=err, fmt="o-", ms=3, capsize=2, lw=1, label=ratio or "this run")
+            paper = r["paper"].dropna()
+            if len(paper):
+                ax.axhline(float(paper.iloc[0]), color=line[0].get_color(), ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("crash runs per second of flight")
+        ax.tick_params(labelsize=7)
+        if len(ratios) > 1:
+            ax.legend(fontsize=6, title="ratio", title_fontsize=6)
+    for ax in list(axes.flat)[len(names):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{title}: estimate and 95 % interval given the demand; paper dashed [{plain_text(label)}]",
+                 fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)

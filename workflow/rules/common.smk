@@ -32,6 +32,7 @@ wildcard_constraints:
     ratio=r"[0-9.]+-[0-9.]+",
     variant=r"risk_ratio~[0-9.]+-[0-9.]+|experiment3/[a-z_0-9]+~[0-9.e+-]+",
     value=r"[0-9.e+-]+",
+    runs=r"[0-9.e+-]+",
 
 
 def repo_path(p):
@@ -83,8 +84,9 @@ def cfg_keys(*keys):
     return config_subset(config, keys)
 
 
-def blom_chunk_stores(wildcards):
-    """All chunk stores of the Blom simulation; the flight count is known once demand is sampled."""
+def blom_chunk_stores(wildcards, pattern="results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"):
+    """All chunk stores of the Blom simulation; the flight count is known once demand is sampled.
+    ``pattern``: the stores' path (the convergence study's have its run count in it)."""
     import json
 
     summary = checkpoints.sample_blom_demand.get(scenario=wildcards.scenario).output.summary
@@ -92,8 +94,8 @@ def blom_chunk_stores(wildcards):
         n = json.load(fh)["n_flights"]
     size = config["simulation"]["chunk_size_flights"]
     return expand(
-        "results/{scenario}/blom2021/sim/chunk_{chunk}.zarr",
-        scenario=wildcards.scenario,
+        pattern,
+        **dict(wildcards.items()),
         chunk=range(max(1, -(-n // size))),
     )
 
@@ -197,6 +199,52 @@ def experiment_variant_inputs(wildcards):
             "od": f"results/{s}/he2022/demand/od_destinations.parquet",
             "population": f"results/{s}/inputs/population.tif",
             "wind": f"results/{s}/inputs/wind_120m.parquet"}
+
+
+# ---------------------------------------------------------------- the convergence study (convergence.smk)
+
+from uastpr import convergence as uconv
+
+CONV_DIR = "results/{scenario}/convergence"
+
+
+def convergence_blom_chunk_stores(wildcards):
+    """The chunk stores of the Blom simulation at run count ``wildcards.runs``."""
+    return blom_chunk_stores(wildcards, f"{CONV_DIR}/blom2021/runs_per_second~{{runs}}/sim/chunk_{{chunk}}.zarr")
+
+
+def convergence_sim_config(study, keys):
+    """A params function: the ``keys`` of the config with ``study``'s run count set to ``wildcards.runs``."""
+
+    def cfg(wildcards):
+        return config_subset(uconv.runs_config(config, study, float(wildcards.runs)), keys)
+
+    return cfg
+
+
+def convergence_indicators(wildcards):
+    """The indicators.json of every run count: the default target's at the config's own count,
+    else the convergence study's (``blom``: one per count; ``he``: per count, then per ratio)."""
+    errs = uconv.check(config)
+    if errs:
+        raise WorkflowError("\n".join(errs))
+    s = wildcards.scenario
+
+    def path(study, runs, sub):
+        if runs == uconv.default_runs(config, study):
+            return f"results/{s}/{study}/{sub}indicators.json"
+        return f"results/{s}/convergence/{study}/runs_per_second~{uconv.run_tag(runs)}/{sub}indicators.json"
+
+    return {"blom": [path("blom2021", r, "") for r in uconv.study_runs(config, "blom2021")],
+            "he": [path("he2022", r, f"risk_ratio~{ratio_tag(q)}/")
+                   for r in uconv.study_runs(config, "he2022") for q in config["plan"]["ratios"]]}
+
+
+def convergence_targets():
+    return expand(
+        [f"{CONV_DIR}/convergence.csv", f"{CONV_DIR}/blom2021.png", f"{CONV_DIR}/he2022_experiment1.png"],
+        scenario=SCENARIO,
+    )
 
 
 # ---------------------------------------------------------------- resources (cluster runs)

@@ -549,6 +549,24 @@ properties:
               wind_speed_factor: {description: factors on the wind speed, type: array, items: {type: number, minimum: 0, description: factor, default: 1.0}, default: [0.5, 0.75, 1.0, 1.25, 1.5]}
               fatality_a_j: {description: a values (J), type: array, items: {type: number, exclusiveMinimum: 0, description: J, default: 101.6}, default: [53, 103, 153, 203, 253]}
               fatality_b: {description: b values, type: array, items: {type: number, exclusiveMinimum: 0, description: spread of ln E, default: 0.538}, default: [0.138, 0.338, 0.538, 0.738, 0.938]}
+  convergence:
+    description: "The convergence study (target: snakemake convergence; not part of the default target): the Blom scenario and He Experiment I again at each run count below, with the same sampled demand and plans (only K_i = ceil(T_i x runs per second) changes; the runs of a lower count are the first runs of a higher one). A count equal to the config's own (model.runs_per_second, simulation.he_runs_per_second) is the default target's result. Results in results/<scenario>/convergence/."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      blom_runs_per_second:
+        description: Values of model.runs_per_second (crash runs per second of flight) at which the Blom scenario is simulated; 1 is Blom's own K_i = ceil(T_i / 1 s).
+        type: array
+        minItems: 1
+        items: {type: number, exclusiveMinimum: 0, description: runs per second of flight, default: 1}
+        default: [0.25, 0.5, 1, 2, 4]
+      he_runs_per_second:
+        description: Values of simulation.he_runs_per_second (crash runs per second of path) at which the He Experiment I ratios are simulated; 1 is the papers' K_i = ceil(T_i / 1 s), 50 this pipeline's default.
+        type: array
+        minItems: 1
+        items: {type: number, exclusiveMinimum: 0, description: runs per second of path, default: 50}
+        default: [1, 5, 25, 50, 100]
   experiment:
     description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter_probability~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
     type: object

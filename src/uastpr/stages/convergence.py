@@ -1,0 +1,39 @@
+"""Convergence stage (``workflow/rules/convergence.smk``): the headline indicators of the Blom
+scenario and He Experiment I at several crash-run counts, as one table and a figure per study.
+
+The simulations and reductions at each run count are the Blom and He rules themselves
+(``use rule … with:`` in the rules file, the run count in their ``cfg`` param); this stage
+only summarises their ``indicators.json`` (:mod:`uastpr.convergence`).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from .. import figures_risk as fr
+from ..convergence import convergence_table
+from ..io import atomic_path, read_json
+
+log = logging.getLogger(__name__)
+
+
+def summarize_convergence(inputs, outputs, *, blom_runs: list, he_runs: list, ratios: list, blom_default: float,
+                          he_default: float, label: str) -> None:
+    """The convergence table (``outputs["table"]``) and figures (``outputs["blom_figure"]``,
+    ``outputs["he_figure"]``) from the indicators at each run count: ``inputs["blom"]`` one file
+    per ``blom_runs`` value, ``inputs["he"]`` one per (``he_runs`` value, ratio), ratios inner."""
+    blom = {float(r): read_json(f) for r, f in zip(blom_runs, inputs["blom"], strict=True)}
+    he_files = list(inputs["he"])
+    if len(he_files) != len(he_runs) * len(ratios):
+        raise ValueError(f"expected {len(he_runs)} x {len(ratios)} He indicator files, got {len(he_files)}")
+    he = {float(r): {q: read_json(he_files[i * len(ratios) + j]) for j, q in enumerate(ratios)}
+          for i, r in enumerate(he_runs)}
+    table = convergence_table(blom, he, blom_default=float(blom_default), he_default=float(he_default),
+                              scenario=label)
+    with atomic_path(outputs["table"]) as tmp:
+        table.to_csv(tmp, index=False)
+    log.info("\n%s", table.drop(columns=["scenario"]).to_string(index=False))
+    fr.convergence_figure(table[table["study"] == "blom2021"], outputs["blom_figure"],
+                          title="Blom 2021 Table 2 vs crash runs", label=label)
+    fr.convergence_figure(table[table["study"] == "he2022"], outputs["he_figure"],
+                          title="He 2022 Tables 2-3 vs crash runs", label=label)
