@@ -137,11 +137,13 @@ def test_runs_at_a_lower_count_are_a_prefix_of_a_higher_one(he_inputs):  # noqa:
 def test_quick_convergence_workflow(tmp_path):
     """`snakemake convergence` on the quick config with two run counts per study: the row at the
     config's own count is the default target's indicators, and intervals bracket the estimates."""
-    args = ("convergence", "--configfile", str(REPO / "config" / "quick.yaml"), "--config",
-            "convergence={blom_runs_per_second: [0.1, 1], he_runs_per_second: [1, 5]}", "-d", str(tmp_path))
+    counts = tmp_path / "counts.yaml"
+    counts.write_text("convergence:\n  blom_runs_per_second: [0.1, 1]\n  he_runs_per_second: [1, 5]\n")
+    args = ("convergence", "--configfile", str(REPO / "config" / "quick.yaml"), str(counts), "-d", str(tmp_path))
     plan = snakemake("-n", *args)
     stats = (plan.stdout + plan.stderr).split("Job stats:")[1]
-    assert "simulate_convergence_blom_chunk" in stats and "simulate_convergence_he_ratio" in stats
+    # the Blom chunks appear once the demand checkpoint has run; He's ratios at 1 run/s now
+    assert "simulate_convergence_he_ratio" in stats and "sample_blom_demand" in stats
     snakemake("--cores", "2", *args)
     res = tmp_path / "results" / "quick"
     t = pd.read_csv(res / "convergence" / "convergence.csv", keep_default_na=False, na_values=[""])
