@@ -44,7 +44,7 @@ BLOM = {1.0: _ind(0.05, [0.04, 0.06], 0.02, 10.0), 4.0: _ind(0.055, [0.05, 0.06]
 HE = {5.0: {"0:1": _ind(3e-3, [2e-3, 4e-3], 1e-3, 0.8, sampled=False),
             "1:0": _ind(1.5e-3, [1.4e-3, 1.6e-3], 5e-4, 2.0, sampled=False)},
       50.0: {"0:1": _ind(3.2e-3, [3.1e-3, 3.3e-3], 1e-3, 0.75, n_runs=10000, sampled=False),
-             "1:0": _ind(1.6e-3, [1.55e-3, 1.65e-3], 5e-4, 2.5, n_runs=10000, sampled=False)}}
+             "1:0": _ind(1.6e-3, [1.55e-3, 1.65e-3], 5e-4, 2.5, n_runs=12000, sampled=False)}}
 
 
 def test_convergence_table_rows_numbers_and_intervals():
@@ -72,7 +72,7 @@ def test_convergence_table_rows_numbers_and_intervals():
         "ir_gt_1e-6_area_km2"]
     assert he.loc[("1:0", 5.0), "change_from_highest_runs"] == pytest.approx(-0.5)
     assert not he.loc[("1:0", 5.0), "highest_runs_in_ci95"] and he.loc[("0:1", 5.0), "highest_runs_in_ci95"]
-    assert he.loc[("0:1", 50.0), "n_runs"] == 20000 and he.loc[("0:1", 50.0), "default_target"]
+    assert he.loc[("1:0", 50.0), "n_runs"] == 12000 and he.loc[("0:1", 50.0), "n_runs"] == 10000 and he.loc[("0:1", 50.0), "default_target"]
     # every interval brackets its estimate
     ok = t["ci95_low"].notna()
     assert ((t.loc[ok, "ci95_low"] <= t.loc[ok, "estimate"]) & (t.loc[ok, "estimate"] <= t.loc[ok, "ci95_high"])).all()
@@ -144,7 +144,7 @@ def test_quick_convergence_workflow(tmp_path):
     stats = (plan.stdout + plan.stderr).split("Job stats:")[1]
     # the Blom chunks appear once the demand checkpoint has run; He's ratios at 1 run/s now
     assert "simulate_convergence_he_ratio" in stats and "sample_blom_demand" in stats
-    snakemake("--cores", "2", *args)
+    snakemake("--cores", "2", *args, timeout=1800)  # about 2 min alone; far longer on a shared machine
     res = tmp_path / "results" / "quick"
     t = pd.read_csv(res / "convergence" / "convergence.csv", keep_default_na=False, na_values=[""])
     assert set(t["runs_per_second"]) == {0.1, 1.0, 5.0}

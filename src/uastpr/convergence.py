@@ -82,7 +82,8 @@ def _rows(comparison: pd.DataFrame, study: str, runs: float, n_runs: int, reused
 def convergence_table(blom: dict[float, dict], he: dict[float, dict[str, dict]], *, blom_default: float,
                       he_default: float, scenario: str) -> pd.DataFrame:
     """One row per (study, indicator, ratio, runs per second): the estimate, its 95 % intervals
-    (columns :data:`CI_COLUMNS`, as in comparison.csv), the paper's value, the crash runs, whether
+    (columns :data:`CI_COLUMNS`, as in comparison.csv), the paper's value, the crash runs (of the
+    whole Blom simulation; of the He ratio), whether
     the row is the default target's result, and the change from the highest run count with
     whether that estimate lies in the row's interval given the demand.
 
@@ -102,7 +103,9 @@ def convergence_table(blom: dict[float, dict], he: dict[float, dict[str, dict]],
         comp.insert(0, "indicator", split[0])
         comp.insert(1, "ratio", split[1])
         comp = comp[comp["indicator"].isin(HE_INDICATORS)]
-        parts.append(_rows(comp, "he2022", runs, sum(i["n_runs"] for i in by_ratio.values()), runs == he_default))
+        rows = _rows(comp, "he2022", runs, 0, runs == he_default)
+        rows["n_runs"] = [int(by_ratio[q]["n_runs"]) for q in rows["ratio"]]
+        parts.append(rows)
     cols = ["study", "indicator", "ratio", "runs_per_second", "estimate", *CI_COLUMNS, "paper", "n_runs",
             "default_target", "scenario"]
     table = pd.concat(parts, ignore_index=True)[cols]
