@@ -32,6 +32,7 @@ include: "workflow/rules/sora.smk"
 include: "workflow/rules/experiment.smk"
 include: "workflow/rules/operation.smk"
 include: "workflow/rules/map.smk"
+include: "workflow/rules/convergence.smk"
 
 
 rule all:
@@ -65,3 +66,9 @@ rule operation:
 rule experiment:
     input:
         experiment_targets(),
+
+
+# the convergence study (not part of `all`): snakemake --cores 2 convergence
+rule convergence:
+    input:
+        convergence_targets(),
