@@ -95,13 +95,42 @@ def _write_csv(rows, path) -> pd.DataFrame:
     return df
 
 
+def _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, what: str) -> pd.DataFrame:
+    """``sora.csv`` and ``sora_footprints.geojson`` of a route table (``route_id``, ``ua_type``,
+    ``flights_per_year``, ``length_m``, CGRfh with its interval; LineStrings): each route with the
+    config ``route_cfg(row)`` and the buffers ``buffers_of(row, ua, that config)``."""
+    import geopandas as gpd
+
+    rows, polys = [], []
+    for row, geom in zip(routes.itertuples(index=False), routes.geometry):
+        ua = _ua_by_name(cfg, row.ua_type)
+        sora.ua_values(ua)
+        rcfg = route_cfg(row)
+        out, fp = _assess(geom, pop, grid, ua, buffers_of(row, ua, rcfg), rcfg)
+        out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
+                   cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
+        out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
+        rows.append(out)
+        polys.append(fp)
+    df = _write_csv(rows, outputs["csv"])
+    # properties as the interactive map reads them: igrc an int, or "not in SORA"; density in persons/km²
+    fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": pd.Series(list(df["igrc"]), dtype=object),
+                            "density": df["footprint_density_max_per_km2"],
+                            "density_band": df["density_band"], "buffer_m": df["buffer_used_m"]},
+                           geometry=polys, crs=routes.crs).to_crs("EPSG:4326")
+    with atomic_path(outputs["footprints"]) as tmp:
+        tmp.write_text(fps.to_json(drop_id=True))
+    log.info("%s: %d routes; iGRC %s; CGRfh meets 1e-6/fh: %s", what, len(df),
+             df["igrc"].astype(str).value_counts().to_dict(), df["meets_1e-6_per_fh"].value_counts().to_dict())
+    return df
+
+
 def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
     """One He ratio's SORA 2.5 iGRC per route: ``sora.csv`` (columns :data:`SORA_COLUMNS`: the
     footprint density, band, UA column, iGRC with the simulated buffer, at its interval's upper
     end and with the 1:1 buffer, CGRfh with its 95 % interval, whether it meets 1e-6 per
     flight hour) and ``sora_footprints.geojson`` (EPSG:4326 footprint polygons with route,
     iGRC and density); wildcard ``ratio`` is the ratio's tag ("1-4")."""
-    import geopandas as gpd
 
     from .. import routes_io
     from ..paths_io import read_paths
@@ -119,25 +148,8 @@ def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
         raise ValueError(f"{inputs['paths']}: paths in {routes.crs}, population raster in {grid.crs}")
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
     buffers = _buffers(ua, cfg, grid, hours, he["payload_kg"])
-    rows, polys = [], []
-    for row, geom in zip(routes.itertuples(index=False), routes.geometry):
-        out, fp = _assess(geom, pop, grid, _ua_by_name(cfg, row.ua_type), buffers, cfg)
-        out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
-                   cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
-        out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
-        rows.append(out)
-        polys.append(fp)
-    df = _write_csv(rows, outputs["csv"])
-    # properties as the interactive map reads them: igrc an int, or "not in SORA"; density in persons/km²
-    fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": pd.Series(list(df["igrc"]), dtype=object),
-                            "density": df["footprint_density_max_per_km2"],
-                            "density_band": df["density_band"], "buffer_m": df["buffer_used_m"]},
-                           geometry=polys, crs=routes.crs).to_crs("EPSG:4326")
-    with atomic_path(outputs["footprints"]) as tmp:
-        tmp.write_text(fps.to_json(drop_id=True))
-    log.info("ratio %s: %d routes; iGRC %s; CGRfh meets 1e-6/fh: %s", r, len(df),
-             df["igrc"].astype(str).value_counts().to_dict(), df["meets_1e-6_per_fh"].value_counts().to_dict())
-    return df
+    return _assess_routes(routes, pop, grid, cfg, lambda row: cfg, lambda row, ua, rcfg: buffers, outputs,
+                          f"ratio {r}")
 
 
 def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
@@ -155,30 +167,17 @@ def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
                                              pd.read_parquet(inputs["table"]))
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
     cache: dict = {}
-    rows, polys = [], []
-    for row, geom in zip(routes.itertuples(index=False), routes.geometry):
-        ua = _ua_by_name(cfg, row.ua_type)
-        sora.ua_values(ua)
-        rcfg = {**cfg, "profile": route_profile_cfg(cfg["profile"], row.cruise_height_m)}  # the route's heights
+
+    def route_cfg(row):  # the route's own heights
+        return {**cfg, "profile": route_profile_cfg(cfg["profile"], row.cruise_height_m)}
+
+    def buffers_of(row, ua, rcfg):  # one buffer simulation per (UA type, payload, cruise height)
         key = (row.ua_type, float(row.payload_kg), rcfg["profile"]["cruise_height_m"])
         if key not in cache:
             cache[key] = _buffers(ua, rcfg, grid, hours, float(row.payload_kg))
-        out, fp = _assess(geom, pop, grid, ua, cache[key], rcfg)
-        out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
-                   cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
-        out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
-        rows.append(out)
-        polys.append(fp)
-    df = _write_csv(rows, outputs["csv"])
-    fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": pd.Series(list(df["igrc"]), dtype=object),
-                            "density": df["footprint_density_max_per_km2"],
-                            "density_band": df["density_band"], "buffer_m": df["buffer_used_m"]},
-                           geometry=polys, crs=routes.crs).to_crs("EPSG:4326")
-    with atomic_path(outputs["footprints"]) as tmp:
-        tmp.write_text(fps.to_json(drop_id=True))
-    log.info("operation: %d routes; iGRC %s; CGRfh meets 1e-6/fh: %s", len(df),
-             df["igrc"].astype(str).value_counts().to_dict(), df["meets_1e-6_per_fh"].value_counts().to_dict())
-    return df
+        return cache[key]
+
+    return _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, "operation")
 
 
 def blom_cgrfh_by_type(table: pd.DataFrame) -> dict[str, dict]:
