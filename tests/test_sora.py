@@ -313,3 +313,17 @@ def test_assess_he_sora_writes_the_table_and_the_footprints(tmp_path):
     assert props[0]["density"] == pytest.approx(20000.0)
     lon, lat = np.array(fc["features"][0]["geometry"]["coordinates"][0]).T
     assert 4.3 < lon.min() < lon.max() < 4.4 and 51.9 < lat.min() < lat.max() < 52.1
+
+
+def test_a_compared_footprint_leaving_the_raster_is_marked_not_fatal():
+    import shapely
+
+    from uastpr.grid import Grid
+    from uastpr.stages.sora import OUTSIDE_RASTER, _compared
+
+    grid = Grid(0.0, 0.0, 1000.0, 1000.0, 5.0)
+    pop = np.full(grid.shape, 1.0)
+    line = shapely.LineString([(500, 500), (500, 900)])
+    kw = {"column": 1, "half_width_m": 11.0, "cell_m": 200.0, "controlled": False, "small_ua": False}
+    assert _compared(line, pop, grid, 40.0, kw)["igrc"] != OUTSIDE_RASTER
+    assert _compared(line, pop, grid, 130.0, kw)["igrc"] == OUTSIDE_RASTER

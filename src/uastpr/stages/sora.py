@@ -56,6 +56,23 @@ def _buffers(ua, cfg, grid, wind_uv, payload_kg) -> dict:
     return {"sim": sim, "one_to_one": one, "used": used}
 
 
+#: The iGRC of a compared buffer whose footprint leaves the population raster (its density unknown).
+OUTSIDE_RASTER = "footprint leaves the raster"
+
+
+def _compared(geom, population, grid, buffer_m, kw) -> dict:
+    """The assessment with a buffer shown for comparison (the interval's upper end, the 1:1 rule):
+    where its wider footprint leaves the population raster, its iGRC is :data:`OUTSIDE_RASTER`
+    instead of an error (the buffer in use must fit: its error names the footprint and the raster)."""
+    try:
+        return sora.assess_footprint(geom, population, grid, buffer_m=buffer_m, **kw)
+    except ValueError as exc:
+        if "reaches outside the population raster" not in str(exc):
+            raise
+        log.warning("a compared footprint (buffer %.1f m) leaves the population raster: %s", buffer_m, exc)
+        return {"igrc": OUTSIDE_RASTER}
+
+
 def _assess(geom, population, grid, ua, buffers, cfg) -> dict:
     """One row of ``sora.csv`` (without the route and CGRfh columns) and the footprint."""
     s = cfg["sora"]
@@ -67,8 +84,8 @@ def _assess(geom, population, grid, ua, buffers, cfg) -> dict:
     kw = {"column": col, "half_width_m": s["operational_volume_half_width_m"], "cell_m": cell,
           "controlled": s["controlled_ground_area"], "small_ua": small}
     used = sora.assess_footprint(geom, population, grid, buffer_m=buffers["used"], **kw)
-    hi = sora.assess_footprint(geom, population, grid, buffer_m=buffers["sim"]["ci95_hi"], **kw)
-    one = sora.assess_footprint(geom, population, grid, buffer_m=buffers["one_to_one"], **kw)
+    hi = _compared(geom, population, grid, buffers["sim"]["ci95_hi"], kw)
+    one = _compared(geom, population, grid, buffers["one_to_one"], kw)
     row = {"ua_type": ua["name"], "characteristic_dimension_m": dim, "max_speed_ms": speed,
            "ua_column": sora.column_label(col), "max_height_m": h, "density_cell_m": cell,
            "footprint_half_width_m": s["operational_volume_half_width_m"], "buffer_rule": s["buffer_rule"],
