@@ -30,13 +30,13 @@ IDS = [10, 11, 12]
 FLIGHTS = [500.0, 800.0, 200.0]
 
 
-def _routes_gpkg(path, rows):
+def _routes_gpkg(path, rows, legs="round_trip"):
     """A routes GeoPackage as ingest_routes writes it; rows: (index into DEST, flight id, cruise height)."""
     lines = [shapely.LineString([HUB, list(DEST[i])]) for i, _, _ in rows]
     table = pd.DataFrame({"route": [f"r{fid}" for _, fid, _ in rows], "flight_id": [fid for _, fid, _ in rows],
                           "flights_per_year": [FLIGHTS[i] for i, _, _ in rows], "ua_type": "small",
                           "cruise_height_m": [h for _, _, h in rows], "payload_kg": 1.0, "hub": "hub",
-                          "length_m": [g.length for g in lines], "source": "test"})
+                          "legs": legs, "length_m": [g.length for g in lines], "source": "test"})
     gpd.GeoDataFrame(table[list(ROUTE_TABLE_COLUMNS)], geometry=lines, crs=CRS).to_file(
         path, layer="routes", driver="GPKG", engine="pyogrio")
     return path
@@ -55,8 +55,8 @@ def city(tmp_path_factory):
     return d, cfg
 
 
-def _simulate(d, cfg, name, rows):
-    inputs = {"routes": _routes_gpkg(d / f"{name}.gpkg", rows), "population": d / "population.tif",
+def _simulate(d, cfg, name, rows, legs="round_trip"):
+    inputs = {"routes": _routes_gpkg(d / f"{name}.gpkg", rows, legs), "population": d / "population.tif",
               "wind": d / "wind.parquet"}
     simulate_operation(inputs, {"store": d / f"{name}.zarr"}, cfg=config_subset(cfg, OPERATION_KEYS))
     return store.open_store(d / f"{name}.zarr")
@@ -174,3 +174,33 @@ def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
     assert set(df["igrc"].astype(str)) <= {str(k) for k in range(1, 11)} | {"not in SORA"}
     fp = gpd.read_file(tmp_path / "fp.geojson")
     assert fp.crs.to_epsg() == 4326 and list(fp["route"]) == ["r10", "r11"]
+
+
+def test_one_way_routes_fly_one_leg(city, tmp_path):
+    from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
+
+    d, cfg = city
+    both = _simulate(d, cfg, "both", [(0, 10, np.nan)])
+    out = _simulate(d, cfg, "out", [(0, 10, np.nan)], legs="outbound")
+    back = _simulate(d, cfg, "back", [(0, 10, np.nan)], legs="return")
+    # the legs split the round trip's time; each leg's runs are its own (K from its own duration)
+    assert out["duration_s"][0] + back["duration_s"][0] == pytest.approx(both["duration_s"][0], rel=1e-12)
+    assert out["duration_s"][0] < both["duration_s"][0] and out["n_runs"][0] < both["n_runs"][0]
+    # outbound carries the payload: heavier, so more energy on impact than the empty return
+    assert np.mean(out["runs"]["run_energy_j"][:]) > np.mean(back["runs"]["run_energy_j"][:])
+    res = {k: tmp_path / f for k, f in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
+                                        ("indicators", "ind.json"), ("contours", "c.gpkg"))}
+    reduce_simulation([d / "back.zarr"], d / "population.tif",
+                      {**config_subset(cfg, REDUCE_KEYS), "scenario": {"hub_xy": HUB}}, 900.0, res)
+    export_operation_routes({"routes": d / "back.gpkg", "table": res["table"]},
+                            {"geojson": tmp_path / "routes.geojson", "plans": tmp_path / "plans"},
+                            cfg=config_subset(cfg, ("ua_types", "profile")))
+    plan = json.loads((tmp_path / "plans" / "r10.plan").read_text())
+    routes_io.check_route_plan(plan)
+    cmds = [it["command"] for it in plan["mission"]["items"]]
+    assert cmds.count(routes_io.MAV_CMD_NAV_TAKEOFF) == 1 and cmds.count(routes_io.MAV_CMD_NAV_LAND) == 1
+    # a return-only mission starts at the destination and lands at the hub
+    first, last = plan["mission"]["items"][0]["params"][4:6], plan["mission"]["items"][-1]["params"][4:6]
+    home = plan["mission"]["plannedHomePosition"][:2]
+    assert first == pytest.approx(home) and first != pytest.approx(last)
+    assert json.loads((tmp_path / "routes.geojson").read_text())["features"][0]["properties"]["legs"] == "return"

@@ -169,3 +169,13 @@ def test_payload_defaults_and_is_checked(tmp_path):
     bad = ({**ROUTE_A[0], "payload_kg": -1}, ROUTE_A[1])
     with pytest.raises(RouteError, match=r"field 'payload_kg' is -1; expected a finite number >= 0"):
         _read(_write(tmp_path, [bad], "bad.geojson"))
+
+
+def test_legs_default_to_the_round_trip_and_are_checked(tmp_path):
+    one = ({**ROUTE_A[0], "legs": "outbound"}, ROUTE_A[1])
+    r = _read(_write(tmp_path, [one, ROUTE_B]))
+    assert r["legs"].tolist() == ["outbound", "round_trip"]
+    bad = ({**ROUTE_A[0], "legs": "both"}, ROUTE_A[1])
+    with pytest.raises(RouteError, match=r"field 'legs' is 'both'; expected one of \['round_trip', 'outbound', "
+                                         r"'return'\]"):
+        _read(_write(tmp_path, [bad], "bad.geojson"))

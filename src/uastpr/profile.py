@@ -342,6 +342,41 @@ def build_profiles(
                   payloads, ua_params, profile_cfg, ua_type)
 
 
+#: The legs a route may fly (``operation.routes``): the delivery round trip, or one of its legs.
+LEGS = ("round_trip", "outbound", "return")
+
+
+def one_leg(prof: Profiles, leg: str) -> Profiles:
+    """The profiles of ``prof`` (round trips) cut to one ``leg``: ``"outbound"`` (hub to
+    destination with payload: the segments before ``t_dest``, duration ``t_dest``) or
+    ``"return"`` (destination to hub, empty: the segments from ``t_dest`` on, their times shifted
+    by ``−t_dest``, so that the leg starts at 0; ``t_dest`` 0); ``"round_trip"`` returns ``prof``."""
+    if leg == "round_trip":
+        return prof
+    if leg not in LEGS:
+        raise ValueError(f"leg must be one of {LEGS}, got {leg!r}")
+    keep, starts, ends, shift = [], [], [], []
+    n = 0
+    for i in range(prof.n_flights):
+        segs = np.arange(prof.seg_start[i], prof.seg_end[i])
+        inbound = prof.t0[segs] >= prof.t_dest[i] - 1e-9
+        segs = segs[~inbound] if leg == "outbound" else segs[inbound]
+        keep.append(segs)
+        shift.append(np.full(segs.size, 0.0 if leg == "outbound" else prof.t_dest[i]))
+        starts.append(n)
+        n += segs.size
+        ends.append(n)
+    idx = np.concatenate(keep) if keep else np.zeros(0, dtype=np.int64)
+    t0 = prof.t0[idx] - (np.concatenate(shift) if shift else 0.0)
+    if leg == "outbound":
+        duration, t_dest = prof.t_dest.copy(), prof.t_dest.copy()
+    else:
+        duration, t_dest = prof.duration - prof.t_dest, np.zeros(prof.n_flights)
+    return Profiles(np.ascontiguousarray(t0), prof.p0[idx].copy(), prof.v[idx].copy(), prof.mass[idx].copy(),
+                    prof.phase[idx].copy(), np.array(starts, dtype=np.int64), np.array(ends, dtype=np.int64),
+                    duration, t_dest)
+
+
 def build_straight_profiles(
     hub_xy: tuple[float, float],
     dest_x: np.ndarray,

@@ -9,8 +9,8 @@ A route file is one of
   one row per file (column ``route`` = the file stem).
 
 A route is flown as the pipeline's delivery round trip (:mod:`uastpr.profile`): from its hub
-(the first vertex) to the last vertex with payload, then back along the reversed line.  Its
-attributes:
+(the first vertex) to the last vertex with payload, then back along the reversed line, or as
+one of these legs (``legs``).  Its attributes:
 
 ``route``            the route's name, unique; its flight id is :func:`route_flight_id` of it,
                      so a route's runs do not change when routes are added or reordered;
@@ -19,6 +19,8 @@ attributes:
 ``cruise_height_m``  optional outbound cruise height (m above ground), else the profile's;
                      a ``.plan`` without the column takes the highest waypoint of its first leg;
 ``payload_kg``       optional outbound payload (kg), else the file-wide default;
+``legs``             optional ``round_trip`` (the default), ``outbound`` (hub to destination with
+                     the payload only) or ``return`` (destination to hub, empty, only);
 ``hub``              optional hub name: the route must start within ``hub_snap_m`` of it; without
                      it the route belongs to the hub within ``hub_snap_m`` of its first vertex.
 
@@ -42,6 +44,7 @@ import numpy as np
 import pandas as pd
 import shapely
 
+from .profile import LEGS
 from .routes_io import MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, validate_plan
 
 #: The per-route attributes: name → (required, kind).
@@ -52,10 +55,11 @@ ROUTE_FIELDS = {
     "cruise_height_m": (False, "positive"),
     "payload_kg": (False, "nonnegative"),
     "hub": (False, "name"),
+    "legs": (False, "name"),
 }
 #: Columns of :func:`read_routes`' table, in order (the geometry follows).
 ROUTE_TABLE_COLUMNS = ("route", "flight_id", "flights_per_year", "ua_type", "cruise_height_m", "payload_kg", "hub",
-                       "length_m", "source")
+                       "legs", "length_m", "source")
 #: The attribute table of a folder of .plan / KML files.
 FOLDER_TABLE = "routes.csv"
 #: File suffixes read as one route each in a folder.
@@ -240,6 +244,8 @@ def read_routes(path, crs, *, hubs: Sequence[Hub], ua_names: Sequence[str], exte
         seen[out["route"]] = idx
         if out["ua_type"] not in known_ua:
             raise RouteError(f"{where}: field 'ua_type' is '{out['ua_type']}'; expected one of {sorted(known_ua)}")
+        if out["legs"] is not None and out["legs"] not in LEGS:
+            raise RouteError(f"{where}: field 'legs' is '{out['legs']}'; expected one of {list(LEGS)}")
         if out["cruise_height_m"] is not None and out["cruise_height_m"] < min_cruise_height_m:
             raise RouteError(f"{where}: field 'cruise_height_m' is {out['cruise_height_m']:g} m; expected at least "
                              f"the hover height {min_cruise_height_m:g} m")
@@ -263,6 +269,7 @@ def read_routes(path, crs, *, hubs: Sequence[Hub], ua_names: Sequence[str], exte
                      "flights_per_year": out["flights_per_year"], "ua_type": out["ua_type"],
                      "cruise_height_m": np.nan if out["cruise_height_m"] is None else out["cruise_height_m"],
                      "payload_kg": float(default_payload_kg) if out["payload_kg"] is None else out["payload_kg"],
+                     "legs": out["legs"] or "round_trip",
                      "hub": hub.name, "length_m": float(line.length), "source": src})
         geoms.append(line)
     ids = [r["flight_id"] for r in rows]

@@ -142,7 +142,7 @@ def _risk_columns(r: pd.DataFrame) -> dict[str, np.ndarray]:
 
 
 #: Columns of the operator's route table (:func:`operation_route_table`), in order.
-OPERATION_ROUTE_COLUMNS = ("route_id", "hub", "flights_per_year", "ua_type", "payload_kg", "cruise_height_m",
+OPERATION_ROUTE_COLUMNS = ("route_id", "hub", "legs", "flights_per_year", "ua_type", "payload_kg", "cruise_height_m",
                            "length_m", "duration_s", "n_runs", "cgrf", "cgrf_ci95_lo", "cgrf_ci95_hi", "cgrfh",
                            "cgrfh_ci95_lo", "cgrfh_ci95_hi", "annual_cgr", "annual_cgr_share", "plan")
 
@@ -167,7 +167,9 @@ def operation_route_table(routes: gpd.GeoDataFrame, risk: pd.DataFrame) -> gpd.G
     cols = _risk_columns(r.loc[ids])
     if not np.allclose(cols["flights_per_year"], routes["flights_per_year"].to_numpy(dtype=float), rtol=1e-12):
         raise ValueError("the risk table's flights per year differ from the routes': a stale simulation?")
+    legs = routes["legs"].astype(str).to_numpy() if "legs" in routes.columns else np.full(len(routes), "round_trip")
     table = {"route_id": routes["route"].astype(str).to_numpy(), "hub": routes["hub"].astype(str).to_numpy(),
+             "legs": legs,
              "ua_type": routes["ua_type"].astype(str).to_numpy(),
              "payload_kg": routes["payload_kg"].to_numpy(dtype=float),
              "cruise_height_m": routes["cruise_height_m"].to_numpy(dtype=float),
@@ -247,6 +249,7 @@ def _item(command: int, lat: float, lon: float, alt_m: float, jump_id: int, para
 
 
 def route_plan(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, round_trip: bool = True,
+               legs: str | None = None,
                firmware_type: int = MAV_AUTOPILOT_PX4, vehicle_type: int = MAV_TYPE_QUADROTOR,
                home_amsl_m: float = 0.0) -> dict:
     """A QGroundControl plan (dict) of one delivery flight along ``line_xy`` (n, 2) in ``crs``.
@@ -255,13 +258,17 @@ def route_plan(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, r
     :func:`uastpr.profile.leg_waypoints` after the first (the hub), at its height; land at
     the destination.  With ``round_trip`` the same follows for the return leg (takeoff at
     the destination, the reversed path at the inbound cruise height, land at the hub), so
-    one plan is one delivery as the crash simulation flies it.  ``ua`` gives the speeds:
+    one plan is one delivery as the crash simulation flies it.  ``legs`` (``round_trip``,
+    ``outbound``, ``return``; None: ``round_trip`` as that flag says) picks the legs of an
+    operator's route; a return-only mission's home is the destination.  ``ua`` gives the speeds:
     ``cruise_speed_ms`` becomes the plan's ``cruiseSpeed`` and ``hoverSpeed``.
     """
     tr = lonlat_transformer(crs)
     hover = float(profile_cfg["hover_height_m"])
     items: list[dict] = []
-    for inbound in ((False, True) if round_trip else (False,)):
+    legs = legs or ("round_trip" if round_trip else "outbound")
+    flown = {"round_trip": (False, True), "outbound": (False,), "return": (True,)}[legs]
+    for inbound in flown:
         wp = leg_waypoints(line_xy, ua, profile_cfg, inbound=inbound)
         lon, lat = tr.transform(wp["xy"][:, 0], wp["xy"][:, 1])
         items.append(_item(MAV_CMD_NAV_TAKEOFF, float(lat[0]), float(lon[0]), hover, len(items) + 1))
@@ -269,7 +276,8 @@ def route_plan(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, r
             items.append(_item(MAV_CMD_NAV_WAYPOINT, float(lat[k]), float(lon[k]), float(wp["z_m"][k]),
                                len(items) + 1))
         items.append(_item(MAV_CMD_NAV_LAND, float(lat[-1]), float(lon[-1]), 0.0, len(items) + 1))
-    home_lon, home_lat = tr.transform(float(line_xy[0][0]), float(line_xy[0][1]))
+    start = line_xy[-1] if flown == (True,) else line_xy[0]  # a return-only mission starts at the destination
+    home_lon, home_lat = tr.transform(float(start[0]), float(start[1]))
     speed = float(ua["cruise_speed_ms"])
     return {
         "fileType": "Plan",

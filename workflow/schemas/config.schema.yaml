@@ -654,7 +654,7 @@ properties:
         default: {}
         properties:
           path:
-            description: "Route file relative to the repository root: a GeoJSON or GeoPackage of LineStrings (one feature per route; properties route, flights_per_year, ua_type, optional cruise_height_m, payload_kg, hub), or a folder of QGroundControl .plan and KML files (one route per file, named by its stem) with a routes.csv of the same columns (route = the file stem). Each route is flown as a delivery round trip from its hub (the first vertex) to its last vertex and back; its runs depend only on its name and the seed. null: no operator network."
+            description: "Route file relative to the repository root: a GeoJSON or GeoPackage of LineStrings (one feature per route; properties route, flights_per_year, ua_type, optional cruise_height_m, payload_kg, hub, legs), or a folder of QGroundControl .plan and KML files (one route per file, named by its stem) with a routes.csv of the same columns (route = the file stem). Each route is flown as a delivery round trip from its hub (the first vertex) to its last vertex and back, or as one leg of it (legs: round_trip, the default, outbound or return); its runs depend only on its name and the seed. null: no operator network."
             type: [string, "null"]
             default: null
           layer:

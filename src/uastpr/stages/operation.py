@@ -5,7 +5,8 @@ The routes (:mod:`uastpr.routes_in`) are flown as He's shared paths are: each ro
 path with ``flights_per_year`` flights, ``simulation.he_runs_per_second`` runs per second of
 its round trip, an hour of the wind record drawn per run (:func:`uastpr.stages.simulate.he_wind_hours`),
 its runs keyed by the route's flight id (a hash of its name), so a route's runs do not change
-when another route is added.  Each route flies its own UA type, payload and cruise height.
+when another route is added.  Each route flies its own UA type, payload and cruise height, and
+its round trip or one of its legs (``legs``: :func:`uastpr.profile.one_leg`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import pandas as pd
 from .. import store
 from ..io import atomic_path, read_raster
 from ..paths_io import polylines
-from ..profile import build_profiles
+from ..profile import build_profiles, one_leg
 from ..simulate import crash_runs
 from .indicators import reduce_simulation
 from .simulate import _model, chunk_from_runs, he_wind_hours
@@ -40,6 +41,12 @@ def route_profile_cfg(profile_cfg: dict, cruise_height_m) -> dict:
     if cruise_height_m is None or not np.isfinite(cruise_height_m):
         return dict(profile_cfg)
     return {**profile_cfg, "cruise_height_m": float(cruise_height_m)}
+
+
+def _legs(row) -> str:
+    """The legs a route row flies (a routes table without the column: the round trip)."""
+    legs = getattr(row, "legs", None)
+    return "round_trip" if legs is None or (isinstance(legs, float) and np.isnan(legs)) else str(legs)
 
 
 def ingest_routes(inputs, outputs, *, cfg: dict, repo: str) -> None:
@@ -66,8 +73,8 @@ def simulate_operation(inputs, outputs, *, cfg: dict) -> None:
     runs, durations = [], []
     for row, line in zip(routes.itertuples(index=False), polylines(routes)):
         ua = ua_by_name[row.ua_type]
-        prof = build_profiles([line], np.array([row.payload_kg]), ua, route_profile_cfg(cfg["profile"],
-                                                                                        row.cruise_height_m))
+        prof = one_leg(build_profiles([line], np.array([row.payload_kg]), ua,
+                                      route_profile_cfg(cfg["profile"], row.cruise_height_m)), _legs(row))
         durations.append(float(prof.duration[0]))
         runs.append(crash_runs(prof, 0, int(row.flight_id), ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid,
                                params, cfg["seed"], wind_hours_uv=hours))
@@ -105,7 +112,8 @@ def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:
     table = routes_io.operation_route_table(routes, risk)
     ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
     plans = {row.route_id: routes_io.route_plan(np.asarray(geom.coords)[:, :2], table.crs, ua_by_name[row.ua_type],
-                                                route_profile_cfg(cfg["profile"], row.cruise_height_m))
+                                                route_profile_cfg(cfg["profile"], row.cruise_height_m),
+                                                legs=_legs(row))
              for row, geom in zip(table.itertuples(index=False), table.geometry)}
     routes_io.write_routes(table, plans, outputs["geojson"], outputs["plans"])
     log.info("%d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour", len(table),
