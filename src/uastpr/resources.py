@@ -58,7 +58,7 @@ RULE_MEMORY: dict[str, MemoryModel] = {
     "reduce_blom": MemoryModel(2000, per_mcell=500, per_flight=0.001),
     "reduce_he_variant": MemoryModel(2000, per_mcell=500),
     "export_he_routes": MemoryModel(1000),
-    "simulate_operation": MemoryModel(2000, per_mcell=200),
+    "simulate_operation": _HE_PATH_JOB,
     "reduce_operation": MemoryModel(2000, per_mcell=500),
     "export_operation_routes": MemoryModel(1000),
     "reuse_experiment_runs": _HE_PATH_JOB,

@@ -11,21 +11,17 @@ its round trip or one of its legs (``legs``: :func:`uastpr.profile.one_leg`).
 
 from __future__ import annotations
 
-import dataclasses
 import logging
-import time
 
 import geopandas as gpd
 import numpy as np
 import pandas as pd
 
-from .. import store
 from ..io import atomic_path, read_raster
 from ..paths_io import polylines
 from ..profile import build_profiles, one_leg
-from ..simulate import crash_runs
 from .indicators import reduce_simulation
-from .simulate import _model, chunk_from_runs, he_wind_hours
+from .simulate import he_wind_hours, simulate_paths
 
 log = logging.getLogger(__name__)
 
@@ -67,33 +63,18 @@ def simulate_operation(inputs, outputs, *, cfg: dict) -> None:
     pop, grid, _ = read_raster(inputs["population"])
     names = [u["name"] for u in cfg["ua_types"]]
     ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
-    params = dataclasses.replace(_model(cfg), runs_per_second=cfg["simulation"]["he_runs_per_second"],
-                                 runs_per_flight=None)
-    start = time.perf_counter()
-    runs, durations = [], []
+    flown = []
     for row, line in zip(routes.itertuples(index=False), polylines(routes)):
         ua = ua_by_name[row.ua_type]
         prof = one_leg(build_profiles([line], np.array([row.payload_kg]), ua,
                                       route_profile_cfg(cfg["profile"], row.cruise_height_m)), _legs(row))
-        durations.append(float(prof.duration[0]))
-        runs.append(crash_runs(prof, 0, int(row.flight_id), ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid,
-                               params, cfg["seed"], wind_hours_uv=hours))
-    n = len(routes)
-    per_run = {"run_path": np.concatenate([np.full(len(r), i, dtype=np.int32) for i, r in enumerate(runs)]),
-               "run_cell": np.concatenate([r["cell"].to_numpy() for r in runs]),
-               "run_energy_j": np.concatenate([r["energy_j"].to_numpy() for r in runs])}
-    T = np.asarray(durations)
+        flown.append((prof, 0, ua))
     per_path = {"flight_id": routes["flight_id"].to_numpy(dtype=np.int64),
-                "weight": routes["flights_per_year"].to_numpy(dtype=float), "duration_s": T,
-                "n_runs": params.n_runs(T),
+                "weight": routes["flights_per_year"].to_numpy(dtype=float),
                 "planform_m2": np.array([ua_by_name[u]["planform_area_m2"] for u in routes["ua_type"]], dtype=float),
                 "ua_type": np.array([names.index(u) for u in routes["ua_type"]], dtype=np.int8)}
-    res = chunk_from_runs(per_run, per_path, pop, grid, cfg)
-    res.seconds = time.perf_counter() - start
-    log.info("%d routes, %d runs in %.1f s; annual CGR %.4g", n, res.runs_done, res.seconds,
-             float(np.sum(res.weight * res.cgrf)))
-    store.write_chunk(res, outputs["store"], grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                      attrs={"kind": "operation"}, runs=per_run)
+    res = simulate_paths(flown, per_path, pop, grid, hours, cfg, outputs["store"], {"kind": "operation"})
+    log.info("%d routes: annual CGR %.4g", len(routes), float(np.sum(res.weight * res.cgrf)))
 
 
 def reduce_operation(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:

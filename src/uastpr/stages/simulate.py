@@ -100,15 +100,29 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
     lines = polylines(paths)
     n = len(lines)
     prof = build_profiles(lines, np.full(n, he["payload_kg"]), ua, cfg["profile"])
+    ids = paths["dest_id"].to_numpy()
+    per_path = {"flight_id": ids, "weight": od["flights_per_year"].to_numpy(dtype=float),
+                "planform_m2": np.full(n, ua["planform_area_m2"]),
+                "ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)}
+    return simulate_paths([(prof, i, ua) for i in range(n)], per_path, pop, grid, hours, cfg, out_path,
+                          {"ratio": ratio, "kind": "he2022"})
+
+
+def simulate_paths(flown, per_path: dict, pop, grid, hours, cfg: dict, out_path, attrs: dict) -> ChunkResult:
+    """Simulate shared paths (each run draws its wind hour from ``hours``) into a Zarr store,
+    keeping every run's impact (one thread): He's OD paths and the operator's routes.
+
+    ``flown``: per path ``(profiles, index, ua)`` (its nominal profile is ``profiles``'
+    flight ``index``; ``ua`` its UA type); ``per_path``: ``flight_id``, ``weight``,
+    ``planform_m2``, ``ua_type``; ``simulation.he_runs_per_second`` runs per second of each
+    path's duration; ``attrs`` go to the store.
+    """
     params = dataclasses.replace(_model(cfg), runs_per_second=cfg["simulation"]["he_runs_per_second"],
                                  runs_per_flight=None)
-    ids = paths["dest_id"].to_numpy()
     start = time.perf_counter()
-    T = np.asarray(prof.duration, dtype=float)
+    T = np.array([float(prof.duration[i]) for prof, i, _ in flown])
     K = params.n_runs(T)
-    per_path = {"flight_id": ids, "weight": od["flights_per_year"].to_numpy(dtype=float), "duration_s": T,
-                "n_runs": K, "planform_m2": np.full(n, ua["planform_area_m2"]),
-                "ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)}
+    per_path = {**per_path, "duration_s": T, "n_runs": K}
     est = run_estimator(per_path, pop, grid, cfg)
     # every run's impact, by the kernel's own per-flight code, HE_BLOCK_RUNS runs at a time (a long
     # path in several blocks), into files beside the store and into the estimators, so that memory
@@ -118,12 +132,12 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f".{out_path.name}.runs.", dir=out_path.parent) as tmp:
         files = {name: _RunFile(Path(tmp) / name, dtype) for name, dtype in HE_RUN_ARRAYS.items()}
-        for i, fid in enumerate(ids):
-            for k0 in range(0, int(K[i]), HE_BLOCK_RUNS):
-                r = crash_runs(prof, i, fid, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params,
-                               cfg["seed"], wind_hours_uv=hours, n_runs=min(HE_BLOCK_RUNS, int(K[i]) - k0),
+        for p, ((prof, i, ua), fid) in enumerate(zip(flown, per_path["flight_id"])):
+            for k0 in range(0, int(K[p]), HE_BLOCK_RUNS):
+                r = crash_runs(prof, i, int(fid), ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params,
+                               cfg["seed"], wind_hours_uv=hours, n_runs=min(HE_BLOCK_RUNS, int(K[p]) - k0),
                                first_run=k0)
-                block = {"run_path": np.full(len(r), i, dtype=np.int32), "run_cell": r["cell"].to_numpy(),
+                block = {"run_path": np.full(len(r), p, dtype=np.int32), "run_cell": r["cell"].to_numpy(),
                          "run_energy_j": r["energy_j"].to_numpy()}
                 del r
                 for name, f in files.items():
@@ -131,9 +145,9 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
                 est.add(block["run_path"], block["run_cell"], block["run_energy_j"])
         res = chunk_result(est, per_path)
         res.seconds = time.perf_counter() - start
-        log.info("ratio %s: %d paths, %d runs in %.1f s", ratio, n, res.runs_done, res.seconds)
+        log.info("%s: %d paths, %d runs in %.1f s", attrs, len(flown), res.runs_done, res.seconds)
         store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                          attrs={"ratio": ratio, "kind": "he2022"}, runs=files)
+                          attrs=attrs, runs=files)
     return res
 
 
