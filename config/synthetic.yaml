@@ -47,7 +47,7 @@ model:
   cd_min: 0.05
   fatality_a_j: 101.6
   fatality_b: 0.538
-  shelter_probability: 0.9
+  shelter: 0.9
 
 demand:
   blom:

@@ -36,7 +36,7 @@ def test_every_object_rejects_unknown_keys():
 def test_defaults_fill_an_empty_config():
     cfg = validate_config({})
     assert cfg["model"]["failure_rate_per_h"] == pytest.approx(3.42e-4)
-    assert cfg["model"]["shelter_probability"] == 0.9
+    assert cfg["model"]["shelter"] == 0.9
     assert [u["name"] for u in cfg["ua_types"]] == ["small", "large"]
     assert cfg["scenario"]["cell_size_m"] == 5
 
@@ -69,8 +69,8 @@ def test_shipped_configs_validate(name):
     [
         ({"bogus": 1}, "bogus", "unknown key"),
         ({"model": {"failure_rate_per_h": -1e-4}}, "model.failure_rate_per_h", ">= 0"),
-        ({"model": {"shelter_probability": 1.2}}, "model.shelter_probability", "<= 1"),
-        ({"model": {"shelter_probability": -0.1}}, "model.shelter_probability", ">= 0"),
+        ({"model": {"shelter": 1.2}}, "model.shelter", "<= 1"),
+        ({"model": {"shelter": -0.1}}, "model.shelter", ">= 0"),
         ({"model": {"cd_mean": "high"}}, "model.cd_mean", "expected number"),
         ({"wind": {"synthetic": {"calm_share": 2}}}, "wind.synthetic.calm_share", "<= 1"),
         ({"census": {"source": "osm"}}, "census.source", "expected one of"),
@@ -109,11 +109,11 @@ def test_a_third_ua_type_is_configuration_not_code():
 
 def test_workflow_refuses_a_bad_config_before_any_job(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("model:\n  shelter_probability: 1.5\n")
+    bad.write_text("model:\n  shelter: 1.5\n")
     proc = snakemake("-n", "--configfile", str(bad), "-d", str(tmp_path), check=False)
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0
-    assert "model.shelter_probability" in out and "<= 1" in out
+    assert "model.shelter" in out and "<= 1" in out
     assert not (tmp_path / "results").exists()
 
 
@@ -263,7 +263,7 @@ def test_messages_name_the_file_and_line_that_set_the_key(tmp_path):
     loc = KeyLocator([base, over], {"model": {"cd_mean": "x"}})
     assert loc.locate("model.cd_mean") == "set by --config"
     assert loc.locate("model.failure_rate_per_h") == f"at {over}:6"
-    assert loc.locate("model.shelter_probability") is None
+    assert loc.locate("model.shelter") is None
     exp = tmp_path / "exp.yaml"
     exp.write_text("experiment:\n  name: x\n  vary:\n    model.colour: [1]\n")
     assert KeyLocator([exp]).locate("experiment.vary.model.colour") == f"at {exp}:4"

@@ -94,14 +94,14 @@ def test_failure_rate_variant_scales_cgr_by_p_crash(he_inputs):
 def test_reused_runs_with_unchanged_model_equal_the_base(he_inputs):
     d, cfg, sim_cfg = he_inputs
     reuse_experiment_runs({"base": d / "base.zarr", "population": d / "population.tif"}, {"store": d / "same.zarr"},
-                          cfg=sim_cfg, values={"shelter_probability": cfg["model"]["shelter_probability"]})
+                          cfg=sim_cfg, values={"shelter": cfg["model"]["shelter"]})
     a, b = store.open_store(d / "base.zarr"), store.open_store(d / "same.zarr")
     for name in ("cgrf", "cgrf_var", "fn", "log1m_ir", "sum_ir", "p_crash"):
         np.testing.assert_array_equal(a[name][:], b[name][:], err_msg=name)
     # a shelter of 0.8 instead of 0.9 doubles every CGRf (factor 1 − P(S))
-    half = dict(sim_cfg, model={**sim_cfg["model"], "shelter_probability": 0.8})
+    half = dict(sim_cfg, model={**sim_cfg["model"], "shelter": 0.8})
     reuse_experiment_runs({"base": d / "base.zarr", "population": d / "population.tif"}, {"store": d / "s8.zarr"},
-                          cfg=half, values={"shelter_probability": 0.8})
+                          cfg=half, values={"shelter": 0.8})
     np.testing.assert_allclose(store.open_store(d / "s8.zarr")["cgrf"][:], 2 * a["cgrf"][:], rtol=1e-12)
 
 

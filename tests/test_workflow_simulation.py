@@ -164,11 +164,11 @@ def test_user_experiment_file_reuses_runs_and_caches(quick_run):
     res = quick_run / "results" / "quick" / "shelter-failure"
     table = pd.read_csv(res / "summary.csv")
     assert len(table) == 8 and table["reused_runs"].all()
-    assert (res / "shelter_probability~0.8_failure_rate_per_h~3.42e-05" / "indicators.json").exists()
-    cgr = table.set_index(["shelter_probability", "failure_rate_per_h"])["annual_cgr"]
+    assert (res / "shelter~0.8_failure_rate_per_h~3.42e-05" / "indicators.json").exists()
+    cgr = table.set_index(["shelter", "failure_rate_per_h"])["annual_cgr"]
     # CGR is proportional to 1 - P(S); IR does not depend on P(S)
     assert cgr[(0.8, 3.42e-4)] / cgr[(0.9, 3.42e-4)] == pytest.approx(2.0, rel=1e-9)
-    ir = table.set_index(["shelter_probability", "failure_rate_per_h"])["ir_max"]
+    ir = table.set_index(["shelter", "failure_rate_per_h"])["ir_max"]
     assert ir[(0.8, 3.42e-4)] == pytest.approx(ir[(0.95, 3.42e-4)], rel=1e-12)
     # λ/10: P(e|i) = 1 - exp(-λT) scales by a little more than 1/10
     assert 0.1 < cgr[(0.9, 3.42e-5)] / cgr[(0.9, 3.42e-4)] < 0.1005
@@ -179,10 +179,10 @@ def test_user_experiment_file_reuses_runs_and_caches(quick_run):
 
 def test_user_experiment_bad_value_stops_before_any_job(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("experiment:\n  name: bad\n  vary:\n    model.shelter_probability: [0.9, 1.2]\n")
+    bad.write_text("experiment:\n  name: bad\n  vary:\n    model.shelter: [0.9, 1.2]\n")
     proc = snakemake("-n", "experiment", "--configfile", str(QUICK), str(bad), "-d", str(tmp_path), check=False)
     err = proc.stdout + proc.stderr
-    assert proc.returncode != 0 and "model.shelter_probability" in err and "<= 1" in err
+    assert proc.returncode != 0 and "model.shelter" in err and "<= 1" in err
 
 
 def test_quick_comparison_tables(quick_run):

@@ -46,6 +46,8 @@ buurten, wijken or land cover; the section's other keys merge as usual.
 
 
 def _type(sub):
+    if "oneOf" in sub:  # model.shelter: a number or one of several objects
+        return " or ".join(dict.fromkeys(_type(b) for b in sub["oneOf"]))
     t = sub.get("type", "")
     t = " or ".join(t) if isinstance(t, list) else t
     if "enum" in sub:
@@ -70,6 +72,8 @@ def rows(schema, prefix=""):
         desc = " ".join(str(sub.get("description", "")).split()).replace("|", "\\|")
         yield f"| `{name}` | {_type(sub)} | {shown} | {desc} |"
         yield from rows(sub, name + ".")
+        for branch in sub.get("oneOf", []):
+            yield from rows(branch, name + ".")
         items = sub.get("items")
         if isinstance(items, dict) and items.get("type") == "object":
             yield from rows(items, name + "[].")

@@ -7,5 +7,5 @@ experiment:
   name: shelter-failure
   description: shelter probability 0.80-0.95 at the base failure rate and one ten times lower
   vary:
-    model.shelter_probability: [0.80, 0.85, 0.90, 0.95]
+    model.shelter: [0.80, 0.85, 0.90, 0.95]
     model.failure_rate_per_h: [3.42e-4, 3.42e-5]

@@ -84,6 +84,18 @@ def _describe(error: jsonschema.ValidationError) -> str:
         return f"config key '{key}': expected one of {error.validator_value}, got {inst!r}. {what}"
     if v == "pattern":
         return f"config key '{key}': expected {what or 'a string matching ' + error.validator_value}, got {inst!r}"
+    if v == "oneOf" and error.context:  # model.shelter: the error of the form the value has
+        wanted = "number" if isinstance(inst, (int, float)) and not isinstance(inst, bool) else "object"
+        mine = [e for e in error.context if error.validator_value[e.schema_path[0]].get("type") == wanted
+                and e.validator != "type"]
+        if isinstance(inst, dict):
+            form = "landcover" if "landcover" in inst else "raster" if "raster" in inst else None
+            branches = error.validator_value
+            mine = [e for e in mine if form is not None and form in branches[e.schema_path[0]]["properties"]]
+        if mine:
+            return _describe(jsonschema.exceptions.best_match(mine))
+        return (f"config key '{key}': expected a number in [0, 1], {{landcover: {{...}}}} or {{raster: <path>}}, "
+                f"got {inst!r}. {what}")
     if v in ("minItems", "maxItems"):
         return f"config key '{key}': wrong number of items ({len(inst)}); {error.message}. {what}"
     return f"config key '{key}': {error.message}. {what}"
@@ -311,6 +323,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
             errs += _census_file_checks({**census, "column_checked": census_column(cfg)}, repo / census["path"])
     if census["source"] == "dasymetric":
         errs += _landcover_checks(census, repo)
+    errs += _shelter_checks(cfg, repo)
     if census["supplement_path"]:
         sp = repo / census["supplement_path"]
         if census["source"] not in ("cbs_polygons", "dasymetric"):
@@ -514,6 +527,66 @@ def source_restarts(layers: Sequence[Any]) -> dict[str, int]:
     return starts
 
 
+def _shelter_checks(cfg: dict, repo: Path) -> list[str]:
+    """A spatial ``model.shelter`` that cannot start a run: a file missing or not a raster, no
+    CRS, a land cover not of integer classes, a class listed twice (:mod:`uastpr.shelter`)."""
+    from . import shelter as sh
+
+    if sh.is_constant(cfg["model"]["shelter"]):
+        return []
+    s = sh.spec(cfg["model"]["shelter"], cfg["census"]["landcover_path"])
+    if s["kind"] == "landcover":
+        key = "model.shelter.landcover.path"
+        errs = []
+        seen = set()
+        for i, item in enumerate(cfg["model"]["shelter"]["landcover"]["classes"]):
+            if item["class"] in seen:
+                errs.append(f"config key 'model.shelter.landcover.classes[{i}].class': class {item['class']} "
+                            "is listed twice")
+            seen.add(item["class"])
+        if not s["path"]:
+            return errs + [f"config key '{key}': null and census.landcover_path is not set; expected a land-cover "
+                           "raster"]
+    else:
+        key, errs = "model.shelter.raster", []
+    path = repo / s["path"]
+    if not path.is_file():
+        return errs + [f"config key '{key}': file not found: {path}"]
+    errs += _raster_file_checks(key, path, integer=s["kind"] == "landcover")
+    if not errs and s["kind"] == "raster":
+        errs += _shelter_raster_values(key, path)
+    return errs
+
+
+def _shelter_raster_values(key: str, path: Path) -> list[str]:
+    """A P(S) raster with a value outside [0, 1] (nodata and NaN aside)."""
+    from .census_raster import open_single_band
+
+    values, mask, *_ = open_single_band(path, "shelter raster")
+    bad = ~mask & ((values < 0) | (values > 1))
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        return [f"config key '{key}': {path} has P(S) {values[r, c]:g} at row {r}, column {c} "
+                f"({int(bad.sum())} cells outside [0, 1]); expected probabilities in [0, 1]"]
+    return []
+
+
+#: Config keys renamed: old key → new key (a config that still sets the old one is told so).
+RENAMED_KEYS = {("model", "shelter_probability"): "model.shelter"}
+
+
+def _renamed_keys(config: dict) -> list[str]:
+    msgs = []
+    for (section, name), new in RENAMED_KEYS.items():
+        if isinstance(config.get(section), dict) and name in config[section]:
+            msgs.append(f"config key '{section}.{name}' was renamed to '{new}' (a number is the constant P(S), "
+                        f"as before); write {new}: {config[section][name]!r}")
+        vary = (config.get("experiment") or {}).get("vary") or {}
+        if isinstance(vary, dict) and f"{section}.{name}" in vary:
+            msgs.append(f"config key 'experiment.vary.{section}.{name}' was renamed to 'experiment.vary.{new}'")
+    return msgs
+
+
 def _merge(base: dict, over: dict) -> dict:
     """``over`` merged into a copy of ``base`` as Snakemake merges configs (mappings key by key)."""
     out = dict(base)
@@ -540,8 +613,13 @@ def validate_config(config: dict | None, repo: Path | str | None = None, schema:
     config = restart_changed_sources(config or {}, configfiles, cli_config)
     cfg = fill_defaults(_raw_scenario_nulls(config) or {}, schema)
     validator = jsonschema.Draft202012Validator(schema)
+    msgs = _renamed_keys(config)
+    if msgs:  # the old key would also be an unknown key: say only that it was renamed
+        for (section, name) in RENAMED_KEYS:
+            if isinstance(cfg.get(section), dict):
+                cfg[section].pop(name, None)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: [str(p) for p in e.absolute_path])
-    msgs = [_describe(e) for e in errors]
+    msgs += [_describe(e) for e in errors if not (msgs and e.validator == "additionalProperties")]
     if not msgs:
         msgs = resolve_scenario(cfg)
     if not msgs:

@@ -19,13 +19,20 @@ from .compare import ci95_columns
 from .reuse import REUSABLE_MODEL_KEYS
 
 #: Keys whose variants reuse the stored crash runs of the base simulation (they change no
-#: descent: P(e|i), P(F|E) and the shelter factor are applied to stored impacts).
+#: descent: P(e|i), P(F|E) and the shelter factor are applied to stored impacts; the runs store
+#: impact cells, not densities, so a constant model.shelter variant of a base with a spatial
+#: shelter takes the constant everywhere, the population read again).
 REUSABLE = tuple(f"model.{k}" for k in REUSABLE_MODEL_KEYS)
 RESERVED_NAMES = ("inputs", "figures", "blom2021", "he2022", "experiment")
 #: Model keys a He simulation does not read (its runs per path come from
 #: ``simulation.he_runs_per_second``): varying them would give identical variants.
 UNUSED_BY_HE = {"model.runs_per_second": "simulation.he_runs_per_second sets the runs of a He path",
                 "model.runs_per_flight": "He paths take simulation.he_runs_per_second runs per second"}
+
+
+def _numeric(sub: dict) -> bool:
+    """Whether a schema entry takes a number (``model.shelter``: its constant form)."""
+    return sub.get("type") in ("number", "integer") or any(_numeric(b) for b in sub.get("oneOf", []))
 
 
 def check(cfg: dict, schema: dict) -> list[str]:
@@ -41,11 +48,11 @@ def check(cfg: dict, schema: dict) -> list[str]:
     if not exp["vary"]:
         errs.append("config key 'experiment.vary': expected at least one parameter with a list of values")
     model_keys = schema["properties"]["model"]["properties"]
-    numeric = [k for k, v in model_keys.items() if v.get("type") in ("number", "integer")]
+    numeric = [k for k, v in model_keys.items() if _numeric(v)]
     short = []
     for key in exp["vary"]:
         section, _, name = key.partition(".")
-        ok = (section == "model" and name in model_keys and model_keys[name].get("type") in ("number", "integer")) \
+        ok = (section == "model" and name in model_keys and _numeric(model_keys[name])) \
             or key == "wind.shear_exponent"
         if key in UNUSED_BY_HE:
             errs.append(f"config key 'experiment.vary.{key}': has no effect in a he2022 experiment "

@@ -6,7 +6,9 @@ failure rate only rescales ``P(e|i)``; changing the fatality model (a, b) only c
 ``P(F|E)`` of each stored energy; neither moves a descent.  This module applies the
 estimators of :mod:`uastpr.simulate` to the stored runs with NumPy, so such a sweep needs
 no crash simulation job.  With unchanged parameters it reproduces the kernel's per-path
-results to rounding (tested).
+results to rounding (tested).  The stored runs hold impact cells, not densities: the
+``population`` given is read at estimation time, the exposed one for a spatial shelter
+(:func:`uastpr.shelter.population_at_risk`).
 """
 
 from __future__ import annotations
@@ -19,7 +21,18 @@ from .fatality import p_fatality
 
 #: The model keys the estimators apply to stored runs: a variant that changes only these
 #: reuses the runs (they move no descent).
-REUSABLE_MODEL_KEYS = ("failure_rate_per_h", "fatality_a_j", "fatality_b", "shelter_probability")
+REUSABLE_MODEL_KEYS = ("failure_rate_per_h", "fatality_a_j", "fatality_b", "shelter")
+
+
+def estimator_model(model: dict) -> dict:
+    """The keywords of the estimators (:func:`estimate_from_runs`, :class:`RunEstimator`,
+    :func:`uastpr.route_profile.route_profiles`) from the ``model`` config section:
+    ``shelter_probability`` is :func:`uastpr.shelter.kernel_constant` of ``model.shelter`` (0 for
+    a spatial shelter, whose P(S) is then in the exposed population the caller passes)."""
+    from .shelter import kernel_constant
+
+    return {"failure_rate_per_h": model["failure_rate_per_h"], "fatality_a_j": model["fatality_a_j"],
+            "fatality_b": model["fatality_b"], "shelter_probability": kernel_constant(model["shelter"])}
 
 
 def _he_sensitivity_parameters() -> tuple[str, ...]:

@@ -134,7 +134,13 @@ class ModelParams:
 
     @classmethod
     def from_config(cls, cfg: dict, fn_max: int = 10) -> ModelParams:
-        m = cfg["model"]
+        """``shelter_probability`` is ``model.shelter`` when it is a number, else 0 (a spatial
+        shelter is in the exposed population, :func:`uastpr.shelter.population_at_risk`)."""
+        from .shelter import kernel_constant
+
+        m = dict(cfg["model"])
+        if "shelter" in m:
+            m["shelter_probability"] = kernel_constant(m.pop("shelter"))
         keys = [f for f in cls.__dataclass_fields__ if f in m]
         return cls(**{k: m[k] for k in keys}, shear_exponent=cfg["wind"]["shear_exponent"], fn_max=fn_max)
 

@@ -60,6 +60,26 @@ def census_input(wildcards):
     return files
 
 
+from uastpr import shelter as ushelter
+
+#: Whether model.shelter is spatial (a land cover or a P(S) raster, rule rasterize_shelter);
+#: a constant adds no input and no rule.
+SPATIAL_SHELTER = not ushelter.is_constant(config["model"]["shelter"])
+
+
+def shelter_source(wildcards):
+    """The land cover or P(S) raster of a spatial model.shelter (null land cover: census.landcover_path)."""
+    return repo_path(ushelter.spec(config["model"]["shelter"], config["census"]["landcover_path"])["path"])
+
+
+def shelter_input(wildcards):
+    """``shelter``: inputs/shelter.tif for a spatial model.shelter (the simulations then take the
+    exposed population); nothing for a constant, whose jobs keep their inputs."""
+    if not SPATIAL_SHELTER:
+        return {}
+    return {"shelter": f"results/{wildcards.scenario}/inputs/shelter.tif"}
+
+
 def wind_input(wildcards):
     src = config["wind"]["source"]
     if src == "synthetic":
@@ -258,12 +278,16 @@ def experiment_variant_values(wildcards):
 def experiment_variant_inputs(wildcards):
     """The base He simulation's stored runs (reusable parameters only), else the He inputs."""
     s = wildcards.scenario
+    # the variant's own shelter: a constant model.shelter variant of a spatial base needs no raster
+    point = uexp.point_config(config, POINTS.instance(wildcards))
+    shelter = {} if ushelter.is_constant(point["model"]["shelter"]) else {"shelter": f"results/{s}/inputs/shelter.tif"}
     if EXPERIMENT_REUSES:
-        return {"base": he_sweep_file("sim.zarr")(wildcards), "population": f"results/{s}/inputs/population.tif"}
+        return {"base": he_sweep_file("sim.zarr")(wildcards), "population": f"results/{s}/inputs/population.tif",
+                **shelter}
     return {"paths": f"results/{s}/he2022/plans/paths.gpkg",
             "od": f"results/{s}/he2022/demand/od_destinations.parquet",
             "population": f"results/{s}/inputs/population.tif",
-            "wind": f"results/{s}/inputs/wind_120m.parquet"}
+            "wind": f"results/{s}/inputs/wind_120m.parquet", **shelter}
 
 
 # ---------------------------------------------------------------- the convergence study (convergence.smk)

@@ -1,5 +1,5 @@
-# Inputs stage: census -> population raster, wind record -> hourly wind at 120 m, and
-# the figures of the scenario (Blom 2021 Figs 1-3).
+# Inputs stage: census -> population raster, wind record -> hourly wind at 120 m, a spatial
+# model.shelter -> P(S) per cell (rasterize_shelter), and the figures of the scenario (Blom 2021 Figs 1-3).
 
 
 rule generate_synthetic_census:
@@ -61,6 +61,25 @@ rule rasterize_census:
         "benchmarks/rasterize_census/{scenario}.tsv"
     script:
         "../../scripts/rasterize_census.py"
+
+
+if SPATIAL_SHELTER:
+
+    rule rasterize_shelter:
+        localrule: True
+        input:
+            source=shelter_source,
+            population="results/{scenario}/inputs/population.tif",
+        output:
+            raster="results/{scenario}/inputs/shelter.tif",
+        params:
+            shelter=config["model"]["shelter"],
+        conda:
+            "../envs/uastpr.yaml"
+        log:
+            "logs/rasterize_shelter/{scenario}.log",
+        script:
+            "../../scripts/rasterize_shelter.py"
 
 
 rule rasterize_service_areas:

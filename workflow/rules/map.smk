@@ -29,6 +29,7 @@ rule map_scenario:
 rule profile_he_routes:
     localrule: True
     input:
+        unpack(shelter_input),
         store="results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr",
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         population="results/{scenario}/inputs/population.tif",

@@ -26,6 +26,7 @@ rule simulate_operation:
         mem_mb=mem_mb("simulate_operation"),
         runtime=runtime_min(30),
     input:
+        unpack(shelter_input),
         routes="results/{scenario}/operation/routes.gpkg",
         population="results/{scenario}/inputs/population.tif",
         wind="results/{scenario}/inputs/wind_120m.parquet",

@@ -6,6 +6,7 @@ rule simulate_blom_chunk:
         mem_mb=mem_mb("simulate_blom_chunk"),
         runtime=runtime_min(10, per_chunk_flight=1 / 20000),
     input:
+        unpack(shelter_input),
         flights="results/{scenario}/blom2021/demand/flights.parquet",
         population="results/{scenario}/inputs/population.tif",
     output:
@@ -28,6 +29,7 @@ rule simulate_he_ratio:
         mem_mb=mem_mb("simulate_he_ratio"),
         runtime=runtime_min(30),
     input:
+        unpack(shelter_input),
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         od="results/{scenario}/he2022/demand/od_destinations.parquet",
         population="results/{scenario}/inputs/population.tif",
@@ -51,6 +53,7 @@ rule simulate_he_sensitivity:
         mem_mb=mem_mb("simulate_he_sensitivity"),
         runtime=runtime_min(30),
     input:
+        unpack(shelter_input),
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         od="results/{scenario}/he2022/demand/od_destinations.parquet",
         population="results/{scenario}/inputs/population.tif",
@@ -75,6 +78,7 @@ rule reuse_he_runs:
         mem_mb=mem_mb("reuse_he_runs"),
         runtime=runtime_min(20),
     input:
+        unpack(shelter_input),
         base=he_sweep_file("sim.zarr"),
         population="results/{scenario}/inputs/population.tif",
     output:

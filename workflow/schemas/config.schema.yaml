@@ -362,12 +362,47 @@ properties:
         type: number
         minimum: 0
         default: 1.0
-      shelter_probability:
-        description: Fixed probability P(S) that a person is sheltered from a crash.
-        type: number
-        minimum: 0
-        maximum: 1
+      shelter:
+        description: "Probability P(S) that a person is sheltered from a crash (docs/model.md §5): a number (the constant P(S) everywhere; Blom's 0.9), {landcover: {path, classes, other, outside}} (P(S) per land-cover class) or {raster: <path>, outside} (a GeoTIFF of P(S)). A spatial P(S) goes onto the analysis grid by exact area weights (results/<scenario>/inputs/shelter.tif, rule rasterize_shelter) and enters CGRf and FN as the exposed population (population × (1 − P(S))); IR is for an unsheltered person (Blom) and does not depend on it. Formerly model.shelter_probability."
         default: 0.9
+        oneOf:
+          - description: The constant P(S) everywhere.
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.9
+          - description: P(S) per land-cover class.
+            type: object
+            additionalProperties: false
+            required: [landcover]
+            properties:
+              landcover:
+                description: A land-cover raster of integer classes and the P(S) of each class.
+                type: object
+                additionalProperties: false
+                required: [classes]
+                properties:
+                  path: {description: "Land-cover raster (single band, integer class codes, any CRS; e.g. ESA WorldCover), relative to the repository root; null: census.landcover_path.", type: [string, "null"], default: null}
+                  classes:
+                    description: "P(S) of each land-cover class, as a list of {class, probability}; each class at most once. Example (ESA WorldCover, config/examples/delft-landcover-shelter.yaml): 50 built-up 0.9, 10 trees 0.5, 30 grassland 0.0, 80 water 1.0 (nobody there)."
+                    type: array
+                    items:
+                      description: One land-cover class and its P(S).
+                      type: object
+                      additionalProperties: false
+                      required: [class, probability]
+                      properties:
+                        class: {description: Land-cover class code of the raster, type: integer, minimum: 0, maximum: 255}
+                        probability: {description: P(S) of the class, type: number, minimum: 0, maximum: 1}
+                  other: {description: P(S) of a class not listed in classes., type: number, minimum: 0, maximum: 1, default: 0.0}
+                  outside: {description: "P(S) where the land cover says nothing (a grid cell, or part of one, off its extent or on its nodata).", type: number, minimum: 0, maximum: 1, default: 0.0}
+          - description: A raster of P(S).
+            type: object
+            additionalProperties: false
+            required: [raster]
+            properties:
+              raster: {description: "Single-band GeoTIFF of P(S) (values in [0, 1], any CRS and cell size), relative to the repository root.", type: string}
+              outside: {description: P(S) off the raster or on its nodata., type: number, minimum: 0, maximum: 1, default: 0.0}
   profile:
     description: Nominal flight profile (Blom Fig 4).
     type: object
@@ -694,7 +729,7 @@ properties:
         items: {type: number, exclusiveMinimum: 0, description: runs per second of path, default: 50}
         default: [1, 5, 25, 50, 100]
   experiment:
-    description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter_probability~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
+    description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
     type: object
     additionalProperties: false
     default: {}
@@ -714,7 +749,7 @@ properties:
         enum: [he2022]
         default: he2022
       vary:
-        description: "Parameters to vary, 'model.<key>' or 'wind.shear_exponent', each with a list of values. Variants of model.failure_rate_per_h, fatality_a_j, fatality_b and shelter_probability alone reuse the stored crash runs of the base He simulation (no descent is repeated); any other parameter re-simulates the variant's descents."
+        description: "Parameters to vary, 'model.<key>' or 'wind.shear_exponent', each with a list of values. Variants of model.failure_rate_per_h, fatality_a_j, fatality_b and shelter (a number) alone reuse the stored crash runs of the base He simulation (no descent is repeated); any other parameter re-simulates the variant's descents."
         type: object
         default: {}
         additionalProperties:

@@ -23,13 +23,14 @@ log = logging.getLogger(__name__)
 def reuse_experiment_runs(inputs, outputs, *, cfg: dict, values: dict) -> None:
     """One variant from the base He simulation's stored runs (failure rate, fatality model,
     shelter: no descent is repeated)."""
-    reuse_runs(inputs["base"], inputs["population"], cfg, outputs["store"], {k: float(v) for k, v in values.items()})
+    reuse_runs(inputs["base"], inputs["population"], cfg, outputs["store"], {k: float(v) for k, v in values.items()},
+               inputs.get("shelter"))
 
 
 def simulate_experiment_variant(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     """One variant by simulating He's paths of ``ratio`` with the variant's config."""
     simulate_he_paths(inputs["paths"], inputs["od"], inputs["population"], inputs["wind"], ratio, cfg,
-                      outputs["store"])
+                      outputs["store"], inputs.get("shelter"))
 
 
 def reduce_experiment_variant(inputs, outputs, *, cfg: dict, service_radius_m: float) -> dict:

@@ -118,6 +118,22 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
     write_json(summary, outputs["summary"])
 
 
+def rasterize_shelter(inputs, outputs, *, shelter) -> None:
+    """P(S) per cell of the population's grid (``outputs["raster"]``) for a spatial
+    ``model.shelter``, from its land cover or P(S) raster (``inputs["source"]``)."""
+    from ..shelter import shelter_grid
+
+    pop, grid, _ = read_raster(inputs["population"])
+    ps = shelter_grid(shelter, grid, inputs["source"])
+    kind = "landcover" if "landcover" in shelter else "raster"
+    write_raster(outputs["raster"], ps, grid, units="probability", description="shelter probability P(S)",
+                 tags={"shelter": kind, "source": inputs["source"]})
+    exposed = float((pop * (1.0 - ps)).sum())
+    log.info("P(S) from %s (%s): mean %.3f over the cells, %.3f weighted by residents; %.0f of %.0f residents "
+             "exposed", inputs["source"], kind, float(ps.mean()), float((ps * pop).sum() / max(pop.sum(), 1e-300)),
+             exposed, float(pop.sum()))
+
+
 def _supplement(gdf, inputs, census: dict, crs):
     """``gdf`` plus the supplement census around it (census.supplement_path), if one is given."""
     if "supplement" not in inputs:

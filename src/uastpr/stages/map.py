@@ -26,8 +26,9 @@ from ..io import atomic_path, read_raster
 from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
 from ..profile import build_profiles
-from ..reuse import REUSABLE_MODEL_KEYS
+from ..reuse import estimator_model
 from ..routes_io import route_id
+from .simulate import read_population_at_risk
 
 log = logging.getLogger(__name__)
 
@@ -93,7 +94,7 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     ids = paths["dest_id"].to_numpy()
     if not np.array_equal(ids, per_path["flight_id"]):
         raise ValueError(f"{inputs['store']}: its paths (flight_id) are not those of {inputs['paths']} for ratio {r}")
-    pop, grid, _ = read_raster(inputs["population"])
+    pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     he = cfg["demand"]["he"]
     ua = next(u for u in cfg["ua_types"] if u["name"] == he["ua_type"])
     prof = build_profiles(polylines(paths), np.full(len(paths), he["payload_kg"]), ua, cfg["profile"])
@@ -101,7 +102,7 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     table = route_profile.route_profiles(
         prof, rids, ids, r, paths["length_m"].to_numpy(), runs["run_path"], runs["run_cell"], runs["run_energy_j"],
         per_path["flight_id"], per_path["duration_s"], per_path["n_runs"], per_path["planform_m2"], pop, grid,
-        seed=cfg["seed"], **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS})
+        seed=cfg["seed"], **estimator_model(cfg["model"]))
     with atomic_path(outputs["table"]) as tmp:
         table.to_csv(tmp, index=False, float_format="%.9g")
     log.info("ratio %s: profiles of %d routes (%d bins of %g m) from %d stored runs", r, len(rids), len(table),

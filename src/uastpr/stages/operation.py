@@ -17,11 +17,11 @@ import geopandas as gpd
 import numpy as np
 import pandas as pd
 
-from ..io import atomic_path, read_raster
+from ..io import atomic_path
 from ..paths_io import polylines
 from ..profile import build_profiles, one_leg
 from .indicators import reduce_simulation
-from .simulate import he_wind_hours, simulate_paths
+from .simulate import he_wind_hours, read_population_at_risk, simulate_paths
 
 log = logging.getLogger(__name__)
 
@@ -60,7 +60,7 @@ def simulate_operation(inputs, outputs, *, cfg: dict) -> None:
     """Every run of every route (one thread), each run's impact kept, to a Zarr store."""
     routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
-    pop, grid, _ = read_raster(inputs["population"])
+    pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     names = [u["name"] for u in cfg["ua_types"]]
     ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
     flown = []

@@ -26,7 +26,8 @@ from ..io import read_raster
 from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
 from ..profile import build_profiles, build_straight_profiles
-from ..reuse import HE_SENSITIVITY_REUSED, REUSABLE_MODEL_KEYS, RunEstimator
+from ..reuse import HE_SENSITIVITY_REUSED, RunEstimator, estimator_model
+from ..shelter import population_at_risk
 from ..simulate import ChunkResult, ModelParams, crash_runs, simulate_chunk, ua_areas
 from ..wind import direction_to_uv, to_reference_height
 
@@ -50,6 +51,14 @@ def _model(cfg) -> ModelParams:
     return ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"])
 
 
+def read_population_at_risk(population_path, shelter_path, cfg: dict):
+    """(persons per cell the estimators take, grid): the population raster, exposed
+    (× (1 − P(S)) of ``shelter_path``) when ``model.shelter`` is spatial
+    (:func:`uastpr.shelter.population_at_risk`)."""
+    pop, grid, _ = read_raster(population_path)
+    return population_at_risk(pop, grid, cfg["model"]["shelter"], shelter_path), grid
+
+
 def chunk_slice(chunk: int, n_flights: int, chunk_size: int) -> slice:
     """The flights of chunk ``chunk``: ``[chunk·size, min((chunk+1)·size, N))``."""
     return slice(chunk * chunk_size, min((chunk + 1) * chunk_size, n_flights))
@@ -66,7 +75,7 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     sl = chunk_slice(chunk, len(flights), cfg["simulation"]["chunk_size_flights"])
     f = flights.iloc[sl]
     f = f[f["served"]]
-    pop, grid, _ = read_raster(inputs["population"])
+    pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     ua = cfg["ua_types"]
     t = f["ua_type"].to_numpy()
     # each flight from its hub (demand tables of several hubs; an older table: the scenario's hub)
@@ -87,13 +96,15 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     return res
 
 
-def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: str, cfg: dict, out_path) -> ChunkResult:
+def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: str, cfg: dict, out_path,
+                      shelter_path=None) -> ChunkResult:
     """Simulate every He OD path of one ratio (each run draws its wind hour) into a Zarr store,
-    keeping every run's impact (one thread)."""
+    keeping every run's impact (one thread); ``shelter_path``: the P(S) raster of a spatial
+    ``model.shelter``."""
     paths = read_paths(paths_gpkg, ratio)
     od = pd.read_parquet(od_path).set_index("od_id").loc[paths["dest_id"]]
     hours = he_wind_hours(pd.read_parquet(wind_path), cfg["wind"])
-    pop, grid, _ = read_raster(population_path)
+    pop, grid = read_population_at_risk(population_path, shelter_path, cfg)
     he = cfg["demand"]["he"]
     names = [u["name"] for u in cfg["ua_types"]]
     ua = cfg["ua_types"][names.index(he["ua_type"])]
@@ -173,7 +184,7 @@ def run_estimator(per_path: dict, population, grid, cfg: dict) -> RunEstimator:
     ``per_path`` with the model of ``cfg``; runs are then added block by block."""
     return RunEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
                         per_path["planform_m2"], population, grid,
-                        **{k: cfg["model"][k] for k in REUSABLE_MODEL_KEYS}, fn_max=cfg["simulation"]["fn_max"],
+                        **estimator_model(cfg["model"]), fn_max=cfg["simulation"]["fn_max"],
                         flight_id=per_path["flight_id"], seed=cfg["seed"])
 
 
@@ -191,12 +202,14 @@ def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) 
     return chunk_result(est, per_path)
 
 
-def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict) -> None:
+def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, shelter_path=None) -> None:
     """A chunk store for ``cfg`` from a He simulation's stored runs (``cfg`` may differ from the
     base only in the keys of :data:`uastpr.reuse.REUSABLE_MODEL_KEYS`: nothing else is applied),
-    read ``HE_BLOCK_RUNS`` runs at a time."""
+    read ``HE_BLOCK_RUNS`` runs at a time.  The runs store impact cells: the population is
+    read here, exposed with ``shelter_path`` when ``cfg``'s ``model.shelter`` is spatial (a
+    constant variant of a spatial base takes its constant everywhere)."""
     root = store.open_store(base_store)
-    pop, grid, _ = read_raster(population_path)
+    pop, grid = read_population_at_risk(population_path, shelter_path, cfg)
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2", "ua_type")}
     est = run_estimator(per_path, pop, grid, cfg)
     runs = {k: root["runs"][k] for k in HE_RUN_ARRAYS}
@@ -251,13 +264,13 @@ def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
 def simulate_he_ratio(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     """The He simulation of one risk-weight ratio (wildcard ``ratio`` is its tag, "1-4")."""
     simulate_he_paths(inputs["paths"], inputs["od"], inputs["population"], inputs["wind"], ratio_from_tag(ratio),
-                      cfg, outputs["store"])
+                      cfg, outputs["store"], inputs.get("shelter"))
 
 
 def simulate_he_sensitivity(inputs, outputs, *, cfg: dict, ratio: str, param: str, value) -> None:
     """He Experiment III: the paths of ``ratio`` re-simulated with one descent parameter changed."""
     simulate_he_paths(inputs["paths"], inputs["od"], inputs["population"], inputs["wind"], ratio,
-                      sensitivity_config(cfg, param, float(value)), outputs["store"])
+                      sensitivity_config(cfg, param, float(value)), outputs["store"], inputs.get("shelter"))
 
 
 def reuse_he_runs(inputs, outputs, *, cfg: dict, param: str, value) -> None:
@@ -265,4 +278,4 @@ def reuse_he_runs(inputs, outputs, *, cfg: dict, param: str, value) -> None:
     if param not in HE_SENSITIVITY_REUSED:
         raise ValueError(f"'{param}' cannot reuse stored runs; it must be re-simulated")
     reuse_runs(inputs["base"], inputs["population"], sensitivity_config(cfg, param, float(value)), outputs["store"],
-               {param: float(value)})
+               {param: float(value)}, inputs.get("shelter"))
