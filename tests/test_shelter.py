@@ -304,3 +304,17 @@ def test_the_kernel_sees_the_exposed_population(city):
     np.testing.assert_allclose(b.cgrf, a.cgrf, rtol=1e-12)
     np.testing.assert_allclose(b.fn, a.fn, rtol=1e-12)
     np.testing.assert_array_equal(b.sum_ir, a.sum_ir)
+
+
+#: The He city's per-path CGRf, P(N ≥ 1) and Σ IR as the code before model.shelter computed them
+#: (commit 984e404, model.shelter_probability: 0.9), exact (float.hex).
+BEFORE = {"cgrf": ("0x1.5ace7476a0dc5p-25", "0x1.93bc404eab35cp-28", "0x1.ad315a088df65p-28"),
+          "fn1": ("0x1.596e3172a8dd0p-25", "0x1.93a59a53df0bcp-28", "0x1.ad195b59f737ep-28"),
+          "sum_ir": "0x1.d1f02b938b53bp-11"}
+
+
+def test_constant_reproduces_the_code_before_model_shelter(city):
+    a = _arrays(city[0] / "base.zarr")
+    assert [float(x).hex() for x in a["cgrf"]] == list(BEFORE["cgrf"])
+    assert [float(x).hex() for x in a["fn"][:, 0]] == list(BEFORE["fn1"])
+    assert float(a["sum_ir"].sum()).hex() == BEFORE["sum_ir"]
