@@ -61,6 +61,7 @@ T_PROFILE = ("tests/test_profile.py", "tests/test_exact.py")
 T_DEMAND = ("tests/test_demand.py",)
 T_CENSUS = ("tests/test_census.py",)
 T_WIND = ("tests/test_wind.py",)
+T_SHELTER = ("tests/test_shelter.py",)
 T_CRS = ("tests/test_crs.py",)
 T_IND = ("tests/test_indicators.py", "tests/test_simulate.py")
 T_REUSE = ("tests/test_simulate.py", "tests/test_stages.py")
@@ -227,6 +228,15 @@ MUTANTS: tuple[Mutant, ...] = (
     M("census-multipoint-persons-not-shared", S + "census.py",
       'pop = np.repeat(points["population"].to_numpy(dtype=float) / np.maximum(parts, 1), parts)',
       'pop = np.repeat(points["population"].to_numpy(dtype=float), parts)', T_CENSUS),
+    # --- shelter
+    M("shelter-exposed-population-sheltered", S + "shelter.py",
+      "return pop * (1.0 - ps)", "return pop * ps", T_SHELTER),
+    M("shelter-kernel-constant-kept-when-spatial", S + "shelter.py",
+      "return float(shelter) if is_constant(shelter) else 0.0",
+      "return float(shelter) if is_constant(shelter) else DEFAULT_SHELTER", T_SHELTER),
+    M("shelter-uncovered-part-ignored", S + "shelter.py",
+      "ps = np.where(covered == 1.0, mean, covered * mean + (1.0 - covered) * outside)",
+      "ps = np.where(covered == 1.0, mean, mean)", T_SHELTER),
     # --- wind
     M("wind-u-sign", S + "wind.py",
       "return -s * np.sin(rad), -s * np.cos(rad)", "return s * np.sin(rad), -s * np.cos(rad)", T_WIND),
