@@ -81,6 +81,25 @@ def test_routes_equal_to_he_paths_reproduce_the_he_simulation_bit_for_bit(city):
         np.testing.assert_array_equal(op["runs"][name][:], he["runs"][name][:], err_msg=name)
 
 
+def test_a_uniform_shelter_raster_gives_the_constants_route_risk(city):
+    """model.shelter as a raster of 0.9 everywhere: the routes' CGRf and FN of the constant 0.9
+    to 1e-12 (the exposed population), their IR bit for bit (no shelter in IR)."""
+    d, cfg = city
+    write_raster(d / "shelter.tif", np.full(GRID.shape, 0.9), GRID, units="probability", description="P(S)")
+    rows = [(0, 10, np.nan), (1, 11, np.nan)]
+    const = _simulate(d, cfg, "const", rows)
+    spatial = {**cfg, "model": {**cfg["model"], "shelter": {"raster": "shelter.tif"}}}
+    inputs = {"routes": d / "const.gpkg", "population": d / "population.tif", "wind": d / "wind.parquet",
+              "shelter": d / "shelter.tif"}
+    simulate_operation(inputs, {"store": d / "sheltered.zarr"}, cfg=config_subset(spatial, OPERATION_KEYS))
+    sh = store.open_store(d / "sheltered.zarr")
+    assert const["cgrf"][:].min() > 0
+    for name in ("cgrf", "cgrf_var", "fn"):
+        np.testing.assert_allclose(sh[name][:], const[name][:], rtol=1e-12, atol=0, err_msg=name)
+    for name in ("sum_ir", "log1m_ir", "group_ir"):
+        np.testing.assert_array_equal(sh[name][:], const[name][:], err_msg=name)
+
+
 def test_a_routes_runs_do_not_change_when_routes_are_added_or_reordered(city):
     d, cfg = city
     two = _simulate(d, cfg, "two", [(0, 10, np.nan), (1, 11, np.nan)])

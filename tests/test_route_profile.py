@@ -200,6 +200,16 @@ def test_profile_he_routes_stage(tmp_path):
     profile_he_routes({"store": tmp_path / "sim.zarr", "paths": tmp_path / "paths.gpkg",
                        "population": tmp_path / "population.tif"}, outputs, cfg=cfg, ratio="1-1")
     table = pd.read_csv(outputs["table"])
+    # a uniform shelter raster of the constant: the same profiles (exposed population, constant 0)
+    write_raster(tmp_path / "shelter.tif", np.full(GRID.shape, cfg["model"]["shelter"]), GRID, units="probability",
+                 description="P(S)")
+    sheltered = {"table": tmp_path / "sheltered.csv"}
+    profile_he_routes({"store": tmp_path / "sim.zarr", "paths": tmp_path / "paths.gpkg",
+                       "population": tmp_path / "population.tif", "shelter": tmp_path / "shelter.tif"}, sheltered,
+                      cfg={**cfg, "model": {**cfg["model"], "shelter": {"raster": "shelter.tif"}}}, ratio="1-1")
+    other = pd.read_csv(sheltered["table"])
+    np.testing.assert_allclose(other["cgrf"], table["cgrf"], rtol=1e-8)  # CSV: 9 significant digits
+    np.testing.assert_allclose(other["share"], table["share"], rtol=1e-8, atol=1e-12)
     assert sorted(table["route_id"].unique()) == ["r1-1_d2", "r1-1_d5"]
     g = table.groupby("dest_id")
     np.testing.assert_allclose(g["cgrf"].sum().to_numpy(), res.cgrf, rtol=1e-7)   # CSV: 9 significant digits
