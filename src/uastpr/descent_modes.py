@@ -37,11 +37,25 @@ import math
 import numpy as np
 
 from ._numba import njit
-from .descent import WIND_FLOOR_M, _accel, _drag, _land, _shear, _shear_coefs, _shear_table, _step_size
+from .descent import (
+    WIND_FLOOR_M,
+    _accel,
+    _drag,
+    _fmax,
+    _fmin,
+    _land,
+    _shear,
+    _shear_coefs,
+    _shear_table,
+    _step_size,
+)
 
 #: The canopy phase's steps are ``descent._step_size``'s times this factor (the strongly damped
 #: canopy phase relaxes on v_sink / g and its error stays small at longer steps).
-_CANOPY_STEP_SCALE = 2.0
+_CANOPY_STEP_SCALE = 1.5
+#: ... and at most this factor of v_sink / g = 1 / √(g k) (RK4's stability bound for the vertical
+#: relaxation rate 2 g / v_sink is 1.39 v_sink / g).
+_CANOPY_STEP_CAP = 1.2
 #: Documented worst-case errors of the parachute kernel against its DOP853 reference (m, m/s, s).
 PARACHUTE_ERROR_BOUNDS = {"position_m": 0.05, "speed_ms": 0.01, "time_s": 0.005}
 #: JARUS Annex F defaults (casex ``AnnexFParms``): lethal kinetic energy (J), impact angle
@@ -119,13 +133,20 @@ def _parachute_descend(x, y, z, vx, vy, vz, kdrag_ua, kdrag_canopy, t_deploy_s, 
                 phase, t_end = 2, math.inf
             k = kdrag_canopy if phase == 2 else kdrag_ua
             ax, ay, az, rate = _accel(z, vx, vy, vz, k, wu_ref, wv_ref, alpha, log_zref, cf, fo, gravity_ms2)
-        k_hi = k
-        if phase == 1:
-            k_hi = max(k, kdrag_canopy)
-        scale = _CANOPY_STEP_SCALE if phase == 2 else 1.0
-        rate_hi = rate * (k_hi / k) if k > 0.0 else 0.0
-        h = _step_size(z, vz, ax, ay, az, rate_hi / scale, math.sqrt(gravity_ms2 * k_hi) / scale, shear_on,
-                       gravity_ms2)
+        rmin = math.sqrt(gravity_ms2 * k)
+        if phase == 2:  # strongly damped: longer steps, within RK4's stability bound
+            h = _fmin(_step_size(z, vz, ax, ay, az, rate / _CANOPY_STEP_SCALE, rmin / _CANOPY_STEP_SCALE, shear_on,
+                                 gravity_ms2), _CANOPY_STEP_CAP / rmin)
+        else:
+            h = _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, gravity_ms2)
+            if phase == 1:  # the drag factor grows: the step suited to k at its end
+                k_end = _fmax(kdrag_ua + dk * (_fmin(t + h, t_end) - t_deploy_s) / t_inflate_s, k)
+                s0 = _shear(z, alpha, log_zref, cf, fo)
+                rx = vx - wu_ref * s0
+                ry = vy - wv_ref * s0
+                rel = math.sqrt(rx * rx + ry * ry + vz * vz)
+                h = _fmin(h, _step_size(z, vz, ax, ay, az, k_end * rel, math.sqrt(gravity_ms2 * k_end), shear_on,
+                                        gravity_ms2))
         boundary = t + h >= t_end
         if boundary:
             h = t_end - t
