@@ -56,6 +56,9 @@ _CANOPY_STEP_SCALE = 1.5
 #: ... and at most this factor of v_sink / g = 1 / √(g k) (RK4's stability bound for the vertical
 #: relaxation rate 2 g / v_sink is 1.39 v_sink / g).
 _CANOPY_STEP_CAP = 1.2
+#: Both apply to a canopy phase whose drag factor is at least this (1/m): sink rate ≤ 10 m/s at
+#: g = 9.81 m/s²; a weaker one (e.g. k_c = k_ua) has the ballistic kernel's steps.
+_CANOPY_K_MIN = 9.81 / 10.0**2
 #: Documented worst-case errors of the parachute kernel against its DOP853 reference (m, m/s, s).
 PARACHUTE_ERROR_BOUNDS = {"position_m": 0.05, "speed_ms": 0.01, "time_s": 0.005}
 #: JARUS Annex F defaults (casex ``AnnexFParms``): lethal kinetic energy (J), impact angle
@@ -134,7 +137,7 @@ def _parachute_descend(x, y, z, vx, vy, vz, kdrag_ua, kdrag_canopy, t_deploy_s, 
             k = kdrag_canopy if phase == 2 else kdrag_ua
             ax, ay, az, rate = _accel(z, vx, vy, vz, k, wu_ref, wv_ref, alpha, log_zref, cf, fo, gravity_ms2)
         rmin = math.sqrt(gravity_ms2 * k)
-        if phase == 2:  # strongly damped: longer steps, within RK4's stability bound
+        if phase == 2 and k >= _CANOPY_K_MIN:  # strongly damped: longer steps, within RK4's stability bound
             h = _fmin(_step_size(z, vz, ax, ay, az, rate / _CANOPY_STEP_SCALE, rmin / _CANOPY_STEP_SCALE, shear_on,
                                  gravity_ms2), _CANOPY_STEP_CAP / rmin)
         else:
@@ -170,6 +173,14 @@ def _parachute_descend(x, y, z, vx, vy, vz, kdrag_ua, kdrag_canopy, t_deploy_s, 
 
 
 @njit
+def _shear_exact(z, alpha, z_ref):
+    """Wind factor ``(max(z, 2 m) / z_ref)^α`` at height z (m), the exact power law."""
+    if alpha == 0.0:
+        return 1.0
+    return math.exp(alpha * (math.log(max(z, WIND_FLOOR_M)) - math.log(z_ref)))
+
+
+@njit
 def _shear_integral(z, alpha, z_ref):
     """``∫₀^z (max(ζ, 2 m) / z_ref)^α dζ`` (m) for a height z ≥ 0 (m): the exact power law with
     the floor at ``WIND_FLOOR_M``."""
@@ -194,14 +205,14 @@ def _glide_descend(x, y, z, vx, vy, vz, airspeed_ms, glide_ratio, wu_ref, wv_ref
     kernel.  Closed form: t = z / (V sin γ), displacement
     ``V cos γ ĥ t + w_ref ∫₀^z s(ζ) dζ / (V sin γ)`` (``_shear_integral``, exact power law); the
     impact velocity is the glide velocity plus the wind at the 2 m floor.  The initial vertical
-    speed is ignored (instant transition to the steady glide).  ``table`` as for ``_descend``.
+    speed is ignored (instant transition to the steady glide).  The wind is the exact power law
+    (``_shear_exact``; ``descent._shear``'s polynomial differs by < 3e-7 relative); ``table`` is
+    taken for the kernels' common signature and not used.
     """
     z = max(z, 0.0)
     if z == 0.0:
         return x, y, 0.0, vx, vy, vz
-    log_zref = math.log(z_ref)
-    cf, fo = _shear_coefs(table)
-    s0 = _shear(z, alpha, log_zref, cf, fo)
+    s0 = _shear_exact(z, alpha, z_ref)
     hx = vx - wu_ref * s0
     hy = vy - wv_ref * s0
     n = math.sqrt(hx * hx + hy * hy)
@@ -215,7 +226,7 @@ def _glide_descend(x, y, z, vx, vy, vz, airspeed_ms, glide_ratio, wu_ref, wv_ref
     vh = airspeed_ms * math.cos(gam)
     t = z / sink
     drift = _shear_integral(z, alpha, z_ref) / sink
-    sg = _shear(0.0, alpha, log_zref, cf, fo)
+    sg = _shear_exact(0.0, alpha, z_ref)
     return (x + vh * hx * t + wu_ref * drift, y + vh * hy * t + wv_ref * drift, t,
             vh * hx + wu_ref * sg, vh * hy + wv_ref * sg, -sink)
 
