@@ -7,7 +7,9 @@ prints figures, asserts nothing.
 Random cases (``random_parachute_case``): heights 20-150 m, cruise 8-16 m/s in any direction,
 vz ±3 m/s, wind 0-15 m/s at 120 m in any direction, shear α = 0 and 0.27 alternately,
 deployment delay 0-2 s, inflation 0-1.5 s, sink rate 3-8 m/s, UA drag factor 0.005-0.05 1/m,
-minimum height 0 (the canopy phase is always exercised when it opens).
+minimum height 0 (the canopy phase is always exercised when it opens).  Speed: a Numba loop
+over the kernel, median of 5 repetitions after a warm-up call, with the ballistic kernel
+``descent._descend`` on the same states (UA drag only) as the baseline of the same machine.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import time
 import numpy as np
 
 from uastpr._numba import njit
-from uastpr.descent import _shear_table
+from uastpr.descent import _descend, _shear_table
 from uastpr.descent_modes import (
     _glide_descend,
     _parachute_descend,
@@ -86,6 +88,13 @@ def _loop(z, v, kua, kc, td, ti, w, alpha, table, out):
 
 
 @njit
+def _loop_ballistic(z, v, kua, w, alpha, table, out):
+    for i in range(z.size):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _descend(
+            0.0, 0.0, z[i], v[i, 0], v[i, 1], v[i, 2], kua[i], w[i, 0], w[i, 1], alpha, Z_REF, G, table)
+
+
+@njit
 def _loop_glide(z, v, w, alpha, table, out):
     for i in range(z.size):
         r = _glide_descend(0.0, 0.0, z[i], v[i, 0], v[i, 1], v[i, 2], 18.0, 12.0, w[i, 0], w[i, 1], alpha, Z_REF,
@@ -110,6 +119,14 @@ def speed(n, seed):
             _loop(z, v, kua, kc, td, ti, w, a, table, out)
             times.append(time.perf_counter() - t0)
         print(f"parachute, alpha {alpha}: {np.median(times) / n * 1e6:.3f} µs per descent (median of 5, {n} runs)")
+        _loop_ballistic(z[:10], v[:10], kua[:10], w[:10], alpha, table, out[:10])
+        times = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            _loop_ballistic(z, v, kua, w, alpha, table, out)
+            times.append(time.perf_counter() - t0)
+        print(f"  baseline on this machine: descent._descend of the same states without canopy "
+              f"{np.median(times) / n * 1e6:.3f} µs per descent")
         _loop_glide(z[:10], v[:10], w[:10], alpha, table, out[:10])
         times = []
         for _ in range(5):
