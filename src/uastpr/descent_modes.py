@@ -22,9 +22,9 @@ actual (partly braked) ground state.
 
 Integrator: classical RK4 with the stage drag factors k(t), k(t + h/2), k(t + h); the step is
 ``descent._step_size``'s (drag time scale, wind floor and ground stops) with the drag rate of
-the largest k the step can meet (during inflation, the end of the ramp), times
-``_CANOPY_STEP_SCALE`` once the canopy is open, and cut to end exactly at t_d and t_d + t_i (the
-kinks of k(t)).  The ground crossing is ``descent._land``'s quintic Hermite.
+the largest k the step can meet (during inflation, k at the step's end), times
+``_CANOPY_STEP_SCALE`` once a canopy of sink rate ≤ 10 m/s is open, and cut to end exactly at
+t_d and t_d + t_i (the kinks of k(t)).  The ground crossing is ``descent._land``'s quintic Hermite.
 
 Glide (``_glide_descend``): constant airspeed V along the air-relative heading at failure, flight
 path angle γ = atan(1 / glide ratio), sink V sin γ, plus the sheared wind; solved in closed form.
@@ -50,13 +50,12 @@ from .descent import (
     _step_size,
 )
 
-#: The canopy phase's steps are ``descent._step_size``'s times this factor (the strongly damped
-#: canopy phase relaxes on v_sink / g and its error stays small at longer steps).
+#: The canopy phase's steps are ``descent._step_size``'s times this factor: the strongly damped
+#: canopy phase relaxes on v_sink / g, and its longest step, 1.5 × 0.25 × 0.01^(−1/4) / √(g k_c)
+#: = 1.19 v_sink / g, stays within RK4's stability bound 1.39 v_sink / g for the vertical
+#: relaxation rate 2 g / v_sink about the terminal state.
 _CANOPY_STEP_SCALE = 1.5
-#: ... and at most this factor of v_sink / g = 1 / √(g k) (RK4's stability bound for the vertical
-#: relaxation rate 2 g / v_sink is 1.39 v_sink / g).
-_CANOPY_STEP_CAP = 1.2
-#: Both apply to a canopy phase whose drag factor is at least this (1/m): sink rate ≤ 10 m/s at
+#: It applies to a canopy phase whose drag factor is at least this (1/m): sink rate ≤ 10 m/s at
 #: g = 9.81 m/s²; a weaker one (e.g. k_c = k_ua) has the ballistic kernel's steps.
 _CANOPY_K_MIN = 9.81 / 10.0**2
 #: Documented worst-case errors of the parachute kernel against its DOP853 reference (m, m/s, s).
@@ -138,8 +137,8 @@ def _parachute_descend(x, y, z, vx, vy, vz, kdrag_ua, kdrag_canopy, t_deploy_s, 
             ax, ay, az, rate = _accel(z, vx, vy, vz, k, wu_ref, wv_ref, alpha, log_zref, cf, fo, gravity_ms2)
         rmin = math.sqrt(gravity_ms2 * k)
         if phase == 2 and k >= _CANOPY_K_MIN:  # strongly damped: longer steps, within RK4's stability bound
-            h = _fmin(_step_size(z, vz, ax, ay, az, rate / _CANOPY_STEP_SCALE, rmin / _CANOPY_STEP_SCALE, shear_on,
-                                 gravity_ms2), _CANOPY_STEP_CAP / rmin)
+            h = _step_size(z, vz, ax, ay, az, rate / _CANOPY_STEP_SCALE, rmin / _CANOPY_STEP_SCALE, shear_on,
+                           gravity_ms2)
         else:
             h = _step_size(z, vz, ax, ay, az, rate, rmin, shear_on, gravity_ms2)
             if phase == 1:  # the drag factor grows: the step suited to k at its end
