@@ -25,6 +25,11 @@ Integrator: classical RK4 with the stage drag factors k(t), k(t + h/2), k(t + h)
 the largest k the step can meet (during inflation, k at the step's end), times
 ``_CANOPY_STEP_SCALE`` once a canopy of sink rate ≤ 10 m/s is open, and cut to end exactly at
 t_d and t_d + t_i (the kinks of k(t)).  The ground crossing is ``descent._land``'s quintic Hermite.
+Measured by ``tools/bench_descent_modes.py --accuracy`` against ``reference_parachute_impact``
+(DOP853, rtol = atol = 1e-12) over 3 × 1,000 random cases (heights 20-150 m, winds 0-15 m/s,
+α = 0 / 0.27, t_d 0-2 s, t_i 0-1.5 s, sink 3-8 m/s, k_ua 0.005-0.05 1/m): max impact-position
+error 0.0099 m, speed 0.0066 m/s, time 0.0011 s; ~41 RK4 steps per run (31 of them under the
+open canopy, the stability bound), about 4× the ballistic kernel's time on the same states.
 
 Glide (``_glide_descend``): constant airspeed V along the air-relative heading at failure, flight
 path angle γ = atan(1 / glide ratio), sink V sin γ, plus the sheared wind; solved in closed form.
@@ -61,7 +66,7 @@ _CANOPY_K_MIN = 9.81 / 10.0**2
 #: Documented worst-case errors of the parachute kernel against its DOP853 reference (m, m/s, s).
 PARACHUTE_ERROR_BOUNDS = {"position_m": 0.05, "speed_ms": 0.01, "time_s": 0.005}
 #: JARUS Annex F defaults (casex ``AnnexFParms``): lethal kinetic energy (J), impact angle
-#: floor of small UA (deg), obstacle reduction factor, and the bounds of the width (m) for it.
+#: floor of UA of width ≤ 1 m (deg), obstacle reduction factor (for 1 m < width < 40 m).
 LETHAL_ENERGY_J = 290.0
 SMALL_UA_ANGLE_DEG = 35.0
 OBSTACLE_REDUCTION = 0.6
