@@ -33,6 +33,7 @@ include: "workflow/rules/experiment.smk"
 include: "workflow/rules/operation.smk"
 include: "workflow/rules/map.smk"
 include: "workflow/rules/convergence.smk"
+include: "workflow/rules/mitigations.smk"
 
 
 rule all:
@@ -72,3 +73,9 @@ rule experiment:
 rule convergence:
     input:
         convergence_targets(),
+
+
+# the mitigations study (not part of `all`): snakemake --cores 2 mitigations
+rule mitigations:
+    input:
+        mitigations_targets(),

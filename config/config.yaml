@@ -42,3 +42,40 @@ demand:
     # ~99,600 residents within 2.5 km of the hub, so 13.1 x residents would fly 18 % fewer
     # flights than the paper; the paper's explicit N keeps its demand.
     n_flights: 1582985
+
+# The mitigations study (snakemake --cores 2 mitigations; README "Mitigations"): ballistic only
+# (the default run itself), a parachute on every UA (deployment failure 0.05, a canopy sized for
+# a 5 m/s sink at the type's full mass), and the same with shelter from the land cover.  The
+# parachute parameters and their sources: docs/model.md §4.4.
+mitigations:
+  variants:
+    ballistic: {}
+    parachute:
+      ua_types: &parachutes
+        small:
+          descent_modes: {parachute: 1.0}
+          parachute: {canopy_cd_area_m2: 2.4, deploy_delay_s: [0.5, 2.0], inflation_s: 1.0,
+                      failure_probability: 0.05, min_height_m: 20}
+        large:
+          descent_modes: {parachute: 1.0}
+          parachute: {canopy_cd_area_m2: 5.8, deploy_delay_s: [0.5, 2.0], inflation_s: 1.0,
+                      failure_probability: 0.05, min_height_m: 20}
+    parachute-landcover:
+      ua_types: *parachutes
+      # P(S) per ESA WorldCover class (docs/model.md §5; config/examples/delft-landcover-shelter.yaml)
+      model:
+        shelter:
+          landcover:
+            path: resources/delft/landcover/esa_worldcover_delft_28992_7m.tif
+            classes:
+              - {class: 10, probability: 0.5}   # tree cover: partial cover by canopy
+              - {class: 20, probability: 0.5}   # shrubland: partial cover
+              - {class: 30, probability: 0.0}   # grassland: open ground
+              - {class: 40, probability: 0.0}   # cropland: open ground
+              - {class: 50, probability: 0.9}   # built-up: Blom's 0.9, people mostly indoors
+              - {class: 60, probability: 0.0}   # bare / sparse vegetation: open ground
+              - {class: 80, probability: 1.0}   # permanent water: nobody there, nobody exposed
+              - {class: 90, probability: 0.0}   # herbaceous wetland: open ground
+            other: 0.0    # a class not listed: open ground
+            outside: 0.9  # off the land cover (Delft only): Blom's constant
+  he_ratio: "1:1"

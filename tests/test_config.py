@@ -28,9 +28,11 @@ def test_every_key_has_description_and_default():
 
 def test_every_object_rejects_unknown_keys():
     objs = [p for p, sub in _walk(load_schema()) if sub.get("type") == "object"]
-    # experiment.vary is a map from config keys to values: its keys are checked by uastpr.experiment
+    # experiment.vary is a map from config keys to values: its keys are checked by uastpr.experiment;
+    # mitigations.variants maps names to config overlays, each validated merged (uastpr.mitigations)
+    maps = ("config.experiment.vary", "config.mitigations.variants")
     assert objs and all(sub.get("additionalProperties") is False for p, sub in _walk(load_schema())
-                        if sub.get("type") == "object" and p != "config.experiment.vary")
+                        if sub.get("type") == "object" and p not in maps)
 
 
 def test_defaults_fill_an_empty_config():

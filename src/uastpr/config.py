@@ -398,6 +398,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
             if key not in u:
                 errs.append(f"config key 'ua_types[{i}]' (UA type '{u['name']}'): missing '{key}' ({unit}), needed "
                             f"by the SORA 2.5 iGRC (rules assess_he_sora, assess_blom_sora)")
+    errs += _mode_checks(cfg["ua_types"])
     dc = cfg["sora"]["density_cell_m"]
     if dc is not None and abs(dc / cell - round(dc / cell)) > 1e-9:
         errs.append(f"config key 'sora.density_cell_m': {dc} m is not a multiple of scenario.cell_size_m={cell}")
@@ -418,6 +419,28 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         errs.append(f"config key 'demand.blom.payload_min_kg': {blom['payload_min_kg']} kg exceeds every UA type's "
                     f"payload capacity (largest {cap} kg)")
     return errs + _operation_checks(cfg, repo, names)
+
+
+def _mode_checks(ua_types: list[dict]) -> list[str]:
+    """The descent modes of each UA type (``descent_modes``, ``parachute``, ``glide``)."""
+    errs = []
+    for i, u in enumerate(ua_types):
+        where = f"config key 'ua_types[{i}]' (UA type '{u['name']}')"
+        mix = u.get("descent_modes") or {"ballistic": 1.0}
+        total = sum(mix.values())
+        if abs(total - 1.0) > 1e-9:
+            errs.append(f"{where}: descent_modes {mix} add up to {total:g}, expected 1")
+        if mix.get("parachute", 0) > 0 and "parachute" not in u:
+            errs.append(f"{where}: descent_modes has a parachute share but the type has no 'parachute' block")
+        if mix.get("gliding", 0) > 0:
+            if "glide" not in u:
+                errs.append(f"{where}: descent_modes has a gliding share but the type has no 'glide' block")
+            if "characteristic_dimension_m" not in u:
+                errs.append(f"{where}: gliding needs characteristic_dimension_m (the span of its crash area)")
+        delay = u.get("parachute", {}).get("deploy_delay_s")
+        if isinstance(delay, list) and delay[0] > delay[1]:
+            errs.append(f"{where}: parachute.deploy_delay_s {delay}: low above high")
+    return errs
 
 
 def _operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:

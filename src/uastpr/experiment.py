@@ -1,8 +1,9 @@
 """User sweeps as config files: the variants of an ``experiment`` section (Paramspace layout).
 
 An experiment file (``config/experiments/*.yaml``, passed with ``--configfile``) sets
-``experiment.name`` and ``experiment.vary``: config keys (``model.<key>``, ``wind.shear_exponent``)
-with lists of values.  The variants are every combination, in file order; each is named
+``experiment.name`` and ``experiment.vary``: config keys (``model.<key>``, ``wind.shear_exponent``, a UA type's
+``ua_types.<name>.parachute.<key>`` or ``ua_types.<name>.glide.<key>``, ``*`` for every type that
+has the block) with lists of values.  The variants are every combination, in file order; each is named
 ``<key>~<value>_<key>~<value>…`` by :class:`snakemake.utils.Paramspace` (the last part of each
 key), which is its results directory.  A variant's config is the base config with its values
 set, validated like any config, so a bad value stops the run before any job.
@@ -35,6 +36,24 @@ def _numeric(sub: dict) -> bool:
     return sub.get("type") in ("number", "integer") or any(_numeric(b) for b in sub.get("oneOf", []))
 
 
+#: The blocks of a UA type whose numeric keys a sweep may vary (``ua_types.<name or *>.<block>.<key>``).
+UA_BLOCKS = ("parachute", "glide")
+
+
+def _ua_key(key: str):
+    """``(type name or '*', block, key)`` of a ``ua_types.<name>.<block>.<key>`` sweep key, else None."""
+    parts = key.split(".")
+    if len(parts) == 4 and parts[0] == "ua_types" and parts[2] in UA_BLOCKS:
+        return parts[1], parts[2], parts[3]
+    return None
+
+
+def _ua_targets(cfg: dict, name: str, block: str) -> list[dict]:
+    """The UA types a ``ua_types.<name>.<block>`` key sets: the named one, or (``*``) every type
+    with the block."""
+    return [u for u in cfg["ua_types"] if (name == "*" and block in u) or u["name"] == name]
+
+
 def check(cfg: dict, schema: dict) -> list[str]:
     """Problems with the experiment section (names the key and what was expected)."""
     exp = cfg["experiment"]
@@ -50,17 +69,28 @@ def check(cfg: dict, schema: dict) -> list[str]:
     model_keys = schema["properties"]["model"]["properties"]
     numeric = [k for k, v in model_keys.items() if _numeric(v)]
     short = []
+    ua_props = schema["properties"]["ua_types"]["items"]["properties"]
     for key in exp["vary"]:
         section, _, name = key.partition(".")
         ok = (section == "model" and name in model_keys and _numeric(model_keys[name])) \
             or key == "wind.shear_exponent"
+        ua = _ua_key(key)
+        if ua:
+            t, block, name = ua
+            sub = ua_props[block]["properties"].get(name, {})
+            ok = _numeric(sub)
+            if ok and not _ua_targets(cfg, t, block):
+                errs.append(f"config key 'experiment.vary.{key}': no UA type "
+                            f"{'has a ' + block + ' block' if t == '*' else 'named ' + repr(t)}")
+                short.append(name)
+                continue
         if key in UNUSED_BY_HE:
             errs.append(f"config key 'experiment.vary.{key}': has no effect in a he2022 experiment "
                         f"({UNUSED_BY_HE[key]})")
         elif not ok:
             errs.append(f"config key 'experiment.vary.{key}': cannot be varied; expected 'model.<numeric key>' "
                         f"(one of {', '.join(numeric)}) "
-                        "or 'wind.shear_exponent'")
+                        "or 'wind.shear_exponent' or 'ua_types.<name or *>.<parachute or glide>.<numeric key>'")
         short.append(name)
     if len(set(short)) != len(short):
         errs.append("config key 'experiment.vary': two parameters share a name")
@@ -70,7 +100,7 @@ def check(cfg: dict, schema: dict) -> list[str]:
 def points(cfg: dict) -> pd.DataFrame:
     """One row per variant (columns: the varied keys' last parts), every combination in file order."""
     vary = cfg["experiment"]["vary"]
-    names = [k.partition(".")[2] for k in vary]
+    names = [k.rpartition(".")[2] for k in vary]
     rows = list(itertools.product(*vary.values()))
     return pd.DataFrame(rows, columns=names, dtype=float)
 
@@ -85,6 +115,11 @@ def point_config(cfg: dict, values: dict) -> dict:
     """The base config with one variant's values set (``values``: last part of key → value)."""
     out = copy.deepcopy(cfg)
     for key in cfg["experiment"]["vary"]:
+        ua = _ua_key(key)
+        if ua:
+            for u in _ua_targets(out, ua[0], ua[1]):
+                u[ua[1]][ua[2]] = float(values[ua[2]])
+            continue
         section, _, name = key.partition(".")
         v = float(values[name])
         out[section][name] = int(v) if isinstance(cfg[section][name], int) and v.is_integer() else v

@@ -64,6 +64,8 @@ RULE_MEMORY: dict[str, MemoryModel] = {
     "reuse_experiment_runs": _HE_PATH_JOB,
     "simulate_experiment_variant": _HE_PATH_JOB,
     "reduce_experiment_variant": MemoryModel(2000, per_mcell=500),
+    "descent_mode_statistics": MemoryModel(1000, per_mcell=100, per_flight=0.0005),
+    "summarize_mitigations": MemoryModel(2000, per_mcell=300, per_flight=0.0005),
 }
 
 

@@ -50,6 +50,12 @@ HE_SENSITIVITY_REUSED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p in REUSA
 HE_SENSITIVITY_RESIMULATED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p not in REUSABLE_MODEL_KEYS)
 
 
+def area_weighted(pf, run_area_factor):
+    """P(F) of stored runs times their crash area over |A_i| (``run_area_factor``; None or a
+    run of factor 1: P(F) unchanged, bit for bit), as the kernel weights a glide's run."""
+    return pf if run_area_factor is None else pf * np.asarray(run_area_factor, dtype=float)
+
+
 def path_cell_ir(run_path, run_cell, pf, p_crash, planform_m2, n_runs, grid):
     """One flight's IR contribution R_I^i(j) per (path i, cell j) it reaches, from stored runs:
     ``(path, cell, r)`` with ``r = P(e|i)·|A_i| / (|G| K_i) · Σ_k 1[s_k ∈ G_j] P(F_k)`` (Blom Eq. (4.4)),
@@ -68,11 +74,12 @@ def path_cell_ir(run_path, run_cell, pf, p_crash, planform_m2, n_runs, grid):
 
 def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2,
                        population, grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
-                       shelter_probability: float, fn_max: int, flight_id=None, seed: int = 0):
+                       shelter_probability: float, fn_max: int, flight_id=None, seed: int = 0, run_area_factor=None):
     """Per-path p_crash, CGRf, its variance and FN, and the IR grids, from stored runs.
 
     With ``flight_id`` (per path) and ``seed``, also the replicate grids ``group_ir``
     (:func:`uastpr.simulate.run_group`; the runs of a path stored in run order, paths in order).
+    ``run_area_factor``: each run's crash area over its path's |A_i| (a glide's own; None: 1).
     """
     run_path = np.asarray(run_path, dtype=np.int64)
     run_cell = np.asarray(run_cell, dtype=np.int64)
@@ -81,7 +88,7 @@ def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s,
     w = np.asarray(weight, dtype=float)
     A = np.asarray(planform_m2, dtype=float)
     p_crash = simulate.p_crash(failure_rate_per_h, T)
-    pf = p_fatality(np.asarray(run_energy, dtype=float), fatality_a_j, fatality_b)
+    pf = area_weighted(p_fatality(np.asarray(run_energy, dtype=float), fatality_a_j, fatality_b), run_area_factor)
     inside = run_cell >= 0
     dens = np.zeros(run_cell.size)
     dens[inside] = np.asarray(population, dtype=float).ravel()[run_cell[inside]] / grid.cell_area
@@ -153,15 +160,16 @@ class RunEstimator:
         self.seen = np.zeros(n, dtype=np.int64)  # runs added per path
         self.open = 0  # the path whose runs come next
 
-    def add(self, run_path, run_cell, run_energy) -> None:
-        """The next block of runs: path index, impact cell (−1 outside) and energy (J) per run."""
+    def add(self, run_path, run_cell, run_energy, run_area_factor=None) -> None:
+        """The next block of runs: path index, impact cell (−1 outside), energy (J) and crash area
+        over |A_i| (None: 1) per run."""
         run_path = np.asarray(run_path, dtype=np.int64)
         run_cell = np.asarray(run_cell, dtype=np.int64)
         if run_path.size == 0:
             return
         if run_path[0] < self.open or np.any(np.diff(run_path) < 0):
             raise ValueError("stored runs must be in path order to place them in the replicate groups")
-        pf = p_fatality(np.asarray(run_energy, dtype=float), self.a, self.b)
+        pf = area_weighted(p_fatality(np.asarray(run_energy, dtype=float), self.a, self.b), run_area_factor)
         inside = run_cell >= 0
         dens = np.zeros(run_cell.size)
         dens[inside] = self.pop[run_cell[inside]] / self.grid.cell_area

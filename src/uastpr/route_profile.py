@@ -126,7 +126,7 @@ def profile_of_runs(distance_m, x, length_m: float, *, p_crash: float, planform_
 def route_profiles(profiles, route_ids, dest_ids, ratio: str, length_m, run_path, run_cell, run_energy_j,
                    flight_id, duration_s, n_runs, planform_m2, population, grid, *, seed: int,
                    failure_rate_per_h: float, fatality_a_j: float, fatality_b: float, shelter_probability: float,
-                   bin_m: float = BIN_M):
+                   bin_m: float = BIN_M, run_area_factor=None):
     """The risk profiles of every path of a He simulation (columns :data:`PROFILE_COLUMNS`).
 
     ``profiles``: the paths' nominal profiles (:func:`uastpr.profile.build_profiles`, path
@@ -134,11 +134,13 @@ def route_profiles(profiles, route_ids, dest_ids, ratio: str, length_m, run_path
     ``run_cell``, ``run_energy_j``: the stored runs (path index, flat impact cell or −1,
     impact energy J), in path order and run order within a path; ``flight_id``,
     ``duration_s``, ``n_runs``, ``planform_m2``: the store's per-path arrays; ``population``
-    persons per cell on ``grid``; the model keys as in :func:`uastpr.reuse.estimate_from_runs`.
+    persons per cell on ``grid``; the model keys and ``run_area_factor`` as in
+    :func:`uastpr.reuse.estimate_from_runs`.
     """
     import pandas as pd
 
     from .fatality import p_fatality
+    from .reuse import area_weighted
     from .simulate import p_crash as p_crash_of
 
     run_path = np.asarray(run_path, dtype=np.int64)
@@ -156,7 +158,7 @@ def route_profiles(profiles, route_ids, dest_ids, ratio: str, length_m, run_path
     if counts.size != n or not np.array_equal(counts, K) or np.any(np.diff(run_path) < 0):
         raise ValueError("stored runs must be in path order with n_runs runs per path")
     t = failure_times(seed, flight_id, T, K)
-    pf = p_fatality(np.asarray(run_energy_j, dtype=float), fatality_a_j, fatality_b)
+    pf = area_weighted(p_fatality(np.asarray(run_energy_j, dtype=float), fatality_a_j, fatality_b), run_area_factor)
     inside = run_cell >= 0
     dens = np.zeros(run_cell.size)
     dens[inside] = np.asarray(population, dtype=float).ravel()[run_cell[inside]] / grid.cell_area

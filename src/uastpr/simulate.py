@@ -69,7 +69,8 @@ import numpy as np
 from . import rng
 from ._numba import jit, njit
 from .descent import _descend_many, _shear_table
-from .fatality import _p_fatality
+from .descent_modes import LETHAL_ENERGY_J, _glide_descend, _gliding_critical_area, _parachute_descend
+from .fatality import _p_fatality, p_fatality
 from .profile import _state_at
 
 log = logging.getLogger(__name__)
@@ -98,7 +99,33 @@ _RUN_X, _RUN_Y, _RUN_T, _RUN_VX, _RUN_VY, _RUN_VZ = range(10, 16)
 _RUN_MU = 16
 #: the nominal (unperturbed) horizontal failure position (m), for the smoothed estimator
 _RUN_XN, _RUN_YN = 17, 18
-_RUN_ROWS = 19
+#: the run's descent mode (``MODE_*``) and its parameters (``_draw_runs``): for a parachute the
+#: canopy's drag factor (1/m), the deployment time and the inflation time (s after the failure)
+#: and the minimum effective height (m); for a glide the airspeed (m/s), the glide ratio, the
+#: span (m) and the friction coefficient; then the run's crash area over |A_i| (``_descend_buffer``;
+#: 1 but for a glide)
+_RUN_MODE, _RUN_M1, _RUN_M2, _RUN_M3, _RUN_M4, _RUN_AREA = 19, 20, 21, 22, 23, 24
+_RUN_ROWS = 25
+#: Descent modes of a run (docs/model.md §4.4): a ballistic fall (Blom), a parachute descent, a
+#: glide; a run whose parachute fails to deploy, or opens too late or too low to act, falls
+#: ballistically and keeps the ballistic descent (its own codes, for the diagnostics).
+MODES = ("ballistic", "parachute", "gliding")
+MODE_BALLISTIC, MODE_PARACHUTE, MODE_GLIDE, MODE_CHUTE_FAILED, MODE_CHUTE_LATE = 0, 1, 2, 3, 4
+MODE_NAMES = {MODE_BALLISTIC: "ballistic", MODE_PARACHUTE: "parachute", MODE_GLIDE: "gliding",
+              MODE_CHUTE_FAILED: "parachute failed to deploy", MODE_CHUTE_LATE: "parachute not effective"}
+#: Draw indices of the descent mode (far above the C_D candidates' 7, 8, …, which no run reaches):
+#: the mode, whether the parachute deploys, its deployment delay; drawn only for a UA type with
+#: more than the ballistic mode, so a type's runs do not depend on another type's modes.
+DRAW_MODE = 0x4D4F4445  # "MODE"
+DRAW_DEPLOY = DRAW_MODE + 1
+DRAW_DELAY = DRAW_MODE + 2
+#: Columns of a flight's mode table (``ua_modes``): the probabilities of the parachute and the
+#: glide (ballistic: the rest); the parachute's C_D·A (m²), deployment delay bounds (s, uniform),
+#: inflation time (s), deployment failure probability and minimum effective height (m); the
+#: glide's airspeed (m/s), glide ratio, span (m) and friction coefficient.
+(_MODE_P_CHUTE, _MODE_P_GLIDE, _MODE_CANOPY_CDA, _MODE_DELAY_LO, _MODE_DELAY_HI, _MODE_INFLATE, _MODE_FAIL,
+ _MODE_MIN_H, _MODE_GLIDE_SPEED, _MODE_GLIDE_RATIO, _MODE_SPAN, _MODE_FRICTION) = range(12)
+_MODE_COLS = 12
 #: Columns of the per-thread cell table (one row per grid cell, so that an impact touches one
 #: cache line): persons in the cell; the current flight's Σ P(F) in the cell (zero between
 #: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i; then, from ``_CELL_GROUP`` on, the
@@ -161,6 +188,39 @@ def ua_areas(ua_types, ua_index) -> tuple[np.ndarray, np.ndarray]:
     return frontal, planform
 
 
+#: The schema's defaults of the optional ``parachute`` and ``glide`` keys of a UA type (array items
+#: get no defaults filled in by the validation; tests/test_mode_mix.py compares them with the schema).
+PARACHUTE_DEFAULTS = {"inflation_s": 0.5, "failure_probability": 0.0, "min_height_m": 0.0}
+GLIDE_DEFAULTS = {"friction_coefficient": 0.65}
+
+
+def mode_row(ua: dict) -> np.ndarray:
+    """The mode table row (``_MODE_*`` columns) of a UA type (a ``ua_types`` entry):
+    ``descent_modes`` (mode → probability; default all ballistic), ``parachute`` and ``glide``."""
+    row = np.zeros(_MODE_COLS)
+    mix = ua.get("descent_modes") or {"ballistic": 1.0}
+    row[_MODE_P_CHUTE] = float(mix.get("parachute", 0.0))
+    row[_MODE_P_GLIDE] = float(mix.get("gliding", 0.0))
+    if row[_MODE_P_CHUTE] > 0:
+        pc = {**PARACHUTE_DEFAULTS, **ua["parachute"]}
+        delay = pc["deploy_delay_s"]
+        lo, hi = (float(delay), float(delay)) if np.isscalar(delay) else (float(delay[0]), float(delay[1]))
+        row[[_MODE_CANOPY_CDA, _MODE_DELAY_LO, _MODE_DELAY_HI, _MODE_INFLATE, _MODE_FAIL, _MODE_MIN_H]] = (
+            pc["canopy_cd_area_m2"], lo, hi, pc["inflation_s"], pc["failure_probability"], pc["min_height_m"])
+    if row[_MODE_P_GLIDE] > 0:
+        g = {**GLIDE_DEFAULTS, **ua["glide"]}
+        row[[_MODE_GLIDE_SPEED, _MODE_GLIDE_RATIO, _MODE_SPAN, _MODE_FRICTION]] = (
+            g["airspeed_ms"], g["glide_ratio"], ua["characteristic_dimension_m"], g["friction_coefficient"])
+    return row
+
+
+def ua_modes(ua_types, ua_index) -> np.ndarray:
+    """Each flight's mode table row (:func:`mode_row` of its UA type, ``ua_index`` indexing
+    ``ua_types``), (n, ``_MODE_COLS``)."""
+    table = np.array([mode_row(u) for u in ua_types]).reshape(len(ua_types), _MODE_COLS)
+    return np.ascontiguousarray(table[np.asarray(ua_index, dtype=np.int64)])
+
+
 def p_crash(failure_rate_per_h: float, duration_s) -> np.ndarray:
     """``P(e|i) = 1 − exp(−λ T_i)`` (Blom Step 2), λ per hour, T_i in seconds."""
     return -np.expm1(-failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0)
@@ -202,6 +262,7 @@ class KernelFlights(NamedTuple):
     planform_area_m2: np.ndarray  # |A_i| of the estimators
     wind_u_ms: np.ndarray        # wind at the reference height, east (m/s), unless drawn per run
     wind_v_ms: np.ndarray        # north
+    modes: np.ndarray            # (n, _MODE_COLS) the descent modes of the flight's UA type (ua_modes)
 
 
 class KernelSegments(NamedTuple):
@@ -406,6 +467,8 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
     t0, p0, vel, mass = segments.t0, segments.p0, segments.v, segments.mass
     hours_u, hours_v = wind.u_ms, wind.v_ms
     per_run_wind = wind.per_run
+    mt = flights.modes[i]
+    mixed = mt[_MODE_P_CHUTE] + mt[_MODE_P_GLIDE] > 0.0
     for k in range(flights.n_runs[i]):
         key = rng.run_key(seed, fid, k0 + k)
         t = rng.uniform(key, DRAW_FAILURE_TIME) * T
@@ -436,6 +499,9 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
                 d = DRAW_WIND_HOUR + 1
         runs[_RUN_KDRAG, c] = cd * frontal * rho_air / (2.0 * m)
         runs[_RUN_MASS, c] = m
+        runs[_RUN_MODE, c] = MODE_BALLISTIC
+        if mixed:
+            _draw_mode(key, mt, m, rho_air, runs, c)
         if per_run_wind:
             h = min(int(rng.uniform(key, DRAW_WIND_HOUR) * hours_u.size), hours_u.size - 1)
             runs[_RUN_WIND_U, c] = hours_u[h]
@@ -446,14 +512,84 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
 
 
 @njit
+def _draw_mode(key, mt, mass, rho_air, runs, c):
+    """The descent mode of run column ``c`` (key ``key``) from its flight's mode table row ``mt``
+    (``_MODE_*``), into rows ``_RUN_MODE .. _RUN_M4``: draw ``DRAW_MODE`` picks ballistic,
+    parachute or glide with their probabilities (in that order); a parachute deploys unless
+    draw ``DRAW_DEPLOY`` falls below the failure probability, after a delay uniform between its
+    bounds (draw ``DRAW_DELAY``), and its canopy's drag factor is (C_D·A)·ρ/(2m), ``mass`` (kg)."""
+    u = rng.uniform(key, DRAW_MODE)
+    p_chute, p_glide = mt[_MODE_P_CHUTE], mt[_MODE_P_GLIDE]
+    p_ball = 1.0 - p_chute - p_glide
+    if u < p_ball:
+        return
+    if u < p_ball + p_chute:
+        if rng.uniform(key, DRAW_DEPLOY) < mt[_MODE_FAIL]:
+            runs[_RUN_MODE, c] = MODE_CHUTE_FAILED
+            return
+        runs[_RUN_MODE, c] = MODE_PARACHUTE
+        runs[_RUN_M1, c] = mt[_MODE_CANOPY_CDA] * rho_air / (2.0 * mass)
+        lo, hi = mt[_MODE_DELAY_LO], mt[_MODE_DELAY_HI]
+        runs[_RUN_M2, c] = lo + (hi - lo) * rng.uniform(key, DRAW_DELAY)
+        runs[_RUN_M3, c] = mt[_MODE_INFLATE]
+        runs[_RUN_M4, c] = mt[_MODE_MIN_H]
+        return
+    runs[_RUN_MODE, c] = MODE_GLIDE
+    runs[_RUN_M1, c] = mt[_MODE_GLIDE_SPEED]
+    runs[_RUN_M2, c] = mt[_MODE_GLIDE_RATIO]
+    runs[_RUN_M3, c] = mt[_MODE_SPAN]
+    runs[_RUN_M4, c] = mt[_MODE_FRICTION]
+
+
+#: The person of the JARUS critical-area model (radius, height; m), SORA Annex F's defaults.
+PERSON_RADIUS_M, PERSON_HEIGHT_M = 0.3, 1.8
+
+
+@njit
+def _glide_area(span_m, mass_kg, vx, vy, vz, friction, gravity_ms2):
+    """Crash area (m²) of a glide's impact: the JARUS critical area of an inert UA of span
+    ``span_m`` and mass ``mass_kg`` hitting at its impact velocity (m/s; the speed and the angle
+    to the ground), with ``friction`` in the slide and Annex F's restitution, lethal energy and
+    obstacle reduction (:func:`uastpr.descent_modes.gliding_critical_area`, docs/model.md §5)."""
+    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    angle = math.degrees(math.atan2(-vz, math.hypot(vx, vy)))
+    return _gliding_critical_area(span_m, speed, angle, mass_kg, PERSON_RADIUS_M, PERSON_HEIGHT_M, friction, -1.0,
+                                  LETHAL_ENERGY_J, True, gravity_ms2)[0]
+
+
+@njit
 def _descend_buffer(runs, n, model):
-    """Descend the first ``n`` runs of the run buffer ``runs`` (failure state, drag factor, wind)
-    into its impact rows ``_RUN_X .. _RUN_VZ``; ``model``: :class:`KernelModel` (gravity, shear
-    exponent, reference height, shear table)."""
+    """Descend the first ``n`` runs of the run buffer ``runs`` (failure state, drag factor, wind,
+    mode) into its impact rows ``_RUN_X .. _RUN_VZ``; ``model``: :class:`KernelModel` (gravity,
+    shear exponent, reference height, shear table).  Every run falls ballistically in the SIMD
+    kernel; a parachute run whose canopy opens in time, and a glide, are then descended again
+    by their own kernels (:mod:`uastpr.descent_modes`), a glide's crash area into ``_RUN_AREA``."""
     impact = runs[_RUN_X:_RUN_VZ + 1].T
     _descend_many(runs[_RUN_X0, :n], runs[_RUN_Y0, :n], runs[_RUN_Z0, :n], runs[_RUN_VX0, :n], runs[_RUN_VY0, :n],
                   runs[_RUN_VZ0, :n], runs[_RUN_KDRAG, :n], runs[_RUN_WIND_U, :n], runs[_RUN_WIND_V, :n],
                   model.shear_exponent, model.wind_ref_height_m, model.gravity_ms2, model.shear_table, impact[:n])
+    for k in range(n):
+        md = runs[_RUN_MODE, k]
+        if md == MODE_PARACHUTE:
+            x, y, t, vx, vy, vz, opened = _parachute_descend(
+                runs[_RUN_X0, k], runs[_RUN_Y0, k], runs[_RUN_Z0, k], runs[_RUN_VX0, k], runs[_RUN_VY0, k],
+                runs[_RUN_VZ0, k], runs[_RUN_KDRAG, k], runs[_RUN_M1, k], runs[_RUN_M2, k], runs[_RUN_M3, k],
+                runs[_RUN_M4, k], runs[_RUN_WIND_U, k], runs[_RUN_WIND_V, k], model.shear_exponent,
+                model.wind_ref_height_m, model.gravity_ms2, model.shear_table)
+            if not opened:
+                runs[_RUN_MODE, k] = MODE_CHUTE_LATE
+                continue
+        elif md == MODE_GLIDE:
+            x, y, t, vx, vy, vz = _glide_descend(
+                runs[_RUN_X0, k], runs[_RUN_Y0, k], runs[_RUN_Z0, k], runs[_RUN_VX0, k], runs[_RUN_VY0, k],
+                runs[_RUN_VZ0, k], runs[_RUN_M1, k], runs[_RUN_M2, k], runs[_RUN_WIND_U, k], runs[_RUN_WIND_V, k],
+                model.shear_exponent, model.wind_ref_height_m, model.shear_table)
+            runs[_RUN_AREA, k] = _glide_area(runs[_RUN_M3, k], runs[_RUN_MASS, k], vx, vy, vz, runs[_RUN_M4, k],
+                                             model.gravity_ms2)
+        else:
+            continue
+        runs[_RUN_X, k], runs[_RUN_Y, k], runs[_RUN_T, k] = x, y, t
+        runs[_RUN_VX, k], runs[_RUN_VY, k], runs[_RUN_VZ, k] = vx, vy, vz
 
 
 @njit
@@ -462,7 +598,8 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
 
     ``model``: :class:`KernelModel` (fatality model, shelter probability); ``grid``:
     :class:`KernelGrid`; ``planform``: |A_i| (m²); ``population``: persons per flat cell;
-    fills ``impact_cell[o:o+K]`` (flat cell, -1 outside) and ``p_fatal[o:o+K]`` (P(F)), adds the
+    fills ``impact_cell[o:o+K]`` (flat cell, -1 outside) and ``p_fatal[o:o+K]`` (P(F), for a glide times
+    its crash area over |A_i|: the weight of the run in every estimator), adds the
     flight's FN sums to ``fn[i]`` (:func:`_poisson_tails`, scratch ``terms``), uses row
     ``_RUN_MU`` of ``runs`` as scratch.  Returns (n_outside, Σ P(F), Σ X, Σ X²) with X = P(F)·ρ.
     """
@@ -493,6 +630,8 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
     for k in range(o, o + K):
         e = 0.5 * runs[_RUN_MASS, k] * (runs[_RUN_VX, k] ** 2 + runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)
         pf = _p_fatality(e, fa, fb)
+        if runs[_RUN_MODE, k] == MODE_GLIDE:  # a glide's crash area is its own (docs/model.md §5)
+            pf *= runs[_RUN_AREA, k] / planform
         persons = p_fatal[k]
         p_fatal[k] = pf
         s_pf += pf
@@ -747,13 +886,14 @@ def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
 
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
                    seed: int, *, wind_u=None, wind_v=None, wind_hours_uv=None, threads: int = 1,
-                   progress_batches: int = 20, estimator: str = "histogram") -> ChunkResult:
+                   progress_batches: int = 20, estimator: str = "histogram", modes=None) -> ChunkResult:
     """Simulate every run of a chunk of flights (or OD paths) and return its per-flight arrays and grids.
 
     Wind: per flight (``wind_u``, ``wind_v`` at 120 m, Blom) or, with ``wind_hours_uv`` (n×2),
     an hour drawn per run (He's shared OD paths).  Progress (runs done, rate, ETA) is logged
     after each of ``progress_batches`` batches of flights.  ``estimator``: one of
     :data:`ESTIMATORS` (``simulation.estimator``, docs/model.md §6.7); the runs drawn are the same.
+    ``modes``: each flight's descent modes (:func:`ua_modes`, (n, ``_MODE_COLS``)); None: ballistic.
     """
     if estimator not in ESTIMATORS:
         raise ValueError(f"estimator '{estimator}' is not one of {', '.join(ESTIMATORS)}")
@@ -778,8 +918,11 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     p_crash = params.p_crash(T)
     planform = np.ascontiguousarray(planform_area, dtype=np.float64)
     weight = np.ascontiguousarray(weight, dtype=np.float64)
+    modes = np.zeros((n, _MODE_COLS)) if modes is None else np.ascontiguousarray(modes, dtype=np.float64)
+    if modes.shape != (n, _MODE_COLS):
+        raise ValueError(f"modes has shape {modes.shape}, expected ({n}, {_MODE_COLS})")
     flights = KernelFlights(flight_id, weight, profiles.seg_start, profiles.seg_end, T, K, p_crash,
-                            np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv)
+                            np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv, modes)
     blocks = max(1, int(threads))
     cell_sums = np.empty((blocks, grid.nrows * grid.ncols, _CELL_COLS))
     _init_tables(cell_sums, np.ascontiguousarray(population, dtype=np.float64).ravel())
@@ -819,21 +962,22 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
 _RUN_COLUMNS = {"x0_m": _RUN_X0, "y0_m": _RUN_Y0, "z0_m": _RUN_Z0, "vx0_ms": _RUN_VX0, "vy0_ms": _RUN_VY0,
                 "vz0_ms": _RUN_VZ0, "kdrag_per_m": _RUN_KDRAG, "mass_kg": _RUN_MASS, "wind_u_ms": _RUN_WIND_U,
                 "wind_v_ms": _RUN_WIND_V, "x_m": _RUN_X, "y_m": _RUN_Y, "t_s": _RUN_T, "vx_ms": _RUN_VX,
-                "vy_ms": _RUN_VY, "vz_ms": _RUN_VZ}
+                "vy_ms": _RUN_VY, "vz_ms": _RUN_VZ, "mode": _RUN_MODE}
 
 
 def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planform_area: float, population, grid,
                params: ModelParams, seed: int, *, wind_uv=(0.0, 0.0), wind_hours_uv=None, n_runs: int | None = None,
-               first_run: int = 0):
+               first_run: int = 0, modes=None):
     """Every crash run of one flight, as a table (for checks and diagnostics; the kernel's own code path).
 
     Runs ``first_run .. first_run+n_runs-1`` of the flight (default: ``first_run`` to K_i − 1),
     the same rows as in one call for all its runs (the He path jobs take a long path's runs in
-    blocks).
+    blocks).  ``modes``: the UA type's descent modes (:func:`mode_row`); None: ballistic.
 
     Columns: ``x0_m, y0_m, z0_m, vx0_ms, vy0_ms, vz0_ms`` (perturbed failure state), ``kdrag_per_m``,
     ``mass_kg``, ``wind_u_ms, wind_v_ms`` (at 120 m), ``x_m, y_m, t_s, vx_ms, vy_ms, vz_ms`` (impact),
-    ``energy_j``, ``p_fatality``, ``cell`` (flat index on ``grid``, −1 outside).
+    ``energy_j``, ``p_fatality`` (P(F|E)), ``cell`` (flat index on ``grid``, −1 outside), ``mode``
+    (``MODE_*``), ``area_factor`` (the run's crash area over ``planform_area``: 1 but for a glide).
     """
     import pandas as pd
 
@@ -845,7 +989,9 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
                             profiles.seg_end[one], np.array([T]), np.array([K], dtype=np.int64),
                             params.p_crash(np.array([T])), np.array([float(frontal_area)]),
                             np.array([float(planform_area)]), np.array([float(wind_uv[0] * f)]),
-                            np.array([float(wind_uv[1] * f)]))
+                            np.array([float(wind_uv[1] * f)]),
+                            (np.zeros(_MODE_COLS) if modes is None else np.asarray(modes, dtype=np.float64))
+                            .reshape(1, _MODE_COLS))
     model = _kernel_model(params)
     runs = np.empty((_RUN_ROWS, K))
     impact_cell = np.empty(K, dtype=np.int64)
@@ -859,6 +1005,12 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
                 np.ascontiguousarray(population, dtype=np.float64).ravel(), runs, 0, impact_cell, p_fatal, fn, terms)
     df = pd.DataFrame({c: runs[r].copy() for c, r in _RUN_COLUMNS.items()})
     df["energy_j"] = 0.5 * df["mass_kg"] * (df["vx_ms"] ** 2 + df["vy_ms"] ** 2 + df["vz_ms"] ** 2)
-    df["p_fatality"] = p_fatal
+    glide = runs[_RUN_MODE] == MODE_GLIDE
+    area_factor = np.ones(K)
+    area_factor[glide] = runs[_RUN_AREA, glide] / float(planform_area)
+    df["p_fatality"] = np.where(glide, p_fatality(df["energy_j"].to_numpy(), params.fatality_a_j, params.fatality_b),
+                                p_fatal)
     df["cell"] = impact_cell
+    df["mode"] = df["mode"].astype(np.int8)
+    df["area_factor"] = area_factor
     return df

@@ -273,7 +273,7 @@ def simulated_buffer(ua: Mapping, profile_cfg: Mapping, params, seed: int, hub_x
     quantile (``buffer_m``, ``ci95_lo``, ``ci95_hi``), ``n_runs`` and the largest distance.
     """
     from .profile import build_straight_profiles
-    from .simulate import crash_runs
+    from .simulate import crash_runs, mode_row
 
     dest = reference_tracks(hub_xy, length_m, n_headings)
     prof = build_straight_profiles(hub_xy, dest[:, 0], dest[:, 1], np.full(n_headings, float(payload_kg)), ua,
@@ -283,7 +283,8 @@ def simulated_buffer(ua: Mapping, profile_cfg: Mapping, params, seed: int, hub_x
     dist = []
     for i in range(n_headings):
         runs = crash_runs(prof, i, REFERENCE_FLIGHT_ID + i, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid,
-                          params, seed, wind_hours_uv=np.asarray(wind_hours_uv, dtype=float), n_runs=per)
+                          params, seed, wind_hours_uv=np.asarray(wind_hours_uv, dtype=float), n_runs=per,
+                          modes=mode_row(ua))
         dist.append(track_distances(runs["x_m"], runs["y_m"], [hub_xy, dest[i]]))
     d = np.concatenate(dist)
     q = quantile_interval(d, share)

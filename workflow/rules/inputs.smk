@@ -63,23 +63,23 @@ rule rasterize_census:
         "../../scripts/rasterize_census.py"
 
 
-if SPATIAL_SHELTER:
-
-    rule rasterize_shelter:
-        localrule: True
-        input:
-            source=shelter_source,
-            population="results/{scenario}/inputs/population.tif",
-        output:
-            raster="results/{scenario}/inputs/shelter.tif",
-        params:
-            shelter=config["model"]["shelter"],
-        conda:
-            "../envs/uastpr.yaml"
-        log:
-            "logs/rasterize_shelter/{scenario}.log",
-        script:
-            "../../scripts/rasterize_shelter.py"
+# P(S) per cell of a spatial model.shelter; with a constant nothing asks for it (the simulations
+# then have no shelter input), but the mitigation variants reuse it for their own shelter.
+rule rasterize_shelter:
+    localrule: True
+    input:
+        source=shelter_source,
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        raster="results/{scenario}/inputs/shelter.tif",
+    params:
+        shelter=config["model"]["shelter"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/rasterize_shelter/{scenario}.log",
+    script:
+        "../../scripts/rasterize_shelter.py"
 
 
 rule rasterize_service_areas:

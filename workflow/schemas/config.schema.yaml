@@ -447,6 +447,42 @@ properties:
         planform_area_m2: {description: Planform area = crash impact area |A| (m²), type: number, minimum: 0, default: 1.1}
         characteristic_dimension_m: {description: "Maximum characteristic dimension (m) for the SORA 2.5 iGRC (Table 2): the largest distance between blade tips of a multirotor, the wingspan of a fixed wing. Needed by the SORA rules; a UA type without it is refused before any job.", type: number, exclusiveMinimum: 0, default: 1.48}
         max_speed_ms: {description: "Maximum speed (m/s) for the SORA 2.5 iGRC (Table 2): the maximum commanded airspeed the designer allows, not the mission's cruise speed. Needed by the SORA rules; a UA type without it is refused before any job.", type: number, exclusiveMinimum: 0, default: 15}
+        descent_modes:
+          description: "The descent modes after a failure and their probabilities (docs/model.md §4.4), which split the failure rate: ballistic (Blom's fall), parachute (needs the parachute block), gliding (a fixed wing; needs the glide block). They must add up to 1. Each run draws its mode from its own random key, so one type's modes do not change another type's runs."
+          type: object
+          additionalProperties: false
+          default: {ballistic: 1.0}
+          properties:
+            ballistic: {description: Probability of a ballistic fall, type: number, minimum: 0, maximum: 1, default: 0.0}
+            parachute: {description: Probability that the failure triggers the parachute (it may still fail to deploy), type: number, minimum: 0, maximum: 1, default: 0.0}
+            gliding: {description: Probability of an unpowered glide, type: number, minimum: 0, maximum: 1, default: 0.0}
+        parachute:
+          description: The recovery parachute of the parachute mode (docs/model.md §4.4).
+          type: object
+          additionalProperties: false
+          default: {}
+          required: [canopy_cd_area_m2, deploy_delay_s]
+          properties:
+            canopy_cd_area_m2: {description: "Drag area C_D·A of the open canopy (m²); the sink rate is sqrt(2 m g / (ρ C_D A))", type: number, exclusiveMinimum: 0, default: 2.4}
+            deploy_delay_s:
+              description: "Time from the failure to the deployment (s): a number (fixed) or [low, high] (uniform, drawn per run)"
+              default: [0.5, 2.0]
+              oneOf:
+                - {type: number, minimum: 0}
+                - {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+            inflation_s: {description: "Inflation time (s) after the deployment, over which the drag grows linearly to the open canopy's", type: number, minimum: 0, default: 0.5}
+            failure_probability: {description: Probability that the parachute does not deploy (the fall stays ballistic), type: number, minimum: 0, maximum: 1, default: 0.0}
+            min_height_m: {description: "Minimum effective height (m): a failure below it falls ballistically (the canopy cannot help)", type: number, minimum: 0, default: 0.0}
+        glide:
+          description: The unpowered glide of a fixed-wing UA type (the gliding mode; docs/model.md §4.4); its span is characteristic_dimension_m.
+          type: object
+          additionalProperties: false
+          default: {}
+          required: [airspeed_ms, glide_ratio]
+          properties:
+            airspeed_ms: {description: Airspeed of the glide (m/s), type: number, exclusiveMinimum: 0, default: 16.0}
+            glide_ratio: {description: "Glide ratio L/D (horizontal over vertical distance in still air)", type: number, exclusiveMinimum: 0, default: 8.0}
+            friction_coefficient: {description: Friction coefficient of the slide after the impact (the JARUS critical-area model; casex's default), type: number, exclusiveMinimum: 0, default: 0.65}
   sora:
     description: "The SORA 2.5 intrinsic ground-risk class beside the TPR indicators (docs/model.md §12): per He route and for Blom's service area, the iGRC from the UA column (ua_types characteristic_dimension_m, max_speed_ms) and the highest population density in the iGRC footprint (the flight geography buffered by the operational-volume half-width plus the ground-risk buffer)."
     type: object
@@ -728,6 +764,28 @@ properties:
         minItems: 1
         items: {type: number, exclusiveMinimum: 0, description: runs per second of path, default: 50}
         default: [1, 5, 25, 50, 100]
+  mitigations:
+    description: "The mitigations study (target: snakemake mitigations; not part of the default target; docs/model.md §13): the Blom scenario and He's plan of he_ratio under each variant, with the default run's demand, plans and random keys. Results in results/<scenario>/mitigations/<variant>/."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      variants:
+        description: "Variant name -> an overlay on the config: 'ua_types' maps a UA type's name to the keys it changes (descent_modes, parachute, glide, ...), any other section is merged key by key (e.g. model.shelter). An empty overlay is the default run itself (not simulated again). Names: letters, digits, '-' and '_'."
+        type: object
+        propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_-]*$"}
+        additionalProperties: {type: object}
+        minProperties: 1
+        default: {ballistic: {}}
+      he_ratio:
+        description: The risk-weight ratio (one of plan.ratios) of the He plan the study simulates.
+        type: string
+        default: "1:1"
+      sample_flights:
+        description: Served Blom flights per UA type whose every crash run, under each variant, gives the share, mean impact energy and mean drift of each descent mode (descent_modes.csv).
+        type: integer
+        minimum: 1
+        default: 200
   experiment:
     description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
     type: object

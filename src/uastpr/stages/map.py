@@ -90,7 +90,8 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     paths = read_paths(inputs["paths"], r)
     root = store.open_store(inputs["store"])
     per_path = {k: root[k][:] for k in ("flight_id", "duration_s", "n_runs", "planform_m2")}
-    runs = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
+    runs = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j", "run_area_factor")
+            if k in root["runs"]}
     ids = paths["dest_id"].to_numpy()
     if not np.array_equal(ids, per_path["flight_id"]):
         raise ValueError(f"{inputs['store']}: its paths (flight_id) are not those of {inputs['paths']} for ratio {r}")
@@ -102,7 +103,7 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     table = route_profile.route_profiles(
         prof, rids, ids, r, paths["length_m"].to_numpy(), runs["run_path"], runs["run_cell"], runs["run_energy_j"],
         per_path["flight_id"], per_path["duration_s"], per_path["n_runs"], per_path["planform_m2"], pop, grid,
-        seed=cfg["seed"], **estimator_model(cfg["model"]))
+        seed=cfg["seed"], **estimator_model(cfg["model"]), run_area_factor=runs.get("run_area_factor"))
     with atomic_path(outputs["table"]) as tmp:
         table.to_csv(tmp, index=False, float_format="%.9g")
     log.info("ratio %s: profiles of %d routes (%d bins of %g m) from %d stored runs", r, len(rids), len(table),

@@ -28,7 +28,7 @@ from ..plan import ratio_from_tag
 from ..profile import build_profiles, build_straight_profiles
 from ..reuse import HE_SENSITIVITY_REUSED, RunEstimator, estimator_model
 from ..shelter import population_at_risk
-from ..simulate import ChunkResult, ModelParams, crash_runs, simulate_chunk, ua_areas
+from ..simulate import ChunkResult, ModelParams, crash_runs, mode_row, simulate_chunk, ua_areas, ua_modes
 from ..wind import direction_to_uv, to_reference_height
 
 log = logging.getLogger(__name__)
@@ -44,7 +44,8 @@ HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "w
 #: blocks): its memory is bounded by this, not by the run count (``uastpr.resources``).
 HE_BLOCK_RUNS = 1 << 19
 #: The per-run arrays a He simulation stores (group ``runs``), with their dtypes.
-HE_RUN_ARRAYS = {"run_path": np.int32, "run_cell": np.int64, "run_energy_j": np.float64}
+HE_RUN_ARRAYS = {"run_path": np.int32, "run_cell": np.int64, "run_energy_j": np.float64,
+                 "run_area_factor": np.float64}
 
 
 def _model(cfg) -> ModelParams:
@@ -87,7 +88,7 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
              threads, cfg["simulation"]["estimator"])
     res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(len(f)), frontal, planform, pop, grid, _model(cfg),
                          cfg["seed"], wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
-                         threads=threads, estimator=cfg["simulation"]["estimator"])
+                         threads=threads, estimator=cfg["simulation"]["estimator"], modes=ua_modes(ua, t))
     log.info("chunk %d: %d runs in %.1f s (%.2f M runs/s)", chunk, res.runs_done, res.seconds,
              res.runs_done / max(res.seconds, 1e-9) / 1e6)
     store.write_chunk(res, outputs["store"], grid, extra={"ua_type": t.astype(np.int8)},
@@ -147,13 +148,13 @@ def simulate_paths(flown, per_path: dict, pop, grid, hours, cfg: dict, out_path,
             for k0 in range(0, int(K[p]), HE_BLOCK_RUNS):
                 r = crash_runs(prof, i, int(fid), ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params,
                                cfg["seed"], wind_hours_uv=hours, n_runs=min(HE_BLOCK_RUNS, int(K[p]) - k0),
-                               first_run=k0)
+                               first_run=k0, modes=mode_row(ua))
                 block = {"run_path": np.full(len(r), p, dtype=np.int32), "run_cell": r["cell"].to_numpy(),
-                         "run_energy_j": r["energy_j"].to_numpy()}
+                         "run_energy_j": r["energy_j"].to_numpy(), "run_area_factor": r["area_factor"].to_numpy()}
                 del r
                 for name, f in files.items():
                     f.append(block[name])
-                est.add(block["run_path"], block["run_cell"], block["run_energy_j"])
+                est.add(*(block[k] for k in HE_RUN_ARRAYS))
         res = chunk_result(est, per_path)
         res.seconds = time.perf_counter() - start
         log.info("%s: %d paths, %d runs in %.1f s", attrs, len(flown), res.runs_done, res.seconds)
@@ -198,7 +199,7 @@ def chunk_result(est: RunEstimator, per_path: dict) -> ChunkResult:
 def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
     """A :class:`ChunkResult` from stored runs (:mod:`uastpr.reuse`) with the model of ``cfg``."""
     est = run_estimator(per_path, population, grid, cfg)
-    est.add(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"])
+    est.add(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"], per_run.get("run_area_factor"))
     return chunk_result(est, per_path)
 
 
@@ -212,10 +213,10 @@ def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, sh
     pop, grid = read_population_at_risk(population_path, shelter_path, cfg)
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2", "ua_type")}
     est = run_estimator(per_path, pop, grid, cfg)
-    runs = {k: root["runs"][k] for k in HE_RUN_ARRAYS}
+    runs = {k: root["runs"][k] for k in HE_RUN_ARRAYS if k in root["runs"]}  # older stores: no area factor
     total = runs["run_path"].shape[0]
     for lo in range(0, total, HE_BLOCK_RUNS):
-        est.add(*(runs[k][lo:lo + HE_BLOCK_RUNS] for k in HE_RUN_ARRAYS))
+        est.add(*(runs[k][lo:lo + HE_BLOCK_RUNS] for k in runs))
     res = chunk_result(est, per_path)
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
                       attrs={"kind": "he2022-reused", "base": str(base_store), **attrs})

@@ -1,0 +1,210 @@
+"""The failure-mode mix of the crash kernel (docs/model.md §4.4): each run draws its descent mode
+from keys of its own, a ballistic-only mix and a parachute that never deploys reproduce the
+ballistic kernel bit for bit, one type's modes leave the other's runs alone, and a glide's crash
+area weights its run the same way in the kernel and in the stored-run estimators."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from uastpr.config import ConfigError, validate_config
+from uastpr.grid import Grid
+from uastpr.profile import build_straight_profiles
+from uastpr.simulate import (
+    MODE_BALLISTIC,
+    MODE_CHUTE_FAILED,
+    MODE_CHUTE_LATE,
+    MODE_GLIDE,
+    MODE_PARACHUTE,
+    ModelParams,
+    crash_runs,
+    mode_row,
+    simulate_chunk,
+    ua_modes,
+)
+
+CFG = validate_config({})
+SMALL, LARGE = CFG["ua_types"]
+GRID = Grid(0.0, 0.0, 4000.0, 4000.0, 5.0)
+HUB = (2000.0, 2000.0)
+CHUTE = {"canopy_cd_area_m2": 2.4, "deploy_delay_s": [0.5, 2.0], "inflation_s": 1.0, "failure_probability": 0.05,
+         "min_height_m": 20.0}
+GLIDE = {"airspeed_ms": 16.0, "glide_ratio": 8.0, "friction_coefficient": 0.6}
+
+
+def _ua(base, modes=None, **kw):
+    return {**base, **({"descent_modes": modes} if modes else {}), **kw}
+
+
+def _chunk(types, n=40, seed=7, pop=None):
+    """simulate_chunk over ``n`` flights, half of each UA type of ``types`` (two types)."""
+    r = np.random.default_rng(seed)
+    ang = r.uniform(0, 2 * np.pi, n)
+    d = r.uniform(200, 1200, n)
+    t = np.arange(n) % 2
+    prof = build_straight_profiles(HUB, HUB[0] + d * np.cos(ang), HUB[1] + d * np.sin(ang), np.full(n, 0.5), types,
+                                   CFG["profile"], t)
+    frontal = np.array([u["frontal_area_m2"] for u in types])[t]
+    planform = np.array([u["planform_area_m2"] for u in types])[t]
+    pop = np.full(GRID.shape, 0.3) if pop is None else pop
+    return simulate_chunk(prof, np.arange(n), np.ones(n), frontal, planform, pop, GRID, ModelParams.from_config(CFG),
+                          seed, wind_u=np.full(n, 4.0), wind_v=np.full(n, -2.0), modes=ua_modes(types, t))
+
+
+def _same(a, b):
+    for f in ("cgrf", "cgrf_var", "fn", "sum_pf", "n_outside", "log1m_ir", "sum_ir", "group_ir"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+
+
+def test_ballistic_only_mix_is_the_ballistic_kernel_bit_for_bit():
+    base = _chunk([SMALL, LARGE])
+    explicit = _chunk([_ua(SMALL, {"ballistic": 1.0}), _ua(LARGE, {"ballistic": 1.0, "parachute": 0.0})])
+    _same(base, explicit)
+
+
+def test_a_parachute_that_never_deploys_is_the_ballistic_kernel_bit_for_bit():
+    never = {**CHUTE, "failure_probability": 1.0}
+    _same(_chunk([SMALL, LARGE]), _chunk([_ua(SMALL, {"parachute": 1.0}, parachute=never),
+                                          _ua(LARGE, {"parachute": 1.0}, parachute=never)]))
+
+
+def test_one_types_modes_leave_the_other_types_flights_unchanged():
+    base = _chunk([SMALL, LARGE])
+    mixed = _chunk([SMALL, _ua(LARGE, {"ballistic": 0.3, "parachute": 0.7}, parachute=CHUTE)])
+    small = np.arange(40) % 2 == 0
+    for f in ("cgrf", "cgrf_var", "fn", "sum_pf", "n_outside"):
+        np.testing.assert_array_equal(getattr(base, f)[small], getattr(mixed, f)[small], err_msg=f)
+        assert not np.array_equal(getattr(base, f)[~small], getattr(mixed, f)[~small]) or f == "n_outside"
+
+
+def _runs(ua, n_runs=20000, seed=3, wind=(5.0, 0.0), pop=None):
+    prof = build_straight_profiles(HUB, np.array([HUB[0] + 1500.0]), np.array([HUB[1]]), np.array([0.5]), ua,
+                                   CFG["profile"])
+    return crash_runs(prof, 0, 17, ua["frontal_area_m2"], ua["planform_area_m2"],
+                      np.full(GRID.shape, 0.3) if pop is None else pop, GRID, ModelParams.from_config(CFG), seed,
+                      wind_uv=wind, n_runs=n_runs, modes=mode_row(ua))
+
+
+def test_mode_shares_follow_the_mix_and_the_deployment_failure_probability():
+    runs = _runs(_ua(SMALL, {"ballistic": 0.3, "parachute": 0.7}, parachute=CHUTE))
+    n = len(runs)
+    mode = runs["mode"].to_numpy()
+    chute = np.isin(mode, [MODE_PARACHUTE, MODE_CHUTE_FAILED, MODE_CHUTE_LATE])
+    assert abs(chute.mean() - 0.7) < 4 * np.sqrt(0.21 / n)
+    failed = (mode == MODE_CHUTE_FAILED).sum() / chute.sum()
+    assert abs(failed - 0.05) < 4 * np.sqrt(0.05 * 0.95 / chute.sum())
+    assert (mode == MODE_PARACHUTE).sum() > 0.5 * chute.sum()
+    # a UA below the minimum effective height when the canopy deploys falls ballistically: one that
+    # fails below it while sinking never opens (one climbing out may rise above it by then)
+    low = (runs["z0_m"] < CHUTE["min_height_m"]) & (runs["vz0_ms"] <= 0)
+    assert low.sum() > 0 and not np.any(mode[low] == MODE_PARACHUTE)
+    assert np.any(mode[low] == MODE_CHUTE_LATE)
+
+
+def test_ballistic_runs_of_a_mix_equal_the_same_runs_without_it():
+    """The mode draws are their own keys: the runs that stay ballistic (drawn so, or whose
+    parachute fails) are the ballistic kernel's runs, column for column."""
+    base = _runs(SMALL, n_runs=4000)
+    mixed = _runs(_ua(SMALL, {"ballistic": 0.5, "parachute": 0.5}, parachute=CHUTE), n_runs=4000)
+    keep = np.isin(mixed["mode"].to_numpy(), [MODE_BALLISTIC, MODE_CHUTE_FAILED, MODE_CHUTE_LATE])
+    cols = ["x0_m", "y0_m", "z0_m", "vx0_ms", "kdrag_per_m", "x_m", "y_m", "t_s", "vz_ms", "energy_j", "cell"]
+    np.testing.assert_array_equal(base.loc[keep, cols].to_numpy(), mixed.loc[keep, cols].to_numpy())
+    # the parachute runs start from the same failure states but land slower
+    chute = mixed["mode"].to_numpy() == MODE_PARACHUTE
+    np.testing.assert_array_equal(base.loc[chute, "z0_m"], mixed.loc[chute, "z0_m"])
+    assert mixed.loc[chute, "energy_j"].mean() < 0.2 * base.loc[chute, "energy_j"].mean()
+    assert mixed.loc[chute, "t_s"].mean() > 2 * base.loc[chute, "t_s"].mean()
+
+
+def test_a_glides_crash_area_weights_its_run_alike_in_the_kernel_and_the_stored_runs():
+    """The stored-run estimators (He paths, sweeps) with the runs' area factors reproduce the
+    kernel's per-flight results for a glide mix."""
+    from uastpr.reuse import estimate_from_runs
+
+    wing = _ua(SMALL, {"ballistic": 0.4, "gliding": 0.6}, glide=GLIDE)
+    pop = np.random.default_rng(2).uniform(0, 0.5, GRID.shape)
+    prof = build_straight_profiles(HUB, np.array([3000.0, 2500.0]), np.array([2500.0, 900.0]), np.full(2, 0.5), wing,
+                                   CFG["profile"])
+    params = dataclasses.replace(ModelParams.from_config(CFG))
+    hours = np.array([[3.0, 1.0], [-2.0, 4.0]])
+    modes = np.array([mode_row(wing)] * 2)
+    res = simulate_chunk(prof, np.array([5, 6]), np.ones(2), np.full(2, 0.1), np.full(2, 1.1), pop, GRID, params, 4,
+                         wind_hours_uv=hours, modes=modes)
+    runs = [crash_runs(prof, i, 5 + i, 0.1, 1.1, pop, GRID, params, 4, wind_hours_uv=hours, modes=modes[i])
+            for i in range(2)]
+    cat = {k: np.concatenate([r[k].to_numpy() for r in runs]) for k in ("cell", "energy_j", "area_factor", "mode")}
+    glide = cat["mode"] == MODE_GLIDE
+    assert 0.5 < glide.mean() < 0.7
+    assert np.all(cat["area_factor"][~glide] == 1.0) and np.all(cat["area_factor"][glide] != 1.0)
+    est = estimate_from_runs(np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)]), cat["cell"],
+                             cat["energy_j"], 2, res.duration_s, res.n_runs, np.ones(2), np.full(2, 1.1), pop, GRID,
+                             failure_rate_per_h=params.failure_rate_per_h, fatality_a_j=params.fatality_a_j,
+                             fatality_b=params.fatality_b, shelter_probability=params.shelter_probability,
+                             fn_max=params.fn_max, flight_id=np.array([5, 6]), seed=4,
+                             run_area_factor=cat["area_factor"])
+    np.testing.assert_allclose(est["cgrf"], res.cgrf, rtol=1e-12)
+    np.testing.assert_allclose(est["sum_ir"], res.sum_ir, rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(est["fn"], res.fn, rtol=1e-9, atol=1e-300)
+    without = estimate_from_runs(np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)]), cat["cell"],
+                                 cat["energy_j"], 2, res.duration_s, res.n_runs, np.ones(2), np.full(2, 1.1), pop,
+                                 GRID, failure_rate_per_h=params.failure_rate_per_h,
+                                 fatality_a_j=params.fatality_a_j, fatality_b=params.fatality_b,
+                                 shelter_probability=params.shelter_probability, fn_max=params.fn_max)
+    assert not np.allclose(without["cgrf"], res.cgrf, rtol=1e-6)
+
+
+@pytest.mark.parametrize("ua, message", [
+    ({"descent_modes": {"ballistic": 0.5, "parachute": 0.6}, "parachute": CHUTE}, "add up to 1.1, expected 1"),
+    ({"descent_modes": {"parachute": 1.0}}, "has no 'parachute' block"),
+    ({"descent_modes": {"gliding": 1.0}}, "has no 'glide' block"),
+    ({"descent_modes": {"parachute": 1.0}, "parachute": {**CHUTE, "deploy_delay_s": [2.0, 1.0]}}, "low above high"),
+    ({"descent_modes": {"rocket": 1.0}}, "rocket"),
+])
+def test_bad_descent_modes_are_refused_naming_the_ua_type(ua, message):
+    with pytest.raises(ConfigError) as info:
+        validate_config({"ua_types": [{**SMALL, **ua}, LARGE]})
+    assert message in str(info.value) and "ua_types" in str(info.value)
+
+
+def test_the_kernels_defaults_of_optional_mode_keys_are_the_schemas():
+    from uastpr.config import load_schema
+    from uastpr.simulate import GLIDE_DEFAULTS, PARACHUTE_DEFAULTS
+
+    item = load_schema()["properties"]["ua_types"]["items"]["properties"]
+    for block, defaults in (("parachute", PARACHUTE_DEFAULTS), ("glide", GLIDE_DEFAULTS)):
+        props = item[block]["properties"]
+        assert {k: props[k]["default"] for k in defaults} == defaults
+        assert set(defaults) == set(props) - set(item[block]["required"])
+
+
+def _chute_types():
+    return [_ua(SMALL, {"parachute": 1.0}, parachute=dict(CHUTE)), _ua(LARGE, {"parachute": 1.0},
+                                                                       parachute={**CHUTE, "canopy_cd_area_m2": 5.8})]
+
+
+def test_a_sweep_sets_a_parachute_key_of_every_type_or_of_one():
+    from uastpr import experiment
+
+    cfg = validate_config({"ua_types": _chute_types(), "experiment": {
+        "name": "chute", "vary": {"ua_types.*.parachute.failure_probability": [0.0, 0.2],
+                                  "ua_types.large.parachute.inflation_s": [0.3]}}})
+    pts = experiment.points(cfg)
+    assert list(pts.columns) == ["failure_probability", "inflation_s"] and len(pts) == 2
+    point = experiment.point_config(cfg, pts.iloc[1].to_dict())
+    assert [u["parachute"]["failure_probability"] for u in point["ua_types"]] == [0.2, 0.2]
+    assert [u["parachute"]["inflation_s"] for u in point["ua_types"]] == [1.0, 0.3]
+    assert not experiment.reuses_runs(cfg)
+
+
+@pytest.mark.parametrize("key, message", [
+    ("ua_types.medium.parachute.failure_probability", "no UA type named 'medium'"),
+    ("ua_types.*.glide.airspeed_ms", "no UA type has a glide block"),
+    ("ua_types.*.parachute.colour", "cannot be varied"),
+])
+def test_a_bad_ua_sweep_key_is_refused(key, message):
+    with pytest.raises(ConfigError) as info:
+        validate_config({"ua_types": _chute_types(), "experiment": {"name": "chute", "vary": {key: [0.1, 0.2]}}})
+    assert message in str(info.value) and key in str(info.value)
