@@ -43,10 +43,10 @@ demand:
     # flights than the paper; the paper's explicit N keeps its demand.
     n_flights: 1582985
 
-# The mitigations study (snakemake --cores 2 mitigations; README "Mitigations"): ballistic only
-# (the default run itself), a parachute on every UA (deployment failure 0.05, a canopy sized for
-# a 5 m/s sink at the type's full mass), and the same with shelter from the land cover.  The
-# parachute parameters and their sources: docs/model.md §4.4.
+# The mitigations study (snakemake --cores 2 mitigations; README "Mitigations"): ballistic only,
+# a parachute on every UA (deployment failure 0.05, a canopy sized for a 5 m/s sink at the type's
+# full mass, deployed 0.5 s after the failure), and the same with shelter from the land cover.
+# The parachute parameters and their sources: docs/model.md §4.4 and §11.
 mitigations:
   variants:
     ballistic: {}
@@ -54,12 +54,12 @@ mitigations:
       ua_types: &parachutes
         small:
           descent_modes: {parachute: 1.0}
-          parachute: {canopy_cd_area_m2: 2.4, deploy_delay_s: [0.5, 2.0], inflation_s: 1.0,
+          parachute: {canopy_cd_area_m2: 2.37, deploy_delay_s: 0.5, inflation_s: 1.0,
                       failure_probability: 0.05, min_height_m: 20}
         large:
           descent_modes: {parachute: 1.0}
-          parachute: {canopy_cd_area_m2: 5.8, deploy_delay_s: [0.5, 2.0], inflation_s: 1.0,
-                      failure_probability: 0.05, min_height_m: 20}
+          parachute: {canopy_cd_area_m2: 5.77, deploy_delay_s: 0.5, inflation_s: 1.5,
+                      failure_probability: 0.05, min_height_m: 30}
     parachute-landcover:
       ua_types: *parachutes
       # P(S) per ESA WorldCover class (docs/model.md §5; config/examples/delft-landcover-shelter.yaml)

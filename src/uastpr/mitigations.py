@@ -6,8 +6,12 @@ Each variant of the ``mitigations.variants`` config section is an overlay on the
 ``parachute``, ``glide``, …), every other section is merged key by key.  The Blom scenario and He's
 ``mitigations.he_ratio`` plan are simulated with each variant's config; the demand, the plans and
 the random keys are the default run's, so the variants compare with common random numbers (a run
-draws its mode from keys of its own, docs/model.md §7).  A variant whose overlay is empty is the
-default target itself (its ``indicators.json``), not a second simulation.
+draws its mode from keys of its own, docs/model.md §7).  The Blom simulations take
+``mitigations.blom_runs_per_second`` runs per second of flight (a parachute descent costs about
+eight ballistic ones, so the study's default is a quarter of Blom's one per second; every
+variant takes the same count, the ballistic one included).  A variant whose overlay is empty,
+at the config's own run count, is the default target itself (its ``indicators.json``), not a
+second simulation.
 """
 
 from __future__ import annotations
@@ -31,9 +35,24 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def variant_config(cfg: dict, name: str) -> dict:
+def blom_runs(cfg: dict) -> float:
+    """The runs per second of the study's Blom simulations (``mitigations.blom_runs_per_second``;
+    null: the config's ``model.runs_per_second``)."""
+    r = cfg["mitigations"]["blom_runs_per_second"]
+    return float(cfg["model"]["runs_per_second"] if r is None else r)
+
+
+def variant_config(cfg: dict, name: str, study: str = "he2022") -> dict:
     """The config of mitigation variant ``name``: its overlay (``mitigations.variants[name]``)
-    merged over ``cfg`` (UA types by name), the ``mitigations`` section itself unchanged."""
+    merged over ``cfg`` (UA types by name), the ``mitigations`` section itself unchanged; for
+    ``study`` ``blom2021`` with the study's Blom run count (:func:`blom_runs`)."""
+    out = _variant(cfg, name)
+    if study == "blom2021":
+        out["model"]["runs_per_second"] = blom_runs(cfg)
+    return out
+
+
+def _variant(cfg: dict, name: str) -> dict:
     overlay = copy.deepcopy(cfg["mitigations"]["variants"][name])
     out = copy.deepcopy(cfg)
     types = overlay.pop("ua_types", {})
@@ -43,9 +62,11 @@ def variant_config(cfg: dict, name: str) -> dict:
     return _merge(out, overlay)
 
 
-def is_default(cfg: dict, name: str) -> bool:
-    """Whether variant ``name`` changes nothing (its results are the default target's)."""
-    return not cfg["mitigations"]["variants"][name]
+def is_default(cfg: dict, name: str, study: str) -> bool:
+    """Whether variant ``name`` of ``study`` changes nothing (its results are the default target's):
+    an empty overlay, and for Blom the config's own run count."""
+    same_runs = study != "blom2021" or blom_runs(cfg) == float(cfg["model"]["runs_per_second"])
+    return not cfg["mitigations"]["variants"][name] and same_runs
 
 
 def check(cfg: dict, validate) -> list[str]:
@@ -71,7 +92,7 @@ def check(cfg: dict, validate) -> list[str]:
         if "mitigations" in overlay:
             errs.append(f"{where}: an overlay may not change the mitigations section")
             continue
-        errs += [f"{where}: {e}" for e in validate(variant_config(cfg, v))]
+        errs += [f"{where}: {e}" for e in validate(variant_config(cfg, v, "blom2021"))]
     if m["he_ratio"] not in cfg["plan"]["ratios"]:
         errs.append(f"config key 'mitigations.he_ratio': '{m['he_ratio']}' is not one of plan.ratios "
                     f"{cfg['plan']['ratios']}")

@@ -352,11 +352,11 @@ def _variant_errors(cfg):
     return []
 
 
-def mitigation_config(keys):
-    """A params function: the ``keys`` of mitigation variant ``wildcards.mitigation``'s config."""
+def mitigation_config(keys, study):
+    """A params function: the ``keys`` of mitigation variant ``wildcards.mitigation``'s config for ``study``."""
 
     def cfg(wildcards):
-        return config_subset(umit.variant_config(config, wildcards.mitigation), keys)
+        return config_subset(umit.variant_config(config, wildcards.mitigation, study), keys)
 
     return cfg
 
@@ -396,7 +396,7 @@ def mitigation_files(blom_name, he_name):
         out = []
         for study, name in (("blom2021", blom_name), ("he2022", he + he_name)):
             for v in MIT_VARIANTS:
-                root = f"results/{s}/" if umit.is_default(config, v) else f"results/{s}/mitigations/{v}/"
+                root = f"results/{s}/" if umit.is_default(config, v, study) else f"results/{s}/mitigations/{v}/"
                 out.append(f"{root}{study}/{name}")
         return out
 

@@ -31,7 +31,7 @@ use rule simulate_blom_chunk as simulate_mitigation_blom_chunk with:
     output:
         store=directory(f"{MIT_DIR}/{{mitigation}}/blom2021/sim/chunk_{{chunk}}.zarr"),
     params:
-        cfg=mitigation_config(BLOM_SIM_KEYS),
+        cfg=mitigation_config(BLOM_SIM_KEYS, "blom2021"),
     log:
         "logs/simulate_mitigation_blom_chunk/{scenario}/{mitigation}_{chunk}.log",
     benchmark:
@@ -64,7 +64,7 @@ use rule simulate_he_ratio as simulate_mitigation_he_ratio with:
     output:
         store=directory(f"{MIT_DIR}/{{mitigation}}/he2022/risk_ratio~{{ratio}}/sim.zarr"),
     params:
-        cfg=mitigation_config(HE_SIM_KEYS),
+        cfg=mitigation_config(HE_SIM_KEYS, "he2022"),
     log:
         "logs/simulate_mitigation_he_ratio/{scenario}/{mitigation}_{ratio}.log",
     benchmark:

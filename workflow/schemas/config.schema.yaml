@@ -777,6 +777,11 @@ properties:
         additionalProperties: {type: object}
         minProperties: 1
         default: {ballistic: {}}
+      blom_runs_per_second:
+        description: "Crash runs per second of flight of the study's Blom simulations, every variant alike (a parachute descent costs about eight ballistic ones; at Blom's 1 per second the two parachute variants take about 40 min on 2 cores); null: model.runs_per_second. At the config's own count an empty variant is the default target itself."
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 0.25
       he_ratio:
         description: The risk-weight ratio (one of plan.ratios) of the He plan the study simulates.
         type: string
