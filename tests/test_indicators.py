@@ -99,6 +99,11 @@ def test_contours_count_cells_strictly_above_a_level_and_the_disc_inclusively():
     assert lvl6["residents_share"] == pytest.approx(3 / 10, rel=1e-15, abs=0)
     assert lvl5["area_km2"] == pytest.approx(25.0 / 1e6, rel=1e-15, abs=0) and lvl5["area_share"] == 0.0
     assert lvl4["area_km2"] == 0.0
+    # the low levels count every cell above them, the 1e-6 cell included
+    l8, l7 = res["contours_low"]
+    assert (l8["level"], l7["level"]) == (1e-8, 1e-7)
+    assert l8["area_km2"] == l7["area_km2"] == pytest.approx(3 * 25.0 / 1e6, rel=1e-15, abs=0)
+    assert l8["residents"] == 21.0 and l7["residents_share"] == pytest.approx(1.0, rel=1e-15, abs=0)
     assert res["ir_max"] == 5e-5 and res["ir_max_xy"] == [67.5, 27.5]
     assert res["ir_max_distance_from_hub_m"] == pytest.approx(math.hypot(15.0, 5.0), rel=1e-15, abs=0)
 

@@ -308,8 +308,8 @@ def convergence_figure(table, path, *, title: str, label: str):
 
 def mitigations_summary(table, path, *, label: str):
     """The mitigations study (:func:`uastpr.mitigations.summary_table`): per scenario (rows) the
-    annual CGR with the threshold C·ζ(2), and the area and residents with annual IR above 1e-6
-    and 1e-5, per variant, each with its 95 % interval."""
+    annual CGR with the threshold C·ζ(2), and the area and residents with annual IR above 1e-8,
+    1e-7, 1e-6 and 1e-5, per variant, each with its 95 % interval."""
     scenarios = list(dict.fromkeys(table["scenario"]))
     fig, axes = plt.subplots(len(scenarios), 3, figsize=(13, 3.6 * len(scenarios)), squeeze=False,
                              layout="constrained")
@@ -321,13 +321,17 @@ def mitigations_summary(table, path, *, label: str):
         row[0].set_yscale("log")
         row[0].set_ylabel(f"{scen}: annual CGR (fatalities / year)")
         row[0].legend(fontsize=7)
+        levels = (("1e-8", "tab:olive"), ("1e-7", "gold"), ("1e-6", "tab:orange"), ("1e-5", "tab:red"))
+        width = 0.8 / len(levels)
         for ax, q, unit in ((row[1], "area_km2", "km²"), (row[2], "residents", "residents")):
-            for j, (tag, colour) in enumerate((("1e-6", "tab:orange"), ("1e-5", "tab:red"))):
+            for j, (tag, colour) in enumerate(levels):
                 v = t[f"ir_gt_{tag}_{q}"].to_numpy(float)
                 lo = t[f"ir_gt_{tag}_{q}_ci95_low"].to_numpy(float)
                 hi = t[f"ir_gt_{tag}_{q}_ci95_high"].to_numpy(float)
                 err = None if np.isnan(lo).any() else [v - lo, hi - v]
-                ax.bar(x + (j - 0.5) * 0.38, v, 0.38, yerr=err, capsize=3, color=colour, label=f"IR > {tag}")
+                ax.bar(x + (j - (len(levels) - 1) / 2) * width, v, width, yerr=err, capsize=2, color=colour,
+                       label=f"IR > {tag}")
+            ax.set_yscale("log")
             ax.set_ylabel(f"{unit} with annual IR above the level")
             ax.legend(fontsize=7)
         for ax in row:

@@ -33,6 +33,9 @@ import pandas as pd
 from .grid import hubs_array
 
 CONTOUR_LEVELS = (1e-6, 1e-5, 1e-4)
+#: Lower levels, for how widely a risk is spread (``contours_low`` of the indicators; no contour
+#: lines): a drifting descent (a parachute) can lower the risk above 1e-6 and spread it below.
+LOW_LEVELS = (1e-8, 1e-7)
 #: The contour statistics that carry an interval (``<stat>_se``, ``<stat>_ci95``), and the
 #: upper bound of each (the interval is clipped to it and 0).
 CONTOUR_STATS = {"area_km2": math.inf, "area_share": 1.0, "residents": math.inf, "residents_share": 1.0}
@@ -182,12 +185,13 @@ def contour_se(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int, weigh
     return {k: float(np.sqrt(np.sum(q * np.asarray(a, dtype=float) ** 2))) for k, a in weights.items()}
 
 
-def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid, residents_area: float) -> list:
-    """Per level of CONTOUR_LEVELS: the cells with IR > level, their area and residents, and
-    the shares of the service disc's cells and residents (``in_area``)."""
+def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid, residents_area: float,
+              levels=CONTOUR_LEVELS) -> list:
+    """Per level of ``levels``: the cells with IR > level, their area and residents, and the
+    shares of the service disc's cells and residents (``in_area``)."""
     area_cells = int(in_area.sum())
     contours = []
-    for level in CONTOUR_LEVELS:
+    for level in levels:
         m = ir > level
         contours.append({
             "level": level,
@@ -252,6 +256,7 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     area_cells = int(in_area.sum())
     residents_area = float(population[in_area].sum())
     contours = _contours(ir, population, in_area, grid, residents_area)
+    low = _contours(ir, population, in_area, grid, residents_area, LOW_LEVELS)
     jk = {}
     if group_ir is not None:
         G = int(group_ir.shape[0])
@@ -260,7 +265,7 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
         weights = {"area_km2": np.full(ir.shape, km2), "area_share": in_area / area_cells,
                    "residents": population,
                    "residents_share": population * in_area / residents_area if residents_area else 0 * population}
-        for d in contours:
+        for d in contours + low:
             se_d = contour_se(ir, var_sum, d["level"], G - 1, weights)
             for k, hi in CONTOUR_STATS.items():
                 d[f"{k}_se"] = se_d[k]
@@ -316,6 +321,7 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
         "service_area_km2": float(area_cells * grid.cell_area / 1e6),
         "residents_in_service_area": residents_area,
         "contours": contours,
+        "contours_low": low,
         "fn": fn,
         "fn_sum": float(sum(p["r_fn"] for p in fn)),
         "fn_sum_linear": float(np.sum(s.fn_lin)),

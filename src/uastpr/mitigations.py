@@ -24,6 +24,9 @@ import pandas as pd
 
 #: The scenarios of the study, with the directory of their results.
 SCENARIOS = {"blom2021": "Blom 2021", "he2022": "He 2022"}
+#: The IR levels of the table: above the criterion (1e-6, 1e-5) and below it, where a drifting
+#: descent spreads the risk (1e-8, 1e-7; ``indicators.LOW_LEVELS``).
+LEVELS = ((1e-8, "1e-8"), (1e-7, "1e-7"), (1e-6, "1e-6"), (1e-5, "1e-5"))
 #: The config keys of the descent-mode statistics (``descent_mode_statistics``).
 MODE_STAT_KEYS = ("seed", "model", "wind", "ua_types", "profile", "scenario.hub_xy")
 
@@ -105,7 +108,7 @@ def _interval(ind: dict, key: str):
 
 
 def _contour(ind: dict, level: float) -> dict:
-    for c in ind["contours"]:
+    for c in ind["contours"] + ind.get("contours_low", []):
         if abs(c["level"] - level) <= 1e-12 * level:
             return c
     return {}
@@ -120,7 +123,7 @@ def _contour_interval(ind: dict, level: float, quantity: str):
 
 def summary_table(indicators: dict[tuple[str, str], dict], variants: list[str]) -> pd.DataFrame:
     """One row per (scenario, variant): annual CGR, the CGR per flight hour by UA type, the area
-    and residents above 1e-6 and 1e-5 per year, each with its 95 % interval where the
+    and residents above each of :data:`LEVELS` per year, each with its 95 % interval where the
     indicators have one; ``indicators[(scenario, variant)]`` is the variant's indicators.json."""
     rows = []
     for scen in SCENARIOS:
@@ -132,7 +135,7 @@ def summary_table(indicators: dict[tuple[str, str], dict], variants: list[str]) 
             for t, d in ind.get("cgrfh_by_ua_type", {}).items():
                 row[f"cgrfh_mean_{t}"] = d["cgrfh_mean"]
                 row[f"cgrfh_max_{t}"] = d["cgrfh_max"]
-            for level, tag in ((1e-6, "1e-6"), (1e-5, "1e-5")):
+            for level, tag in LEVELS:
                 for q in ("area_km2", "residents"):
                     val, qlo, qhi = _contour_interval(ind, level, q)
                     row[f"ir_gt_{tag}_{q}"] = val

@@ -463,7 +463,7 @@ properties:
           default: {}
           required: [canopy_cd_area_m2, deploy_delay_s]
           properties:
-            canopy_cd_area_m2: {description: "Drag area C_D·A of the open canopy (m²); the sink rate is sqrt(2 m g / (ρ C_D A))", type: number, exclusiveMinimum: 0, default: 2.4}
+            canopy_cd_area_m2: {description: "Drag area C_D·A of the open canopy with the UA under it (the system, m²); the sink rate is sqrt(2 m g / (ρ C_D A)), m the mass at the failure", type: number, exclusiveMinimum: 0, default: 2.4}
             deploy_delay_s:
               description: "Time from the failure to the deployment (s): a number (fixed) or [low, high] (uniform, drawn per run)"
               default: [0.5, 2.0]
