@@ -235,3 +235,38 @@ def check_routes_out(ratio_dir: Path) -> int:
 def test_quick_routes_out(quick_run):
     res = quick_run / "results" / "quick" / "he2022"
     assert all(check_routes_out(res / f"risk_ratio~{r}") > 0 for r in ("0-1", "1-4", "1-1", "4-1", "1-0"))
+
+
+def test_mitigations_study_runs_and_compares_like_with_like(quick_run, tmp_path):
+    """Target mitigations on the quick run: the ballistic He variant is the default target's, the
+    parachute lowers the annual CGR, the land-cover shelter changes CGR but not IR, the
+    descent-mode shares follow the parachute's failure probability; a rerun plans nothing."""
+    extra = tmp_path / "mitigations.yaml"
+    extra.write_text("mitigations: {blom_runs_per_second: 0.05, sample_flights: 20}\n")
+    args = ("mitigations", "--configfile", str(QUICK), str(extra), "-d", str(quick_run))
+    assert snakemake("--cores", "2", *args).returncode == 0
+    res = quick_run / "results" / "quick"
+    table = pd.read_csv(res / "mitigations" / "summary.csv").set_index(["scenario", "variant"])
+    assert len(table) == 6
+    he = json.loads((res / "he2022" / "risk_ratio~1-1" / "indicators.json").read_text())
+    assert table.loc[("he2022", "ballistic"), "annual_cgr"] == pytest.approx(he["annual_cgr"], rel=1e-5)
+    for scen in ("blom2021", "he2022"):
+        ball, chute = table.loc[(scen, "ballistic")], table.loc[(scen, "parachute")]
+        assert chute["annual_cgr_ci95_high"] < ball["annual_cgr_ci95_low"]
+        land = table.loc[(scen, "parachute-landcover")]
+        assert land["ir_max"] == chute["ir_max"] and land["annual_cgr"] != chute["annual_cgr"]
+    modes = pd.read_csv(res / "mitigations" / "descent_modes.csv")
+    assert set(modes["variant"]) == {"ballistic", "parachute", "parachute-landcover"}
+    failed = modes[(modes["variant"] == "parachute") & (modes["mode"] == "parachute failed to deploy")]
+    n = modes[modes["variant"] == "parachute"].groupby("ua_type")["n_runs"].sum()
+    for _, row in failed.iterrows():
+        assert abs(row["share"] - 0.05) < 4 * math.sqrt(0.05 * 0.95 / n[row["ua_type"]])
+    opened = modes[(modes["variant"] == "parachute") & (modes["mode"] == "parachute")]
+    ball = modes[modes["variant"] == "ballistic"].set_index("ua_type")
+    for _, row in opened.iterrows():
+        assert row["energy_j_ci95_high"] < 0.2 * ball.loc[row["ua_type"], "energy_j_mean"]
+        assert row["drift_m_mean"] > ball.loc[row["ua_type"], "drift_m_mean"]
+    for name in ("summary.png", "ir_maps.png", "cgrfh_blom.png"):
+        assert (res / "mitigations" / name).stat().st_size > 20_000
+    again = snakemake("-n", *args)
+    assert "Nothing to be done" in again.stdout + again.stderr
