@@ -19,43 +19,21 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-import scipy.sparse as sp
 import yaml
 
-from uastpr import store
 from uastpr import volume_plan as vp
 from uastpr.config import _merge, validate_config
-from uastpr.fatality import p_fatality
 from uastpr.indicators import cgr_threshold
 from uastpr.io import read_raster
 from uastpr.plan import ratio_tag
-from uastpr.reuse import path_cell_ir
-from uastpr.simulate import p_crash
 
 RATIOS = ("0:1", "1:4", "1:1", "4:1", "1:0")
 
 
 def candidates(root: Path, grid, model: dict):
-    blocks, od, name, cgrf, var, dur = [], [], [], [], [], []
-    weight = None
-    for r in RATIOS:
-        s = store.open_store(root / "he2022" / f"risk_ratio~{ratio_tag(r)}" / "sim.zarr")
-        run = {k: s["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
-        T, K, A = s["duration_s"][:], s["n_runs"][:], s["planform_m2"][:]
-        pf = p_fatality(run["run_energy_j"], model["fatality_a_j"], model["fatality_b"])
-        up, uc, rr = path_cell_ir(run["run_path"], run["run_cell"], pf, p_crash(model["failure_rate_per_h"], T), A, K,
-                                  grid)
-        blocks.append(sp.csr_matrix((rr, (up, uc)), shape=(T.size, grid.nrows * grid.ncols)))
-        od.append(np.arange(T.size))
-        name += [r] * T.size
-        cgrf.append(s["cgrf"][:])
-        var.append(s["cgrf_var"][:])
-        dur.append(T)
-        weight = s["weight"][:]
-    c = vp.Candidates(od=np.concatenate(od), name=np.array(name), cgrf=np.concatenate(cgrf),
-                      cgrf_var=np.concatenate(var), duration_s=np.concatenate(dur), length_m=np.zeros(len(name)),
-                      ir=sp.vstack(blocks).tocsr())
+    """The five ratios' candidates and the OD pairs' flights a year (uastpr.volume_plan.candidates_from_stores)."""
+    stores = {r: root / "he2022" / f"risk_ratio~{ratio_tag(r)}" / "sim.zarr" for r in RATIOS}
+    c, weight, _, _ = vp.candidates_from_stores(stores, grid, model)
     return c, weight
 
 

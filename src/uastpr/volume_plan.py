@@ -221,3 +221,139 @@ def fixed_max_volume(ir_cells: np.ndarray, annual_cgr: float, *, ir_limit: float
     criteria: ``min(L / max_j IR_j, C / CGR)``."""
     top = float(np.max(ir_cells)) if np.size(ir_cells) else 0.0
     return min(ir_limit / top if top > 0 else np.inf, cgr_limit / annual_cgr if annual_cgr > 0 else np.inf)
+
+
+def candidates_from_stores(stores, grid, model: dict, lengths=None):
+    """Candidates from He simulation stores, one per plan (e.g. the five ratios): each OD pair may
+    fly any store's path.  ``stores``: mapping name → store path (one store's paths are one
+    candidate each); ``model``: the config's ``model`` section (failure rate, fatality model);
+    ``lengths``: mapping name → (paths,) lengths (m) in store order (else 0).
+
+    Returns ``(Candidates, flights_per_year (n_od,), dest_id (n_od,), path (n,))``: the OD
+    pairs are the stores' ``flight_id`` (the destination ids), sorted; ``path`` is each
+    candidate's path index in its store.  Every store must hold the same OD pairs with the same
+    flights a year."""
+    from . import store
+    from .fatality import p_fatality
+    from .reuse import path_cell_ir
+    from .simulate import p_crash
+
+    blocks, od, name, cgrf, var, dur, length, index = [], [], [], [], [], [], [], []
+    dest = weight = None
+    ncell = grid.nrows * grid.ncols
+    for label, path in stores.items():
+        s = store.open_store(path)
+        fid, w = s["flight_id"][:], s["weight"][:]
+        order = np.argsort(fid, kind="stable")
+        if dest is None:
+            dest, weight = fid[order], w[order]
+        elif not (np.array_equal(dest, fid[order]) and np.allclose(weight, w[order], rtol=1e-12)):
+            raise ValueError(f"{path}: its OD pairs or flights a year differ from the first store's")
+        run = {k: s["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
+        T, K, A = s["duration_s"][:], s["n_runs"][:], s["planform_m2"][:]
+        pf = p_fatality(run["run_energy_j"], model["fatality_a_j"], model["fatality_b"])
+        up, uc, rr = path_cell_ir(run["run_path"], run["run_cell"], pf, p_crash(model["failure_rate_per_h"], T), A,
+                                  K, grid)
+        blocks.append(sp.csr_matrix((rr, (up, uc)), shape=(T.size, ncell)))
+        od.append(np.searchsorted(dest, fid))
+        name += [label] * T.size
+        cgrf.append(s["cgrf"][:])
+        var.append(s["cgrf_var"][:])
+        dur.append(T)
+        length.append(np.zeros(T.size) if lengths is None else np.asarray(lengths[label], dtype=float))
+        index.append(np.arange(T.size))
+    c = Candidates(od=np.concatenate(od), name=np.array(name), cgrf=np.concatenate(cgrf),
+                   cgrf_var=np.concatenate(var), duration_s=np.concatenate(dur), length_m=np.concatenate(length),
+                   ir=sp.vstack(blocks).tocsr())
+    return c, weight, dest, np.concatenate(index)
+
+
+def over_limit(ir_cells: np.ndarray, weights: np.ndarray, ir_limit: float = IR_LIMIT) -> float:
+    """``Σ_j a_j 1[IR_j > ir_limit]`` over the constrained cells (``a``: cell areas, residents …)."""
+    return float(np.sum(np.asarray(weights, dtype=float)[np.asarray(ir_cells) > ir_limit]))
+
+
+def plan_area_search(cands: Candidates, flights_per_year, cells, cell_area, *, start, residents=None,
+                     ir_limit: float = IR_LIMIT, cgr_cap: float | None = None, residents_cap: float | None = None,
+                     cgr_price: float = 0.0, steps: int = 4, max_sweeps: int = 100) -> Plan:
+    """The plan of least area above ``ir_limit`` in ``cells`` by local search on the area itself
+    (not a convex surrogate), with ``CGR ≤ cgr_cap`` and the residents above the limit
+    ``≤ residents_cap`` (None: no constraint).
+
+    ``cell_area`` (m², a scalar or per cell of ``cells``), ``residents`` (per cell of ``cells``);
+    ``start``: the feasible initial shares (e.g. a fixed ratio's plan).  A move shifts ``1/steps``
+    or all of one candidate's share of an OD pair to another of its candidates; each sweep takes,
+    OD pair by OD pair, the move that lowers the area most (ties: the CGR), keeping the
+    constraints; it stops when a sweep moves nothing.  With ``cgr_price`` > 0 (area units per
+    unit of annual CGR) a move is scored by ``Δarea + cgr_price · ΔCGR``: a sweep over prices
+    without caps traces the candidates' area–CGR front.  Shares stay on the lattice ``k/steps``
+    when ``start`` is on it.  Raises ``ValueError`` when ``start`` breaks a constraint.
+    """
+    wc = _weights(cands, flights_per_year)
+    cells = np.asarray(cells, dtype=np.int64)
+    a = np.broadcast_to(np.asarray(cell_area, dtype=float), cells.shape)
+    res = np.zeros(cells.size) if residents is None else np.asarray(residents, dtype=float)
+    x = np.asarray(start, dtype=float).copy()
+    R = (sp.diags(wc) @ cands.ir[:, cells]).tocsr()  # (n × m): annual IR per unit share
+    ir = np.asarray(R.T @ x).ravel()
+    cgr_c = wc * cands.cgrf
+    cgr = float(cgr_c @ x)
+    over = ir > ir_limit
+    res_over = float(res[over].sum())
+    tol = 1e-12
+    if cgr_cap is not None and cgr > cgr_cap * (1 + 1e-12):
+        raise ValueError(f"the start's annual CGR {cgr:.4g} is above the cap {cgr_cap:.4g}")
+    if residents_cap is not None and res_over > residents_cap * (1 + 1e-12):
+        raise ValueError(f"the start's residents above the limit {res_over:.4g} exceed the cap {residents_cap:.4g}")
+    # per OD pair: its candidates and their IR on the union of the cells they reach (dense)
+    ods = []
+    for d in range(cands.n_od):
+        rows = np.flatnonzero(cands.od == d)
+        sub = R[rows]
+        u = np.unique(sub.indices)
+        ods.append((rows, u, sub[:, u].toarray()))
+    status, msg = 0, "no improving move"
+    sweep = 0
+    for sweep in range(max_sweeps):  # noqa: B007 (reported in the message)
+        moved = 0
+        for rows, u, M in ods:
+            base = ir[u]
+            was = base > ir_limit
+            best = None
+            for ia, ca in enumerate(rows):
+                if x[ca] <= tol:
+                    continue
+                for ib, cb in enumerate(rows):
+                    if ib == ia:
+                        continue
+                    for delta in sorted({min(x[ca], 1.0 / steps), x[ca]}):
+                        new = base + delta * (M[ib] - M[ia])
+                        now = new > ir_limit
+                        d_area = float(a[u][now].sum() - a[u][was].sum())
+                        d_cgr = delta * (cgr_c[cb] - cgr_c[ca])
+                        if cgr_cap is not None and cgr + d_cgr > cgr_cap * (1 + 1e-12):
+                            continue
+                        d_res = float(res[u][now].sum() - res[u][was].sum())
+                        if residents_cap is not None and res_over + d_res > residents_cap * (1 + 1e-12):
+                            continue
+                        score = d_area + cgr_price * d_cgr
+                        key = (score, d_cgr)
+                        if (score < -tol or (abs(score) <= tol and d_cgr < -1e-15 * max(cgr, 1e-300))) and (
+                                best is None or key < best[0]):
+                            best = (key, ca, cb, delta, new, d_res)
+            if best is not None:
+                (_, d_cgr), ca, cb, delta, new, d_res = best
+                x[ca] -= delta
+                x[cb] += delta
+                ir[u] = new
+                cgr += d_cgr
+                res_over += d_res
+                moved += 1
+        if moved == 0:
+            break
+    else:
+        status, msg = 1, f"stopped after {max_sweeps} sweeps"
+    x = np.clip(x, 0.0, 1.0)
+    x /= (_od_matrix(cands) @ x)[cands.od]
+    return Plan(share=x, ir=plan_ir(cands, flights_per_year, x), annual_cgr=plan_cgr(cands, flights_per_year, x),
+                volume=1.0, status=status, message=f"{msg} ({sweep + 1} sweeps)")
