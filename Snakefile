@@ -33,6 +33,7 @@ include: "workflow/rules/experiment.smk"
 include: "workflow/rules/operation.smk"
 include: "workflow/rules/map.smk"
 include: "workflow/rules/convergence.smk"
+include: "workflow/rules/volume_aware.smk"
 
 
 rule all:
@@ -72,3 +73,9 @@ rule experiment:
 rule convergence:
     input:
         convergence_targets(),
+
+
+# volume-aware planning against the fixed ratios (not part of `all`): snakemake --cores 2 volume_aware
+rule volume_aware:
+    input:
+        volume_aware_targets(),

@@ -693,6 +693,59 @@ properties:
         minItems: 1
         items: {type: number, exclusiveMinimum: 0, description: runs per second of path, default: 50}
         default: [1, 5, 25, 50, 100]
+  volume_aware:
+    description: "Volume-aware planning (target: snakemake volume_aware; not part of the default target; docs/model.md section 9.2): each He OD pair may split its flights over the ratio sweep's paths; the plan at the base volume and the plan at the largest volume meeting both criteria are chosen from the ratios' stored runs (the surrogate), then simulated again with fresh random keys (the crash Monte Carlo that the reported numbers come from). Results in results/<scenario>/he2022/volume_aware/."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      hub_zone_m:
+        description: Radius (m) around the hub where every flight climbs out and lands, left out of the IR criterion and of the area the plan is scored on.
+        type: number
+        minimum: 0
+        default: 100
+      method:
+        description: "How the base-volume plan is chosen: area_search (local search on the area with IR > 1e-6 itself, under the caps below) or reweighted_l1 (the linear programme of volume_plan.plan_volume_aware on the exceedance, CGR cap only; slow on a real grid)."
+        type: string
+        enum: [area_search, reweighted_l1]
+        default: area_search
+      area_cells:
+        description: "The cells whose area with IR > 1e-6 the plan minimises, outside the hub zone: all (He's contour area) or populated (the IR criterion's cells)."
+        type: string
+        enum: [all, populated]
+        default: all
+      cgr_cap_ratio:
+        description: The ratio (one of plan.ratios) whose annual CGR caps the plan's; null caps it at the criterion C zeta(2) = 1.645e-3.
+        type: [string, "null"]
+        default: "1:1"
+      residents_cap_ratio:
+        description: The ratio (one of plan.ratios) whose residents with IR > 1e-6 (outside the hub zone) cap the plan's; null for no cap.
+        type: [string, "null"]
+        default: "0:1"
+      start_ratio:
+        description: The ratio whose plan starts the cap-constrained search (it must meet the caps).
+        type: string
+        default: "1:1"
+      cgr_prices:
+        description: Prices (km2 of area per fatality a year of annual CGR) of the uncapped searches from every ratio that trace the area-CGR front; the feasible result of least area is polished under the caps. Empty for the capped search alone.
+        type: array
+        items: {type: number, exclusiveMinimum: 0, description: km2 per fatality a year, default: 1000}
+        default: [250, 500, 1000, 1500, 2000, 3000]
+      share_steps:
+        description: Shares of an OD pair's flights move in steps of 1 / share_steps (or a candidate's whole share).
+        type: integer
+        minimum: 1
+        default: 4
+      max_sweeps:
+        description: Most sweeps over the OD pairs of one search.
+        type: integer
+        minimum: 1
+        default: 100
+      key_offset:
+        description: "The plan's flight ids (the keys of its random draws) are dest_id + key_offset x (1 + the candidate's index in plan.ratios), so that its Monte Carlo draws runs independent of the stored runs the planner was fitted to (keyed by dest_id); 0 reuses those keys (only valid with one path per OD pair)."
+        type: integer
+        minimum: 0
+        default: 1000000000
   experiment:
     description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter_probability~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
     type: object

@@ -1,0 +1,6 @@
+"""Rule plan_volume_aware of workflow/rules/volume_aware.smk."""
+
+from uastpr.stages import run
+from uastpr.stages.volume_aware import plan_volume_aware
+
+run(plan_volume_aware, snakemake)

@@ -1,0 +1,6 @@
+"""Rule simulate_volume_aware of workflow/rules/volume_aware.smk."""
+
+from uastpr.stages import run
+from uastpr.stages.volume_aware import simulate_volume_aware
+
+run(simulate_volume_aware, snakemake)

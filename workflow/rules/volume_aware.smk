@@ -1,0 +1,114 @@
+# Volume-aware planning (target `volume_aware`, not part of `all`; docs/model.md §9.2): the
+# plans chosen from the ratio sweep's stored runs (the surrogate), their crash Monte Carlo with
+# fresh random keys, its reduction (the He reduction itself, `use rule`), and the comparison
+# with the fixed ratios.
+VA_DIR = "results/{scenario}/he2022/volume_aware"
+
+
+def volume_aware_targets():
+    return expand([f"{VA_DIR}/comparison.csv", f"{VA_DIR}/surrogate_error.csv", f"{VA_DIR}/max_volume.csv",
+                   f"{VA_DIR}/tradeoff.png"], scenario=SCENARIO)
+
+
+rule plan_volume_aware:
+    resources:
+        mem_mb=mem_mb("plan_volume_aware"),
+        runtime=runtime_min(60),
+    input:
+        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        population="results/{scenario}/inputs/population.tif",
+        stores=he_variant_files("sim.zarr"),
+    output:
+        base=f"{VA_DIR}/plans/base.gpkg",
+        max_volume=f"{VA_DIR}/plans/max_volume.gpkg",
+        surrogate=f"{VA_DIR}/plans/surrogate.json",
+    params:
+        cfg=cfg_keys("model"),
+        ratios=config["plan"]["ratios"],
+        hub_xy=config["scenario"]["hub_xy"],
+        settings=config["volume_aware"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/plan_volume_aware/{scenario}.log",
+    benchmark:
+        "benchmarks/plan_volume_aware/{scenario}.tsv"
+    script:
+        "../../scripts/plan_volume_aware.py"
+
+
+rule simulate_volume_aware:
+    resources:
+        mem_mb=mem_mb("simulate_volume_aware"),
+        runtime=runtime_min(30),
+    input:
+        plan=f"{VA_DIR}/plans/{{plan}}.gpkg",
+        population="results/{scenario}/inputs/population.tif",
+        wind="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        store=directory(f"{VA_DIR}/{{plan}}/sim.zarr"),
+    wildcard_constraints:
+        plan="base|max_volume",
+    params:
+        cfg=cfg_keys(*HE_SIM_KEYS),
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/simulate_volume_aware/{scenario}_{plan}.log",
+    benchmark:
+        "benchmarks/simulate_volume_aware/{scenario}_{plan}.tsv"
+    script:
+        "../../scripts/simulate_volume_aware.py"
+
+
+use rule reduce_he_variant as reduce_volume_aware with:
+    input:
+        store=f"{VA_DIR}/{{plan}}/sim.zarr",
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        ir_tif=f"{VA_DIR}/{{plan}}/ir.tif",
+        ir_zarr=directory(f"{VA_DIR}/{{plan}}/ir.zarr"),
+        table=f"{VA_DIR}/{{plan}}/path_risk.parquet",
+        indicators=f"{VA_DIR}/{{plan}}/indicators.json",
+        contours=f"{VA_DIR}/{{plan}}/ir_contours.gpkg",
+    wildcard_constraints:
+        plan="base|max_volume",
+    log:
+        "logs/reduce_volume_aware/{scenario}/{plan}.log",
+
+
+rule summarize_volume_aware:
+    localrule: True
+    resources:
+        mem_mb=mem_mb("summarize_volume_aware"),
+    input:
+        population="results/{scenario}/inputs/population.tif",
+        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        surrogate=f"{VA_DIR}/plans/surrogate.json",
+        ratio_stores=he_variant_files("sim.zarr"),
+        ratio_indicators=he_variant_files("indicators.json"),
+        base_plan=f"{VA_DIR}/plans/base.gpkg",
+        base_store=f"{VA_DIR}/base/sim.zarr",
+        base_indicators=f"{VA_DIR}/base/indicators.json",
+        max_volume_plan=f"{VA_DIR}/plans/max_volume.gpkg",
+        max_volume_store=f"{VA_DIR}/max_volume/sim.zarr",
+        max_volume_indicators=f"{VA_DIR}/max_volume/indicators.json",
+    output:
+        table=report(f"{VA_DIR}/comparison.csv", caption="../report/volume_aware.rst", category="Volume-aware"),
+        surrogate_error=report(f"{VA_DIR}/surrogate_error.csv", caption="../report/volume_aware.rst",
+                               category="Volume-aware"),
+        volume=report(f"{VA_DIR}/max_volume.csv", caption="../report/volume_aware.rst", category="Volume-aware"),
+        figure=report(f"{VA_DIR}/tradeoff.png", caption="../report/volume_aware.rst", category="Volume-aware"),
+    params:
+        cfg=cfg_keys("model", "simulation.fn_max", "seed"),
+        ratios=config["plan"]["ratios"],
+        hub_xy=config["scenario"]["hub_xy"],
+        settings=config["volume_aware"],
+        packages_per_person=config["demand"]["he"]["packages_per_person_per_year"],
+        label=config["scenario"]["label"],
+    conda:
+        "../envs/uastpr.yaml"
+    log:
+        "logs/summarize_volume_aware/{scenario}.log",
+    script:
+        "../../scripts/summarize_volume_aware.py"
