@@ -1,0 +1,157 @@
+"""The volume-aware stage (uastpr.stages.volume_aware) on a small synthetic city: the surrogate
+plan keeps its caps, the plan GeoPackage has the paths_io layout, a one-candidate-per-OD plan
+flown with the ratio's own keys reproduces that ratio's simulation and indicators exactly, fresh
+keys draw other runs, and ``snakemake -n volume_aware`` resolves on the quick config."""
+
+from __future__ import annotations
+
+import json
+
+import geopandas as gpd
+import numpy as np
+import pandas as pd
+import pytest
+import shapely
+
+from conftest import QUICK, snakemake
+from uastpr import CRS, store
+from uastpr import volume_plan as vp
+from uastpr.config import config_subset, validate_config
+from uastpr.grid import Grid
+from uastpr.indicators import cgr_threshold
+from uastpr.io import read_json, write_raster, write_table
+from uastpr.paths_io import read_paths
+from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
+from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
+from uastpr.stages.volume_aware import PLAN_RATIO, plan_rows, plan_volume_aware, simulate_volume_aware
+
+GRID = Grid(0.0, 0.0, 2000.0, 2000.0, 5.0)
+HUB = [1000.0, 1000.0]
+RATIOS = ["0:1", "1:0"]
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    """Three OD pairs, each with a straight path (0:1) and a dog-leg round a dense block (1:0),
+    both simulated at 5 runs/s."""
+    d = tmp_path_factory.mktemp("va")
+    pop = np.full(GRID.shape, 0.05)
+    pop[130:180, 230:330] = 3.0  # a dense block at y 1100–1350 m, x 1150–1650 m: under the straight paths
+    write_raster(d / "population.tif", pop, GRID, units="persons per cell", description="test")
+    dest = np.array([[1600.0, 1250.0], [1500.0, 1500.0], [700.0, 400.0]])
+    via = np.array([[1300.0, 700.0], [900.0, 1500.0], [500.0, 900.0]])
+    rows = []
+    for ratio, mid in (("0:1", None), ("1:0", via)):
+        for i, p in enumerate(dest):
+            pts = [HUB, list(p)] if mid is None else [HUB, list(mid[i]), list(p)]
+            g = shapely.LineString(pts)
+            rows.append({"dest_id": 10 + i, "ratio": ratio, "length_m": g.length, "risk_integral": 0.0,
+                         "n_waypoints": len(pts), "geometry": g})
+    gpd.GeoDataFrame(rows, geometry="geometry", crs=CRS).to_file(d / "paths.gpkg", layer="paths", driver="GPKG",
+                                                                 engine="pyogrio")
+    write_table(pd.DataFrame({"od_id": [10, 11, 12], "dest_x_m": dest[:, 0], "dest_y_m": dest[:, 1],
+                              "population": [50.0, 80.0, 20.0], "flights_per_year": [15000.0, 20000.0, 10000.0]}),
+                d / "od.parquet")
+    t = np.arange(40)
+    write_table(pd.DataFrame({"speed10_ms": 2.0 + 0.1 * t, "dd_deg": 9.0 * t, "dd_grid_deg": 9.0 * t}),
+                d / "wind.parquet")
+    cfg = validate_config({"simulation": {"he_runs_per_second": 5}})
+    inputs = {"paths": d / "paths.gpkg", "od": d / "od.parquet", "population": d / "population.tif",
+              "wind": d / "wind.parquet"}
+    for r in RATIOS:
+        simulate_he_ratio(inputs, {"store": d / f"{r.replace(':', '-')}.zarr"}, cfg=config_subset(cfg, HE_SIM_KEYS),
+                          ratio=r.replace(":", "-"))
+    stores = [str(d / f"{r.replace(':', '-')}.zarr") for r in RATIOS]
+    settings = {**cfg["volume_aware"], "hub_zone_m": 50.0, "cgr_cap_ratio": None, "residents_cap_ratio": None,
+                "start_ratio": "1:0", "cgr_prices": [1e3, 1e4]}
+    outputs = {"base": d / "base.gpkg", "max_volume": d / "max.gpkg", "surrogate": d / "surrogate.json"}
+    sur = plan_volume_aware({**inputs, "stores": stores}, outputs, cfg=cfg, ratios=RATIOS, hub_xy=HUB,
+                            settings=settings)
+    return {"dir": d, "cfg": cfg, "inputs": inputs, "stores": stores, "settings": settings, "sur": sur,
+            "outputs": outputs}
+
+
+def test_surrogate_plan_keeps_its_caps_and_beats_the_start(case):
+    sur, caps = case["sur"], case["sur"]["caps"]
+    base, start, short = sur["base"], sur["ratios"]["1:0"], sur["ratios"]["0:1"]
+    # the straight paths cross the block: least area, CGR above the criterion; the dog-legs below it
+    assert caps["annual_cgr"] == pytest.approx(cgr_threshold(), rel=1e-12)
+    assert short["annual_cgr"] > caps["annual_cgr"] > start["annual_cgr"]
+    assert short["area_km2"] < start["area_km2"]
+    # the plan moves flights onto the straight paths as far as the cap allows
+    assert base["annual_cgr"] <= caps["annual_cgr"] * (1 + 1e-9)
+    assert short["area_km2"] <= base["area_km2"] < start["area_km2"]
+    with open(case["outputs"]["surrogate"]) as fh:
+        assert json.load(fh)["base"]["area_km2"] == pytest.approx(base["area_km2"], rel=1e-12)
+
+
+def test_plan_geopackage_has_the_paths_layout(case):
+    gdf = read_paths(case["outputs"]["base"], PLAN_RATIO)
+    assert {"dest_id", "ratio", "length_m", "risk_integral", "n_waypoints", "candidate", "share",
+            "flights_per_year", "flight_id"} <= set(gdf.columns)
+    share = gdf.groupby("dest_id")["share"].sum()
+    assert share.to_numpy() == pytest.approx(np.ones(3), abs=1e-12)
+    assert gdf.groupby("dest_id")["flights_per_year"].sum().to_numpy() == pytest.approx([15000, 20000, 10000])
+    assert np.all(gdf["share"] > 0)
+    assert np.allclose(gdf["share"] * 4, np.round(gdf["share"] * 4))  # the lattice of share_steps = 4
+    slot = gdf["candidate"].map({r: i for i, r in enumerate(RATIOS)}).to_numpy()
+    assert np.array_equal(gdf["flight_id"], gdf["dest_id"] + 10 ** 9 * (1 + slot))
+    top = case["sur"]["max_volume"]
+    assert top["max_volume_factor"] >= max(case["sur"]["ratios"][r]["max_volume_factor"] for r in RATIOS) * (1 - 1e-6)
+
+
+def _reduce(cfg, d, name, population):
+    out = {k: d / f"{name}.{ext}" for k, ext in (("ir_tif", "tif"), ("ir_zarr", "ir.zarr"), ("table", "parquet"),
+                                                 ("indicators", "json"), ("contours", "gpkg"))}
+    reduce_he_variant({"store": d / f"{name}.zarr", "population": population}, out,
+                      cfg={**config_subset(cfg, REDUCE_KEYS), "scenario": {"hub_xy": HUB}}, service_radius_m=900.0)
+    return read_json(out["indicators"])
+
+
+def test_one_candidate_plan_with_the_ratios_keys_reproduces_it(case):
+    d, cfg = case["dir"], case["cfg"]
+    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, cfg["model"])
+    paths = read_paths(case["inputs"]["paths"])
+    gdf = plan_rows(paths, cands, dest, (cands.name == "1:0").astype(float), w, RATIOS, key_offset=0)
+    gdf.to_file(d / "one.gpkg", layer="paths", driver="GPKG", engine="pyogrio")
+    sim = config_subset(cfg, HE_SIM_KEYS)
+    simulate_volume_aware({"plan": d / "one.gpkg", "population": case["inputs"]["population"],
+                           "wind": case["inputs"]["wind"]}, {"store": d / "one.zarr"}, cfg=sim, plan="base")
+    a, b = store.open_store(d / "one.zarr"), store.open_store(d / "1-0.zarr")
+    for k in ("flight_id", "weight", "cgrf", "cgrf_var", "log1m_ir", "sum_ir"):
+        assert np.array_equal(a[k][:], b[k][:]), k
+    assert np.array_equal(a["runs"]["run_cell"][:], b["runs"]["run_cell"][:])
+    ia, ib = _reduce(cfg, d, "one", case["inputs"]["population"]), _reduce(cfg, d, "1-0", case["inputs"]["population"])
+    assert ia["annual_cgr"] == ib["annual_cgr"]
+    assert ia["contours"] == ib["contours"]
+
+
+def test_fresh_keys_draw_other_runs(case):
+    d, cfg = case["dir"], case["cfg"]
+    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, cfg["model"])
+    paths = read_paths(case["inputs"]["paths"])
+    gdf = plan_rows(paths, cands, dest, (cands.name == "1:0").astype(float), w, RATIOS, key_offset=10 ** 9)
+    gdf.to_file(d / "fresh.gpkg", layer="paths", driver="GPKG", engine="pyogrio")
+    simulate_volume_aware({"plan": d / "fresh.gpkg", "population": case["inputs"]["population"],
+                           "wind": case["inputs"]["wind"]}, {"store": d / "fresh.zarr"},
+                          cfg=config_subset(cfg, HE_SIM_KEYS), plan="base")
+    a, b = store.open_store(d / "fresh.zarr"), store.open_store(d / "1-0.zarr")
+    assert np.array_equal(a["n_runs"][:], b["n_runs"][:])
+    assert not np.array_equal(a["runs"]["run_cell"][:], b["runs"]["run_cell"][:])
+    # the same paths: the CGR agrees within the two estimates' Monte Carlo errors
+    ca, cb = float(np.sum(a["weight"][:] * a["cgrf"][:])), float(np.sum(b["weight"][:] * b["cgrf"][:]))
+    se = np.sqrt(np.sum(a["weight"][:] ** 2 * (a["cgrf_var"][:] + b["cgrf_var"][:])))
+    assert abs(ca - cb) < 5 * se
+
+
+def test_two_rows_with_one_key_are_refused(case):
+    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, case["cfg"]["model"])
+    paths = read_paths(case["inputs"]["paths"])
+    with pytest.raises(ValueError, match="share a flight id"):
+        plan_rows(paths, cands, dest, np.full(cands.od.size, 0.5), w, RATIOS, key_offset=0)
+
+
+def test_dry_run_resolves_on_the_quick_config(tmp_path):
+    proc = snakemake("-n", "volume_aware", "--configfile", str(QUICK), "-d", str(tmp_path))
+    for rule in ("plan_volume_aware", "simulate_volume_aware", "reduce_volume_aware", "summarize_volume_aware"):
+        assert rule in proc.stdout
