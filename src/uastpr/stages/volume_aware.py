@@ -340,7 +340,8 @@ def tradeoff_figure(rows: dict, ratios, path, label: str, hub_zone_m: float) -> 
             va = p.startswith("volume_aware")
             ax.errorbar([x], [y], xerr=[[x - xlo], [xhi - x]], yerr=[[y - ylo], [yhi - y]], fmt="*" if va else "o",
                         ms=12 if va else 6, color="C3" if va else "C0", capsize=3)
-            ax.annotate("volume-aware" if va else p, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=8)
+            ax.annotate("volume-aware" if va else p, (x, y), textcoords="offset points", xytext=(6, -12 if va else 4),
+                        fontsize=8)
         if "0:1" in rows and "1:1" in rows:
             ax.axvline(rows["0:1"][key], ls="--", lw=0.8, color="grey")
             ax.axhline(rows["1:1"]["annual_cgr"], ls="--", lw=0.8, color="grey")
