@@ -64,11 +64,12 @@ RULE_MEMORY: dict[str, MemoryModel] = {
     "reuse_experiment_runs": _HE_PATH_JOB,
     "simulate_experiment_variant": _HE_PATH_JOB,
     "reduce_experiment_variant": MemoryModel(2000, per_mcell=500),
-    # the five ratios' candidates (sparse, ~1 GB for real Delft's 3.4 M cell contributions) and
-    # the scored cells; the summary re-estimates older stores' replicate grids (G + 4 grids)
+    # the five ratios' candidates (sparse) and the scored cells; the summary re-estimates older
+    # stores' replicate grids (G + 4 grids).  Measured peak RSS on real Delft (2.88 M cells):
+    # plan 990 MB; simulation, reduction and summary in one process 1,379 MB
     "plan_volume_aware": MemoryModel(1500, per_mcell=400),
     "simulate_volume_aware": _HE_PATH_JOB,
-    "summarize_volume_aware": MemoryModel(1500, per_mcell=600),
+    "summarize_volume_aware": MemoryModel(1500, per_mcell=450),
 }
 
 
