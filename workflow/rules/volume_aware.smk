@@ -1,8 +1,23 @@
 # Volume-aware planning (target `volume_aware`, not part of `all`; docs/model.md §9.2): the
 # plans chosen from the ratio sweep's stored runs (the surrogate), their crash Monte Carlo with
 # fresh random keys, its reduction (the He reduction itself, `use rule`), and the comparison
-# with the fixed ratios.
+# with the fixed ratios.  The candidates are the ratio sweep's paths and those of
+# volume_aware.extra_ratios, planned and simulated by He's own rules (`use rule`).
+from uastpr.plan import ratio_label
+
 VA_DIR = "results/{scenario}/he2022/volume_aware"
+
+
+VA_EXTRA = [r for r in config["volume_aware"]["extra_ratios"]
+            if ratio_label(r) not in {ratio_label(q) for q in config["plan"]["ratios"]}]
+VA_CANDIDATES = [*config["plan"]["ratios"], *VA_EXTRA]
+
+
+def va_candidate_stores(wildcards):
+    """The candidates' stores: the ratio sweep's, then the extra ratios' (an input function)."""
+    return [*he_variant_files("sim.zarr")(wildcards),
+            *(f"results/{wildcards.scenario}/he2022/volume_aware/candidates/risk_ratio~{ratio_tag(r)}/sim.zarr"
+              for r in VA_EXTRA)]
 
 
 def volume_aware_targets():
@@ -10,21 +25,50 @@ def volume_aware_targets():
                    f"{VA_DIR}/tradeoff.png"], scenario=SCENARIO)
 
 
+# the extra ratios' paths and simulations: He's own planning and simulation rules
+use rule plan_he_paths as plan_volume_aware_candidates with:
+    output:
+        paths=f"{VA_DIR}/candidates/paths.gpkg",
+        summary=f"{VA_DIR}/candidates/summary.csv",
+    params:
+        hubs_xy=HUBS_XY,
+        plan={**config["plan"], "ratios": VA_EXTRA},
+        he_radius_m=config["demand"]["he"]["service_radius_m"],
+    log:
+        "logs/plan_volume_aware_candidates/{scenario}.log",
+    benchmark:
+        "benchmarks/plan_volume_aware_candidates/{scenario}.tsv"
+
+
+use rule simulate_he_ratio as simulate_volume_aware_candidate with:
+    input:
+        paths=f"{VA_DIR}/candidates/paths.gpkg",
+        od="results/{scenario}/he2022/demand/od_destinations.parquet",
+        population="results/{scenario}/inputs/population.tif",
+        wind="results/{scenario}/inputs/wind_120m.parquet",
+    output:
+        store=directory(f"{VA_DIR}/candidates/risk_ratio~{{ratio}}/sim.zarr"),
+    log:
+        "logs/simulate_volume_aware_candidate/{scenario}_{ratio}.log",
+    benchmark:
+        "benchmarks/simulate_volume_aware_candidate/{scenario}_{ratio}.tsv"
+
+
 rule plan_volume_aware:
     resources:
         mem_mb=mem_mb("plan_volume_aware"),
         runtime=runtime_min(60),
     input:
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        paths=["results/{scenario}/he2022/plans/paths.gpkg", *([f"{VA_DIR}/candidates/paths.gpkg"] if VA_EXTRA else [])],
         population="results/{scenario}/inputs/population.tif",
-        stores=he_variant_files("sim.zarr"),
+        stores=va_candidate_stores,
     output:
         base=f"{VA_DIR}/plans/base.gpkg",
         max_volume=f"{VA_DIR}/plans/max_volume.gpkg",
         surrogate=f"{VA_DIR}/plans/surrogate.json",
     params:
         cfg=cfg_keys("model"),
-        ratios=config["plan"]["ratios"],
+        ratios=VA_CANDIDATES,
         hub_xy=config["scenario"]["hub_xy"],
         settings=config["volume_aware"],
     conda:

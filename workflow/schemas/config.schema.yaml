@@ -704,6 +704,11 @@ properties:
         type: number
         minimum: 0
         default: 100
+      extra_ratios:
+        description: "Risk-weight ratios planned (plan_he_paths with the plan section's other keys) and simulated only as the planner's candidates, beside plan.ratios (a ratio already in plan.ratios is not repeated); empty: the ratio sweep's paths alone."
+        type: array
+        items: {type: string, pattern: "^[0-9.]+:[0-9.]+$", description: "a ratio w_r:w_l", default: "1:2"}
+        default: ["1:19", "1:9", "1:2", "2:1", "9:1"]
       method:
         description: "How the base-volume plan is chosen: area_search (local search on the area with IR > 1e-6 itself, under the caps below) or reweighted_l1 (the linear programme of volume_plan.plan_volume_aware on the exceedance, CGR cap only; slow on a real grid)."
         type: string
@@ -730,7 +735,7 @@ properties:
         description: Prices (km2 of area per fatality a year of annual CGR) of the uncapped searches from every ratio that trace the area-CGR front; the feasible result of least area is polished under the caps. Empty for the capped search alone.
         type: array
         items: {type: number, exclusiveMinimum: 0, description: km2 per fatality a year, default: 1000}
-        default: [250, 500, 1000, 1500, 2000, 3000]
+        default: [750, 1000, 1250, 1500]
       share_steps:
         description: Shares of an OD pair's flights move in steps of 1 / share_steps (or a candidate's whole share).
         type: integer

@@ -81,9 +81,10 @@ def surrogate_figures(cands, weight, share, cells, population, grid, crit_cells)
             "mean_duration_s": float(np.sum(w * cands.duration_s) / np.sum(w))}
 
 
-def _search(cands, weight, cells, grid, population, settings, caps: dict, start: str, ratios) -> vp.Plan:
+def _search(cands, weight, cells, grid, population, settings, caps: dict, start: str, ratios):
     """The least-area plan under the caps: a cap-constrained search from ``start``, and from every
-    ratio a price sweep (no caps), the feasible result of least area polished under the caps."""
+    ratio a price sweep (no caps), the feasible result of least area polished under the caps.
+    Returns the plan and the sweep's results (the surrogate's area–CGR front)."""
     res = population.ravel()[cells]
     km2 = grid.cell_area / 1e6
     kw = {"residents": res, "steps": settings["share_steps"], "max_sweeps": settings["max_sweeps"]}
@@ -99,15 +100,17 @@ def _search(cands, weight, cells, grid, population, settings, caps: dict, start:
 
     best = vp.plan_area_search(cands, weight, cells, km2, start=(cands.name == start).astype(float), **caps_kw, **kw)
     log.info("search from %s: area %.4f km², residents %.0f, CGR %.4g (%s)", start, *fig(best), best.message)
+    front = []
     for price in settings["cgr_prices"]:
         for r in ratios:
             p = vp.plan_area_search(cands, weight, cells, km2, start=(cands.name == r).astype(float), cgr_price=price,
                                     **kw)
+            front.append(dict(zip(("area_km2", "residents", "annual_cgr"), fig(p)), start=r, price=price))
             if feasible(p) and fig(p)[0] < fig(best)[0]:
                 p = vp.plan_area_search(cands, weight, cells, km2, start=p.share, **caps_kw, **kw)
                 log.info("price %g from %s: area %.4f km², residents %.0f, CGR %.4g", price, r, *fig(p))
                 best = p
-    return best
+    return best, front
 
 
 def plan_rows(paths: gpd.GeoDataFrame, cands, dest, share, weight, ratios, key_offset: int) -> gpd.GeoDataFrame:
@@ -138,15 +141,23 @@ def _clean(share, od, floor: float = 1e-9) -> np.ndarray:
     return x / tot[od]
 
 
+def read_candidate_paths(paths) -> gpd.GeoDataFrame:
+    """The paths of one GeoPackage, or of several (the ratio sweep's and the extra ratios') in one frame."""
+    files = [paths] if isinstance(paths, (str, bytes)) or not hasattr(paths, "__iter__") else list(paths)
+    frames = [read_paths(f) for f in files]
+    return gpd.GeoDataFrame(pd.concat(frames, ignore_index=True), crs=frames[0].crs)
+
+
 def plan_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settings: dict) -> dict:
-    """The volume-aware plans from the ratio stores: at the base volume (least area above 1e-6
-    under the CGR and residents caps of ``settings``) and at the largest volume factor that meets
-    both criteria (:func:`uastpr.volume_plan.max_volume`); their GeoPackages and the surrogate's
+    """The volume-aware plans from the candidates' stores (``ratios``: the ratio of each store,
+    the ratio sweep's then the extra ones): at the base volume (least area above 1e-6 under the
+    CGR and residents caps of ``settings``) and at the largest volume factor that meets both
+    criteria (:func:`uastpr.volume_plan.max_volume`); their GeoPackages and the surrogate's
     figures (JSON)."""
     t0 = time.perf_counter()
     stores = _stores(inputs, ratios)
     pop, grid, _ = read_raster(inputs["population"])
-    paths = read_paths(inputs["paths"])
+    paths = read_candidate_paths(inputs["paths"])
     cands, weight, dest, _ = vp.candidates_from_stores(stores, grid, cfg["model"], _ratio_lengths(paths, stores))
     hz = float(settings["hub_zone_m"])
     cells = area_cells(pop, grid, hub_xy, hz, settings["area_cells"])
@@ -164,9 +175,9 @@ def plan_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settings: d
              cands.n_od, cells.size, crit.size, time.perf_counter() - t0)
     t1 = time.perf_counter()
     if settings["method"] == "area_search":
-        base = _search(cands, weight, cells, grid, pop, settings, caps, settings["start_ratio"], ratios)
+        base, front = _search(cands, weight, cells, grid, pop, settings, caps, settings["start_ratio"], ratios)
     elif settings["method"] == "reweighted_l1":
-        base = vp.plan_volume_aware(cands, weight, cells, cgr_cap=caps["annual_cgr"])
+        base, front = vp.plan_volume_aware(cands, weight, cells, cgr_cap=caps["annual_cgr"]), []
     else:
         raise ValueError(f"volume_aware.method {settings['method']!r}")
     t_base = time.perf_counter() - t1
@@ -174,7 +185,7 @@ def plan_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settings: d
     top = vp.max_volume(cands, weight, crit, cgr_limit=cgr_threshold())
     t_top = time.perf_counter() - t1
     out = {"method": settings["method"], "hub_zone_m": hz, "area_cells": settings["area_cells"],
-           "caps": caps, "ratios": fixed, "seconds": {"base": t_base, "max_volume": t_top}}
+           "caps": caps, "ratios": fixed, "front": front, "seconds": {"base": t_base, "max_volume": t_top}}
     for name, plan in (("base", base), ("max_volume", top)):
         share = _clean(plan.share, cands.od)
         fig = surrogate_figures(cands, weight, share, cells, pop, grid, crit)
@@ -348,7 +359,8 @@ def tradeoff_figure(rows: dict, ratios, path, label: str, hub_zone_m: float) -> 
         ax.set_xlabel(xl)
         ax.set_ylabel("annual CGR (fatalities / year)")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{label}: volume-aware plan vs fixed ratios (Monte Carlo; target: left of 0:1, below 1:1)")
+    fig.suptitle(f"{label}\nvolume-aware plan vs fixed ratios, Monte Carlo, IR > 1e-6 over the whole grid "
+                 "(target: left of the 0:1 line, at or below the 1:1 line)", fontsize=10)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120, format="png")
