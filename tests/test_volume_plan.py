@@ -11,6 +11,8 @@ from uastpr.volume_plan import (
     Candidates,
     fixed_max_volume,
     max_volume,
+    over_limit,
+    plan_area_search,
     plan_cgr,
     plan_ir,
     plan_volume_aware,
@@ -102,3 +104,45 @@ def test_bad_candidates_are_refused():
                    length_m=np.ones(2), ir=sp.csr_matrix((2, 3)))
     with pytest.raises(ValueError, match="flights_per_year must be"):
         plan_volume_aware(_toy(1e-9, 1e-9), [1.0, 2.0], [0, 1])
+
+
+def test_area_search_finds_the_two_path_split():
+    # w a = 1.9e-6 and w b = 1.5e-6: either path alone puts its cell above L; x on A with
+    # x a w ≤ L and (1 - x) b w ≤ L, i.e. 1/3 ≤ x ≤ 1/1.9: on the lattice of quarters, x = 1/2
+    c = _toy(1.9e-9, 1.5e-9)
+    for start in ([1.0, 0.0], [0.0, 1.0]):
+        p = plan_area_search(c, [1000.0], [0, 1], 1.0, start=start)
+        assert p.share == pytest.approx([0.5, 0.5], abs=1e-12)
+        assert p.ir[:2] == pytest.approx([0.95e-6, 0.75e-6], rel=1e-12)
+        assert over_limit(p.ir[:2], [1.0, 1.0]) == 0.0
+        assert p.annual_cgr == pytest.approx(1000 * (0.5e-7 + 0.5 * 3e-7), rel=1e-12)
+
+
+def test_area_search_keeps_the_cgr_cap():
+    c = _toy(1.9e-9, 1.5e-9)
+    # CGR(x) = 3e-4 - 2e-4 x: a cap of 1.6e-4 needs x ≥ 0.7, where cell 0 is above L (x = 3/4 or 1):
+    # no move lowers the area, so the search stays on A (the least CGR)
+    p = plan_area_search(c, [1000.0], [0, 1], 1.0, start=[1.0, 0.0], cgr_cap=1.6e-4)
+    assert p.share == pytest.approx([1.0, 0.0], abs=1e-12)
+    with pytest.raises(ValueError, match="above the cap"):
+        plan_area_search(c, [1000.0], [0, 1], 1.0, start=[0.0, 1.0], cgr_cap=1.6e-4)
+    # a residents cap of 50 with 100 residents in cell 1 and 10 in cell 0
+    p = plan_area_search(c, [1000.0], [0, 1], 1.0, start=[1.0, 0.0], residents=[10.0, 100.0], residents_cap=50.0)
+    assert p.share == pytest.approx([0.5, 0.5], abs=1e-12)
+
+
+def test_area_search_on_a_network_keeps_every_cap():
+    c, w = _random_network(per_od=3)
+    w = 20 * w
+    cells = np.arange(300)
+    res = np.linspace(0.0, 5.0, 300)
+    start = (np.arange(c.od.size) % 3 == 0).astype(float)
+    ir0 = plan_ir(c, w, start)[cells]
+    a0, r0, c0 = over_limit(ir0, np.ones(300)), over_limit(ir0, res), plan_cgr(c, w, start)
+    assert a0 > 10
+    p = plan_area_search(c, w, cells, 1.0, start=start, residents=res, cgr_cap=c0, residents_cap=r0)
+    ir = p.ir[cells]
+    assert over_limit(ir, np.ones(300)) < a0
+    assert p.annual_cgr <= c0 * (1 + 1e-12) and over_limit(ir, res) <= r0 * (1 + 1e-12)
+    np.testing.assert_allclose(np.bincount(c.od, weights=p.share), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(p.share * 4, np.round(p.share * 4), atol=1e-12)

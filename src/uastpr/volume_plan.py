@@ -281,8 +281,8 @@ def plan_area_search(cands: Candidates, flights_per_year, cells, cell_area, *, s
     ``≤ residents_cap`` (None: no constraint).
 
     ``cell_area`` (m², a scalar or per cell of ``cells``), ``residents`` (per cell of ``cells``);
-    ``start``: the feasible initial shares (e.g. a fixed ratio's plan).  A move shifts ``1/steps``
-    or all of one candidate's share of an OD pair to another of its candidates; each sweep takes,
+    ``start``: the feasible initial shares (e.g. a fixed ratio's plan).  A move shifts ``k/steps``
+    (k = 1, 2, …) or all of one candidate's share of an OD pair to another of its candidates; each sweep takes,
     OD pair by OD pair, the move that lowers the area most (ties: the CGR), keeping the
     constraints; it stops when a sweep moves nothing.  With ``cgr_price`` > 0 (area units per
     unit of annual CGR) a move is scored by ``Δarea + cgr_price · ΔCGR``: a sweep over prices
@@ -311,41 +311,48 @@ def plan_area_search(cands: Candidates, flights_per_year, cells, cell_area, *, s
         rows = np.flatnonzero(cands.od == d)
         sub = R[rows]
         u = np.unique(sub.indices)
-        ods.append((rows, u, sub[:, u].toarray()))
+        ods.append((rows, u, sub[:, u].toarray(), a[u], res[u]))
     status, msg = 0, "no improving move"
     sweep = 0
     for sweep in range(max_sweeps):  # noqa: B007 (reported in the message)
         moved = 0
-        for rows, u, M in ods:
+        for rows, u, M, au, ru in ods:
             base = ir[u]
-            was = base > ir_limit
             best = None
             for ia, ca in enumerate(rows):
                 if x[ca] <= tol:
                     continue
+                # every lattice amount up to the whole share (a plateau of equal area can take
+                # two steps to cross)
+                amounts = [k / steps for k in range(1, steps + 1) if k / steps < x[ca] - tol] + [x[ca]]
                 for ib, cb in enumerate(rows):
                     if ib == ia:
                         continue
-                    for delta in sorted({min(x[ca], 1.0 / steps), x[ca]}):
-                        new = base + delta * (M[ib] - M[ia])
-                        now = new > ir_limit
-                        d_area = float(a[u][now].sum() - a[u][was].sum())
+                    diff = M[ib] - M[ia]
+                    nz = np.flatnonzero(diff)  # only these cells change
+                    b, dn, an, rn = base[nz], diff[nz], au[nz], ru[nz]
+                    was = b > ir_limit
+                    a_was, r_was = float(an[was].sum()), float(rn[was].sum())
+                    for delta in amounts:
                         d_cgr = delta * (cgr_c[cb] - cgr_c[ca])
                         if cgr_cap is not None and cgr + d_cgr > cgr_cap * (1 + 1e-12):
                             continue
-                        d_res = float(res[u][now].sum() - res[u][was].sum())
+                        new = b + delta * dn
+                        now = new > ir_limit
+                        d_area = float(an[now].sum()) - a_was
+                        d_res = float(rn[now].sum()) - r_was
                         if residents_cap is not None and res_over + d_res > residents_cap * (1 + 1e-12):
                             continue
                         score = d_area + cgr_price * d_cgr
                         key = (score, d_cgr)
                         if (score < -tol or (abs(score) <= tol and d_cgr < -1e-15 * max(cgr, 1e-300))) and (
                                 best is None or key < best[0]):
-                            best = (key, ca, cb, delta, new, d_res)
+                            best = (key, ca, cb, delta, u[nz], new, d_res)
             if best is not None:
-                (_, d_cgr), ca, cb, delta, new, d_res = best
+                (_, d_cgr), ca, cb, delta, where, new, d_res = best
                 x[ca] -= delta
                 x[cb] += delta
-                ir[u] = new
+                ir[where] = new
                 cgr += d_cgr
                 res_over += d_res
                 moved += 1
