@@ -22,7 +22,7 @@ def va_candidate_stores(wildcards):
 
 def volume_aware_targets():
     return expand([f"{VA_DIR}/comparison.csv", f"{VA_DIR}/surrogate_error.csv", f"{VA_DIR}/max_volume.csv",
-                   f"{VA_DIR}/tradeoff.png"], scenario=SCENARIO)
+                   f"{VA_DIR}/tradeoff.png", f"{VA_DIR}/paths.png"], scenario=SCENARIO)
 
 
 # the extra ratios' paths and simulations: He's own planning and simulation rules
@@ -143,6 +143,7 @@ rule summarize_volume_aware:
                                category="Volume-aware"),
         volume=report(f"{VA_DIR}/max_volume.csv", caption="../report/volume_aware.rst", category="Volume-aware"),
         figure=report(f"{VA_DIR}/tradeoff.png", caption="../report/volume_aware.rst", category="Volume-aware"),
+        paths_map=report(f"{VA_DIR}/paths.png", caption="../report/volume_aware.rst", category="Volume-aware"),
     params:
         cfg=cfg_keys("model", "simulation.fn_max", "seed"),
         ratios=config["plan"]["ratios"],

@@ -268,8 +268,9 @@ def mc_figures(path, indicators: dict, population, grid, cfg: dict, hub_xy, hub_
 def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settings: dict,
                            packages_per_person: float, label: str) -> dict:
     """The volume-aware plan against the fixed ratios by Monte Carlo: the table (CSV), the
-    surrogate's error (CSV), He's Experiment II question (CSV) and the figure of annual CGR
-    versus area and residents with IR > 1e-6."""
+    surrogate's error (CSV), He's Experiment II question (CSV), the figure of annual CGR
+    versus area and residents with IR > 1e-6, and (output ``paths_map``) the plan's paths
+    beside the ratios' (He Fig 5)."""
     pop, grid, _ = read_raster(inputs["population"])
     hz = float(settings["hub_zone_m"])
     sur = json.load(open(inputs["surrogate"]))
@@ -323,6 +324,12 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
                 "n_paths": top["n_paths"]})
     _write_csv(pd.DataFrame(vol), outputs["volume"])
     tradeoff_figure(rows, ratios, outputs["figure"], label, hz)
+    if "paths_map" in outputs:  # the plan's paths beside the ratios' (He Fig 5)
+        from ..figures import paths_by_ratio
+
+        lines = {r: polylines(paths[paths["ratio"] == r].sort_values("dest_id")) for r in ratios}
+        lines["volume-aware plan"] = polylines(read_paths(inputs["base_plan"], PLAN_RATIO).sort_values("flight_id"))
+        paths_by_ratio(pop, grid, lines, hub_xy, outputs["paths_map"], label=label)
     log.info("\n%s", table.to_string(index=False))
     return rows
 
