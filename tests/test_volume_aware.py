@@ -155,3 +155,62 @@ def test_dry_run_resolves_on_the_quick_config(tmp_path):
     proc = snakemake("-n", "volume_aware", "--configfile", str(QUICK), "-d", str(tmp_path))
     for rule in ("plan_volume_aware", "simulate_volume_aware", "reduce_volume_aware", "summarize_volume_aware"):
         assert rule in proc.stdout
+
+
+def test_summary_agrees_with_the_reduction_and_reestimates_old_stores(case, monkeypatch):
+    from uastpr.stages import volume_aware as va
+
+    d, cfg = case["dir"], case["cfg"]
+    pop_path = case["inputs"]["population"]
+    sim = config_subset(cfg, HE_SIM_KEYS)
+    for name in va.PLANS:
+        simulate_volume_aware({"plan": case["outputs"][name], "population": pop_path, "wind": case["inputs"]["wind"]},
+                              {"store": d / f"va_{name}.zarr"}, cfg=sim, plan=name)
+    inds = {r: _reduce(cfg, d, r.replace(":", "-"), pop_path) for r in RATIOS}
+    va_inds = {name: _reduce(cfg, d, f"va_{name}", pop_path) for name in va.PLANS}
+    inputs = {"population": pop_path, "paths": case["inputs"]["paths"], "surrogate": case["outputs"]["surrogate"],
+              "ratio_stores": case["stores"], "ratio_indicators": [str(d / f"{r.replace(':', '-')}.json") for r in RATIOS]}
+    for name in va.PLANS:
+        inputs.update({f"{name}_plan": case["outputs"][name], f"{name}_store": d / f"va_{name}.zarr",
+                       f"{name}_indicators": d / f"va_{name}.json"})
+    out = {k: d / f"sum_{k}.{ext}" for k, ext in (("table", "csv"), ("surrogate_error", "csv"), ("volume", "csv"),
+                                                   ("figure", "png"), ("paths_map", "png"))}
+    rows = va.summarize_volume_aware(inputs, out, cfg=cfg, ratios=RATIOS, hub_xy=HUB, settings=case["settings"],
+                                     packages_per_person=1.0, label="test")
+    # the summary's whole-grid area, residents and intervals are the reduction's contour at 1e-6
+    for key, ind in [*inds.items(), *((f"volume_aware_{k}", v) for k, v in va_inds.items())]:
+        c = ind["contours"][0]
+        assert rows[key]["annual_cgr"] == ind["annual_cgr"]
+        assert rows[key]["area_km2"] == pytest.approx(c["area_km2"], rel=1e-12)
+        assert rows[key]["residents"] == pytest.approx(c["residents"], rel=1e-12)
+        assert rows[key]["area_km2_ci95"] == pytest.approx(c["area_km2_ci95"], rel=1e-9)
+    table = pd.read_csv(out["table"])
+    assert list(table["plan"]) == [*RATIOS, "volume_aware_base", "volume_aware_max_volume"]
+    err = pd.read_csv(out["surrogate_error"])
+    assert set(err["indicator"]) == {"annual_cgr", "area_km2", "residents", "max_volume_factor"}
+    vol = pd.read_csv(out["volume"])
+    best = max(rows[r]["max_volume_factor"] for r in RATIOS)
+    assert vol["max_volume_factor"].iloc[0] == pytest.approx(best, rel=1e-12)
+    assert out["figure"].stat().st_size > 0 and out["paths_map"].stat().st_size > 0
+    # an older store without replicate grids: re-estimated from its runs, the same grids
+    pop, grid, _ = va.read_raster(pop_path)
+    ir, sum_ir, groups = va.store_grids(case["stores"][0], pop, grid, cfg)
+    root = store.open_store(case["stores"][0])
+    monkeypatch.setattr(store, "open_store", lambda p: _NoGroups(root))
+    ir2, sum_ir2, groups2 = va.store_grids(case["stores"][0], pop, grid, cfg)
+    np.testing.assert_allclose(groups2, groups, rtol=1e-12, atol=1e-30)
+    np.testing.assert_allclose(sum_ir2, sum_ir, rtol=1e-12, atol=1e-30)
+    np.testing.assert_allclose(ir2, ir, rtol=1e-12, atol=1e-30)
+
+
+class _NoGroups:
+    """A store seen without its ``group_ir`` (as one written before the replicate groups)."""
+
+    def __init__(self, root):
+        self.root = root
+
+    def __contains__(self, name):
+        return name != "group_ir" and name in self.root
+
+    def __getitem__(self, name):
+        return self.root[name]

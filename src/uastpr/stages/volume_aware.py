@@ -23,7 +23,7 @@ import pandas as pd
 from .. import store
 from .. import volume_plan as vp
 from ..indicators import cell_variance, cgr_threshold, contour_se, interval
-from ..io import atomic_path, read_raster
+from ..io import atomic_path, read_json, read_raster
 from ..paths_io import polylines, read_paths, write_paths_gpkg
 from ..profile import build_profiles
 from .simulate import chunk_from_runs, he_wind_hours, simulate_paths
@@ -273,7 +273,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
     beside the ratios' (He Fig 5)."""
     pop, grid, _ = read_raster(inputs["population"])
     hz = float(settings["hub_zone_m"])
-    sur = json.load(open(inputs["surrogate"]))
+    sur = read_json(inputs["surrogate"])
     paths = read_paths(inputs["paths"])
     stores = _stores({"stores": inputs["ratio_stores"]}, ratios)
     lengths = _ratio_lengths(paths, stores)
@@ -281,10 +281,10 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
     inds = [inds] if isinstance(inds, str) else list(inds)
     rows = {}
     for r, ind in zip(ratios, inds):
-        rows[r] = mc_figures(stores[r], json.load(open(ind)), pop, grid, cfg, hub_xy, hz, lengths[r])
+        rows[r] = mc_figures(stores[r], read_json(ind), pop, grid, cfg, hub_xy, hz, lengths[r])
     for name in PLANS:
         plan = read_paths(inputs[f"{name}_plan"], PLAN_RATIO).sort_values("flight_id")
-        ind = json.load(open(inputs[f"{name}_indicators"]))
+        ind = read_json(inputs[f"{name}_indicators"])
         rows[f"volume_aware_{name}"] = mc_figures(inputs[f"{name}_store"], ind, pop, grid, cfg, hub_xy, hz,
                                                   plan["length_m"].to_numpy())
     table = pd.DataFrame([{"plan": k, **{c: (v if not isinstance(v, list) else None) for c, v in d.items()},
