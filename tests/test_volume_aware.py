@@ -100,8 +100,8 @@ def test_plan_geopackage_has_the_paths_layout(case):
     assert top["max_volume_factor"] >= max(case["sur"]["ratios"][r]["max_volume_factor"] for r in RATIOS) * (1 - 1e-6)
 
 
-def _reduce(cfg, d, name, population):
-    out = {k: d / f"{name}.{ext}" for k, ext in (("ir_tif", "tif"), ("ir_zarr", "ir.zarr"), ("table", "parquet"),
+def _reduce(cfg, d, name, population, tag=""):
+    out = {k: d / f"{name}{tag}.{ext}" for k, ext in (("ir_tif", "tif"), ("ir_zarr", "ir.zarr"), ("table", "parquet"),
                                                  ("indicators", "json"), ("contours", "gpkg"))}
     reduce_he_variant({"store": d / f"{name}.zarr", "population": population}, out,
                       cfg={**config_subset(cfg, REDUCE_KEYS), "scenario": {"hub_xy": HUB}}, service_radius_m=900.0)
@@ -166,10 +166,11 @@ def test_summary_agrees_with_the_reduction_and_reestimates_old_stores(case, monk
     for name in va.PLANS:
         simulate_volume_aware({"plan": case["outputs"][name], "population": pop_path, "wind": case["inputs"]["wind"]},
                               {"store": d / f"va_{name}.zarr"}, cfg=sim, plan=name)
-    inds = {r: _reduce(cfg, d, r.replace(":", "-"), pop_path) for r in RATIOS}
+    inds = {r: _reduce(cfg, d, r.replace(":", "-"), pop_path, "_s") for r in RATIOS}
     va_inds = {name: _reduce(cfg, d, f"va_{name}", pop_path) for name in va.PLANS}
     inputs = {"population": pop_path, "paths": case["inputs"]["paths"], "surrogate": case["outputs"]["surrogate"],
-              "ratio_stores": case["stores"], "ratio_indicators": [str(d / f"{r.replace(':', '-')}.json") for r in RATIOS]}
+              "ratio_stores": case["stores"],
+              "ratio_indicators": [str(d / f"{r.replace(':', '-')}_s.json") for r in RATIOS]}
     for name in va.PLANS:
         inputs.update({f"{name}_plan": case["outputs"][name], f"{name}_store": d / f"va_{name}.zarr",
                        f"{name}_indicators": d / f"va_{name}.json"})
