@@ -66,7 +66,8 @@ RULE_MEMORY: dict[str, MemoryModel] = {
     "reduce_experiment_variant": MemoryModel(2000, per_mcell=500),
     # the five ratios' candidates (sparse) and the scored cells; the summary re-estimates older
     # stores' replicate grids (G + 4 grids).  Measured peak RSS on real Delft (2.88 M cells):
-    # plan 990 MB; simulation, reduction and summary in one process 1,379 MB
+    # plan 990 MB with 5 candidates per OD pair, 1,540 MB with 10 (with the simulations and the
+    # summary in the same process); simulation, reduction and summary alone 1,389 MB
     "plan_volume_aware": MemoryModel(1500, per_mcell=400),
     "simulate_volume_aware": _HE_PATH_JOB,
     "summarize_volume_aware": MemoryModel(1500, per_mcell=450),
