@@ -34,6 +34,7 @@ include: "workflow/rules/operation.smk"
 include: "workflow/rules/map.smk"
 include: "workflow/rules/convergence.smk"
 include: "workflow/rules/mitigations.smk"
+include: "workflow/rules/volume_aware.smk"
 
 
 rule all:
@@ -79,3 +80,9 @@ rule convergence:
 rule mitigations:
     input:
         mitigations_targets(),
+
+
+# volume-aware planning against the fixed ratios (not part of `all`): snakemake --cores 2 volume_aware
+rule volume_aware:
+    input:
+        volume_aware_targets(),
