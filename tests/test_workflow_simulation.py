@@ -270,3 +270,32 @@ def test_mitigations_study_runs_and_compares_like_with_like(quick_run, tmp_path)
         assert (res / "mitigations" / name).stat().st_size > 20_000
     again = snakemake("-n", *args)
     assert "Nothing to be done" in again.stdout + again.stderr
+
+
+def test_volume_aware_keeps_its_caps_on_the_quick_run(quick_run):
+    """Target volume_aware on the quick run: the surrogate plan keeps its caps (annual CGR ≤ the
+    1:1 plan's, residents above 1e-6 outside the hub zone ≤ the 0:1 plan's), every plan is
+    re-simulated with intervals, the surrogate's error and the largest volumes are tabled."""
+    args = ("volume_aware", "--configfile", str(QUICK), "-d", str(quick_run))
+    assert snakemake("--cores", "2", *args).returncode == 0
+    va = quick_run / "results" / "quick" / "he2022" / "volume_aware"
+    sur = json.loads((va / "plans" / "surrogate.json").read_text())
+    assert sur["caps"]["annual_cgr"] == sur["ratios"]["1:1"]["annual_cgr"]
+    assert sur["caps"]["residents"] == sur["ratios"]["0:1"]["residents"]
+    assert sur["base"]["annual_cgr"] <= sur["caps"]["annual_cgr"] * (1 + 1e-12)
+    assert sur["base"]["residents"] <= sur["caps"]["residents"] * (1 + 1e-12)
+    assert sur["base"]["area_km2"] < min(r["area_km2"] for r in sur["ratios"].values() if r["annual_cgr"]
+                                         <= sur["caps"]["annual_cgr"])
+    table = pd.read_csv(va / "comparison.csv").set_index("plan")
+    assert {"0:1", "1:1", "volume_aware_base", "volume_aware_max_volume"} <= set(table.index)
+    for plan, row in table.iterrows():
+        assert row["annual_cgr_ci95_lo"] < row["annual_cgr"] < row["annual_cgr_ci95_hi"], plan
+        assert row["area_km2_ci95_lo"] <= row["area_km2"] <= row["area_km2_ci95_hi"], plan
+    err = pd.read_csv(va / "surrogate_error.csv")
+    assert set(err["indicator"]) >= {"annual_cgr", "area_km2", "residents", "max_volume_factor"}
+    assert (err.loc[err["indicator"] == "annual_cgr", "relative_error"].abs() < 0.1).all()
+    assert len(pd.read_csv(va / "max_volume.csv")) == 3
+    for name in ("tradeoff.png", "paths.png"):
+        assert (va / name).stat().st_size > 20_000
+    again = snakemake("-n", *args)
+    assert "Nothing to be done" in again.stdout + again.stderr
