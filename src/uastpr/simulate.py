@@ -102,14 +102,13 @@ _RUN_XN, _RUN_YN = 17, 18
 #: the run's descent mode (``MODE_*``) and its parameters (``_draw_runs``): for a parachute the
 #: canopy's drag factor (1/m), the deployment time and the inflation time (s after the failure)
 #: and the minimum effective height (m); for a glide the airspeed (m/s), the glide ratio, the
-#: span (m) and the friction coefficient; then the run's crash area over |A_i| (``_descend_buffer``;
-#: 1 but for a glide)
+#: span (m) and the friction coefficient; then a glide's crash area (m², ``_descend_buffer``; unused
+#: for the other modes, whose crash area is |A_i|)
 _RUN_MODE, _RUN_M1, _RUN_M2, _RUN_M3, _RUN_M4, _RUN_AREA = 19, 20, 21, 22, 23, 24
 _RUN_ROWS = 25
 #: Descent modes of a run (docs/model.md §4.4): a ballistic fall (Blom), a parachute descent, a
 #: glide; a run whose parachute fails to deploy, or opens too late or too low to act, falls
 #: ballistically and keeps the ballistic descent (its own codes, for the diagnostics).
-MODES = ("ballistic", "parachute", "gliding")
 MODE_BALLISTIC, MODE_PARACHUTE, MODE_GLIDE, MODE_CHUTE_FAILED, MODE_CHUTE_LATE = 0, 1, 2, 3, 4
 MODE_NAMES = {MODE_BALLISTIC: "ballistic", MODE_PARACHUTE: "parachute", MODE_GLIDE: "gliding",
               MODE_CHUTE_FAILED: "parachute failed to deploy", MODE_CHUTE_LATE: "parachute not effective"}

@@ -63,7 +63,7 @@ def census_input(wildcards):
 from uastpr import shelter as ushelter
 
 #: Whether model.shelter is spatial (a land cover or a P(S) raster, rule rasterize_shelter);
-#: a constant adds no input and no rule.
+#: a constant adds no input, so the rule is in no job's DAG.
 SPATIAL_SHELTER = not ushelter.is_constant(config["model"]["shelter"])
 
 
