@@ -208,3 +208,27 @@ def test_a_bad_ua_sweep_key_is_refused(key, message):
     with pytest.raises(ConfigError) as info:
         validate_config({"ua_types": _chute_types(), "experiment": {"name": "chute", "vary": {key: [0.1, 0.2]}}})
     assert message in str(info.value) and key in str(info.value)
+
+
+def test_the_mode_is_independent_of_the_failure_time():
+    """The mode has a draw of its own: the parachute share is the same for failures on the
+    outbound leg (with the payload) as on the return (without)."""
+    runs = _runs(_ua(SMALL, {"ballistic": 0.5, "parachute": 0.5}, parachute=CHUTE), n_runs=20000)
+    chute = np.isin(runs["mode"].to_numpy(), [MODE_PARACHUTE, MODE_CHUTE_FAILED, MODE_CHUTE_LATE])
+    out = runs["mass_kg"].to_numpy() > SMALL["mass_kg"] + 0.25
+    for leg in (out, ~out):
+        assert leg.sum() > 5000 and abs(chute[leg].mean() - 0.5) < 4 * np.sqrt(0.25 / leg.sum())
+
+
+def test_an_opened_parachute_lands_at_its_sink_rate():
+    """In still air a canopy opened high lands at sqrt(2 m g / (ρ C_D A)), m the run's mass."""
+    from uastpr.descent_modes import sink_rate_ms
+
+    runs = _runs(_ua(SMALL, {"parachute": 1.0}, parachute={**CHUTE, "failure_probability": 0.0}), n_runs=4000,
+                 wind=(0.0, 0.0))
+    high = (runs["mode"].to_numpy() == MODE_PARACHUTE) & (runs["z0_m"].to_numpy() > 60.0)
+    assert high.sum() > 1000
+    expect = sink_rate_ms(runs["mass_kg"].to_numpy()[high], CHUTE["canopy_cd_area_m2"], CFG["model"]["air_density_kgm3"],
+                          CFG["model"]["gravity_ms2"])
+    np.testing.assert_allclose(-runs["vz_ms"].to_numpy()[high], expect, rtol=2e-3)
+    np.testing.assert_allclose(np.hypot(runs["vx_ms"], runs["vy_ms"]).to_numpy()[high], 0.0, atol=0.05)

@@ -8,16 +8,15 @@ says; one with unchanged parameters reproduces the base store bit for bit.
 
 from __future__ import annotations
 
-import geopandas as gpd
 import numpy as np
 import pandas as pd
 import pytest
-import shapely
+from he_case import write_od_and_wind, write_straight_paths
 
-from uastpr import CRS, store
+from uastpr import store
 from uastpr.config import config_subset, validate_config
 from uastpr.grid import Grid
-from uastpr.io import read_json, write_raster, write_table
+from uastpr.io import read_json, write_raster
 from uastpr.reuse import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.simulate import p_crash
 from uastpr.stages.experiment import reuse_experiment_runs
@@ -35,16 +34,8 @@ def he_inputs(tmp_path_factory):
     pop[100:200, 250:300] = 2.0
     write_raster(d / "population.tif", pop, GRID, units="persons per cell", description="test")
     dest = np.array([[1600.0, 1300.0], [700.0, 400.0], [1200.0, 1700.0]])
-    lines = [shapely.LineString([HUB, list(p)]) for p in dest]
-    gpd.GeoDataFrame({"dest_id": [10, 11, 12], "ratio": "1:1", "length_m": [g.length for g in lines],
-                      "risk_integral": 0.0, "n_waypoints": 2}, geometry=lines, crs=CRS).to_file(
-        d / "paths.gpkg", layer="paths", driver="GPKG", engine="pyogrio")
-    write_table(pd.DataFrame({"od_id": [10, 11, 12], "dest_x_m": dest[:, 0], "dest_y_m": dest[:, 1],
-                              "population": [50.0, 80.0, 20.0], "flights_per_year": [500.0, 800.0, 200.0]}),
-                d / "od.parquet")
-    t = np.arange(40)
-    write_table(pd.DataFrame({"speed10_ms": 2.0 + 0.1 * t, "dd_deg": 9.0 * t, "dd_grid_deg": 9.0 * t}),
-                d / "wind.parquet")
+    write_straight_paths(d, HUB, dest)
+    write_od_and_wind(d, dest, [500.0, 800.0, 200.0])
     cfg = validate_config({"simulation": {"he_runs_per_second": 2}})
     sim_cfg = config_subset(cfg, HE_SIM_KEYS)
     base = {"paths": d / "paths.gpkg", "od": d / "od.parquet", "population": d / "population.tif",

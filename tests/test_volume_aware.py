@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import shapely
+from he_case import write_od_and_wind
 
 from conftest import QUICK, snakemake
 from uastpr import CRS, store
@@ -19,7 +20,7 @@ from uastpr import volume_plan as vp
 from uastpr.config import config_subset, validate_config
 from uastpr.grid import Grid
 from uastpr.indicators import cgr_threshold
-from uastpr.io import read_json, write_raster, write_table
+from uastpr.io import read_json, write_raster
 from uastpr.paths_io import read_paths
 from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
 from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
@@ -49,12 +50,7 @@ def case(tmp_path_factory):
                          "n_waypoints": len(pts), "geometry": g})
     gpd.GeoDataFrame(rows, geometry="geometry", crs=CRS).to_file(d / "paths.gpkg", layer="paths", driver="GPKG",
                                                                  engine="pyogrio")
-    write_table(pd.DataFrame({"od_id": [10, 11, 12], "dest_x_m": dest[:, 0], "dest_y_m": dest[:, 1],
-                              "population": [50.0, 80.0, 20.0], "flights_per_year": [15000.0, 20000.0, 10000.0]}),
-                d / "od.parquet")
-    t = np.arange(40)
-    write_table(pd.DataFrame({"speed10_ms": 2.0 + 0.1 * t, "dd_deg": 9.0 * t, "dd_grid_deg": 9.0 * t}),
-                d / "wind.parquet")
+    write_od_and_wind(d, dest, [15000.0, 20000.0, 10000.0])
     cfg = validate_config({"simulation": {"he_runs_per_second": 5}})
     inputs = {"paths": d / "paths.gpkg", "od": d / "od.parquet", "population": d / "population.tif",
               "wind": d / "wind.parquet"}

@@ -69,6 +69,8 @@ T_STORE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_sta
 T_REDUCE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
 T_UNC = ("tests/test_uncertainty.py", "tests/test_indicators.py")
 T_VOLUME = ("tests/test_volume_plan.py", "tests/test_volume_aware.py")
+T_MODES = ("tests/test_mode_mix.py",)
+T_CHUTE = ("tests/test_descent_modes.py",)
 
 
 @dataclass(frozen=True)
@@ -229,6 +231,17 @@ MUTANTS: tuple[Mutant, ...] = (
     M("census-multipoint-persons-not-shared", S + "census.py",
       'pop = np.repeat(points["population"].to_numpy(dtype=float) / np.maximum(parts, 1), parts)',
       'pop = np.repeat(points["population"].to_numpy(dtype=float), parts)', T_CENSUS),
+    # --- descent modes (the mix in the kernel, the parachute and glide kernels)
+    M("simulate-mode-draw-shares-the-failure-time", S + "simulate.py",
+      "u = rng.uniform(key, DRAW_MODE)", "u = rng.uniform(key, DRAW_FAILURE_TIME)", T_MODES),
+    M("simulate-failed-parachute-still-opens", S + "simulate.py",
+      "            runs[_RUN_MODE, c] = MODE_CHUTE_FAILED\n            return",
+      "            runs[_RUN_MODE, c] = MODE_CHUTE_FAILED", T_MODES),
+    M("simulate-glide-area-not-weighted", S + "simulate.py",
+      "pf *= runs[_RUN_AREA, k] / planform", "pf *= 1.0", T_MODES),
+    M("simulate-canopy-drag-per-unit-mass-dropped", S + "simulate.py",
+      "runs[_RUN_M1, c] = mt[_MODE_CANOPY_CDA] * rho_air / (2.0 * mass)",
+      "runs[_RUN_M1, c] = mt[_MODE_CANOPY_CDA] * rho_air / 2.0", T_MODES),
     # --- shelter
     M("shelter-exposed-population-sheltered", S + "shelter.py",
       "return pop * (1.0 - ps)", "return pop * ps", T_SHELTER),
