@@ -3,26 +3,7 @@
 # fresh random keys, its reduction (the He reduction itself, `use rule`), and the comparison
 # with the fixed ratios.  The candidates are the ratio sweep's paths and those of
 # volume_aware.extra_ratios, planned and simulated by He's own rules (`use rule`).
-from uastpr.plan import ratio_label
-
-VA_DIR = "results/{scenario}/he2022/volume_aware"
-
-
-VA_EXTRA = [r for r in config["volume_aware"]["extra_ratios"]
-            if ratio_label(r) not in {ratio_label(q) for q in config["plan"]["ratios"]}]
-VA_CANDIDATES = [*config["plan"]["ratios"], *VA_EXTRA]
-
-
-def va_candidate_stores(wildcards):
-    """The candidates' stores: the ratio sweep's, then the extra ratios' (an input function)."""
-    return [*he_variant_files("sim.zarr")(wildcards),
-            *(f"results/{wildcards.scenario}/he2022/volume_aware/candidates/risk_ratio~{ratio_tag(r)}/sim.zarr"
-              for r in VA_EXTRA)]
-
-
-def volume_aware_targets():
-    return expand([f"{VA_DIR}/comparison.csv", f"{VA_DIR}/surrogate_error.csv", f"{VA_DIR}/max_volume.csv",
-                   f"{VA_DIR}/tradeoff.png", f"{VA_DIR}/paths.png"], scenario=SCENARIO)
+# The constants and input functions are in common.smk (VA_DIR, VA_EXTRA, va_candidate_stores).
 
 
 # the extra ratios' paths and simulations: He's own planning and simulation rules
