@@ -22,6 +22,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from .config import _merge
+
 #: The scenarios of the study, with the directory of their results.
 SCENARIOS = {"blom2021": "Blom 2021", "he2022": "He 2022"}
 #: The IR levels of the table: above the criterion (1e-6, 1e-5) and below it, where a drifting
@@ -29,13 +31,6 @@ SCENARIOS = {"blom2021": "Blom 2021", "he2022": "He 2022"}
 LEVELS = ((1e-8, "1e-8"), (1e-7, "1e-7"), (1e-6, "1e-6"), (1e-5, "1e-5"))
 #: The config keys of the descent-mode statistics (``descent_mode_statistics``).
 MODE_STAT_KEYS = ("seed", "model", "wind", "ua_types", "profile", "scenario.hub_xy")
-
-
-def _merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
-    return out
 
 
 def blom_runs(cfg: dict) -> float:
@@ -56,6 +51,7 @@ def variant_config(cfg: dict, name: str, study: str = "he2022") -> dict:
 
 
 def _variant(cfg: dict, name: str) -> dict:
+    # both sides are fresh copies, so config._merge (which shares the overlay's values) is safe
     overlay = copy.deepcopy(cfg["mitigations"]["variants"][name])
     out = copy.deepcopy(cfg)
     types = overlay.pop("ua_types", {})
