@@ -268,7 +268,7 @@ def test_blom_chunk_stage_passes_the_estimator_through(tmp_path):
         grids[est] = root["sum_ir"][:]
     assert grids["smoothed"].sum() == pytest.approx(grids["histogram"].sum(), rel=1e-9)
     assert np.count_nonzero(grids["smoothed"]) > 5 * np.count_nonzero(grids["histogram"])
-    # the reduction names the estimator and flags the contour intervals (cells independent) as too narrow
+    # the reduction names the estimator; the smoothed one's contour intervals count its cells' correlation
     from uastpr.io import read_json
     from uastpr.stages.indicators import reduce_blom
 
@@ -282,4 +282,4 @@ def test_blom_chunk_stage_passes_the_estimator_through(tmp_path):
                     service_radius_m=300.0)
         res = read_json(out["indicators"])
         assert res["estimator"] == est
-        assert ("too narrow" in res["replicates"]["contours"]) == (est == "smoothed")
+        assert ("correlated by the smoothing kernel" in res["replicates"]["contours"]) == (est == "smoothed")

@@ -39,6 +39,10 @@ LOW_LEVELS = (1e-8, 1e-7)
 #: The contour statistics that carry an interval (``<stat>_se``, ``<stat>_ci95``), and the
 #: upper bound of each (the interval is clipped to it and 0).
 CONTOUR_STATS = {"area_km2": math.inf, "area_share": 1.0, "residents": math.inf, "residents_share": 1.0}
+#: How the contour intervals are computed (``replicates.contours`` of indicators.json, §6.6).
+CONTOUR_METHOD = "per-cell t approximation from the groups"
+CONTOUR_CORRELATED = (", neighbouring cells correlated by the smoothing kernel (N(0, {sigma:g} m^2) on the cells, "
+                      "Gaussian copula of the per-cell t probabilities), normal sum")
 CGRFH_THRESHOLD = 1e-6       # fatalities per flight hour
 FN_C = 1e-3
 FN_ALPHA = 2.0
@@ -176,13 +180,127 @@ def p_above(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int) -> np.nd
     return out
 
 
-def contour_se(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int, weights: dict) -> dict:
+#: Smallest kernel correlation ρ(Δ) of two cells that :func:`contour_se` keeps (``docs/model.md`` §6.6).
+RHO_MIN = 1e-4
+#: Smallest p_j(1 − p_j) of a cell whose covariances with its neighbours :func:`contour_se` sums:
+#: a pair adds at most √(q_j q_k) ≤ ½√Q_MIN.
+Q_MIN = 1e-12
+
+
+def kernel_correlation(sigma_m: float, cell_m: float) -> dict:
+    """The correlation of two cells' smoothed estimates a cell offset Δ = (Δr, Δc) apart
+    (``docs/model.md`` §6.6): ρ(Δ) = c(Δr) c(Δc) / c(0)², c(d) = ∫ w_0(u) w_d(u) du the overlap of
+    the 1-D cell integrals w_d(u) = Φ((d+1)h − u)/σ) − Φ((dh − u)/σ) of N(u, σ²) (h = ``cell_m``),
+    in closed form the second difference c(d) = Ψ((d+1)h) − 2Ψ(dh) + Ψ((d−1)h) of
+    Ψ(t) = tΦ(t/s) + sφ(t/s), s = σ√2.  Returns {Δ: ρ} over the offsets of one half-plane
+    (Δr > 0, or Δr = 0 and Δc > 0) with ρ ≥ :data:`RHO_MIN`; empty for σ = 0 (the histogram)."""
+    from scipy.stats import norm
+
+    if sigma_m <= 0.0:
+        return {}
+    s = sigma_m * math.sqrt(2.0)
+
+    def psi(t):
+        return t * norm.cdf(t / s) + s * norm.pdf(t / s)
+
+    c0 = psi(cell_m) - 2.0 * psi(0.0) + psi(-cell_m)
+    r1 = []  # the 1-D ratios c(d)/c(0) while ≥ RHO_MIN
+    for d in range(1, 10_000):
+        r = float((psi((d + 1) * cell_m) - 2.0 * psi(d * cell_m) + psi((d - 1) * cell_m)) / c0)
+        if r < RHO_MIN:
+            break
+        r1.append(r)
+    ratio = [1.0, *r1]
+    n = len(ratio)
+    return {(dr, dc): float(ratio[dr] * ratio[abs(dc)])
+            for dr in range(n) for dc in range(-n + 1, n)
+            if (dr > 0 or dc > 0) and ratio[dr] * ratio[abs(dc)] >= RHO_MIN}
+
+
+def bvn_cdf(x: np.ndarray, y: np.ndarray, rho: float) -> np.ndarray:
+    """Φ₂(x, y; ρ) = P(X < x, Y < y) of a standard bivariate normal with correlation ``rho``
+    (a scalar), elementwise: Genz's (2004) Gauss–Legendre forms of the Drezner–Wesolowsky
+    integral (6, 12 or 20 points for |ρ| < 0.3, 0.75, else; |ρ| ≥ 0.925 by the expansion of
+    1 − ρ²); absolute error ~1e-15."""
+    from scipy.special import ndtr
+
+    h = -np.asarray(x, dtype=float)
+    k = -np.asarray(y, dtype=float)
+    n = 6 if abs(rho) < 0.3 else 12 if abs(rho) < 0.75 else 20
+    nodes, w = np.polynomial.legendre.leggauss(n)
+    hk = h * k
+    if abs(rho) < 0.925:
+        hs = (h * h + k * k) / 2.0
+        asr = math.asin(rho)
+        bvn = np.zeros(np.broadcast(h, k).shape)
+        for xi, wi in zip(nodes, w):
+            sn = math.sin(asr * (1.0 + xi) / 2.0)
+            bvn += wi * np.exp((sn * hk - hs) / (1.0 - sn * sn))
+        return np.clip(bvn * asr / (4.0 * math.pi) + ndtr(-h) * ndtr(-k), 0.0, 1.0)
+    if rho < 0:
+        k = -k
+        hk = -hk
+    bvn = np.zeros(np.broadcast(h, k).shape)
+    if abs(rho) < 1.0:
+        a_s = (1.0 - rho) * (1.0 + rho)
+        a = math.sqrt(a_s)
+        bs = (h - k) ** 2
+        c = (4.0 - hk) / 8.0
+        d = (12.0 - hk) / 16.0
+        e = -(bs / a_s + hk) / 2.0
+        bvn = np.where(e > -100, a * np.exp(np.maximum(e, -100))
+                       * (1.0 - c * (bs - a_s) * (1.0 - d * bs / 5.0) / 3.0 + c * d * a_s * a_s / 5.0), 0.0)
+        b = np.sqrt(bs)
+        sp = math.sqrt(2.0 * math.pi) * ndtr(-b / a)
+        bvn = bvn - np.where(hk > -100, np.exp(-np.maximum(hk, -100) / 2.0) * sp * b
+                             * (1.0 - c * bs * (1.0 - d * bs / 5.0) / 3.0), 0.0)
+        a /= 2.0
+        for xi, wi in zip(nodes, w):
+            xs = (a * (1.0 + xi)) ** 2
+            rs = math.sqrt(1.0 - xs)
+            e = -(bs / xs + hk) / 2.0
+            sp = 1.0 + c * xs * (1.0 + d * xs)
+            ep = np.exp(-hk * xs / (2.0 * (1.0 + rs) ** 2)) / rs
+            bvn = bvn + np.where(e > -100, a * wi * np.exp(np.maximum(e, -100)) * (ep - sp), 0.0)
+        bvn = -bvn / (2.0 * math.pi)
+    if rho > 0:
+        bvn = bvn + ndtr(-np.maximum(h, k))
+    else:
+        bvn = -bvn + np.maximum(ndtr(-h) - ndtr(-k), 0.0)
+    return np.clip(bvn, 0.0, 1.0)
+
+
+def contour_se(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int, weights: dict,
+               rho: dict | None = None) -> dict:
     """Standard errors of Σ_j a_j 1[IR_j > level] for each array a of ``weights`` (cell areas,
-    residents, masked to the service disc, …): the cells' estimates are independent (a run
-    hits one cell), so Var = Σ_j a_j² p_j (1 − p_j), p_j = :func:`p_above` (``docs/model.md`` §6.6)."""
+    residents, masked to the service disc, …), p_j = :func:`p_above` (``docs/model.md`` §6.6).
+
+    Without ``rho`` (the histogram: a run hits one cell) the cells' estimates are independent and
+    Var = Σ_j a_j² p_j (1 − p_j).  With ``rho`` (:func:`kernel_correlation`, the smoothed
+    estimator) the pairs of cells Δ apart add 2 Σ_j a_j a_{j+Δ} [Φ₂(z_j, z_{j+Δ}; ρ(Δ)) − p_j p_{j+Δ}]
+    (a Gaussian copula, z_j = Φ⁻¹(p_j) the normal score of the t probability, :func:`bvn_cdf`),
+    over the cells with p_j (1 − p_j) > :data:`Q_MIN` and their neighbours."""
+    from scipy.special import ndtri
+
     p = p_above(ir, var_sum, level, df)
     q = p * (1.0 - p)
-    return {k: float(np.sqrt(np.sum(q * np.asarray(a, dtype=float) ** 2))) for k, a in weights.items()}
+    var = {k: float(np.sum(q * np.asarray(a, dtype=float) ** 2)) for k, a in weights.items()}
+    if rho:
+        weights = {k: np.broadcast_to(np.asarray(a, dtype=float), ir.shape) for k, a in weights.items()}
+        rows, cols = np.nonzero(q > Q_MIN)
+        z = ndtri(p[rows, cols])
+        index = np.full(ir.shape, -1, dtype=np.int64)  # cell → its place among the crossing cells
+        index[rows, cols] = np.arange(rows.size)
+        for (dr, dc), r in rho.items():
+            r2, c2 = rows + dr, cols + dc
+            inside = (r2 < ir.shape[0]) & (c2 >= 0) & (c2 < ir.shape[1])
+            j = np.nonzero(inside)[0]
+            k = index[r2[inside], c2[inside]]
+            j, k = j[k >= 0], k[k >= 0]
+            cov = bvn_cdf(z[j], z[k], r) - p[rows[j], cols[j]] * p[rows[k], cols[k]]
+            for name, a in weights.items():
+                var[name] += 2.0 * float(np.sum(cov * a[rows[j], cols[j]] * a[rows[k], cols[k]]))
+    return {k: math.sqrt(max(v, 0.0)) for k, v in var.items()}
 
 
 def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid, residents_area: float,
@@ -227,7 +345,7 @@ def _fn_sums(table: pd.DataFrame, w: np.ndarray):
 
 def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
             group_ir: np.ndarray | None = None, demand_sampled: bool = False,
-            service_area: np.ndarray | None = None) -> dict:
+            service_area: np.ndarray | None = None, smoothing_sigma_m: float = 0.0) -> dict:
     """The indicators.json content (see README, "Indicators").
 
     ``table``: the per-flight table, or a :class:`FlightSums` over it.  ``group_ir``: the
@@ -238,6 +356,8 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     they equal the ``*_given_demand`` ones.  ``hub_xy``: the hub, or a list of several: the
     service area is then the cells within ``service_radius_m`` of any, and the IR maximum's
     distance is to the nearest.  ``service_area`` (a boolean grid) replaces the discs.
+    ``smoothing_sigma_m``: σ of the smoothed estimator's kernel (``docs/model.md`` §6.7), whose
+    cells' errors are correlated (:func:`kernel_correlation`); 0, the histogram: independent cells.
     """
     if isinstance(table, FlightSums):
         s = table
@@ -261,12 +381,13 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     if group_ir is not None:
         G = int(group_ir.shape[0])
         var_sum = cell_variance(group_ir)
+        rho = kernel_correlation(smoothing_sigma_m, grid.cell)
         km2 = grid.cell_area / 1e6
         weights = {"area_km2": np.full(ir.shape, km2), "area_share": in_area / area_cells,
                    "residents": population,
                    "residents_share": population * in_area / residents_area if residents_area else 0 * population}
         for d in contours + low:
-            se_d = contour_se(ir, var_sum, d["level"], G - 1, weights)
+            se_d = contour_se(ir, var_sum, d["level"], G - 1, weights, rho)
             for k, hi in CONTOUR_STATS.items():
                 d[f"{k}_se"] = se_d[k]
                 d[f"{k}_ci95"] = interval(d[k], se_d[k], 1.96, hi)
@@ -274,7 +395,8 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
         se_max, ci_max, t = ir_max_interval(float(ir[r, c]), group_ir)
         jk = {"ir_max_se": se_max, "ir_max_ci95": ci_max,
               "replicates": {"groups": G, "t95": t, "covers": "crash-run sampling given the demand",
-                             "contours": "per-cell t approximation from the groups, cells independent, normal sum",
+                             "contours": CONTOUR_METHOD + (CONTOUR_CORRELATED.format(sigma=smoothing_sigma_m)
+                                                           if rho else ", cells independent, normal sum"),
                              "ir_max": "delete-one-group jackknife, t with G - 1 df"}}
     if demand_sampled:
         if s.w != s.n:

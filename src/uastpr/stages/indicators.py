@@ -29,7 +29,7 @@ from ..routes_in import hubs_xy
 log = logging.getLogger(__name__)
 
 #: The config keys a reduction reads.
-REDUCE_KEYS = ("seed", "scenario.hub_xy", "scenario.crs", "operation.hubs", "ua_types")
+REDUCE_KEYS = ("seed", "scenario.hub_xy", "scenario.crs", "operation.hubs", "ua_types", "model.nav_sigma_h_m")
 
 #: The config keys the route export reads (the profile's heights, the UA types' speeds).
 ROUTE_KEYS = ("profile", "ua_types", "demand.he.ua_type")
@@ -99,16 +99,14 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     # Blom flights are independent draws of the demand, one row each; He paths are fixed
     hubs = hubs_xy(cfg)
     sh = read_service_areas({"service_areas": service_areas_path}, grid)
+    # a smoothed chunk correlates neighbouring cells (docs/model.md §6.6); with histogram chunks
+    # mixed in the correlation is lower, so the smoothed kernel's is conservative
+    sigma = cfg["model"]["nav_sigma_h_m"] if "smoothed" in estimators else 0.0
     result = ind.compute(ir, sums, pop, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m, group_ir=group_ir,
                          service_area=None if sh is None else sh >= 0,
-                         demand_sampled=kinds == {"blom2021"})
+                         demand_sampled=kinds == {"blom2021"}, smoothing_sigma_m=sigma)
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     result["estimator"] = "+".join(sorted(estimators))
-    if "smoothed" in estimators and "replicates" in result:
-        # a smoothed run adds to neighbouring cells at once, so their errors are correlated
-        result["replicates"]["contours"] += "; too narrow for the smoothed estimator (correlated cells, §6.7)"
-        log.warning("smoothed estimator: the contour intervals assume independent cells and are too narrow "
-                    "(docs/model.md §6.7); the IR-max and CGR intervals hold")
     share = result["runs_outside_raster_share"]
     if share > 1e-3:
         log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
