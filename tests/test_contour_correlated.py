@@ -51,6 +51,34 @@ def test_kernel_correlation_is_the_overlap_of_the_cell_integrals():
     assert kernel_correlation(0.0, CELL) == {}
 
 
+def test_correlated_contour_variance_is_the_sum_over_all_pairs():
+    """On a 7 × 9 grid, :func:`contour_se` with ρ is Σ_j Σ_k a_j a_k [Φ₂(z_j, z_k; ρ_jk) − p_j p_k]
+    summed naively over all pairs of cells (scipy's Φ₂, ρ_jk = ρ(Δ) in either direction, 1 on the
+    diagonal where the term is p_j (1 − p_j)): no pair missed or counted twice, none across the
+    grid's edges."""
+    from uastpr.indicators import p_above
+
+    rng = np.random.default_rng(5)
+    ny, nx, level = 7, 9, 1e-6
+    ir = rng.uniform(0.6e-6, 1.4e-6, (ny, nx))
+    v = (rng.uniform(0.05, 0.3, (ny, nx)) * ir) ** 2
+    a = rng.uniform(0, 2, (ny, nx))
+    rho = kernel_correlation(SIGMA, CELL)
+    p = p_above(ir, v, level, G - 1).ravel()
+    z = norm.ppf(p)
+    cells = [(r, c) for r in range(ny) for c in range(nx)]
+    total = 0.0
+    for j, (r1, c1) in enumerate(cells):
+        for k, (r2, c2) in enumerate(cells):
+            d = (r2 - r1, c2 - c1) if (r2 - r1, c2 - c1) in rho else (r1 - r2, c1 - c2)
+            if j == k:
+                total += a[r1, c1] ** 2 * p[j] * (1 - p[j])
+            elif d in rho:
+                phi2 = multivariate_normal(cov=[[1.0, rho[d]], [rho[d], 1.0]]).cdf([z[j], z[k]])
+                total += a[r1, c1] * a[r2, c2] * (phi2 - p[j] * p[k])
+    assert contour_se(ir, v, level, G - 1, {"a": a}, rho)["a"] == pytest.approx(np.sqrt(total), rel=1e-6)
+
+
 def _lattice_weights(n_cells):
     """(n_cells·SUB, n_cells): the 1-D cell integrals of N(u_b, σ_H²) at the lattice's run
     centres u_b (the smoothed estimator's W, ``simulate._axis_weights``, untruncated)."""

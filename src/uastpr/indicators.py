@@ -286,20 +286,21 @@ def contour_se(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int, weigh
     q = p * (1.0 - p)
     var = {k: float(np.sum(q * np.asarray(a, dtype=float) ** 2)) for k, a in weights.items()}
     if rho:
-        weights = {k: np.broadcast_to(np.asarray(a, dtype=float), ir.shape) for k, a in weights.items()}
-        rows, cols = np.nonzero(q > Q_MIN)
-        z = ndtri(p[rows, cols])
-        index = np.full(ir.shape, -1, dtype=np.int64)  # cell → its place among the crossing cells
-        index[rows, cols] = np.arange(rows.size)
+        nrows, ncols = ir.shape
+        flat = np.flatnonzero(q > Q_MIN)  # the crossing cells, row-major
+        z = ndtri(p.ravel()[flat])
+        pc = p.ravel()[flat]
+        a = np.stack([np.broadcast_to(np.asarray(w, dtype=float), ir.shape).ravel()[flat] for w in weights.values()])
+        col = flat % ncols
+        index = np.full(ir.size, -1, dtype=np.int64)  # cell → its place among the crossing cells
+        index[flat] = np.arange(flat.size)
+        off = np.zeros(len(weights))
         for (dr, dc), r in rho.items():
-            r2, c2 = rows + dr, cols + dc
-            inside = (r2 < ir.shape[0]) & (c2 >= 0) & (c2 < ir.shape[1])
-            j = np.nonzero(inside)[0]
-            k = index[r2[inside], c2[inside]]
+            j = np.flatnonzero((flat < (nrows - dr) * ncols) & (col + dc >= 0) & (col + dc < ncols))
+            k = index[flat[j] + dr * ncols + dc]
             j, k = j[k >= 0], k[k >= 0]
-            cov = bvn_cdf(z[j], z[k], r) - p[rows[j], cols[j]] * p[rows[k], cols[k]]
-            for name, a in weights.items():
-                var[name] += 2.0 * float(np.sum(cov * a[rows[j], cols[j]] * a[rows[k], cols[k]]))
+            off += (a[:, j] * a[:, k]) @ (bvn_cdf(z[j], z[k], r) - pc[j] * pc[k])
+        var = {name: v + 2.0 * float(o) for (name, v), o in zip(var.items(), off)}
     return {k: math.sqrt(max(v, 0.0)) for k, v in var.items()}
 
 
