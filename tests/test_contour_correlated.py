@@ -13,7 +13,14 @@ from scipy.special import ndtr
 from scipy.stats import multivariate_normal, norm
 
 from uastpr.grid import Grid
-from uastpr.indicators import bvn_cdf, cell_variance, compute, contour_se, kernel_correlation
+from uastpr.indicators import (
+    bvn_cdf,
+    cell_variance,
+    compute,
+    contour_se,
+    group_correlation,
+    kernel_correlation,
+)
 
 G = 10
 CELL = 5.0
@@ -118,7 +125,7 @@ def _repeat(density, ny, nx, hits, reps, seed):
     truth = _truth(density, wx, wy)
     level = 0.25 * truth.max()
     n_runs = G * int(round(hits / level / G))  # E[centres in cell j] ≈ n_runs · truth_j
-    near = np.abs(truth[:-1, :-1] - level) < 0.5 * level
+    near = np.abs(truth - level) < 0.5 * level
     rho = kernel_correlation(SIGMA, CELL)
     one = {"cells": np.ones((ny, nx))}
     rng = np.random.default_rng(seed)
@@ -127,12 +134,7 @@ def _repeat(density, ny, nx, hits, reps, seed):
         groups = _smoothed_monte_carlo(rng, density, n_runs, wx, wy) * (1e-6 / level)
         ir = -np.expm1(-groups.sum(axis=0))
         v = cell_variance(groups)
-        d = groups - groups.mean(axis=0)
-        a = d[:, :-1, :-1][:, near]
-        corr = []
-        for b in (d[:, :-1, 1:], d[:, 1:, :-1], d[:, 1:, 1:]):
-            b = b[:, near]
-            corr.append(np.sum(a * b) / np.sqrt(np.sum(a * a) * np.sum(b * b)))
+        corr = group_correlation(groups, near, ((0, 1), (1, 0), (1, 1)))
         out.append([float((ir > 1e-6).sum()), contour_se(ir, v, 1e-6, G - 1, one, rho)["cells"],
                     contour_se(ir, v, 1e-6, G - 1, one)["cells"], *corr])
     return np.array(out)
@@ -161,7 +163,7 @@ def test_group_correlation_of_neighbouring_cells_is_the_kernels():
 
 
 @pytest.mark.parametrize("shape, n_cells, hits", [
-    (_ramp, (24, 80), 100.0),  # about 100 run centres a cell at the level
+    (_ramp, (12, 80), 100.0),  # about 100 run centres a cell at the level
     (_ramp, (24, 80), 10.0),
     (_disc, (40, 40), 20.0),   # a round contour: the cells correlated along and across it
 ], ids=["ramp-100", "ramp-10", "disc-20"])
@@ -202,6 +204,10 @@ def test_sigma_zero_is_todays_independent_contour_se():
     assert base["replicates"]["contours"] == "per-cell t approximation from the groups, cells independent, normal sum"
     smooth = compute(ir, t, pop, grid, (52.5, 32.5), 20.0, group_ir=groups, smoothing_sigma_m=SIGMA)
     assert "correlated by the smoothing kernel" in smooth["replicates"]["contours"]
+    assert "contour_correlation" not in base["replicates"]
+    check = smooth["replicates"]["contour_correlation"]
+    assert check["kernel"] == [kernel_correlation(SIGMA, CELL)[o] for o in ((0, 1), (1, 0), (1, 1), (0, 2))]
+    assert check["cells"] > 0 and all(abs(r) < 0.5 for r in check["groups"])  # these groups: independent cells
     for lo, hi in zip(base["contours"], smooth["contours"]):
         assert hi["area_km2"] == lo["area_km2"] and hi["area_km2_se"] >= lo["area_km2_se"]
     assert smooth["contours"][0]["area_km2_se"] > 1.1 * base["contours"][0]["area_km2_se"]

@@ -167,6 +167,24 @@ def cell_variance(group_ir: np.ndarray) -> np.ndarray:
     return G / (G - 1) * acc
 
 
+def group_correlation(group_ir: np.ndarray, mask: np.ndarray, offsets) -> list[float]:
+    """The replicate groups' pooled correlation of cells an offset (Δr, Δc) ≥ 0 apart, over the
+    cells j of ``mask``: Σ d_j d_{j+Δ} / (Σ d_j² Σ d_{j+Δ}²)^½ with d the groups' deviations from
+    their mean, summed over the groups and the cells (``docs/model.md`` §6.6: the check of
+    :func:`kernel_correlation` on the run's own grids; one group's grid in memory at a time)."""
+    G = int(group_ir.shape[0])
+    mean = group_ir.sum(axis=0) / G
+    ny, nx = mask.shape
+    acc = np.zeros((len(offsets), 3))
+    for g in range(G):
+        d = group_ir[g] - mean
+        for i, (dr, dc) in enumerate(offsets):
+            m = mask[:ny - dr, :nx - dc]
+            a, b = d[:ny - dr, :nx - dc][m], d[dr:, dc:][m]
+            acc[i] += (np.sum(a * b), np.sum(a * a), np.sum(b * b))
+    return [float(sab / math.sqrt(saa * sbb)) if saa > 0 and sbb > 0 else math.nan for sab, saa, sbb in acc]
+
+
 def p_above(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int) -> np.ndarray:
     """Per cell, the probability that the cell's estimate lies above ``level``: Student's t with
     ``df`` degrees of freedom at (IR_j − level)/SE_j, SE_j = (1 − IR_j)·√var_sum_j (the IR's
@@ -336,6 +354,25 @@ def ir_max_interval(ir_max: float, group_ir: np.ndarray) -> tuple[float, list[fl
     return se, interval(ir_max, se, t), t
 
 
+#: The offsets (Δr, Δc) whose correlation :func:`_correlation_check` reports.
+CHECK_OFFSETS = ((0, 1), (1, 0), (1, 1), (0, 2))
+
+
+def _correlation_check(ir, var_sum, group_ir, rho) -> dict:
+    """``contour_correlation`` of indicators.json: over the cells whose probability of lying above
+    a level of :data:`CONTOUR_LEVELS` is within 5–95 %, the groups' correlation of neighbouring
+    cells (:func:`group_correlation`) beside the kernel's ρ that the intervals use (§6.6)."""
+    G = int(group_ir.shape[0])
+    near = np.zeros(ir.shape, dtype=bool)
+    for level in CONTOUR_LEVELS:
+        p = p_above(ir, var_sum, level, G - 1)
+        near |= (p > 0.05) & (p < 0.95)
+    return {"contour_correlation": {"offsets_rows_cols": [list(o) for o in CHECK_OFFSETS],
+                                    "kernel": [rho.get(o, 0.0) for o in CHECK_OFFSETS],
+                                    "groups": group_correlation(group_ir, near, CHECK_OFFSETS),
+                                    "cells": int(near.sum())}}
+
+
 def _fn_sums(table: pd.DataFrame, w: np.ndarray):
     """n of the fn_ge_<n> columns, Σ_i w_i log1p(−P{n_F^i ≥ n}) and Σ_i w_i P{n_F^i ≥ n}, per n."""
     cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
@@ -392,13 +429,14 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
             for k, hi in CONTOUR_STATS.items():
                 d[f"{k}_se"] = se_d[k]
                 d[f"{k}_ci95"] = interval(d[k], se_d[k], 1.96, hi)
+        check = _correlation_check(ir, var_sum, group_ir, rho) if rho else {}
         del var_sum
         se_max, ci_max, t = ir_max_interval(float(ir[r, c]), group_ir)
         jk = {"ir_max_se": se_max, "ir_max_ci95": ci_max,
               "replicates": {"groups": G, "t95": t, "covers": "crash-run sampling given the demand",
                              "contours": CONTOUR_METHOD + (CONTOUR_CORRELATED.format(sigma=smoothing_sigma_m)
                                                            if rho else ", cells independent, normal sum"),
-                             "ir_max": "delete-one-group jackknife, t with G - 1 df"}}
+                             "ir_max": "delete-one-group jackknife, t with G - 1 df", **check}}
     if demand_sampled:
         if s.w != s.n:
             raise ValueError("whole-Monte-Carlo intervals need one row per sampled flight (every weight 1)")
