@@ -283,3 +283,4 @@ def test_blom_chunk_stage_passes_the_estimator_through(tmp_path):
         res = read_json(out["indicators"])
         assert res["estimator"] == est
         assert ("correlated by the smoothing kernel" in res["replicates"]["contours"]) == (est == "smoothed")
+        assert ("contour_correlation" in res["replicates"]) == (est == "smoothed")

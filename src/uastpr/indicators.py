@@ -168,21 +168,29 @@ def cell_variance(group_ir: np.ndarray) -> np.ndarray:
 
 
 def group_correlation(group_ir: np.ndarray, mask: np.ndarray, offsets) -> list[float]:
-    """The replicate groups' pooled correlation of cells an offset (Δr, Δc) ≥ 0 apart, over the
-    cells j of ``mask``: Σ d_j d_{j+Δ} / (Σ d_j² Σ d_{j+Δ}²)^½ with d the groups' deviations from
-    their mean, summed over the groups and the cells (``docs/model.md`` §6.6: the check of
-    :func:`kernel_correlation` on the run's own grids; one group's grid in memory at a time)."""
+    """The replicate groups' correlation of two cells an offset (Δr, Δc) ≥ 0 apart, averaged over
+    the cells j of ``mask`` (``docs/model.md`` §6.6: the check of :func:`kernel_correlation` on a
+    run's own grids).  Per pair the sample correlation r of the G groups' values, corrected for
+    its bias by Olkin and Pratt's r (1 + (1 − r²)/(2(G − 3))); pairs where a cell has no variance
+    are left out.  One group's grid in memory at a time."""
     G = int(group_ir.shape[0])
     mean = group_ir.sum(axis=0) / G
     ny, nx = mask.shape
-    acc = np.zeros((len(offsets), 3))
+    ss = np.zeros(mask.shape)
+    prods = [np.zeros(int(mask[:ny - dr, :nx - dc].sum())) for dr, dc in offsets]
     for g in range(G):
         d = group_ir[g] - mean
-        for i, (dr, dc) in enumerate(offsets):
+        ss += d * d
+        for (dr, dc), acc in zip(offsets, prods):
             m = mask[:ny - dr, :nx - dc]
-            a, b = d[:ny - dr, :nx - dc][m], d[dr:, dc:][m]
-            acc[i] += (np.sum(a * b), np.sum(a * a), np.sum(b * b))
-    return [float(sab / math.sqrt(saa * sbb)) if saa > 0 and sbb > 0 else math.nan for sab, saa, sbb in acc]
+            acc += d[:ny - dr, :nx - dc][m] * d[dr:, dc:][m]
+    out = []
+    for (dr, dc), acc in zip(offsets, prods):
+        m = mask[:ny - dr, :nx - dc]
+        den = np.sqrt(ss[:ny - dr, :nx - dc][m] * ss[dr:, dc:][m])
+        r = acc[den > 0] / den[den > 0]
+        out.append(float(np.mean(r * (1.0 + (1.0 - r * r) / (2.0 * (G - 3))))) if r.size else math.nan)
+    return out
 
 
 def p_above(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int) -> np.ndarray:
@@ -369,7 +377,8 @@ def _correlation_check(ir, var_sum, group_ir, rho) -> dict:
         near |= (p > 0.05) & (p < 0.95)
     return {"contour_correlation": {"offsets_rows_cols": [list(o) for o in CHECK_OFFSETS],
                                     "kernel": [rho.get(o, 0.0) for o in CHECK_OFFSETS],
-                                    "groups": group_correlation(group_ir, near, CHECK_OFFSETS),
+                                    "groups": [None if math.isnan(r) else r  # no such pair: null
+                                               for r in group_correlation(group_ir, near, CHECK_OFFSETS)],
                                     "cells": int(near.sum())}}
 
 

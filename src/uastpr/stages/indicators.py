@@ -107,6 +107,12 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
                          demand_sampled=kinds == {"blom2021"}, smoothing_sigma_m=sigma)
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     result["estimator"] = "+".join(sorted(estimators))
+    check = result.get("replicates", {}).get("contour_correlation")
+    if check:
+        log.info("smoothed cells' correlation at offsets %s (rows, columns) near the contours: kernel %s, groups %s "
+                 "(%d cells; the contour intervals use the kernel's, docs/model.md §6.6)", check["offsets_rows_cols"],
+                 [round(r, 3) for r in check["kernel"]], [r if r is None else round(r, 3) for r in check["groups"]],
+                 check["cells"])
     share = result["runs_outside_raster_share"]
     if share > 1e-3:
         log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
