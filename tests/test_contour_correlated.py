@@ -54,7 +54,7 @@ def test_kernel_correlation_is_the_overlap_of_the_cell_integrals():
             assert r == pytest.approx(c[dr] * c[abs(dc)] / c[0] ** 2, rel=1e-9, abs=1e-15)
     assert [round(rho[(0, d)], 3) for d in (1, 2, 3)] == [0.672, 0.203, 0.027]
     assert rho[(1, 0)] == rho[(0, 1)] and rho[(1, 1)] == pytest.approx(0.451, abs=1e-3)
-    assert min(rho.values()) >= 1e-4 and max(max(dr, abs(dc)) for dr, dc in rho) == 4
+    assert min(rho.values()) >= 1e-4 and max(max(dr, abs(dc)) for dr, dc in rho) == 4 and len(rho) == 34
     assert kernel_correlation(0.0, CELL) == {}
 
 
