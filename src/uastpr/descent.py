@@ -92,7 +92,7 @@ _FLOOR_UNDERSHOOT = 0.9
 #: A step aimed at the ground ends this factor past the predicted impact time.
 _GROUND_OVERSHOOT = 1.05
 #: Runs advanced together by ``_descend_many`` (a multiple of the SIMD width).
-_LANES = 16
+_LANES = 32
 #: The shear factor is a degree-``_SHEAR_DEG`` polynomial in the position inside the octave
 #: ``[2^m, 2^(m+1))`` m, m = 1 .. ``_OCT_N`` (2 m to 1024 m), times a factor per octave.
 _SHEAR_DEG = 6
@@ -285,7 +285,7 @@ def _rk4(h, z, vx, vy, vz, ax, ay, az, kdrag, wu, wv, gravity_ms2, cf, fo, alpha
     return dx, dy, dz, ux, uy, uz, bx, by, bz, rate
 
 
-@njit
+@_inline
 def _quintic(h, p0, v0, a0, p1, v1, a1):
     """Coefficients c0..c5 in θ = (t − t0)/h of the quintic Hermite through position, velocity and
     acceleration (p0, v0, a0) at the start and (p1, v1, a1) at the end of a step of length h."""
@@ -300,7 +300,7 @@ def _quintic(h, p0, v0, a0, p1, v1, a1):
     return p0, e0, 0.5 * f0, c3, c4, c5
 
 
-@njit
+@_inline
 def _horner5(th, c0, c1, c2, c3, c4, c5):
     """Value at θ of the quintic with coefficients c0..c5 (``_quintic``) and its derivative d/dθ."""
     value = c0 + th * (c1 + th * (c2 + th * (c3 + th * (c4 + th * c5))))
@@ -308,7 +308,7 @@ def _horner5(th, c0, c1, c2, c3, c4, c5):
     return value, slope
 
 
-@njit
+@_inline
 def _hermite3(th, h, v0, a0, v1, a1):
     """Cubic Hermite at fraction θ = ``th`` of a step of length h through (v0, a0 = dv/dt) at the
     start and (v1, a1) at the end."""
@@ -346,6 +346,60 @@ def _land(h, t, x, y, z, vx, vy, vz, ax, ay, az, x1, y1, z1, ux, uy, uz, bx, by,
     wy = _hermite3(th, h, vy, ay, uy, by)
     wz = _hermite3(th, h, vz, az, uz, bz)
     return xi, yi, t + th * h, wx, wy, wz
+
+
+# Rows of the landing queue of ``_descend_many``: the 20 arguments of ``_land`` after ``h``, one
+# column per landed run (``_Q_H`` … ``_Q_BZ`` in ``_land``'s order).
+_Q_H, _Q_T = 0, 1
+_Q_X, _Q_Y, _Q_Z, _Q_VX, _Q_VY, _Q_VZ, _Q_AX, _Q_AY, _Q_AZ = range(2, 11)
+_Q_X1, _Q_Y1, _Q_Z1, _Q_UX, _Q_UY, _Q_UZ, _Q_BX, _Q_BY, _Q_BZ = range(11, 20)
+_Q_TH, _Q_DONE, _Q_C = 20, 21, 22  # scratch of _land_many: θ, converged (0/1), the quintic of z (6 rows)
+_Q_ROWS = 28
+#: Landed runs collected before ``_land_many`` lands them together (a multiple of the SIMD width).
+_QUEUE = 2 * _LANES
+#: Newton iterations of ``_land`` at most.
+_NEWTON_MAX = 8
+
+
+@njit
+def _land_many(q, nq, qrun, out):
+    """``_land`` for the ``nq`` runs of the landing queue ``q`` (rows ``_Q_*``, column c the step
+    of run ``qrun[c]``): ``out[qrun[c]] = _land(*q[:, c])``, bit for bit.
+
+    The same arithmetic in branch-free loops over the queue, which LLVM vectorises: Newton's
+    iteration runs ``_NEWTON_MAX`` times for every column, a column keeping its θ once its
+    correction has fallen below 1e-10 (where ``_land`` leaves its loop), and the start guess is
+    chosen by a select.
+    """
+    th, done, c0 = q[_Q_TH], q[_Q_DONE], q[_Q_C:_Q_C + 6]
+    for c in range(nq):
+        h, z, z1 = q[_Q_H, c], q[_Q_Z, c], q[_Q_Z1, c]
+        vz, az = q[_Q_VZ, c], q[_Q_AZ, c]
+        a0, a1, a2, a3, a4, a5 = _quintic(h, z, vz, az, z1, q[_Q_UZ, c], q[_Q_BZ, c])
+        c0[0, c], c0[1, c], c0[2, c], c0[3, c], c0[4, c], c0[5, c] = a0, a1, a2, a3, a4, a5
+        th[c] = z / (z - z1) if z > 0.0 else min(1.0, -2.0 * vz / (az * h))
+        done[c] = 0.0
+    for _ in range(_NEWTON_MAX):
+        for c in range(nq):
+            p, dp = _horner5(th[c], c0[0, c], c0[1, c], c0[2, c], c0[3, c], c0[4, c], c0[5, c])
+            d = p / dp
+            tn = min(1.0, max(0.0, th[c] - d))
+            dn = done[c]
+            th[c] = th[c] if dn != 0.0 else tn
+            done[c] = 1.0 if (dn != 0.0) | (abs(d) < 1e-10) else 0.0
+    for c in range(nq):
+        h, t, tc = q[_Q_H, c], q[_Q_T, c], th[c]
+        x0, x1c, x2c, x3c, x4c, x5c = _quintic(h, q[_Q_X, c], q[_Q_VX, c], q[_Q_AX, c], q[_Q_X1, c], q[_Q_UX, c],
+                                               q[_Q_BX, c])
+        y0, y1c, y2c, y3c, y4c, y5c = _quintic(h, q[_Q_Y, c], q[_Q_VY, c], q[_Q_AY, c], q[_Q_Y1, c], q[_Q_UY, c],
+                                               q[_Q_BY, c])
+        xi, _ = _horner5(tc, x0, x1c, x2c, x3c, x4c, x5c)
+        yi, _ = _horner5(tc, y0, y1c, y2c, y3c, y4c, y5c)
+        wx = _hermite3(tc, h, q[_Q_VX, c], q[_Q_AX, c], q[_Q_UX, c], q[_Q_BX, c])
+        wy = _hermite3(tc, h, q[_Q_VY, c], q[_Q_AY, c], q[_Q_UY, c], q[_Q_BY, c])
+        wz = _hermite3(tc, h, q[_Q_VZ, c], q[_Q_AZ, c], q[_Q_UZ, c], q[_Q_BZ, c])
+        i = qrun[c]
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = xi, yi, t + tc * h, wx, wy, wz
 
 
 @njit
@@ -492,6 +546,9 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     run = np.full(L, -2, np.int64)  # run in lane j; -2: the lane wants one, -1: idle (none left)
     lanes = run.size
     nxt = 0
+    q = np.empty((_Q_ROWS, _QUEUE))  # landed runs not yet landed (``_land_many``)
+    qrun = np.empty(_QUEUE, np.int64)
+    nq = 0
     while True:
         active = 0
         for j in range(L):
@@ -529,6 +586,7 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
                     w[_K * L + j], w[_WU * L + j], w[_WV * L + j], w[_RMIN * L + j] = 0.0, 0.0, 0.0, 0.0
             active += run[j] >= 0
         if active == 0:
+            _land_many(q, nq, qrun, out)
             return
         for r in range(N):  # end rows → start rows
             w[r] = w[N + r]
@@ -537,14 +595,16 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
             i = run[j]
             if i < 0 or w[N + _Z * L + j] > 0.0:
                 continue
-            out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _land(
-                w[_H * L + j], w[_T * L + j],
-                w[_X * L + j], w[_Y * L + j], w[_Z * L + j], w[_VX * L + j], w[_VY * L + j], w[_VZ * L + j],
-                w[_AX * L + j], w[_AY * L + j], w[_AZ * L + j],
-                w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j],
-                w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j],
-                w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j])
+            for r in range(_Q_X, _Q_AZ + 1):  # the step's start state, then its end state
+                q[r, nq] = w[(r - _Q_X) * L + j]
+                q[r + _Q_X1 - _Q_X, nq] = w[N + (r - _Q_X) * L + j]
+            q[_Q_H, nq], q[_Q_T, nq] = w[_H * L + j], w[_T * L + j]
+            qrun[nq] = i
+            nq += 1
             run[j] = -2
+        if nq > _QUEUE - L:
+            _land_many(q, nq, qrun, out)
+            nq = 0
 
 
 def _broadcast_inputs(height_m, velocity_ms, mass_kg, cd, frontal_area_m2, wind_ms):

@@ -81,15 +81,35 @@ def ndtri(p):
     The central 95 % needs no transcendental function, which makes normal draws about
     three times cheaper than Box-Muller in the crash kernel.
     """
-    if p < _P_LOW or p > 1.0 - _P_LOW:  # the tails, by symmetry: x(1 − p) = −x(p)
-        q = math.sqrt(-2.0 * math.log(min(p, 1.0 - p)))
-        x = ((((((_C[0] * q + _C[1]) * q + _C[2]) * q + _C[3]) * q + _C[4]) * q + _C[5])
-             / ((((_D[0] * q + _D[1]) * q + _D[2]) * q + _D[3]) * q + 1.0))
-        return x if p < _P_LOW else -x
+    if is_tail(p):
+        return ndtri_tail(p)
+    return ndtri_central(p)
+
+
+@njit
+def is_tail(p):
+    """Whether :func:`ndtri` takes ``p`` from its tail formula (p < 0.02425 or p > 0.97575)."""
+    return p < _P_LOW or p > 1.0 - _P_LOW
+
+
+@njit
+def ndtri_central(p):
+    """:func:`ndtri`'s central formula (a rational function of p − ½; no branch, so a loop of
+    it vectorises); its value is :func:`ndtri`'s wherever :func:`is_tail` is false."""
     q = p - 0.5
     r = q * q
     return ((((((_A[0] * r + _A[1]) * r + _A[2]) * r + _A[3]) * r + _A[4]) * r + _A[5]) * q
             / (((((_B[0] * r + _B[1]) * r + _B[2]) * r + _B[3]) * r + _B[4]) * r + 1.0))
+
+
+@njit
+def ndtri_tail(p):
+    """:func:`ndtri`'s tail formula, by symmetry ``x(1 − p) = −x(p)``; its value wherever
+    :func:`is_tail` is true."""
+    q = math.sqrt(-2.0 * math.log(min(p, 1.0 - p)))
+    x = ((((((_C[0] * q + _C[1]) * q + _C[2]) * q + _C[3]) * q + _C[4]) * q + _C[5])
+         / ((((_D[0] * q + _D[1]) * q + _D[2]) * q + _D[3]) * q + 1.0))
+    return x if p < _P_LOW else -x
 
 
 @njit

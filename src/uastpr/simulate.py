@@ -106,6 +106,10 @@ _RUN_XN, _RUN_YN = 17, 18
 #: for the other modes, whose crash area is |A_i|)
 _RUN_MODE, _RUN_M1, _RUN_M2, _RUN_M3, _RUN_M4, _RUN_AREA = 19, 20, 21, 22, 23, 24
 _RUN_ROWS = 25
+#: Columns of padding after a run buffer's ``cap`` columns: with 4,096 columns (``_BATCH_RUNS``) the
+#: rows would lie 32 KiB apart, so a run's value in every row would map to the same set of the
+#: L1 cache and evict one another; 8 more columns (64 bytes) put consecutive rows in consecutive sets.
+_RUN_PAD = 8
 #: Descent modes of a run (docs/model.md §4.4): a ballistic fall (Blom), a parachute descent, a
 #: glide; a run whose parachute fails to deploy, or opens too late or too low to act, falls
 #: ballistically and keeps the ballistic descent (its own codes, for the diagnostics).
@@ -443,6 +447,12 @@ def _log1m(r):
     return math.log1p(-r)
 
 
+#: Rows of the run buffer that :func:`_draw_runs` uses as scratch before the descent writes them:
+#: the uniforms of draws 0–6 and 7, and the central normal formula of draws 1–7.
+_SCRATCH_U = (_RUN_X, _RUN_Y, _RUN_T, _RUN_VX, _RUN_VY, _RUN_VZ, _RUN_MU, _RUN_M1)
+_SCRATCH_E7 = _RUN_M2
+
+
 @njit
 def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
     """Failure states of the K_i runs of flight ``i`` into columns ``o .. o+K_i-1`` of ``runs``
@@ -452,7 +462,14 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
     ``model``: :class:`KernelModel` (σ's, C_D distribution, air density); ``seed``: uint64;
     ``flights``: :class:`KernelFlights` (id, segments, T_i, K_i, frontal area, wind of flight i);
     ``segments``: :class:`KernelSegments`; ``wind``: :class:`KernelWind`; ``runs``: the run
-    buffer, rows ``_RUN_X0 .. _RUN_WIND_V`` written.
+    buffer, rows ``_RUN_X0 .. _RUN_WIND_V`` written (and the mode rows, see :func:`_draw_mode`).
+
+    Three passes over the runs, each run's values those of the one-run-at-a-time recipe of the
+    module docstring bit for bit: two branch-free loops that vectorise (the keys
+    ``rng.run_key(seed, fid, k) = hash2(hash2(seed, fid), k)`` and the uniforms of draws 0–7 into
+    scratch rows, then the central formula of the inverse normal CDF of draws 1–7), and one loop
+    per run (a tail deviate by its own formula, the failure state, the C_D redraws, the mode and
+    the wind hour, with the key made again only where a draw beyond 7 is needed).
     """
     sh, sv = model.nav_sigma_h_m, model.nav_sigma_v_m
     svh, svv = model.vel_sigma_h_ms, model.vel_sigma_v_ms
@@ -468,34 +485,68 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
     per_run_wind = wind.per_run
     mt = flights.modes[i]
     mixed = mt[_MODE_P_CHUTE] + mt[_MODE_P_GLIDE] > 0.0
-    for k in range(flights.n_runs[i]):
-        key = rng.run_key(seed, fid, k0 + k)
-        t = rng.uniform(key, DRAW_FAILURE_TIME) * T
-        x, y, z, vx, vy, vz, m = _state_at(t0, p0, vel, mass, s0, s1, t)
-        e1, e2 = rng.normal_pair(key, DRAW_STATE)
-        e3, e4 = rng.normal_pair(key, DRAW_STATE + 2)
-        e5, e6 = rng.normal_pair(key, DRAW_STATE + 4)
+    nk = flights.n_runs[i]
+    fkey = rng.hash2(np.uint64(seed), np.uint64(fid))
+    u0, u1, u2, u3 = runs[_SCRATCH_U[0], o:o + nk], runs[_SCRATCH_U[1], o:o + nk], \
+        runs[_SCRATCH_U[2], o:o + nk], runs[_SCRATCH_U[3], o:o + nk]
+    u4, u5, u6, u7 = runs[_SCRATCH_U[4], o:o + nk], runs[_SCRATCH_U[5], o:o + nk], \
+        runs[_SCRATCH_U[6], o:o + nk], runs[_SCRATCH_U[7], o:o + nk]
+    e1, e2, e3 = runs[_RUN_X0, o:o + nk], runs[_RUN_Y0, o:o + nk], runs[_RUN_Z0, o:o + nk]
+    e4, e5, e6 = runs[_RUN_VX0, o:o + nk], runs[_RUN_VY0, o:o + nk], runs[_RUN_VZ0, o:o + nk]
+    e7 = runs[_SCRATCH_E7, o:o + nk]
+    for k in range(nk):  # SIMD: the keys and the uniforms of draws 0–7
+        key = rng.hash2(fkey, np.uint64(k0 + k))
+        u0[k] = rng.uniform(key, DRAW_FAILURE_TIME)
+        u1[k] = rng.uniform(key, DRAW_STATE)
+        u2[k] = rng.uniform(key, DRAW_STATE + 1)
+        u3[k] = rng.uniform(key, DRAW_STATE + 2)
+        u4[k] = rng.uniform(key, DRAW_STATE + 3)
+        u5[k] = rng.uniform(key, DRAW_STATE + 4)
+        u6[k] = rng.uniform(key, DRAW_STATE + 5)
+        u7[k] = rng.uniform(key, DRAW_CD)
+    for k in range(nk):  # SIMD: the central formula of every normal deviate of draws 1–7
+        e1[k] = rng.ndtri_central(u1[k])
+        e2[k] = rng.ndtri_central(u2[k])
+        e3[k] = rng.ndtri_central(u3[k])
+        e4[k] = rng.ndtri_central(u4[k])
+        e5[k] = rng.ndtri_central(u5[k])
+        e6[k] = rng.ndtri_central(u6[k])
+        e7[k] = rng.ndtri_central(u7[k])
+    for k in range(nk):
         c = o + k
-        runs[_RUN_X0, c] = x + sh * e1
-        runs[_RUN_Y0, c] = y + sh * e2
+        t = u0[k] * T
+        x, y, z, vx, vy, vz, m = _state_at(t0, p0, vel, mass, s0, s1, t)
+        n1 = rng.ndtri_tail(u1[k]) if rng.is_tail(u1[k]) else e1[k]
+        n2 = rng.ndtri_tail(u2[k]) if rng.is_tail(u2[k]) else e2[k]
+        n3 = rng.ndtri_tail(u3[k]) if rng.is_tail(u3[k]) else e3[k]
+        n4 = rng.ndtri_tail(u4[k]) if rng.is_tail(u4[k]) else e4[k]
+        n5 = rng.ndtri_tail(u5[k]) if rng.is_tail(u5[k]) else e5[k]
+        n6 = rng.ndtri_tail(u6[k]) if rng.is_tail(u6[k]) else e6[k]
+        c1 = rng.ndtri_tail(u7[k]) if rng.is_tail(u7[k]) else e7[k]
+        runs[_RUN_X0, c] = x + sh * n1
+        runs[_RUN_Y0, c] = y + sh * n2
         runs[_RUN_XN, c] = x
         runs[_RUN_YN, c] = y
-        runs[_RUN_Z0, c] = max(z + sv * e3, 0.0)
-        runs[_RUN_VX0, c] = vx + svh * e4
-        runs[_RUN_VY0, c] = vy + svh * e5
-        runs[_RUN_VZ0, c] = vz + svv * e6
-        d = DRAW_CD
-        while True:
-            c1, c2 = rng.normal_pair(key, d)
-            cd = cd_mean + cd_sd * c1
-            if cd >= cd_min:
-                break
-            cd = cd_mean + cd_sd * c2
-            if cd >= cd_min:
-                break
-            d += 2
-            if d == DRAW_WIND_HOUR - 1:  # the 17th pair would share draw 40 with the wind hour
-                d = DRAW_WIND_HOUR + 1
+        runs[_RUN_Z0, c] = max(z + sv * n3, 0.0)
+        runs[_RUN_VX0, c] = vx + svh * n4
+        runs[_RUN_VY0, c] = vy + svh * n5
+        runs[_RUN_VZ0, c] = vz + svv * n6
+        cd = cd_mean + cd_sd * c1
+        key = np.uint64(0)
+        if cd < cd_min or mixed or per_run_wind:
+            key = rng.hash2(fkey, np.uint64(k0 + k))
+        if cd < cd_min:  # the rest of pair 7-8, then pairs 9-10, … (skipping the wind hour's draw 40)
+            cd = cd_mean + cd_sd * rng.normal(key, DRAW_CD + 1)
+            d = DRAW_CD + 2
+            while cd < cd_min:
+                a1, a2 = rng.normal_pair(key, d)
+                cd = cd_mean + cd_sd * a1
+                if cd >= cd_min:
+                    break
+                cd = cd_mean + cd_sd * a2
+                d += 2
+                if d == DRAW_WIND_HOUR - 1:  # the 17th pair would share draw 40 with the wind hour
+                    d = DRAW_WIND_HOUR + 1
         runs[_RUN_KDRAG, c] = cd * frontal * rho_air / (2.0 * m)
         runs[_RUN_MASS, c] = m
         runs[_RUN_MODE, c] = MODE_BALLISTIC
@@ -781,7 +832,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
     for b in numba.prange(n_blocks):
         lo = b * n // n_blocks
         hi = (b + 1) * n // n_blocks
-        runs = np.empty((_RUN_ROWS, cap))
+        runs = np.empty((_RUN_ROWS, cap + _RUN_PAD))
         impact_cell = np.empty(cap, dtype=np.int64)
         p_fatal = np.empty(cap)
         offs = np.empty(cap + 1, dtype=np.int64)
