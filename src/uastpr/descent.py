@@ -49,8 +49,10 @@ Kernels (Numba, plain floats / arrays, no allocation in the scalar one):
 - ``_descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, gravity_ms2, table, out)`` —
   many runs, ``out`` of shape (n, 6) with the same columns (any strides).  The hot path: runs
   are advanced ``_LANES`` at a time in a structure-of-arrays work array by branch-free loops
-  that LLVM vectorises (AVX2/AVX-512 registers, 4 doubles each), one loop per Runge-Kutta
-  stage; a lane whose run lands takes the next run.  Results equal ``_descend``'s bit for bit
+  that LLVM vectorises (4 doubles a register with AVX2, 8 with AVX-512), one loop per
+  Runge-Kutta stage; a lane whose run lands takes the next run, and the landed runs are landed
+  together (``_land_many``, vectorised too).  32 lanes are 4 independent AVX-512 chains per
+  stage loop, enough to hide the latency of a stage's shear polynomial and square root.  Results equal ``_descend``'s bit for bit
   and do not depend on which other runs share the call (tests check both).
 - ``table = _shear_table(alpha, z_ref)`` (plain NumPy, made once per wind profile: the shear
   polynomial and per-octave factors) is passed to both.
@@ -91,7 +93,8 @@ _FLOOR_NEAR_M = 3.0
 _FLOOR_UNDERSHOOT = 0.9
 #: A step aimed at the ground ends this factor past the predicted impact time.
 _GROUND_OVERSHOOT = 1.05
-#: Runs advanced together by ``_descend_many`` (a multiple of the SIMD width).
+#: Runs advanced together by ``_descend_many`` (a multiple of the SIMD width; results do not
+#: depend on it).
 _LANES = 32
 #: The shear factor is a degree-``_SHEAR_DEG`` polynomial in the position inside the octave
 #: ``[2^m, 2^(m+1))`` m, m = 1 .. ``_OCT_N`` (2 m to 1024 m), times a factor per octave.
@@ -528,8 +531,9 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
 
     ``_LANES`` runs are in flight at once in a structure-of-arrays work array; each step is a
     few branch-free loops over the lanes (``_lanes_step``, SIMD-vectorised by LLVM), then a
-    scalar pass lands the runs whose step crossed the ground (``_land``) and the lanes they
-    free take the next runs.  Every lane does the arithmetic of ``_descend`` (no fast-math), so
+    scalar pass queues the runs whose step crossed the ground, and the lanes they free take
+    the next runs; the queue is landed by ``_land_many`` (``_land``'s arithmetic) whenever it
+    could not take another step's landings, and at the end.  Every lane does the arithmetic of ``_descend`` (no fast-math), so
     each result equals ``_descend``'s bit for bit, whatever the other runs in the call.  Runs
     that impact at once are written directly, and runs whose vacuum apex is above
     ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  (The lane refill is written out here, not

@@ -49,9 +49,16 @@ def hash2(a, b):
 
 
 @njit
+def flight_key(seed, flight):
+    """The part of :func:`run_key` that is the same for every run of a flight:
+    ``run_key(seed, flight, run) = hash2(flight_key(seed, flight), run)``."""
+    return hash2(np.uint64(seed), np.uint64(flight))
+
+
+@njit
 def run_key(seed, flight, run):
     """Key of one crash run: hash of (seed, flight id, run index)."""
-    return hash2(hash2(np.uint64(seed), np.uint64(flight)), np.uint64(run))
+    return hash2(flight_key(seed, flight), np.uint64(run))
 
 
 @njit

@@ -486,7 +486,7 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
     mt = flights.modes[i]
     mixed = mt[_MODE_P_CHUTE] + mt[_MODE_P_GLIDE] > 0.0
     nk = flights.n_runs[i]
-    fkey = rng.hash2(np.uint64(seed), np.uint64(fid))
+    fkey = rng.flight_key(seed, fid)
     u0, u1, u2, u3 = runs[_SCRATCH_U[0], o:o + nk], runs[_SCRATCH_U[1], o:o + nk], \
         runs[_SCRATCH_U[2], o:o + nk], runs[_SCRATCH_U[3], o:o + nk]
     u4, u5, u6, u7 = runs[_SCRATCH_U[4], o:o + nk], runs[_SCRATCH_U[5], o:o + nk], \
