@@ -52,8 +52,9 @@ Kernels (Numba, plain floats / arrays, no allocation in the scalar one):
   that LLVM vectorises (4 doubles a register with AVX2, 8 with AVX-512), one loop per
   Runge-Kutta stage; a lane whose run lands takes the next run, and the landed runs are landed
   together (``_land_many``, vectorised too).  32 lanes are 4 independent AVX-512 chains per
-  stage loop, enough to hide the latency of a stage's shear polynomial and square root.  Results equal ``_descend``'s bit for bit
-  and do not depend on which other runs share the call (tests check both).
+  stage loop, enough to hide the latency of a stage's shear polynomial and square root.
+  Results equal ``_descend``'s bit for bit and do not depend on which other runs share the
+  call (tests check both).
 - ``table = _shear_table(alpha, z_ref)`` (plain NumPy, made once per wind profile: the shear
   polynomial and per-octave factors) is passed to both.
 
@@ -533,8 +534,8 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     few branch-free loops over the lanes (``_lanes_step``, SIMD-vectorised by LLVM), then a
     scalar pass queues the runs whose step crossed the ground, and the lanes they free take
     the next runs; the queue is landed by ``_land_many`` (``_land``'s arithmetic) whenever it
-    could not take another step's landings, and at the end.  Every lane does the arithmetic of ``_descend`` (no fast-math), so
-    each result equals ``_descend``'s bit for bit, whatever the other runs in the call.  Runs
+    could not take another step's landings, and at the end.  Every lane does the arithmetic of
+    ``_descend`` (no fast-math), so each result equals ``_descend``'s bit for bit, whatever the other runs in the call.  Runs
     that impact at once are written directly, and runs whose vacuum apex is above
     ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  (The lane refill is written out here, not
     in a helper: passing the input arrays to a function costs an atomic reference-count update
