@@ -535,8 +535,8 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     scalar pass queues the runs whose step crossed the ground, and the lanes they free take
     the next runs; the queue is landed by ``_land_many`` (``_land``'s arithmetic) whenever it
     could not take another step's landings, and at the end.  Every lane does the arithmetic of
-    ``_descend`` (no fast-math), so each result equals ``_descend``'s bit for bit, whatever the other runs in the call.  Runs
-    that impact at once are written directly, and runs whose vacuum apex is above
+    ``_descend`` (no fast-math), so each result equals ``_descend``'s bit for bit, whatever the
+    other runs in the call.  Runs that impact at once are written directly, and runs whose vacuum apex is above
     ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  (The lane refill is written out here, not
     in a helper: passing the input arrays to a function costs an atomic reference-count update
     per array and call, which was most of the time per run.)
