@@ -213,6 +213,10 @@ def _fill_segments(px, py, vstart, h_hover, h_out, h_in, vc, va, vd, m_out, m_in
             m_out[i], m_in[i], t0, p0, vel, mass, phase, offsets[i], True)
 
 
+#: Flights of at most this many segments find their segment by counting (see ``_state_at``).
+_LINEAR_SEARCH_MAX = 16
+
+
 @njit
 def _state_at(t0, p0, v, mass, s0, s1, t):
     """State ``(x, y, z, vx, vy, vz, m)`` at time ``t`` of the flight owning ``[s0, s1)``.
@@ -221,14 +225,21 @@ def _state_at(t0, p0, v, mass, s0, s1, t):
     all), so at a segment boundary the later segment's velocity and mass apply.  ``t`` is
     meant to lie in ``[0, T_i]``; outside it the end segments are extrapolated.
     """
-    lo = s0
-    hi = s1 - 1
-    while lo < hi:  # last k in [s0, s1) with t0[k] <= t
-        mid = (lo + hi + 1) // 2
-        if t0[mid] <= t:
-            lo = mid
-        else:
-            hi = mid - 1
+    if s1 - s0 <= _LINEAR_SEARCH_MAX:
+        # the segments' start times do not decrease, so those at or before t are a prefix:
+        # count them without a branch (a binary search mispredicts at random failure times)
+        lo = s0
+        for k in range(s0 + 1, s1):
+            lo += t0[k] <= t
+    else:
+        lo = s0
+        hi = s1 - 1
+        while lo < hi:  # last k in [s0, s1) with t0[k] <= t
+            mid = (lo + hi + 1) // 2
+            if t0[mid] <= t:
+                lo = mid
+            else:
+                hi = mid - 1
     dt = t - t0[lo]
     return (
         p0[lo, 0] + v[lo, 0] * dt,
