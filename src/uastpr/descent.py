@@ -352,8 +352,8 @@ def _land(h, t, x, y, z, vx, vy, vz, ax, ay, az, x1, y1, z1, ux, uy, uz, bx, by,
     return xi, yi, t + th * h, wx, wy, wz
 
 
-# Rows of the landing queue of ``_descend_many``: the 20 arguments of ``_land`` after ``h``, one
-# column per landed run (``_Q_H`` … ``_Q_BZ`` in ``_land``'s order).
+# Rows of the landing queue of ``_descend_many``: the 20 arguments of ``_land``, one column per
+# landed run (``_Q_H`` … ``_Q_BZ`` in ``_land``'s order), then the scratch of ``_land_many``.
 _Q_H, _Q_T = 0, 1
 _Q_X, _Q_Y, _Q_Z, _Q_VX, _Q_VY, _Q_VZ, _Q_AX, _Q_AY, _Q_AZ = range(2, 11)
 _Q_X1, _Q_Y1, _Q_Z1, _Q_UX, _Q_UY, _Q_UZ, _Q_BX, _Q_BY, _Q_BZ = range(11, 20)
@@ -536,8 +536,8 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     the next runs; the queue is landed by ``_land_many`` (``_land``'s arithmetic) whenever it
     could not take another step's landings, and at the end.  Every lane does the arithmetic of
     ``_descend`` (no fast-math), so each result equals ``_descend``'s bit for bit, whatever the
-    other runs in the call.  Runs that impact at once are written directly, and runs whose vacuum apex is above
-    ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  (The lane refill is written out here, not
+    other runs in the call.  Runs that impact at once are written directly, and runs whose
+    vacuum apex is above ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  (The lane refill is written out here, not
     in a helper: passing the input arrays to a function costs an atomic reference-count update
     per array and call, which was most of the time per run.)
     """

@@ -466,7 +466,7 @@ def _draw_runs(model, seed, flights, i, segments, wind, runs, o, k0=0):
 
     Three passes over the runs, each run's values those of the one-run-at-a-time recipe of the
     module docstring bit for bit: two branch-free loops that vectorise (the keys
-    ``rng.run_key(seed, fid, k) = hash2(hash2(seed, fid), k)`` and the uniforms of draws 0–7 into
+    ``rng.run_key(seed, fid, k) = hash2(rng.flight_key(seed, fid), k)`` and the uniforms of draws 0–7 into
     scratch rows, then the central formula of the inverse normal CDF of draws 1–7), and one loop
     per run (a tail deviate by its own formula, the failure state, the C_D redraws, the mode and
     the wind hour, with the key made again only where a draw beyond 7 is needed).
