@@ -20,8 +20,8 @@ flights (all by default: the real default, ~335 M runs per estimator).
      made of the replicate groups (docs/model.md §6.6): the 10 groups (10 replicates at 1/10
      of the runs) and the 5 pairs of groups (5 replicates at 1/5), each replicate's IR
      ``−expm1(−(G/k)·Σ S_g)``.  The groups are independent whatever the estimator, so this
-     spread is valid where the smoothed estimator's neighbouring cells are correlated (which
-     the per-cell interval formula of §6.6 assumes away);
+     spread checks the contour intervals of §6.6 (for the smoothed estimator, those of its
+     correlated cells);
    - the FN points: the same sums in both (the smoothed estimator scores FN as the histogram).
 
    Runs needed for the same interval width, relative to the histogram: (σ_smoothed/σ_hist)^(1/β)
@@ -173,6 +173,8 @@ def main() -> None:
     hub, radius = cfg["scenario"]["hub_xy"], cfg["scenario"]["service_radius_m"]
     in_area = grid.distance_from(*hub) <= radius
     residents_area = float(pop[in_area].sum())
+    # the contour intervals of each estimator as the reduction computes them (docs/model.md §6.6)
+    sigma = {"histogram": 0.0, "smoothed": cfg["model"]["nav_sigma_h_m"]}
     out = {}
     for e in ESTIMATORS:
         t0 = time.perf_counter()
@@ -181,7 +183,7 @@ def main() -> None:
             z = np.load(saved)
             out[e] = {"ir": z["ir"], "var_cell": ind.cell_variance(z["group_ir"]), "fn_sum": z["fn_sum"],
                       "result": ind.compute(z["ir"], _sums_from(z), pop, grid, hub, radius, group_ir=z["group_ir"],
-                                            demand_sampled=True),
+                                            demand_sampled=True, smoothing_sigma_m=sigma[e]),
                       "rep1": replicate_stats(z["group_ir"], pop, in_area, residents_area, 1),
                       "rep2": replicate_stats(z["group_ir"], pop, in_area, residents_area, 2)}
             print(f"{e}: read {saved}")
@@ -202,7 +204,8 @@ def main() -> None:
         if saved is not None:
             saved.parent.mkdir(parents=True, exist_ok=True)
             np.savez(saved, ir=ir, group_ir=group_ir, fn_sum=fn_sum, table=_sums_to(sums))
-        result = ind.compute(ir, sums, pop, grid, hub, radius, group_ir=group_ir, demand_sampled=True)
+        result = ind.compute(ir, sums, pop, grid, hub, radius, group_ir=group_ir, demand_sampled=True,
+                             smoothing_sigma_m=sigma[e])
         var_cell = ind.cell_variance(group_ir)
         out[e] = {"result": result, "ir": ir, "var_cell": var_cell, "fn_sum": fn_sum,
                   "rep1": replicate_stats(group_ir, pop, in_area, residents_area, 1),
@@ -219,8 +222,8 @@ def main() -> None:
         print(f"{key:32s}  {h['result'][key]:.6g} +- {1.96 * vh:.3g}          {s['result'][key]:.6g} +- "
               f"{1.96 * vs:.3g}          {(vh / vs) ** 2 if vs > 0 else float('nan'):.3f}")
     print(f"FN sums identical in both: {bool(np.array_equal(h['fn_sum'], s['fn_sum']))} (variance ratio 1)")
-    print("\ncontour shares: full-run value (per-cell-formula 95% CI), and SD over replicates at 1/10 and 1/5 "
-          "of the runs")
+    print("\ncontour shares: full-run value (the 95% CI of docs/model.md §6.6), and SD over replicates at 1/10 and "
+          "1/5 of the runs; 'se/sd' is the CI's SE over the SD the 1/5-run replicates give at all runs (sd2/sqrt 5)")
     for li, level in enumerate(ind.CONTOUR_LEVELS):
         for si, stat in enumerate(STATS):
             row = []
@@ -240,7 +243,9 @@ def main() -> None:
                   f"sd1 {s1:.2e} sd2 {s2:.2e} mean1 {ms:.5f} mean2 {ms2:.5f} | var ratio 1/10: {r1:.2f}, "
                   f"1/5: {r2:.2f}; beta hist {bh:.2f} smooth {bs:.2f}; "
                   f"runs needed smooth/hist: beta=1/2 {1 / r1:.3f}, beta={beta:.2f} "
-                  f"{(1 / r1) ** (0.5 / beta) if beta > 0 else float('nan'):.3f}")
+                  f"{(1 / r1) ** (0.5 / beta) if beta > 0 else float('nan'):.3f}; se/sd hist "
+                  f"{(cih[1] - cih[0]) / 3.92 / (h2 / 5 ** 0.5) if h2 > 0 else float('nan'):.2f} smooth "
+                  f"{(cis[1] - cis[0]) / 3.92 / (s2 / 5 ** 0.5) if s2 > 0 else float('nan'):.2f}")
     if a.reference:
         import json
 
