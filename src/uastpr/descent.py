@@ -322,6 +322,41 @@ def _hermite3(th, h, v0, a0, v1, a1):
     return v0 + th * (e0 + th * (3.0 * d - 2.0 * e0 - e1 + th * (e0 + e1 - 2.0 * d)))
 
 
+#: Newton iterations of ``_land`` at most, and the correction (in θ) below which it stops.
+_NEWTON_MAX = 8
+_NEWTON_TOL = 1e-10
+
+
+@_inline
+def _newton_start(h, z, vz, az, z1):
+    """``_land``'s start guess of θ: the secant through the step's heights z > 0 and z1 ≤ 0, or,
+    for a run that started on the ground moving up, the parabola's return time (capped at 1)."""
+    return z / (z - z1) if z > 0.0 else min(1.0, -2.0 * vz / (az * h))
+
+
+@_inline
+def _newton_step(th, c0, c1, c2, c3, c4, c5):
+    """One Newton step for the root of the quintic c0..c5 from θ = ``th``, kept in [0, 1]:
+    returns (the new θ, the correction)."""
+    p, dp = _horner5(th, c0, c1, c2, c3, c4, c5)
+    d = p / dp
+    return min(1.0, max(0.0, th - d)), d
+
+
+@_inline
+def _impact_at(th, h, t, x, y, vx, vy, vz, ax, ay, az, x1, y1, ux, uy, uz, bx, by, bz):
+    """``_land``'s impact ``(x, y, t, vx, vy, vz)`` at fraction θ = ``th`` of the step: position
+    from the quintic Hermites of x and y, velocity from the cubic Hermite of v."""
+    x0, x1c, x2c, x3c, x4c, x5c = _quintic(h, x, vx, ax, x1, ux, bx)
+    y0, y1c, y2c, y3c, y4c, y5c = _quintic(h, y, vy, ay, y1, uy, by)
+    xi, _ = _horner5(th, x0, x1c, x2c, x3c, x4c, x5c)
+    yi, _ = _horner5(th, y0, y1c, y2c, y3c, y4c, y5c)
+    wx = _hermite3(th, h, vx, ax, ux, bx)
+    wy = _hermite3(th, h, vy, ay, uy, by)
+    wz = _hermite3(th, h, vz, az, uz, bz)
+    return xi, yi, t + th * h, wx, wy, wz
+
+
 @njit
 def _land(h, t, x, y, z, vx, vy, vz, ax, ay, az, x1, y1, z1, ux, uy, uz, bx, by, bz):
     """Ground crossing inside a step of length h starting at time t, from position (x, y, z),
@@ -335,21 +370,12 @@ def _land(h, t, x, y, z, vx, vy, vz, ax, ay, az, x1, y1, z1, ux, uy, uz, bx, by,
     by 1/h as the quintic's derivative would.
     """
     z0, z1c, z2c, z3c, z4c, z5c = _quintic(h, z, vz, az, z1, uz, bz)
-    th = z / (z - z1) if z > 0.0 else min(1.0, -2.0 * vz / (az * h))
-    for _ in range(8):
-        p, dp = _horner5(th, z0, z1c, z2c, z3c, z4c, z5c)
-        d = p / dp
-        th = min(1.0, max(0.0, th - d))
-        if abs(d) < 1e-10:
+    th = _newton_start(h, z, vz, az, z1)
+    for _ in range(_NEWTON_MAX):
+        th, d = _newton_step(th, z0, z1c, z2c, z3c, z4c, z5c)
+        if abs(d) < _NEWTON_TOL:
             break
-    x0, x1c, x2c, x3c, x4c, x5c = _quintic(h, x, vx, ax, x1, ux, bx)
-    y0, y1c, y2c, y3c, y4c, y5c = _quintic(h, y, vy, ay, y1, uy, by)
-    xi, _ = _horner5(th, x0, x1c, x2c, x3c, x4c, x5c)
-    yi, _ = _horner5(th, y0, y1c, y2c, y3c, y4c, y5c)
-    wx = _hermite3(th, h, vx, ax, ux, bx)
-    wy = _hermite3(th, h, vy, ay, uy, by)
-    wz = _hermite3(th, h, vz, az, uz, bz)
-    return xi, yi, t + th * h, wx, wy, wz
+    return _impact_at(th, h, t, x, y, vx, vy, vz, ax, ay, az, x1, y1, ux, uy, uz, bx, by, bz)
 
 
 # Rows of the landing queue of ``_descend_many``: the 20 arguments of ``_land``, one column per
@@ -361,8 +387,6 @@ _Q_TH, _Q_DONE, _Q_C = 20, 21, 22  # scratch of _land_many: θ, converged (0/1),
 _Q_ROWS = 28
 #: Landed runs collected before ``_land_many`` lands them together (a multiple of the SIMD width).
 _QUEUE = 2 * _LANES
-#: Newton iterations of ``_land`` at most.
-_NEWTON_MAX = 8
 
 
 @njit
@@ -381,29 +405,20 @@ def _land_many(q, nq, qrun, out):
         vz, az = q[_Q_VZ, c], q[_Q_AZ, c]
         a0, a1, a2, a3, a4, a5 = _quintic(h, z, vz, az, z1, q[_Q_UZ, c], q[_Q_BZ, c])
         c0[0, c], c0[1, c], c0[2, c], c0[3, c], c0[4, c], c0[5, c] = a0, a1, a2, a3, a4, a5
-        th[c] = z / (z - z1) if z > 0.0 else min(1.0, -2.0 * vz / (az * h))
+        th[c] = _newton_start(h, z, vz, az, z1)
         done[c] = 0.0
     for _ in range(_NEWTON_MAX):
         for c in range(nq):
-            p, dp = _horner5(th[c], c0[0, c], c0[1, c], c0[2, c], c0[3, c], c0[4, c], c0[5, c])
-            d = p / dp
-            tn = min(1.0, max(0.0, th[c] - d))
+            tn, d = _newton_step(th[c], c0[0, c], c0[1, c], c0[2, c], c0[3, c], c0[4, c], c0[5, c])
             dn = done[c]
             th[c] = th[c] if dn != 0.0 else tn
-            done[c] = 1.0 if (dn != 0.0) | (abs(d) < 1e-10) else 0.0
+            done[c] = 1.0 if (dn != 0.0) | (abs(d) < _NEWTON_TOL) else 0.0
     for c in range(nq):
-        h, t, tc = q[_Q_H, c], q[_Q_T, c], th[c]
-        x0, x1c, x2c, x3c, x4c, x5c = _quintic(h, q[_Q_X, c], q[_Q_VX, c], q[_Q_AX, c], q[_Q_X1, c], q[_Q_UX, c],
-                                               q[_Q_BX, c])
-        y0, y1c, y2c, y3c, y4c, y5c = _quintic(h, q[_Q_Y, c], q[_Q_VY, c], q[_Q_AY, c], q[_Q_Y1, c], q[_Q_UY, c],
-                                               q[_Q_BY, c])
-        xi, _ = _horner5(tc, x0, x1c, x2c, x3c, x4c, x5c)
-        yi, _ = _horner5(tc, y0, y1c, y2c, y3c, y4c, y5c)
-        wx = _hermite3(tc, h, q[_Q_VX, c], q[_Q_AX, c], q[_Q_UX, c], q[_Q_BX, c])
-        wy = _hermite3(tc, h, q[_Q_VY, c], q[_Q_AY, c], q[_Q_UY, c], q[_Q_BY, c])
-        wz = _hermite3(tc, h, q[_Q_VZ, c], q[_Q_AZ, c], q[_Q_UZ, c], q[_Q_BZ, c])
         i = qrun[c]
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = xi, yi, t + tc * h, wx, wy, wz
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _impact_at(
+            th[c], q[_Q_H, c], q[_Q_T, c], q[_Q_X, c], q[_Q_Y, c], q[_Q_VX, c], q[_Q_VY, c], q[_Q_VZ, c],
+            q[_Q_AX, c], q[_Q_AY, c], q[_Q_AZ, c], q[_Q_X1, c], q[_Q_Y1, c], q[_Q_UX, c], q[_Q_UY, c], q[_Q_UZ, c],
+            q[_Q_BX, c], q[_Q_BY, c], q[_Q_BZ, c])
 
 
 @njit

@@ -120,6 +120,13 @@ def ndtri_tail(p):
 
 
 @njit
+def ndtri_of(p, central):
+    """:func:`ndtri` of ``p`` given ``central = ndtri_central(p)`` (computed in a loop that
+    vectorises): the tail formula where :func:`is_tail`, else ``central``."""
+    return ndtri_tail(p) if is_tail(p) else central
+
+
+@njit
 def normal(key, draw):
     """A standard normal for draw index ``draw`` of ``key`` (inverse CDF of :func:`uniform`)."""
     return ndtri(uniform(key, draw))
