@@ -552,20 +552,32 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     could not take another step's landings, and at the end.  Every lane does the arithmetic of
     ``_descend`` (no fast-math), so each result equals ``_descend``'s bit for bit, whatever the
     other runs in the call.  Runs that impact at once are written directly, and runs whose
-    vacuum apex is above ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  (The lane refill is written out here, not
-    in a helper: passing the input arrays to a function costs an atomic reference-count update
-    per array and call, which was most of the time per run.)
+    vacuum apex is above ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  The start accelerations
+    of all runs are computed first, in one SIMD loop (``_shear_poly`` there equals ``_accel``'s
+    ``_shear``: a lane's run starts below its apex limit, under ``_SHEAR_TOP_M``), so that a lane
+    refill only copies.  (The lane refill is written out here, not in a helper: passing the input
+    arrays to a function costs an atomic reference-count update per array and call, which was most
+    of the time per run.)
     """
     n = x.size
     L = _LANES
     N = _NEW * L
-    log_zref = math.log(z_ref)
     shear_on = alpha != 0.0
     cf, fo = _shear_coefs(table)
     w = np.zeros(_ROWS * L)
     run = np.full(L, -2, np.int64)  # run in lane j; -2: the lane wants one, -1: idle (none left)
     lanes = run.size
     nxt = 0
+    pre = np.empty((5, n))  # every run's start acceleration, drag rate and rate floor, in one SIMD loop
+    for i in range(n):
+        zi = max(z[i], 0.0)
+        k = kdrag[i]
+        ax, ay, az, rate = _drag(_shear_poly(zi, cf, fo), vx[i], vy[i], vz[i], k, wu_ref[i], wv_ref[i], gravity_ms2)
+        pre[0, i] = ax
+        pre[1, i] = ay
+        pre[2, i] = az
+        pre[3, i] = rate
+        pre[4, i] = math.sqrt(gravity_ms2 * k)
     q = np.empty((_Q_ROWS, _QUEUE))  # landed runs not yet landed (``_land_many``)
     qrun = np.empty(_QUEUE, np.int64)
     nq = 0
@@ -591,11 +603,10 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
                     k, wu, wv = kdrag[i], wu_ref[i], wv_ref[i]
                     w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j] = x[i], y[i], zi
                     w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j] = vx[i], vy[i], vz[i]
-                    ax, ay, az, rate = _accel(zi, vx[i], vy[i], vz[i], k, wu, wv, alpha, log_zref, cf, fo, gravity_ms2)
-                    w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j] = ax, ay, az
-                    w[N + _RATE * L + j], w[N + _T * L + j] = rate, 0.0
+                    w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j] = pre[0, i], pre[1, i], pre[2, i]
+                    w[N + _RATE * L + j], w[N + _T * L + j] = pre[3, i], 0.0
                     w[_K * L + j], w[_WU * L + j], w[_WV * L + j] = k, wu, wv
-                    w[_RMIN * L + j] = math.sqrt(gravity_ms2 * k)
+                    w[_RMIN * L + j] = pre[4, i]
                     run[j] = i
                     break
                 if run[j] == -1:  # idle: no drag, far above everything, never lands

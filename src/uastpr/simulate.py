@@ -70,7 +70,7 @@ from . import rng
 from ._numba import jit, njit
 from .descent import _descend_many, _shear_table
 from .descent_modes import LETHAL_ENERGY_J, _glide_descend, _gliding_critical_area, _parachute_descend
-from .fatality import _p_fatality, p_fatality
+from .fatality import _p_fatality_many, p_fatality
 from .profile import _state_at
 
 log = logging.getLogger(__name__)
@@ -639,7 +639,7 @@ def _descend_buffer(runs, n, model):
 
 
 @njit
-def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p_fatal, fn, terms):
+def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p_fatal, fn, terms, energy, pf_work):
     """Impacts of the K descended runs of flight ``i`` (columns ``o .. o+K-1`` of ``runs``).
 
     ``model``: :class:`KernelModel` (fatality model, shelter probability); ``grid``:
@@ -647,7 +647,9 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
     fills ``impact_cell[o:o+K]`` (flat cell, -1 outside) and ``p_fatal[o:o+K]`` (P(F), for a glide times
     its crash area over |A_i|: the weight of the run in every estimator), adds the
     flight's FN sums to ``fn[i]`` (:func:`_poisson_tails`, scratch ``terms``), uses row
-    ``_RUN_MU`` of ``runs`` as scratch.  Returns (n_outside, Σ P(F), Σ X, Σ X²) with X = P(F)·ρ.
+    ``_RUN_MU`` of ``runs``, ``energy`` (≥ K) and ``pf_work`` ((3, ≥ K), for
+    :func:`uastpr.fatality._p_fatality_many`) as scratch.  Returns (n_outside, Σ P(F), Σ X, Σ X²)
+    with X = P(F)·ρ.
     """
     fa, fb = model.fatality_a_j, model.fatality_b
     unshelt = 1.0 - model.shelter_probability
@@ -659,7 +661,7 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
     s_x = 0.0
     s_x2 = 0.0
     area = cell * cell
-    # pass 1: every run's cell, and its persons gathered into p_fatal (overwritten by pass 2): a
+    # pass 1: every run's cell, and its persons gathered into mus (overwritten by pass 3): a
     # short loop, so that many cache misses into the cell table are in flight at once
     for k in range(o, o + K):
         xi = runs[_RUN_X, k]
@@ -669,16 +671,20 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
         if 0 <= col < ncols and 0 <= row < nrows:
             c = row * ncols + col
             impact_cell[k] = c
-            p_fatal[k] = population[c]
+            mus[k - o] = population[c]
         else:
             impact_cell[k] = -1
             n_out += 1
+    # pass 2: impact energies, and their P(F) into p_fatal by the vectorised formula
     for k in range(o, o + K):
-        e = 0.5 * runs[_RUN_MASS, k] * (runs[_RUN_VX, k] ** 2 + runs[_RUN_VY, k] ** 2 + runs[_RUN_VZ, k] ** 2)
-        pf = _p_fatality(e, fa, fb)
+        vx, vy, vz = runs[_RUN_VX, k], runs[_RUN_VY, k], runs[_RUN_VZ, k]
+        energy[k - o] = 0.5 * runs[_RUN_MASS, k] * (vx ** 2 + vy ** 2 + vz ** 2)
+    _p_fatality_many(energy[:K], fa, fb, p_fatal[o:o + K], pf_work)
+    for k in range(o, o + K):
+        pf = p_fatal[k]
         if runs[_RUN_MODE, k] == MODE_GLIDE:  # a glide's crash area is its own (docs/model.md §5)
             pf *= runs[_RUN_AREA, k] / planform
-        persons = p_fatal[k]
+        persons = mus[k - o]
         p_fatal[k] = pf
         s_pf += pf
         if impact_cell[k] >= 0:
@@ -833,6 +839,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
         p_fatal = np.empty(cap)
         offs = np.empty(cap + 1, dtype=np.int64)
         terms = np.empty((fn_max + _POISSON_TERMS + 1, _POISSON_BLOCK))
+        energy, pf_work = np.empty(cap), np.empty((3, cap))
         touched = np.empty(kmax, dtype=np.int64)
         patch = smooth_patch_cells(model.nav_sigma_h_m, grid.cell) if smoothed else 1
         touched_s = np.empty(min(kmax * patch * patch, grid.nrows * grid.ncols) if smoothed else 1, dtype=np.int64)
@@ -854,7 +861,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
                 Ki = K[i]
                 o = offs[i - i0]
                 nout, spf, sx, sx2 = _score_runs(model, grid, i, Ki, planform[i], population, runs, o, impact_cell,
-                                                 p_fatal, fn, terms)
+                                                 p_fatal, fn, terms, energy, pf_work)
                 n_outside[i] = nout
                 sum_pf[i] = spf
                 sum_x[i] = sx
@@ -1048,7 +1055,8 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
                runs, 0, int(first_run))
     _descend_buffer(runs, K, model)
     _score_runs(model, _kernel_grid(grid), 0, K, float(planform_area),
-                np.ascontiguousarray(population, dtype=np.float64).ravel(), runs, 0, impact_cell, p_fatal, fn, terms)
+                np.ascontiguousarray(population, dtype=np.float64).ravel(), runs, 0, impact_cell, p_fatal, fn, terms,
+                np.empty(K), np.empty((3, K)))
     df = pd.DataFrame({c: runs[r].copy() for c, r in _RUN_COLUMNS.items()})
     df["energy_j"] = 0.5 * df["mass_kg"] * (df["vx_ms"] ** 2 + df["vy_ms"] ** 2 + df["vz_ms"] ** 2)
     glide = runs[_RUN_MODE] == MODE_GLIDE
