@@ -395,9 +395,9 @@ def _land_many(q, nq, qrun, out):
     of run ``qrun[c]``): ``out[qrun[c]] = _land(*q[:, c])``, bit for bit.
 
     The same arithmetic in branch-free loops over the queue, which LLVM vectorises: Newton's
-    iteration runs ``_NEWTON_MAX`` times for every column, a column keeping its θ once its
-    correction has fallen below 1e-10 (where ``_land`` leaves its loop), and the start guess is
-    chosen by a select.
+    iteration runs for every column until every column has stopped (at most ``_NEWTON_MAX``
+    times), a column keeping its θ once its correction has fallen below 1e-10 (where ``_land``
+    leaves its loop), and the start guess is chosen by a select.
     """
     th, done, c0 = q[_Q_TH], q[_Q_DONE], q[_Q_C:_Q_C + 6]
     for c in range(nq):
@@ -408,11 +408,16 @@ def _land_many(q, nq, qrun, out):
         th[c] = _newton_start(h, z, vz, az, z1)
         done[c] = 0.0
     for _ in range(_NEWTON_MAX):
+        n_done = 0
         for c in range(nq):
             tn, d = _newton_step(th[c], c0[0, c], c0[1, c], c0[2, c], c0[3, c], c0[4, c], c0[5, c])
             dn = done[c]
             th[c] = th[c] if dn != 0.0 else tn
-            done[c] = 1.0 if (dn != 0.0) | (abs(d) < _NEWTON_TOL) else 0.0
+            now = (dn != 0.0) | (abs(d) < _NEWTON_TOL)
+            done[c] = 1.0 if now else 0.0
+            n_done += now
+        if n_done == nq:  # every column has stopped: more iterations would change nothing
+            break
     for c in range(nq):
         i = qrun[c]
         out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _impact_at(
@@ -565,10 +570,14 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     shear_on = alpha != 0.0
     cf, fo = _shear_coefs(table)
     w = np.zeros(_ROWS * L)
-    run = np.full(L, -2, np.int64)  # run in lane j; -2: the lane wants one, -1: idle (none left)
+    run = np.full(L, -1, np.int64)  # run in lane j; -1: idle (none left)
+    free = np.arange(L)  # free[:nfree]: the lanes that want a run, in lane order
+    nfree = L
     lanes = run.size
     nxt = 0
-    pre = np.empty((5, n))  # every run's start acceleration, drag rate and rate floor, in one SIMD loop
+    # every run's start acceleration, drag rate, rate floor and whether its apex lets it take a
+    # lane, in one SIMD loop
+    pre = np.empty((6, n))
     for i in range(n):
         zi = max(z[i], 0.0)
         k = kdrag[i]
@@ -578,61 +587,65 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
         pre[2, i] = az
         pre[3, i] = rate
         pre[4, i] = math.sqrt(gravity_ms2 * k)
+        up = max(vz[i], 0.0)
+        pre[5, i] = 1.0 if zi + up * up / (2.0 * gravity_ms2) <= _LANE_APEX_MAX_M else 0.0
     q = np.empty((_Q_ROWS, _QUEUE))  # landed runs not yet landed (``_land_many``)
     qrun = np.empty(_QUEUE, np.int64)
     nq = 0
+    active = 0  # lanes with a run
     while True:
-        active = 0
-        for j in range(L):
-            if run[j] == -2:
-                run[j] = -1
-                while nxt < n:
-                    i = nxt
-                    nxt += 1
-                    zi = max(z[i], 0.0)
-                    if zi == 0.0 and vz[i] <= 0.0:
-                        out[i, 0], out[i, 1], out[i, 2] = x[i], y[i], 0.0
-                        out[i, 3], out[i, 4], out[i, 5] = vx[i], vy[i], vz[i]
-                        continue
-                    up = max(vz[i], 0.0)
-                    if not zi + up * up / (2.0 * gravity_ms2) <= _LANE_APEX_MAX_M:
-                        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _descend(
-                            x[i], y[i], zi, vx[i], vy[i], vz[i], kdrag[i], wu_ref[i], wv_ref[i], alpha, z_ref,
-                            gravity_ms2, table)
-                        continue
-                    k, wu, wv = kdrag[i], wu_ref[i], wv_ref[i]
-                    w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j] = x[i], y[i], zi
-                    w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j] = vx[i], vy[i], vz[i]
-                    w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j] = pre[0, i], pre[1, i], pre[2, i]
-                    w[N + _RATE * L + j], w[N + _T * L + j] = pre[3, i], 0.0
-                    w[_K * L + j], w[_WU * L + j], w[_WV * L + j] = k, wu, wv
-                    w[_RMIN * L + j] = pre[4, i]
-                    run[j] = i
-                    break
-                if run[j] == -1:  # idle: no drag, far above everything, never lands
-                    for r in range(_T + 1):
-                        w[N + r * L + j] = 0.0
-                    w[N + _Z * L + j] = _IDLE_Z_M
-                    w[N + _AZ * L + j] = -gravity_ms2
-                    w[_K * L + j], w[_WU * L + j], w[_WV * L + j], w[_RMIN * L + j] = 0.0, 0.0, 0.0, 0.0
-            active += run[j] >= 0
+        for f in range(nfree):
+            j = free[f]
+            run[j] = -1
+            while nxt < n:
+                i = nxt
+                nxt += 1
+                zi = max(z[i], 0.0)
+                if zi == 0.0 and vz[i] <= 0.0:
+                    out[i, 0], out[i, 1], out[i, 2] = x[i], y[i], 0.0
+                    out[i, 3], out[i, 4], out[i, 5] = vx[i], vy[i], vz[i]
+                    continue
+                if pre[5, i] == 0.0:
+                    out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = _descend(
+                        x[i], y[i], zi, vx[i], vy[i], vz[i], kdrag[i], wu_ref[i], wv_ref[i], alpha, z_ref,
+                        gravity_ms2, table)
+                    continue
+                k, wu, wv = kdrag[i], wu_ref[i], wv_ref[i]
+                w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j] = x[i], y[i], zi
+                w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j] = vx[i], vy[i], vz[i]
+                w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j] = pre[0, i], pre[1, i], pre[2, i]
+                w[N + _RATE * L + j], w[N + _T * L + j] = pre[3, i], 0.0
+                w[_K * L + j], w[_WU * L + j], w[_WV * L + j] = k, wu, wv
+                w[_RMIN * L + j] = pre[4, i]
+                run[j] = i
+                break
+            if run[j] == -1:  # idle: no drag, far above everything, never lands
+                for r in range(_T + 1):
+                    w[N + r * L + j] = 0.0
+                w[N + _Z * L + j] = _IDLE_Z_M
+                w[N + _AZ * L + j] = -gravity_ms2
+                w[_K * L + j], w[_WU * L + j], w[_WV * L + j], w[_RMIN * L + j] = 0.0, 0.0, 0.0, 0.0
+            else:
+                active += 1
         if active == 0:
             _land_many(q, nq, qrun, out)
             return
         for r in range(N):  # end rows → start rows
             w[r] = w[N + r]
         _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on)
-        for j in range(L):
-            i = run[j]
-            if i < 0 or w[N + _Z * L + j] > 0.0:
-                continue
+        nfree = 0
+        for j in range(L):  # the lanes whose run crossed the ground, listed without a branch
+            free[nfree] = j
+            nfree += (run[j] >= 0) & (not w[N + _Z * L + j] > 0.0)
+        for f in range(nfree):
+            j = free[f]
             for r in range(_Q_X, _Q_AZ + 1):  # the step's start state, then its end state
                 q[r, nq] = w[(r - _Q_X) * L + j]
                 q[r + _Q_X1 - _Q_X, nq] = w[N + (r - _Q_X) * L + j]
             q[_Q_H, nq], q[_Q_T, nq] = w[_H * L + j], w[_T * L + j]
-            qrun[nq] = i
+            qrun[nq] = run[j]
             nq += 1
-            run[j] = -2
+            active -= 1
         if nq > _QUEUE - L:
             _land_many(q, nq, qrun, out)
             nq = 0

@@ -4,7 +4,9 @@
 ``E`` in joules, mid-point energy ``a`` (P = 1/2 at E = a) and log-scale spread ``b``
 (Blom et al. 2021 §6.1; He et al. 2022 eq. 13).  Defaults are Feinstein's fit,
 a = 101.6 J and b = 0.538; He et al. quote a = 103 J in their text, so ``a`` is a parameter.
-P = 0 at E = 0 (the limit of the formula).
+P = 0 at E = 0 (the limit of the formula).  ``_p_fatality`` is the scalar formula (libm ``log``
+and ``erfc``); ``_p_fatality_many`` evaluates an array of energies in SIMD loops for the crash
+kernel, to within 1e-14 relative of it where P ≥ 1e-6 (docs/model.md §5).
 """
 
 from __future__ import annotations

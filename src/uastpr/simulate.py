@@ -661,19 +661,20 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
     s_x = 0.0
     s_x2 = 0.0
     area = cell * cell
-    # pass 1: every run's cell, and its persons gathered into mus (overwritten by pass 3): a
-    # short loop, so that many cache misses into the cell table are in flight at once
+    # pass 1: every run's cell (a SIMD loop), then its persons gathered into mus (overwritten by
+    # pass 3) by a loop short enough that many cache misses into the cell table are in flight at once
     for k in range(o, o + K):
         xi = runs[_RUN_X, k]
         yi = runs[_RUN_Y, k]
         col = int(math.floor((xi - xmin) / cell))
         row = int(math.floor((ymax - yi) / cell))
-        if 0 <= col < ncols and 0 <= row < nrows:
-            c = row * ncols + col
-            impact_cell[k] = c
+        inside = (0 <= col) & (col < ncols) & (0 <= row) & (row < nrows)
+        impact_cell[k] = row * ncols + col if inside else -1
+    for k in range(o, o + K):
+        c = impact_cell[k]
+        if c >= 0:
             mus[k - o] = population[c]
         else:
-            impact_cell[k] = -1
             n_out += 1
     # pass 2: impact energies, and their P(F) into p_fatal by the vectorised formula
     for k in range(o, o + K):
