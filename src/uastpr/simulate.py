@@ -980,11 +980,13 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     blocks = max(1, int(threads))
     cell_sums = np.empty((blocks, grid.nrows * grid.ncols, _CELL_COLS))
     _init_tables(cell_sums, np.ascontiguousarray(population, dtype=np.float64).ravel())
-    # the output grids, allocated (and their pages touched) with the tables, before the kernel
+    # the output grids, allocated (and their pages touched: one write per 4 KiB page) with the
+    # tables, before the kernel, so that a machine short of memory fails here; _collect_grids
+    # writes every element
     log1m_ir, sum_ir = np.empty(grid.nrows * grid.ncols), np.empty(grid.nrows * grid.ncols)
     group_ir = np.empty((N_GROUPS, grid.nrows * grid.ncols))
     for a in (log1m_ir, sum_ir, group_ir):
-        a.fill(0.0)
+        a.reshape(-1)[::512] = 0.0
     out = KernelOut(np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, params.fn_max)))
     model, segments, kgrid = _kernel_model(params), _kernel_segments(profiles), _kernel_grid(grid)
     total = int(K.sum())
