@@ -456,11 +456,12 @@ def _descend(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, gravity_m
         x, y, z, vx, vy, vz, ax, ay, az = x1, y1, z1, ux, uy, uz, bx, by, bz
 
 
-# Rows of the lane work array of ``_descend_many`` (row r of lane j at ``r * _LANES + j``):
-# the state at the start of the step, the state at its end, the run's parameters, and the
-# Runge-Kutta stages (probe velocities v2, v3, v4 and stage accelerations k2, k3).
+# Rows of the lane work array of ``_descend_many`` (row r of lane j at ``r * _LANES + j``): two
+# blocks of the 11 state rows (``_X`` … ``_T``, then the same at ``_NEW``), which take turns as
+# the state at the start of a step and at its end, the run's parameters, and the Runge-Kutta
+# stages (probe velocities v2, v3, v4 and stage accelerations k2, k3).
 _X, _Y, _Z, _VX, _VY, _VZ, _AX, _AY, _AZ, _RATE, _T = range(11)
-_NEW = 11  # the same 11 rows at the end of the step (t: start time + h)
+_NEW = 11  # the second block of the 11 state rows
 _H = 22  # step length
 _K, _WU, _WV, _RMIN = 23, 24, 25, 26
 _V2, _K2, _V3, _K3, _V4 = 27, 30, 33, 36, 39  # three rows each (x, y, z)
@@ -469,11 +470,15 @@ _ROWS = 42
 _IDLE_Z_M = 1e12
 
 
-@njit
-def _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on):
-    """One RK4 step of every lane of the work array ``w`` (rows ``_X`` … ``_V4``, see above), start
-    rows → end rows, with the arithmetic of ``_rk4``; ``cf, fo`` the shear coefficients,
-    ``gravity_ms2`` g, ``shear_on`` the wind-floor stop.
+@_inline
+def _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on, S, E):
+    """One RK4 step of every lane of the work array ``w`` (rows ``_X`` … ``_V4``, see above), from
+    the state rows at offset ``S`` to those at offset ``E`` (0 and ``_NEW * _LANES``, one way or
+    the other), with the arithmetic of ``_rk4``; ``cf, fo`` the shear coefficients,
+    ``gravity_ms2`` g, ``shear_on`` the wind-floor stop.  Inlined into ``_lanes_step_ab`` and
+    ``_lanes_step_ba``, where the offsets are constants (LLVM vectorises the loops only when it
+    can see that the rows they write and read do not overlap), so that ``_descend_many`` swaps
+    the two state blocks instead of copying one into the other after each step.
 
     One branch-free loop over the lanes per stage, which LLVM vectorises; short loop bodies
     let the CPU overlap the long dependency chain of one stage (shear polynomial, square root)
@@ -482,65 +487,76 @@ def _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on):
     instead of vectorising it.
     """
     L = _LANES
-    N = _NEW * L
     for j in range(lanes):  # step size, stage 2 velocity
-        h = _step_size(w[_Z * L + j], w[_VZ * L + j], w[_AX * L + j], w[_AY * L + j], w[_AZ * L + j], w[_RATE * L + j],
-                       w[_RMIN * L + j], shear_on, gravity_ms2)
+        h = _step_size(w[S + _Z * L + j], w[S + _VZ * L + j], w[S + _AX * L + j], w[S + _AY * L + j],
+                       w[S + _AZ * L + j], w[S + _RATE * L + j], w[_RMIN * L + j], shear_on, gravity_ms2)
         w[_H * L + j] = h
         hh = 0.5 * h
-        w[(_V2 + 0) * L + j] = w[_VX * L + j] + hh * w[_AX * L + j]
-        w[(_V2 + 1) * L + j] = w[_VY * L + j] + hh * w[_AY * L + j]
-        w[(_V2 + 2) * L + j] = w[_VZ * L + j] + hh * w[_AZ * L + j]
+        w[(_V2 + 0) * L + j] = w[S + _VX * L + j] + hh * w[S + _AX * L + j]
+        w[(_V2 + 1) * L + j] = w[S + _VY * L + j] + hh * w[S + _AY * L + j]
+        w[(_V2 + 2) * L + j] = w[S + _VZ * L + j] + hh * w[S + _AZ * L + j]
     for j in range(lanes):  # stage 2 acceleration, stage 3 velocity
         hh = 0.5 * w[_H * L + j]
-        z2 = w[_Z * L + j] + hh * w[_VZ * L + j]
+        z2 = w[S + _Z * L + j] + hh * w[S + _VZ * L + j]
         kx, ky, kz, _ = _drag(_shear_poly(z2, cf, fo), w[(_V2 + 0) * L + j], w[(_V2 + 1) * L + j],
                               w[(_V2 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         w[(_K2 + 0) * L + j] = kx
         w[(_K2 + 1) * L + j] = ky
         w[(_K2 + 2) * L + j] = kz
-        w[(_V3 + 0) * L + j] = w[_VX * L + j] + hh * kx
-        w[(_V3 + 1) * L + j] = w[_VY * L + j] + hh * ky
-        w[(_V3 + 2) * L + j] = w[_VZ * L + j] + hh * kz
+        w[(_V3 + 0) * L + j] = w[S + _VX * L + j] + hh * kx
+        w[(_V3 + 1) * L + j] = w[S + _VY * L + j] + hh * ky
+        w[(_V3 + 2) * L + j] = w[S + _VZ * L + j] + hh * kz
     for j in range(lanes):  # stage 3 acceleration, stage 4 velocity
         h = w[_H * L + j]
-        z3 = w[_Z * L + j] + (0.5 * h) * w[(_V2 + 2) * L + j]
+        z3 = w[S + _Z * L + j] + (0.5 * h) * w[(_V2 + 2) * L + j]
         kx, ky, kz, _ = _drag(_shear_poly(z3, cf, fo), w[(_V3 + 0) * L + j], w[(_V3 + 1) * L + j],
                               w[(_V3 + 2) * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         w[(_K3 + 0) * L + j] = kx
         w[(_K3 + 1) * L + j] = ky
         w[(_K3 + 2) * L + j] = kz
-        w[(_V4 + 0) * L + j] = w[_VX * L + j] + h * kx
-        w[(_V4 + 1) * L + j] = w[_VY * L + j] + h * ky
-        w[(_V4 + 2) * L + j] = w[_VZ * L + j] + h * kz
+        w[(_V4 + 0) * L + j] = w[S + _VX * L + j] + h * kx
+        w[(_V4 + 1) * L + j] = w[S + _VY * L + j] + h * ky
+        w[(_V4 + 2) * L + j] = w[S + _VZ * L + j] + h * kz
     for j in range(lanes):  # stage 4 acceleration, the new state
         h = w[_H * L + j]
-        z = w[_Z * L + j]
+        z = w[S + _Z * L + j]
         v4x = w[(_V4 + 0) * L + j]
         v4y = w[(_V4 + 1) * L + j]
         v4z = w[(_V4 + 2) * L + j]
         k4x, k4y, k4z, _ = _drag(_shear_poly(z + h * w[(_V3 + 2) * L + j], cf, fo), v4x, v4y, v4z,
                                  w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
         h6 = h * (1.0 / 6.0)
-        w[N + _X * L + j] = w[_X * L + j] + h6 * (w[_VX * L + j]
+        w[E + _X * L + j] = w[S + _X * L + j] + h6 * (w[S + _VX * L + j]
                                                   + 2.0 * (w[(_V2 + 0) * L + j] + w[(_V3 + 0) * L + j]) + v4x)
-        w[N + _Y * L + j] = w[_Y * L + j] + h6 * (w[_VY * L + j]
+        w[E + _Y * L + j] = w[S + _Y * L + j] + h6 * (w[S + _VY * L + j]
                                                   + 2.0 * (w[(_V2 + 1) * L + j] + w[(_V3 + 1) * L + j]) + v4y)
-        w[N + _Z * L + j] = z + h6 * (w[_VZ * L + j] + 2.0 * (w[(_V2 + 2) * L + j] + w[(_V3 + 2) * L + j]) + v4z)
-        w[N + _VX * L + j] = w[_VX * L + j] + h6 * (w[_AX * L + j]
+        w[E + _Z * L + j] = z + h6 * (w[S + _VZ * L + j] + 2.0 * (w[(_V2 + 2) * L + j] + w[(_V3 + 2) * L + j]) + v4z)
+        w[E + _VX * L + j] = w[S + _VX * L + j] + h6 * (w[S + _AX * L + j]
                                                     + 2.0 * (w[(_K2 + 0) * L + j] + w[(_K3 + 0) * L + j]) + k4x)
-        w[N + _VY * L + j] = w[_VY * L + j] + h6 * (w[_AY * L + j]
+        w[E + _VY * L + j] = w[S + _VY * L + j] + h6 * (w[S + _AY * L + j]
                                                     + 2.0 * (w[(_K2 + 1) * L + j] + w[(_K3 + 1) * L + j]) + k4y)
-        w[N + _VZ * L + j] = w[_VZ * L + j] + h6 * (w[_AZ * L + j]
+        w[E + _VZ * L + j] = w[S + _VZ * L + j] + h6 * (w[S + _AZ * L + j]
                                                     + 2.0 * (w[(_K2 + 2) * L + j] + w[(_K3 + 2) * L + j]) + k4z)
-        w[N + _T * L + j] = w[_T * L + j] + h
+        w[E + _T * L + j] = w[S + _T * L + j] + h
     for j in range(lanes):  # acceleration at the end of the step
-        bx, by, bz, rate = _drag(_shear_poly(w[N + _Z * L + j], cf, fo), w[N + _VX * L + j], w[N + _VY * L + j],
-                                 w[N + _VZ * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
-        w[N + _AX * L + j] = bx
-        w[N + _AY * L + j] = by
-        w[N + _AZ * L + j] = bz
-        w[N + _RATE * L + j] = rate
+        bx, by, bz, rate = _drag(_shear_poly(w[E + _Z * L + j], cf, fo), w[E + _VX * L + j], w[E + _VY * L + j],
+                                 w[E + _VZ * L + j], w[_K * L + j], w[_WU * L + j], w[_WV * L + j], gravity_ms2)
+        w[E + _AX * L + j] = bx
+        w[E + _AY * L + j] = by
+        w[E + _AZ * L + j] = bz
+        w[E + _RATE * L + j] = rate
+
+
+@njit
+def _lanes_step_ab(w, lanes, cf, fo, gravity_ms2, shear_on):
+    """``_lanes_step`` from the rows at 0 to the rows at ``_NEW * _LANES``."""
+    _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on, 0, _NEW * _LANES)
+
+
+@njit
+def _lanes_step_ba(w, lanes, cf, fo, gravity_ms2, shear_on):
+    """``_lanes_step`` from the rows at ``_NEW * _LANES`` to the rows at 0."""
+    _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on, _NEW * _LANES, 0)
 
 
 @njit
@@ -551,10 +567,11 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     ``alpha, z_ref, gravity_ms2, table`` as for ``_descend``; ``out``: (n, 6), any strides.
 
     ``_LANES`` runs are in flight at once in a structure-of-arrays work array; each step is a
-    few branch-free loops over the lanes (``_lanes_step``, SIMD-vectorised by LLVM), then a
-    scalar pass queues the runs whose step crossed the ground, and the lanes they free take
-    the next runs; the queue is landed by ``_land_many`` (``_land``'s arithmetic) whenever it
-    could not take another step's landings, and at the end.  Every lane does the arithmetic of
+    few branch-free loops over the lanes (``_lanes_step``, SIMD-vectorised by LLVM; the two
+    blocks of state rows swap roles each step), then a branch-free pass lists the lanes whose
+    step crossed the ground, their runs are queued, and those lanes take the next runs; the
+    queue is landed by ``_land_many`` (``_land``'s arithmetic) whenever it could not take
+    another step's landings, and at the end.  Every lane does the arithmetic of
     ``_descend`` (no fast-math), so each result equals ``_descend``'s bit for bit, whatever the
     other runs in the call.  Runs that impact at once are written directly, and runs whose
     vacuum apex is above ``_LANE_APEX_MAX_M`` go to ``_descend`` itself.  The start accelerations
@@ -593,6 +610,7 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
     qrun = np.empty(_QUEUE, np.int64)
     nq = 0
     active = 0  # lanes with a run
+    S, E = N, 0  # offsets of the start and the end rows of a step (they swap before each)
     while True:
         for f in range(nfree):
             j = free[f]
@@ -611,38 +629,40 @@ def _descend_many(x, y, z, vx, vy, vz, kdrag, wu_ref, wv_ref, alpha, z_ref, grav
                         gravity_ms2, table)
                     continue
                 k, wu, wv = kdrag[i], wu_ref[i], wv_ref[i]
-                w[N + _X * L + j], w[N + _Y * L + j], w[N + _Z * L + j] = x[i], y[i], zi
-                w[N + _VX * L + j], w[N + _VY * L + j], w[N + _VZ * L + j] = vx[i], vy[i], vz[i]
-                w[N + _AX * L + j], w[N + _AY * L + j], w[N + _AZ * L + j] = pre[0, i], pre[1, i], pre[2, i]
-                w[N + _RATE * L + j], w[N + _T * L + j] = pre[3, i], 0.0
+                w[E + _X * L + j], w[E + _Y * L + j], w[E + _Z * L + j] = x[i], y[i], zi
+                w[E + _VX * L + j], w[E + _VY * L + j], w[E + _VZ * L + j] = vx[i], vy[i], vz[i]
+                w[E + _AX * L + j], w[E + _AY * L + j], w[E + _AZ * L + j] = pre[0, i], pre[1, i], pre[2, i]
+                w[E + _RATE * L + j], w[E + _T * L + j] = pre[3, i], 0.0
                 w[_K * L + j], w[_WU * L + j], w[_WV * L + j] = k, wu, wv
                 w[_RMIN * L + j] = pre[4, i]
                 run[j] = i
                 break
             if run[j] == -1:  # idle: no drag, far above everything, never lands
                 for r in range(_T + 1):
-                    w[N + r * L + j] = 0.0
-                w[N + _Z * L + j] = _IDLE_Z_M
-                w[N + _AZ * L + j] = -gravity_ms2
+                    w[E + r * L + j] = 0.0
+                w[E + _Z * L + j] = _IDLE_Z_M
+                w[E + _AZ * L + j] = -gravity_ms2
                 w[_K * L + j], w[_WU * L + j], w[_WV * L + j], w[_RMIN * L + j] = 0.0, 0.0, 0.0, 0.0
             else:
                 active += 1
         if active == 0:
             _land_many(q, nq, qrun, out)
             return
-        for r in range(N):  # end rows → start rows
-            w[r] = w[N + r]
-        _lanes_step(w, lanes, cf, fo, gravity_ms2, shear_on)
+        S, E = E, S  # the last step's end rows are this step's start rows
+        if S == 0:
+            _lanes_step_ab(w, lanes, cf, fo, gravity_ms2, shear_on)
+        else:
+            _lanes_step_ba(w, lanes, cf, fo, gravity_ms2, shear_on)
         nfree = 0
         for j in range(L):  # the lanes whose run crossed the ground, listed without a branch
             free[nfree] = j
-            nfree += (run[j] >= 0) & (not w[N + _Z * L + j] > 0.0)
+            nfree += (run[j] >= 0) & (not w[E + _Z * L + j] > 0.0)
         for f in range(nfree):
             j = free[f]
             for r in range(_Q_X, _Q_AZ + 1):  # the step's start state, then its end state
-                q[r, nq] = w[(r - _Q_X) * L + j]
-                q[r + _Q_X1 - _Q_X, nq] = w[N + (r - _Q_X) * L + j]
-            q[_Q_H, nq], q[_Q_T, nq] = w[_H * L + j], w[_T * L + j]
+                q[r, nq] = w[S + (r - _Q_X) * L + j]
+                q[r + _Q_X1 - _Q_X, nq] = w[E + (r - _Q_X) * L + j]
+            q[_Q_H, nq], q[_Q_T, nq] = w[_H * L + j], w[S + _T * L + j]
             qrun[nq] = run[j]
             nq += 1
             active -= 1
