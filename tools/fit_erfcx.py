@@ -31,10 +31,13 @@ def coefficients(K: float, degree: int, nodes: int = 80) -> list[float]:
 
 
 def clenshaw(c, y):
+    """Σ c_n T_n(y) by Clenshaw's recurrence, in the order of operations of
+    ``fatality._p_fatality_many``."""
+    y2 = 2.0 * y
     b1 = b2 = 0.0
     for cn in c[:0:-1]:
-        b1, b2 = 2.0 * y * b1 - b2 + cn, b1
-    return y * b1 - b2 + c[0]
+        b1, b2 = y2 * b1 + (cn - b2), b1
+    return y * b1 + (c[0] - b2)
 
 
 def main(K: float = 4.0, degree: int = 24) -> None:
@@ -45,10 +48,10 @@ def main(K: float = 4.0, degree: int = 24) -> None:
     err = max(abs(clenshaw(c, (t - K) / (t + K)) / float(mp.exp(mp.mpf(t) ** 2) * mp.erfc(mp.mpf(t))) - 1.0)
               for t in ts)
     print(f"K = {K}, degree {degree}: max relative error {err:.2e} on 0 <= t <= 30")
-    print("_ERFCX_C = (")
+    print("_ERFCX_C = np.array([")
     for i in range(0, len(c), 3):
         print("    " + " ".join(f"{x!r}," for x in c[i:i + 3]))
-    print(")")
+    print("])")
 
 
 if __name__ == "__main__":

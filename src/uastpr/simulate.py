@@ -681,6 +681,7 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
         vx, vy, vz = runs[_RUN_VX, k], runs[_RUN_VY, k], runs[_RUN_VZ, k]
         energy[k - o] = 0.5 * runs[_RUN_MASS, k] * (vx ** 2 + vy ** 2 + vz ** 2)
     _p_fatality_many(energy[:K], fa, fb, p_fatal[o:o + K], pf_work)
+    # pass 3: a glide's own crash area, the CGRf sums and the Poisson means (into mus)
     for k in range(o, o + K):
         pf = p_fatal[k]
         if runs[_RUN_MODE, k] == MODE_GLIDE:  # a glide's crash area is its own (docs/model.md §5)
