@@ -51,3 +51,105 @@ def unmix64(z: int) -> int:
     z = _unxorshift(z, 27)
     z = (z * pow(0xBF58476D1CE4E5B9, -1, 1 << 64)) & MASK
     return _unxorshift(z, 30)
+
+
+# ----------------------------------------------------------------------------- path estimators
+# The NumPy estimators of stored runs as they stood before the estimator core
+# (uastpr.estimator.PathEstimator): bincounts over all runs at once, the histogram estimator
+# only.  The core's histogram must equal them bit for bit (tests/test_estimator_core.py).
+
+import numpy as np  # noqa: E402
+from scipy.stats import poisson  # noqa: E402
+
+from uastpr import estimator as _core  # noqa: E402
+from uastpr.fatality import p_fatality  # noqa: E402
+
+
+def area_weighted(pf, run_area_factor):
+    """P(F) of stored runs times their crash area over |A_i| (``run_area_factor``; None or a
+    run of factor 1: P(F) unchanged, bit for bit), as the kernel weights a glide's run."""
+    return pf if run_area_factor is None else pf * np.asarray(run_area_factor, dtype=float)
+
+
+def path_cell_ir(run_path, run_cell, pf, p_crash, planform_m2, n_runs, grid):
+    """One flight's IR contribution R_I^i(j) per (path i, cell j) it reaches, from stored runs:
+    ``(path, cell, r)`` with ``r = P(e|i)·|A_i| / (|G| K_i) · Σ_k 1[s_k ∈ G_j] P(F_k)`` (Blom Eq. (4.4)),
+    sorted by path then cell; runs outside the grid (cell −1) are dropped."""
+    run_path = np.asarray(run_path, dtype=np.int64)
+    run_cell = np.asarray(run_cell, dtype=np.int64)
+    inside = run_cell >= 0
+    ncell = grid.nrows * grid.ncols
+    uniq, inv = np.unique(run_path[inside] * ncell + run_cell[inside], return_inverse=True)
+    s = np.bincount(inv, weights=np.asarray(pf, dtype=float)[inside])
+    up, uc = np.divmod(uniq, ncell)
+    A = np.asarray(planform_m2, dtype=float)
+    K = np.asarray(n_runs, dtype=float)
+    return up, uc, np.asarray(p_crash, dtype=float)[up] * A[up] / (grid.cell_area * K[up]) * s
+
+
+def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2,
+                       population, grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
+                       shelter_probability: float, fn_max: int, flight_id=None, seed: int = 0, run_area_factor=None):
+    """Per-path p_crash, CGRf, its variance and FN, and the IR grids, from stored runs.
+
+    With ``flight_id`` (per path) and ``seed``, also the replicate grids ``group_ir``
+    (:func:`uastpr._core.run_group`; the runs of a path stored in run order, paths in order).
+    ``run_area_factor``: each run's crash area over its path's |A_i| (a glide's own; None: 1).
+    """
+    run_path = np.asarray(run_path, dtype=np.int64)
+    run_cell = np.asarray(run_cell, dtype=np.int64)
+    T = np.asarray(duration_s, dtype=float)
+    K = np.asarray(n_runs, dtype=float)
+    w = np.asarray(weight, dtype=float)
+    A = np.asarray(planform_m2, dtype=float)
+    p_crash = _core.p_crash(failure_rate_per_h, T)
+    pf = area_weighted(p_fatality(np.asarray(run_energy, dtype=float), fatality_a_j, fatality_b), run_area_factor)
+    inside = run_cell >= 0
+    dens = np.zeros(run_cell.size)
+    dens[inside] = np.asarray(population, dtype=float).ravel()[run_cell[inside]] / grid.cell_area
+    x = pf * dens
+    sx = np.bincount(run_path, weights=x, minlength=n_paths)
+    sx2 = np.bincount(run_path, weights=x * x, minlength=n_paths)
+    cgrf, cgrf_var = _core.cgrf_estimate(p_crash, A, shelter_probability, sx, sx2, K)
+    mu = dens * (1.0 - shelter_probability) * A[run_path] * pf
+    fn = np.empty((n_paths, fn_max))
+    for n in range(1, fn_max + 1):
+        fn[:, n - 1] = np.bincount(run_path, weights=poisson.sf(n - 1, mu), minlength=n_paths) * p_crash / K
+    # IR: per (path, cell) contributions of one flight, then log1p per path and cell
+    ncell = grid.nrows * grid.ncols
+    up, uc, r = path_cell_ir(run_path, run_cell, pf, p_crash, A, K, grid)
+    log1m = np.bincount(uc, weights=w[up] * np.log1p(-r), minlength=ncell).reshape(grid.shape)
+    lin = np.bincount(uc, weights=w[up] * r, minlength=ncell).reshape(grid.shape)
+    group_ir = None
+    if flight_id is not None:
+        if np.any(np.diff(run_path) < 0):
+            raise ValueError("stored runs must be in path order to place them in the replicate groups")
+        first = np.concatenate([[0], np.cumsum(np.bincount(run_path, minlength=n_paths))[:-1]])
+        k = np.arange(run_path.size) - first[run_path]
+        g = _core.run_group(seed, np.asarray(flight_id, dtype=np.int64)[run_path], k)
+        term = (w * p_crash * A / (grid.cell_area * K))[run_path] * pf
+        group_ir = np.bincount(g[inside] * ncell + run_cell[inside], weights=term[inside],
+                               minlength=_core.N_GROUPS * ncell).reshape(_core.N_GROUPS, *grid.shape)
+    return {"p_crash": p_crash, "cgrf": cgrf, "cgrf_var": cgrf_var, "fn": fn, "log1m_ir": log1m, "sum_ir": lin,
+            "group_ir": group_ir,
+            "n_outside": np.bincount(run_path, weights=~inside, minlength=n_paths).astype(np.int64),
+            "sum_pf": np.bincount(run_path, weights=pf, minlength=n_paths)}
+
+
+
+
+def track_density(runs: dict, density, grid, piece_m: float) -> np.ndarray:
+    """Per stored run, the density (per m², ``density`` per flat cell) the track estimator scores
+    it with: the length-weighted mean over the cells of its piece of footprint (its cell for a
+    point footprint, 0 outside), one run at a time in Python."""
+    density = np.asarray(density, dtype=float).ravel()
+    out = np.zeros(runs["run_cell"].size)
+    for q in range(out.size):
+        x0, y0, x1, y1, at = (float(runs[k][q]) for k in _core.LINE_ARRAYS)
+        if x0 == x1 and y0 == y1:
+            c = int(runs["run_cell"][q])
+            out[q] = density[c] if c >= 0 else 0.0
+            continue
+        cells, frac = _core.line_cells(_core._piece(x0, y0, x1, y1, at, piece_m), grid)
+        out[q] = float(np.sum(frac * density[cells]))
+    return out

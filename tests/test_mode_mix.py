@@ -122,7 +122,7 @@ def test_ballistic_runs_of_a_mix_equal_the_same_runs_without_it():
 def test_a_glides_crash_area_weights_its_run_alike_in_the_kernel_and_the_stored_runs():
     """The stored-run estimators (He paths, sweeps) with the runs' area factors reproduce the
     kernel's per-flight results for a glide mix."""
-    from uastpr.reuse import estimate_from_runs
+    from uastpr.estimator import estimate_runs as estimate_from_runs
 
     wing = _ua(SMALL, {"ballistic": 0.4, "gliding": 0.6}, glide=GLIDE)
     pop = np.random.default_rng(2).uniform(0, 0.5, GRID.shape)

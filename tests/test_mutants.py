@@ -26,5 +26,5 @@ def test_the_list_covers_the_physics_and_the_estimators():
     mod = _mutants()
     modules = {m.module for m in mod.MUTANTS}
     assert len(mod.MUTANTS) >= 40
-    assert {"descent", "fatality", "simulate", "profile", "rng", "demand", "census", "wind", "indicators", "reuse",
+    assert {"descent", "fatality", "simulate", "profile", "rng", "demand", "census", "wind", "indicators", "estimator",
             "store", "stages.indicators"} <= modules

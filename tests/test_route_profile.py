@@ -124,7 +124,7 @@ def test_uniform_population_level_cruise_is_flat():
 
 
 def test_route_profiles_of_stored_runs_equal_the_reuse_estimates():
-    from uastpr.reuse import estimate_from_runs
+    from uastpr.estimator import estimate_runs as estimate_from_runs
 
     params = _params()
     lines = [np.array([HUB, (1600.0, 2500.0), (2500.0, 2500.0)]), np.array([HUB, (400.0, 1200.0)]),
@@ -170,21 +170,19 @@ def test_profile_he_routes_stage(tmp_path):
     from uastpr.figures_routes import route_profiles_figure
     from uastpr.io import write_raster
     from uastpr.stages.map import PROFILE_KEYS, plot_route_profiles, profile_he_routes
-    from uastpr.stages.simulate import chunk_from_runs
+    from uastpr.stages.simulate import chunk_from_runs, path_runs
 
     params = _params()
     lines = [np.array([HUB, (1600.0, 2500.0), (2500.0, 2500.0)]), np.array([HUB, (400.0, 1200.0)])]
     prof = build_profiles(lines, np.full(2, CFG["demand"]["he"]["payload_kg"]), SMALL, CFG["profile"])
     pop = np.random.default_rng(3).uniform(0.0, 0.6, GRID.shape)
     ids = np.array([2, 5])
-    runs = [crash_runs(prof, i, ids[i], SMALL["frontal_area_m2"], SMALL["planform_area_m2"], pop, GRID,
-                       dataclasses.replace(params, runs_per_second=2.0, runs_per_flight=None), CFG["seed"])
-            for i in range(2)]
-    per_run = {"run_path": np.concatenate([np.full(len(r), i, dtype=np.int32) for i, r in enumerate(runs)]),
-               "run_cell": np.concatenate([r["cell"].to_numpy() for r in runs]),
-               "run_energy_j": np.concatenate([r["energy_j"].to_numpy() for r in runs])}
+    K = np.ceil(prof.duration * 2.0 - 1e-9).astype(int)
+    runs = [path_runs(prof, i, ids[i], SMALL, pop, GRID, params, CFG["seed"], None, 0, K[i]) for i in range(2)]
+    per_run = {k: np.concatenate([r[k] for r in runs]) for k in runs[0]}
+    per_run["run_path"] = np.concatenate([np.full(K[i], i, dtype=np.int32) for i in range(2)])
     per_path = {"flight_id": ids, "weight": np.array([120.0, 40.0]), "duration_s": prof.duration,
-                "n_runs": np.array([len(r) for r in runs]), "planform_m2": np.full(2, SMALL["planform_area_m2"]),
+                "n_runs": K, "planform_m2": np.full(2, SMALL["planform_area_m2"]),
                 "ua_type": np.zeros(2, dtype=np.int8)}
     res = chunk_from_runs(per_run, per_path, pop, GRID, CFG)
     store.write_chunk(res, tmp_path / "sim.zarr", GRID, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
@@ -212,7 +210,13 @@ def test_profile_he_routes_stage(tmp_path):
     np.testing.assert_allclose(other["share"], table["share"], rtol=1e-8, atol=1e-12)
     assert sorted(table["route_id"].unique()) == ["r1-1_d2", "r1-1_d5"]
     g = table.groupby("dest_id")
-    np.testing.assert_allclose(g["cgrf"].sum().to_numpy(), res.cgrf, rtol=1e-7)   # CSV: 9 significant digits
+    # the profiles score each run at its drawn impact (the histogram's X, whatever the store's
+    # estimator): their sum is the histogram's CGRf of the same runs, and the store's track CGRf
+    # lies within the two estimates' errors
+    hist = chunk_from_runs(per_run, per_path, pop, GRID, {**CFG, "simulation": {**CFG["simulation"],
+                                                                                "path_estimator": "histogram"}})
+    np.testing.assert_allclose(g["cgrf"].sum().to_numpy(), hist.cgrf, rtol=1e-7)   # CSV: 9 significant digits
+    assert np.all(np.abs(hist.cgrf - res.cgrf) < 4 * np.sqrt(hist.cgrf_var + res.cgrf_var))
     np.testing.assert_allclose(g["share"].sum().to_numpy(), 1.0, rtol=1e-7)
     # the figure, panels ordered by the routes' share of the annual CGR (routes.geojson)
     routes = {"type": "FeatureCollection", "features": [

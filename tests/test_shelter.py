@@ -17,6 +17,7 @@ import pytest
 import rasterio
 from affine import Affine
 from he_case import write_od_and_wind, write_straight_paths
+from naive import track_density
 
 from uastpr import store
 from uastpr.config import ConfigError, config_subset, validate_config
@@ -211,14 +212,15 @@ def test_two_zone_raster_gives_the_closed_form_cgrf(city):
     simulate_he_ratio({**inputs, "shelter": d / "two.tif"}, {"store": d / "two.zarr"},
                       cfg=_spatial(cfg, "two.tif"), ratio="1-1")
     base, var = store.open_store(d / "base.zarr"), store.open_store(d / "two.zarr")
-    runs = {k: base["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
+    runs = {k: base["runs"][k][:] for k in base["runs"]}
     np.testing.assert_array_equal(var["runs"]["run_cell"][:], runs["run_cell"])  # the same descents
     m = cfg["model"]
     pf = p_fatality(runs["run_energy_j"], m["fatality_a_j"], m["fatality_b"])
     inside = runs["run_cell"] >= 0
-    x = np.zeros(pf.size)
     c = runs["run_cell"][inside]
-    x[inside] = pf[inside] * pop.ravel()[c] * (1 - two.ravel()[c]) / GRID.cell_area
+    # the store's estimator (track: the density averaged over each run's piece of footprint)
+    assert dict(var.attrs)["estimator"] == cfg["simulation"]["path_estimator"] == "track"
+    x = pf * track_density(runs, pop * (1 - two) / GRID.cell_area, GRID, cfg["simulation"]["track_piece_m"])
     K = base["n_runs"][:]
     expect = (p_crash(m["failure_rate_per_h"], base["duration_s"][:]) * base["planform_m2"][:]
               * np.bincount(runs["run_path"], weights=x, minlength=K.size) / K)
@@ -305,7 +307,12 @@ BEFORE = {"cgrf": ("0x1.5ace7476a0dc5p-25", "0x1.93bc404eab35cp-28", "0x1.ad315a
 
 
 def test_constant_reproduces_the_code_before_model_shelter(city):
-    a = _arrays(city[0] / "base.zarr")
+    """The histogram estimator (the papers', ``simulation.path_estimator: histogram``) of the estimator
+    core gives the He city's numbers of the code before it, bit for bit."""
+    d, cfg, inputs, _, _ = city
+    hist = {**cfg, "simulation": {**cfg["simulation"], "path_estimator": "histogram"}}
+    simulate_he_ratio(inputs, {"store": d / "histogram.zarr"}, cfg=hist, ratio="1-1")
+    a = _arrays(d / "histogram.zarr")
     assert [float(x).hex() for x in a["cgrf"]] == list(BEFORE["cgrf"])
     assert [float(x).hex() for x in a["fn"][:, 0]] == list(BEFORE["fn1"])
     assert float(a["sum_ir"].sum()).hex() == BEFORE["sum_ir"]

@@ -213,8 +213,8 @@ def test_he_mode_draws_a_wind_hour_per_run():
 
 
 def test_estimates_from_stored_runs_equal_the_kernel():
-    """uastpr.reuse applied to the runs that crash_runs returns reproduces simulate_chunk per path."""
-    from uastpr.reuse import estimate_from_runs
+    """The estimator core applied to the runs that crash_runs returns reproduces simulate_chunk per path."""
+    from uastpr.estimator import estimate_runs as estimate_from_runs
 
     params = _params()
     x, y, payload = _flights(6)
@@ -330,9 +330,12 @@ def test_fewer_threads_than_the_default_still_compile():
 
 
 def test_blocked_run_estimates_equal_all_runs_at_once():
-    """uastpr.reuse.RunEstimator, fed the stored runs in blocks of any size (a path's runs split
-    across blocks), gives estimate_from_runs's arrays bit for bit."""
-    from uastpr.reuse import RunEstimator, estimate_from_runs
+    """The estimator core (uastpr.estimator.PathEstimator, histogram), fed the stored runs in
+    blocks of any size (a path's runs split across blocks), gives the NumPy reference estimator's
+    arrays (tests/naive.py) bit for bit."""
+    from naive import estimate_from_runs
+
+    from uastpr.estimator import PathEstimator
 
     params = _params()
     x, y, _ = _flights(6)
@@ -353,7 +356,7 @@ def test_blocked_run_estimates_equal_all_runs_at_once():
     ref = estimate_from_runs(path, cell, energy, 6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
     assert K.min() > 7
     for block in (7, 100, path.size):
-        est = RunEstimator(6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
+        est = PathEstimator(6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
         for lo in range(0, path.size, block):
             est.add(path[lo:lo + block], cell[lo:lo + block], energy[lo:lo + block])
         got = est.result()
@@ -361,7 +364,7 @@ def test_blocked_run_estimates_equal_all_runs_at_once():
         for k, a in ref.items():
             assert np.asarray(got[k]).dtype == np.asarray(a).dtype and np.array_equal(got[k], a), (block, k)
             assert np.asarray(got[k]).tobytes() == np.asarray(a).tobytes(), (block, k)
-    est = RunEstimator(6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
+    est = PathEstimator(6, T, K, w, np.full(6, 1.1), pop, GRID, **kw)
     est.add(path[:-1], cell[:-1], energy[:-1])
     with pytest.raises(ValueError, match="1 of 6 paths are missing"):
         est.result()

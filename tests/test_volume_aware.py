@@ -211,3 +211,7 @@ class _NoGroups:
 
     def __getitem__(self, name):
         return self.root[name]
+
+    @property
+    def attrs(self):
+        return self.root.attrs

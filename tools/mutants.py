@@ -64,7 +64,7 @@ T_WIND = ("tests/test_wind.py",)
 T_SHELTER = ("tests/test_shelter.py",)
 T_CRS = ("tests/test_crs.py",)
 T_IND = ("tests/test_indicators.py", "tests/test_simulate.py")
-T_REUSE = ("tests/test_simulate.py", "tests/test_stages.py")
+T_CORE = ("tests/test_estimator_core.py", "tests/test_simulate.py", "tests/test_stages.py")
 T_STORE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
 T_REDUCE = ("tests/test_indicators.py", "tests/test_simulate.py", "tests/test_stages.py")
 T_UNC = ("tests/test_uncertainty.py", "tests/test_indicators.py")
@@ -154,10 +154,10 @@ MUTANTS: tuple[Mutant, ...] = (
       T_SIM),
     M("simulate-kdrag-constant-air-density", S + "simulate.py",
       "rho_air = model.air_density_kgm3", "rho_air = 1.225", T_SIM),
-    M("simulate-p-crash-linearised", S + "simulate.py",
+    M("estimator-p-crash-linearised", S + "estimator.py",
       "return -np.expm1(-failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0)",
       "return failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0", T_SIM),
-    M("simulate-p-crash-minutes", S + "simulate.py",
+    M("estimator-p-crash-minutes", S + "estimator.py",
       "np.asarray(duration_s, dtype=float) / 3600.0)", "np.asarray(duration_s, dtype=float) / 60.0)", T_SIM),
     M("simulate-n-runs-round", S + "simulate.py",
       "np.ceil(duration_s * self.runs_per_second - 1e-9)", "np.round(duration_s * self.runs_per_second)", T_SIM),
@@ -184,7 +184,7 @@ MUTANTS: tuple[Mutant, ...] = (
     M("simulate-log1m-series-truncated", S + "simulate.py",
       "return -r * (1.0 + r * (0.5 + r * (1.0 / 3.0 + r * 0.25)))", "return -r * (1.0 + r * (0.5 + r * (1.0 / 3.0)))",
       T_SIM),
-    M("simulate-cgrf-var-biased", S + "simulate.py",
+    M("estimator-cgrf-var-biased", S + "estimator.py",
       "(sum_x2 - K * mean_x ** 2) / np.maximum(K - 1, 1)", "(sum_x2 - K * mean_x ** 2) / K", T_SIM),
     # --- rng: counter-based keys and draws
     M("rng-run-key-flight-and-run-swapped", S + "rng.py",
@@ -318,19 +318,35 @@ MUTANTS: tuple[Mutant, ...] = (
       "se_mc = math.sqrt(n_y * m2_y / (n_y - 1))", "se_mc = math.sqrt(m2_y / (n_y - 1))", T_UNC),
     M("indicators-contour-se-weights-not-squared", S + "indicators.py",
       "np.sum(q * np.asarray(a, dtype=float) ** 2)", "np.sum(q * np.asarray(a, dtype=float))", T_UNC),
-    # --- reuse: estimators from stored runs
-    M("reuse-poisson-tail-off-by-one", S + "reuse.py",
-      "poisson.sf(n - 1, mu)", "poisson.sf(n, mu)", T_REUSE),
-    M("reuse-sum-ir-unweighted", S + "reuse.py",
-      "lin = np.bincount(uc, weights=w[up] * r,", "lin = np.bincount(uc, weights=r,", T_REUSE),
-    M("reuse-sum-pf-weighted-by-density", S + "reuse.py",
-      '"sum_pf": np.bincount(run_path, weights=pf,', '"sum_pf": np.bincount(run_path, weights=x,', T_REUSE),
-    M("reuse-blocked-poisson-tail-off-by-one", S + "reuse.py",
-      "poisson.sf(n - 1, mu=mu)", "poisson.sf(n, mu=mu)", T_REUSE),
-    M("reuse-blocked-sum-ir-unweighted", S + "reuse.py",
-      "np.add.at(self.lin, cells, self.w[p] * r)", "np.add.at(self.lin, cells, r)", T_REUSE),
-    M("reuse-blocked-run-index-restarts-per-block", S + "reuse.py",
-      "first = np.repeat(starts - self.seen[paths],", "first = np.repeat(starts,", T_REUSE),
+    # --- the estimator core of path simulations (docs/model.md §6.9)
+    M("estimator-poisson-tail-off-by-one", S + "estimator.py",
+      "poisson.sf(n - 1, mu=mu)", "poisson.sf(n, mu=mu)", T_CORE),
+    M("estimator-sum-ir-unweighted", S + "estimator.py",
+      "        lin[c] += w * r", "        lin[c] += r", T_CORE),
+    M("estimator-sum-pf-weighted-by-density", S + "estimator.py",
+      "np.add.at(self.sum_pf, run_path, pf)", "np.add.at(self.sum_pf, run_path, pf * (mu > 0))", T_CORE),
+    M("estimator-run-index-restarts-per-block", S + "estimator.py",
+      "first = np.repeat(starts - self.seen[paths],", "first = np.repeat(starts,", T_CORE),
+    M("estimator-piece-share-ignored", S + "estimator.py",
+      "            path_pf[c] += f * fr", "            path_pf[c] += f", T_CORE),
+    M("estimator-track-density-not-averaged", S + "estimator.py",
+      "            rho += fr * dens[c]", "            rho += dens[c]", T_CORE),
+    M("estimator-piece-index-off-by-one", S + "estimator.py",
+      "    j = min(int(at * n), n - 1)", "    j = min(int(at * n) + 1, n - 1)", T_CORE),
+    M("estimator-traversal-steps-two-columns", S + "estimator.py",
+      "            col += stx\n", "            col += 2 * stx\n", T_CORE),
+    M("estimator-footprint-backwards", S + "estimator.py",
+      "            out[0, q] = x[q] - vx * before", "            out[0, q] = x[q] + vx * before", T_CORE),
+    M("estimator-climb-counted-level", S + "estimator.py",
+      "    return v[s, 2] == 0.0 and (v[s, 0] != 0.0 or v[s, 1] != 0.0)", "    return v[s, 0] != 0.0 or v[s, 1] != 0.0",
+      T_CORE),
+    M("estimator-group-term-drops-piece-share", S + "estimator.py",
+      "            group[goff + c] += term * fr", "            group[goff + c] += term", T_CORE),
+    M("estimator-close-drops-flights", S + "estimator.py",
+      "        log1m[c] += w * math.log1p(-r)", "        log1m[c] += math.log1p(-r)", T_CORE),
+    M("indicators-track-contour-normal-quantile", S + "indicators.py",
+      "        return contour_jackknife(group_ir, [level], weights)[level], t95(G - 1)",
+      "        return contour_jackknife(group_ir, [level], weights)[level], 1.0", T_CORE),
     # --- store
     M("store-fn-columns-off-by-one", S + "store.py",
       'cols[f"fn_ge_{n + 1}"] = fn[:, n]', 'cols[f"fn_ge_{n}"] = fn[:, n]', T_STORE),

@@ -19,8 +19,14 @@ import pandas as pd
 from .compare import blom_comparison, he_experiment1
 
 #: Per study: the config key its run count sets, and the ``convergence`` key listing the counts.
-STUDIES = {"blom2021": ("model", "runs_per_second"), "he2022": ("simulation", "he_runs_per_second")}
-STUDY_KEYS = {"blom2021": "blom_runs_per_second", "he2022": "he_runs_per_second"}
+#: ``he2022`` runs He with the config's ``simulation.path_estimator``, ``he2022_histogram`` with the
+#: papers' histogram (docs/model.md §6.9), so that the study shows both estimators side by side.
+STUDIES = {"blom2021": ("model", "runs_per_second"), "he2022": ("simulation", "he_runs_per_second"),
+           "he2022_histogram": ("simulation", "he_runs_per_second")}
+STUDY_KEYS = {"blom2021": "blom_runs_per_second", "he2022": "he_runs_per_second",
+              "he2022_histogram": "he_histogram_runs_per_second"}
+#: The He studies, and the estimator each one fixes (None: the config's).
+HE_STUDIES = {"he2022": None, "he2022_histogram": "histogram"}
 
 #: Blom 2021 Table 2 quantities the study follows (the ``quantity`` names of comparison.csv).
 BLOM_INDICATORS = ("annual_cgr", "ir_max", "ir_gt_1e-6_area_share", "ir_gt_1e-6_residents_share",
@@ -43,10 +49,22 @@ def run_tag(runs: float) -> str:
     return f"{float(runs):g}"
 
 
-def default_runs(cfg: dict, study: str) -> float:
-    """The config's own runs per second of ``study`` (the default target's)."""
+def default_runs(cfg: dict, study: str) -> float | None:
+    """The config's own runs per second of ``study`` (the default target's); None when the study
+    fixes an estimator other than the config's (no default-target result is its)."""
     section, key = STUDIES[study]
+    fixed = HE_STUDIES.get(study)
+    if fixed is not None and fixed != cfg["simulation"]["path_estimator"]:
+        return None
     return float(cfg[section][key])
+
+
+def study_estimator(cfg: dict, study: str) -> str:
+    """The estimator of ``study``'s rows: the Blom chunks' ``simulation.estimator``, the config's
+    ``simulation.path_estimator`` for he2022, histogram for he2022_histogram."""
+    if study == "blom2021":
+        return cfg["simulation"]["estimator"]
+    return HE_STUDIES[study] or cfg["simulation"]["path_estimator"]
 
 
 def runs_config(cfg: dict, study: str, runs: float) -> dict:
@@ -54,6 +72,8 @@ def runs_config(cfg: dict, study: str, runs: float) -> dict:
     section, key = STUDIES[study]
     out = copy.deepcopy(cfg)
     out[section][key] = float(runs)
+    if HE_STUDIES.get(study):
+        out["simulation"]["path_estimator"] = HE_STUDIES[study]
     return out
 
 
@@ -80,7 +100,8 @@ def _rows(comparison: pd.DataFrame, study: str, runs: float, n_runs: int, reused
 
 
 def convergence_table(blom: dict[float, dict], he: dict[float, dict[str, dict]], *, blom_default: float,
-                      he_default: float, scenario: str) -> pd.DataFrame:
+                      he_default: float, scenario: str, he_histogram: dict[float, dict[str, dict]] | None = None,
+                      he_histogram_default: float | None = None, estimators: dict | None = None) -> pd.DataFrame:
     """One row per (study, indicator, ratio, runs per second): the estimate, its 95 % intervals
     (columns :data:`CI_COLUMNS`, as in comparison.csv), the paper's value, the crash runs (of the
     whole Blom simulation; of the He ratio), whether
@@ -88,7 +109,8 @@ def convergence_table(blom: dict[float, dict], he: dict[float, dict[str, dict]],
     whether that estimate lies in the row's interval given the demand.
 
     ``blom``: runs per second → Blom indicators.json; ``he``: runs per second → {ratio "1:4" →
-    He indicators.json}.
+    He indicators.json}; ``he_histogram`` the same with the histogram estimator (study
+    he2022_histogram); ``estimators``: study → its estimator (column ``estimator``).
     """
     parts = []
     for runs, ind in sorted(blom.items()):
@@ -96,19 +118,23 @@ def convergence_table(blom: dict[float, dict], he: dict[float, dict[str, dict]],
         comp = comp[comp["quantity"].isin(BLOM_INDICATORS)].rename(columns={"quantity": "indicator"})
         comp.insert(1, "ratio", "")
         parts.append(_rows(comp, "blom2021", runs, ind["n_runs"], runs == blom_default))
-    for runs, by_ratio in sorted(he.items()):
-        _, comp = he_experiment1(by_ratio, scenario)
-        split = comp["quantity"].str.split(" @ ", n=1, expand=True)
-        comp = comp.drop(columns="quantity")
-        comp.insert(0, "indicator", split[0])
-        comp.insert(1, "ratio", split[1])
-        comp = comp[comp["indicator"].isin(HE_INDICATORS)]
-        rows = _rows(comp, "he2022", runs, 0, runs == he_default)
-        rows["n_runs"] = [int(by_ratio[q]["n_runs"]) for q in rows["ratio"]]
-        parts.append(rows)
-    cols = ["study", "indicator", "ratio", "runs_per_second", "estimate", *CI_COLUMNS, "paper", "n_runs",
+    for study, results, default in (("he2022", he, he_default),
+                                     ("he2022_histogram", he_histogram or {}, he_histogram_default)):
+        for runs, by_ratio in sorted(results.items()):
+            _, comp = he_experiment1(by_ratio, scenario)
+            split = comp["quantity"].str.split(" @ ", n=1, expand=True)
+            comp = comp.drop(columns="quantity")
+            comp.insert(0, "indicator", split[0])
+            comp.insert(1, "ratio", split[1])
+            comp = comp[comp["indicator"].isin(HE_INDICATORS)]
+            rows = _rows(comp, study, runs, 0, runs == default)
+            rows["n_runs"] = [int(by_ratio[q]["n_runs"]) for q in rows["ratio"]]
+            parts.append(rows)
+    cols = ["study", "estimator", "indicator", "ratio", "runs_per_second", "estimate", *CI_COLUMNS, "paper", "n_runs",
             "default_target", "scenario"]
-    table = pd.concat(parts, ignore_index=True)[cols]
+    table = pd.concat(parts, ignore_index=True)
+    table["estimator"] = [str((estimators or {}).get(st, "")) for st in table["study"]]
+    table = table[cols]
     key = ["study", "indicator", "ratio"]
     top = table.loc[table.groupby(key, sort=False)["runs_per_second"].idxmax()].set_index(key)["estimate"]
     ref = table.set_index(key).index.map(top)

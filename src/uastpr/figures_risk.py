@@ -283,20 +283,29 @@ def convergence_figure(table, path, *, title: str, label: str):
     for ax, name in zip(axes.flat, names):
         rows = table[table["indicator"] == name]
         ratios = list(dict.fromkeys(rows["ratio"].fillna("")))
+        estimators = list(dict.fromkeys(rows["estimator"].fillna(""))) if "estimator" in rows else [""]
         for i, ratio in enumerate(ratios):
-            r = rows[rows["ratio"].fillna("") == ratio]
-            x = r["runs_per_second"].to_numpy(float) * 1.06 ** (i - (len(ratios) - 1) / 2)
-            y = r["estimate"].to_numpy(float)
-            err = [y - r["ci95_low"].to_numpy(float), r["ci95_high"].to_numpy(float) - y]
-            line = ax.errorbar(x, y, yerr=err, fmt="o-", ms=3, capsize=2, lw=1, label=ratio or "this run")
-            paper = r["paper"].dropna()
-            if len(paper):
-                ax.axhline(float(paper.iloc[0]), color=line[0].get_color(), ls="--", lw=0.8)
+            color = None
+            for e, est in enumerate(estimators):  # one series per ratio and estimator (the first solid)
+                r = rows[(rows["ratio"].fillna("") == ratio)
+                         & ((rows["estimator"].fillna("") == est) if "estimator" in rows else True)]
+                if r.empty:
+                    continue
+                x = r["runs_per_second"].to_numpy(float) * 1.06 ** (i - (len(ratios) - 1) / 2)
+                y = r["estimate"].to_numpy(float)
+                err = [y - r["ci95_low"].to_numpy(float), r["ci95_high"].to_numpy(float) - y]
+                label = " ".join(t for t in (ratio, est if len(estimators) > 1 else "") if t) or "this run"
+                line = ax.errorbar(x, y, yerr=err, fmt="o-" if e == 0 else "s:", ms=3, capsize=2, lw=1, label=label,
+                                   color=color, mfc=None if e == 0 else "none")
+                color = line[0].get_color()
+                paper = r["paper"].dropna()
+                if len(paper) and e == 0:
+                    ax.axhline(float(paper.iloc[0]), color=color, ls="--", lw=0.8)
         ax.set_xscale("log")
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("crash runs per second of flight")
         ax.tick_params(labelsize=7)
-        if len(ratios) > 1:
+        if len(ratios) > 1 or len(estimators) > 1:
             ax.legend(fontsize=6, title="ratio", title_fontsize=6)
     for ax in list(axes.flat)[len(names):]:
         ax.set_visible(False)

@@ -41,6 +41,8 @@ LOW_LEVELS = (1e-8, 1e-7)
 CONTOUR_STATS = {"area_km2": math.inf, "area_share": 1.0, "residents": math.inf, "residents_share": 1.0}
 #: How the contour intervals are computed (``replicates.contours`` of indicators.json, §6.6).
 CONTOUR_METHOD = "per-cell t approximation from the groups"
+#: How the track estimator's contour intervals are made (``contour_jackknife``).
+CONTOUR_JACKKNIFE = "delete-one-group jackknife of the areas and residents, t with G - 1 df (track estimator)"
 CONTOUR_CORRELATED = (", neighbouring cells correlated by the smoothing kernel (N(0, {sigma:g} m^2) on the cells, "
                       "Gaussian copula of the per-cell t probabilities), normal sum")
 CGRFH_THRESHOLD = 1e-6       # fatalities per flight hour
@@ -329,6 +331,34 @@ def contour_se(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int, weigh
     return {k: math.sqrt(max(v, 0.0)) for k, v in var.items()}
 
 
+def contour_jackknife(group_ir: np.ndarray, levels, weights: dict) -> dict:
+    """Standard errors of Σ_j a_j 1[IR_j > level] for each level of ``levels`` and each array a of
+    ``weights``, by the delete-one-group :func:`jackknife` over the G replicate grids: the contour
+    interval of the track estimator (``docs/model.md`` §6.9), whose cells' errors are correlated
+    along a path's legs (a run adds to a line of cells), which no per-cell formula models.
+    Returns {level: {name: se}}; the interval takes t with G − 1 degrees of freedom."""
+    arrays = {k: np.broadcast_to(np.asarray(a, dtype=float), group_ir.shape[1:]) for k, a in weights.items()}
+
+    def stat(ir):
+        return np.array([float(np.sum(a, where=ir > lv)) for lv in levels for a in arrays.values()])
+
+    se = jackknife(stat, group_ir)["se"].reshape(len(levels), len(arrays))
+    return {lv: {k: float(v) for k, v in zip(arrays, row)} for lv, row in zip(levels, se)}
+
+
+def level_se(ir: np.ndarray, group_ir: np.ndarray, level: float, weights: dict, estimator: str = "histogram",
+             var_sum: np.ndarray | None = None) -> tuple[dict, float]:
+    """(SEs of Σ_j a_j 1[IR_j > level] for each array of ``weights``, the t quantile of their 95 %
+    interval) as :func:`compute` makes them: :func:`contour_jackknife` for the track estimator,
+    else :func:`contour_se` with independent cells (``var_sum``: :func:`cell_variance`, made here
+    if not given) and 1.96."""
+    G = int(group_ir.shape[0])
+    if estimator == "track":
+        return contour_jackknife(group_ir, [level], weights)[level], t95(G - 1)
+    var_sum = cell_variance(group_ir) if var_sum is None else var_sum
+    return contour_se(ir, var_sum, level, G - 1, weights), 1.96
+
+
 def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid, residents_area: float,
               levels=CONTOUR_LEVELS) -> list:
     """Per level of ``levels``: the cells with IR > level, their area and residents, and the
@@ -391,7 +421,8 @@ def _fn_sums(table: pd.DataFrame, w: np.ndarray):
 
 def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
             group_ir: np.ndarray | None = None, demand_sampled: bool = False,
-            service_area: np.ndarray | None = None, smoothing_sigma_m: float = 0.0) -> dict:
+            service_area: np.ndarray | None = None, smoothing_sigma_m: float = 0.0,
+            estimator: str = "histogram") -> dict:
     """The indicators.json content (see README, "Indicators").
 
     ``table``: the per-flight table, or a :class:`FlightSums` over it.  ``group_ir``: the
@@ -404,6 +435,8 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
     distance is to the nearest.  ``service_area`` (a boolean grid) replaces the discs.
     ``smoothing_sigma_m``: σ of the smoothed estimator's kernel (``docs/model.md`` §6.7), whose
     cells' errors are correlated (:func:`kernel_correlation`); 0, the histogram: independent cells.
+    ``estimator``: ``track`` (the path estimator of ``docs/model.md`` §6.9, cells correlated along
+    the legs) takes the contour intervals from :func:`contour_jackknife`, t with G − 1 df.
     """
     if isinstance(table, FlightSums):
         s = table
@@ -432,18 +465,21 @@ def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service
         weights = {"area_km2": np.full(ir.shape, km2), "area_share": in_area / area_cells,
                    "residents": population,
                    "residents_share": population * in_area / residents_area if residents_area else 0 * population}
+        track = estimator == "track"
+        jk_se = contour_jackknife(group_ir, [d["level"] for d in contours + low], weights) if track else {}
         for d in contours + low:
-            se_d = contour_se(ir, var_sum, d["level"], G - 1, weights, rho)
+            se_d = jk_se[d["level"]] if track else contour_se(ir, var_sum, d["level"], G - 1, weights, rho)
             for k, hi in CONTOUR_STATS.items():
                 d[f"{k}_se"] = se_d[k]
-                d[f"{k}_ci95"] = interval(d[k], se_d[k], 1.96, hi)
+                d[f"{k}_ci95"] = interval(d[k], se_d[k], t95(G - 1) if track else 1.96, hi)
         check = _correlation_check(ir, var_sum, group_ir, rho) if rho else {}
         del var_sum
         se_max, ci_max, t = ir_max_interval(float(ir[r, c]), group_ir)
         jk = {"ir_max_se": se_max, "ir_max_ci95": ci_max,
               "replicates": {"groups": G, "t95": t, "covers": "crash-run sampling given the demand",
-                             "contours": CONTOUR_METHOD + (CONTOUR_CORRELATED.format(sigma=smoothing_sigma_m)
-                                                           if rho else ", cells independent, normal sum"),
+                             "contours": CONTOUR_JACKKNIFE if track else
+                             CONTOUR_METHOD + (CONTOUR_CORRELATED.format(sigma=smoothing_sigma_m)
+                                               if rho else ", cells independent, normal sum"),
                              "ir_max": "delete-one-group jackknife, t with G - 1 df", **check}}
     if demand_sampled:
         if s.w != s.n:

@@ -18,49 +18,22 @@ is flat (tested).
 
 The runs are a He simulation's stored runs (``sim.zarr``: path, impact cell and energy of
 every run, the crash kernel's :func:`uastpr.simulate.crash_runs` per path), so nothing is
-re-simulated: the failure time is recomputed from the run's key, the fatality probability
-from the stored energy.
+re-simulated: the failure time is recomputed from the run's key
+(:func:`uastpr.estimator.failure_times`), the fatality probability from the stored energy
+(:func:`uastpr.estimator.run_p_fatality`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import rng
-from ._numba import njit
-from .simulate import DRAW_FAILURE_TIME, cgrf_estimate
+from .estimator import cgrf_estimate, failure_times, point_density, run_p_fatality
 
 #: Bin length (m) of the profile along the track.
 BIN_M = 100.0
 #: Columns of :func:`route_profiles` (one row per route and bin).
 PROFILE_COLUMNS = ("route_id", "ratio", "dest_id", "bin_start_m", "bin_end_m", "n_runs", "share", "share_se",
                    "cgrf", "cgrf_route")
-
-
-@njit
-def _failure_times(seed, flight_id, duration_s, n_runs, out):
-    """Failure time (s) of every run: ``uniform(run_key(seed, id_i, k), DRAW_FAILURE_TIME)·T_i``,
-    paths in order, runs ``k = 0 … K_i − 1`` of each, into ``out``."""
-    o = 0
-    for i in range(flight_id.size):
-        T = duration_s[i]
-        for k in range(n_runs[i]):
-            out[o] = rng.uniform(rng.run_key(seed, flight_id[i], k), DRAW_FAILURE_TIME) * T
-            o += 1
-
-
-def failure_times(seed: int, flight_id, duration_s, n_runs) -> np.ndarray:
-    """The failure times (s) the crash kernel draws for runs ``0 … K_i − 1`` of each path, concatenated."""
-    fid = np.ascontiguousarray(flight_id, dtype=np.int64)
-    T = np.ascontiguousarray(duration_s, dtype=np.float64)
-    K = np.ascontiguousarray(n_runs, dtype=np.int64)
-    if not (fid.shape == T.shape == K.shape) or fid.ndim != 1:
-        raise ValueError("flight_id, duration_s and n_runs must be 1-D arrays of one length")
-    if np.any(K < 0):
-        raise ValueError("n_runs must be >= 0")
-    out = np.empty(int(K.sum()))
-    _failure_times(np.uint64(seed), fid, T, K, out)
-    return out
 
 
 def track_distance(profiles, index: int, t) -> np.ndarray:
@@ -135,13 +108,14 @@ def route_profiles(profiles, route_ids, dest_ids, ratio: str, length_m, run_path
     impact energy J), in path order and run order within a path; ``flight_id``,
     ``duration_s``, ``n_runs``, ``planform_m2``: the store's per-path arrays; ``population``
     persons per cell on ``grid``; the model keys and ``run_area_factor`` as in
-    :func:`uastpr.reuse.estimate_from_runs`.
+    :class:`uastpr.estimator.PathEstimator`.  Each run's X is the
+    histogram's, that of its drawn impact, whatever ``simulation.path_estimator``: a bin collects
+    the runs failing in it, and the track estimator's X of a run averages the density over its
+    whole piece of segment.
     """
     import pandas as pd
 
-    from .fatality import p_fatality
-    from .reuse import area_weighted
-    from .simulate import p_crash as p_crash_of
+    from .estimator import p_crash as p_crash_of
 
     run_path = np.asarray(run_path, dtype=np.int64)
     run_cell = np.asarray(run_cell, dtype=np.int64)
@@ -158,11 +132,8 @@ def route_profiles(profiles, route_ids, dest_ids, ratio: str, length_m, run_path
     if counts.size != n or not np.array_equal(counts, K) or np.any(np.diff(run_path) < 0):
         raise ValueError("stored runs must be in path order with n_runs runs per path")
     t = failure_times(seed, flight_id, T, K)
-    pf = area_weighted(p_fatality(np.asarray(run_energy_j, dtype=float), fatality_a_j, fatality_b), run_area_factor)
-    inside = run_cell >= 0
-    dens = np.zeros(run_cell.size)
-    dens[inside] = np.asarray(population, dtype=float).ravel()[run_cell[inside]] / grid.cell_area
-    x = pf * dens
+    pf = run_p_fatality(run_energy_j, run_area_factor, fatality_a_j, fatality_b)
+    x = pf * point_density(run_cell, np.asarray(population, dtype=float).ravel() / grid.cell_area)
     pc = p_crash_of(failure_rate_per_h, T)
     first = np.concatenate([[0], np.cumsum(K)])
     parts = []

@@ -70,20 +70,27 @@ from . import rng
 from ._numba import jit, njit
 from .descent import _descend_many, _shear_table
 from .descent_modes import LETHAL_ENERGY_J, _glide_descend, _gliding_critical_area, _parachute_descend
+from .estimator import (  # noqa: F401
+    DRAW_FAILURE_TIME,
+    GROUP_KEY,
+    N_GROUPS,
+    _group_offset,
+    cgrf_estimate,
+    p_crash,
+    run_group,
+)
 from .fatality import _p_fatality_many, p_fatality
 from .profile import _state_at
 
 log = logging.getLogger(__name__)
 
 #: Draw indices of a run (part of the reproducibility contract).
-DRAW_FAILURE_TIME = 0
 DRAW_STATE = 1          # 1..6: three normal pairs
 DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing (skipping DRAW_WIND_HOUR)
 DRAW_WIND_HOUR = 40
 #: Replicate groups of the runs (docs/model.md §6.6): run k of flight i is in group
-#: (o_i + k) mod N_GROUPS, o_i = ⌊N_GROUPS · uniform(run_key(seed, i, GROUP_KEY), 0)⌋ (``run_group``).
-N_GROUPS = 10
-GROUP_KEY = 0x47524F5550  # "GROUP": the run index of the key that places a flight's runs in the groups
+#: (o_i + k) mod N_GROUPS, o_i = ⌊N_GROUPS · uniform(run_key(seed, i, GROUP_KEY), 0)⌋ (``run_group``);
+#: the draw of the failure time, ``DRAW_FAILURE_TIME`` (0); both owned by the estimator core.
 _POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
 _POISSON_BLOCK = 64    # runs per pass of the Poisson pmf recursion (its scratch stays in L1)
@@ -224,21 +231,6 @@ def ua_modes(ua_types, ua_index) -> np.ndarray:
     return np.ascontiguousarray(table[np.asarray(ua_index, dtype=np.int64)])
 
 
-def p_crash(failure_rate_per_h: float, duration_s) -> np.ndarray:
-    """``P(e|i) = 1 − exp(−λ T_i)`` (Blom Step 2), λ per hour, T_i in seconds."""
-    return -np.expm1(-failure_rate_per_h * np.asarray(duration_s, dtype=float) / 3600.0)
-
-
-def cgrf_estimate(p_crash, planform_m2, shelter_probability: float, sum_x, sum_x2, n_runs):
-    """``CGRf_i`` and its Monte Carlo variance from the sums Σ_k X_k, Σ_k X_k² of X = P(F)·ρ over
-    the K_i runs (module docstring): ``c·mean(X)`` and ``c²·s²_X / K_i``, c = P(e|i)|A_i|(1 − P(S))."""
-    K = np.asarray(n_runs, dtype=float)
-    c = p_crash * np.asarray(planform_m2, dtype=float) * (1.0 - shelter_probability)
-    mean_x = sum_x / K
-    var_x = np.where(K > 1, (sum_x2 - K * mean_x ** 2) / np.maximum(K - 1, 1), 0.0)
-    return c * mean_x, c ** 2 * np.maximum(var_x, 0.0) / K
-
-
 #: ModelParams fields used by the wrappers before the kernel: P(e|i) and K_i per flight
 #: (:class:`KernelFlights`), the wind scaled by ``wind_speed_factor``.
 _WRAPPER_FIELDS = ("failure_rate_per_h", "runs_per_second", "runs_per_flight", "wind_speed_factor")
@@ -357,28 +349,6 @@ class ChunkResult:
     #: (:func:`run_group`), the terms P(e|i)|A_i|/(|G| K_i)·P(F_k) of the runs in the group: the
     #: groups add up to ``sum_ir`` (to rounding).  None only for results made without groups.
     group_ir: np.ndarray | None = None
-
-
-@njit
-def _group_offset(seed, fid):
-    """The replicate group of run 0 of flight ``fid`` (run k: ``(offset + k) mod N_GROUPS``)."""
-    return min(int(rng.uniform(rng.run_key(seed, fid, GROUP_KEY), 0) * N_GROUPS), N_GROUPS - 1)
-
-
-@njit
-def _run_groups(seed, fids, ks):
-    out = np.empty(fids.size, dtype=np.int64)
-    for q in range(fids.size):
-        out[q] = (_group_offset(seed, fids[q]) + ks[q]) % N_GROUPS
-    return out
-
-
-def run_group(seed: int, flight_id, k) -> np.ndarray:
-    """The replicate group (0 … N_GROUPS−1) of run ``k`` of flight ``flight_id`` (arrays broadcast):
-    a function of (seed, flight id, run index) only, so of no chunking or thread count."""
-    f, kk = np.broadcast_arrays(np.asarray(flight_id, dtype=np.int64), np.asarray(k, dtype=np.int64))
-    return _run_groups(np.uint64(seed), np.ascontiguousarray(f).ravel(), np.ascontiguousarray(kk).ravel()
-                       ).reshape(f.shape)
 
 
 @njit

@@ -5,7 +5,7 @@ He et al. (2022) plan one path per OD pair with a fixed risk-weight ratio and fi
 meets both societal criteria at high volume. Here each OD pair ``d`` (``w_d`` flights a year)
 may spread its flights over candidate paths ``c`` (shares ``x_c ≥ 0``, ``Σ_{c ∈ d} x_c = 1``).
 For each candidate, its own crash runs give one flight's IR contribution ``r_c(j)`` per cell
-(Blom Eq. (4.4), :func:`uastpr.reuse.path_cell_ir`) and its CGRf; with the sum form of the
+(Blom Eq. (4.4), :meth:`uastpr.estimator.PathEstimator.path_cell_ir`) and its CGRf; with the sum form of the
 annual IR (within O(IR²) of the product form), the plan's annual IR and CGR are linear in ``x``::
 
     IR_j(x) = Σ_c w_{d(c)} x_c r_c(j),        CGR(x) = Σ_c w_{d(c)} x_c CGRf_c.
@@ -223,20 +223,23 @@ def fixed_max_volume(ir_cells: np.ndarray, annual_cgr: float, *, ir_limit: float
     return min(ir_limit / top if top > 0 else np.inf, cgr_limit / annual_cgr if annual_cgr > 0 else np.inf)
 
 
-def candidates_from_stores(stores, grid, model: dict, lengths=None):
+def candidates_from_stores(stores, grid, model: dict, lengths=None, population=None):
     """Candidates from He simulation stores, one per plan (e.g. the five ratios): each OD pair may
     fly any store's path.  ``stores``: mapping name → store path (one store's paths are one
     candidate each); ``model``: the config's ``model`` section (failure rate, fatality model);
-    ``lengths``: mapping name → (paths,) lengths (m) in store order (else 0).
+    ``lengths``: mapping name → (paths,) lengths (m) in store order (else 0); ``population``:
+    the persons at risk per cell (the exposed population of a spatial shelter), for the runs'
+    CGRf terms (the candidates' CGRf is the store's own).  Each store's IR per path and cell is
+    the estimator core's (:class:`uastpr.estimator.PathEstimator`) with the store's own
+    ``estimator`` and the runs' crash areas, so the surrogate's IR summed over a store's paths is
+    that store's IR.
 
     Returns ``(Candidates, flights_per_year (n_od,), dest_id (n_od,), path (n,))``: the OD
     pairs are the stores' ``flight_id`` (the destination ids), sorted; ``path`` is each
     candidate's path index in its store.  Every store must hold the same OD pairs with the same
     flights a year."""
     from . import store
-    from .fatality import p_fatality
-    from .reuse import path_cell_ir
-    from .simulate import p_crash
+    from .estimator import PathEstimator, stored_lines
 
     blocks, od, name, cgrf, var, dur, length, index = [], [], [], [], [], [], [], []
     dest = weight = None
@@ -249,11 +252,15 @@ def candidates_from_stores(stores, grid, model: dict, lengths=None):
             dest, weight = fid[order], w[order]
         elif not (np.array_equal(dest, fid[order]) and np.allclose(weight, w[order], rtol=1e-12)):
             raise ValueError(f"{path}: its OD pairs or flights a year differ from the first store's")
-        run = {k: s["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
+        run = {k: s["runs"][k][:] for k in s["runs"]}
         T, K, A = s["duration_s"][:], s["n_runs"][:], s["planform_m2"][:]
-        pf = p_fatality(run["run_energy_j"], model["fatality_a_j"], model["fatality_b"])
-        up, uc, rr = path_cell_ir(run["run_path"], run["run_cell"], pf, p_crash(model["failure_rate_per_h"], T), A,
-                                  K, grid)
+        # the store's own estimator on its own runs: the surrogate's IR is the store's IR, path by path
+        est = PathEstimator(T.size, T, K, w, A, np.zeros(grid.shape) if population is None else population, grid,
+                            failure_rate_per_h=model["failure_rate_per_h"], fatality_a_j=model["fatality_a_j"],
+                            fatality_b=model["fatality_b"], shelter_probability=0.0, fn_max=1,
+                            estimator=dict(s.attrs).get("estimator", "histogram"), keep_cells=True)
+        est.add(run["run_path"], run["run_cell"], run["run_energy_j"], run.get("run_area_factor"), stored_lines(run))
+        up, uc, rr = est.path_cell_ir()
         blocks.append(sp.csr_matrix((rr, (up, uc)), shape=(T.size, ncell)))
         od.append(np.searchsorted(dest, fid))
         name += [label] * T.size

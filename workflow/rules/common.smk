@@ -321,12 +321,13 @@ def convergence_indicators(wildcards):
 
     def path(study, runs, sub):
         if runs == uconv.default_runs(config, study):
-            return f"results/{s}/{study}/{sub}indicators.json"
+            return f"results/{s}/{study.split('_')[0]}/{sub}indicators.json"
         return f"results/{s}/convergence/{study}/runs_per_second~{uconv.run_tag(runs)}/{sub}indicators.json"
 
     return {"blom": [path("blom2021", r, "") for r in uconv.study_runs(config, "blom2021")],
-            "he": [path("he2022", r, f"risk_ratio~{ratio_tag(q)}/")
-                   for r in uconv.study_runs(config, "he2022") for q in config["plan"]["ratios"]]}
+            **{key: [path(study, r, f"risk_ratio~{ratio_tag(q)}/")
+                     for r in uconv.study_runs(config, study) for q in config["plan"]["ratios"]]
+               for key, study in (("he", "he2022"), ("he_histogram", "he2022_histogram"))}}
 
 
 def convergence_targets():

@@ -58,6 +58,31 @@ use rule reduce_he_variant as reduce_convergence_he_variant with:
         "logs/reduce_convergence_he_variant/{scenario}/{runs}_{ratio}.log",
 
 
+use rule simulate_he_ratio as simulate_convergence_he_histogram_ratio with:
+    output:
+        store=directory(f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/sim.zarr"),
+    params:
+        cfg=convergence_sim_config("he2022_histogram", HE_SIM_KEYS),
+    log:
+        "logs/simulate_convergence_he_histogram_ratio/{scenario}/{runs}_{ratio}.log",
+    benchmark:
+        "benchmarks/simulate_convergence_he_histogram_ratio/{scenario}/{runs}_{ratio}.tsv"
+
+
+use rule reduce_he_variant as reduce_convergence_he_histogram_variant with:
+    input:
+        store=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/sim.zarr",
+        population="results/{scenario}/inputs/population.tif",
+    output:
+        ir_tif=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir.tif",
+        ir_zarr=directory(f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir.zarr"),
+        table=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/path_risk.parquet",
+        indicators=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/indicators.json",
+        contours=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir_contours.gpkg",
+    log:
+        "logs/reduce_convergence_he_histogram_variant/{scenario}/{runs}_{ratio}.log",
+
+
 rule summarize_convergence:
     localrule: True
     input:
@@ -72,6 +97,9 @@ rule summarize_convergence:
     params:
         blom_runs=uconv.study_runs(config, "blom2021"),
         he_runs=uconv.study_runs(config, "he2022"),
+        he_histogram_runs=uconv.study_runs(config, "he2022_histogram"),
+        he_histogram_default=uconv.default_runs(config, "he2022_histogram"),
+        estimators={s: uconv.study_estimator(config, s) for s in uconv.STUDIES},
         ratios=config["plan"]["ratios"],
         blom_default=uconv.default_runs(config, "blom2021"),
         he_default=uconv.default_runs(config, "he2022"),

@@ -67,6 +67,7 @@ rule simulate_volume_aware:
         mem_mb=mem_mb("simulate_volume_aware"),
         runtime=runtime_min(30),
     input:
+        unpack(shelter_input),
         plan=f"{VA_DIR}/plans/{{plan}}.gpkg",
         population="results/{scenario}/inputs/population.tif",
         wind="results/{scenario}/inputs/wind_120m.parquet",
@@ -107,6 +108,7 @@ rule summarize_volume_aware:
     resources:
         mem_mb=mem_mb("summarize_volume_aware"),
     input:
+        unpack(shelter_input),
         population="results/{scenario}/inputs/population.tif",
         paths="results/{scenario}/he2022/plans/paths.gpkg",
         surrogate=f"{VA_DIR}/plans/surrogate.json",
@@ -126,7 +128,7 @@ rule summarize_volume_aware:
         figure=report(f"{VA_DIR}/tradeoff.png", caption="../report/volume_aware.rst", category="Volume-aware"),
         paths_map=report(f"{VA_DIR}/paths.png", caption="../report/volume_aware.rst", category="Volume-aware"),
     params:
-        cfg=cfg_keys("model", "simulation.fn_max", "seed"),
+        cfg=cfg_keys("model", "simulation.fn_max", "simulation.path_estimator", "seed"),
         ratios=config["plan"]["ratios"],
         hub_xy=config["scenario"]["hub_xy"],
         settings=config["volume_aware"],

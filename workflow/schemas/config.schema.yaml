@@ -558,11 +558,36 @@ properties:
           navigation error out (each run spread over the cells by the exact cell integrals of
           N(0, nav_sigma_h_m²) around its impact without that error) for the IR grids, their
           replicate groups and CGRf, with the same expectation and a lower variance; FN and
-          the runs outside the raster are scored as by histogram (docs/model.md §6.7). He
-          simulations always use histogram.
+          the runs outside the raster are scored as by histogram (docs/model.md §6.7). Path
+          simulations (He, the operator's routes, volume-aware plans) use
+          simulation.path_estimator instead.
         type: string
         enum: [histogram, smoothed]
         default: histogram
+      path_estimator:
+        description: >-
+          Estimator of the path simulations (He's ratios and Experiment III, the operator's
+          routes, the volume-aware plans and their surrogate) from the same stored crash runs.
+          track (the default) spreads each run failing in a level cruise segment along the
+          line of impact points it would have had failing anywhere else in that segment (the
+          failure time integrated out within the segment, every other draw kept), for the IR
+          grids, their replicate groups and CGRf: the histogram's expectation with a far lower
+          variance, so that the contour areas converge at the default run count. histogram is
+          the papers' (each run scores the cell of its drawn impact). FN, the runs outside the
+          raster and the route profiles are scored as by histogram (docs/model.md §6.9).
+        type: string
+        enum: [histogram, track]
+        default: track
+      track_piece_m:
+        description: >-
+          Length (m) of the pieces of a level cruise segment over which the track estimator
+          spreads a run (each segment cut into max(1, round(length / this)) equal pieces; the
+          run spread over the piece it failed in). Any value keeps the histogram's expectation;
+          longer pieces give the cells less noise but more correlation along the track, which
+          widens the contour intervals (docs/model.md §6.9).
+        type: number
+        exclusiveMinimum: 0
+        default: 200
   plan:
     description: Risk-aware path planning (He 2022 eq. 7) on a coarser planning grid.
     type: object
@@ -747,7 +772,7 @@ properties:
             exclusiveMinimum: 0
             default: 50
   convergence:
-    description: "The convergence study (target: snakemake convergence; not part of the default target): the Blom scenario and He Experiment I again at each run count below, with the same sampled demand and plans (only K_i = ceil(T_i x runs per second) changes; the runs of a lower count are the first runs of a higher one). A count equal to the config's own (model.runs_per_second, simulation.he_runs_per_second) is the default target's result. Results in results/<scenario>/convergence/."
+    description: "The convergence study (target: snakemake convergence; not part of the default target): the Blom scenario and He Experiment I again at each run count below, with the same sampled demand and plans (only K_i = ceil(T_i x runs per second) changes, and for the he2022_histogram rows the estimator; the runs of a lower count are the first runs of a higher one). A count equal to the config's own (model.runs_per_second, simulation.he_runs_per_second, with the config's estimator) is the default target's result. Results in results/<scenario>/convergence/."
     type: object
     additionalProperties: false
     default: {}
@@ -759,11 +784,16 @@ properties:
         items: {type: number, exclusiveMinimum: 0, description: runs per second of flight, default: 1}
         default: [0.25, 0.5, 1, 2, 4]
       he_runs_per_second:
-        description: Values of simulation.he_runs_per_second (crash runs per second of path) at which the He Experiment I ratios are simulated; 1 is the papers' K_i = ceil(T_i / 1 s), 50 this pipeline's default.
+        description: "Values of simulation.he_runs_per_second (crash runs per second of path) at which the He Experiment I ratios are simulated with the config's simulation.path_estimator (track by default); 50 is this pipeline's default, 200 four times it. He states no count."
         type: array
         minItems: 1
         items: {type: number, exclusiveMinimum: 0, description: runs per second of path, default: 50}
-        default: [1, 5, 25, 50, 100]
+        default: [5, 25, 50, 100, 200]
+      he_histogram_runs_per_second:
+        description: "Values of simulation.he_runs_per_second at which He Experiment I is simulated again with simulation.path_estimator histogram (the papers' estimator), beside the config's own (its rows have study he2022_histogram); 500 is the highest this machine affords in the study (about 3 minutes and 3 GB of stored runs for the longest ratio). Empty: the config's estimator only."
+        type: array
+        items: {type: number, exclusiveMinimum: 0, description: runs per second of path, default: 50}
+        default: [5, 25, 50, 100, 500]
   volume_aware:
     description: "Volume-aware planning (target: snakemake volume_aware; not part of the default target; docs/model.md section 9.2): each He OD pair may split its flights over the ratio sweep's paths; the plan at the base volume and the plan at the largest volume meeting both criteria are chosen from the ratios' stored runs (the surrogate), then simulated again with fresh random keys (the crash Monte Carlo that the reported numbers come from). Results in results/<scenario>/he2022/volume_aware/."
     type: object

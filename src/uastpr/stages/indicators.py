@@ -62,7 +62,9 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     sum_ir = np.zeros(grid.shape)
     group_ir = None  # the replicate grids (G × grid), summed over the chunks in chunk order
     kinds = set()
-    estimators = set()  # simulation.estimator of the chunks (docs/model.md §6.7); older stores: histogram
+    # simulation.estimator of the chunks, simulation.path_estimator of a path store (docs/model.md
+    # §6.7, §6.9); older stores: histogram
+    estimators = set()
     sums = ind.FlightSums()
     totals = {"runs_done": 0, "kernel_seconds": 0.0}
     # chunk by chunk: grids summed, per-flight rows appended to the Parquet file (one row group
@@ -104,7 +106,8 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     sigma = cfg["model"]["nav_sigma_h_m"] if "smoothed" in estimators else 0.0
     result = ind.compute(ir, sums, pop, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m, group_ir=group_ir,
                          service_area=None if sh is None else sh >= 0,
-                         demand_sampled=kinds == {"blom2021"}, smoothing_sigma_m=sigma)
+                         demand_sampled=kinds == {"blom2021"}, smoothing_sigma_m=sigma,
+                         estimator="track" if "track" in estimators else "histogram")
     log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
     result["estimator"] = "+".join(sorted(estimators))
     check = result.get("replicates", {}).get("contour_correlation")

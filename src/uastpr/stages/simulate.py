@@ -1,9 +1,10 @@
 """Crash Monte Carlo stage (``workflow/rules/simulate.smk``): one Zarr store per chunk of Blom
 flights, per He ratio and per He Experiment III value.
 
-He simulations keep every run's impact (path, cell, energy) in their store; the estimators
-then come from the stored runs (:mod:`uastpr.reuse`), so failure-rate, fatality-model and
-shelter variants reuse the descents of the base simulation (:func:`reuse_he_runs`).  Both take
+He simulations keep every run's impact (path, cell, energy, footprint) in their store; the
+estimators then come from the stored runs by the estimator core (:mod:`uastpr.estimator`,
+``simulation.path_estimator``), so failure-rate, fatality-model and shelter variants reuse the
+descents of the base simulation (:func:`reuse_he_runs`).  Both take
 the runs ``HE_BLOCK_RUNS`` at a time (simulated runs go to files beside the store until it is
 written), so a He job's memory does not grow with ``simulation.he_runs_per_second``.
 """
@@ -22,11 +23,12 @@ import pandas as pd
 
 from .. import store
 from ..demand import eligible_hours
+from ..estimator import LINE_ARRAYS, RUN_ARRAYS, PathEstimator, failure_times, track_lines
 from ..io import read_raster
 from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
 from ..profile import build_profiles, build_straight_profiles
-from ..reuse import HE_SENSITIVITY_REUSED, RunEstimator, estimator_model
+from ..reuse import HE_SENSITIVITY_REUSED, estimator_model
 from ..shelter import population_at_risk
 from ..simulate import ChunkResult, ModelParams, crash_runs, mode_row, simulate_chunk, ua_areas, ua_modes
 from ..wind import direction_to_uv, to_reference_height
@@ -38,14 +40,13 @@ BLOM_SIM_KEYS = ("seed", "scenario.hub_xy", "model", "profile", "ua_types", "win
                  "simulation.chunk_size_flights", "simulation.fn_max", "simulation.estimator")
 #: The config keys a He simulation reads (not the sweep lists of Experiments II and III).
 HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "wind.measurement_height_m",
-               "wind.cutoff_speed_ms", "simulation.he_runs_per_second", "simulation.fn_max", "demand.he.ua_type",
-               "demand.he.payload_kg")
+               "wind.cutoff_speed_ms", "simulation.he_runs_per_second", "simulation.fn_max",
+               "simulation.path_estimator", "simulation.track_piece_m", "demand.he.ua_type", "demand.he.payload_kg")
 #: Runs a He path job simulates, and estimates from, at a time (a longer path takes several
 #: blocks): its memory is bounded by this, not by the run count (``uastpr.resources``).
 HE_BLOCK_RUNS = 1 << 19
 #: The per-run arrays a He simulation stores (group ``runs``), with their dtypes.
-HE_RUN_ARRAYS = {"run_path": np.int32, "run_cell": np.int64, "run_energy_j": np.float64,
-                 "run_area_factor": np.float64}
+HE_RUN_ARRAYS = RUN_ARRAYS
 
 
 def _model(cfg) -> ModelParams:
@@ -146,21 +147,33 @@ def simulate_paths(flown, per_path: dict, pop, grid, hours, cfg: dict, out_path,
         files = {name: _RunFile(Path(tmp) / name, dtype) for name, dtype in HE_RUN_ARRAYS.items()}
         for p, ((prof, i, ua), fid) in enumerate(zip(flown, per_path["flight_id"])):
             for k0 in range(0, int(K[p]), HE_BLOCK_RUNS):
-                r = crash_runs(prof, i, int(fid), ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params,
-                               cfg["seed"], wind_hours_uv=hours, n_runs=min(HE_BLOCK_RUNS, int(K[p]) - k0),
-                               first_run=k0, modes=mode_row(ua))
-                block = {"run_path": np.full(len(r), p, dtype=np.int32), "run_cell": r["cell"].to_numpy(),
-                         "run_energy_j": r["energy_j"].to_numpy(), "run_area_factor": r["area_factor"].to_numpy()}
-                del r
+                block = path_runs(prof, i, int(fid), ua, pop, grid, params, cfg["seed"], hours, k0,
+                                  min(HE_BLOCK_RUNS, int(K[p]) - k0))
+                block["run_path"] = np.full(block["run_cell"].size, p, dtype=np.int32)
                 for name, f in files.items():
                     f.append(block[name])
-                est.add(*(block[k] for k in HE_RUN_ARRAYS))
+                est.add_stored(block)
         res = chunk_result(est, per_path)
         res.seconds = time.perf_counter() - start
         log.info("%s: %d paths, %d runs in %.1f s", attrs, len(flown), res.runs_done, res.seconds)
         store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                          attrs=attrs, runs=files)
+                          attrs={**attrs, "estimator": est.estimator, "track_piece_m": est.piece_m}, runs=files)
     return res
+
+
+def path_runs(prof, index: int, flight_id: int, ua: dict, population, grid, params: ModelParams, seed: int, hours,
+              first_run: int, n_runs: int) -> dict:
+    """Runs ``first_run … first_run + n_runs − 1`` of one path (flight ``index`` of ``prof``, UA
+    type ``ua``, an hour of ``hours`` drawn per run) as a He store keeps them: the arrays of
+    :data:`uastpr.estimator.RUN_ARRAYS` but ``run_path``.  The kernel's own per-flight code
+    (:func:`uastpr.simulate.crash_runs`), then the footprints (:func:`uastpr.estimator.track_lines`)
+    from the runs' failure times."""
+    r = crash_runs(prof, index, int(flight_id), ua["frontal_area_m2"], ua["planform_area_m2"], population, grid,
+                   params, seed, wind_hours_uv=hours, n_runs=n_runs, first_run=first_run, modes=mode_row(ua))
+    t = failure_times(seed, [int(flight_id)], [float(prof.duration[index])], [len(r)], [first_run])
+    lines = track_lines(prof, index, t, r["x_m"].to_numpy(), r["y_m"].to_numpy())
+    return {"run_cell": r["cell"].to_numpy(), "run_energy_j": r["energy_j"].to_numpy(),
+            "run_area_factor": r["area_factor"].to_numpy(), **dict(zip(LINE_ARRAYS, lines))}
 
 
 def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
@@ -180,17 +193,19 @@ def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
     return table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)]
 
 
-def run_estimator(per_path: dict, population, grid, cfg: dict) -> RunEstimator:
-    """The estimators of stored runs (:class:`uastpr.reuse.RunEstimator`) for the paths of
-    ``per_path`` with the model of ``cfg``; runs are then added block by block."""
-    return RunEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
-                        per_path["planform_m2"], population, grid,
-                        **estimator_model(cfg["model"]), fn_max=cfg["simulation"]["fn_max"],
-                        flight_id=per_path["flight_id"], seed=cfg["seed"])
+def run_estimator(per_path: dict, population, grid, cfg: dict, keep_cells: bool = False) -> PathEstimator:
+    """The estimator core (:class:`uastpr.estimator.PathEstimator`, ``simulation.path_estimator``)
+    for the paths of ``per_path`` with the model of ``cfg``; runs are then added block by block."""
+    return PathEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
+                         per_path["planform_m2"], population, grid,
+                         **estimator_model(cfg["model"]), fn_max=cfg["simulation"]["fn_max"],
+                         flight_id=per_path["flight_id"], seed=cfg["seed"],
+                         estimator=cfg["simulation"]["path_estimator"], keep_cells=keep_cells,
+                         piece_m=cfg["simulation"]["track_piece_m"])
 
 
-def chunk_result(est: RunEstimator, per_path: dict) -> ChunkResult:
-    """The :class:`ChunkResult` of a :class:`uastpr.reuse.RunEstimator` that has every run."""
+def chunk_result(est: PathEstimator, per_path: dict) -> ChunkResult:
+    """The :class:`ChunkResult` of a :class:`uastpr.estimator.PathEstimator` that has every run."""
     return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
                        n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0,
                        **est.result())
@@ -199,7 +214,7 @@ def chunk_result(est: RunEstimator, per_path: dict) -> ChunkResult:
 def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
     """A :class:`ChunkResult` from stored runs (:mod:`uastpr.reuse`) with the model of ``cfg``."""
     est = run_estimator(per_path, population, grid, cfg)
-    est.add(per_run["run_path"], per_run["run_cell"], per_run["run_energy_j"], per_run.get("run_area_factor"))
+    est.add_stored(per_run)
     return chunk_result(est, per_path)
 
 
@@ -216,10 +231,10 @@ def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, sh
     runs = {k: root["runs"][k] for k in HE_RUN_ARRAYS if k in root["runs"]}  # older stores: no area factor
     total = runs["run_path"].shape[0]
     for lo in range(0, total, HE_BLOCK_RUNS):
-        est.add(*(runs[k][lo:lo + HE_BLOCK_RUNS] for k in runs))
+        est.add_stored(runs, lo, lo + HE_BLOCK_RUNS)
     res = chunk_result(est, per_path)
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                      attrs={"kind": "he2022-reused", "base": str(base_store), **attrs})
+                      attrs={"kind": "he2022-reused", "base": str(base_store), "estimator": est.estimator, **attrs})
     log.info("%s from %d stored runs: annual CGR %.4g", attrs, res.runs_done, float(np.sum(res.weight * res.cgrf)))
 
 

@@ -22,11 +22,11 @@ import pandas as pd
 
 from .. import store
 from .. import volume_plan as vp
-from ..indicators import cell_variance, cgr_threshold, contour_se, interval
+from ..indicators import cell_variance, cgr_threshold, interval, level_se
 from ..io import atomic_path, read_json, read_raster
 from ..paths_io import polylines, read_paths, write_paths_gpkg
 from ..profile import build_profiles
-from .simulate import chunk_from_runs, he_wind_hours, simulate_paths
+from .simulate import chunk_from_runs, he_wind_hours, read_population_at_risk, simulate_paths
 
 log = logging.getLogger(__name__)
 
@@ -208,7 +208,7 @@ def simulate_volume_aware(inputs, outputs, *, cfg: dict, plan: str) -> None:
     pair, candidate) row flown with its flights a year as weight and its ``flight_id`` as key."""
     paths = read_paths(inputs["plan"], PLAN_RATIO).sort_values("flight_id")
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
-    pop, grid, _ = read_raster(inputs["population"])
+    pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     he = cfg["demand"]["he"]
     names = [u["name"] for u in cfg["ua_types"]]
     ua = cfg["ua_types"][names.index(he["ua_type"])]
@@ -224,36 +224,38 @@ def simulate_volume_aware(inputs, outputs, *, cfg: dict, plan: str) -> None:
 
 def store_grids(path, population, grid, cfg: dict):
     """A He store's annual IR (product form), its sum form and replicate grids: the store's own,
-    or (an older store without them) re-estimated from its stored runs."""
+    or (an older store without them) re-estimated from its stored runs (``population``: the
+    persons at risk, :func:`uastpr.stages.simulate.read_population_at_risk`)."""
     root = store.open_store(path)
     if "group_ir" in root:
         return -np.expm1(root["log1m_ir"][:]), root["sum_ir"][:], root["group_ir"][:]
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2")}
-    runs = {k: root["runs"][k][:] for k in ("run_path", "run_cell", "run_energy_j")}
-    res = chunk_from_runs(runs, per_path, population, grid, cfg)
+    runs = {k: root["runs"][k][:] for k in root["runs"]}
+    res = chunk_from_runs(runs, per_path, population, grid, {**cfg, "simulation": {
+        **cfg["simulation"], "path_estimator": dict(root.attrs).get("estimator", "histogram")}})
     return -np.expm1(res.log1m_ir), res.sum_ir, res.group_ir
 
 
 def mc_figures(path, indicators: dict, population, grid, cfg: dict, hub_xy, hub_zone_m: float,
-               lengths=None) -> dict:
+               lengths=None, at_risk=None) -> dict:
     """A plan's Monte Carlo figures: annual CGR (95 % interval), area (km²) and residents with
     IR > 1e-6 over the whole grid (He's contour) and outside the hub zone (95 % intervals from
     the replicate groups, :func:`uastpr.indicators.contour_se`), its largest volume factor (sum
     form, populated cells outside the hub zone) and the flights' mean length and flight time."""
-    ir, sum_ir, groups = store_grids(path, population, grid, cfg)
-    var = cell_variance(groups)
-    df = int(groups.shape[0]) - 1
+    ir, sum_ir, groups = store_grids(path, at_risk if at_risk is not None else population, grid, cfg)
+    estimator = dict(store.open_store(path).attrs).get("estimator", "histogram")
+    var = None if estimator == "track" else cell_variance(groups)
     outside = grid.distance_from_hubs(hub_xy) > hub_zone_m
     km2 = grid.cell_area / 1e6
     out = {"annual_cgr": indicators["annual_cgr"], "annual_cgr_ci95": list(indicators["annual_cgr_ci95"])}
     for suffix, mask in (("", np.ones(ir.shape, bool)), ("_outside_hub", outside)):
         above = (ir > vp.IR_LIMIT) & mask
         val = {"area_km2": float(above.sum() * km2), "residents": float(population[above].sum())}
-        se = contour_se(ir, var, vp.IR_LIMIT, df, {"area_km2": np.where(mask, km2, 0.0),
-                                                   "residents": np.where(mask, population, 0.0)})
+        se, t = level_se(ir, groups, vp.IR_LIMIT, {"area_km2": np.where(mask, km2, 0.0),
+                                                    "residents": np.where(mask, population, 0.0)}, estimator, var)
         for k, v in val.items():
             out[f"{k}{suffix}"] = v
-            out[f"{k}{suffix}_ci95"] = interval(v, se[k], 1.96)
+            out[f"{k}{suffix}_ci95"] = interval(v, se[k], t)
     crit = (population > 0) & outside
     out["max_volume_factor"] = vp.fixed_max_volume(sum_ir[crit], indicators["annual_cgr"], cgr_limit=cgr_threshold())
     root = store.open_store(path)
@@ -272,6 +274,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
     versus area and residents with IR > 1e-6, and (output ``paths_map``) the plan's paths
     beside the ratios' (He Fig 5)."""
     pop, grid, _ = read_raster(inputs["population"])
+    at_risk, _ = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     hz = float(settings["hub_zone_m"])
     sur = read_json(inputs["surrogate"])
     paths = read_paths(inputs["paths"])
@@ -281,12 +284,12 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
     inds = [inds] if isinstance(inds, str) else list(inds)
     rows = {}
     for r, ind in zip(ratios, inds):
-        rows[r] = mc_figures(stores[r], read_json(ind), pop, grid, cfg, hub_xy, hz, lengths[r])
+        rows[r] = mc_figures(stores[r], read_json(ind), pop, grid, cfg, hub_xy, hz, lengths[r], at_risk)
     for name in PLANS:
         plan = read_paths(inputs[f"{name}_plan"], PLAN_RATIO).sort_values("flight_id")
         ind = read_json(inputs[f"{name}_indicators"])
         rows[f"volume_aware_{name}"] = mc_figures(inputs[f"{name}_store"], ind, pop, grid, cfg, hub_xy, hz,
-                                                  plan["length_m"].to_numpy())
+                                                  plan["length_m"].to_numpy(), at_risk)
     table = pd.DataFrame([{"plan": k, **{c: (v if not isinstance(v, list) else None) for c, v in d.items()},
                            **{f"{c}_lo": v[0] for c, v in d.items() if isinstance(v, list)},
                            **{f"{c}_hi": v[1] for c, v in d.items() if isinstance(v, list)}}
