@@ -215,3 +215,41 @@ class _NoGroups:
     @property
     def attrs(self):
         return self.root.attrs
+
+
+@pytest.mark.parametrize("estimator", ["track", "histogram"])
+def test_surrogate_ir_is_the_stores_ir_for_a_gliding_ua(tmp_path, case, estimator):
+    """The planner's surrogate scores a store's runs as the store's own estimator does, a glide's
+    crash area included: summed over a store's paths with their flights a year, the surrogate's
+    IR per cell is the store's IR (sum form).  (Before the estimator core the surrogate dropped
+    the crash area of a gliding impact.)"""
+    d = case["dir"]
+    cfg = validate_config({"simulation": {"he_runs_per_second": 5, "path_estimator": estimator},
+                           "ua_types": [{**validate_config({})["ua_types"][0],
+                                         "descent_modes": {"ballistic": 0.3, "gliding": 0.7},
+                                         "glide": {"airspeed_ms": 14.0, "glide_ratio": 8.0}}]})
+    path = tmp_path / "glide.zarr"
+    simulate_he_ratio(case["inputs"], {"store": path}, cfg=config_subset(cfg, HE_SIM_KEYS), ratio="0-1")
+    root = store.open_store(path)
+    af = root["runs"]["run_area_factor"][:]
+    assert np.mean(af != 1.0) > 0.5  # most runs glide, with their own crash area
+    cands, weight, dest, index = vp.candidates_from_stores({"0:1": str(path)}, GRID, cfg["model"])
+    w = root["weight"][:]
+    surrogate = np.asarray(cands.ir.T @ w[index]).reshape(GRID.shape)
+    np.testing.assert_allclose(surrogate, root["sum_ir"][:], rtol=1e-12, atol=1e-24)
+
+
+def test_volume_aware_monte_carlo_takes_the_population_at_risk(tmp_path, case):
+    """A spatial shelter of the constant everywhere gives the volume-aware plan's Monte Carlo the
+    constant's CGR: the stage reads the exposed population, as every other simulation does."""
+    d = case["dir"]
+    write_raster(tmp_path / "uniform.tif", np.full(GRID.shape, 0.9), GRID, units="probability", description="P(S)")
+    cfg = config_subset(case["cfg"], HE_SIM_KEYS)
+    spatial = {**cfg, "model": {**cfg["model"], "shelter": {"raster": "uniform.tif"}}}
+    ins = {"plan": case["outputs"]["base"], "population": d / "population.tif", "wind": d / "wind.parquet"}
+    simulate_volume_aware(ins, {"store": tmp_path / "const.zarr"}, cfg=cfg, plan="base")
+    simulate_volume_aware({**ins, "shelter": tmp_path / "uniform.tif"}, {"store": tmp_path / "spatial.zarr"},
+                          cfg=spatial, plan="base")
+    a, b = store.open_store(tmp_path / "const.zarr"), store.open_store(tmp_path / "spatial.zarr")
+    assert a["cgrf"][:].min() > 0
+    np.testing.assert_allclose(b["cgrf"][:], a["cgrf"][:], rtol=1e-12)

@@ -258,7 +258,8 @@ def candidates_from_stores(stores, grid, model: dict, lengths=None, population=N
         est = PathEstimator(T.size, T, K, w, A, np.zeros(grid.shape) if population is None else population, grid,
                             failure_rate_per_h=model["failure_rate_per_h"], fatality_a_j=model["fatality_a_j"],
                             fatality_b=model["fatality_b"], shelter_probability=0.0, fn_max=1,
-                            estimator=dict(s.attrs).get("estimator", "histogram"), keep_cells=True)
+                            estimator=dict(s.attrs).get("estimator", "histogram"),
+                            piece_m=float(dict(s.attrs).get("track_piece_m", 0.0)), keep_cells=True)
         est.add(run["run_path"], run["run_cell"], run["run_energy_j"], run.get("run_area_factor"), stored_lines(run))
         up, uc, rr = est.path_cell_ir()
         blocks.append(sp.csr_matrix((rr, (up, uc)), shape=(T.size, ncell)))

@@ -234,7 +234,8 @@ def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, sh
         est.add_stored(runs, lo, lo + HE_BLOCK_RUNS)
     res = chunk_result(est, per_path)
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                      attrs={"kind": "he2022-reused", "base": str(base_store), "estimator": est.estimator, **attrs})
+                      attrs={"kind": "he2022-reused", "base": str(base_store), "estimator": est.estimator,
+                             "track_piece_m": est.piece_m, **attrs})
     log.info("%s from %d stored runs: annual CGR %.4g", attrs, res.runs_done, float(np.sum(res.weight * res.cgrf)))
 
 

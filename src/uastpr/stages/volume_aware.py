@@ -231,8 +231,10 @@ def store_grids(path, population, grid, cfg: dict):
         return -np.expm1(root["log1m_ir"][:]), root["sum_ir"][:], root["group_ir"][:]
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2")}
     runs = {k: root["runs"][k][:] for k in root["runs"]}
+    attrs = dict(root.attrs)
     res = chunk_from_runs(runs, per_path, population, grid, {**cfg, "simulation": {
-        **cfg["simulation"], "path_estimator": dict(root.attrs).get("estimator", "histogram")}})
+        **cfg["simulation"], "path_estimator": attrs.get("estimator", "histogram"),
+        "track_piece_m": float(attrs.get("track_piece_m", cfg["simulation"]["track_piece_m"]))}})
     return -np.expm1(res.log1m_ir), res.sum_ir, res.group_ir
 
 
