@@ -193,15 +193,14 @@ def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
     return table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)]
 
 
-def run_estimator(per_path: dict, population, grid, cfg: dict, keep_cells: bool = False) -> PathEstimator:
+def run_estimator(per_path: dict, population, grid, cfg: dict) -> PathEstimator:
     """The estimator core (:class:`uastpr.estimator.PathEstimator`, ``simulation.path_estimator``)
     for the paths of ``per_path`` with the model of ``cfg``; runs are then added block by block."""
     return PathEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
                          per_path["planform_m2"], population, grid,
                          **estimator_model(cfg["model"]), fn_max=cfg["simulation"]["fn_max"],
                          flight_id=per_path["flight_id"], seed=cfg["seed"],
-                         estimator=cfg["simulation"]["path_estimator"], keep_cells=keep_cells,
-                         piece_m=cfg["simulation"]["track_piece_m"])
+                         estimator=cfg["simulation"]["path_estimator"], piece_m=cfg["simulation"]["track_piece_m"])
 
 
 def chunk_result(est: PathEstimator, per_path: dict) -> ChunkResult:
