@@ -145,6 +145,8 @@ def test_track_keeps_every_runs_mass_and_the_histograms_draws():
     np.testing.assert_array_equal(t["fn"], h["fn"])
     np.testing.assert_array_equal(t["n_outside"], h["n_outside"])
     np.testing.assert_array_equal(t["sum_pf"], h["sum_pf"])
+    pf = est.run_p_fatality(runs["run_energy_j"], runs["run_area_factor"], params.fatality_a_j, params.fatality_b)
+    np.testing.assert_allclose(h["sum_pf"], np.bincount(runs["run_path"], pf), rtol=1e-12)  # Σ_k P(F_k)
     # the track grid spreads the level runs: more cells hold the same mass
     assert (t["sum_ir"] > 0).sum() > 1.5 * (h["sum_ir"] > 0).sum()
     # CGRf: the same expectation, within the two estimates' errors

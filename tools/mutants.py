@@ -324,7 +324,7 @@ MUTANTS: tuple[Mutant, ...] = (
     M("estimator-sum-ir-unweighted", S + "estimator.py",
       "        lin[c] += w * r", "        lin[c] += r", T_CORE),
     M("estimator-sum-pf-weighted-by-density", S + "estimator.py",
-      "np.add.at(self.sum_pf, run_path, pf)", "np.add.at(self.sum_pf, run_path, pf * (mu > 0))", T_CORE),
+      "np.add.at(self.sum_pf, run_path, pf)", "np.add.at(self.sum_pf, run_path, mu)", T_CORE),
     M("estimator-run-index-restarts-per-block", S + "estimator.py",
       "first = np.repeat(starts - self.seen[paths],", "first = np.repeat(starts,", T_CORE),
     M("estimator-piece-share-ignored", S + "estimator.py",
