@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.collections import LineCollection
 from matplotlib.colors import LogNorm
+from matplotlib.ticker import NullFormatter
 
 from .figures import _save, block_density, map_axis_labels, plain_text
 from .indicators import CGRFH_THRESHOLD, CONTOUR_LEVELS, FN_ALPHA, FN_C, cgr_threshold
@@ -294,14 +295,15 @@ def convergence_figure(table, path, *, title: str, label: str):
                 x = r["runs_per_second"].to_numpy(float) * 1.06 ** (i - (len(ratios) - 1) / 2)
                 y = r["estimate"].to_numpy(float)
                 err = [y - r["ci95_low"].to_numpy(float), r["ci95_high"].to_numpy(float) - y]
-                label = " ".join(t for t in (ratio, est if len(estimators) > 1 else "") if t) or "this run"
-                line = ax.errorbar(x, y, yerr=err, fmt="o-" if e == 0 else "s:", ms=3, capsize=2, lw=1, label=label,
+                series = " ".join(t for t in (ratio, est if len(estimators) > 1 else "") if t) or "this run"
+                line = ax.errorbar(x, y, yerr=err, fmt="o-" if e == 0 else "s:", ms=3, capsize=2, lw=1, label=series,
                                    color=color, mfc=None if e == 0 else "none")
                 color = line[0].get_color()
                 paper = r["paper"].dropna()
                 if len(paper) and e == 0:
                     ax.axhline(float(paper.iloc[0]), color=color, ls="--", lw=0.8)
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # a narrow range would label every minor tick
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("crash runs per second of flight")
         ax.tick_params(labelsize=7)
