@@ -8,23 +8,25 @@ its crash runs here, from the arrays a He store keeps per run (``docs/model.md``
   the drawn impact, −1 outside the grid), ``run_energy_j`` and ``run_area_factor`` (a glide's
   crash area over |A_i|; 1 otherwise), from which P(F) is computed
   (:func:`run_p_fatality`);
-* the run's *footprint* ``run_line`` (4, n): the segment (x0, y0) → (x1, y1) of impact points
-  that the run would have had if its failure had happened anywhere else in the profile segment
-  it failed in, every other draw the same (:func:`track_lines`): in a level constant-velocity
-  segment the descent is a translation (flat ground, a horizontally uniform wind, a state that
-  does not change along the segment), so the impact moves with the failure point; in every other
-  segment (hover, climb, descent) the footprint is the drawn impact itself (x0 = x1, y0 = y1).
+* the run's *footprint* (:data:`LINE_ARRAYS`, (5, n) by :func:`stored_lines`): the segment
+  (x0, y0) → (x1, y1) of impact points that the run would have had if its failure had happened
+  anywhere else in the profile segment it failed in, every other draw the same, and the place
+  of its drawn impact on it (0 … 1; :func:`track_lines`): in a level constant-velocity segment
+  the descent is a translation (flat ground, a horizontally uniform wind, a state that does not
+  change along the segment), so the impact moves with the failure point; in every other segment
+  (hover, climb, descent) the footprint is the drawn impact itself (x0 = x1, y0 = y1).
 
 Two estimators (``simulation.path_estimator``):
 
 ``histogram`` (He's and Blom's): run k scores P(F_k) in the cell of its drawn impact.
 
-``track`` (the default for paths): run k scores P(F_k)·ℓ_j / ℓ in every cell j its footprint
-crosses, ℓ_j the footprint's length in the cell and ℓ its length (all in the drawn impact's cell
-for a point footprint).  The failure time is uniform over the path, so given the segment it
-falls in it is uniform over the segment, independent of every other draw; the footprint's
-length fractions are the conditional expectation of the histogram's score given the segment
-and the other draws (Rao–Blackwell): the same expectation, a variance no larger.  CGRf's
+``track`` (the default for paths): run k scores P(F_k)·ℓ_j / ℓ in every cell j that its piece of
+footprint crosses (the footprint cut into pieces of about ``simulation.track_piece_m``,
+:func:`_piece`), ℓ_j the piece's length in the cell and ℓ its length (all in the drawn impact's
+cell for a point footprint).  The failure time is uniform over the path, so given the piece it
+falls in it is uniform over the piece, independent of every other draw; the length fractions
+are the conditional expectation of the histogram's score given the piece and the other draws
+(Rao–Blackwell): the same expectation, a variance no larger.  CGRf's
 X_k = P(F_k)·Σ_j (ℓ_j/ℓ)·ρ_j by the same argument; FN and the runs outside the grid are the
 drawn impact's, as by the histogram.
 
@@ -50,7 +52,8 @@ N_GROUPS = 10
 GROUP_KEY = 0x47524F5550  # "GROUP": the run index of the key that places a flight's runs in the groups
 DRAW_FAILURE_TIME = 0
 #: The per-run arrays of a He store (group ``runs``), with their dtypes: the footprint's ends
-#: are ``run_line_x0`` … ``run_line_y1`` (:func:`stored_lines` stacks them).
+#: are ``run_line_x0`` … ``run_line_y1`` and ``run_line_at`` the drawn impact's place on it
+#: (:func:`stored_lines` stacks them).
 LINE_ARRAYS = ("run_line_x0", "run_line_y0", "run_line_x1", "run_line_y1", "run_line_at")
 RUN_ARRAYS = {"run_path": np.int32, "run_cell": np.int64, "run_energy_j": np.float64,
               "run_area_factor": np.float64, **{k: np.float64 for k in LINE_ARRAYS}}
