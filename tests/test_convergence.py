@@ -138,7 +138,8 @@ def test_quick_convergence_workflow(tmp_path):
     """`snakemake convergence` on the quick config with two run counts per study: the row at the
     config's own count is the default target's indicators, and intervals bracket the estimates."""
     counts = tmp_path / "counts.yaml"
-    counts.write_text("convergence:\n  blom_runs_per_second: [0.1, 1]\n  he_runs_per_second: [1, 5]\n")
+    counts.write_text("convergence:\n  blom_runs_per_second: [0.1, 1]\n  he_runs_per_second: [1, 5]\n"
+                      "  he_histogram_runs_per_second: [5]\n")
     args = ("convergence", "--configfile", str(REPO / "config" / "quick.yaml"), str(counts), "-d", str(tmp_path))
     plan = snakemake("-n", *args)
     stats = (plan.stdout + plan.stderr).split("Job stats:")[1]
@@ -157,6 +158,13 @@ def test_quick_convergence_workflow(tmp_path):
     he = read_json(res / "he2022" / "risk_ratio~1-4" / "indicators.json")
     row = t[(t["study"] == "he2022") & (t["runs_per_second"] == 5.0) & (t["ratio"] == "1:4")].set_index("indicator")
     assert row.loc["annual_cgr", "estimate"] == he["annual_cgr"]
+    # both estimators side by side: the config's (track) and the papers' histogram on the same runs
+    assert set(t.loc[t["study"] == "he2022", "estimator"]) == {"track"}
+    hist = t[(t["study"] == "he2022_histogram") & (t["ratio"] == "1:4")].set_index("indicator")
+    assert set(hist["estimator"]) == {"histogram"} and not hist["default_target"].any()
+    assert abs(hist.loc["annual_cgr", "estimate"] - row.loc["annual_cgr", "estimate"]) < (
+        hist.loc["annual_cgr", "ci95_high"] - hist.loc["annual_cgr", "ci95_low"]
+        + row.loc["annual_cgr", "ci95_high"] - row.loc["annual_cgr", "ci95_low"])
     low = read_json(res / "convergence" / "blom2021" / "runs_per_second~0.1" / "indicators.json")
     assert low["n_runs"] < blom["n_runs"] / 5 and low["n_flights"] == blom["n_flights"]  # same demand, fewer runs
     ok = t["ci95_low"].notna()

@@ -223,7 +223,6 @@ def test_surrogate_ir_is_the_stores_ir_for_a_gliding_ua(tmp_path, case, estimato
     crash area included: summed over a store's paths with their flights a year, the surrogate's
     IR per cell is the store's IR (sum form).  (Before the estimator core the surrogate dropped
     the crash area of a gliding impact.)"""
-    d = case["dir"]
     cfg = validate_config({"simulation": {"he_runs_per_second": 5, "path_estimator": estimator},
                            "ua_types": [{**validate_config({})["ua_types"][0],
                                          "descent_modes": {"ballistic": 0.3, "gliding": 0.7},
