@@ -13,7 +13,7 @@ from uastpr import estimator as est
 from uastpr import indicators as ind
 from uastpr.config import validate_config
 from uastpr.grid import Grid
-from uastpr.profile import build_profiles
+from uastpr.profile import _segment_of, build_profiles
 from uastpr.reuse import estimator_model
 from uastpr.simulate import ModelParams
 from uastpr.stages.simulate import path_runs
@@ -78,7 +78,7 @@ def test_footprints_pass_through_the_impact_along_the_level_segment():
     s0, s1 = prof.seg_start[0], prof.seg_end[0]
     level = 0
     for q in range(t.size):
-        s = est._segment_at(prof.t0, s0, s1, t[q])
+        s = _segment_of(prof.t0, s0, s1, t[q])
         v = prof.v[s]
         if v[2] == 0.0 and np.hypot(v[0], v[1]) > 0:
             level += 1

@@ -44,6 +44,7 @@ import numpy as np
 
 from . import rng
 from ._numba import njit
+from .profile import _segment_of
 
 #: Estimators of path simulations (``simulation.path_estimator``; docs/model.md §6.9).
 PATH_ESTIMATORS = ("histogram", "track")
@@ -71,17 +72,6 @@ def stored_lines(runs, lo: int = 0, hi: int | None = None):
 
 
 @njit
-def _segment_at(t0, s0, s1, t):
-    """The segment of the flight owning ``[s0, s1)`` that :func:`uastpr.profile._state_at` uses at
-    time ``t``: the last one that starts at or before ``t`` (the first if ``t`` precedes all)."""
-    lo = s0
-    for k in range(s0 + 1, s1):
-        if t0[k] <= t:
-            lo = k
-    return lo
-
-
-@njit
 def _level(v, s):
     """Whether segment ``s`` is level cruise (no vertical speed, some horizontal): the segments
     whose runs the track estimator spreads along their footprints."""
@@ -97,7 +87,7 @@ def _segment_end(t0, s, s1, duration):
 def _track_lines(t0, v, s0, s1, duration, t, x, y, out):
     """Footprints (``out``: (5, n)) of runs failing at times ``t`` with impacts (``x``, ``y``)."""
     for q in range(t.size):
-        s = _segment_at(t0, s0, s1, t[q])
+        s = _segment_of(t0, s0, s1, t[q])
         vx, vy = v[s, 0], v[s, 1]
         out[0, q], out[1, q], out[2, q], out[3, q], out[4, q] = x[q], y[q], x[q], y[q], 0.0
         if _level(v, s):

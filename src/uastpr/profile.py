@@ -218,13 +218,9 @@ _LINEAR_SEARCH_MAX = 16
 
 
 @njit
-def _state_at(t0, p0, v, mass, s0, s1, t):
-    """State ``(x, y, z, vx, vy, vz, m)`` at time ``t`` of the flight owning ``[s0, s1)``.
-
-    Uses the last segment that starts at or before ``t`` (the first one if ``t`` precedes
-    all), so at a segment boundary the later segment's velocity and mass apply.  ``t`` is
-    meant to lie in ``[0, T_i]``; outside it the end segments are extrapolated.
-    """
+def _segment_of(t0, s0, s1, t):
+    """The segment of the flight owning ``[s0, s1)`` at time ``t``: the last one that starts at or
+    before ``t`` (the first one if ``t`` precedes all), so at a segment boundary the later one."""
     if s1 - s0 <= _LINEAR_SEARCH_MAX:
         # the segments' start times do not decrease, so those at or before t are a prefix:
         # count them without a branch (a binary search mispredicts at random failure times)
@@ -240,6 +236,18 @@ def _state_at(t0, p0, v, mass, s0, s1, t):
                 lo = mid
             else:
                 hi = mid - 1
+    return lo
+
+
+@njit
+def _state_at(t0, p0, v, mass, s0, s1, t):
+    """State ``(x, y, z, vx, vy, vz, m)`` at time ``t`` of the flight owning ``[s0, s1)``.
+
+    Uses the segment :func:`_segment_of` finds (the later one at a boundary, so the later
+    segment's velocity and mass apply).  ``t`` is meant to lie in ``[0, T_i]``; outside it the
+    end segments are extrapolated.
+    """
+    lo = _segment_of(t0, s0, s1, t)
     dt = t - t0[lo]
     return (
         p0[lo, 0] + v[lo, 0] * dt,

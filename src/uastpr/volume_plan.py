@@ -223,13 +223,12 @@ def fixed_max_volume(ir_cells: np.ndarray, annual_cgr: float, *, ir_limit: float
     return min(ir_limit / top if top > 0 else np.inf, cgr_limit / annual_cgr if annual_cgr > 0 else np.inf)
 
 
-def candidates_from_stores(stores, grid, model: dict, lengths=None, population=None):
+def candidates_from_stores(stores, grid, model: dict, lengths=None):
     """Candidates from He simulation stores, one per plan (e.g. the five ratios): each OD pair may
     fly any store's path.  ``stores``: mapping name → store path (one store's paths are one
     candidate each); ``model``: the config's ``model`` section (failure rate, fatality model);
-    ``lengths``: mapping name → (paths,) lengths (m) in store order (else 0); ``population``:
-    the persons at risk per cell (the exposed population of a spatial shelter), for the runs'
-    CGRf terms (the candidates' CGRf is the store's own).  Each store's IR per path and cell is
+    ``lengths``: mapping name → (paths,) lengths (m) in store order (else 0).  The candidates'
+    CGRf is the store's own; each store's IR per path and cell is
     the estimator core's (:class:`uastpr.estimator.PathEstimator`) with the store's own
     ``estimator`` and the runs' crash areas, so the surrogate's IR summed over a store's paths is
     that store's IR.
@@ -255,7 +254,7 @@ def candidates_from_stores(stores, grid, model: dict, lengths=None, population=N
         run = {k: s["runs"][k][:] for k in s["runs"]}
         T, K, A = s["duration_s"][:], s["n_runs"][:], s["planform_m2"][:]
         # the store's own estimator on its own runs: the surrogate's IR is the store's IR, path by path
-        est = PathEstimator(T.size, T, K, w, A, np.zeros(grid.shape) if population is None else population, grid,
+        est = PathEstimator(T.size, T, K, w, A, np.zeros(grid.shape), grid,  # IR only: no population needed
                             failure_rate_per_h=model["failure_rate_per_h"], fatality_a_j=model["fatality_a_j"],
                             fatality_b=model["fatality_b"], shelter_probability=0.0, fn_max=1,
                             estimator=dict(s.attrs).get("estimator", "histogram"),

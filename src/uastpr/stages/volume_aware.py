@@ -245,7 +245,8 @@ def mc_figures(path, indicators: dict, population, grid, cfg: dict, hub_xy, hub_
     the replicate groups, :func:`uastpr.indicators.contour_se`), its largest volume factor (sum
     form, populated cells outside the hub zone) and the flights' mean length and flight time."""
     ir, sum_ir, groups = store_grids(path, at_risk if at_risk is not None else population, grid, cfg)
-    estimator = dict(store.open_store(path).attrs).get("estimator", "histogram")
+    root = store.open_store(path)
+    estimator = dict(root.attrs).get("estimator", "histogram")
     var = None if estimator == "track" else cell_variance(groups)
     outside = grid.distance_from_hubs(hub_xy) > hub_zone_m
     km2 = grid.cell_area / 1e6
@@ -260,7 +261,6 @@ def mc_figures(path, indicators: dict, population, grid, cfg: dict, hub_xy, hub_
             out[f"{k}{suffix}_ci95"] = interval(v, se[k], t)
     crit = (population > 0) & outside
     out["max_volume_factor"] = vp.fixed_max_volume(sum_ir[crit], indicators["annual_cgr"], cgr_limit=cgr_threshold())
-    root = store.open_store(path)
     w, T = root["weight"][:], root["duration_s"][:]
     out["n_paths"] = int(w.size)
     out["mean_duration_s"] = float(np.sum(w * T) / np.sum(w))
