@@ -110,6 +110,36 @@ def test_routes_that_leave_the_extent_or_start_nowhere_are_refused(tmp_path):
         _read(_write(tmp_path, dup, "dup.geojson"))
 
 
+@pytest.mark.parametrize("name", ["../../ESCAPED", "/tmp/ESCAPED", "a/b", "..", "centrum noord", ".plan", "x" * 65])
+def test_a_route_name_that_is_not_a_safe_file_name_is_refused(tmp_path, name):
+    path = _write(tmp_path, [({**ROUTE_A[0], "route": name}, ROUTE_A[1])])
+    with pytest.raises(RouteError) as err:
+        _read(path)
+    assert f"{path}: feature 0 ('{name}'): field 'route': {name!r} is not a safe name; expected a letter or digit" \
+        in str(err.value)
+
+
+def test_a_nan_vertex_is_refused_naming_the_feature(tmp_path):
+    fc = _features([ROUTE_A, ROUTE_B])
+    fc["features"][1]["geometry"]["coordinates"][1] = [float("nan"), 52.0]
+    path = tmp_path / "nan.geojson"
+    path.write_text(json.dumps(fc))  # Python's json writes NaN, which GDAL reads
+    with pytest.raises(RouteError, match=r"nan.geojson: feature 1 \('b'\): vertex 1 is \(nan, 52.0\); expected finite "
+                                         r"coordinates"):
+        _read(path)
+
+
+def test_projected_coordinates_in_a_geojson_without_a_crs_are_named(tmp_path):
+    fc = {"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": ROUTE_A[0],
+         "geometry": {"type": "LineString", "coordinates": [list(xy) for xy in ROUTE_A[1]]}}]}
+    path = tmp_path / "rd.geojson"
+    path.write_text(json.dumps(fc))  # RD metres, but a GeoJSON without a crs member is WGS 84
+    with pytest.raises(RouteError, match=r"rd.geojson: feature 0 \('a'\): vertex 0 is \(84500.3, 446500\), not a "
+                                         r"longitude/latitude; the file's CRS is EPSG:4326"):
+        _read(path)
+
+
 def test_a_feature_that_is_not_a_line_is_refused(tmp_path):
     gdf = gpd.GeoDataFrame({"route": ["p"], "flights_per_year": [1.0], "ua_type": ["small"]},
                            geometry=[shapely.Point(84500, 446500)], crs=CRS)

@@ -112,6 +112,21 @@ def test_out_of_range_values(tmp_path):
         read_knmi(_write(tmp_path, "344,20130101,1,400,50\n"))
 
 
+def test_a_calm_code_at_gale_force_is_refused_naming_the_line_and_a_light_one_kept_calm(tmp_path):
+    with pytest.raises(WindError, match=r"k\.txt:2: DD=0 \(calm\) with FH=200 \(20 m/s\): no calm hour has that mean "
+                                        r"speed; expected FH <= 50"):
+        read_knmi(_write(tmp_path, "344,20130101,1,270,50\n344,20130101,2,0,200\n"))
+    # KNMI's DD is the last 10 minutes' and FH the hour's mean: DD = 0 with FH = 10 is a real calm hour
+    table, _ = ingest_knmi(_write(tmp_path, "344,20130101,1,270,50\n344,20130101,2,0,10\n"), seed=1)
+    assert table["calm"].tolist() == [False, True] and table["speed120_ms"].iloc[1] == 0.0
+
+
+def test_the_real_knmi_record_has_only_light_calm_hours():
+    raw, _ = read_knmi(KNMI_RAW)
+    calm = raw[raw["DD"] == 0]
+    assert len(calm) == 818 and calm["FH"].max() == 30
+
+
 def test_no_usable_hour(tmp_path):
     with pytest.raises(WindError, match="no usable hour"):
         ingest_knmi(_write(tmp_path, "344,20130101,1,,50\n344,20130101,2,270,\n"), seed=1)

@@ -122,11 +122,37 @@ def test_era5_round_trip_at_the_nearest_grid_point(tmp_path):
     assert summary["calm_hours"] == 1 and summary["grid_point_lonlat"] == [4.25, 52.0]
 
 
+def test_era5_grid_point_distance_is_recorded_and_a_far_one_refused(tmp_path):
+    near = era5_file(tmp_path / "near.nc", u=[1.0], v=[1.0])
+    _, counts = read_era5(near, HUB)
+    lon, lat = np.radians(hub_lonlat(HUB))
+    glon, glat = np.radians([4.25, 52.0])
+    haversine = 2 * 6371.0088 * np.arcsin(np.sqrt(np.sin((glat - lat) / 2) ** 2
+                                                  + np.cos(lat) * np.cos(glat) * np.sin((glon - lon) / 2) ** 2))
+    assert counts["grid_point_distance_km"] == pytest.approx(haversine, rel=5e-3)  # geodesic vs mean sphere
+    assert 7.0 < haversine < 8.0
+    far = era5_file(tmp_path / "east-asia.nc", u=[1.0], v=[1.0], lats=(36.0, 35.75), lons=(139.5, 139.75))
+    with pytest.raises(WindError, match=r"east-asia.nc: the grid point nearest the hub \(lon 4.3605, lat 52.0024\) "
+                                        r"is lon 139.500, lat 36.000, 9,[0-9]{3}.[0-9] km away; expected one within "
+                                        r"wind.era5_max_distance_km = 50 km"):
+        read_era5(far, HUB)
+    with pytest.raises(WindError, match="km away"):  # a tighter bound refuses the 7.5 km point
+        read_era5(near, HUB, max_distance_km=5)
+
+
+def test_a_far_era5_file_is_refused_by_the_config_before_any_job(tmp_path):
+    far = era5_file(tmp_path / "far.nc", u=[1.0], v=[1.0], lats=(36.0, 35.75), lons=(139.5, 139.75))
+    cfg = {"wind": {"source": "era5", "path": str(far)}}
+    with pytest.raises(ConfigError, match=r"config key 'wind.path': .*far.nc: the grid point nearest the hub .* km "
+                                          r"away"):
+        validate_config(cfg, REPO)
+
+
 def test_era5_through_the_rule_function(tmp_path):
     path = era5_file(tmp_path / "era5.nc", u=[2.0, 3.0], v=[2.0, 0.0], tname="time")
     out = {"table": tmp_path / "w.parquet", "summary": tmp_path / "w.json"}
     wind = {"source": "era5", "measurement_height_m": 10, "shear_exponent": 0.27, "cutoff_speed_ms": 10,
-            "csv_columns": {}}
+            "csv_columns": {}, "era5_max_distance_km": 50}
     ingest_wind({"wind": str(path)}, out, seed=1, wind=wind, hub_xy=list(HUB))
     table = pd.read_parquet(out["table"])
     assert table["dd_deg"].iloc[0] == pytest.approx(225.0)  # u = v = +2: from the south-west

@@ -34,6 +34,18 @@ class ConfigError(ValueError):
     """A configuration that must not start a run. The message names every bad key."""
 
 
+def _finite_number(checker, instance) -> bool:
+    """JSON Schema's "number", less NaN and the infinities (YAML's .nan and .inf): no number key
+    of the config means anything at either."""
+    return jsonschema.Draft202012Validator.TYPE_CHECKER.is_type(instance, "number") and math.isfinite(instance)
+
+
+#: The config's validator: Draft 2020-12 whose "number" (and so "integer") is finite.
+ConfigValidator = jsonschema.validators.extend(
+    jsonschema.Draft202012Validator,
+    type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine("number", _finite_number))
+
+
 def load_schema(path: Path | str = SCHEMA_PATH) -> dict:
     with open(path) as fh:
         return yaml.safe_load(fh)
@@ -74,6 +86,8 @@ def _describe(error: jsonschema.ValidationError) -> str:
         extra = sorted(set(inst) - set(allowed)) if isinstance(inst, dict) else []
         where = f"in '{key}'" if error.absolute_path else "at the top level"
         return f"unknown key(s) {extra} {where}; allowed keys: {allowed}"
+    if v == "type" and isinstance(inst, float) and not math.isfinite(inst):
+        return f"config key '{key}': expected a finite number, got {inst!r}. {what}"
     if v == "type":
         return (f"config key '{key}': expected {error.validator_value}, got {inst!r} ({type(inst).__name__})."
                 f"{_number_hint(inst, error.validator_value)} {what}")
@@ -84,10 +98,15 @@ def _describe(error: jsonschema.ValidationError) -> str:
         return f"config key '{key}': expected one of {error.validator_value}, got {inst!r}. {what}"
     if v == "pattern":
         return f"config key '{key}': expected {what or 'a string matching ' + error.validator_value}, got {inst!r}"
-    if v == "oneOf" and error.context:  # model.shelter: the error of the form the value has
-        wanted = "number" if isinstance(inst, (int, float)) and not isinstance(inst, bool) else "object"
+    if v == "oneOf" and error.context:  # the error of the branch of the value's form (number, array, object)
+        wanted = ("number" if isinstance(inst, (int, float)) and not isinstance(inst, bool)
+                  else "array" if isinstance(inst, list) else "object")
         mine = [e for e in error.context if error.validator_value[e.schema_path[0]].get("type") == wanted
                 and e.validator != "type"]
+        if not key.endswith("shelter"):
+            if mine:
+                return _describe(jsonschema.exceptions.best_match(mine)).rstrip() + f" {what}"
+            return f"config key '{key}': expected {what or 'one of the forms ' + error.message}, got {inst!r}"
         if isinstance(inst, dict):
             form = "landcover" if "landcover" in inst else "raster" if "raster" in inst else None
             branches = error.validator_value
@@ -210,12 +229,25 @@ def _wind_csv_checks(wind: dict, path: Path) -> list[str]:
     return errs
 
 
-def _era5_checks(path: Path) -> list[str]:
+def _era5_checks(path: Path, hub_xy, crs, max_distance_km: float) -> list[str]:
+    """The file has u10 and v10 on (time, latitude, longitude), and a grid point near the hub."""
     from .wind import WindError
-    from .wind_sources import open_era5
+    from .wind_sources import era5_grid_point, hub_lonlat, open_era5
 
     try:
-        open_era5(path).close()
+        with open_era5(path) as ds:
+            era5_grid_point(path, ds, *hub_lonlat(hub_xy, crs), max_distance_km=max_distance_km)
+    except WindError as exc:
+        return [f"config key 'wind.path': {exc}"]
+    return []
+
+
+def _knmi_checks(path: Path) -> list[str]:
+    """Every row of a KNMI record (0.4 s for six years): a bad row stops the run before any job."""
+    from .wind import WindError, read_knmi
+
+    try:
+        read_knmi(path)
     except WindError as exc:
         return [f"config key 'wind.path': {exc}"]
     return []
@@ -358,7 +390,9 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         elif wind["source"] == "csv":
             errs += _wind_csv_checks(wind, repo / wind["path"])
         elif wind["source"] == "era5":
-            errs += _era5_checks(repo / wind["path"])
+            errs += _era5_checks(repo / wind["path"], sc["hub_xy"], sc["crs"], wind["era5_max_distance_km"])
+        else:
+            errs += _knmi_checks(repo / wind["path"])
     if wind["source"] == "synthetic":
         syn = wind["synthetic"]
         s = sum(syn["sector_shares"])
@@ -635,7 +669,7 @@ def validate_config(config: dict | None, repo: Path | str | None = None, schema:
     repo = Path(repo) if repo is not None else SCHEMA_PATH.parents[2]
     config = restart_changed_sources(config or {}, configfiles, cli_config)
     cfg = fill_defaults(_raw_scenario_nulls(config) or {}, schema)
-    validator = jsonschema.Draft202012Validator(schema)
+    validator = ConfigValidator(schema)
     msgs = _renamed_keys(config)
     if msgs:  # the old key would also be an unknown key: say only that it was renamed
         for (section, name) in RENAMED_KEYS:

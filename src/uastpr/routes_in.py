@@ -44,6 +44,7 @@ import numpy as np
 import pandas as pd
 import shapely
 
+from .names import name_problem
 from .profile import LEGS
 from .routes_io import MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, validate_plan
 
@@ -93,7 +94,8 @@ def _where(source, index, name=None) -> str:
 
 def _read_vector(path: Path, layer: str | None) -> gpd.GeoDataFrame:
     try:
-        gdf = gpd.read_file(path, layer=layer, engine="pyogrio")
+        with np.errstate(invalid="ignore"):  # a NaN vertex is read, then refused by _check_raw_vertices
+            gdf = gpd.read_file(path, layer=layer, engine="pyogrio")
     except Exception as exc:  # pyogrio raises DataSourceError, DataLayerError, ...
         raise RouteError(f"{path}: cannot be read as a route file ({exc})") from None
     if gdf.crs is None:
@@ -196,6 +198,32 @@ def _check_field(value, field: str, kind: str, where: str) -> object:
     return v
 
 
+def _check_raw_vertices(raw: gpd.GeoDataFrame) -> None:
+    """Every vertex a finite number, and in range where the file's CRS is longitude/latitude (a
+    GeoJSON without a ``crs`` member is WGS 84 by RFC 7946: projected metres there are a mistake)."""
+    geographic = bool(raw.crs is not None and raw.crs.is_geographic)
+    for rec, geom in zip(raw[["source", "feature"] + (["route"] if "route" in raw else [])].to_dict("records"),
+                         raw.geometry):
+        if geom is None or geom.is_empty:
+            continue
+        xy = shapely.get_coordinates(geom)
+        name = rec.get("route")
+        where = _where(rec["source"], rec["feature"], None if name is None or pd.isna(name) else name)
+        bad = np.flatnonzero(~np.isfinite(xy).all(axis=1))
+        if bad.size:
+            k = int(bad[0])
+            raise RouteError(f"{where}: vertex {k} is ({xy[k, 0]}, {xy[k, 1]}); expected finite coordinates")
+        if geographic:
+            off = np.flatnonzero((np.abs(xy[:, 0]) > 180) | (np.abs(xy[:, 1]) > 90))
+            if off.size:
+                k = int(off[0])
+                raise RouteError(
+                    f"{where}: vertex {k} is ({xy[k, 0]:g}, {xy[k, 1]:g}), not a longitude/latitude; the file's CRS "
+                    f"is {raw.crs.to_string()} (a GeoJSON without a crs member is WGS 84 longitude/latitude, RFC "
+                    "7946): give the coordinates in degrees, or the routes in a file that declares their CRS "
+                    "(e.g. a GeoPackage in EPSG:28992)")
+
+
 def read_routes(path, crs, *, hubs: Sequence[Hub], ua_names: Sequence[str], extent, layer: str | None = None,
                 default_ua_type: str | None = None, default_payload_kg: float = 1.0, hub_snap_m: float = 50.0,
                 min_cruise_height_m: float = 0.0) -> gpd.GeoDataFrame:
@@ -217,6 +245,7 @@ def read_routes(path, crs, *, hubs: Sequence[Hub], ua_names: Sequence[str], exte
     raw = _read_folder(path) if path.is_dir() else _read_vector(path, layer)
     if raw.empty:
         raise RouteError(f"{path}: no routes (empty layer)")
+    _check_raw_vertices(raw)
     gdf = raw.to_crs(crs)
     xmin, ymin, xmax, ymax = (float(v) for v in extent)
     hub_by_name = {h.name: h for h in hubs}
@@ -237,6 +266,9 @@ def read_routes(path, crs, *, hubs: Sequence[Hub], ua_names: Sequence[str], exte
                 out[field] = None
                 continue
             out[field] = _check_field(value, field, kind, where)
+        problem = name_problem(out["route"])
+        if problem:  # the name becomes the route's plan file and its rows' key
+            raise RouteError(f"{where}: field 'route': {problem}")
         where = _where(src, idx, out["route"])
         if out["route"] in seen:
             raise RouteError(f"{where}: field 'route': the name is also feature {seen[out['route']]}'s; route names "

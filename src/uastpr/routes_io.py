@@ -185,15 +185,16 @@ def write_routes(table: gpd.GeoDataFrame, plans: Mapping[str, dict], geojson_pat
     import shutil
 
     from .io import atomic_path
+    from .names import child_path
 
     plans_dir = Path(plans_dir)
     with atomic_path(plans_dir) as tmp:
         tmp.mkdir()
         for rid in table["route_id"]:
-            name = f"{rid}.plan"
-            validate_plan(plans[rid], name)
-            check_route_plan(plans[rid], name)
-            (tmp / name).write_text(dumps(plans[rid]))
+            path = child_path(tmp, rid, ".plan")  # refuses a route id that would leave the folder
+            validate_plan(plans[rid], f"{rid}.plan")
+            check_route_plan(plans[rid], f"{rid}.plan")
+            path.write_text(dumps(plans[rid]))
         if plans_dir.exists():
             shutil.rmtree(plans_dir)
     with atomic_path(geojson_path) as tmp:

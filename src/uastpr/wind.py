@@ -110,6 +110,9 @@ def read_knmi(path) -> tuple[pd.DataFrame, dict]:
             raise WindError(f"{path}:{lineno}: DD={dd} is not a direction 0..360 or 990 (variable)")
         if fhv < 0:
             raise WindError(f"{path}:{lineno}: FH={fhv} is negative (expected 0.1 m/s units >= 0)")
+        if dd == 0 and fhv > CALM_MAX_FH:
+            raise WindError(f"{path}:{lineno}: DD=0 (calm) with FH={fhv} ({fhv / 10:g} m/s): no calm hour has that "
+                            f"mean speed; expected FH <= {CALM_MAX_FH} with DD=0, or the direction the wind came from")
         y, m, d = date // 10000, date // 100 % 100, date % 100
         if not (1800 <= y <= 2200 and 1 <= m <= 12 and 1 <= d <= 31):
             raise WindError(f"{path}:{lineno}: YYYYMMDD={date} is not a date")
@@ -117,6 +120,13 @@ def read_knmi(path) -> tuple[pd.DataFrame, dict]:
     _refuse_repeated_hours(path, out[dated], np.array([n for n, _ in records], dtype=np.int64)[dated])
     table = pd.DataFrame(out[keep], columns=DEFAULT_COLUMNS)
     return table, {"rows": len(records), "dropped_blank": blank}
+
+
+#: The highest FH (0.1 m/s) a KNMI hour coded calm (DD = 0) may have: DD is the direction of the
+#: last 10 minutes and FH the hour's mean, so a calm code comes with a light hourly wind (KNMI 344,
+#: 2013-2018: its 818 calm-coded hours have FH 0-30, 462 of them above 0); a calm hour at gale
+#: force is a broken row, refused rather than taken as calm.
+CALM_MAX_FH = 50
 
 
 def _refuse_repeated_hours(path, rows: np.ndarray, linenos: np.ndarray) -> None:

@@ -142,22 +142,46 @@ def hub_lonlat(hub_xy, crs=DEFAULT_CRS) -> tuple[float, float]:
     return xy_to_lonlat(crs, hub_xy[0], hub_xy[1])
 
 
-def read_era5(path, hub_xy, crs=DEFAULT_CRS) -> tuple[pd.DataFrame, dict]:
+def _field(ds, var):
+    """``ds[var]`` on its (time, latitude, longitude) dims, the others (of size 1) dropped: a file
+    of one hour keeps its time dim."""
+    da = ds[var]
+    return da.squeeze([d for d in da.dims if d not in ERA5_TIME_DIMS + ("latitude", "longitude")], drop=True)
+
+
+def era5_grid_point(path, ds, lon: float, lat: float, *, max_distance_km: float) -> tuple[float, float, float]:
+    """(longitude, latitude, distance in km) of the grid point of ``ds`` nearest (lon, lat), in
+    the file's longitude convention; raises :class:`WindError` naming the file, the point and the
+    distance when it lies farther than ``max_distance_km`` (geodesic, WGS 84)."""
+    from pyproj import Geod
+
+    lons = ds["longitude"].to_numpy()
+    if lons.size and np.nanmax(lons) > 180:  # 0..360 longitudes
+        lon = lon % 360.0
+    point = _field(ds, "u10").sel({"latitude": lat, "longitude": lon}, method="nearest")
+    glon, glat = float(point["longitude"]), float(point["latitude"])
+    dist_km = Geod(ellps="WGS84").inv(lon, lat, glon, glat)[2] / 1000.0
+    if not dist_km <= max_distance_km:
+        raise WindError(f"{path}: the grid point nearest the hub (lon {lon:.4f}, lat {lat:.4f}) is lon {glon:.3f}, "
+                        f"lat {glat:.3f}, {dist_km:,.1f} km away; expected one within wind.era5_max_distance_km = "
+                        f"{max_distance_km:g} km (a file of another region?)")
+    return glon, glat, dist_km
+
+
+def read_era5(path, hub_xy, crs=DEFAULT_CRS, *, max_distance_km: float = 50.0) -> tuple[pd.DataFrame, dict]:
     """u10, v10 at the grid point nearest the hub (``hub_xy`` in ``crs``) as columns time_utc,
-    dd_deg, speed_ms, and counts."""
+    dd_deg, speed_ms, and counts; refused when that point lies farther than ``max_distance_km``."""
     ds = open_era5(path)
     with ds:
         lon, lat = hub_lonlat(hub_xy, crs)
-        lons = ds["longitude"].to_numpy()
-        if lons.max() > 180:  # 0..360 longitudes
+        glon, glat, dist_km = era5_grid_point(path, ds, lon, lat, max_distance_km=max_distance_km)
+        if float(ds["longitude"].max()) > 180:
             lon = lon % 360.0
-        u = ds["u10"].squeeze(drop=True)
-        v = ds["v10"].squeeze(drop=True)
+        u, v = _field(ds, "u10"), _field(ds, "v10")
         tdim = [d for d in u.dims if d in ERA5_TIME_DIMS][0]
-        pt = {"latitude": lat, "longitude": lon}
-        u = u.sel(pt, method="nearest")
-        v = v.sel(pt, method="nearest")
-        glon, glat = float(u["longitude"]), float(u["latitude"])
+        pt = {"latitude": glat, "longitude": glon}
+        u = u.sel(pt)
+        v = v.sel(pt)
         times = pd.DatetimeIndex(ds[tdim].to_numpy())
         uu = u.transpose(tdim).to_numpy().astype(float)
         vv = v.transpose(tdim).to_numpy().astype(float)
@@ -178,30 +202,31 @@ def read_era5(path, hub_xy, crs=DEFAULT_CRS) -> tuple[pd.DataFrame, dict]:
     dd = np.mod(270.0 - np.rad2deg(np.arctan2(vv, uu)), 360.0)
     dd = np.where(dd == 0.0, 360.0, dd)
     dd = np.where(speed == 0.0, 0.0, dd)  # calm
-    log.info("%s: ERA5 grid point lon %.3f, lat %.3f nearest the hub (lon %.4f, lat %.4f)", path, glon, glat, lon,
-             lat)
+    log.info("%s: ERA5 grid point lon %.3f, lat %.3f nearest the hub (lon %.4f, lat %.4f), %.1f km away", path, glon,
+             glat, lon, lat, dist_km)
     keep = ~missing
     table = pd.DataFrame({"time_utc": times[keep], "dd_deg": dd[keep], "speed_ms": speed[keep]})
     return table, {"rows": int(len(times)), "dropped_blank": int(missing.sum()),
-                   "grid_point_lonlat": [glon, glat], "hub_lonlat": [lon, lat]}
+                   "grid_point_lonlat": [glon, glat], "hub_lonlat": [lon, lat], "grid_point_distance_km": dist_km}
 
 
 def ingest_wind_file(path, source: str, *, seed: int, measurement_height_m: float, shear_exponent: float,
-                     cutoff_speed_ms: float, csv_columns: dict | None = None, hub_xy=None, crs=DEFAULT_CRS):
+                     cutoff_speed_ms: float, csv_columns: dict | None = None, hub_xy=None, crs=DEFAULT_CRS,
+                     era5_max_distance_km: float = 50.0):
     """Hourly wind table at 120 m and summary from a ``csv`` or ``era5`` file."""
     if source == "csv":
         raw, counts = read_wind_csv(path, csv_columns)
     elif source == "era5":
         if hub_xy is None:
             raise WindError(f"{path}: an ERA5 record needs the hub (scenario.hub_xy) to pick its grid point")
-        raw, counts = read_era5(path, hub_xy, crs)
+        raw, counts = read_era5(path, hub_xy, crs, max_distance_km=era5_max_distance_km)
     else:
         raise WindError(f"{path}: wind source '{source}' is not 'csv' or 'era5'")
     table, summary = wind_table(path, raw["time_utc"], raw["dd_deg"].to_numpy(), raw["speed_ms"].to_numpy(),
                                 stn=np.zeros(len(raw), dtype=np.int64), counts=counts, seed=seed,
                                 measurement_height_m=measurement_height_m, shear_exponent=shear_exponent,
                                 cutoff_speed_ms=cutoff_speed_ms)
-    for k in ("grid_point_lonlat", "hub_lonlat"):
+    for k in ("grid_point_lonlat", "hub_lonlat", "grid_point_distance_km"):
         if k in counts:
             summary[k] = counts[k]
     return table, summary

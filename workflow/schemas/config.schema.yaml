@@ -21,7 +21,7 @@ properties:
       name:
         description: Scenario name; outputs go to results/<name>/. Letters, digits, '-' and '_'.
         type: string
-        pattern: "^[A-Za-z0-9_-]+$"
+        pattern: "^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"
         default: synthetic-delft
       label:
         description: Label shown in every figure and table title (e.g. 'synthetic' or 'real CBS 2017 / KNMI 344').
@@ -185,6 +185,11 @@ properties:
         description: Wind file for source 'knmi' (official layout with header, or bare CSV STN,YYYYMMDD,HH,DD,FH), 'csv' (a header line, then one row per hour) or 'era5' (NetCDF 3, which scipy reads; variables u10, v10 in m/s on dims time or valid_time, latitude, longitude); relative to the repository root.
         type: [string, "null"]
         default: null
+      era5_max_distance_km:
+        description: "Wind source 'era5': the farthest the file's grid point nearest the hub may lie from it (km, geodesic); a file of another region is refused before any job, naming the point and its distance. ERA5's 0.25° grid has a point within 20 km of any hub."
+        type: number
+        exclusiveMinimum: 0
+        default: 50
       measurement_height_m:
         description: Height of the anemometer (m); KNMI measures at 10 m, ERA5's u10 / v10 are at 10 m.
         type: number
@@ -436,7 +441,7 @@ properties:
       additionalProperties: false
       required: [name, mass_kg, payload_max_kg, range_km, cruise_speed_ms, ascent_speed_ms, descent_speed_ms, frontal_area_m2, planform_area_m2]
       properties:
-        name: {description: Type name, type: string, pattern: "^[A-Za-z0-9_-]+$", default: small}
+        name: {description: Type name, type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$", default: small}
         mass_kg: {description: Empty mass m_UA (kg), type: number, exclusiveMinimum: 0, default: 2.7}
         payload_max_kg: {description: Payload capacity (kg), type: number, minimum: 0, default: 1.0}
         range_km: {description: Range (km), compared with the round-trip path length, type: number, exclusiveMinimum: 0, default: 15}
@@ -721,7 +726,7 @@ properties:
           additionalProperties: false
           required: [name]
           properties:
-            name: {description: "Hub name (letters, digits, '-', '_'), unique.", type: string, pattern: "^[A-Za-z0-9_-]+$", default: hub}
+            name: {description: "Hub name (letters, digits, '-', '_'), unique.", type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$", default: hub}
             xy: {description: "[x, y] in metres of scenario.crs (give this or lonlat).", type: [array, "null"], items: {type: number}, minItems: 2, maxItems: 2, default: null}
             lonlat: {description: "[longitude, latitude] in degrees (WGS 84), instead of xy.", type: [array, "null"], items: {type: number}, minItems: 2, maxItems: 2, default: null}
       service_areas:
@@ -861,7 +866,7 @@ properties:
       variants:
         description: "Variant name -> an overlay on the config: 'ua_types' maps a UA type's name to the keys it changes (descent_modes, parachute, glide, ...), any other section is merged key by key (e.g. model.shelter). An empty overlay is the default run itself (not simulated again). Names: letters, digits, '-' and '_'."
         type: object
-        propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_-]*$"}
+        propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"}
         additionalProperties: {type: object}
         minProperties: 1
         default: {ballistic: {}}
@@ -888,7 +893,7 @@ properties:
       name:
         description: "Experiment name: the results directory under results/<scenario>/. Letters, digits, '-' and '_'; not inputs, figures, blom2021 or he2022."
         type: string
-        pattern: "^([A-Za-z0-9][A-Za-z0-9_-]*)?$"
+        pattern: "^([A-Za-z0-9][A-Za-z0-9_-]{0,63})?$"
         default: ""
       description:
         description: What the experiment asks (shown in its summary figure and the report).

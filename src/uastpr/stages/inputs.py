@@ -157,7 +157,8 @@ def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = DE
                                           measurement_height_m=wind["measurement_height_m"],
                                           shear_exponent=wind["shear_exponent"],
                                           cutoff_speed_ms=wind["cutoff_speed_ms"], csv_columns=wind["csv_columns"],
-                                          hub_xy=hub_xy, crs=crs)
+                                          hub_xy=hub_xy, crs=crs,
+                                          era5_max_distance_km=wind["era5_max_distance_km"])
     else:
         table, summary = ingest_knmi(inputs["wind"], seed=seed, measurement_height_m=wind["measurement_height_m"],
                                      shear_exponent=wind["shear_exponent"], cutoff_speed_ms=wind["cutoff_speed_ms"])
