@@ -181,3 +181,124 @@ def test_deleted_chunk_fails_the_rerun_reduction_and_leaves_nothing_trusted(tmp_
     assert [p.name for p in outputs if p.exists()] == []
     plan = snakemake("-n", *args[2:], "blom2021")
     assert "reduce_blom" in plan.stdout + plan.stderr
+
+
+# ---------------------------------------------------------------- stores that know what made them
+
+
+def _stamped(tmp_path, cfg, name="chunk_0.zarr"):
+    p = tmp_path / name
+    token = store.set_job_config(cfg)
+    try:
+        store.write_chunk(_result(), p, GRID, extra={"ua_type": np.zeros(50, dtype=np.int8)},
+                          attrs={"chunk": 0, "kind": "blom2021"})
+    finally:
+        store.reset_job_config(token)
+    return p
+
+
+CFG = {"seed": 7, "model": {"failure_rate_per_h": 3.42e-4, "shelter": 0.9}, "ua_types": [{"name": "small"}]}
+
+
+def test_a_store_records_its_config_seed_and_kernel_version(tmp_path):
+    from uastpr.simulate import KERNEL_VERSION
+
+    p = _stamped(tmp_path, CFG)
+    made = store.store_attrs(p)["provenance"]
+    assert made["config"] == CFG and made["seed"] == 7 and made["kernel_version"] == KERNEL_VERSION
+    assert len(made["config_sha256"]) == 64
+    store.check_provenance(p, CFG)  # the same config: accepted
+    store.verify_store(p)           # and the provenance is under the manifest
+
+
+@pytest.mark.parametrize("change, line", [
+    ({"model": {"failure_rate_per_h": 1e-3, "shelter": 0.9}},
+     "config key 'model.failure_rate_per_h': store 0.000342, this run 0.001"),
+    ({"seed": 8}, "seed: store 7, this run 8"),
+    ({"ua_types": [{"name": "large"}]}, "config key 'ua_types[0].name': store 'small', this run 'large'"),
+])
+def test_a_store_of_another_config_or_seed_is_refused_naming_store_key_and_values(tmp_path, change, line):
+    p = _stamped(tmp_path, CFG)
+    with pytest.raises(store.StoreProvenanceError) as info:
+        store.check_provenance(p, {**CFG, **change})
+    msg = str(info.value)
+    assert msg.startswith(f"{p}: the store was made by another run") and line in msg, msg
+    assert f"Remove {p} and rerun snakemake" in msg
+
+
+def test_a_store_of_another_kernel_version_is_refused(tmp_path, monkeypatch):
+    from uastpr import simulate
+
+    p = _stamped(tmp_path, CFG)
+    monkeypatch.setattr(simulate, "KERNEL_VERSION", "1999.01-1")
+    with pytest.raises(store.StoreProvenanceError, match=r"kernel version: store '.+', this code '1999.01-1'"):
+        store.check_provenance(p, CFG)
+
+
+def test_a_store_that_records_nothing_is_refused(chunk):
+    with pytest.raises(store.StoreProvenanceError, match="does not record the configuration, seed and kernel"):
+        store.check_provenance(chunk, CFG)
+
+
+def test_a_rule_that_reads_stores_must_say_what_it_expects(tmp_path):
+    from uastpr.stages import check_input_stores
+
+    p = _stamped(tmp_path, CFG)
+    check_input_stores("reduce_blom", {"chunks": [str(p)], "population": "x.tif"}, CFG)
+    with pytest.raises(RuntimeError, match="gives no store_cfg param"):
+        check_input_stores("reduce_blom", {"chunks": [str(p)]}, None)
+    with pytest.raises(store.StoreProvenanceError):
+        check_input_stores("reduce_blom", {"chunks": [str(p)]}, {**CFG, "seed": 1})
+
+
+def _restamp(path, **changes):
+    """Change the provenance a store records and rewrite its manifest (as another version of the
+    code would have written it)."""
+    meta = json.loads((path / "zarr.json").read_text())
+    meta["attributes"]["provenance"].update(changes)
+    (path / "zarr.json").write_text(json.dumps(meta))
+    (path / store.MANIFEST).unlink()
+    store._write_manifest(path)
+
+
+INDICATORS = "results/quick/blom2021/indicators.json"
+
+
+@pytest.mark.slow
+def test_a_chunk_store_of_another_config_seed_or_kernel_fails_the_rerun_reduction(tmp_path):
+    """config/quick.yaml: chunk 0 replaced by the chunk of another failure rate, chunk 1 by that of
+    another seed, chunk 2 restamped by another kernel version: each fails ``reduce_blom``
+    naming the store and what differs, and leaves no indicators."""
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    snakemake("--cores", "2", "--configfile", str(QUICK), "-d", str(a), INDICATORS)
+    for wd, overlay in ((b, "model:\n  failure_rate_per_h: 0.001\n"), (c, "seed: 1\n")):
+        (tmp_path / f"{wd.name}.yaml").write_text(overlay)
+        snakemake("--cores", "2", "--configfile", str(QUICK), str(tmp_path / f"{wd.name}.yaml"), "-d", str(wd),
+                  "results/quick/blom2021/sim/chunk_0.zarr", "results/quick/blom2021/sim/chunk_1.zarr")
+    sim = "results/quick/blom2021/sim"
+    indicators = a / INDICATORS
+    cases = [(b / sim / "chunk_0.zarr", "chunk_0.zarr", "config key 'model.failure_rate_per_h': store 0.001, this "
+              "run 0.000342"),
+             (c / sim / "chunk_1.zarr", "chunk_1.zarr", "seed: store 1, this run 20210526"),
+             (None, "chunk_2.zarr", "kernel version: store '1999.01-1', this code")]
+    for source, name, line in cases:
+        good = tmp_path / f"good_{name}"
+        shutil.copytree(a / sim / name, good)
+        shutil.rmtree(a / sim / name)
+        if source is None:
+            shutil.copytree(good, a / sim / name)
+            _restamp(a / sim / name, kernel_version="1999.01-1")
+        else:
+            shutil.copytree(source, a / sim / name)
+        proc = snakemake("--cores", "1", "--configfile", str(QUICK), "-d", str(a), "-R", "reduce_blom", INDICATORS,
+                         check=False)
+        out = proc.stdout + proc.stderr
+        assert proc.returncode != 0, out
+        assert "StoreProvenanceError" in out and f"{sim}/{name}: the store was made by another run" in out, out
+        assert line in out, out
+        assert "simulate_blom_chunk" not in out  # refused as it is, not silently recomputed
+        assert not indicators.exists()
+        shutil.rmtree(a / sim / name)
+        shutil.copytree(good, a / sim / name)
+    snakemake("--cores", "2", "--configfile", str(QUICK), "-d", str(a), "-R", "reduce_blom", INDICATORS)
+    assert indicators.exists()

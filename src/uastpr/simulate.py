@@ -82,6 +82,11 @@ from .estimator import (  # noqa: F401
 from .fatality import _p_fatality_many, p_fatality
 from .profile import _state_at
 
+#: The version of the crash kernel and the estimators that fill a store: change it whenever the
+#: runs a seed gives, or what a store holds, change. Every store records it
+#: (:func:`uastpr.store.provenance`) and a reader refuses a store of another version.
+KERNEL_VERSION = "2026.12-1"
+
 log = logging.getLogger(__name__)
 
 #: Draw indices of a run (part of the reproducibility contract).

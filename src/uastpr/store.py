@@ -33,6 +33,7 @@ fails to decode while it is read.  Snakemake's ``.snakemake_timestamp`` at the r
 
 from __future__ import annotations
 
+import contextvars
 import hashlib
 import json
 import os
@@ -248,14 +249,115 @@ def member_names(group) -> tuple[list[str], list[str]]:
         return sorted(group.array_keys()), sorted(group.group_keys())
 
 
+# ---------------------------------------------------------------- what made a store
+
+
+class StoreProvenanceError(ValueError):
+    """A store made by another configuration, seed or kernel version than the run expects."""
+
+
+#: The configuration of the running job (its rule's ``cfg`` param), set by
+#: :func:`uastpr.stages.run`: :func:`write_chunk` records it in every store the job writes.
+_JOB_CONFIG: contextvars.ContextVar[dict | None] = contextvars.ContextVar("uastpr_job_config", default=None)
+
+
+def _canonical(cfg: dict) -> str:
+    from .io import _jsonable
+
+    return json.dumps(cfg, sort_keys=True, separators=(",", ":"), default=_jsonable, allow_nan=False)
+
+
+def provenance(cfg: dict) -> dict:
+    """What made a store: the config keys its rule reads (``cfg``, the rule's ``cfg`` param, the
+    keys that decide its reruns), their SHA-256, the seed and the kernel's version
+    (:data:`uastpr.simulate.KERNEL_VERSION`)."""
+    from .simulate import KERNEL_VERSION
+
+    text = _canonical(cfg)
+    return {"config": json.loads(text), "config_sha256": hashlib.sha256(text.encode()).hexdigest(),
+            "seed": cfg.get("seed"), "kernel_version": KERNEL_VERSION}
+
+
+def set_job_config(cfg: dict | None):
+    """Record ``cfg`` in the stores this job writes (a token for :func:`reset_job_config`)."""
+    return _JOB_CONFIG.set(None if cfg is None else json.loads(_canonical(cfg)))
+
+
+def reset_job_config(token) -> None:
+    _JOB_CONFIG.reset(token)
+
+
+def _differences(made, expected, key=""):
+    """(dotted key, made, expected) of the leaves where two JSON trees differ."""
+    if isinstance(made, dict) and isinstance(expected, dict):
+        for k in sorted(set(made) | set(expected), key=str):
+            sub = f"{key}.{k}" if key else str(k)
+            if k not in made or k not in expected:
+                yield sub, made.get(k, "<absent>"), expected.get(k, "<absent>")
+            else:
+                yield from _differences(made[k], expected[k], sub)
+    elif isinstance(made, list) and isinstance(expected, list) and len(made) == len(expected):
+        for i, (a, b) in enumerate(zip(made, expected)):
+            yield from _differences(a, b, f"{key}[{i}]")
+    elif made != expected:
+        yield key, made, expected
+
+
+def store_attrs(path) -> dict:
+    """The root attributes of the Zarr store at ``path`` (its ``zarr.json``, without opening it)."""
+    try:
+        with open(Path(path) / "zarr.json") as fh:
+            return json.load(fh).get("attributes", {})
+    except (OSError, json.JSONDecodeError) as exc:
+        raise StoreIntegrityError(path, [("/", "group", "zarr.json", f"unreadable ({exc})")]) from None
+
+
+def is_chunk_store(path) -> bool:
+    """A store written by :func:`write_chunk` (its root records a ``kind``)."""
+    p = Path(path)
+    return p.is_dir() and (p / "zarr.json").is_file() and "kind" in store_attrs(p)
+
+
+def check_provenance(path, expected_cfg: dict) -> None:
+    """Refuse the store at ``path`` unless it was made with ``expected_cfg``, its seed and this
+    code's kernel version; the error names the store, each differing key and both values."""
+    want = provenance(expected_cfg)
+    made = store_attrs(path).get("provenance")
+    fix = (f"Remove {path} and rerun snakemake with the same arguments; it recomputes the store with this "
+           "configuration.")
+    if not isinstance(made, dict):
+        raise StoreProvenanceError(f"{path}: the store does not record the configuration, seed and kernel version "
+                                   f"that made it (written outside this workflow or by an older uastpr). {fix}")
+    lines = []
+    if made.get("kernel_version") != want["kernel_version"]:
+        lines.append(f"kernel version: store {made.get('kernel_version')!r}, this code {want['kernel_version']!r}")
+    if made.get("seed") != want["seed"]:
+        lines.append(f"seed: store {made.get('seed')!r}, this run {want['seed']!r}")
+    if made.get("config_sha256") != want["config_sha256"]:
+        diff = [(k, a, b) for k, a, b in _differences(made.get("config"), want["config"]) if k != "seed"]
+        lines += [f"config key '{k}': store {a!r}, this run {b!r}" for k, a, b in diff[:10]]
+        if len(diff) > 10:
+            lines.append(f"... and {len(diff) - 10} more keys")
+        if not diff and not lines:
+            lines.append(f"config hash: store {made.get('config_sha256')}, this run {want['config_sha256']}")
+    if lines:
+        raise StoreProvenanceError(f"{path}: the store was made by another run than this one expects:\n  "
+                                   + "\n  ".join(lines) + f"\n{fix}")
+
+
 def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, attrs: dict | None = None,
                 runs: dict[str, np.ndarray] | None = None) -> None:
     """Write a :class:`uastpr.simulate.ChunkResult` (and extra per-flight columns) to a Zarr store.
 
     ``runs`` (optional) are per-run arrays, stored in the group ``runs``: NumPy arrays or any
     sliceable array with ``len`` and ``dtype`` (e.g. a file of the He path jobs' runs), copied a
-    chunk at a time so that they need not be in memory at once.
+    chunk at a time so that they need not be in memory at once.  Within a rule job
+    (:func:`uastpr.stages.run`) the store records its :func:`provenance` in the attribute
+    ``provenance``.
     """
+    job_cfg = _JOB_CONFIG.get()
+    if job_cfg is not None:
+        attrs = {**(attrs or {}), "provenance": provenance(job_cfg)}
     with atomic_path(path) as tmp:
         root = zarr.open_group(str(tmp), mode="w", zarr_format=3)
         for name in PER_FLIGHT:
