@@ -46,6 +46,27 @@ ConfigValidator = jsonschema.validators.extend(
     type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine("number", _finite_number))
 
 
+#: The config's free text (shown in figure titles; it reaches rule params only as
+#: :func:`uastpr.names.param_text`): any character.  Every other string of the config is a
+#: path, a name, a column or a code, and may hold no '<', '>' or control character.
+FREE_TEXT_KEYS = ("scenario.label", "experiment.description")
+_MARKUP = re.compile(r"[<>\x00-\x1f\x7f\u2028\u2029]")
+
+
+def _markup_in_strings(node, path=()) -> list[str]:
+    """A '<', '>' or control character in a config string other than :data:`FREE_TEXT_KEYS`."""
+    if isinstance(node, dict):
+        return [m for k, v in node.items() for m in _markup_in_strings(v, (*path, k))]
+    if isinstance(node, list):
+        return [m for i, v in enumerate(node) for m in _markup_in_strings(v, (*path, i))]
+    if isinstance(node, str) and _key(path) not in FREE_TEXT_KEYS:
+        bad = _MARKUP.search(node)
+        if bad:
+            return [f"config key '{_key(path)}': {node!r} holds {bad.group()!r}; expected a path, name or code without "
+                    "'<', '>' or control characters (line breaks, tabs)"]
+    return []
+
+
 def load_schema(path: Path | str = SCHEMA_PATH) -> dict:
     with open(path) as fh:
         return yaml.safe_load(fh)
@@ -677,6 +698,7 @@ def validate_config(config: dict | None, repo: Path | str | None = None, schema:
                 cfg[section].pop(name, None)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: [str(p) for p in e.absolute_path])
     msgs += [_describe(e) for e in errors if not (msgs and e.validator == "additionalProperties")]
+    msgs += _markup_in_strings(cfg)
     if not msgs:
         msgs = resolve_scenario(cfg)
     if not msgs:

@@ -1,4 +1,5 @@
-"""One rule for every user-given name that becomes part of a path, and one helper for the paths.
+"""User text as data: one rule for every name that becomes part of a path, one helper for the
+paths, and the form in which free text (labels, descriptions) travels in rule params.
 
 A scenario, hub, UA type, route, mitigation variant or experiment name ends up in a file or
 folder name (``results/<scenario>/``, ``plans/<route>.plan``, ``mitigations/<variant>/``).  Each
@@ -8,6 +9,13 @@ nothing a shell or a file system reads differently.  The schema's patterns are t
 (``tests/test_names.py`` checks each), and the route reader applies it to the route file's
 names.  :func:`child_path` is how library code turns a name into a path: it refuses one that
 would leave its folder, whatever the name check upstream let through.
+
+Snakemake's HTML report embeds the params of every job that made a report file, as JSON inside
+a ``<script>`` element: a label holding ``</script><script>…`` would end that element and run.
+So free text goes into params as :func:`param_text` (``<``, ``>``, ``&``, ``"``, ``\\``, ``%``
+and control characters percent-encoded behind a marker), which :func:`uastpr.stages.run` turns
+back into the text (:func:`from_param_text`) before the rule function sees it.  The report's
+captions name only safe names (scenario, experiment, wildcards), never a label.
 """
 
 from __future__ import annotations
@@ -51,3 +59,39 @@ def child_path(folder, name: str, suffix: str = "") -> Path:
     if path.resolve().parent != folder.resolve():
         raise UnsafePathError(f"{path}: lies outside its folder {folder}")
     return path
+
+
+#: The marker of a :func:`param_text` string.
+PARAM_TEXT_MARK = "uastpr-text:"
+_PARAM_UNSAFE = set('<>&"\\%')
+
+
+def param_text(value):
+    """``value`` with each string in it (recursively through dicts and lists) in a form that
+    holds no ``<``, ``>``, ``&``, quote, backslash or control character, behind
+    :data:`PARAM_TEXT_MARK`; other values unchanged."""
+    if isinstance(value, str):
+        return PARAM_TEXT_MARK + "".join(
+            f"%{ord(c):02X}" if c in _PARAM_UNSAFE or ord(c) < 32 or ord(c) == 127 else
+            f"%u{ord(c):04X}" if c in "\u2028\u2029" else c for c in value)
+    if isinstance(value, dict):
+        return {k: param_text(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [param_text(v) for v in value]
+    return value
+
+
+_ESCAPE = re.compile(r"%u([0-9A-F]{4})|%([0-9A-F]{2})")
+
+
+def from_param_text(value):
+    """The inverse of :func:`param_text` (strings without the marker, and other values, unchanged)."""
+    if isinstance(value, str):
+        if not value.startswith(PARAM_TEXT_MARK):
+            return value
+        return _ESCAPE.sub(lambda m: chr(int(m.group(1) or m.group(2), 16)), value[len(PARAM_TEXT_MARK):])
+    if isinstance(value, dict):
+        return {k: from_param_text(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [from_param_text(v) for v in value]
+    return value

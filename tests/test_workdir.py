@@ -1,0 +1,68 @@
+"""The run's working directory (uastpr.workdir): writable output folders, one run at a time."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uastpr import workdir
+from uastpr.workdir import WorkdirError, check_output_folders, hold_run_lock, refuse_unlock_while_running
+
+
+def test_output_folders_are_created_and_probed(tmp_path):
+    check_output_folders(tmp_path)
+    assert all((tmp_path / f).is_dir() for f in workdir.OUTPUT_FOLDERS)
+    assert [p for f in workdir.OUTPUT_FOLDERS for p in (tmp_path / f).iterdir()] == []  # no probe left
+
+
+def test_a_folder_that_cannot_be_written_is_named(tmp_path, monkeypatch):
+    def refuse(self, data):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "write_bytes", refuse)
+    with pytest.raises(WorkdirError, match=rf"{tmp_path}/results cannot be written \(\[Errno 13\] Permission denied"):
+        check_output_folders(tmp_path)
+
+
+def test_a_file_where_a_folder_should_be_is_named_even_without_writing(tmp_path):
+    (tmp_path / "logs").write_text("x")
+    with pytest.raises(WorkdirError, match=rf"{tmp_path}/logs is not a folder"):
+        check_output_folders(tmp_path, write=False)
+
+
+_HOLD = """
+import sys, time
+from uastpr.workdir import hold_run_lock
+hold_run_lock(sys.argv[1]); print("held", flush=True); time.sleep(60)
+"""
+
+
+def test_the_run_lock_refuses_a_second_process_and_unlock_while_it_is_held(tmp_path):
+    other = subprocess.Popen([sys.executable, "-c", _HOLD, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert other.stdout.readline().strip() == "held"
+        with pytest.raises(WorkdirError, match=rf"another snakemake \(process {other.pid}\) is running in {tmp_path}"):
+            hold_run_lock(tmp_path)
+        with pytest.raises(WorkdirError, match=rf"--unlock refused: another snakemake \(process {other.pid}\)"):
+            refuse_unlock_while_running(tmp_path)
+    finally:
+        other.kill()
+        other.wait()
+        other.stdout.close()
+    # the kernel dropped the killed process's lock: no unlocking needed
+    refuse_unlock_while_running(tmp_path)
+    hold_run_lock(tmp_path)
+    assert (tmp_path / workdir.LOCK_FILE).read_text().strip().isdigit()
+    workdir._held.pop().close()
+
+
+def test_a_job_whose_snakemake_is_gone_stops_before_it_starts(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / ".snakemake").mkdir()
+    monkeypatch.setattr(workdir, "_snakemake_ancestor", lambda: None)
+    monkeypatch.setattr(workdir.os, "getppid", lambda: 1)
+    with pytest.raises(WorkdirError, match="this job's snakemake is gone"):
+        workdir.watch_snakemake()
