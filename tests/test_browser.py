@@ -341,3 +341,39 @@ def test_snakemake_report_in_browser(quick_run, browser, tmp_path):
     assert n_routes in found, found
     assert browser.errors() == []
     _not_blank(browser.screenshot())
+
+
+HOSTILE_LABEL = ("</script><script>alert('label')</script><img src=x onerror=alert('img')>\n\n"
+                 ".. raw:: html\n\n   <b id=\"injected\">raw</b><script>alert('rst')</script>\n\n"
+                 "`click <javascript:alert('link')>`_ javascript:alert('uri')")
+
+
+def test_a_hostile_label_opens_no_dialog_in_the_report(browser, tmp_path):
+    """A scenario label with a script end tag, an RST raw-HTML block and javascript: links: the
+    report of the wind figures (whose job params carry the label) opens in Chromium with no
+    dialog and no injected element, and the figures are drawn with the label as text."""
+    overlay = tmp_path / "hostile.yaml"
+    overlay.write_text(yaml_dump({"scenario": {"label": HOSTILE_LABEL}}))
+    wd = tmp_path / "wd"
+    targets = [f"{S}/figures/wind_speed_120m.png", f"{S}/figures/wind_rose_120m.png"]
+    snakemake("--cores", "1", "--configfile", str(QUICK), str(overlay), "-d", str(wd), *targets)
+    report = tmp_path / "report.html"
+    snakemake("--report", str(report), "--configfile", str(QUICK), str(overlay), "-d", str(wd), *targets)
+    html = report.read_text()
+    assert "<script>alert(" not in html and "<b id=\"injected\">" not in html
+    browser.call("Page.enable")
+    browser.open(report, settle_s=3.0)
+    dialogs = [e for e in browser.events if e["method"] == "Page.javascriptDialogOpening"]
+    assert dialogs == [], dialogs
+    assert browser.js("document.getElementById('injected') === null") is True
+    assert browser.js("[...document.querySelectorAll('a')].filter(a => a.href.startsWith('javascript:')).length") == 0
+    assert browser.js("typeof results") == "object"  # the report's data parsed: its script was not broken
+    params = browser.js("Object.values(results).map(r => JSON.stringify(r.job_properties.params)).join(' ')")
+    assert "uastpr-text:%3C/script%3E" in params  # the label is in the params, as inert text
+    assert browser.errors() == []
+
+
+def yaml_dump(obj) -> str:
+    import yaml
+
+    return yaml.safe_dump(obj, allow_unicode=True)

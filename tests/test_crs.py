@@ -190,7 +190,7 @@ def test_a_wind_from_true_north_blows_along_the_meridian_in_the_grid(tmp_path, c
     hub = lonlat_to_xy(crs, *RD_HUB_LONLAT)
     out = {"table": tmp_path / "w.parquet", "summary": tmp_path / "w.json"}
     wind = {"source": "csv", "measurement_height_m": 10, "shear_exponent": 0.27, "cutoff_speed_ms": 10,
-            "csv_columns": {}}
+            "csv_columns": {}, "era5_max_distance_km": 50}
     ingest_wind({"wind": str(csv)}, out, seed=1, wind=wind, hub_xy=list(hub), crs=crs)
     t = pd.read_parquet(out["table"])
     gamma = read_json(out["summary"])["grid_convergence_deg"]

@@ -10,6 +10,7 @@ REPO = Path(workflow.basedir)
 sys.path.insert(0, str(REPO / "src"))
 
 from uastpr.config import ConfigError, census_column, config_subset, snakemake_sources, validate_config
+from uastpr.names import param_text
 from uastpr.plan import ratio_tag
 from uastpr.routes_in import hubs_xy
 from uastpr.resources import job_mem_mb
@@ -24,6 +25,26 @@ except ConfigError as exc:
     raise WorkflowError(str(exc)) from None
 config.clear()
 config.update(_validated)
+
+from uastpr.workdir import WorkdirError, check_output_folders, hold_run_lock, refuse_unlock_while_running
+
+try:
+    check_output_folders(Path.cwd(), write=False)  # Snakemake itself fails on a file named results
+    if "--unlock" in sys.argv:  # --unlock while another snakemake runs here would remove its locks
+        refuse_unlock_while_running(Path.cwd())
+except WorkdirError as exc:
+    raise WorkflowError(str(exc)) from None
+
+
+onstart:
+    # only when jobs are about to run (not for -n, --report, --unlock or nothing to do):
+    # a folder that cannot be written, or another snakemake here, stops the run before any job
+    try:
+        check_output_folders(Path.cwd())
+        hold_run_lock(Path.cwd())
+    except WorkdirError as exc:
+        raise WorkflowError(str(exc)) from None
+
 
 SCENARIO = config["scenario"]["name"]
 # The hubs the demand flies from (operation.hubs, or the one scenario.hub_xy), as [[x, y], ...]
@@ -153,8 +174,10 @@ def operation_required_targets(wildcards):
 
 def cfg_keys(*keys):
     """The part of the config under the dotted ``keys``: a rule's params name only what its job
-    reads (uastpr.config.config_subset), so a change elsewhere does not rerun it."""
-    return config_subset(config, keys)
+    reads (uastpr.config.config_subset), so a change elsewhere does not rerun it.  Its strings
+    travel as uastpr.names.param_text (inert in the HTML report), which uastpr.stages.run turns
+    back into the text."""
+    return param_text(config_subset(config, keys))
 
 
 def blom_chunk_stores(wildcards, pattern="results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"):
@@ -268,7 +291,7 @@ def experiment_targets():
 
 def experiment_variant_config(wildcards):
     """A variant's config, narrowed like a He simulation's (a change elsewhere does not rerun it)."""
-    return config_subset(uexp.point_config(config, POINTS.instance(wildcards)), HE_SIM_KEYS)
+    return param_text(config_subset(uexp.point_config(config, POINTS.instance(wildcards)), HE_SIM_KEYS))
 
 
 def experiment_variant_values(wildcards):
@@ -306,7 +329,7 @@ def convergence_sim_config(study, keys):
     """A params function: the ``keys`` of the config with ``study``'s run count set to ``wildcards.runs``."""
 
     def cfg(wildcards):
-        return config_subset(uconv.runs_config(config, study, float(wildcards.runs)), keys)
+        return param_text(config_subset(uconv.runs_config(config, study, float(wildcards.runs)), keys))
 
     return cfg
 
@@ -357,7 +380,7 @@ def mitigation_config(keys, study):
     """A params function: the ``keys`` of mitigation variant ``wildcards.mitigation``'s config for ``study``."""
 
     def cfg(wildcards):
-        return config_subset(umit.variant_config(config, wildcards.mitigation, study), keys)
+        return param_text(config_subset(umit.variant_config(config, wildcards.mitigation, study), keys))
 
     return cfg
 

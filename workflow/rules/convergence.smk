@@ -31,6 +31,10 @@ use rule reduce_blom as reduce_convergence_blom with:
         "logs/reduce_convergence_blom/{scenario}/{runs}.log",
     benchmark:
         "benchmarks/reduce_convergence_blom/{scenario}/{runs}.tsv"
+    params:
+        cfg=cfg_keys(*REDUCE_KEYS),
+        store_cfg=convergence_sim_config("blom2021", BLOM_SIM_KEYS),
+        service_radius_m=config["scenario"]["service_radius_m"],
 
 
 use rule simulate_he_ratio as simulate_convergence_he_ratio with:
@@ -56,6 +60,10 @@ use rule reduce_he_variant as reduce_convergence_he_variant with:
         contours=f"{CONV_DIR}/he2022/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir_contours.gpkg",
     log:
         "logs/reduce_convergence_he_variant/{scenario}/{runs}_{ratio}.log",
+    params:
+        cfg=cfg_keys(*REDUCE_KEYS),
+        store_cfg=convergence_sim_config("he2022", HE_SIM_KEYS),
+        service_radius_m=config["demand"]["he"]["service_radius_m"],
 
 
 use rule simulate_he_ratio as simulate_convergence_he_histogram_ratio with:
@@ -81,6 +89,10 @@ use rule reduce_he_variant as reduce_convergence_he_histogram_variant with:
         contours=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir_contours.gpkg",
     log:
         "logs/reduce_convergence_he_histogram_variant/{scenario}/{runs}_{ratio}.log",
+    params:
+        cfg=cfg_keys(*REDUCE_KEYS),
+        store_cfg=convergence_sim_config("he2022_histogram", HE_SIM_KEYS),
+        service_radius_m=config["demand"]["he"]["service_radius_m"],
 
 
 rule summarize_convergence:
@@ -103,7 +115,7 @@ rule summarize_convergence:
         ratios=config["plan"]["ratios"],
         blom_default=uconv.default_runs(config, "blom2021"),
         he_default=uconv.default_runs(config, "he2022"),
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -16,6 +16,7 @@ if EXPERIMENT and EXPERIMENT_REUSES:
         output:
             store=directory(f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr"),
         params:
+            store_cfg=cfg_keys(*HE_SIM_KEYS),
             cfg=experiment_variant_config,
             values=experiment_variant_values,
         conda:
@@ -64,6 +65,7 @@ if EXPERIMENT:
             indicators=f"{EXP_DIR}/{POINTS.wildcard_pattern}/indicators.json",
             contours=f"{EXP_DIR}/{POINTS.wildcard_pattern}/ir_contours.gpkg",
         params:
+            store_cfg=experiment_variant_config,
             cfg=cfg_keys(*REDUCE_KEYS),
             service_radius_m=config["demand"]["he"]["service_radius_m"],
         conda:
@@ -84,11 +86,11 @@ if EXPERIMENT:
             figure=report(f"{EXP_DIR}/summary.png", caption="../report/experiment_summary.rst",
                           category=f"Experiment {EXPERIMENT}"),
         params:
-            experiment=config["experiment"],
+            experiment=param_text(config["experiment"]),
             points=POINTS.dataframe.to_dict("records"),
             names=list(POINTS.instance_patterns),
             reuse=EXPERIMENT_REUSES,
-            label=config["scenario"]["label"],
+            label=param_text(config["scenario"]["label"]),
         conda:
             "../envs/uastpr.yaml"
         log:

@@ -17,6 +17,7 @@ rule reduce_blom:
         contours="results/{scenario}/blom2021/ir_contours.gpkg",
     params:
         cfg=cfg_keys(*REDUCE_KEYS),
+        store_cfg=cfg_keys(*BLOM_SIM_KEYS),
         service_radius_m=config["scenario"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
@@ -44,6 +45,7 @@ rule reduce_he_variant:
         contours="results/{scenario}/he2022/{variant}/ir_contours.gpkg",
     params:
         cfg=cfg_keys(*REDUCE_KEYS),
+        store_cfg=cfg_keys(*HE_SIM_KEYS),
         service_radius_m=config["demand"]["he"]["service_radius_m"],
     conda:
         "../envs/uastpr.yaml"
@@ -95,7 +97,7 @@ rule plot_blom_risk:
                   caption="../report/fn.rst", category="Blom 2021"),
     params:
         hub_xy=config["scenario"]["hub_xy"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -112,7 +114,7 @@ rule plot_flight_profiles:
     params:
         ua_types=config["ua_types"],
         profile=config["profile"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -129,7 +131,7 @@ rule compare_blom:
         table=report("results/{scenario}/blom2021/comparison.csv", caption="../report/comparison_blom.rst",
                      category="Blom 2021"),
     params:
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -158,7 +160,7 @@ rule summarize_he_experiment1:
     params:
         ratios=config["plan"]["ratios"],
         hub_xy=config["scenario"]["hub_xy"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -185,9 +187,10 @@ rule summarize_he_experiment2:
         figA3=report("results/{scenario}/he2022/experiment2/figA3_cgrfh_by_volume.png",
                      caption="../report/he_figA3.rst", category="He 2022"),
     params:
+        store_cfg=cfg_keys(*HE_SIM_KEYS),
         volumes=config["demand"]["he"]["volume_sweep_packages_per_person"],
         base_volume=config["demand"]["he"]["packages_per_person_per_year"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -220,7 +223,7 @@ rule summarize_he_experiment3:
         gravity_ms2=config["model"]["gravity_ms2"],
         shear_exponent=config["wind"]["shear_exponent"],
         hub_xy=config["scenario"]["hub_xy"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -136,7 +136,7 @@ rule plot_population_map:
         service_radius_m=config["scenario"]["service_radius_m"],
         he_radius_m=config["demand"]["he"]["service_radius_m"],
         square_side_m=config["scenario"]["square_side_m"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -161,7 +161,7 @@ rule plot_wind:
             category="Inputs",
         ),
     params:
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
         cutoff_ms=config["wind"]["cutoff_speed_ms"],
     conda:
         "../envs/uastpr.yaml"

@@ -17,7 +17,7 @@ rule map_scenario:
     params:
         ratios=config["plan"]["ratios"],
         hub_xy=HUBS_XY,
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:
@@ -37,6 +37,7 @@ rule profile_he_routes:
         table=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
                      caption="../report/map_route_profiles_table.rst", category="He 2022"),
     params:
+        store_cfg=cfg_keys(*HE_SIM_KEYS),
         cfg=cfg_keys(*PROFILE_KEYS),
     conda:
         "../envs/uastpr.yaml"
@@ -57,7 +58,7 @@ rule plot_route_profiles:
         figure=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
                       caption="../report/map_route_profiles.rst", category="He 2022"),
     params:
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -52,6 +52,10 @@ use rule reduce_blom as reduce_mitigation_blom with:
         "logs/reduce_mitigation_blom/{scenario}/{mitigation}.log",
     benchmark:
         "benchmarks/reduce_mitigation_blom/{scenario}/{mitigation}.tsv"
+    params:
+        cfg=cfg_keys(*REDUCE_KEYS),
+        store_cfg=mitigation_config(BLOM_SIM_KEYS, "blom2021"),
+        service_radius_m=config["scenario"]["service_radius_m"],
 
 
 use rule simulate_he_ratio as simulate_mitigation_he_ratio with:
@@ -83,6 +87,10 @@ use rule reduce_he_variant as reduce_mitigation_he_variant with:
         contours=f"{MIT_DIR}/{{mitigation}}/he2022/risk_ratio~{{ratio}}/ir_contours.gpkg",
     log:
         "logs/reduce_mitigation_he_variant/{scenario}/{mitigation}_{ratio}.log",
+    params:
+        cfg=cfg_keys(*REDUCE_KEYS),
+        store_cfg=mitigation_config(HE_SIM_KEYS, "he2022"),
+        service_radius_m=config["demand"]["he"]["service_radius_m"],
 
 
 rule descent_mode_statistics:
@@ -95,7 +103,7 @@ rule descent_mode_statistics:
     output:
         table=report(f"{MIT_DIR}/descent_modes.csv", caption="../report/mitigations.rst", category="Mitigations"),
     params:
-        cfgs={v: config_subset(umit.variant_config(config, v), umit.MODE_STAT_KEYS) for v in MIT_VARIANTS},
+        cfgs={v: param_text(config_subset(umit.variant_config(config, v), umit.MODE_STAT_KEYS)) for v in MIT_VARIANTS},
         n_flights=config["mitigations"]["sample_flights"],
     conda:
         "../envs/uastpr.yaml"
@@ -120,7 +128,7 @@ rule summarize_mitigations:
         cgrfh=report(f"{MIT_DIR}/cgrfh_blom.png", caption="../report/mitigations.rst", category="Mitigations"),
     params:
         variants=MIT_VARIANTS,
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
         hub_xy=config["scenario"]["hub_xy"],
     conda:
         "../envs/uastpr.yaml"

@@ -60,6 +60,7 @@ rule reduce_operation:
                           category="Operation"),
         contours="results/{scenario}/operation/ir_contours.gpkg",
     params:
+        store_cfg=cfg_keys(*OPERATION_KEYS),
         cfg=cfg_keys(*REDUCE_KEYS),
         service_radius_m=config["scenario"]["service_radius_m"],
     conda:

@@ -40,7 +40,7 @@ rule plot_he_paths:
     params:
         hub_xy=config["scenario"]["hub_xy"],
         ratios=config["plan"]["ratios"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:

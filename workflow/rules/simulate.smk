@@ -86,6 +86,7 @@ rule reuse_he_runs:
     wildcard_constraints:
         param="|".join(HE_SENSITIVITY_REUSED),
     params:
+        store_cfg=cfg_keys(*HE_SIM_KEYS),
         cfg=cfg_keys(*HE_SIM_KEYS),
     conda:
         "../envs/uastpr.yaml"

@@ -48,6 +48,7 @@ rule plan_volume_aware:
         max_volume=f"{VA_DIR}/plans/max_volume.gpkg",
         surrogate=f"{VA_DIR}/plans/surrogate.json",
     params:
+        store_cfg=cfg_keys(*HE_SIM_KEYS),
         cfg=cfg_keys("model"),
         ratios=VA_CANDIDATES,
         hub_xy=config["scenario"]["hub_xy"],
@@ -128,12 +129,13 @@ rule summarize_volume_aware:
         figure=report(f"{VA_DIR}/tradeoff.png", caption="../report/volume_aware.rst", category="Volume-aware"),
         paths_map=report(f"{VA_DIR}/paths.png", caption="../report/volume_aware.rst", category="Volume-aware"),
     params:
+        store_cfg=cfg_keys(*HE_SIM_KEYS),
         cfg=cfg_keys("model", "simulation.fn_max", "simulation.path_estimator", "seed"),
         ratios=config["plan"]["ratios"],
         hub_xy=config["scenario"]["hub_xy"],
         settings=config["volume_aware"],
         packages_per_person=config["demand"]["he"]["packages_per_person_per_year"],
-        label=config["scenario"]["label"],
+        label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"
     log:

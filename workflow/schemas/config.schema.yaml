@@ -912,5 +912,5 @@ properties:
           description: values of one parameter
           type: array
           minItems: 1
-          items: {type: number, description: a value, default: 0}
+          items: {type: number, description: one value of the sweep, default: 0}
           default: []

@@ -21,16 +21,47 @@ def run(fn, smk):
 
     Sends logging to the rule's log, passes the rule's ``params`` as keywords, plus the
     wildcards (and ``threads``) that ``fn`` names as parameters; a param wins over a wildcard
-    of the same name (``scenario`` is both the wildcard and a section of the config).
+    of the same name (``scenario`` is both the wildcard and a section of the config).  Before
+    ``fn`` runs, every chunk store among the inputs is checked against the rule's ``store_cfg``
+    param (:func:`check_input_stores`); the stores ``fn`` writes record the rule's ``cfg``
+    param, seed and kernel version (:func:`uastpr.store.provenance`).
     """
     from ..io import script_logging
+    from ..workdir import watch_snakemake
 
     script_logging(smk)
+    watch_snakemake()  # the job stops when the snakemake that started it is killed
     names = inspect.signature(fn).parameters
-    params = dict(smk.params.items())
+    from ..names import from_param_text
+
+    params = {k: from_param_text(v) for k, v in smk.params.items()}  # free text travels as param_text
+    store_cfg = params.pop("store_cfg", None) if "store_cfg" not in names else params.get("store_cfg")
+    check_input_stores(fn.__name__, dict(smk.input.items()), store_cfg)
     # the wildcards fn names (a param of the same name, such as the scenario section, wins)
     kwargs = {k: v for k, v in smk.wildcards.items() if k in names and k not in params}
     kwargs.update(params)
     if "threads" in names:
         kwargs["threads"] = smk.threads
-    return fn(dict(smk.input.items()), dict(smk.output.items()), **kwargs)
+    from ..store import reset_job_config, set_job_config
+
+    token = set_job_config(params.get("cfg"))
+    try:
+        return fn(dict(smk.input.items()), dict(smk.output.items()), **kwargs)
+    finally:
+        reset_job_config(token)
+
+
+def check_input_stores(rule: str, inputs: dict, store_cfg: dict | None) -> None:
+    """Every chunk store among ``inputs`` (a path or a list of paths) must have been made with
+    ``store_cfg`` (the producing rule's ``cfg`` param), its seed and this kernel version
+    (:func:`uastpr.store.check_provenance`); a rule that reads stores must say what it expects."""
+    from ..store import check_provenance, is_chunk_store
+
+    for value in inputs.values():
+        for path in value if isinstance(value, list) else [value]:
+            if not isinstance(path, str) or not path.endswith(".zarr") or not is_chunk_store(path):
+                continue
+            if store_cfg is None:
+                raise RuntimeError(f"rule {rule} reads the chunk store {path} but gives no store_cfg param (the "
+                                   "config its producer was run with) to check it against")
+            check_provenance(path, store_cfg)
