@@ -232,3 +232,89 @@ def test_an_opened_parachute_lands_at_its_sink_rate():
                           CFG["model"]["gravity_ms2"])
     np.testing.assert_allclose(-runs["vz_ms"].to_numpy()[high], expect, rtol=2e-3)
     np.testing.assert_allclose(np.hypot(runs["vx_ms"], runs["vy_ms"]).to_numpy()[high], 0.0, atol=0.05)
+
+
+MIX3 = {"ballistic": 0.3, "parachute": 0.4, "gliding": 0.3}
+CHUTE_MIX = {**CHUTE, "failure_probability": 0.1}
+
+
+def _mix3_runs(n_runs=900, seed=11, wind=(5.0, -2.0)):
+    ua = _ua(SMALL, MIX3, parachute=CHUTE_MIX, glide=GLIDE)
+    return ua, _runs(ua, n_runs=n_runs, seed=seed, wind=wind)
+
+
+def test_each_runs_mode_is_its_own_mode_draw_run_by_run():
+    """Run k's mode is what its key's DRAW_MODE and DRAW_DEPLOY uniforms give by the mix's bands
+    (ballistic, then parachute, then gliding) and the failure probability."""
+    from uastpr import rng
+    from uastpr.simulate import DRAW_DEPLOY, DRAW_MODE
+
+    _, runs = _mix3_runs()
+    mode = runs["mode"].to_numpy()
+    keys = [np.uint64(rng.run_key(11, 17, k)) for k in range(len(runs))]
+    u = np.array([rng.uniform(key, DRAW_MODE) for key in keys])
+    fail = np.array([rng.uniform(key, DRAW_DEPLOY) for key in keys]) < CHUTE_MIX["failure_probability"]
+    chute = (u >= 0.3) & (u < 0.7)
+    np.testing.assert_array_equal(mode == MODE_BALLISTIC, u < 0.3)
+    np.testing.assert_array_equal(mode == MODE_GLIDE, u >= 0.7)
+    np.testing.assert_array_equal(mode == MODE_CHUTE_FAILED, chute & fail)
+    np.testing.assert_array_equal(np.isin(mode, [MODE_PARACHUTE, MODE_CHUTE_LATE]), chute & ~fail)
+    assert min((mode == m).sum() for m in (MODE_BALLISTIC, MODE_GLIDE, MODE_CHUTE_FAILED, MODE_PARACHUTE)) > 10
+
+
+def test_the_kernels_parachute_runs_are_parachute_impact_run_by_run():
+    """Every parachute run of the kernel lands where descent_modes.parachute_impact puts its failure
+    state with its own draws: the deployment delay uniform in the bounds (draw DRAW_DELAY), the canopy's
+    drag factor (C_D A) rho / (2 m) of the run's mass, the inflation time and the minimum height."""
+    from uastpr import rng
+    from uastpr.descent_modes import parachute_impact
+    from uastpr.simulate import DRAW_DELAY
+
+    _, runs = _mix3_runs()
+    p = ModelParams.from_config(CFG)
+    mode = runs["mode"].to_numpy()
+    idx = np.flatnonzero(np.isin(mode, [MODE_PARACHUTE, MODE_CHUTE_LATE]))
+    lo, hi = CHUTE["deploy_delay_s"]
+    delay = np.array([lo + (hi - lo) * rng.uniform(np.uint64(rng.run_key(11, 17, k)), DRAW_DELAY) for k in idx])
+    r = runs.iloc[idx]
+    mass = r["mass_kg"].to_numpy()
+    out = parachute_impact(r["z0_m"].to_numpy(), r[["vx0_ms", "vy0_ms", "vz0_ms"]].to_numpy(),
+                           r["kdrag_per_m"].to_numpy(), CHUTE["canopy_cd_area_m2"] * p.air_density_kgm3 / (2.0 * mass),
+                           delay, CHUTE["inflation_s"], CHUTE["min_height_m"], r[["wind_u_ms", "wind_v_ms"]].to_numpy(),
+                           shear_exponent=p.shear_exponent, wind_ref_height_m=p.wind_ref_height_m,
+                           gravity=p.gravity_ms2)
+    np.testing.assert_array_equal(out["opened"], mode[idx] == MODE_PARACHUTE)
+    assert out["opened"].sum() > 100 and (~out["opened"]).sum() > 5
+    ok = out["opened"]
+    np.testing.assert_allclose(r["x_m"].to_numpy()[ok], r["x0_m"].to_numpy()[ok] + out["offset_m"][ok, 0], atol=1e-6)
+    np.testing.assert_allclose(r["y_m"].to_numpy()[ok], r["y0_m"].to_numpy()[ok] + out["offset_m"][ok, 1], atol=1e-6)
+    np.testing.assert_allclose(r["t_s"].to_numpy()[ok], out["time_s"][ok], rtol=1e-12)
+    np.testing.assert_allclose(r[["vx_ms", "vy_ms", "vz_ms"]].to_numpy()[ok], out["velocity_ms"][ok], rtol=1e-9,
+                               atol=1e-9)
+
+
+def test_the_kernels_glide_runs_and_crash_areas_are_the_python_functions_run_by_run():
+    """Every glide run of the kernel lands where descent_modes.glide_impact puts its failure state
+    (the UA type's airspeed and glide ratio), and its crash area (area_factor x planform) is
+    descent_modes.gliding_critical_area of its span (the characteristic dimension), impact speed,
+    impact angle to the ground, mass and friction, with the JARUS person and Annex F's defaults."""
+    from uastpr.descent_modes import glide_impact, gliding_critical_area
+
+    ua, runs = _mix3_runs()
+    p = ModelParams.from_config(CFG)
+    r = runs[runs["mode"].to_numpy() == MODE_GLIDE]
+    assert len(r) > 100
+    out = glide_impact(r["z0_m"].to_numpy(), r[["vx0_ms", "vy0_ms", "vz0_ms"]].to_numpy(), GLIDE["airspeed_ms"],
+                       GLIDE["glide_ratio"], r[["wind_u_ms", "wind_v_ms"]].to_numpy(),
+                       shear_exponent=p.shear_exponent, wind_ref_height_m=p.wind_ref_height_m)
+    np.testing.assert_allclose(r["x_m"].to_numpy(), r["x0_m"].to_numpy() + out["offset_m"][:, 0], atol=1e-6)
+    np.testing.assert_allclose(r["y_m"].to_numpy(), r["y0_m"].to_numpy() + out["offset_m"][:, 1], atol=1e-6)
+    np.testing.assert_allclose(r["t_s"].to_numpy(), out["time_s"], rtol=1e-12)
+    v = out["velocity_ms"]
+    np.testing.assert_allclose(r[["vx_ms", "vy_ms", "vz_ms"]].to_numpy(), v, rtol=1e-12, atol=1e-12)
+    speed = np.sqrt((v ** 2).sum(axis=1))
+    angle = np.degrees(np.arctan2(-v[:, 2], np.hypot(v[:, 0], v[:, 1])))
+    area = gliding_critical_area(ua["characteristic_dimension_m"], speed, angle, r["mass_kg"].to_numpy(),
+                                 person_radius_m=0.3, person_height_m=1.8,
+                                 friction_coefficient=GLIDE["friction_coefficient"], gravity_ms2=p.gravity_ms2)
+    np.testing.assert_allclose(r["area_factor"].to_numpy() * ua["planform_area_m2"], area, rtol=1e-12)
