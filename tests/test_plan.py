@@ -115,6 +115,17 @@ def test_reference_density_is_the_service_area_mean():
     assert P.reference_density(density, pgrid, centre) == pytest.approx(500.0)
     with pytest.raises(ValueError, match="no population"):
         P.reference_density(np.zeros(pgrid.shape), pgrid, centre, 120)
+    skewed = np.zeros(pgrid.shape)
+    skewed[:, :3] = 1000.0  # 30 % of the cells: the mean is 300, the median 0
+    assert P.reference_density(skewed, pgrid, centre) == pytest.approx(300.0, rel=1e-12)
+
+
+def test_cost_raster_is_the_normalised_weights_closed_form():
+    """c = w_r rho / rho_ref + w_l per metre, w_r + w_l = 1: 1:4 over twice the reference
+    density costs 0.2 * 2 + 0.8 = 1.2, over an empty cell 0.8."""
+    density = np.array([[0.0, 500.0], [1000.0, 2500.0]])
+    np.testing.assert_allclose(P.cost_raster(density, "1:4", 500.0), [[0.8, 1.0], [1.2, 1.8]], rtol=1e-12)
+    np.testing.assert_allclose(P.cost_raster(density, "0:1", 500.0), 1.0)
 
 
 def test_paths_do_not_depend_on_the_population_scale(lognormal_city):
@@ -282,6 +293,16 @@ def test_disc_city_1_0_flies_around_the_disc(disc_city):
     assert 2100 < detour.length_m[0] < np.pi * 500 + 1000 + 100
     xy = detour.polyline(0)
     assert np.all(np.hypot(xy[:, 0] - 82000, xy[:, 1] - 441500) > 400)
+
+
+def test_disc_city_1_0_planned_alone_flies_around_the_disc(disc_city):
+    """plan_paths of 1:0 by itself (no sweep to borrow a detour from): a zero length weight is
+    the floor, not a straight segment, so the path avoids the disc."""
+    pop, grid, hub, dest = disc_city
+    density, pgrid = P.aggregate_population(pop, grid, 50.0)
+    alone = P.plan_paths(density, pgrid, hub, dest, "1:0", P.reference_density(density, pgrid, hub))
+    assert alone.risk_integral[0] == pytest.approx(BG * alone.length_m[0] / 1000, rel=1e-12)
+    assert alone.length_m[0] > 2100
 
 
 # --------------------------------------------------------------------------- errors

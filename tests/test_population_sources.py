@@ -136,6 +136,28 @@ def test_density_units_give_persons_per_cell(tmp_path):
     assert info["residents_in_file"] == pytest.approx(2000 * 0.04)
 
 
+def test_zero_nodata_and_nan_cells_hold_no_persons(tmp_path):
+    """Zero persons is a valid value, nodata and NaN are zero persons: on a grid aligned with the
+    raster every 50 m source cell's persons land, a 100th each, in its own 100 cells of 5 m."""
+    vals = np.array([[0.0, 4.0, 0.0, 8.0], [2.0, -9999.0, np.nan, 0.0], [0.0, 0.0, 1.0, 0.0], [6.0, 0.0, 0.0, 0.0]],
+                    dtype="float32")
+    path = write_raster(tmp_path / "zeros.tif", vals, Affine(50, 0, 84000, 0, -50, 447000), "EPSG:28992",
+                        nodata=-9999.0)
+    grid = Grid(84000, 446800, 84200, 447000, 5)
+    pop, info = rasterize_population_raster(path, grid)
+    expect = np.where(np.isfinite(vals) & (vals >= 0), vals, 0.0)
+    np.testing.assert_allclose(pop, np.kron(expect, np.ones((10, 10))) / 100.0, rtol=1e-12, atol=1e-15)
+    assert info["residents_in_file"] == pytest.approx(21.0) and info["residents_in_extent"] == pytest.approx(21.0)
+
+
+def test_a_raster_beside_the_extent_is_refused(tmp_path):
+    """Persons in the file but none inside the extent: the raster is the wrong one (or the extent
+    is), not an empty town."""
+    path = write_raster(tmp_path / "away.tif", np.ones((4, 4)), Affine(50, 0, 90000, 0, -50, 447000), "EPSG:28992")
+    with pytest.raises(CensusError, match=r"away\.tif: the raster does not overlap the analysis extent"):
+        rasterize_population_raster(path, Grid(84000, 446800, 84200, 447000, 5))
+
+
 def test_bad_rasters_are_named(tmp_path):
     grid = Grid(84000, 446800, 84200, 447000, 5)
     neg = np.ones((4, 4))
@@ -243,6 +265,35 @@ def test_dasymetric_an_area_mostly_outside_the_land_cover_is_uniform(toy, min_co
         np.testing.assert_allclose(pop[:, 40:70], 60.0 / 600)  # the uncovered 3/4, uniform
         assert pop[:, 30:40].sum() == pytest.approx(20.0, rel=1e-12)  # the covered 1/4, on built-up cells
         assert names["areas_mostly_outside_landcover"] == [] and names["areas_partly_outside_landcover"] == [0]
+
+
+def test_dasymetric_an_area_without_a_weighted_cell_skips_its_water(toy):
+    """Area A (built-up with a water block) weighs nothing when only grass weighs: its residents
+    are spread uniformly over its non-water part, none on the water."""
+    path, gdf, grid = toy
+    density, dry, covered, _ = landcover_densities(path, grid, {GRASS: 1.0})
+    pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=2)
+    west = pop[:, :20]
+    built = np.ones((20, 20), bool)
+    built[4:12, 4:12] = False
+    assert west.sum() == pytest.approx(1000.0, rel=1e-12)
+    np.testing.assert_allclose(west[built], 1000.0 / built.sum())
+    assert west[~built].max() == 0.0
+    np.testing.assert_allclose(pop[:, 20:], 37.0 / 400)  # B: on its grass, weighted uniformly
+    assert names["areas_spread_uniformly"] == [0]
+
+
+def test_landcover_densities_of_cells_half_on_the_land_cover(tmp_path):
+    """A built-up land cover shifted half a 5 m cell east: the grid cells its edges cut in two are
+    half covered, half weighted and half dry (shares of the cell area), the others 1 or 0."""
+    path = write_raster(tmp_path / "lc.tif", np.full((4, 4), BUILT, dtype="uint8"),
+                        Affine(10, 0, 84002.5, 0, -10, 447000), "EPSG:28992", nodata=0)
+    grid = Grid(84000, 446960, 84050, 447000, 5)
+    density, dry, covered, _ = landcover_densities(path, grid, {BUILT: 2.0})
+    share = np.array([0.5, 1, 1, 1, 1, 1, 1, 1, 0.5, 0.0])
+    np.testing.assert_allclose(covered, np.broadcast_to(share, grid.shape), atol=1e-12)
+    np.testing.assert_allclose(dry, np.broadcast_to(share, grid.shape), atol=1e-12)
+    np.testing.assert_allclose(density, np.broadcast_to(2.0 * share, grid.shape), atol=1e-12)
 
 
 def test_dasymetric_points_stay_in_their_cell(toy):

@@ -74,6 +74,14 @@ def test_a_route_id_depends_on_its_name_only(tmp_path):
     assert len(set(ids.values())) == 3 and all(0 <= v < 2**62 for v in ids.values())
 
 
+
+def test_route_flight_ids_fill_62_bits():
+    """The ids are 62-bit hashes (route_flight_id's docstring): of 400 names none reaches 2**62 and
+    about half lie at or above 2**61 (all 62 bits used)."""
+    ids = np.array([route_flight_id(f"route {k}") for k in range(400)], dtype=object)
+    assert all(0 <= v < 2**62 for v in ids)
+    assert 150 < sum(v >= 2**61 for v in ids) < 250
+
 def test_default_ua_type_fills_missing_ones(tmp_path):
     props = {"route": "a", "flights_per_year": 10}
     r = _read(_write(tmp_path, [(props, ROUTE_A[1])]), default_ua_type="large")

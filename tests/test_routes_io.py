@@ -219,6 +219,21 @@ def test_outbound_only_plan(tmp_path):
     assert plan["mission"]["cruiseSpeed"] == UA[1]["cruise_speed_ms"]
 
 
+
+def test_return_only_plan_is_homed_and_takes_off_at_the_destination():
+    """A return-only mission (an operator route's legs = return) starts at the destination: its
+    planned home and its takeoff are the line's last vertex, its landing the hub (the first)."""
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, legs="return")
+    routes_io.validate_plan(plan)
+    routes_io.check_route_plan(plan)
+    to_ll = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
+    (hub_lon, dest_lon), (hub_lat, dest_lat) = to_ll.transform(LINES[0][[0, -1], 0], LINES[0][[0, -1], 1])
+    home = plan["mission"]["plannedHomePosition"]
+    items = plan["mission"]["items"]
+    assert home[:2] == pytest.approx([dest_lat, dest_lon], abs=1e-9) and home[2] == 0.0
+    assert items[0]["command"] == 22 and items[0]["params"][4:6] == pytest.approx([dest_lat, dest_lon], abs=1e-9)
+    assert items[-1]["command"] == 21 and items[-1]["params"][4:6] == pytest.approx([hub_lat, hub_lon], abs=1e-9)
+
 def _corrupt(plan, how):
     p = copy.deepcopy(plan)
     items = p["mission"]["items"]
@@ -305,6 +320,10 @@ def test_geojson_is_rfc7946_lonlat_in_delft_with_intervals(exported):
         assert pr["cgrf_ci95_lo"] < pr["cgrf"] < pr["cgrf_ci95_hi"]
         half = 1.96 * np.sqrt(r["cgrf_var"]) / hours
         assert pr["cgrfh_ci95_hi"] - pr["cgrfh"] == pytest.approx(half, rel=1e-9)
+        assert pr["cgrfh"] - pr["cgrfh_ci95_lo"] == pytest.approx(half, rel=1e-9)
+        se = np.sqrt(r["cgrf_var"])  # the per-flight interval: cgrf ± 1.96 se, both ends
+        assert pr["cgrf_ci95_lo"] == pytest.approx(r["cgrf"] - 1.96 * se, rel=1e-12)
+        assert pr["cgrf_ci95_hi"] == pytest.approx(r["cgrf"] + 1.96 * se, rel=1e-12)
         assert pr["annual_cgr"] == pytest.approx(r["weight"] * r["cgrf"], rel=1e-12)
         assert (exported["geojson"].parent / pr["plan"]).is_file()
     assert sum(f["properties"]["annual_cgr_share"] for f in fc["features"]) == pytest.approx(1.0)

@@ -96,6 +96,7 @@ def test_beyond_the_table_is_not_in_sora():
 
 def test_small_ua_note_and_density_cell_by_height():
     assert sora.is_small_ua(0.249, 25.0) and not sora.is_small_ua(0.26, 10.0) and not sora.is_small_ua(0.2, 26.0)
+    assert sora.is_small_ua(0.25, 25.0)  # the note's limits are inclusive: at most 250 g and 25 m/s
     assert sora.igrc(1e5, 4, small_ua=True) == 1
     assert sora.density_cell_m(130.0) == 200.0          # 130 m = 427 ft
     assert sora.density_cell_m(152.4) == 200.0          # exactly 500 ft
@@ -170,6 +171,15 @@ def test_quantile_interval_covers_a_known_quantile():
         assert q["ci95_lo"] <= q["estimate"] <= q["ci95_hi"]
     assert 0.9 <= hits / 200 <= 1.0
 
+
+
+def test_quantile_estimate_is_the_ceil_order_statistic():
+    """The share quantile of n values is X_(ceil(share n)) (1-based): of 1 … 100 the 0.9 quantile
+    is 90, the 0.905 quantile 91; of 1 … 10 the 0.95 quantile is the largest, 10."""
+    v = np.random.default_rng(5).permutation(np.arange(1.0, 101.0))
+    assert sora.quantile_interval(v, 0.9)["estimate"] == 90.0
+    assert sora.quantile_interval(v, 0.905)["estimate"] == 91.0
+    assert sora.quantile_interval(np.arange(1.0, 11.0), 0.95)["estimate"] == 10.0
 
 def _params(**kw) -> ModelParams:
     p = ModelParams(failure_rate_per_h=3.42e-4, runs_per_second=1.0, runs_per_flight=None, nav_sigma_h_m=3.68,

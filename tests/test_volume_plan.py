@@ -146,3 +146,33 @@ def test_area_search_on_a_network_keeps_every_cap():
     assert p.annual_cgr <= c0 * (1 + 1e-12) and over_limit(ir, res) <= r0 * (1 + 1e-12)
     np.testing.assert_allclose(np.bincount(c.od, weights=p.share), 1.0, rtol=1e-12)
     np.testing.assert_allclose(p.share * 4, np.round(p.share * 4), atol=1e-12)
+
+
+def test_constrained_cells_are_the_populated_cells_outside_the_hub_zone():
+    """IR is constrained only where people live, outside the hub zone: on a 5 × 5 grid of 10 m
+    cells with residents along the top row and at the hub, the top row's five cells (20 m or
+    more from the hub) are constrained, the hub's cell (inside 15 m) and the empty cells are not."""
+    from uastpr.grid import Grid
+    from uastpr.volume_plan import constrained_cells
+
+    grid = Grid(0.0, 0.0, 50.0, 50.0, 10.0)
+    pop = np.zeros(grid.shape)
+    pop[0, :] = 1.0
+    pop[2, 2] = 3.0
+    np.testing.assert_array_equal(constrained_cells(pop, grid, [(25.0, 25.0)], 15.0), np.arange(5))
+    np.testing.assert_array_equal(constrained_cells(pop, grid, [(5.0, 5.0)], 15.0), [0, 1, 2, 3, 4, 12])
+
+
+@pytest.mark.parametrize("iterations", [1, 2, 3, 4])
+def test_reweighting_keeps_a_cell_at_the_limit_there(iterations):
+    """Iteratively reweighted L1 (weights 1 / (s_j / L + eps)): a cell that the first solve keeps at
+    the limit (s = 0) gets the largest weight, so no later solve gives it up.  Toy: path A puts 10 L
+    per flight share on cell 0, path B 2 L on each of cells 1 and 2; the least total exceedance is
+    A's share 1/10 (cell 0 at the limit, cells 1, 2 at 0.8 L above), and every reweighted solve
+    keeps it there."""
+    ir = sp.csr_matrix(np.array([[10 * L, 0.0, 0.0], [0.0, 2 * L, 2 * L]]))
+    c = Candidates(od=[0, 0], name=["A", "B"], cgrf=np.array([1e-7, 1e-7]), cgrf_var=np.zeros(2),
+                   duration_s=np.array([600.0, 600.0]), length_m=np.array([3000.0, 3000.0]), ir=ir)
+    plan = plan_volume_aware(c, [1.0], [0, 1, 2], iterations=iterations)
+    np.testing.assert_allclose(plan.share, [0.1, 0.9], atol=1e-9)
+    np.testing.assert_allclose(plan.ir, [L, 1.8 * L, 1.8 * L], rtol=1e-9)
