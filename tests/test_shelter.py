@@ -142,6 +142,16 @@ def test_landcover_shelter_is_the_area_weighted_mean(tmp_path):
     np.testing.assert_allclose(ps, [[0.45, 0.25]], rtol=1e-12)
 
 
+
+def test_raster_shelter_cells_partly_off_the_raster_take_outside_for_the_rest(tmp_path):
+    """A P(S) raster of 1 and 0 (both valid) shifted 1 m east over a row of four 5 m cells, with
+    ``outside`` 0.6: each cell is its covered share's area-weighted P(S) plus its uncovered share
+    times 0.6: 0.8·1 + 0.2·0.6, 0.2·1 + 0.8·0, 0.2·0 + 0.8·0.6, and 0.6 off the raster."""
+    grid = Grid(0.0, 0.0, 20.0, 5.0, 5.0)
+    path = _tif(tmp_path / "ps.tif", np.array([[1.0, 0.0]]), x0=1.0, y0=5.0, cell=5.0)
+    ps = shelter_grid({"raster": str(path), "outside": 0.6}, grid, path)
+    np.testing.assert_allclose(ps, [[0.92, 0.2, 0.48, 0.6]], rtol=1e-12)
+
 def test_rasterize_shelter_stage_writes_the_population_grid(tmp_path):
     write_raster(tmp_path / "pop.tif", np.full(GRID.shape, 1.0), GRID, units="persons per cell", description="t")
     src = _tif(tmp_path / "ps.tif", np.full((20, 20), 0.4), cell=100.0)

@@ -393,9 +393,8 @@ MUTANTS: tuple[Mutant, ...] = (
       "    return exposed_population(population, ps)\n", "    return population\n", T_SHELTER),
     M("shelter-raster-p-one-refused", S + "shelter.py",
       "bad = ~mask & ((values < 0) | (values > 1))", "bad = ~mask & ((values < 0) | (values >= 1))", T_SHELTER),
-    M("shelter-landcover-class-codes-off-by-nodata", S + "shelter.py",
-      "    codes = np.where(mask, -1, values).astype(np.int64)\n    p = np.full(codes.shape, float(other))",
-      "    codes = values.astype(np.int64)\n    p = np.full(codes.shape, float(other))", T_SHELTER),
+    M("shelter-outside-weighted-by-the-covered-share", S + "shelter.py",
+      "covered * mean + (1.0 - covered) * outside)", "covered * mean + covered * outside)", T_SHELTER),
     # --- census_raster: gridded population (WorldPop-like rasters)
     M("craster-per-km2-as-per-ha", S + "census_raster.py",
       'persons = values * quad_areas(qx, qy) / 1e6 if units == "persons_per_km2" else values',
