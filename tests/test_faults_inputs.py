@@ -116,14 +116,13 @@ def test_a_dollar_label_draws_every_input_figure(tmp_path):
 # ---------------------------------------------------------------- defect 6: a KNMI file with a repeated hour
 
 
-def test_repeated_knmi_hours_fail_the_wind_job_naming_file_line_and_hour(tmp_path):
+def test_repeated_knmi_hours_are_refused_before_any_job_naming_file_line_and_hour(tmp_path):
     knmi = tmp_path / "knmi.txt"
     knmi.write_text("STN,YYYYMMDD,HH,DD,FH\n" + "344,20130101,1,270,50\n344,20130101,2,270,50\n" * 3)
-    proc, out, wd, _ = _run(tmp_path, f"wind:\n  source: knmi\n  path: {knmi}\n", WIND)
-    assert proc.returncode != 0
-    log = (wd / "logs/ingest_wind/quick.log").read_text()
-    assert f"{knmi}:4: hour YYYYMMDD=20130101 HH=1 repeats line 2 (4 repeated hours in all)" in log
-    assert not (wd / WIND).exists() and not list((wd / "results/quick/inputs").glob("*.partial*"))
+    proc, out, wd, cfg = _run(tmp_path, f"wind:\n  source: knmi\n  path: {knmi}\n", WIND)
+    _refused_before_any_job(proc, out, wd)  # the whole record is parsed at the start (0.4 s for KNMI 344)
+    assert (f"config key 'wind.path' (at {cfg}:3): {knmi}:4: hour YYYYMMDD=20130101 HH=1 repeats line 2 "
+            "(4 repeated hours in all)") in out
 
 
 # ---------------------------------------------------------------- defect 7: YAML that names file and line
