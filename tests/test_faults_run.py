@@ -23,12 +23,20 @@ from conftest import QUICK, REPO, snakemake
 
 pytestmark = pytest.mark.slow
 
-TARGET = "blom2021"
+TARGET = "results/quick/blom2021/indicators.json"
+#: Ten crash runs per second of flight: each Blom chunk job of the quick config runs for seconds, not one.
+SLOW = "model:\n  runs_per_second: 10\n"
+
+
+def _overlay(wd: Path) -> str:
+    path = wd.parent / "slow.yaml"
+    path.write_text(SLOW)
+    return str(path)
 
 
 def _start(wd: Path, *extra: str) -> subprocess.Popen:
     exe = Path(sys.executable).with_name("snakemake")
-    cmd = [str(exe), "-s", str(REPO / "Snakefile"), "--cores", "1", "--configfile", str(QUICK), "-d", str(wd),
+    cmd = [str(exe), "-s", str(REPO / "Snakefile"), "--cores", "1", "--configfile", str(QUICK), _overlay(wd), "-d", str(wd),
            *extra, TARGET]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, "PYTHONWARNINGS": "ignore"})
@@ -79,9 +87,10 @@ def test_a_sigkilled_snakemake_leaves_no_job_running_and_the_rerun_finishes(tmp_
     assert "is gone: this job stops, so that it writes nothing after it" in logs, logs[-2000:]
     time.sleep(3)  # nothing appears after the job stopped
     assert sorted(p.name for p in (wd / "results/quick/blom2021/sim").glob("chunk_*.zarr")) == stores
-    snakemake("--unlock", "--configfile", str(QUICK), "-d", str(wd))
-    snakemake("--cores", "2", "--configfile", str(QUICK), "-d", str(wd), "--rerun-incomplete", TARGET)
-    assert (wd / "results/quick/blom2021/indicators.json").is_file()
+    proc.stdout.close()
+    snakemake("--unlock", "--configfile", str(QUICK), _overlay(wd), "-d", str(wd))
+    snakemake("--cores", "2", "--configfile", str(QUICK), _overlay(wd), "-d", str(wd), "--rerun-incomplete", TARGET)
+    assert (wd / TARGET).is_file()
 
 
 def test_a_second_snakemake_in_the_same_directory_is_refused_naming_the_first(tmp_path):
@@ -91,7 +100,7 @@ def test_a_second_snakemake_in_the_same_directory_is_refused_naming_the_first(tm
         _wait_for_job(wd, first)
         for extra in (("--cores", "1", "--rerun-incomplete", TARGET), ("--unlock",)):
             t0 = time.monotonic()
-            proc = snakemake(*extra, "--configfile", str(QUICK), "-d", str(wd), check=False, timeout=120)
+            proc = snakemake(*extra, "--configfile", str(QUICK), _overlay(wd), "-d", str(wd), check=False, timeout=120)
             out = proc.stdout + proc.stderr
             assert proc.returncode != 0, out
             assert time.monotonic() - t0 < 60
@@ -103,7 +112,7 @@ def test_a_second_snakemake_in_the_same_directory_is_refused_naming_the_first(tm
         assert first.poll() is None  # the first run goes on
     finally:
         first.send_signal(signal.SIGTERM)
-        first.wait(120)
+        first.communicate(timeout=120)
 
 
 def test_a_results_folder_that_cannot_be_written_stops_the_run_at_its_start(tmp_path):
