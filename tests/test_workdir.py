@@ -66,3 +66,27 @@ def test_a_job_whose_snakemake_is_gone_stops_before_it_starts(tmp_path, monkeypa
     monkeypatch.setattr(workdir.os, "getppid", lambda: 1)
     with pytest.raises(WorkdirError, match="this job's snakemake is gone"):
         workdir.watch_snakemake()
+
+
+def test_a_job_writes_nothing_outside_its_output_folders(tmp_path):
+    """In a job (uastpr.stages.run sets the roots), every write through io.atomic_path outside
+    results/, logs/ and benchmarks/ is refused, a '..' escape included; a results/ that is a link
+    to another disk is inside."""
+    from uastpr.io import reset_write_roots, set_write_roots, write_json
+    from uastpr.names import UnsafePathError
+
+    wd, disk = tmp_path / "wd", tmp_path / "disk"
+    disk.mkdir()
+    wd.mkdir()
+    (wd / "results").symlink_to(disk)
+    token = set_write_roots([wd / "results", wd / "logs"])
+    try:
+        write_json({"a": 1}, wd / "results" / "quick" / "ok.json")
+        assert (disk / "quick" / "ok.json").is_file()
+        for bad in (wd / "ESCAPED.json", wd / "results" / ".." / ".." / "ESCAPED.json", tmp_path / "x.json"):
+            with pytest.raises(UnsafePathError, match="a job writes only under"):
+                write_json({"a": 1}, bad)
+            assert not bad.exists()
+    finally:
+        reset_write_roots(token)
+    write_json({"a": 1}, tmp_path / "x.json")  # outside a job: anywhere

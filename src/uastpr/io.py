@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import json
 import logging
 import os
@@ -34,13 +35,45 @@ def script_logging(snakemake) -> logging.Logger:
     return logger
 
 
+#: The folders a workflow job may write under (set by :func:`uastpr.stages.run`; None outside a job).
+_WRITE_ROOTS: contextvars.ContextVar[tuple[Path, ...] | None] = contextvars.ContextVar("uastpr_write_roots",
+                                                                                       default=None)
+
+
+def set_write_roots(roots):
+    """Refuse every write of this job (:func:`atomic_path`) outside ``roots`` (a token for
+    :func:`reset_write_roots`); links are resolved on both sides, so a ``results/`` that is a
+    link to another disk still works."""
+    return _WRITE_ROOTS.set(tuple(Path(r).resolve() for r in roots))
+
+
+def reset_write_roots(token) -> None:
+    _WRITE_ROOTS.reset(token)
+
+
+def check_write_path(path: str | os.PathLike) -> Path:
+    """``path``, refused (:class:`uastpr.names.UnsafePathError`) when a job is running and it lies
+    outside the job's write roots (``results/``, ``logs/``, ``benchmarks/`` of the working directory)."""
+    path = Path(path)
+    roots = _WRITE_ROOTS.get()
+    if roots is not None:
+        where = path.resolve()
+        if not any(where.is_relative_to(r) for r in roots):
+            from .names import UnsafePathError
+
+            raise UnsafePathError(f"{path}: a job writes only under {', '.join(str(r) for r in roots)}; this path "
+                                  f"({where}) lies outside them")
+    return path
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
-    A crash or kill part-way leaves no file at ``path`` that a rerun could trust.
+    A crash or kill part-way leaves no file at ``path`` that a rerun could trust.  In a job,
+    a ``path`` outside its output folders is refused (:func:`check_write_path`).
     """
-    path = Path(path)
+    path = check_write_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial" + path.suffix, dir=path.parent)
     os.close(fd)

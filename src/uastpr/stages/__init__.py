@@ -14,6 +14,7 @@ its estimators live in the library modules they call.
 from __future__ import annotations
 
 import inspect
+from pathlib import Path
 
 
 def run(fn, smk):
@@ -42,12 +43,16 @@ def run(fn, smk):
     kwargs.update(params)
     if "threads" in names:
         kwargs["threads"] = smk.threads
+    from ..io import reset_write_roots, set_write_roots
     from ..store import reset_job_config, set_job_config
+    from ..workdir import OUTPUT_FOLDERS
 
     token = set_job_config(params.get("cfg"))
+    roots = set_write_roots(Path.cwd() / f for f in OUTPUT_FOLDERS)  # nothing written outside them
     try:
         return fn(dict(smk.input.items()), dict(smk.output.items()), **kwargs)
     finally:
+        reset_write_roots(roots)
         reset_job_config(token)
 
 
