@@ -198,3 +198,20 @@ def test_state_at_a_segment_start_is_the_later_segment(mixed):
             st = prof.state_at(i, prof.t0[k])
             assert st[3:6] == tuple(prof.v[k]) and st[6] == prof.mass[k]
             assert st[:3] == tuple(prof.p0[k])
+
+
+def test_state_at_a_segment_start_is_the_later_segment_on_a_long_polyline():
+    """The same on a flight of more segments than the linear search takes (a 14-vertex zigzag
+    each way): the binary search of profile._segment_of also picks the later segment."""
+    from uastpr.profile import _LINEAR_SEARCH_MAX
+
+    zigzag = np.array([[300.0 * k, 200.0 * (k % 2)] for k in range(14)])
+    prof = build_profiles(polylines=[zigzag], payloads=[0.5], ua_params=SMALL, profile_cfg=CFG)
+    s0, s1 = prof.seg_start[0], prof.seg_end[0]
+    assert s1 - s0 > _LINEAR_SEARCH_MAX
+    for k in range(s0 + 1, s1):
+        if prof.t0[k] == prof.t0[k - 1]:
+            continue
+        st = prof.state_at(0, prof.t0[k])
+        assert st[3:6] == tuple(prof.v[k]) and st[6] == prof.mass[k], k
+        assert st[:3] == tuple(prof.p0[k])
