@@ -131,12 +131,17 @@ def test_a_routes_cruise_height_reaches_its_profile_and_its_plan(city, tmp_path)
     assert props["cgrf"] == pytest.approx(float(low["cgrf"][0]), rel=1e-15)
     assert props["cgrfh"] == pytest.approx(props["cgrf"] / (props["duration_s"] / 3600), rel=1e-12)
     assert props["cgrfh_ci95_lo"] < props["cgrfh"] < props["cgrfh_ci95_hi"]
-    plan = json.loads((tmp_path / "plans" / "r10.plan").read_text())
-    routes_io.validate_plan(plan)
-    routes_io.check_route_plan(plan)
-    alts = [it["Altitude"] for it in plan["mission"]["items"] if it["command"] == routes_io.MAV_CMD_NAV_WAYPOINT]
-    assert max(alts) == pytest.approx(60.0 + cfg["profile"]["inbound_extra_height_m"])  # inbound 10 m higher
-    assert 60.0 in alts
+    assert props["plan_outbound"] == "plans/outbound/r10.plan" and props["plan_return"] == "plans/return/r10.plan"
+    top = {}
+    for leg in ("outbound", "return"):  # a round trip: one mission per leg, each one both autopilots fly
+        plan = json.loads((tmp_path / "plans" / leg / "r10.plan").read_text())
+        routes_io.validate_plan(plan)
+        routes_io.check_route_plan(plan)
+        assert routes_io.px4_mission_errors(plan) == routes_io.ardupilot_copter_mission_errors(plan) == []
+        top[leg] = max(it["Altitude"] for it in plan["mission"]["items"]
+                       if it["command"] == routes_io.MAV_CMD_NAV_WAYPOINT)
+    assert top["outbound"] == pytest.approx(60.0)
+    assert top["return"] == pytest.approx(60.0 + cfg["profile"]["inbound_extra_height_m"])  # inbound 10 m higher
 
 
 def _example_config(**routes):
@@ -214,7 +219,8 @@ def test_one_way_routes_fly_one_leg(city, tmp_path):
     export_operation_routes({"routes": d / "back.gpkg", "table": res["table"]},
                             {"geojson": tmp_path / "routes.geojson", "plans": tmp_path / "plans"},
                             cfg=config_subset(cfg, ("ua_types", "profile")))
-    plan = json.loads((tmp_path / "plans" / "r10.plan").read_text())
+    assert not (tmp_path / "plans" / "outbound" / "r10.plan").exists()  # the return leg only
+    plan = json.loads((tmp_path / "plans" / "return" / "r10.plan").read_text())
     routes_io.check_route_plan(plan)
     cmds = [it["command"] for it in plan["mission"]["items"]]
     assert cmds.count(routes_io.MAV_CMD_NAV_TAKEOFF) == 1 and cmds.count(routes_io.MAV_CMD_NAV_LAND) == 1

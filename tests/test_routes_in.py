@@ -162,17 +162,23 @@ def test_a_folder_of_plans_and_kml_reads_back_the_exported_route(tmp_path):
     folder = tmp_path / "net"
     folder.mkdir()
     line = np.array([(84500.0, 446500.0), (85200.0, 446800.0), (85600.0, 447600.0)])
-    plan = routes_io.route_plan(line, CRS, UA_SMALL, PROFILE)  # the pipeline's own export, a round trip
+    plan = routes_io.route_plan(line, CRS, UA_SMALL, PROFILE)  # the pipeline's own export, the outbound mission
     (folder / "east.plan").write_text(routes_io.dumps(plan))
+    # an operator's QGroundControl file may hold the round trip in one mission: its first leg is the route
+    both = routes_io.route_plans(line, CRS, UA_SMALL, PROFILE)
+    both["outbound"]["mission"]["items"] += both["return"]["mission"]["items"]
+    (folder / "west.plan").write_text(routes_io.dumps(both["outbound"]))
     lon, lat = lonlat_transformer(CRS).transform(np.array([84000.0, 83500.0]), np.array([449500.0, 450000.0]))
     (folder / "north_loop.kml").write_text(
         '<?xml version="1.0" encoding="UTF-8"?><kml xmlns="http://www.opengis.net/kml/2.2"><Document>'
         '<Placemark><name>n</name><LineString><coordinates>'
         + " ".join(f"{a:.9f},{b:.9f},0" for a, b in zip(lon, lat))
         + "</coordinates></LineString></Placemark></Document></kml>")
-    (folder / "routes.csv").write_text("route,flights_per_year,ua_type,hub\neast,500,small,\nnorth_loop,20,large,north\n")
+    (folder / "routes.csv").write_text("route,flights_per_year,ua_type,hub\neast,500,small,\nnorth_loop,20,large,north\n"
+                                       "west,1,small,\n")
     r = _read(folder)
-    assert list(r["route"]) == ["east", "north_loop"]
+    assert list(r["route"]) == ["east", "north_loop", "west"]
+    assert r.set_index("route").loc["west"].geometry.equals_exact(r.set_index("route").loc["east"].geometry, 1e-9)
     east = r.set_index("route").loc["east"]
     # the plan's first leg is the route: hub, the vertices (and the climb/descent points on them), destination
     xy = np.asarray(east.geometry.coords)

@@ -1,9 +1,10 @@
 """Routes out: GeoJSON (EPSG:4326) and QGroundControl plans of the evaluated routes (uastpr.routes_io).
 
 Every plan written is validated against workflow/schemas/qgc_plan.schema.json (the documented
-format, checked against QGroundControl's loader); waypoints are checked against the route's
-vertices (through pyproj) and the nominal profile's heights (profile.reference_state, an
-independent evaluation); corrupted plans must fail.
+format, checked against QGroundControl's loader) and against the mission rules of PX4 and
+ArduCopter; waypoints are checked against the route's vertices (through pyproj) and the
+nominal profile's heights (profile.reference_state, an independent evaluation); corrupted
+plans, and missions either autopilot refuses, must fail.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import geopandas as gpd
 import jsonschema
 import numpy as np
 import pandas as pd
+import pyogrio
 import pytest
 import shapely
 from pyproj import Transformer
@@ -84,7 +86,8 @@ def exported(tmp_path):
 
 
 def _plans(out):
-    return {p.stem: json.loads(p.read_text()) for p in sorted(out["plans"].glob("*.plan"))}
+    """leg/route_id -> plan of every file written."""
+    return {f"{p.parent.name}/{p.stem}": json.loads(p.read_text()) for p in sorted(out["plans"].glob("*/*.plan"))}
 
 
 def _validator():
@@ -130,12 +133,15 @@ def test_leg_waypoints_lie_on_the_nominal_profile(line, inbound):
 
 def test_every_plan_validates_against_the_documented_schema(exported):
     plans = _plans(exported)
-    assert sorted(plans) == ["r1-4_d11", "r1-4_d3", "r1-4_d7"]
+    assert sorted(plans) == [f"{leg}/r1-4_d{d}" for leg in ("outbound", "return") for d in (11, 3, 7)]
+    assert sorted(p.name for p in exported["plans"].iterdir()) == ["outbound", "return"]
     validator = _validator()
     for name, plan in plans.items():
         errors = list(validator.iter_errors(plan))
         assert not errors, f"{name}: {errors[0].message}"
         routes_io.check_route_plan(plan, name)
+        assert routes_io.px4_mission_errors(plan) == []
+        assert routes_io.ardupilot_copter_mission_errors(plan) == []
         assert plan["fileType"] == "Plan" and plan["version"] == 1 and plan["mission"]["version"] == 2
         items = plan["mission"]["items"]
         assert [it["doJumpId"] for it in items] == list(range(1, len(items) + 1))
@@ -150,13 +156,13 @@ def test_waypoints_are_the_route_vertices_at_the_profile_heights(tmp_path, crs):
     routes = routes_io.route_table(paths, _risk(), "1:4")
     to_ll = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
     for (_, row), pl in zip(routes.iterrows(), LINES):
-        plan = routes_io.route_plan(np.asarray(row.geometry.coords), routes.crs, UA[0], PROFILE)
-        routes_io.validate_plan(plan, row.route_id)
-        items = plan["mission"]["items"]
-        cmds = [it["command"] for it in items]
-        i_land = cmds.index(routes_io.MAV_CMD_NAV_LAND)
-        legs = [items[: i_land + 1], items[i_land + 1:]]
-        for inbound, leg in zip((False, True), legs):
+        plans = routes_io.route_plans(np.asarray(row.geometry.coords), routes.crs, UA[0], PROFILE,
+                                      max_spacing_m=None)
+        assert list(plans) == ["outbound", "return"]
+        for plan in plans.values():
+            routes_io.validate_plan(plan, row.route_id)
+        for inbound, plan in zip((False, True), plans.values()):
+            leg = plan["mission"]["items"]
             order = pl[::-1] if inbound else pl
             lon, lat = to_ll.transform(order[:, 0], order[:, 1])
             # the profile along the route as given (in its own CRS's metres, as the simulation flies it)
@@ -174,56 +180,83 @@ def test_waypoints_are_the_route_vertices_at_the_profile_heights(tmp_path, crs):
             assert alts[0] == PROFILE["hover_height_m"]  # takeoff to the hover height
             np.testing.assert_allclose(alts, wp["z_m"], atol=1e-9)
             assert leg[-1]["params"][6] == 0.0
-        home = plan["mission"]["plannedHomePosition"]
+            home = plan["mission"]["plannedHomePosition"]  # the takeoff point
+            assert home[:2] == pytest.approx([lat[0], lon[0]], abs=1e-7) and home[2] == 0.0
         hl, hb = to_ll.transform(*HUB)
-        assert home[0] == pytest.approx(hb, abs=1e-7) and home[1] == pytest.approx(hl, abs=1e-7)
+        assert plans["outbound"]["mission"]["plannedHomePosition"][:2] == pytest.approx([hb, hl], abs=1e-7)
 
 
 def test_waypoint_heights_are_the_profile_at_that_point(exported):
-    """Each waypoint's height is the nominal profile's where the profile passes it (reference_state)."""
+    """Each waypoint's height is the nominal profile's where the profile passes it (reference_state),
+    the points added between far-apart ones included."""
     plans = _plans(exported)
     to_xy = Transformer.from_crs("EPSG:4326", "EPSG:28992", always_xy=True)
     ua, h = UA[0], PROFILE["hover_height_m"]
     for name, pl in zip(["r1-4_d3", "r1-4_d7", "r1-4_d11"], LINES):
         line = shapely.LineString(pl)
-        items = plans[name]["mission"]["items"]
         length = line.length
         t_out = h / ua["ascent_speed_ms"] + length / ua["cruise_speed_ms"] + h / ua["descent_speed_ms"]
-        inbound = False
-        for it in items:
-            x, y = to_xy.transform(it["params"][5], it["params"][4])
-            assert line.distance(shapely.Point(x, y)) < 1e-3  # on the track (mm)
-            if it["command"] == routes_io.MAV_CMD_NAV_WAYPOINT:
-                s = line.project(shapely.Point(x, y))
-                s = length - s if inbound else s
-                t = (t_out if inbound else 0.0) + h / ua["ascent_speed_ms"] + s / ua["cruise_speed_ms"]
-                t = min(t, (t_out if inbound else 0.0) + h / ua["ascent_speed_ms"] + length / ua["cruise_speed_ms"]
-                        - 1e-9)
-                zr = profile.reference_state(pl, 0.5, ua, PROFILE, t)[2]
-                assert it["params"][6] == pytest.approx(zr, abs=1e-3)
-            if it["command"] == routes_io.MAV_CMD_NAV_LAND:
-                inbound = True
-        alts = [it["params"][6] for it in items]
-        if name != "r1-4_d11":
-            assert max(alts[: len(alts) // 2]) == pytest.approx(120.0)
-            assert max(alts) == pytest.approx(130.0)  # the return leg
+        t_start = {False: 0.0, True: t_out}
+        for inbound, leg in ((False, "outbound"), (True, "return")):
+            items = plans[f"{leg}/{name}"]["mission"]["items"]
+            for it in items:
+                x, y = to_xy.transform(it["params"][5], it["params"][4])
+                assert line.distance(shapely.Point(x, y)) < 1e-3  # on the track (mm)
+                if it["command"] == routes_io.MAV_CMD_NAV_WAYPOINT:
+                    s = line.project(shapely.Point(x, y))
+                    s = length - s if inbound else s
+                    t = t_start[inbound] + h / ua["ascent_speed_ms"] + min(s / ua["cruise_speed_ms"],
+                                                                           length / ua["cruise_speed_ms"] - 1e-9)
+                    zr = profile.reference_state(pl, 0.5, ua, PROFILE, t)[2]
+                    assert it["params"][6] == pytest.approx(zr, abs=1e-3)
+            alts = [it["params"][6] for it in items]
+            if name != "r1-4_d11":
+                assert max(alts) == pytest.approx(130.0 if inbound else 120.0)
+            else:
+                assert max(alts) < 120.0
+
+
+def test_far_apart_points_get_waypoints_between_them():
+    """No two consecutive items more than 500 m apart (PX4's MIS_DIST_WPS, 900 m by default,
+    refuses more); the profile's own points are all kept, in order, and the added ones lie on
+    the straight 3D line between their neighbours."""
+    dense = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)["mission"]["items"]
+    sparse = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE, max_spacing_m=None)["mission"]["items"]
+    to_xy = Transformer.from_crs("EPSG:4326", "EPSG:28992", always_xy=True)
+    xyz = lambda items: np.array([(*to_xy.transform(it["params"][5], it["params"][4]), it["params"][6])
+                                  for it in items[1:-1]])  # the waypoints
+    d, s = xyz(dense), xyz(sparse)
+    assert len(d) > len(s)
+    gaps = np.hypot(*np.diff(d[:, :2], axis=0).T)
+    assert gaps.max() <= 500.0 + 1e-6
+    kept = [int(np.argmin(np.hypot(*(d[:, :2] - q[:2]).T))) for q in s]
+    assert kept == sorted(kept) and len(set(kept)) == len(s)
+    np.testing.assert_allclose(d[kept], s, atol=1e-3)
+    for a, b in zip(kept[:-1], kept[1:]):
+        for k in range(a + 1, b):  # an added point: on the segment between the kept ones, in x, y and z
+            f = np.hypot(*(d[k, :2] - d[a, :2])) / np.hypot(*(d[b, :2] - d[a, :2]))
+            np.testing.assert_allclose(d[k], d[a] + f * (d[b] - d[a]), atol=1e-3)
+    assert routes_io.px4_mission_errors({"mission": {"items": dense, "plannedHomePosition":
+                                                     [dense[0]["params"][4], dense[0]["params"][5], 0.0]}}) == []
 
 
 def test_outbound_only_plan(tmp_path):
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, round_trip=False)
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, leg="outbound")
     routes_io.validate_plan(plan)
     routes_io.check_route_plan(plan)
     cmds = [it["command"] for it in plan["mission"]["items"]]
-    assert cmds[0] == 22 and cmds[-1] == 21 and cmds.count(21) == 1
+    assert cmds[0] == 22 and cmds[-1] == 21 and cmds.count(21) == 1 and cmds.count(22) == 1
     assert max(it["params"][6] for it in plan["mission"]["items"]) == pytest.approx(120.0)
     assert plan["mission"]["cruiseSpeed"] == UA[1]["cruise_speed_ms"]
-
+    assert list(routes_io.route_plans(LINES[0], "EPSG:28992", UA[1], PROFILE, legs="outbound")) == ["outbound"]
+    with pytest.raises(ValueError, match="legs is 'both'"):
+        routes_io.route_plans(LINES[0], "EPSG:28992", UA[1], PROFILE, legs="both")
 
 
 def test_return_only_plan_is_homed_and_takes_off_at_the_destination():
     """A return-only mission (an operator route's legs = return) starts at the destination: its
     planned home and its takeoff are the line's last vertex, its landing the hub (the first)."""
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, legs="return")
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, leg="return")
     routes_io.validate_plan(plan)
     routes_io.check_route_plan(plan)
     to_ll = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
@@ -233,6 +266,104 @@ def test_return_only_plan_is_homed_and_takes_off_at_the_destination():
     assert home[:2] == pytest.approx([dest_lat, dest_lon], abs=1e-9) and home[2] == 0.0
     assert items[0]["command"] == 22 and items[0]["params"][4:6] == pytest.approx([dest_lat, dest_lon], abs=1e-9)
     assert items[-1]["command"] == 21 and items[-1]["params"][4:6] == pytest.approx([hub_lat, hub_lon], abs=1e-9)
+    assert max(it["params"][6] for it in items) == pytest.approx(130.0)
+
+
+# ------------------------------------------------------------------------------ autopilot rules
+
+
+def _round_trip_in_one_file():
+    """The old export: both legs in one mission, a second takeoff after the landing at the destination."""
+    out = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    back = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE, leg="return")
+    plan = copy.deepcopy(out)
+    plan["mission"]["items"] += copy.deepcopy(back["mission"]["items"])
+    for k, it in enumerate(plan["mission"]["items"], start=1):
+        it["doJumpId"] = k
+    return plan
+
+
+def test_px4_and_ardupilot_refuse_a_round_trip_in_one_mission():
+    plan = _round_trip_in_one_file()
+    routes_io.validate_plan(plan)  # QGroundControl loads it
+    n_out = len(routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)["mission"]["items"])
+    assert routes_io.px4_mission_errors(plan) == [f"item {n_out + 1}: takeoff not first waypoint item"]
+    (err,) = routes_io.ardupilot_copter_mission_errors(plan)
+    assert err.startswith(f"item {n_out}: a landing with navigation items after it")
+    with pytest.raises(ValueError, match="expected waypoints"):
+        routes_io.check_route_plan(plan)
+
+
+@pytest.mark.parametrize("case, expected", [
+    ("gap", "distance between waypoints too far: 17"),
+    ("low takeoff", "item 1: takeoff altitude 10 m too low (minimum 11 m)"),
+    ("far home", "first waypoint too far away"),
+    ("unsupported", "item 2: unsupported command 94"),
+    ("starts with land", "item 1: starts with landing"),
+    ("no home altitude", "relative altitude without a home altitude"),
+])
+def test_px4_rules(case, expected):
+    """Each rule of PX4's feasibility check, on a mission that breaks only it."""
+    kw = {"max_spacing_m": None} if case == "gap" else {}
+    prof = {**PROFILE, "hover_height_m": 10.0} if case == "low takeoff" else PROFILE
+    line = LINES[1] if case == "gap" else LINES[0]  # the straight 1,985 m one: 1.7 km of level cruise
+    plan = routes_io.route_plan(line, "EPSG:28992", UA[0], prof, **kw)
+    items = plan["mission"]["items"]
+    if case == "far home":
+        plan["mission"]["plannedHomePosition"][0] += 0.01  # 1.1 km north
+    elif case == "unsupported":
+        items[1]["command"] = 94  # NAV_PAYLOAD_PLACE: ArduCopter has it, PX4 not
+    elif case == "starts with land":
+        items[0]["command"] = 21
+    elif case == "no home altitude":
+        plan["mission"]["plannedHomePosition"][2] = None
+    errors = routes_io.px4_mission_errors(plan)
+    assert any(expected in e for e in errors), errors
+    assert routes_io.px4_mission_errors(routes_io.route_plan(line, "EPSG:28992", UA[0], PROFILE)) == []
+    if case == "gap":  # the check is off when the parameter is 0, as in PX4
+        assert routes_io.px4_mission_errors(plan, {"MIS_DIST_WPS": 0}) == []
+
+
+@pytest.mark.parametrize("req, drop, expected", [(1, 0, "takeoff waypoint required"), (2, -1, "landing waypoint"),
+                                                 (4, -1, "both or neither"), (0, -1, None)])
+def test_px4_takeoff_land_requirement(req, drop, expected):
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    del plan["mission"]["items"][drop]
+    errors = routes_io.px4_mission_errors(plan, {"MIS_TKO_LAND_REQ": req})
+    assert (errors == []) if expected is None else any(expected in e for e in errors), errors
+
+
+@pytest.mark.parametrize("case, expected", [
+    ("no takeoff", "not a takeoff"), ("delay first", None), ("waypoint first", "not a takeoff"),
+    ("frame", "frame 1 not a location frame"), ("unsupported", "command 4501 not supported by Copter"),
+])
+def test_ardupilot_copter_rules(case, expected):
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    items = plan["mission"]["items"]
+    if case == "no takeoff":
+        del items[0]
+    elif case == "delay first":  # NAV_DELAY before the takeoff is skipped, as starts_with_takeoff_cmd does
+        items.insert(0, {**copy.deepcopy(items[0]), "command": 93})
+    elif case == "waypoint first":
+        items.insert(0, {**copy.deepcopy(items[1])})
+    elif case == "frame":
+        items[2]["frame"] = 1  # MAV_FRAME_LOCAL_NED
+    elif case == "unsupported":
+        items[2]["command"] = 4501  # CONDITION_GATE: PX4 has it, Copter not
+    errors = routes_io.ardupilot_copter_mission_errors(plan)
+    assert (errors == []) if expected is None else any(expected in e for e in errors), errors
+
+
+def test_write_routes_refuses_a_mission_an_autopilot_would_refuse(tmp_path):
+    """The export checks each plan against both autopilots' rules before anything is written."""
+    routes = routes_io.route_table(_paths(), _risk(), "1:4")
+    plans = {rid: routes_io.route_plans(np.asarray(g.coords), routes.crs, UA[0], PROFILE)
+             for rid, g in zip(routes["route_id"], routes.geometry)}
+    plans["r1-4_d7"]["outbound"] = routes_io.route_plan(LINES[1], "EPSG:28992", UA[0], PROFILE, max_spacing_m=None)
+    with pytest.raises(ValueError, match=r"outbound/r1-4_d7.plan: an autopilot would refuse it: .*too far"):
+        routes_io.write_routes(routes, plans, tmp_path / "routes.geojson", tmp_path / "plans")
+    assert not (tmp_path / "plans").exists() and not (tmp_path / "routes.geojson").exists()
+
 
 def _corrupt(plan, how):
     p = copy.deepcopy(plan)
@@ -313,7 +444,7 @@ def test_geojson_is_rfc7946_lonlat_in_delft_with_intervals(exported):
         np.testing.assert_allclose(coords, np.column_stack([lon, lat]), atol=1e-9, rtol=0)
         r = risk.loc[pr["dest_id"]]
         hours = r["duration_s"] / 3600
-        assert pr["ratio"] == "1:4" and pr["ua_type"] == "small"
+        assert pr["ratio"] == "1-4" and pr["ua_type"] == "small"
         assert pr["flights_per_year"] == r["weight"] and pr["length_m"] == pytest.approx(shapely.LineString(pl).length)
         assert pr["cgrfh"] == pytest.approx(r["cgrf"] / hours, rel=1e-12)
         assert pr["cgrfh_ci95_lo"] < pr["cgrfh"] < pr["cgrfh_ci95_hi"]
@@ -325,11 +456,18 @@ def test_geojson_is_rfc7946_lonlat_in_delft_with_intervals(exported):
         assert pr["cgrf_ci95_lo"] == pytest.approx(r["cgrf"] - 1.96 * se, rel=1e-12)
         assert pr["cgrf_ci95_hi"] == pytest.approx(r["cgrf"] + 1.96 * se, rel=1e-12)
         assert pr["annual_cgr"] == pytest.approx(r["weight"] * r["cgrf"], rel=1e-12)
-        assert (exported["geojson"].parent / pr["plan"]).is_file()
+        assert pr["plan_outbound"] == f"plans/outbound/{pr['route_id']}.plan"
+        assert pr["plan_return"] == f"plans/return/{pr['route_id']}.plan"
+        assert (exported["geojson"].parent / pr["plan_outbound"]).is_file()
+        assert (exported["geojson"].parent / pr["plan_return"]).is_file()
     assert sum(f["properties"]["annual_cgr_share"] for f in fc["features"]) == pytest.approx(1.0)
     # GDAL reads it as WGS 84 lines that project back onto the routes
     back = gpd.read_file(exported["geojson"], engine="pyogrio")
     assert back.crs.to_epsg() == 4326
+    info = pyogrio.read_info(exported["geojson"])  # every text attribute a string to GDAL (no "4:1" as a time)
+    types = dict(zip(info["fields"], info["ogr_types"]))
+    assert {types[c] for c in ("route_id", "ratio", "ua_type", "plan_outbound", "plan_return")} == {"OFTString"}
+    assert set(back["ratio"]) == {"1-4"}
     for g, pl in zip(back.to_crs("EPSG:28992").geometry, LINES):
         np.testing.assert_allclose(np.asarray(g.coords)[:, :2], pl, atol=1e-4)
 

@@ -215,20 +215,22 @@ def check_routes_out(ratio_dir: Path) -> int:
     risk = pd.read_parquet(ratio_dir / "path_risk.parquet")
     assert fc["type"] == "FeatureCollection" and len(fc["features"]) == len(risk) > 0
     validator = jsonschema.Draft202012Validator(json.loads(routes_io.PLAN_SCHEMA_PATH.read_text()))
-    plans = sorted((ratio_dir / "plans").glob("*.plan"))
-    assert len(plans) == len(risk)
+    plans = sorted((ratio_dir / "plans").glob("*/*.plan"))
+    assert len(plans) == 2 * len(risk)  # one mission per leg
     for f in fc["features"]:
         pr, xy = f["properties"], np.array(f["geometry"]["coordinates"])
         assert np.all((4.25 < xy[:, 0]) & (xy[:, 0] < 4.45) & (51.95 < xy[:, 1]) & (xy[:, 1] < 52.07))
         assert pr["cgrfh_ci95_lo"] <= pr["cgrfh"] <= pr["cgrfh_ci95_hi"] and pr["flights_per_year"] > 0
-        plan = json.loads((ratio_dir / pr["plan"]).read_text())
-        assert not list(validator.iter_errors(plan)), pr["plan"]
-        routes_io.check_route_plan(plan, pr["plan"])
-        items = plan["mission"]["items"]
-        # the takeoff at the hub is the route's first vertex, the first landing its last
-        assert [items[0]["params"][5], items[0]["params"][4]] == pytest.approx(xy[0].tolist(), abs=1e-7)
-        land = next(it for it in items if it["command"] == routes_io.MAV_CMD_NAV_LAND)
-        assert [land["params"][5], land["params"][4]] == pytest.approx(xy[-1].tolist(), abs=1e-7)
+        assert pr["ratio"] == ratio_dir.name.split("~")[1]  # the tag, "1-4": no GIS reader takes it for a time
+        for leg, start, end in (("outbound", xy[0], xy[-1]), ("return", xy[-1], xy[0])):
+            plan = json.loads((ratio_dir / pr[f"plan_{leg}"]).read_text())
+            assert not list(validator.iter_errors(plan)), pr[f"plan_{leg}"]
+            routes_io.check_route_plan(plan, pr[f"plan_{leg}"])
+            assert routes_io.px4_mission_errors(plan) == routes_io.ardupilot_copter_mission_errors(plan) == []
+            items = plan["mission"]["items"]
+            # outbound: takeoff at the route's first vertex (the hub), land at its last; return: back
+            assert [items[0]["params"][5], items[0]["params"][4]] == pytest.approx(start.tolist(), abs=1e-7)
+            assert [items[-1]["params"][5], items[-1]["params"][4]] == pytest.approx(end.tolist(), abs=1e-7)
     return len(plans)
 
 

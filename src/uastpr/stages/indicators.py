@@ -231,8 +231,9 @@ def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_ua, air_d
 
 def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     """One He ratio's routes out: ``routes.geojson`` (EPSG:4326, per route its flights, UA type,
-    length, CGRf and CGRfh with 95 % intervals) and one QGroundControl ``.plan`` round-trip
-    mission per route in ``plans/`` (wildcard ``ratio`` is its tag, "1-4")."""
+    length, CGRf and CGRfh with 95 % intervals) and per route its two QGroundControl ``.plan``
+    missions, ``plans/outbound/<route_id>.plan`` and ``plans/return/<route_id>.plan`` (wildcard
+    ``ratio`` is its tag, "1-4")."""
     from .. import routes_io
     from ..paths_io import read_paths
     from ..plan import ratio_from_tag
@@ -243,8 +244,8 @@ def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     names = [u["name"] for u in cfg["ua_types"]]
     routes = routes_io.route_table(paths, risk, r, ua_names=names, ua_type=cfg["demand"]["he"]["ua_type"])
     ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
-    plans = {row.route_id: routes_io.route_plan(np.asarray(geom.coords)[:, :2], routes.crs, ua_by_name[row.ua_type],
-                                                cfg["profile"])
+    plans = {row.route_id: routes_io.route_plans(np.asarray(geom.coords)[:, :2], routes.crs, ua_by_name[row.ua_type],
+                                                 cfg["profile"])
              for row, geom in zip(routes.itertuples(index=False), routes.geometry)}
     routes_io.write_routes(routes, plans, outputs["geojson"], outputs["plans"])
     log.info("ratio %s: %d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour",

@@ -61,6 +61,9 @@ def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str) -> None:
     if len(routes_files) != len(ratios):
         raise ValueError(f"{len(routes_files)} routes files for {len(ratios)} ratios {list(ratios)}")
     routes = {str(r): _read_geojson(f) for r, f in zip(ratios, routes_files)}
+    for r, fc in routes.items():  # the files hold the tag ("1-4", which no GIS reader takes for a time); shown: "1:4"
+        for f in fc["features"]:
+            f["properties"]["ratio"] = r
     footprints = None
     if inputs.get("footprints"):
         fp_files = _files(inputs["footprints"])

@@ -85,16 +85,17 @@ def reduce_operation(inputs, outputs, *, cfg: dict, service_radius_m: float) -> 
 
 def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:
     """The operator's routes out: ``routes.geojson`` (EPSG:4326, per route its hub, flights, UA
-    type, length, CGRf and CGRfh with 95 % intervals) and one QGroundControl ``.plan`` per route."""
+    type, length, CGRf and CGRfh with 95 % intervals) and per route one QGroundControl ``.plan``
+    mission per leg it flies, ``plans/outbound/<route>.plan`` and ``plans/return/<route>.plan``."""
     from .. import routes_io
 
     routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
     risk = pd.read_parquet(inputs["table"])
     table = routes_io.operation_route_table(routes, risk)
     ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
-    plans = {row.route_id: routes_io.route_plan(np.asarray(geom.coords)[:, :2], table.crs, ua_by_name[row.ua_type],
-                                                route_profile_cfg(cfg["profile"], row.cruise_height_m),
-                                                legs=_legs(row))
+    plans = {row.route_id: routes_io.route_plans(np.asarray(geom.coords)[:, :2], table.crs, ua_by_name[row.ua_type],
+                                                 route_profile_cfg(cfg["profile"], row.cruise_height_m),
+                                                 legs=_legs(row))
              for row, geom in zip(table.itertuples(index=False), table.geometry)}
     routes_io.write_routes(table, plans, outputs["geojson"], outputs["plans"])
     log.info("%d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour", len(table),
