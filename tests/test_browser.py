@@ -7,8 +7,13 @@ uncaught exception of the page directly, so no chromedriver/selenium layer is ne
 
 * the quick run's ``map.html``: loads with no console error or exception, Bokeh has every
   layer by name with its data (route numbers equal ``routes.geojson``'s), each layer is
-  rendered (has a view), hovering a route shows its numbers, and a screenshot is not blank;
-* the same map with a SORA footprint GeoJSON written here: the footprint layer is drawn;
+  rendered (has a view), one route set shown at first, the plot takes most of the window and
+  the legend little of it, the service circle is as wide as it is high on screen, the
+  selector switches the routes and the table, a click on the table's CGRfh head sorts it,
+  the pointer's lon/lat are read out, hovering a route shows its numbers, and a screenshot
+  is not blank;
+* the same map with a SORA footprint GeoJSON written here: the footprint layers are drawn,
+  off until their checkbox is ticked, then the shown set's only;
 * ``snakemake --report``: the report opens with no console error, lists the map and the
   figures, and one figure opened from it shows its image; the map opened from the zip report
   draws its Bokeh document in the report's frame (the single-file report embeds it as a data:
@@ -195,13 +200,47 @@ ROUTE_POINT = """((name, i) => {
 TOOLTIPS = """(() => { const out = [];
   const walk = (n) => { if (!n) return; if (n.shadowRoot) walk(n.shadowRoot);
     for (const c of n.children || []) walk(c);
-    if (n.classList && [...n.classList].some(c => c.toLowerCase().includes('tooltip'))) out.push(n.textContent); };
+    if (n.classList && [...n.classList].some(c => c.toLowerCase().includes('tooltip'))
+        && n.getBoundingClientRect().width > 0) out.push(n.textContent); };
   walk(document.body); return out.join(' | '); })()"""
+
+
+GEOMETRY = """(() => { const views = [...Bokeh.index.all_views()];
+  const rv = views.find(v => v.model.name === 'service area'), pv = rv.plot_view, d = rv.model.data_source.data;
+  const xs = Array.from(d.x).map(x => pv.frame.x_scale.compute(x)), ys = Array.from(d.y).map(y => pv.frame.y_scale.compute(y));
+  const lv = views.find(v => v.model.name === 'legend');
+  return [Math.max(...xs) - Math.min(...xs), Math.max(...ys) - Math.min(...ys), pv.frame.bbox.width,
+          pv.frame.bbox.height, window.innerWidth, window.innerHeight, lv.bbox.width, lv.bbox.height]; })()"""
+SCREEN_POINT = """((x, y) => { const pv = [...Bokeh.index.all_views()].find(v => v.model.name === 'hub').plot_view;
+  const b = pv.canvas_view.el.getBoundingClientRect();
+  return [b.left + pv.frame.x_scale.compute(x), b.top + pv.frame.y_scale.compute(y)]; })"""
+_SHADOW_ALL = """const all = []; const walk = (n) => { if (!n) return; if (n.shadowRoot) walk(n.shadowRoot);
+  for (const c of n.children || []) { all.push(c); walk(c); } }; walk(document.body);"""
+
+
+def SORT_BY(title: str) -> str:
+    """JS: click the shown route table's column head ``title`` (SlickGrid sorts on it); true if found."""
+    return f"""(() => {{ {_SHADOW_ALL}
+  const h = all.find(e => e.classList && e.classList.contains('slick-header-column')
+                          && e.textContent.trim() === {json.dumps(title)} && e.getBoundingClientRect().width > 0);
+  if (!h) return false; h.click(); return true; }})()"""
+
+
+def TABLE_COLUMN(k: int) -> str:
+    """JS: the text of column ``k`` of the shown route table's rows, top to bottom."""
+    return f"""(() => {{ {_SHADOW_ALL}
+  const rows = all.filter(e => e.classList && e.classList.contains('slick-row') && e.getBoundingClientRect().height > 0)
+                  .sort((a, b) => a.getBoundingClientRect().top - b.getBoundingClientRect().top);
+  return rows.map(r => r.querySelectorAll('.slick-cell')[{k}].textContent.trim()); }})()"""
 
 
 def _layer_names(footprint_ratios=()) -> list[str]:
     return [*webmap.LAYER_NAMES, *(webmap.contour_layer(v) for v in (1e-6, 1e-5, 1e-4)),
             *(webmap.route_layer(r) for r in RATIOS), *(webmap.footprint_layer(r) for r in footprint_ratios)]
+
+
+SHOWN = (f"{json.dumps([webmap.route_layer(r) for r in RATIOS])}"
+         ".map(n => Bokeh.documents[0].get_model_by_name(n).visible)")
 
 
 def _not_blank(img) -> None:
@@ -233,16 +272,56 @@ def test_map_in_browser(quick_run, browser, tmp_path):
         assert got == [[p[k] for p in props] for k in ("route_id", "cgrfh", "flights_per_year", "length_m")]
     _not_blank(browser.screenshot())
 
-    # hover: only ratio 1:1 shown; the tooltip shows the numbers of the route under the mouse
-    browser.js("Bokeh.documents[0].all_models.forEach(m => { if (m.name && m.name.startsWith('routes ') "
-               "&& m.name !== 'routes 1:1') m.visible = false; })")
+    # one route set shown (the first ratio); the plot takes most of the window, the legend little
+    # of the plot; one scale on both axes: the service circle as wide as it is high on screen
+    assert browser.js(SHOWN) == [True] + [False] * (len(RATIOS) - 1)
+    w, h, fw, fh, ww, wh, lw, lh = browser.js(GEOMETRY)
+    assert fw * fh > 0.3 * ww * wh and lw * lh < 0.15 * fw * fh, (fw, fh, ww, wh, lw, lh)
+    assert w > 100 and abs(w - h) <= 1.0, (w, h)
+    # the selector shows 1:1 (its routes and, in the table, its rows); the CGRfh head sorts the table
+    browser.js("Bokeh.documents[0].get_model_by_name('route selector').value = '1:1'")
+    browser.wait(1.0)
+    fc = json.loads((quick_run / S / "he2022/risk_ratio~1-1/routes.geojson").read_text())
+    assert browser.js(SHOWN) == [r == "1:1" for r in RATIOS]
+    tables = browser.js(f"{json.dumps([webmap.route_table(r) for r in RATIOS])}"
+                        ".map(n => Bokeh.documents[0].get_model_by_name(n).visible)")
+    assert tables == [r == "1:1" for r in RATIOS]
+    assert browser.js(TABLE_COLUMN(0))[:5] == [f["properties"]["route_id"] for f in fc["features"]][:5]
+    assert browser.js(SORT_BY("CGRfh")) is True
+    browser.wait(1.0)
+    first = [float(v) for v in browser.js(TABLE_COLUMN(2))[:5]]
+    assert first == pytest.approx(sorted(f["properties"]["cgrfh"] for f in fc["features"])[:5], rel=1e-3)
+    # the pointer's position in lon/lat: at the hub, the hub's
+    hub = (84500.0, 446500.0)
+    x, y = browser.js(f"{SCREEN_POINT}({hub[0]}, {hub[1]})")
+    browser.call("Input.dispatchMouseEvent", type="mouseMoved", x=x, y=y)
+    browser.wait(0.5)
+    text = browser.js("Bokeh.documents[0].get_model_by_name('cursor').text")
+    lon, lat = lonlat_transformer("EPSG:28992").transform(*hub)
+    m = re.search(r"([0-9.]+)° N, ([0-9.]+)° E", text)
+    assert m, text
+    assert float(m.group(1)) == pytest.approx(lat, abs=2e-4) and float(m.group(2)) == pytest.approx(lon, abs=2e-4)
+
+    # hover: the tooltip shows the numbers of the route under the mouse
     fc = json.loads((quick_run / S / "he2022/risk_ratio~1-1/routes.geojson").read_text())
     by_id = {f["properties"]["route_id"]: f["properties"] for f in fc["features"]}
-    x, y = browser.js(f"{ROUTE_POINT}('routes 1:1', {len(by_id) // 2})")
-    browser.call("Input.dispatchMouseEvent", type="mouseMoved", x=x, y=y)
-    browser.wait(1.0)
-    text = browser.js(TOOLTIPS)
-    m = re.search(r"route: (\S+) \(ratio 1:1\).*?CGRfh \(per flight h\): (\S+) \[(\S+), (\S+)\]", text)
+    # a route point on screen outside the legend (drawn inside the frame, top left), one the
+    # tooltip answers (where routes of a tree share a segment, any of them may)
+    lx, ly, lw, lh = browser.js("(() => { const v = [...Bokeh.index.all_views()].find(v => v.model.name === 'legend');"
+                                " const b = v.plot_view.canvas_view.el.getBoundingClientRect();"
+                                " return [b.left + v.bbox.left, b.top + v.bbox.top, v.bbox.width, v.bbox.height]; })()")
+    m, text = None, ""
+    for i in [len(by_id) // 2, *range(len(by_id))][:12]:
+        x, y = browser.js(f"{ROUTE_POINT}('routes 1:1', {i})")
+        if lx - 10 <= x <= lx + lw + 10 and ly - 10 <= y <= ly + lh + 10:
+            continue
+        browser.call("Input.dispatchMouseEvent", type="mouseMoved", x=x + 1, y=y)
+        browser.call("Input.dispatchMouseEvent", type="mouseMoved", x=x, y=y)
+        browser.wait(1.0)
+        text = browser.js(TOOLTIPS)
+        m = re.search(r"route: (\S+) \(ratio 1:1\).*?CGRfh \(per flight h\): (\S+) \[(\S+), (\S+)\]", text)
+        if m:
+            break
     assert m, text[:500]
     p = by_id[m.group(1)]
     for got, key in zip(m.groups()[1:], ("cgrfh", "cgrfh_ci95_lo", "cgrfh_ci95_hi")):
@@ -278,6 +357,16 @@ def test_map_with_sora_footprints_in_browser(quick_run, browser, tmp_path):
     assert set(_layer_names(RATIOS)) <= set(browser.js(VIEWS))
     got = browser.js("Bokeh.documents[0].get_model_by_name('sora 1:4').data_source.data.igrc")
     assert got == [5]
+    visible = (f"{json.dumps([webmap.footprint_layer(r) for r in RATIOS])}"
+               ".map(n => Bokeh.documents[0].get_model_by_name(n).visible)")
+    assert browser.js(visible) == [False] * len(RATIOS)              # off at first
+    browser.js("Bokeh.documents[0].get_model_by_name('footprint toggle').active = [0]")
+    browser.wait(0.5)
+    assert browser.js(visible) == [r == RATIOS[0] for r in RATIOS]   # the shown set's
+    browser.js("Bokeh.documents[0].get_model_by_name('route selector').value = '1:4'")
+    browser.wait(0.5)
+    assert browser.js(visible) == [r == "1:4" for r in RATIOS]
+    _not_blank(browser.screenshot())
     _not_blank(browser.screenshot())
 
 

@@ -143,10 +143,12 @@ def test_map_has_every_layer_by_name_and_no_external_script(scenario, tmp_path):
         (model,) = _models_named(docs, name)
         assert model["name"] == "GlyphRenderer", name
     assert not _models_named(docs, webmap.footprint_layer("1:0"))
+    # the page runs the selector's callback when it loads: only the shown set stays visible
+    assert '"document_ready"' in html or "document_ready" in json.dumps(docs)
     # self-contained: every script inline, no stylesheet or script fetched from anywhere
     assert not re.findall(r"<script[^>]*\bsrc=", html, re.I)
     assert not re.findall(r"<link[^>]*\bhref=", html, re.I)
-    assert "Bokeh" in html and "test $town$: IR, population, He routes" in html
+    assert "Bokeh" in html and "test $town$: IR, population, routes" in html
     # the legend toggles layers, population hidden at first
     (legend,) = _models_named(docs, "legend")
     assert legend["attributes"]["click_policy"] == "hide"
@@ -234,3 +236,91 @@ def test_map_scenario_from_files(scenario, tmp_path):
     with pytest.raises(ValueError, match=r"1 routes files for 2 ratios \['1:1', '1:0'\]"):
         map_scenario({**inputs, "routes": [str(files[0])]}, {"html": out}, ratios=list(RATIOS), hub_xy=list(HUB),
                      label="files")
+
+
+# ------------------------------------------------------------------------------ a map a planner can read
+
+
+def test_one_route_set_shown_footprints_off_and_a_sortable_table(scenario, tmp_path):
+    """The first ratio's routes shown, the others hidden; footprints off; the selector lists every
+    set; the table holds the shown set's routes and sorts."""
+    ir, pop, contours, routes = scenario
+    layout = webmap.scenario_map(ir, GRID, contours, pop, GRID, routes, HUB, label="t",
+                                 footprints={"1:1": _footprints("1:1")})
+    cb = layout.select_one({"name": "show route set"})
+    assert "r.visible = (k === v)" in cb.code and set(cb.args["routes"]) == set(RATIOS)
+    sel = layout.select_one({"name": "route selector"})
+    assert sel.options == list(RATIOS) and sel.value == "1:1"
+    assert layout.select_one({"name": "footprint toggle"}).active == []
+    table = layout.select_one({"name": webmap.route_table("1:1")})
+    assert table.sortable is True and table.visible is True
+    assert layout.select_one({"name": webmap.route_table("1:0")}).visible is False
+    fields = [c.field for c in table.columns]
+    assert "cgrfh" in fields and set(fields) <= set(webmap.TABLE_FIELDS)
+    data = table.source.data
+    props = [f["properties"] for f in routes["1:1"]["features"]]
+    assert list(data["route_id"]) == [q["route_id"] for q in props]
+    assert list(data["cgrfh"]) == [q["cgrfh"] for q in props]
+    # the operator's network, when there is one, is the set shown first
+    layout = webmap.scenario_map(ir, GRID, contours, pop, GRID, {**routes, "operator": routes["1:0"]}, HUB,
+                                 label="t")
+    assert layout.select_one({"name": "route selector"}).value == "operator"
+
+    with pytest.raises(ValueError, match="default_routes '2:1' is not one of the route sets"):
+        webmap.scenario_map(ir, GRID, contours, pop, GRID, routes, HUB, label="t", default_routes="2:1")
+
+
+def test_the_plot_fills_the_window_at_one_scale(scenario):
+    """Sized to the window; the data ranges follow the IR raster (not fixed), so match_aspect can
+    keep one scale on both axes; the legend inside the frame."""
+    from bokeh.models import DataRange1d
+
+    ir, pop, contours, routes = scenario
+    layout = webmap.scenario_map(ir, GRID, contours, pop, GRID, routes, HUB, label="t", service_radius_m=800.0)
+    p = layout.select_one({"name": "plot"})
+    assert layout.sizing_mode == "stretch_both" and p.sizing_mode == "stretch_both"
+    assert p.match_aspect is True and p.aspect_scale == 1.0
+    assert isinstance(p.x_range, DataRange1d) and isinstance(p.y_range, DataRange1d)
+    assert np.isnan(p.x_range.start) and np.isnan(p.x_range.end)  # not set: fitted in the page
+    assert [r.name for r in p.x_range.renderers] == ["ir"]
+    assert layout.select_one({"name": "legend"}) in p.center
+    assert layout.select_one({"name": "cursor"}).render_as_text is True  # the CRS name is text, not markup
+    circle = layout.select_one({"name": "service area data"}).data
+    r = np.hypot(np.array(circle["x"]) - HUB[0], np.array(circle["y"]) - HUB[1])
+    assert np.allclose(r, 800.0, atol=0.01)
+
+
+@pytest.mark.parametrize("crs, bounds", [("EPSG:28992", (80500, 442000, 88500, 451000)),
+                                         ("EPSG:32631", (580000, 5750000, 600000, 5770000))])
+def test_lonlat_fit_is_the_crs_inverse_within_1e_7_degrees(crs, bounds):
+    fit = webmap.lonlat_fit(crs, bounds)
+    assert fit["max_error_deg"] < 1e-7
+    tr = lonlat_transformer(crs)
+    rng = np.random.default_rng(3)
+    x = rng.uniform(bounds[0], bounds[2], 200)
+    y = rng.uniform(bounds[1], bounds[3], 200)
+    lon, lat = webmap.lonlat_eval(fit, x, y)
+    want_lon, want_lat = tr.transform(x, y)
+    assert np.max(np.abs(lon - want_lon)) < 1e-7 and np.max(np.abs(lat - want_lat)) < 1e-7
+    assert webmap.lonlat_fit(crs, bounds, degree=1)["max_error_deg"] > 1e-6  # a plane would not do
+
+
+def test_map_context_areas_and_water(tmp_path):
+    """Census areas clipped to the map; water the land cover's class-80 cells, exactly."""
+    from uastpr.stages.map import map_context
+
+    areas = gpd.GeoDataFrame({"n": [1, 2, 3]}, geometry=[
+        Point(HUB).buffer(300), Point(HUB[0] + 5000, HUB[1]).buffer(300),  # the second outside the map
+        Point(HUB[0] - 950, HUB[1]).buffer(200)], crs=GRID.crs).to_crs("EPSG:4326")
+    areas.to_file(tmp_path / "areas.geojson", driver="GeoJSON", engine="pyogrio")
+    lc = np.full((40, 40), 50, dtype=np.uint8)      # 50 m cells over the grid
+    lc[10:14, 5:25] = 80                            # a 200 m × 1 km canal
+    lc[30, 30] = 80                                 # a pond of one cell
+    lgrid = Grid(GRID.xmin, GRID.ymin, GRID.xmax, GRID.ymax, 50.0, GRID.crs)
+    write_raster(tmp_path / "lc.tif", lc.astype(float), lgrid, units="class", description="land cover")
+    ctx = map_context(tmp_path / "areas.geojson", tmp_path / "lc.tif", GRID.bounds, GRID.crs)
+    assert len(ctx["areas"]) == 2 and ctx["areas"].crs == GRID.crs
+    assert ctx["areas"].geometry.total_bounds[0] >= GRID.xmin - 1e-6      # clipped to the map
+    assert ctx["water"].geometry.area.sum() == pytest.approx(81 * 50.0 ** 2, rel=1e-9)
+    assert len(ctx["water"]) == 2
+    assert map_context(None, None, GRID.bounds, GRID.crs) == {}

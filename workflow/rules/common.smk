@@ -159,6 +159,18 @@ def operation_targets(required=False):
     )
 
 
+def map_context_input(wildcards):
+    """The map's context from the shipped data: ``areas``, the census file of an area source
+    (cbs_polygons, dasymetric), and ``landcover``, its land cover (census.landcover_path)."""
+    c = config["census"]
+    out = {}
+    if c["source"] in ("cbs_polygons", "dasymetric") and c.get("path"):
+        out["areas"] = repo_path(c["path"])
+    if c["source"] == "dasymetric" and c.get("landcover_path"):
+        out["landcover"] = repo_path(c["landcover_path"])
+    return out
+
+
 def operation_map_input(wildcards):
     """The operator's routes and SORA footprints for the map, when operation.routes.path is set."""
     if config["operation"]["routes"]["path"] is None:

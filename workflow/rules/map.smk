@@ -7,6 +7,7 @@ rule map_scenario:
     localrule: True
     input:
         unpack(operation_map_input),
+        unpack(map_context_input),
         ir=rules.reduce_blom.output.ir_tif,
         contours=rules.reduce_blom.output.contours,
         population="results/{scenario}/inputs/population.tif",
@@ -17,6 +18,7 @@ rule map_scenario:
     params:
         ratios=config["plan"]["ratios"],
         hub_xy=HUBS_XY,
+        service_radius_m=config["scenario"]["service_radius_m"],
         label=param_text(config["scenario"]["label"]),
     conda:
         "../envs/uastpr.yaml"

@@ -48,12 +48,62 @@ def _read_geojson(path) -> dict:
     return fc
 
 
-def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str) -> None:
+#: WorldCover class of permanent water bodies (the map's water layer).
+WATER_CLASS = 80
+
+
+def map_context(areas_path, landcover_path, bounds, crs) -> dict:
+    """The map's context inside ``bounds`` (x0, y0, x1, y1, m in ``crs``): ``areas``, the census
+    areas' polygons (any vector file; points and other geometries left out), and ``water``,
+    the polygons of the land cover's water cells (ESA WorldCover class 80), both in ``crs``;
+    each only when its path is given."""
+    import rasterio
+    import rasterio.features
+    import rasterio.windows
+    import shapely
+    import shapely.affinity
+    from shapely.geometry import box, shape
+
+    frame = box(*bounds)
+    out = {}
+    if areas_path:
+        a = gpd.read_file(areas_path, engine="pyogrio")
+        if a.crs is None:
+            raise ValueError(f"{areas_path}: the census file has no CRS")
+        a = a[a.geometry.geom_type.isin(["Polygon", "MultiPolygon"])].to_crs(crs)
+        a = a[a.intersects(frame)]
+        out["areas"] = gpd.GeoDataFrame(geometry=a.geometry.intersection(frame).to_numpy(), crs=crs)
+    if landcover_path:
+        with rasterio.open(landcover_path) as src:
+            if src.crs is None:
+                raise ValueError(f"{landcover_path}: the land cover has no CRS")
+            lb = gpd.GeoSeries([frame], crs=crs).to_crs(src.crs).total_bounds
+            win = rasterio.windows.from_bounds(*lb, transform=src.transform).round_offsets().round_lengths()
+            win = win.intersection(rasterio.windows.Window(0, 0, src.width, src.height))
+            band = src.read(1, window=win)
+            t, c0, r0 = src.transform, float(win.col_off), float(win.row_off)
+            # shapes in pixel coordinates of the window, placed by its affine here (rasterio's own
+            # placement multiplies affines with an operator affine deprecates)
+            place = (t.a, t.b, t.d, t.e, t.c + t.a * c0 + t.b * r0, t.f + t.d * c0 + t.e * r0)
+            polys = [shapely.affinity.affine_transform(shape(g), place)
+                     for g, v in rasterio.features.shapes((band == WATER_CLASS).astype(np.uint8),
+                                                          mask=band == WATER_CLASS) if v == 1]
+            w = gpd.GeoDataFrame(geometry=polys, crs=src.crs).to_crs(crs)
+        if len(w):
+            w = gpd.GeoDataFrame(geometry=[shapely.union_all(w.geometry.to_numpy()).intersection(frame)], crs=crs)
+            w = w.explode(index_parts=False)
+        out["water"] = w[~w.geometry.is_empty]
+    return out
+
+
+def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str, service_radius_m: float | None = None) -> None:
     """The scenario's interactive map (``outputs["html"]``) from the Blom IR (``ir``,
     ``contours``), ``population``, the routes.geojson of each ratio (``routes``, in the order of
-    ``ratios``) and, if the inputs have them, the SORA footprint GeoJSONs (``footprints``, same order)
-    and the operator's routes and footprints (``operation_routes``, ``operation_footprints``: layers
-    "routes operator", "sora operator").  ``hub_xy``: the hub, or the list of hubs."""
+    ``ratios``) and, if the inputs have them, the SORA footprint GeoJSONs (``footprints``, same order),
+    the operator's routes and footprints (``operation_routes``, ``operation_footprints``: the route
+    set "operator", shown first), and the context (``areas``: the census file's areas,
+    ``landcover``: water from the land cover, :func:`map_context`).  ``hub_xy``: the hub, or the
+    list of hubs; ``service_radius_m``: Blom's service disc around the first."""
     ir, ir_grid, _ = read_raster(inputs["ir"])
     pop, pop_grid, _ = read_raster(inputs["population"], crs=ir_grid.crs)
     contours = gpd.read_file(inputs["contours"], engine="pyogrio")
@@ -78,11 +128,13 @@ def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str) -> None:
         routes["operator"] = fc
         if inputs.get("operation_footprints"):
             footprints = {**(footprints or {}), "operator": _read_geojson(inputs["operation_footprints"])}
+    context = map_context(inputs.get("areas"), inputs.get("landcover"), ir_grid.bounds, ir_grid.crs)
     layout = webmap.scenario_map(ir, ir_grid, contours, pop, pop_grid, routes, hub_xy, label=label,
-                                 footprints=footprints)
+                                 footprints=footprints, service_radius_m=service_radius_m, context=context)
     size = webmap.write_map(layout, outputs["html"], title=f"uastpr map: {label}")
-    log.info("map of %s: %d ratios, %d routes, %s footprints, %.2f MB", label, len(routes),
-             sum(len(fc["features"]) for fc in routes.values()), "with" if footprints else "no", size / 1e6)
+    log.info("map of %s: %d route sets, %d routes, %s footprints, context %s, %.2f MB", label, len(routes),
+             sum(len(fc["features"]) for fc in routes.values()), "with" if footprints else "no",
+             ", ".join(f"{k} {len(v)}" for k, v in context.items()) or "none", size / 1e6)
 
 
 def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
