@@ -179,6 +179,7 @@ def test_a_bad_route_stops_the_configuration_naming_file_feature_and_field(tmp_p
 
 def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
     from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
+    from uastpr.kml import kml_errors
     from uastpr.stages.sora import SORA_KEYS, assess_operation_sora
 
     d, cfg = city
@@ -191,13 +192,21 @@ def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
     scfg["sora"] = {**scfg["sora"], "buffer_runs": 4000}
     df = assess_operation_sora({"routes": d / "sora.gpkg", "table": out["table"], "population": d / "population.tif",
                                 "wind": d / "wind.parquet"},
-                               {"csv": tmp_path / "sora.csv", "footprints": tmp_path / "fp.geojson"}, cfg=scfg)
+                               {"csv": tmp_path / "sora.csv", "footprints": tmp_path / "fp.geojson",
+                                "volumes_geojson": tmp_path / "v.geojson", "volumes_kml": tmp_path / "v.kml"},
+                               cfg=scfg)
     assert list(df["route_id"]) == ["r10", "r11"]
     risk = pd.read_parquet(out["table"]).set_index("flight_id")
     np.testing.assert_allclose(df["cgrfh"], risk.loc[[10, 11], "cgrfh"], rtol=1e-12)
     assert set(df["igrc"].astype(str)) <= {str(k) for k in range(1, 11)} | {"not in SORA"}
     fp = gpd.read_file(tmp_path / "fp.geojson")
     assert fp.crs.to_epsg() == 4326 and list(fp["route"]) == ["r10", "r11"]
+    # each route's SORA volumes at its own height: the flight geography up to its highest point
+    assert df["max_height_m"].nunique() == 2
+    fg = gpd.read_file(tmp_path / "v.kml", layer="Flight Geography", driver="LIBKML", engine="pyogrio")
+    assert list(fg["Name"]) == ["r10", "r11"]
+    np.testing.assert_allclose(fg["ceiling_m_agl"].astype(float), df["max_height_m"])
+    assert kml_errors((tmp_path / "v.kml").read_bytes()) == []
 
 
 def test_one_way_routes_fly_one_leg(city, tmp_path):

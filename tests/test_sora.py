@@ -297,10 +297,13 @@ def test_assess_he_sora_writes_the_table_and_the_footprints(tmp_path):
     import pandas as pd
 
     from uastpr.config import config_subset
+    from uastpr.kml import kml_errors
+    from uastpr.sora import VOLUMES
     from uastpr.stages.sora import SORA_COLUMNS, SORA_KEYS, assess_he_sora
 
     cfg = config_subset(validate_config({"sora": {"buffer_runs": 2000, "buffer_headings": 4}}), SORA_KEYS)
-    out = {"csv": str(tmp_path / "sora.csv"), "footprints": str(tmp_path / "sora_footprints.geojson")}
+    out = {"csv": str(tmp_path / "sora.csv"), "footprints": str(tmp_path / "sora_footprints.geojson"),
+           "volumes_geojson": str(tmp_path / "sora_volumes.geojson"), "volumes_kml": str(tmp_path / "sora_volumes.kml")}
     assess_he_sora(_stage_inputs(tmp_path), out, cfg=cfg, ratio="1-1")
     df = pd.read_csv(out["csv"], dtype={"igrc": str, "igrc_one_to_one": str, "igrc_buffer_sim_ci95_hi": str})
     assert tuple(df.columns) == SORA_COLUMNS
@@ -323,6 +326,15 @@ def test_assess_he_sora_writes_the_table_and_the_footprints(tmp_path):
     assert props[0]["density"] == pytest.approx(20000.0)
     lon, lat = np.array(fc["features"][0]["geometry"]["coordinates"][0]).T
     assert 4.3 < lon.min() < lon.max() < 4.4 and 51.9 < lat.min() < lat.max() < 52.1
+    # the SORA volumes: three per route, the ground-risk buffer the iGRC footprint itself
+    vol = json.loads((tmp_path / "sora_volumes.geojson").read_text())
+    vprops = [f["properties"] for f in vol["features"]]
+    assert [(p["route"], p["volume"]) for p in vprops] == [(r, v) for r in ("r1-1_d1", "r1-1_d2") for v in VOLUMES]
+    assert [p["half_width_m"] for p in vprops[:2]] == [7.0, 11.0]
+    assert vprops[2]["half_width_m"] == pytest.approx(11.0 + east["buffer_used_m"], abs=1e-3)
+    assert [(p["floor_m_agl"], p["ceiling_m_agl"]) for p in vprops[:3]] == [(0.0, 130.0), (0.0, 145.0), (0.0, 0.0)]
+    assert vol["features"][2]["geometry"]["coordinates"] == fc["features"][0]["geometry"]["coordinates"]
+    assert kml_errors((tmp_path / "sora_volumes.kml").read_bytes()) == []
 
 
 def test_a_compared_footprint_leaving_the_raster_is_marked_not_fatal():

@@ -76,6 +76,7 @@ T_PLAN = ("tests/test_plan.py",)
 T_SORA = ("tests/test_sora.py",)
 T_RIN = ("tests/test_routes_in.py",)
 T_RIO = ("tests/test_routes_io.py",)
+T_KML = ("tests/test_kml.py",)
 
 
 @dataclass(frozen=True)
@@ -516,6 +517,17 @@ MUTANTS: tuple[Mutant, ...] = (
     M("sora-footprint-first-row-rounded-up", S + "sora.py",
       "r0 = int(math.floor((grid.ymax - y1) / grid.cell / k))", "r0 = int(math.ceil((grid.ymax - y1) / grid.cell / k))",
       T_SORA),
+    # --- sora volumes and their KML
+    M("sora-volumes-contingency-without-its-margin", S + "sora.py",
+      '"ceiling_m": top + float(contingency_height_m)}', '"ceiling_m": top}', T_KML),
+    M("sora-volumes-buffer-from-the-flight-geography", S + "sora.py",
+      '"geometry": footprint(geometry, ov, buffer_m)', '"geometry": footprint(geometry, fg, buffer_m)', T_KML),
+    M("kml-rings-clockwise", S + "kml.py", "poly = orient(poly, sign=1.0)", "poly = orient(poly, sign=-1.0)", T_KML),
+    M("kml-lat-lon", S + "kml.py",
+      'f"{x:.{_DECIMALS}f},{y:.{_DECIMALS}f},{height:.2f}"', 'f"{y:.{_DECIMALS}f},{x:.{_DECIMALS}f},{height:.2f}"',
+      T_KML),
+    M("kml-checker-accepts-open-rings", S + "kml.py", "    elif pts[0] != pts[-1]:\n", "    elif False:\n", T_KML),
+    M("kml-no-inner-rings", S + "kml.py", "    for ring in poly.interiors:\n", "    for ring in ():\n", T_KML),
     # --- routes_in: the operator's routes
     M("routes-in-flight-id-63-bits", S + "routes_in.py",
       '.digest(), "little") >> 2', '.digest(), "little") >> 1', T_RIN),

@@ -454,6 +454,10 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
                 errs.append(f"config key 'ua_types[{i}]' (UA type '{u['name']}'): missing '{key}' ({unit}), needed "
                             f"by the SORA 2.5 iGRC (rules assess_he_sora, assess_blom_sora)")
     errs += _mode_checks(cfg["ua_types"])
+    fg, ov = cfg["sora"]["flight_geography_half_width_m"], cfg["sora"]["operational_volume_half_width_m"]
+    if fg > ov:
+        errs.append(f"config key 'sora.flight_geography_half_width_m': {fg} m is wider than "
+                    f"sora.operational_volume_half_width_m={ov} m, which holds it")
     dc = cfg["sora"]["density_cell_m"]
     if dc is not None and abs(dc / cell - round(dc / cell)) > 1e-9:
         errs.append(f"config key 'sora.density_cell_m': {dc} m is not a multiple of scenario.cell_size_m={cell}")

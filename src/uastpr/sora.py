@@ -318,3 +318,39 @@ def column_label(column: int | None) -> str:
 def table_rows() -> Sequence[tuple[str, tuple[int | str, ...]]]:
     """Table 2 as (row label, cells) pairs, for printing."""
     return list(IGRC_TABLE.items())
+
+
+# ----------------------------------------------------------------------------- volumes
+
+#: SORA's volumes of an operation, inner to outer (SORA 2.5 §4.2.3, Figure 2 of the main body as
+#: the secondary sources give it; docs/model.md §12): the flight geography, where the UA flies in
+#: normal operation; the contingency volume around it, where contingency procedures bring it back
+#: (the two are the operational volume); the ground-risk buffer around that, on the ground.
+VOLUMES = ("flight geography", "contingency volume", "ground risk buffer")
+
+
+def volumes(geometry, *, flight_geography_half_width_m: float, operational_volume_half_width_m: float,
+            buffer_m: float, max_height_m: float, contingency_height_m: float) -> list[dict]:
+    """The three SORA volumes of a flight geometry (shapely, in metres) as nested polygons, one
+    dict per :data:`VOLUMES` entry: ``volume``, ``geometry`` (the whole area, so each contains the
+    one before), ``half_width_m`` (its lateral distance from the geometry), ``floor_m`` and
+    ``ceiling_m`` (above ground).  The flight geography is the geometry buffered by
+    ``flight_geography_half_width_m`` from the ground to ``max_height_m``; the contingency volume
+    by ``operational_volume_half_width_m`` up to ``contingency_height_m`` higher; the ground-risk
+    buffer by that plus ``buffer_m``, on the ground (floor = ceiling = 0): the iGRC footprint
+    (:func:`footprint`), the same polygon."""
+    fg, ov = float(flight_geography_half_width_m), float(operational_volume_half_width_m)
+    if not 0.0 < fg <= ov:
+        raise ValueError(f"the flight geography's half-width ({fg} m) must be > 0 and at most the operational "
+                         f"volume's ({ov} m): config keys sora.flight_geography_half_width_m and "
+                         f"sora.operational_volume_half_width_m")
+    if max_height_m <= 0 or contingency_height_m < 0:
+        raise ValueError(f"heights must be > 0 m (flight geography, got {max_height_m}) and >= 0 m (contingency "
+                         f"margin, got {contingency_height_m})")
+    top = float(max_height_m)
+    return [{"volume": VOLUMES[0], "geometry": footprint(geometry, fg, 0.0), "half_width_m": fg, "floor_m": 0.0,
+             "ceiling_m": top},
+            {"volume": VOLUMES[1], "geometry": footprint(geometry, ov, 0.0), "half_width_m": ov, "floor_m": 0.0,
+             "ceiling_m": top + float(contingency_height_m)},
+            {"volume": VOLUMES[2], "geometry": footprint(geometry, ov, buffer_m), "half_width_m": ov + float(buffer_m),
+             "floor_m": 0.0, "ceiling_m": 0.0}]

@@ -24,6 +24,8 @@ rule assess_he_sora:
         csv=report("results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv", caption="../report/sora_he.rst",
                    category="SORA 2.5"),
         footprints="results/{scenario}/he2022/risk_ratio~{ratio}/sora_footprints.geojson",
+        volumes_geojson="results/{scenario}/he2022/risk_ratio~{ratio}/sora_volumes.geojson",
+        volumes_kml="results/{scenario}/he2022/risk_ratio~{ratio}/sora_volumes.kml",
     params:
         cfg=cfg_keys(*SORA_KEYS),
     conda:
@@ -69,6 +71,8 @@ rule assess_operation_sora:
         csv=report("results/{scenario}/operation/sora.csv", caption="../report/sora_operation.rst",
                    category="Operation"),
         footprints="results/{scenario}/operation/sora_footprints.geojson",
+        volumes_geojson="results/{scenario}/operation/sora_volumes.geojson",
+        volumes_kml="results/{scenario}/operation/sora_volumes.kml",
     params:
         cfg=cfg_keys(*SORA_KEYS),
     conda:

@@ -525,6 +525,16 @@ properties:
         type: number
         minimum: 0
         default: 11
+      flight_geography_half_width_m:
+        description: "Half-width (m) of the flight geography, the inner part of the operational volume where the UA flies in normal operation; the rest of operational_volume_half_width_m is the contingency volume's lateral margin. At most operational_volume_half_width_m. An assumption: about 2 x model.nav_sigma_h_m, the band that holds 95 % of the cross-track navigation error. Written with the other volumes to sora_volumes.kml and sora_volumes.geojson."
+        type: number
+        exclusiveMinimum: 0
+        default: 7
+      contingency_height_m:
+        description: "Height (m) of the contingency volume above the flight geography's ceiling (the route's maximum height above ground): the vertical contingency margin of sora_volumes.kml (altitude error, reaction and manoeuvre heights; an assumption)."
+        type: number
+        minimum: 0
+        default: 15
       density_cell_m:
         description: "Side (m) of the population-density cells whose highest density sets the iGRC row; null: SORA 2.5 Table 4 by the maximum flight height (200 m up to 500 ft). A multiple of scenario.cell_size_m."
         type: [number, "null"]

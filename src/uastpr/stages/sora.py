@@ -98,6 +98,37 @@ def _assess(geom, population, grid, ua, buffers, cfg) -> dict:
     return row, used["footprint"]
 
 
+def _volumes(geom, row, cfg) -> list[dict]:
+    """SORA's three volumes of a route (:func:`uastpr.sora.volumes`) for its row of ``sora.csv``
+    (its maximum height and the ground-risk buffer in use)."""
+    s = cfg["sora"]
+    return sora.volumes(geom, flight_geography_half_width_m=s["flight_geography_half_width_m"],
+                        operational_volume_half_width_m=s["operational_volume_half_width_m"],
+                        buffer_m=row["buffer_used_m"], max_height_m=row["max_height_m"],
+                        contingency_height_m=s["contingency_height_m"])
+
+
+def _write_volumes(vols, crs, outputs, what: str) -> None:
+    """``sora_volumes.geojson`` (RFC 7946: one Polygon per route and volume with ``route``,
+    ``volume``, ``half_width_m``, ``floor_m_agl``, ``ceiling_m_agl``) and ``sora_volumes.kml``
+    (:func:`uastpr.kml.sora_volumes_kml`: a folder per volume), both in WGS 84."""
+    import geopandas as gpd
+
+    from ..kml import FIELDS, sora_volumes_kml
+
+    frame = gpd.GeoDataFrame({"route": [v["route"] for v in vols], "volume": [v["volume"] for v in vols],
+                              "half_width_m": [v["half_width_m"] for v in vols],
+                              "floor_m_agl": [v["floor_m"] for v in vols],
+                              "ceiling_m_agl": [v["ceiling_m"] for v in vols]},
+                             geometry=[v["geometry"] for v in vols], crs=crs).to_crs("EPSG:4326")
+    with atomic_path(outputs["volumes_geojson"]) as tmp:
+        tmp.write_text(frame[[*FIELDS, "geometry"]].to_json(drop_id=True))
+    kml = sora_volumes_kml(({**v, "geometry": g} for v, g in zip(vols, frame.geometry)),
+                           f"uastpr SORA volumes: {what}")
+    with atomic_path(outputs["volumes_kml"]) as tmp:
+        tmp.write_bytes(kml)
+
+
 def _ua_by_name(cfg, name):
     names = [u["name"] for u in cfg["ua_types"]]
     if name not in names:
@@ -118,12 +149,13 @@ def _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, what:
     config ``route_cfg(row)`` and the buffers ``buffers_of(row, ua, that config)``."""
     import geopandas as gpd
 
-    rows, polys = [], []
+    rows, polys, vols = [], [], []
     for row, geom in zip(routes.itertuples(index=False), routes.geometry):
         ua = _ua_by_name(cfg, row.ua_type)
         sora.ua_values(ua)
         rcfg = route_cfg(row)
         out, fp = _assess(geom, pop, grid, ua, buffers_of(row, ua, rcfg), rcfg)
+        vols += [{"route": row.route_id, **v} for v in _volumes(geom, out, rcfg)]
         out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
                    cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
         out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
@@ -137,6 +169,7 @@ def _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, what:
                            geometry=polys, crs=routes.crs).to_crs("EPSG:4326")
     with atomic_path(outputs["footprints"]) as tmp:
         tmp.write_text(fps.to_json(drop_id=True))
+    _write_volumes(vols, routes.crs, outputs, what)
     log.info("%s: %d routes; iGRC %s; CGRfh meets 1e-6/fh: %s", what, len(df),
              df["igrc"].astype(str).value_counts().to_dict(), df["meets_1e-6_per_fh"].value_counts().to_dict())
     return df
