@@ -17,6 +17,7 @@ import yaml
 from uastpr import CRS, routes_io, store
 from uastpr.config import ConfigError, _merge, config_subset, validate_config
 from uastpr.grid import Grid
+from uastpr.intents import intent_errors
 from uastpr.io import write_raster, write_table
 from uastpr.routes_in import ROUTE_TABLE_COLUMNS, read_operation_routes
 from uastpr.stages.operation import OPERATION_KEYS, export_operation_routes, simulate_operation
@@ -123,8 +124,9 @@ def test_a_routes_cruise_height_reaches_its_profile_and_its_plan(city, tmp_path)
     reduce_simulation([d / "low.zarr"], d / "population.tif",
                       {**config_subset(cfg, REDUCE_KEYS), "scenario": {"hub_xy": HUB}}, 900.0, out)
     export_operation_routes({"routes": d / "low.gpkg", "table": out["table"]},
-                            {"geojson": tmp_path / "routes.geojson", "plans": tmp_path / "plans"},
-                            cfg=config_subset(cfg, ("ua_types", "profile")))
+                            {"geojson": tmp_path / "routes.geojson", "plans": tmp_path / "plans",
+                             "intents": tmp_path / "intents"},
+                            cfg=config_subset(cfg, ("ua_types", "profile", "intents", "sora")))
     fc = json.loads((tmp_path / "routes.geojson").read_text())
     props = fc["features"][0]["properties"]
     assert props["route_id"] == "r10" and props["hub"] == "hub" and props["cruise_height_m"] == 60.0
@@ -132,7 +134,7 @@ def test_a_routes_cruise_height_reaches_its_profile_and_its_plan(city, tmp_path)
     assert props["cgrfh"] == pytest.approx(props["cgrf"] / (props["duration_s"] / 3600), rel=1e-12)
     assert props["cgrfh_ci95_lo"] < props["cgrfh"] < props["cgrfh_ci95_hi"]
     assert props["plan_outbound"] == "plans/outbound/r10.plan" and props["plan_return"] == "plans/return/r10.plan"
-    top = {}
+    top, itop = {}, {}
     for leg in ("outbound", "return"):  # a round trip: one mission per leg, each one both autopilots fly
         plan = json.loads((tmp_path / "plans" / leg / "r10.plan").read_text())
         routes_io.validate_plan(plan)
@@ -140,8 +142,15 @@ def test_a_routes_cruise_height_reaches_its_profile_and_its_plan(city, tmp_path)
         assert routes_io.px4_mission_errors(plan) == routes_io.ardupilot_copter_mission_errors(plan) == []
         top[leg] = max(it["Altitude"] for it in plan["mission"]["items"]
                        if it["command"] == routes_io.MAV_CMD_NAV_WAYPOINT)
+        intent = json.loads((tmp_path / "intents" / leg / "r10.json").read_text())
+        assert intent_errors(intent) == []
+        itop[leg] = max(v["volume"]["altitude_upper"]["value"] for v in intent["volumes"])
     assert top["outbound"] == pytest.approx(60.0)
     assert top["return"] == pytest.approx(60.0 + cfg["profile"]["inbound_extra_height_m"])  # inbound 10 m higher
+    # the intents at the route's own height too, plus the margin, on the ground's WGS 84 height
+    ic = cfg["intents"]
+    for leg in ("outbound", "return"):
+        assert itop[leg] == pytest.approx(ic["ground_height_wgs84_m"] + top[leg] + ic["vertical_margin_m"])
 
 
 def _example_config(**routes):
@@ -178,8 +187,8 @@ def test_a_bad_route_stops_the_configuration_naming_file_feature_and_field(tmp_p
 
 
 def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
-    from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
     from uastpr.kml import kml_errors
+    from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
     from uastpr.stages.sora import SORA_KEYS, assess_operation_sora
 
     d, cfg = city
@@ -226,9 +235,12 @@ def test_one_way_routes_fly_one_leg(city, tmp_path):
     reduce_simulation([d / "back.zarr"], d / "population.tif",
                       {**config_subset(cfg, REDUCE_KEYS), "scenario": {"hub_xy": HUB}}, 900.0, res)
     export_operation_routes({"routes": d / "back.gpkg", "table": res["table"]},
-                            {"geojson": tmp_path / "routes.geojson", "plans": tmp_path / "plans"},
-                            cfg=config_subset(cfg, ("ua_types", "profile")))
+                            {"geojson": tmp_path / "routes.geojson", "plans": tmp_path / "plans",
+                             "intents": tmp_path / "intents"},
+                            cfg=config_subset(cfg, ("ua_types", "profile", "intents", "sora")))
     assert not (tmp_path / "plans" / "outbound" / "r10.plan").exists()  # the return leg only
+    assert sorted(p.relative_to(tmp_path / "intents").as_posix() for p in (tmp_path / "intents").rglob("*.json")) \
+        == ["return/r10.json"]
     plan = json.loads((tmp_path / "plans" / "return" / "r10.plan").read_text())
     routes_io.check_route_plan(plan)
     cmds = [it["command"] for it in plan["mission"]["items"]]

@@ -31,7 +31,10 @@ UA = [
      "ascent_speed_ms": 10, "descent_speed_ms": 8, "frontal_area_m2": 0.4, "planform_area_m2": 3.9},
 ]
 PROFILE = {"hover_height_m": 50.0, "cruise_height_m": 120.0, "inbound_extra_height_m": 10.0}
-CFG = {"profile": PROFILE, "ua_types": UA, "demand": {"he": {"ua_type": "small"}}}
+CFG = {"profile": PROFILE, "ua_types": UA, "demand": {"he": {"ua_type": "small"}},
+       "intents": {"start_time_utc": "2027-01-04T09:00:00Z", "ground_height_wgs84_m": 43.0, "vertical_margin_m": 10.0,
+                   "time_margin_s": 30.0},
+       "sora": {"flight_geography_half_width_m": 7.0}}
 HUB = (84500.0, 446500.0)
 #: Delft, generously: every coordinate written must fall in it.
 LON_RANGE, LAT_RANGE = (4.25, 4.45), (51.95, 52.07)
@@ -79,7 +82,8 @@ def exported(tmp_path):
     _paths().to_file(paths, layer="paths", driver="GPKG", engine="pyogrio")
     table = tmp_path / "path_risk.parquet"
     _risk().to_parquet(table)
-    out = {"geojson": tmp_path / "risk_ratio~1-4" / "routes.geojson", "plans": tmp_path / "risk_ratio~1-4" / "plans"}
+    out = {"geojson": tmp_path / "risk_ratio~1-4" / "routes.geojson", "plans": tmp_path / "risk_ratio~1-4" / "plans",
+           "intents": tmp_path / "risk_ratio~1-4" / "intents"}
     export_he_routes({"paths": str(paths), "table": str(table)}, {k: str(v) for k, v in out.items()}, cfg=CFG,
                      ratio="1-4")
     return out

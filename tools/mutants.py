@@ -77,6 +77,7 @@ T_SORA = ("tests/test_sora.py",)
 T_RIN = ("tests/test_routes_in.py",)
 T_RIO = ("tests/test_routes_io.py",)
 T_KML = ("tests/test_kml.py",)
+T_INTENTS = ("tests/test_intents.py",)
 
 
 @dataclass(frozen=True)
@@ -528,6 +529,17 @@ MUTANTS: tuple[Mutant, ...] = (
       T_KML),
     M("kml-checker-accepts-open-rings", S + "kml.py", "    elif pts[0] != pts[-1]:\n", "    elif False:\n", T_KML),
     M("kml-no-inner-rings", S + "kml.py", "    for ring in poly.interiors:\n", "    for ring in ():\n", T_KML),
+    # --- F3548 operational intents
+    M("intents-time-margin-added-at-the-start", S + "intents.py",
+      "seconds=ta - time_margin_s", "seconds=ta + time_margin_s", T_INTENTS),
+    M("intents-altitude-without-the-ground", S + "intents.py",
+      '"value": round(ground_wgs84_m + hi, 2)', '"value": round(hi, 2)', T_INTENTS),
+    M("intents-return-starts-with-the-outbound", S + "intents.py",
+      "start_time = start_time + dt.timedelta(seconds=float(full.t_dest[0]))", "start_time = start_time", T_INTENTS),
+    M("intents-outline-of-the-start-point", S + "intents.py",
+      "_outline(pa[:2], pb[:2], half_width_m, tr)", "_outline(pa[:2], pa[:2], half_width_m, tr)", T_INTENTS),
+    M("intents-checker-allows-a-repeated-vertex", S + "intents.py",
+      "            if len(set(pts)) != len(pts):\n", "            if False:\n", T_INTENTS),
     # --- routes_in: the operator's routes
     M("routes-in-flight-id-63-bits", S + "routes_in.py",
       '.digest(), "little") >> 2', '.digest(), "little") >> 1', T_RIN),

@@ -458,6 +458,12 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     if fg > ov:
         errs.append(f"config key 'sora.flight_geography_half_width_m': {fg} m is wider than "
                     f"sora.operational_volume_half_width_m={ov} m, which holds it")
+    try:
+        from .intents import parse_start_time
+
+        parse_start_time(cfg["intents"]["start_time_utc"])
+    except ValueError as exc:
+        errs.append(f"config key 'intents.start_time_utc': {exc}")
     dc = cfg["sora"]["density_cell_m"]
     if dc is not None and abs(dc / cell - round(dc / cell)) > 1e-9:
         errs.append(f"config key 'sora.density_cell_m': {dc} m is not a multiple of scenario.cell_size_m={cell}")

@@ -66,6 +66,7 @@ rule export_he_routes:
         geojson=report("results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
                        caption="../report/he_routes.rst", category="He 2022"),
         plans=directory("results/{scenario}/he2022/risk_ratio~{ratio}/plans"),
+        intents=directory("results/{scenario}/he2022/risk_ratio~{ratio}/intents"),
     params:
         cfg=cfg_keys(*ROUTE_KEYS),
     conda:

@@ -82,8 +82,9 @@ rule export_operation_routes:
         geojson=report("results/{scenario}/operation/routes.geojson", caption="../report/operation_routes.rst",
                        category="Operation"),
         plans=directory("results/{scenario}/operation/plans"),
+        intents=directory("results/{scenario}/operation/intents"),
     params:
-        cfg=cfg_keys("ua_types", "profile"),
+        cfg=cfg_keys("ua_types", "profile", "intents", "sora.flight_geography_half_width_m"),
     conda:
         "../envs/uastpr.yaml"
     log:

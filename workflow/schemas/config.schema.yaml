@@ -544,6 +544,30 @@ properties:
         description: Treat the footprint as a controlled ground area (Table 2's first row, only involved persons present) whatever its density.
         type: boolean
         default: false
+  intents:
+    description: "Each route as an ASTM F3548-21 operational intent (intents/<leg>/<route_id>.json beside the plans; docs/model.md §12): one 4D volume per segment of the nominal profile, its outline the segment's track buffered by sora.flight_geography_half_width_m, its altitudes on the WGS 84 ellipsoid, its times from the profile."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      start_time_utc:
+        description: "When the delivery starts (RFC 3339, UTC, ending in Z): the intents are a template of one flight, to be moved to the flight's own time; F3548 refuses volumes that end in the past."
+        type: string
+        default: "2027-01-04T09:00:00Z"
+      ground_height_wgs84_m:
+        description: "Height (m) of the ground above the WGS 84 ellipsoid, added to the profile's heights above ground (the pipeline has no terrain or geoid model): for Delft about 43 m, NAP about 0 m plus the geoid's 43 m. Set it for your own city."
+        type: number
+        default: 43.0
+      vertical_margin_m:
+        description: Margin (m) below and above each segment's lowest and highest point (not below the ground).
+        type: number
+        minimum: 0
+        default: 10
+      time_margin_s:
+        description: Margin (s) before each segment's nominal start and after its nominal end.
+        type: number
+        minimum: 0
+        default: 30
   simulation:
     description: How the crash Monte Carlo is split into jobs and sized (science, not resources).
     type: object

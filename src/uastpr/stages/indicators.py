@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 REDUCE_KEYS = ("seed", "scenario.hub_xy", "scenario.crs", "operation.hubs", "ua_types", "model.nav_sigma_h_m")
 
 #: The config keys the route export reads (the profile's heights, the UA types' speeds).
-ROUTE_KEYS = ("profile", "ua_types", "demand.he.ua_type")
+ROUTE_KEYS = ("profile", "ua_types", "demand.he.ua_type", "intents", "sora.flight_geography_half_width_m")
 
 #: He's figure of the IR maps per Experiment III parameter (He 2022 Fig 10 and Figs A5–A9).
 HE_EXPERIMENT3_FIGURES = {"cd_mean": "fig10", "failure_rate_per_h": "figA5", "frontal_area_m2": "figA6",
@@ -232,9 +232,11 @@ def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_ua, air_d
 def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     """One He ratio's routes out: ``routes.geojson`` (EPSG:4326, per route its flights, UA type,
     length, CGRf and CGRfh with 95 % intervals) and per route its two QGroundControl ``.plan``
-    missions, ``plans/outbound/<route_id>.plan`` and ``plans/return/<route_id>.plan`` (wildcard
-    ``ratio`` is its tag, "1-4")."""
+    missions, ``plans/outbound/<route_id>.plan`` and ``plans/return/<route_id>.plan``, and its two
+    ASTM F3548-21 operational intents, ``intents/<leg>/<route_id>.json`` (wildcard ``ratio`` is its
+    tag, "1-4")."""
     from .. import routes_io
+    from ..intents import route_intents, write_intents
     from ..paths_io import read_paths
     from ..plan import ratio_from_tag
 
@@ -248,5 +250,8 @@ def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
                                                  cfg["profile"])
              for row, geom in zip(routes.itertuples(index=False), routes.geometry)}
     routes_io.write_routes(routes, plans, outputs["geojson"], outputs["plans"])
-    log.info("ratio %s: %d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour",
+    write_intents(route_intents(routes, cfg, ua_by_name, lambda row: cfg["profile"],
+                                lambda row: routes_io.MISSION_LEGS), outputs["intents"])
+    log.info("ratio %s: %d routes written (GeoJSON, QGroundControl plans, F3548 intents); CGRfh %.3g-%.3g per "
+             "flight hour",
              r, len(routes), float(routes["cgrfh"].min()), float(routes["cgrfh"].max()))

@@ -86,8 +86,10 @@ def reduce_operation(inputs, outputs, *, cfg: dict, service_radius_m: float) -> 
 def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:
     """The operator's routes out: ``routes.geojson`` (EPSG:4326, per route its hub, flights, UA
     type, length, CGRf and CGRfh with 95 % intervals) and per route one QGroundControl ``.plan``
-    mission per leg it flies, ``plans/outbound/<route>.plan`` and ``plans/return/<route>.plan``."""
+    mission per leg it flies, ``plans/outbound/<route>.plan`` and ``plans/return/<route>.plan``, and
+    its ASTM F3548-21 operational intents in the same layout, ``intents/<leg>/<route>.json``."""
     from .. import routes_io
+    from ..intents import route_intents, write_intents
 
     routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
     risk = pd.read_parquet(inputs["table"])
@@ -98,5 +100,9 @@ def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:
                                                  legs=_legs(row))
              for row, geom in zip(table.itertuples(index=False), table.geometry)}
     routes_io.write_routes(table, plans, outputs["geojson"], outputs["plans"])
-    log.info("%d routes written (GeoJSON and QGroundControl plans); CGRfh %.3g-%.3g per flight hour", len(table),
+    profile_of = lambda row: route_profile_cfg(cfg["profile"], row.cruise_height_m)
+    write_intents(route_intents(table, cfg, ua_by_name, profile_of, lambda row: routes_io.LEGS_FLOWN[_legs(row)]),
+                  outputs["intents"])
+    log.info("%d routes written (GeoJSON, QGroundControl plans, F3548 intents); CGRfh %.3g-%.3g per flight hour",
+             len(table),
              float(table["cgrfh"].min()), float(table["cgrfh"].max()))
