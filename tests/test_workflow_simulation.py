@@ -231,6 +231,20 @@ def check_routes_out(ratio_dir: Path) -> int:
             # outbound: takeoff at the route's first vertex (the hub), land at its last; return: back
             assert [items[0]["params"][5], items[0]["params"][4]] == pytest.approx(start.tolist(), abs=1e-7)
             assert [items[-1]["params"][5], items[-1]["params"][4]] == pytest.approx(end.tolist(), abs=1e-7)
+    # each leg as an F3548-21 operational intent, and the SORA volumes as KML with a folder each
+    from uastpr.intents import intent_errors
+    from uastpr.kml import FOLDERS, kml_errors
+
+    intents = sorted((ratio_dir / "intents").glob("*/*.json"))
+    assert len(intents) == 2 * len(risk)
+    for p in intents:
+        assert intent_errors(json.loads(p.read_text())) == [], p
+    if (ratio_dir / "sora.csv").exists():
+        import pyogrio
+
+        kml = ratio_dir / "sora_volumes.kml"
+        assert kml_errors(kml.read_bytes()) == []
+        assert [name for name, _ in pyogrio.list_layers(kml)] == list(FOLDERS)
     return len(plans)
 
 
