@@ -1,8 +1,10 @@
 """SORA volumes out: an operation's flight geography, contingency volume and ground-risk buffer
 as one OGC KML 2.2 document, the file the authorities take them in.
 
-Germany's LBA and the Netherlands' ILT ask an operator applying for a SORA-based authorisation
-for its volumes as a KML/KMZ file (the UK CAA too), each volume a separate element.  The
+Germany's LBA asks an operator applying for a SORA-based authorisation for a .kml file "nach
+LBA-Standard" showing the flight geography, the contingency volume and the ground-risk buffer
+(uas-betrieb.bund.de, applications in the specific category; the template itself was not
+available here), the UK CAA for the volumes as KML/KMZ, each volume a separate element.  The
 document written here (:func:`sora_volumes_kml`) holds one ``Folder`` per volume, named as SORA
 names them (:data:`FOLDERS`: "Flight Geography", "Contingency Volume", "Ground Risk Buffer"),
 and in each one ``Placemark`` per route, named by the route id, with the route's polygon:
