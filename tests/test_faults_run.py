@@ -78,7 +78,11 @@ def test_a_sigkilled_snakemake_leaves_no_job_running_and_the_rerun_finishes(tmp_
     assert running
     proc.kill()  # SIGKILL: snakemake cannot pass it on to its jobs
     proc.wait()
-    deadline = time.monotonic() + 15
+    proc.stdout.close()
+    # the job's watcher interrupts it within a second, and ends it after a 30 s grace when a Numba
+    # call does not return to Python (workdir.watch_snakemake): up to ~31 s, more on a loaded machine
+    # (a CI run once missed a 15 s deadline here)
+    deadline = time.monotonic() + 90
     while _jobs(wd) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert _jobs(wd) == [], "a job of the killed snakemake is still running"
@@ -87,7 +91,6 @@ def test_a_sigkilled_snakemake_leaves_no_job_running_and_the_rerun_finishes(tmp_
     assert "is gone: this job stops, so that it writes nothing after it" in logs, logs[-2000:]
     time.sleep(3)  # nothing appears after the job stopped
     assert sorted(p.name for p in (wd / "results/quick/blom2021/sim").glob("chunk_*.zarr")) == stores
-    proc.stdout.close()
     snakemake("--unlock", "--configfile", str(QUICK), _overlay(wd), "-d", str(wd))
     snakemake("--cores", "2", "--configfile", str(QUICK), _overlay(wd), "-d", str(wd), "--rerun-incomplete", TARGET)
     assert (wd / TARGET).is_file()
