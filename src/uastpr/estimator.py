@@ -297,20 +297,27 @@ def run_group(seed: int, flight_id, k) -> np.ndarray:
                        ).reshape(f.shape)
 
 
+#: Columns of the estimator's cell table (one row a cell, so that a run's updates of a cell share
+#: its cache lines): the population density (persons/m²), the mark (p + 1 once path p touched
+#: the cell), the open path's Σ P(F), then the replicate groups' Σ w P(e)|A| P(F) / (|G| K).
+_DENS, _MARK, _PATH_PF, _GROUP0 = 0, 1, 2, 3
+
+
 @njit
-def _add_path_runs(p, cell, pf, g, lines, track, piece_m, dens, nrows, ncols, xmin, ymax, csize, coef_g, path_pf,
-                   mark, touched, nt, group, x_out, scratch_c, scratch_f):
+def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ymax, csize, coef_g, tab,
+                   touched, nt, x_out, sums, scratch_c, scratch_f):
     """Add the runs of path ``p`` (``cell``, ``pf``, group ``g``, footprints ``lines`` used when
-    ``track``) to the open path's per-cell Σ P(F) (``path_pf``; its cells listed in ``touched``,
-    ``nt`` of them, ``mark`` = p + 1 on each) and to the replicate grids ``group`` (G·cells,
-    ``coef_g`` = w P(e)|A| / (|G| K) of the path); each run's X = P(F)·ρ into ``x_out``;
-    ``piece_m``: the length of the pieces a footprint is cut into (:func:`_piece`).
-    Returns the new ``nt``."""
-    ncell = nrows * ncols
+    ``track``) to the cell table ``tab`` (columns :data:`_DENS` …: the open path's per-cell
+    Σ P(F), its cells listed in ``touched``, ``nt`` of them, and the replicate groups, ``coef_g``
+    = w P(e)|A| / (|G| K) of the path); each run's X = P(F)·ρ into ``x_out`` and the path's
+    sums into row p of ``sums`` (Σ X, Σ X², Σ P(F), runs outside the grid); ``piece_m``: the
+    length of the pieces a footprint is cut into (:func:`_piece`).  Returns the new ``nt``."""
+    mk = p + 1.0
+    sx, sx2, spf, nout = sums[p, 0], sums[p, 1], sums[p, 2], sums[p, 3]
     for q in range(cell.size):
         f = pf[q]
         term = coef_g * f
-        goff = g[q] * ncell
+        gc = _GROUP0 + g[q]
         n = 0
         if track and (lines[0, q] != lines[2, q] or lines[1, q] != lines[3, q]):
             ax, ay, bx, by = _piece(lines[0, q], lines[1, q], lines[2, q], lines[3, q], lines[4, q], piece_m)
@@ -323,15 +330,29 @@ def _add_path_runs(p, cell, pf, g, lines, track, piece_m, dens, nrows, ncols, xm
         for j in range(n):
             c = scratch_c[j]
             fr = scratch_f[j]
-            rho += fr * dens[c]
-            if mark[c] != p + 1:
-                mark[c] = p + 1
+            rho += fr * tab[c, _DENS]
+            if tab[c, _MARK] != mk:
+                tab[c, _MARK] = mk
                 touched[nt] = c
                 nt += 1
-            path_pf[c] += f * fr
-            group[goff + c] += term * fr
-        x_out[q] = f * rho
+            tab[c, _PATH_PF] += f * fr
+            tab[c, gc] += term * fr
+        x = f * rho
+        x_out[q] = x
+        sx += x
+        sx2 += x * x
+        spf += f
+        if cell[q] < 0:
+            nout += 1.0
+    sums[p, 0], sums[p, 1], sums[p, 2], sums[p, 3] = sx, sx2, spf, nout
     return nt
+
+
+@njit
+def _add_rows(out, col, rows, values):
+    """``out[rows[q], col] += values[q]`` in the order of q (``np.add.at`` on one column)."""
+    for q in range(rows.size):
+        out[rows[q], col] += values[q]
 
 
 @njit
@@ -351,14 +372,14 @@ def _piece(x0, y0, x1, y1, at, piece_m):
 
 
 @njit
-def _close_path(coef_r, w, path_pf, touched, nt, log1m, lin, r_out):
+def _close_path(coef_r, w, tab, touched, nt, log1m, lin, r_out):
     """Close the open path: per touched cell r = P(e)|A|/(|G| K)·Σ P(F) (``coef_r`` times it) into
     ``r_out``, ``w·log1p(−r)`` and ``w·r`` into the grids, its per-cell sums reset."""
     for q in range(nt):
         c = touched[q]
-        r = coef_r * path_pf[c]
+        r = coef_r * tab[c, _PATH_PF]
         r_out[q] = r
-        path_pf[c] = 0.0
+        tab[c, _PATH_PF] = 0.0
         log1m[c] += w * math.log1p(-r)
         lin[c] += w * r
 
@@ -380,7 +401,7 @@ class PathEstimator:
     :meth:`add` takes consecutive blocks of runs in path and run order (a path's runs may span
     blocks).  ``estimator``: one of :data:`PATH_ESTIMATORS` (``track`` needs the runs'
     footprints).  ``keep_cells``: keep each path's (cells, R_I^i) for :meth:`path_cell_ir` (the
-    volume-aware surrogate).  Memory: the grids (3 + G floats and 2 ints a cell) and ~150 bytes
+    volume-aware surrogate).  Memory: the cell table and the grids (7 + G floats and 1 int a cell) and ~150 bytes
     a run of a block.
     """
 
@@ -405,14 +426,12 @@ class PathEstimator:
         self.coef_g = self.w * self.p_crash * self.A / (grid.cell_area * self.K)
         self.flight_id = None if flight_id is None else np.asarray(flight_id, dtype=np.int64)
         n = self.n_paths
-        self.sx, self.sx2, self.sum_pf = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.n_outside = np.zeros(n)
+        self.sums = np.zeros((n, 4))  # per path Σ X, Σ X², Σ P(F), runs outside the grid
         self.fn = np.zeros((n, self.fn_max))
         self.log1m, self.lin = np.zeros(self.ncell), np.zeros(self.ncell)
-        # without flight ids the runs go to one scratch group (no replicate grids)
-        self.group = np.zeros((N_GROUPS if flight_id is not None else 1) * self.ncell)
-        self.path_pf = np.zeros(self.ncell)   # Σ P(F) per cell of the open path
-        self.mark = np.zeros(self.ncell, dtype=np.int64)
+        # the cell table (columns _DENS …); without flight ids the runs go to one scratch group
+        self.tab = np.zeros((self.ncell, _GROUP0 + (N_GROUPS if flight_id is not None else 1)))
+        self.tab[:, _DENS] = self.dens
         self.touched = np.empty(self.ncell, dtype=np.int64)
         self.nt = 0
         self.r_out = np.empty(self.ncell)
@@ -425,7 +444,7 @@ class PathEstimator:
         """The next block of runs: path index, impact cell (−1 outside), energy (J), crash area
         over |A_i| (None: 1) and footprint (5, n; needed by ``track``) per run.  Returns each run's
         X = P(F)·ρ (persons/m²), the term of its path's CGRf."""
-        from scipy.stats import poisson
+        from scipy.special import pdtrc  # = scipy.stats.poisson.sf(n − 1, μ), without importing scipy.stats
 
         run_path = np.asarray(run_path, dtype=np.int64)
         run_cell = np.ascontiguousarray(run_cell, dtype=np.int64)
@@ -438,12 +457,10 @@ class PathEstimator:
                              "re-simulate it, or set simulation.path_estimator: histogram")
         pf = np.ascontiguousarray(run_p_fatality(run_energy, run_area_factor, self.a, self.b))
         lines = np.ascontiguousarray(run_line, dtype=np.float64) if self.track else np.zeros((5, 1))
-        inside = run_cell >= 0
         mu = point_density(run_cell, self.dens) * (1.0 - self.shelter) * self.A[run_path] * pf
+        hit = np.flatnonzero(mu > 0.0)  # P(N ≥ n) = 0 where μ = 0
         for n in range(1, self.fn_max + 1):
-            np.add.at(self.fn[:, n - 1], run_path, poisson.sf(n - 1, mu=mu))
-        np.add.at(self.n_outside, run_path, ~inside)
-        np.add.at(self.sum_pf, run_path, pf)
+            _add_rows(self.fn, n - 1, run_path[hit], pdtrc(n - 1, mu[hit]))
         paths, starts = np.unique(run_path, return_index=True)
         if self.flight_id is not None:
             first = np.repeat(starts - self.seen[paths], np.diff(np.append(starts, run_path.size)))
@@ -461,15 +478,13 @@ class PathEstimator:
             while self.open < p:  # paths without runs in between (K ≥ 1, so only on bad input)
                 self._close()
             self.nt = _add_path_runs(p, run_cell[lo:hi], pf[lo:hi], g[lo:hi], lines[:, lo:hi] if self.track else lines,
-                                     self.track, self.piece_m, self.dens, *kw, float(self.coef_g[p]), self.path_pf,
-                                     self.mark, self.touched, self.nt, self.group, x[lo:hi], sc, sf)
+                                     self.track, self.piece_m, *kw, float(self.coef_g[p]), self.tab, self.touched,
+                                     self.nt, x[lo:hi], self.sums, sc, sf)
             self.seen[p] += hi - lo
             if self.seen[p] > self.Ki[p]:
                 raise ValueError(f"path {p}: more stored runs than its n_runs ({self.Ki[p]})")
             if self.seen[p] == self.Ki[p]:
                 self._close()
-        np.add.at(self.sx, run_path, x)
-        np.add.at(self.sx2, run_path, x * x)
         return x
 
     def add_stored(self, runs, lo: int = 0, hi: int | None = None) -> np.ndarray:
@@ -486,7 +501,7 @@ class PathEstimator:
         p = self.open
         cells = np.sort(self.touched[:self.nt])
         self.touched[:self.nt] = cells  # each cell's grid terms in increasing cell order
-        _close_path(float(self.coef_r[p]), float(self.w[p]), self.path_pf, self.touched, self.nt, self.log1m,
+        _close_path(float(self.coef_r[p]), float(self.w[p]), self.tab, self.touched, self.nt, self.log1m,
                     self.lin, self.r_out)
         if self.keep_cells:
             self.cells.append((cells.copy(), self.r_out[:self.nt].copy()))
@@ -499,15 +514,17 @@ class PathEstimator:
         ``n_outside``, ``sum_pf``."""
         if self.open != self.n_paths or np.any(self.seen != self.Ki):
             raise ValueError(f"runs of {self.n_paths - self.open} of {self.n_paths} paths are missing")
-        cgrf, cgrf_var = cgrf_estimate(self.p_crash, self.A, self.shelter, self.sx, self.sx2, self.K)
+        sx, sx2, sum_pf, n_outside = self.sums.T
+        cgrf, cgrf_var = cgrf_estimate(self.p_crash, self.A, self.shelter, sx, sx2, self.K)
         fn = np.empty_like(self.fn)
         for n in range(self.fn_max):
             fn[:, n] = self.fn[:, n] * self.p_crash / self.K
         shape = self.grid.shape
+        group = None if self.flight_id is None else np.ascontiguousarray(self.tab[:, _GROUP0:].T)
         return {"p_crash": self.p_crash, "cgrf": cgrf, "cgrf_var": cgrf_var, "fn": fn,
                 "log1m_ir": self.log1m.reshape(shape), "sum_ir": self.lin.reshape(shape),
-                "group_ir": None if self.flight_id is None else self.group.reshape(N_GROUPS, *shape),
-                "n_outside": self.n_outside.astype(np.int64), "sum_pf": self.sum_pf}
+                "group_ir": None if group is None else group.reshape(N_GROUPS, *shape),
+                "n_outside": n_outside.astype(np.int64), "sum_pf": np.ascontiguousarray(sum_pf)}
 
     def path_cell_ir(self):
         """One flight's IR contribution R_I^i(j) per (path i, cell j) it reaches: ``(path, cell, r)``

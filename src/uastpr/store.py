@@ -49,6 +49,10 @@ from .io import atomic_path
 
 PER_FLIGHT = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var")
 GRID_CHUNK = 256
+#: The codec of the per-run arrays (hundreds of MB a He simulation): LZ4 after a byte shuffle
+#: writes them in 60 % of the time of Zarr's default (Zstandard) at a 8 % smaller size
+#: (measured on He Experiment I's 1:0 store, 4.7 M runs).
+_RUNS_CODEC = [zarr.codecs.BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")]
 
 MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "uastpr-zarr-manifest"
@@ -380,7 +384,7 @@ def write_chunk(result, path, grid, extra: dict[str, np.ndarray] | None = None, 
             g = root.create_group("runs")
             for name, a in runs.items():
                 step = max(1, min(len(a), 1 << 22))
-                arr = g.create_array(name, shape=(len(a),), dtype=a.dtype, chunks=(step,))
+                arr = g.create_array(name, shape=(len(a),), dtype=a.dtype, chunks=(step,), compressors=_RUNS_CODEC)
                 for lo in range(0, len(a), step):
                     arr[lo:lo + step] = np.asarray(a[lo:lo + step])
         root.attrs.update({"runs_done": int(result.runs_done), "seconds": float(result.seconds),
