@@ -48,10 +48,14 @@ def _rfc3339(t: dt.datetime) -> str:
     return t.astimezone(dt.UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
+def _parse_rfc3339(value) -> dt.datetime:
+    return dt.datetime.fromisoformat(str(value).replace("Z", "+00:00"))
+
+
 def parse_start_time(value: str) -> dt.datetime:
     """An RFC 3339 UTC time ('2027-01-04T09:00:00Z') as an aware datetime."""
     try:
-        t = dt.datetime.fromisoformat(str(value).replace("Z", "+00:00"))
+        t = _parse_rfc3339(value)
     except ValueError as exc:
         raise ValueError(f"{value!r} is not an RFC 3339 time such as 2027-01-04T09:00:00Z") from exc
     if t.tzinfo is None or t.utcoffset() != dt.timedelta(0):
@@ -115,7 +119,7 @@ def operational_intent(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mappi
 
 
 def _when(t) -> dt.datetime:
-    return dt.datetime.fromisoformat(str(t["value"]).replace("Z", "+00:00"))
+    return _parse_rfc3339(t["value"])
 
 
 def intent_errors(data: Mapping, now: dt.datetime | None = None) -> list[str]:
@@ -172,26 +176,19 @@ def write_intents(intents: Mapping[str, Mapping[str, Mapping]], intents_dir, now
     (the layout of the QGroundControl plans), each checked by :func:`intent_errors` first; the
     folder appears whole or not at all."""
     import json
-    import shutil
-    from pathlib import Path
 
-    from .io import atomic_path
-    from .names import child_path
+    from .io import write_leg_files
 
-    intents_dir = Path(intents_dir)
-    with atomic_path(intents_dir) as tmp:
-        tmp.mkdir()
+    def files():
         for rid, legs in intents.items():
             for leg, details in legs.items():
-                name = f"{leg}/{rid}.json"
                 data = json.loads(json.dumps(details))
                 errors = intent_errors(data, now)
                 if errors:
-                    raise ValueError(f"{name}: not a valid F3548-21 operational intent: {'; '.join(errors)}")
-                (tmp / leg).mkdir(exist_ok=True)
-                child_path(tmp / leg, rid, ".json").write_text(json.dumps(data, indent=1) + "\n")
-        if intents_dir.exists():
-            shutil.rmtree(intents_dir)
+                    raise ValueError(f"{leg}/{rid}.json: not a valid F3548-21 operational intent: {'; '.join(errors)}")
+                yield leg, rid, ".json", json.dumps(data, indent=1) + "\n"
+
+    write_leg_files(intents_dir, files())
 
 
 def route_intents(table, cfg: Mapping, ua_by_name: Mapping, profile_of, legs_of) -> dict:

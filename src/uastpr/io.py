@@ -91,6 +91,27 @@ def atomic_path(path: str | os.PathLike):
                 os.unlink(tmp)
 
 
+def write_leg_files(folder, files, legs=()) -> None:
+    """Replace ``folder`` by one holding ``folder/<leg>/<name><suffix>`` for each (leg, name,
+    suffix, text) of ``files`` (an iterable that may raise to refuse one: nothing is then
+    written), and a subfolder for each of ``legs`` even if empty; the folder appears whole or
+    not at all.  A ``name`` that would leave its folder is refused (:func:`uastpr.names.child_path`)."""
+    import shutil
+
+    from .names import child_path
+
+    folder = Path(folder)
+    with atomic_path(folder) as tmp:
+        tmp.mkdir()
+        for leg in legs:
+            (tmp / leg).mkdir()
+        for leg, name, suffix, text in files:
+            (tmp / leg).mkdir(exist_ok=True)
+            child_path(tmp / leg, name, suffix).write_text(text)
+        if folder.exists():
+            shutil.rmtree(folder)
+
+
 def _jsonable(o):
     if isinstance(o, (np.integer,)):
         return int(o)

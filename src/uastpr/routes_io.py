@@ -207,28 +207,20 @@ def write_routes(table: gpd.GeoDataFrame, plans: Mapping[str, Mapping[str, dict]
     """Write a route table as GeoJSON (:func:`routes_feature_collection`) and its plans
     (``route_id`` → leg → plan, :func:`route_plans`) as ``plans_dir/<leg>/<route_id>.plan``,
     each validated (schema, command sequence, PX4 and ArduPilot rules), both atomically."""
-    import shutil
+    from .io import atomic_path, write_leg_files
 
-    from .io import atomic_path
-    from .names import child_path
-
-    plans_dir = Path(plans_dir)
-    with atomic_path(plans_dir) as tmp:
-        tmp.mkdir()
-        for leg in MISSION_LEGS:
-            (tmp / leg).mkdir()
+    def files():
         for rid in table["route_id"]:
             for leg, plan in plans[rid].items():
-                path = child_path(tmp / leg, rid, ".plan")  # refuses a route id that would leave the folder
                 name = f"{leg}/{rid}.plan"
                 validate_plan(plan, name)
                 check_route_plan(plan, name)
                 errors = px4_mission_errors(plan) + ardupilot_copter_mission_errors(plan)
                 if errors:
                     raise ValueError(f"{name}: an autopilot would refuse it: {'; '.join(errors)}")
-                path.write_text(dumps(plan))
-        if plans_dir.exists():
-            shutil.rmtree(plans_dir)
+                yield leg, rid, ".plan", dumps(plan)
+
+    write_leg_files(plans_dir, files(), MISSION_LEGS)
     with atomic_path(geojson_path) as tmp:
         tmp.write_text(dumps(routes_feature_collection(table)))
 
