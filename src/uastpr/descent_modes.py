@@ -1,6 +1,6 @@
 """Two descent modes beside the ballistic one (``descent``): parachute descent and gliding descent,
-and the JARUS critical area of a gliding (sliding) impact.  Draft documentation:
-``docs/_descent_modes_draft.md``.
+and the JARUS critical area of a gliding (sliding) impact.  The model: ``docs/model.md`` §4.4–4.6
+and §5.1.
 
 Parachute (``_parachute_descend``), with g = ``gravity_ms2`` and the wind ``w(z)`` of the ballistic
 kernel (power law, exponent α, reference height z_ref, floor at 2 m: ``descent._shear``)::
