@@ -23,7 +23,7 @@ import jsonschema
 import numpy as np
 import yaml
 
-SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
+from .schema import SCHEMA_PATH, load_schema  # noqa: F401 (the schema's home; re-exported for callers of config)
 
 WATER_CLASS = 80  # ESA WorldCover permanent water (uastpr.dasymetric.WATER_CLASS)
 CBS_DEFAULT_COLUMN = {"cbs_grid": "aantal_inwoners", "cbs_polygons": "AANT_INW", "dasymetric": "AANT_INW",
@@ -65,11 +65,6 @@ def _markup_in_strings(node, path=()) -> list[str]:
             return [f"config key '{_key(path)}': {node!r} holds {bad.group()!r}; expected a path, name or code without "
                     "'<', '>' or control characters (line breaks, tabs)"]
     return []
-
-
-def load_schema(path: Path | str = SCHEMA_PATH) -> dict:
-    with open(path) as fh:
-        return yaml.safe_load(fh)
 
 
 def fill_defaults(config: dict, schema: dict) -> dict:

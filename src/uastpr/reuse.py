@@ -28,7 +28,7 @@ def estimator_model(model: dict) -> dict:
 
 
 def _he_sensitivity_parameters() -> tuple[str, ...]:
-    from .config import load_schema
+    from .schema import load_schema
 
     he = load_schema()["properties"]["demand"]["properties"]["he"]["properties"]
     return tuple(he["sensitivity"]["properties"])

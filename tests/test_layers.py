@@ -1,0 +1,132 @@
+"""The package's imports go one way: no module of ``uastpr`` imports itself back through others
+(no cycle), and the physics layer (descent, descent modes, fatality, random numbers, profiles,
+the grid, the estimator core) imports neither the configuration, the stages, the studies'
+machinery nor Snakemake, directly or through another module.
+
+The import graph is read from the source (``ast``), imports inside functions included: a lazy
+import is still a dependency, and a cycle through one is still a cycle.
+"""
+
+from __future__ import annotations
+
+import ast
+
+import pytest
+
+from conftest import REPO
+
+PACKAGE = REPO / "src" / "uastpr"
+#: The physics and estimator layer: plain arrays in, plain arrays out.
+PHYSICS = ("descent", "descent_modes", "fatality", "rng", "profile", "grid", "estimator", "_numba")
+#: What the physics layer must not reach.
+UPPER = ("uastpr.config", "uastpr.stages", "uastpr.experiment", "uastpr.workdir", "uastpr.convergence",
+         "uastpr.mitigations")
+
+
+def _modules() -> dict[str, object]:
+    mods = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        mods[name] = path
+    return mods
+
+
+MODULES = _modules()
+
+
+def imports(name: str) -> tuple[set[str], set[str]]:
+    """(modules of the package, top-level third-party packages) that module ``name`` imports."""
+    path = MODULES[name]
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    inside, outside = set(), set()
+
+    def add(target: str) -> None:
+        if target == "uastpr" or target.startswith("uastpr."):
+            while target not in MODULES:  # `from .x import f`: the module x, not its function f
+                target = target.rpartition(".")[0]
+            if target != name:
+                inside.add(target)
+        else:
+            outside.add(target.partition(".")[0])
+
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                add(alias.name)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            for alias in node.names:
+                full = f"{module}.{alias.name}"
+                add(full if full in MODULES else module)
+    return inside, outside
+
+
+GRAPH = {name: imports(name)[0] for name in MODULES}
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1 or v in graph[v]:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def _reach(name: str) -> set[str]:
+    seen, todo = set(), [name]
+    while todo:
+        for w in GRAPH[todo.pop()]:
+            if w not in seen:
+                seen.add(w)
+                todo.append(w)
+    return seen
+
+
+def test_the_graph_is_read():
+    # a known edge each way, so that a broken reader cannot pass the tests below by finding nothing
+    assert "uastpr.rng" in GRAPH["uastpr.estimator"]
+    assert "uastpr.schema" in GRAPH["uastpr.config"]
+    assert "uastpr.experiment" in GRAPH["uastpr.config"]  # a lazy import, inside a function
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_no_import_cycle():
+    assert _cycles(GRAPH) == [], "import cycles in uastpr"
+
+
+@pytest.mark.parametrize("module", PHYSICS)
+def test_the_physics_layer_imports_nothing_above_it(module):
+    name = f"uastpr.{module}"
+    reached = _reach(name) | {name}
+    up = sorted(m for m in reached for u in UPPER if m == u or m.startswith(u + "."))
+    assert not up, f"{name} reaches {up}"
+    third_party = set().union(*(imports(m)[1] for m in reached))
+    assert "snakemake" not in third_party, f"{name} reaches Snakemake"
