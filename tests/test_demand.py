@@ -277,3 +277,15 @@ def test_bad_he_input_is_rejected(he_population, kwargs, match):
     args = dict(population=he_population, grid=HE_GRID, hub_xy=HE_HUB, radius_m=1600.0)
     with pytest.raises(ValueError, match=match):
         he_destinations(**{**args, **kwargs})
+
+
+def test_the_he_ua_type_has_one_home():
+    from uastpr.config import validate_config
+    from uastpr.demand import he_ua_type, ua_type
+
+    cfg = validate_config({"demand": {"he": {"ua_type": "large", "payload_kg": 1.0}}})
+    k, ua = he_ua_type(cfg)
+    assert (k, ua["name"]) == (1, "large") and ua is cfg["ua_types"][1]
+    assert ua_type(cfg["ua_types"], "small")[0] == 0
+    with pytest.raises(ValueError, match=r"UA type 'huge' is not one of ua_types \['small', 'large'\]"):
+        ua_type(cfg["ua_types"], "huge")

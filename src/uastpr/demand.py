@@ -151,6 +151,23 @@ def _check_ua_types(ua_types: Sequence[Mapping]) -> list[dict]:
     return types
 
 
+def ua_type(ua_types: Sequence[Mapping], name: str) -> tuple[int, dict]:
+    """The index in ``ua_types`` and the entry of the UA type called ``name`` (an unknown name is
+    an error naming the types there are)."""
+    names = [u["name"] for u in ua_types]
+    if name not in names:
+        raise ValueError(f"UA type '{name}' is not one of ua_types {names}")
+    k = names.index(name)
+    return k, ua_types[k]
+
+
+def he_ua_type(cfg: Mapping) -> tuple[int, dict]:
+    """The UA type every He OD flight flies (``demand.he.ua_type``): its index in
+    ``cfg["ua_types"]`` and its entry. The one place that decides it, for the ratio and
+    sensitivity simulations, the volume-aware plans, the route profiles and SORA."""
+    return ua_type(cfg["ua_types"], cfg["demand"]["he"]["ua_type"])
+
+
 def eligible_hours(wind_table: pd.DataFrame, cutoff: float | None) -> np.ndarray:
     """Rows of the wind table a flight may depart in: not flagged above the cut-off (and,
     if ``cutoff`` m/s is given, at or below it at 120 m)."""

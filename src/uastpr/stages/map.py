@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from .. import route_profile, store, webmap
+from ..demand import he_ua_type
 from ..figures_routes import route_profiles_figure
 from ..io import atomic_path, read_raster
 from ..paths_io import polylines, read_paths
@@ -152,7 +153,7 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
         raise ValueError(f"{inputs['store']}: its paths (flight_id) are not those of {inputs['paths']} for ratio {r}")
     pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     he = cfg["demand"]["he"]
-    ua = next(u for u in cfg["ua_types"] if u["name"] == he["ua_type"])
+    ua = he_ua_type(cfg)[1]
     prof = build_profiles(polylines(paths), np.full(len(paths), he["payload_kg"]), ua, cfg["profile"])
     rids = [route_id(r, d) for d in ids]
     table = route_profile.route_profiles(

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from .. import store
-from ..demand import eligible_hours
+from ..demand import eligible_hours, he_ua_type
 from ..estimator import LINE_ARRAYS, RUN_ARRAYS, PathEstimator, failure_times, track_lines
 from ..io import read_raster
 from ..paths_io import polylines, read_paths
@@ -108,15 +108,14 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
     hours = he_wind_hours(pd.read_parquet(wind_path), cfg["wind"])
     pop, grid = read_population_at_risk(population_path, shelter_path, cfg)
     he = cfg["demand"]["he"]
-    names = [u["name"] for u in cfg["ua_types"]]
-    ua = cfg["ua_types"][names.index(he["ua_type"])]
+    k, ua = he_ua_type(cfg)
     lines = polylines(paths)
     n = len(lines)
     prof = build_profiles(lines, np.full(n, he["payload_kg"]), ua, cfg["profile"])
     ids = paths["dest_id"].to_numpy()
     per_path = {"flight_id": ids, "weight": od["flights_per_year"].to_numpy(dtype=float),
                 "planform_m2": np.full(n, ua["planform_area_m2"]),
-                "ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)}
+                "ua_type": np.full(n, k, dtype=np.int8)}
     return simulate_paths([(prof, i, ua) for i in range(n)], per_path, pop, grid, hours, cfg, out_path,
                           {"ratio": ratio, "kind": "he2022"})
 
@@ -266,10 +265,7 @@ def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
     the He UA type's; every other parameter is a ``model`` key)."""
     out = copy.deepcopy(cfg)
     if param == "frontal_area_m2":
-        name = out["demand"]["he"]["ua_type"]
-        for u in out["ua_types"]:
-            if u["name"] == name:
-                u["frontal_area_m2"] = float(value)
+        he_ua_type(out)[1]["frontal_area_m2"] = float(value)
     elif param in out["model"]:
         out["model"][param] = float(value)
     else:

@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from .. import sora
+from ..demand import he_ua_type, ua_type
 from ..indicators import CGRFH_THRESHOLD
 from ..io import atomic_path, read_raster
 from ..simulate import ModelParams
@@ -129,13 +130,6 @@ def _write_volumes(vols, crs, outputs, what: str) -> None:
         tmp.write_bytes(kml)
 
 
-def _ua_by_name(cfg, name):
-    names = [u["name"] for u in cfg["ua_types"]]
-    if name not in names:
-        raise ValueError(f"UA type '{name}' is not one of ua_types {names}")
-    return cfg["ua_types"][names.index(name)]
-
-
 def _write_csv(rows, path) -> pd.DataFrame:
     df = pd.DataFrame(rows, columns=list(SORA_COLUMNS))
     with atomic_path(path) as tmp:
@@ -151,7 +145,7 @@ def _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, what:
 
     rows, polys, vols = [], [], []
     for row, geom in zip(routes.itertuples(index=False), routes.geometry):
-        ua = _ua_by_name(cfg, row.ua_type)
+        ua = ua_type(cfg["ua_types"], row.ua_type)[1]
         sora.ua_values(ua)
         rcfg = route_cfg(row)
         out, fp = _assess(geom, pop, grid, ua, buffers_of(row, ua, rcfg), rcfg)
@@ -190,7 +184,7 @@ def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
     r = ratio_from_tag(ratio)
     pop, grid, _ = read_raster(inputs["population"])
     he = cfg["demand"]["he"]
-    ua = _ua_by_name(cfg, he["ua_type"])
+    ua = he_ua_type(cfg)[1]
     sora.ua_values(ua)
     routes = routes_io.route_table(read_paths(inputs["paths"]), pd.read_parquet(inputs["table"]), r,
                                    ua_names=[u["name"] for u in cfg["ua_types"]], ua_type=he["ua_type"])
@@ -262,7 +256,7 @@ def assess_blom_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
     area = shapely.Point(float(hub[0]), float(hub[1])).buffer(float(cfg["scenario"]["service_radius_m"]), quad_segs=64)
     rows = []
     for name, f in flights.groupby(flights["ua_name"].astype(str), observed=True):
-        ua = _ua_by_name(cfg, name)
+        ua = ua_type(cfg["ua_types"], name)[1]
         sora.ua_values(ua)
         wind = f[["wind_u120_ms", "wind_v120_ms"]].to_numpy(dtype=float)
         buffers = _buffers(ua, cfg, grid, wind, float(f["payload_kg"].mean()))

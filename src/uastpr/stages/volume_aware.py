@@ -22,6 +22,7 @@ import pandas as pd
 
 from .. import store
 from .. import volume_plan as vp
+from ..demand import he_ua_type
 from ..indicators import cell_variance, cgr_threshold, interval, level_se
 from ..io import atomic_path, read_json, read_raster
 from ..paths_io import polylines, read_paths, write_paths_gpkg
@@ -210,14 +211,13 @@ def simulate_volume_aware(inputs, outputs, *, cfg: dict, plan: str) -> None:
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
     pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     he = cfg["demand"]["he"]
-    names = [u["name"] for u in cfg["ua_types"]]
-    ua = cfg["ua_types"][names.index(he["ua_type"])]
+    k, ua = he_ua_type(cfg)
     n = len(paths)
     prof = build_profiles(polylines(paths), np.full(n, he["payload_kg"]), ua, cfg["profile"])
     per_path = {"flight_id": paths["flight_id"].to_numpy(dtype=np.int64),
                 "weight": paths["flights_per_year"].to_numpy(dtype=float),
                 "planform_m2": np.full(n, ua["planform_area_m2"]),
-                "ua_type": np.full(n, names.index(he["ua_type"]), dtype=np.int8)}
+                "ua_type": np.full(n, k, dtype=np.int8)}
     simulate_paths([(prof, i, ua) for i in range(n)], per_path, pop, grid, hours, cfg, outputs["store"],
                    {"ratio": PLAN_RATIO, "plan": plan, "kind": "he2022"})
 
