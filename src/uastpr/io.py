@@ -185,6 +185,12 @@ def read_raster(path, crs=None):
         return arr, grid, src.tags()
 
 
+def write_csv(df, path, float_format: str | None = None) -> None:
+    """Write a DataFrame as CSV atomically (no index; ``float_format`` as pandas', e.g. "%.6g")."""
+    with atomic_path(path) as tmp:
+        df.to_csv(tmp, index=False, float_format=float_format)
+
+
 def write_table(df, path) -> None:
     """Write a DataFrame as Parquet atomically (``attrs`` are kept in the file's metadata)."""
     with atomic_path(path) as tmp:

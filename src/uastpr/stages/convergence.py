@@ -12,7 +12,7 @@ import logging
 
 from .. import figures_risk as fr
 from ..convergence import convergence_table
-from ..io import atomic_path, read_json
+from ..io import read_json, write_csv
 
 log = logging.getLogger(__name__)
 
@@ -40,8 +40,7 @@ def summarize_convergence(inputs, outputs, *, blom_runs: list, he_runs: list, ra
     table = convergence_table(blom, he, blom_default=float(blom_default), he_default=float(he_default),
                               scenario=label, he_histogram=hist, he_histogram_default=hist_default,
                               estimators=estimators)
-    with atomic_path(outputs["table"]) as tmp:
-        table.to_csv(tmp, index=False)
+    write_csv(table, outputs["table"])
     log.info("\n%s", table.drop(columns=["scenario"]).to_string(index=False))
     fr.convergence_figure(table[table["study"] == "blom2021"], outputs["blom_figure"],
                           title="Blom 2021 Table 2 vs crash runs", label=label)

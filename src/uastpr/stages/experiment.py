@@ -13,7 +13,7 @@ import logging
 
 from .. import figures_risk as fr
 from ..experiment import summary_table
-from ..io import atomic_path, read_json
+from ..io import read_json, write_csv
 from .indicators import reduce_simulation
 from .simulate import reuse_runs, simulate_he_paths
 
@@ -43,8 +43,7 @@ def summarize_experiment(inputs, outputs, *, experiment: dict, points: list[dict
                          label: str) -> None:
     """One row per variant (``outputs["table"]``) and the summary figure (``outputs["figure"]``)."""
     table = summary_table(points, names, [read_json(f) for f in inputs["indicators"]], reused=reuse, label=label)
-    with atomic_path(outputs["table"]) as tmp:
-        table.to_csv(tmp, index=False)
+    write_csv(table, outputs["table"])
     log.info("\n%s", table.to_string(index=False))
     fr.experiment_summary(table, list(points[0]), outputs["figure"], label=label, name=experiment["name"],
                           description=experiment["description"])

@@ -23,7 +23,7 @@ from ..compare import (
     he_table6,
 )
 from ..figures import flight_profiles
-from ..io import atomic_path, read_json, read_raster, read_service_areas, write_json, write_raster
+from ..io import atomic_path, read_json, read_raster, read_service_areas, write_csv, write_json, write_raster
 from ..routes_in import hubs_xy
 
 log = logging.getLogger(__name__)
@@ -37,11 +37,6 @@ ROUTE_KEYS = ("profile", "ua_types", "demand.he.ua_type", "intents", "sora.fligh
 #: He's figure of the IR maps per Experiment III parameter (He 2022 Fig 10 and Figs A5–A9).
 HE_EXPERIMENT3_FIGURES = {"cd_mean": "fig10", "failure_rate_per_h": "figA5", "frontal_area_m2": "figA6",
                           "wind_speed_factor": "figA7", "fatality_a_j": "figA8", "fatality_b": "figA9"}
-
-
-def _write_csv(df: pd.DataFrame, path) -> None:
-    with atomic_path(path) as tmp:
-        df.to_csv(tmp, index=False)
 
 
 def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m: float, outputs,
@@ -164,7 +159,7 @@ def plot_flight_profiles(inputs, outputs, *, ua_types, profile: dict, label: str
 def compare_blom(inputs, outputs, *, label: str) -> None:
     """Blom's headline numbers against this run, with 95 % intervals."""
     table = blom_comparison(read_json(inputs["indicators"]), label)
-    _write_csv(table, outputs["table"])
+    write_csv(table, outputs["table"])
     log.info("\n%s", table.to_string(index=False))
 
 
@@ -172,8 +167,8 @@ def summarize_he_experiment1(inputs, outputs, *, ratios, hub_xy, label: str) -> 
     """He Experiment I: Tables 2–3, the comparison with He, Figs 6, 7 and A1."""
     inds = {r: read_json(f) for r, f in zip(ratios, inputs["indicators"])}
     table, comparison = he_experiment1(inds, label)
-    _write_csv(table, outputs["table"])
-    _write_csv(comparison, outputs["comparison"])
+    write_csv(table, outputs["table"])
+    write_csv(comparison, outputs["comparison"])
     log.info("\n%s", table.to_string(index=False))
     irs = {f"ω_r:ω_l = {r}": read_raster(f)[0] for r, f in zip(ratios, inputs["irs"])}
     grid = read_raster(inputs["irs"][0])[1]
@@ -194,8 +189,8 @@ def summarize_he_experiment2(inputs, outputs, *, volumes, base_volume: float, la
     groups = root["group_ir"][:] if "group_ir" in root else None
     table = pd.read_parquet(inputs["table"])
     sweep, irs = he_experiment2(log1m, table, grid, volumes, base_volume, label, group_ir=groups)
-    _write_csv(sweep, outputs["table"])
-    _write_csv(he_experiment2_comparison(sweep, label), outputs["comparison"])
+    write_csv(sweep, outputs["table"])
+    write_csv(he_experiment2_comparison(sweep, label), outputs["comparison"])
     log.info("\n%s", sweep.to_string(index=False))
     fr.volume_sweep(sweep, irs, outputs["fig8a"], outputs["fig8b"], label=label)
     tables = {f"{v:g} packages/person/year": table.assign(weight=table["weight"] * v / base_volume) for v in volumes}
@@ -209,9 +204,9 @@ def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_ua, air_d
     keys = [(param, float(v)) for param, values in sensitivity.items() for v in values]
     table = he_experiment3({k: read_json(f) for k, f in zip(keys, inputs["indicators"])}, label)
     t6 = he_table6(he_ua, air_density_kgm3, shear_exponent, gravity_ms2)
-    _write_csv(table, outputs["table"])
-    _write_csv(t6, outputs["table6"])
-    _write_csv(he_experiment3_comparison(table, label), outputs["comparison"])
+    write_csv(table, outputs["table"])
+    write_csv(t6, outputs["table6"])
+    write_csv(he_experiment3_comparison(table, label), outputs["comparison"])
     log.info("\n%s\n%s", table.to_string(index=False), t6.to_string(index=False))
     ir_file = dict(zip(keys, inputs["irs"]))
     grid = read_raster(inputs["irs"][0])[1]

@@ -23,7 +23,7 @@ import pandas as pd
 from .. import route_profile, store, webmap
 from ..demand import he_ua_type
 from ..figures_routes import route_profiles_figure
-from ..io import atomic_path, read_raster
+from ..io import read_raster, write_csv
 from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
 from ..profile import build_profiles
@@ -160,8 +160,7 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
         prof, rids, ids, r, paths["length_m"].to_numpy(), runs["run_path"], runs["run_cell"], runs["run_energy_j"],
         per_path["flight_id"], per_path["duration_s"], per_path["n_runs"], per_path["planform_m2"], pop, grid,
         seed=cfg["seed"], **estimator_model(cfg["model"]), run_area_factor=runs.get("run_area_factor"))
-    with atomic_path(outputs["table"]) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.9g")
+    write_csv(table, outputs["table"], "%.9g")
     log.info("ratio %s: profiles of %d routes (%d bins of %g m) from %d stored runs", r, len(rids), len(table),
              route_profile.BIN_M, len(runs["run_path"]))
 

@@ -12,7 +12,7 @@ import pandas as pd
 
 from .. import figures_risk as fr
 from .. import mitigations as umit
-from ..io import atomic_path, read_json, read_raster
+from ..io import read_json, read_raster, write_csv
 from ..profile import build_straight_profiles
 from ..simulate import MODE_NAMES, ModelParams, crash_runs, mode_row
 
@@ -50,8 +50,7 @@ def descent_mode_statistics(inputs, outputs, *, cfgs: dict, n_flights: int) -> p
     table = pd.concat([umit.mode_statistics(g, MODE_NAMES).assign(variant=v)
                        for v, g in runs.groupby("variant", sort=False)], ignore_index=True)
     table = table[["variant", *[c for c in table.columns if c != "variant"]]]
-    with atomic_path(outputs["table"]) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.6g")
+    write_csv(table, outputs["table"], "%.6g")
     log.info("\n%s", table.to_string(index=False))
     return table
 
@@ -64,8 +63,7 @@ def summarize_mitigations(inputs, outputs, *, variants: list[str], label: str, h
     keys = [(s, v) for s in umit.SCENARIOS for v in variants]
     indicators = {k: read_json(f) for k, f in zip(keys, inputs["indicators"])}
     table = umit.summary_table(indicators, variants)
-    with atomic_path(outputs["table"]) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.6g")
+    write_csv(table, outputs["table"], "%.6g")
     log.info("\n%s", table.to_string(index=False))
     fr.mitigations_summary(table, outputs["figure"], label=label)
     irs, grid = {}, None

@@ -11,7 +11,7 @@ import pandas as pd
 
 from ..figures import paths_by_ratio
 from ..grid import hubs_array
-from ..io import atomic_path, read_raster, read_service_areas
+from ..io import atomic_path, read_raster, read_service_areas, write_csv
 from ..paths_io import paths_to_geodataframe, polylines, read_paths, write_paths_gpkg
 from ..plan import aggregate_population, plan_sweep, ratio_label, reference_density
 
@@ -62,8 +62,7 @@ def plan_he_paths(inputs, outputs, *, hubs_xy, plan: dict, he_radius_m: float) -
                     mean_risk_integral_persons_per_km=("risk_integral", "mean"),
                     mean_waypoints=("n_waypoints", "mean"))
                .reset_index())
-    with atomic_path(outputs["summary"]) as tmp:
-        summary.to_csv(tmp, index=False)
+    write_csv(summary, outputs["summary"])
     for row in summary.itertuples():
         log.info("ratio %s: %d paths, mean length %.0f m, mean risk integral %.0f persons/km", row.ratio,
                  row.n_paths, row.mean_length_m, row.mean_risk_integral_persons_per_km)

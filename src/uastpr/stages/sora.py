@@ -13,7 +13,7 @@ import pandas as pd
 from .. import sora
 from ..demand import he_ua_type, ua_type
 from ..indicators import CGRFH_THRESHOLD
-from ..io import atomic_path, read_raster
+from ..io import atomic_path, read_raster, write_csv
 from ..simulate import ModelParams
 
 log = logging.getLogger(__name__)
@@ -130,10 +130,9 @@ def _write_volumes(vols, crs, outputs, what: str) -> None:
         tmp.write_bytes(kml)
 
 
-def _write_csv(rows, path) -> pd.DataFrame:
+def _write_sora_csv(rows, path) -> pd.DataFrame:
     df = pd.DataFrame(rows, columns=list(SORA_COLUMNS))
-    with atomic_path(path) as tmp:
-        df.to_csv(tmp, index=False, float_format="%.6g")
+    write_csv(df, path, "%.6g")
     return df
 
 
@@ -155,7 +154,7 @@ def _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, what:
         out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
         rows.append(out)
         polys.append(fp)
-    df = _write_csv(rows, outputs["csv"])
+    df = _write_sora_csv(rows, outputs["csv"])
     # properties as the interactive map reads them: igrc an int, or "not in SORA"; density in persons/km²
     fps = gpd.GeoDataFrame({"route": df["route_id"], "igrc": pd.Series(list(df["igrc"]), dtype=object),
                             "density": df["footprint_density_max_per_km2"],
@@ -269,6 +268,6 @@ def assess_blom_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
                  name, fh["n_flights"], fh["cgrfh"], fh["cgrfh_ci95_lo"], fh["cgrfh_ci95_hi"], fh["cgrfh_max"],
                  100 * fh["share_above"])
         rows.append(out)
-    df = _write_csv(rows, outputs["csv"])
+    df = _write_sora_csv(rows, outputs["csv"])
     log.info("Blom service area: iGRC %s", dict(zip(df["ua_type"], df["igrc"])))
     return df

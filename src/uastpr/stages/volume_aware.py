@@ -24,7 +24,7 @@ from .. import store
 from .. import volume_plan as vp
 from ..demand import he_ua_type
 from ..indicators import cell_variance, cgr_threshold, interval, level_se
-from ..io import atomic_path, read_json, read_raster
+from ..io import atomic_path, read_json, read_raster, write_csv
 from ..paths_io import polylines, read_paths, write_paths_gpkg
 from ..profile import build_profiles
 from .simulate import chunk_from_runs, he_wind_hours, read_population_at_risk, simulate_paths
@@ -297,7 +297,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
                            **{f"{c}_hi": v[1] for c, v in d.items() if isinstance(v, list)}}
                           for k, d in rows.items()]).dropna(axis=1, how="all")
     table.insert(1, "label", label)
-    _write_csv(table, outputs["table"])
+    write_csv(table, outputs["table"])
     # the surrogate's error: the planner's figures (its candidates' own runs) against fresh runs
     key_area = "area_km2_outside_hub" if settings["area_cells"] == "all" else None
     err = []
@@ -313,7 +313,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
             err.append({"plan": name, "indicator": ind, "surrogate": s[sk], "monte_carlo": mc[mk],
                         "mc_ci95_lo": ci[0], "mc_ci95_hi": ci[1],
                         "relative_error": s[sk] / mc[mk] - 1 if mc[mk] else np.nan})
-    _write_csv(pd.DataFrame(err), outputs["surrogate_error"])
+    write_csv(pd.DataFrame(err), outputs["surrogate_error"])
     # He's Experiment II: the largest volume at which a fixed ratio / the volume-aware plan meets both
     best = max(ratios, key=lambda r: rows[r]["max_volume_factor"])
     vol = []
@@ -327,7 +327,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
                 "packages_per_person_per_year": top["max_volume_factor"] * packages_per_person,
                 "mean_length_m": top["mean_length_m"], "mean_duration_s": top["mean_duration_s"],
                 "n_paths": top["n_paths"]})
-    _write_csv(pd.DataFrame(vol), outputs["volume"])
+    write_csv(pd.DataFrame(vol), outputs["volume"])
     tradeoff_figure(rows, ratios, outputs["figure"], label, hz)
     if "paths_map" in outputs:  # the plan's paths beside the ratios' (He Fig 5)
         from ..figures import paths_by_ratio
@@ -337,11 +337,6 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
         paths_by_ratio(pop, grid, lines, hub_xy, outputs["paths_map"], label=label)
     log.info("\n%s", table.to_string(index=False))
     return rows
-
-
-def _write_csv(df: pd.DataFrame, path) -> None:
-    with atomic_path(path) as tmp:
-        df.to_csv(tmp, index=False)
 
 
 def tradeoff_figure(rows: dict, ratios, path, label: str, hub_zone_m: float) -> None:
