@@ -130,3 +130,17 @@ def test_the_physics_layer_imports_nothing_above_it(module):
     assert not up, f"{name} reaches {up}"
     third_party = set().union(*(imports(m)[1] for m in reached))
     assert "snakemake" not in third_party, f"{name} reaches Snakemake"
+
+
+#: A module longer than this says at its top why it is one module.
+LONG_MODULE_LINES = 600
+
+
+def test_a_long_module_says_why_it_is_one():
+    unexplained = []
+    for name, path in sorted(MODULES.items()):
+        text = path.read_text()
+        doc = ast.get_docstring(ast.parse(text)) or ""
+        if len(text.splitlines()) > LONG_MODULE_LINES and "over 600 lines, on purpose:" not in doc:
+            unexplained.append(f"{name} ({len(text.splitlines())} lines)")
+    assert not unexplained, f"modules over {LONG_MODULE_LINES} lines without a reason at their top: {unexplained}"

@@ -1,5 +1,10 @@
 """Configuration: defaults, schema validation and cross-key checks, before any job runs.
 
+One module of over 600 lines, on purpose: validation of the merged configuration (the schema
+check, the cross-key checks and the locator of the file and line that set a key) works on one
+set of key paths; the checks of the files a config names are in :mod:`uastpr.config_files`,
+the schema's reader in :mod:`uastpr.schema`.
+
 The JSON Schema in ``workflow/schemas/config.schema.yaml`` is the single source of truth:
 every key has a description and a default.  :func:`validate_config` fills the defaults,
 validates, and raises :class:`ConfigError` with one line per problem, each naming the
@@ -20,12 +25,11 @@ from pathlib import Path
 from typing import Any
 
 import jsonschema
-import numpy as np
 import yaml
 
+from . import config_files as cf
 from .schema import SCHEMA_PATH, load_schema  # noqa: F401 (the schema's home; re-exported for callers of config)
 
-WATER_CLASS = 80  # ESA WorldCover permanent water (uastpr.dasymetric.WATER_CLASS)
 CBS_DEFAULT_COLUMN = {"cbs_grid": "aantal_inwoners", "cbs_polygons": "AANT_INW", "dasymetric": "AANT_INW",
                       "synthetic": "aantal_inwoners"}
 
@@ -158,117 +162,6 @@ def _number_hint(inst, expected) -> str:
             f"write {sign}{whole}.{frac or '0'}{letter}{power}.")
 
 
-def _census_file_checks(census: dict, path: Path) -> list[str]:
-    """A census file that cannot start a run: unreadable, no such layer, no features, or lines."""
-    import pyogrio
-
-    layer = census["layer"]
-    try:
-        layers = [str(name) for name, _ in pyogrio.list_layers(path)]
-    except Exception as exc:  # pyogrio raises several error types for unreadable files
-        return [f"config key 'census.path': {path}: cannot read as a vector file ({exc})"]
-    if layer is not None and layer not in layers:
-        return [f"config key 'census.layer': {path} has no layer '{layer}'; its layers are {layers}"]
-    if not layers:
-        return [f"config key 'census.path': {path} has no layers (no features); expected census areas or points"]
-    try:
-        info = pyogrio.read_info(path, layer=layer, force_feature_count=True)
-    except Exception as exc:
-        return [f"config key 'census.path': {path}: cannot read as a vector file ({exc})"]
-    where = f"layer '{info.get('layer_name', layer)}'" if len(layers) > 1 or layer else "the file"
-    if info["features"] == 0:
-        return [f"config key 'census.path': {path} has no features ({where} is empty); "
-                "expected census areas or points with a population column"]
-    gtype = str(info.get("geometry_type") or "Unknown").split()[0]
-    if gtype not in ("Unknown", "Point", "MultiPoint", "Polygon", "MultiPolygon"):
-        return [f"config key 'census.path': {path} holds {gtype} geometries ({where}); expected areas "
-                "(Polygon / MultiPolygon) or points (Point / MultiPoint) with a population each"]
-    column = census.get("column_checked")
-    fields = [str(f) for f in info.get("fields", [])]
-    if column and column not in fields:
-        shown = ", ".join(fields[:12]) + (f", … ({len(fields)} in all)" if len(fields) > 12 else "")
-        return [f"config key '{census.get('column_key', 'census.column')}': {path} has no population column "
-                f"'{column}' ({where}); its columns are {shown or 'none'}"]
-    return []
-
-
-def _raster_file_checks(key: str, path: Path, *, integer: bool) -> list[str]:
-    """A raster that cannot start a run: unreadable, several bands, no CRS (or not integer classes)."""
-    import rasterio
-
-    try:
-        with rasterio.open(path) as ds:
-            count, crs, dtype = ds.count, ds.crs, ds.dtypes[0]
-    except Exception as exc:  # rasterio raises several error types for files it cannot read
-        return [f"config key '{key}': {path}: cannot read as a raster ({exc}); expected a single-band GeoTIFF"]
-    if count != 1:
-        return [f"config key '{key}': {path} has {count} bands; expected a single-band raster"]
-    if crs is None:
-        return [f"config key '{key}': {path} has no CRS; expected a CRS, e.g. EPSG:28992 (RD New)"]
-    if integer and not np.issubdtype(np.dtype(dtype), np.integer):
-        return [f"config key '{key}': {path} has band type {dtype}; expected integer land-cover class codes"]
-    return []
-
-
-def _landcover_checks(census: dict, repo: Path) -> list[str]:
-    errs = []
-    if not census["landcover_path"]:
-        errs.append("config key 'census.landcover_path': required for census.source 'dasymetric'")
-    elif not (repo / census["landcover_path"]).is_file():
-        errs.append(f"config key 'census.landcover_path': file not found: {repo / census['landcover_path']}")
-    else:
-        errs += _raster_file_checks("census.landcover_path", repo / census["landcover_path"], integer=True)
-    seen = set()
-    for i, item in enumerate(census["landcover_weights"]):
-        k, w = item["class"], item["weight"]
-        if k in seen:
-            errs.append(f"config key 'census.landcover_weights[{i}].class': class {k} is listed twice")
-        seen.add(k)
-        if k == WATER_CLASS and w > 0:
-            errs.append(f"config key 'census.landcover_weights[{i}].weight': permanent water (class {k}) always "
-                        f"weighs 0, got {w}")
-    return errs
-
-
-def _wind_csv_checks(wind: dict, path: Path) -> list[str]:
-    """The header of a wind CSV must name the three configured columns."""
-    try:
-        with open(path, encoding="utf-8-sig") as fh:
-            header = [c.strip() for c in fh.readline().split(",")]
-    except (OSError, UnicodeDecodeError) as exc:
-        return [f"config key 'wind.path': {path}: cannot read as a CSV ({exc})"]
-    errs = []
-    for role, name in wind["csv_columns"].items():
-        if name not in header:
-            errs.append(f"config key 'wind.csv_columns.{role}': column '{name}' not in the header of {path} "
-                        f"({header})")
-    return errs
-
-
-def _era5_checks(path: Path, hub_xy, crs, max_distance_km: float) -> list[str]:
-    """The file has u10 and v10 on (time, latitude, longitude), and a grid point near the hub."""
-    from .wind import WindError
-    from .wind_sources import era5_grid_point, hub_lonlat, open_era5
-
-    try:
-        with open_era5(path) as ds:
-            era5_grid_point(path, ds, *hub_lonlat(hub_xy, crs), max_distance_km=max_distance_km)
-    except WindError as exc:
-        return [f"config key 'wind.path': {exc}"]
-    return []
-
-
-def _knmi_checks(path: Path) -> list[str]:
-    """Every row of a KNMI record (0.4 s for six years): a bad row stops the run before any job."""
-    from .wind import WindError, read_knmi
-
-    try:
-        read_knmi(path)
-    except WindError as exc:
-        return [f"config key 'wind.path': {exc}"]
-    return []
-
-
 def _raw_scenario_nulls(config: dict | None) -> dict | None:
     """A hub given only as ``scenario.hub_lonlat`` leaves ``hub_xy`` and ``extent`` to be derived
     (their schema defaults are RD coordinates): set the keys the raw config omits to null."""
@@ -366,12 +259,12 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         elif not (repo / census["path"]).is_file():
             errs.append(f"config key 'census.path': file not found: {repo / census['path']}")
         elif census["source"] == "raster":
-            errs += _raster_file_checks("census.path", repo / census["path"], integer=False)
+            errs += cf.raster_file_checks("census.path", repo / census["path"], integer=False)
         else:
-            errs += _census_file_checks({**census, "column_checked": census_column(cfg)}, repo / census["path"])
+            errs += cf.census_file_checks({**census, "column_checked": census_column(cfg)}, repo / census["path"])
     if census["source"] == "dasymetric":
-        errs += _landcover_checks(census, repo)
-    errs += _shelter_checks(cfg, repo)
+        errs += cf.landcover_checks(census, repo)
+    errs += cf.shelter_checks(cfg, repo)
     if census["supplement_path"]:
         sp = repo / census["supplement_path"]
         if census["source"] not in ("cbs_polygons", "dasymetric"):
@@ -381,7 +274,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
             errs.append(f"config key 'census.supplement_path': file not found: {sp}")
         else:
             errs += [e.replace("'census.path'", "'census.supplement_path'")
-                     for e in _census_file_checks({**census, "layer": None, "column_key": "census.supplement_column",
+                     for e in cf.census_file_checks({**census, "layer": None, "column_key": "census.supplement_column",
                                                    "column_checked": census["supplement_column"] or "AANT_INW"}, sp)]
     if census["source"] == "synthetic":
         g = census["synthetic"]["grid_cell_m"]
@@ -404,11 +297,11 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         elif not (repo / wind["path"]).is_file():
             errs.append(f"config key 'wind.path': file not found: {repo / wind['path']}")
         elif wind["source"] == "csv":
-            errs += _wind_csv_checks(wind, repo / wind["path"])
+            errs += cf.wind_csv_checks(wind, repo / wind["path"])
         elif wind["source"] == "era5":
-            errs += _era5_checks(repo / wind["path"], sc["hub_xy"], sc["crs"], wind["era5_max_distance_km"])
+            errs += cf.era5_checks(repo / wind["path"], sc["hub_xy"], sc["crs"], wind["era5_max_distance_km"])
         else:
-            errs += _knmi_checks(repo / wind["path"])
+            errs += cf.knmi_checks(repo / wind["path"])
     if wind["source"] == "synthetic":
         syn = wind["synthetic"]
         s = sum(syn["sector_shares"])
@@ -478,7 +371,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     if blom["payload_min_kg"] > cap:
         errs.append(f"config key 'demand.blom.payload_min_kg': {blom['payload_min_kg']} kg exceeds every UA type's "
                     f"payload capacity (largest {cap} kg)")
-    return errs + _operation_checks(cfg, repo, names)
+    return errs + cf.operation_checks(cfg, repo, names)
 
 
 def _mode_checks(ua_types: list[dict]) -> list[str]:
@@ -501,53 +394,6 @@ def _mode_checks(ua_types: list[dict]) -> list[str]:
         if isinstance(delay, list) and delay[0] > delay[1]:
             errs.append(f"{where}: parachute.deploy_delay_s {delay}: low above high")
     return errs
-
-
-def _operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
-    """The operator's hubs (inside the extent) and route file (read and checked in full: it is small)."""
-    from .routes_in import RouteError, operation_hubs, read_operation_routes
-
-    op = cfg["operation"]
-    try:
-        hubs = operation_hubs(cfg)
-    except ValueError as exc:
-        return [str(exc)]
-    xmin, ymin, xmax, ymax = cfg["scenario"]["extent"]
-    errs = [f"config key 'operation.hubs': hub '{h.name}' at [{h.x:.1f}, {h.y:.1f}] lies outside scenario.extent "
-            f"{cfg['scenario']['extent']}" for h in hubs if not (xmin <= h.x < xmax and ymin <= h.y < ymax)]
-    if op["hubs"] is not None and not errs and op["service_areas"]["path"] is None:
-        # the service discs of every hub must lie in the grid, as the scenario hub's must
-        radii = {"scenario.service_radius_m": cfg["scenario"]["service_radius_m"],
-                 "demand.he.service_radius_m": cfg["demand"]["he"]["service_radius_m"]}
-        for h in hubs:
-            margin = min(h.x - xmin, xmax - h.x, h.y - ymin, ymax - h.y)
-            errs += [f"config key '{key}': {r} m around hub '{h.name}' at [{h.x:.1f}, {h.y:.1f}] reaches outside "
-                     f"scenario.extent {cfg['scenario']['extent']} (widen the extent)"
-                     for key, r in radii.items() if r > margin + 1e-9]
-    rc = op["routes"]
-    if rc["ua_type"] is not None and rc["ua_type"] not in ua_names:
-        errs.append(f"config key 'operation.routes.ua_type': '{rc['ua_type']}' is not one of ua_types {ua_names}")
-    sa = op["service_areas"]
-    if sa["path"] is not None:
-        from .grid import Grid
-        from .routes_in import service_area_hubs
-
-        if not (repo / sa["path"]).exists():
-            return errs + [f"config key 'operation.service_areas.path': {repo / sa['path']} does not exist"]
-        try:
-            service_area_hubs(repo / sa["path"], Grid.from_config(cfg["scenario"]), hubs, layer=sa["layer"],
-                              hub_field=sa["hub_field"])
-        except RouteError as exc:
-            errs.append(f"config key 'operation.service_areas.path': {exc}")
-    if errs or rc["path"] is None:
-        return errs
-    if not (repo / rc["path"]).exists():
-        return [f"config key 'operation.routes.path': {repo / rc['path']} does not exist"]
-    try:
-        read_operation_routes(cfg, repo)
-    except RouteError as exc:
-        return [f"config key 'operation.routes.path': {exc}"]
-    return []
 
 
 #: The keys of a source section that describe its input record (a file, its columns, layer,
@@ -608,50 +454,6 @@ def source_restarts(layers: Sequence[Any]) -> dict[str, int]:
                 starts[section] = i
             source = part["source"]
     return starts
-
-
-def _shelter_checks(cfg: dict, repo: Path) -> list[str]:
-    """A spatial ``model.shelter`` that cannot start a run: a file missing or not a raster, no
-    CRS, a land cover not of integer classes, a class listed twice (:mod:`uastpr.shelter`)."""
-    from . import shelter as sh
-
-    if sh.is_constant(cfg["model"]["shelter"]):
-        return []
-    s = sh.spec(cfg["model"]["shelter"], cfg["census"]["landcover_path"])
-    if s["kind"] == "landcover":
-        key = "model.shelter.landcover.path"
-        errs = []
-        seen = set()
-        for i, item in enumerate(cfg["model"]["shelter"]["landcover"]["classes"]):
-            if item["class"] in seen:
-                errs.append(f"config key 'model.shelter.landcover.classes[{i}].class': class {item['class']} "
-                            "is listed twice")
-            seen.add(item["class"])
-        if not s["path"]:
-            return errs + [f"config key '{key}': null and census.landcover_path is not set; expected a land-cover "
-                           "raster"]
-    else:
-        key, errs = "model.shelter.raster", []
-    path = repo / s["path"]
-    if not path.is_file():
-        return errs + [f"config key '{key}': file not found: {path}"]
-    errs += _raster_file_checks(key, path, integer=s["kind"] == "landcover")
-    if not errs and s["kind"] == "raster":
-        errs += _shelter_raster_values(key, path)
-    return errs
-
-
-def _shelter_raster_values(key: str, path: Path) -> list[str]:
-    """A P(S) raster with a value outside [0, 1] (nodata and NaN aside)."""
-    from .census_raster import open_single_band
-
-    values, mask, *_ = open_single_band(path, "shelter raster")
-    bad = ~mask & ((values < 0) | (values > 1))
-    if bad.any():
-        r, c = np.argwhere(bad)[0]
-        return [f"config key '{key}': {path} has P(S) {values[r, c]:g} at row {r}, column {c} "
-                f"({int(bad.sum())} cells outside [0, 1]); expected probabilities in [0, 1]"]
-    return []
 
 
 #: Config keys renamed: old key → new key (a config that still sets the old one is told so).

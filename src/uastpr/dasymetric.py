@@ -30,12 +30,12 @@ from .census import CensusError, census_in_extent, check_conserved, conservation
 from .census_raster import open_single_band
 from .grid import Grid
 from .regrid import cell_quads, quad_areas, spread_totals
+from .worldcover import BUILT_UP_CLASS, WATER_CLASS
 
 log = logging.getLogger(__name__)
 
-WATER_CLASS = 80
 #: ESA WorldCover default: built-up 1, every other class 0.
-DEFAULT_WEIGHTS = {50: 1.0}
+DEFAULT_WEIGHTS = {BUILT_UP_CLASS: 1.0}
 #: Below this covered share of its area, an area is spread uniformly (census.landcover_min_coverage).
 DEFAULT_MIN_COVERAGE = 0.5
 

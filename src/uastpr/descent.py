@@ -1,5 +1,9 @@
 """Ballistic descent of a failed UA to the ground (Blom et al. 2021 eq. 4.3; He et al. 2022 eqs 11-12).
 
+One module of over 600 lines, on purpose: the integrator, its vectorised lane form and the
+landing search share one state layout and one step rule, and each is only correct with the
+others; split, every file would hold part of one algorithm.
+
 Model (``docs/model.md``), with g = ``gravity_ms2``::
 
     ṡ = v,    v̇ = (0, 0, −g) − k ‖v − w(z)‖ (v − w(z)),    k = C_D A_s ρ_air / (2 m)

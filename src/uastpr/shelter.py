@@ -33,8 +33,6 @@ log = logging.getLogger(__name__)
 
 #: Blom's constant shelter probability (Blom 2021 §6.1), the default of ``model.shelter``.
 DEFAULT_SHELTER = 0.9
-#: ESA WorldCover permanent water: nobody is exposed there, P(S) = 1.
-WATER_CLASS = 80
 
 #: An example table for ESA WorldCover (config/examples/delft-landcover-shelter.yaml, docs/model.md
 #: §5): P(S) per class with its reason.

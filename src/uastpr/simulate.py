@@ -1,5 +1,10 @@
 """Crash Monte Carlo (Blom et al. 2021 Steps 2–7 and 9–14) over a chunk of flights.
 
+One module of over 600 lines, on purpose: the crash kernel is one Numba pipeline over one run
+buffer (draws, failure state, descent lanes, scoring, the replicate grids) whose stages agree
+on its layout; the descent itself is :mod:`uastpr.descent`, the path estimators
+:mod:`uastpr.estimator`.
+
 For flight (or shared OD path) ``i`` with nominal duration ``T_i``:
 
 * ``P(e|i) = 1 − exp(−λ T_i)`` (Step 2) and ``K_i = ceil(T_i · runs_per_second)`` runs, or a

@@ -29,6 +29,7 @@ from ..plan import ratio_from_tag
 from ..profile import build_profiles
 from ..reuse import estimator_model
 from ..routes_io import route_id
+from ..worldcover import WATER_CLASS
 from .simulate import read_population_at_risk
 
 log = logging.getLogger(__name__)
@@ -49,8 +50,6 @@ def _read_geojson(path) -> dict:
     return fc
 
 
-#: WorldCover class of permanent water bodies (the map's water layer).
-WATER_CLASS = 80
 
 
 def map_context(areas_path, landcover_path, bounds, crs) -> dict:
