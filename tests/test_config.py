@@ -379,3 +379,18 @@ def test_a_source_change_keeps_the_sections_model_keys(tmp_path):
     out = restart_changed_sources(merged, [base], cli)
     assert out["census"] == {"source": "synthetic", "supersample": 9}
     assert out["wind"] == {"source": "synthetic", "shear_exponent": 0.14, "cutoff_speed_ms": 12}
+
+
+def test_the_census_sources_are_the_schemas():
+    from uastpr.census_sources import SOURCES, input_files
+
+    enum = load_schema()["properties"]["census"]["properties"]["source"]["enum"]
+    assert list(SOURCES) == enum
+    from uastpr.config import load_config_file
+
+    census = validate_config(load_config_file(REPO / "config" / "config.yaml"), REPO)["census"]
+    assert census["source"] == "dasymetric" and census["supplement_path"]  # the default
+    assert input_files(census) == {"census": census["path"], "landcover": census["landcover_path"],
+                                   "supplement": census["supplement_path"]}
+    assert input_files({**census, "source": "raster"}) == {"census": census["path"]}
+    assert input_files({**census, "source": "uniform"}) == {}

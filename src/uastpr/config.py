@@ -27,11 +27,10 @@ from typing import Any
 import jsonschema
 import yaml
 
+from . import census_sources
 from . import config_files as cf
+from .census_sources import SUPPLEMENT_SOURCES, census_source
 from .schema import SCHEMA_PATH, load_schema  # noqa: F401 (the schema's home; re-exported for callers of config)
-
-CBS_DEFAULT_COLUMN = {"cbs_grid": "aantal_inwoners", "cbs_polygons": "AANT_INW", "dasymetric": "AANT_INW",
-                      "synthetic": "aantal_inwoners"}
 
 
 class ConfigError(ValueError):
@@ -253,23 +252,24 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
                 errs.append(f"config key '{name}': {r} m reaches outside scenario.extent "
                             f"(the hub is {margin:g} m from its nearest edge)")
     census = cfg["census"]
-    if census["source"] in ("cbs_grid", "cbs_polygons", "dasymetric", "raster"):
+    source = census_source(census)
+    if source.path is not None:
         if not census["path"]:
             errs.append(f"config key 'census.path': required for census.source '{census['source']}'")
         elif not (repo / census["path"]).is_file():
             errs.append(f"config key 'census.path': file not found: {repo / census['path']}")
-        elif census["source"] == "raster":
+        elif source.path == "raster":
             errs += cf.raster_file_checks("census.path", repo / census["path"], integer=False)
         else:
             errs += cf.census_file_checks({**census, "column_checked": census_column(cfg)}, repo / census["path"])
-    if census["source"] == "dasymetric":
+    if source.landcover:
         errs += cf.landcover_checks(census, repo)
     errs += cf.shelter_checks(cfg, repo)
     if census["supplement_path"]:
         sp = repo / census["supplement_path"]
-        if census["source"] not in ("cbs_polygons", "dasymetric"):
-            errs.append(f"config key 'census.supplement_path': only for census.source cbs_polygons or dasymetric, "
-                        f"not '{census['source']}'")
+        if not source.supplement:
+            errs.append(f"config key 'census.supplement_path': only for census.source "
+                        f"{' or '.join(SUPPLEMENT_SOURCES)}, not '{census['source']}'")
         elif not sp.is_file():
             errs.append(f"config key 'census.supplement_path': file not found: {sp}")
         else:
@@ -722,9 +722,9 @@ def _check_experiment(cfg: dict, repo: Path, schema: dict) -> list[str]:
 
 
 def census_column(cfg: dict) -> str | None:
-    """The population column to read for the configured census source."""
-    c = cfg["census"]
-    return c["column"] or CBS_DEFAULT_COLUMN.get(c["source"])
+    """The population column to read for the configured census source
+    (:func:`uastpr.census_sources.census_column`)."""
+    return census_sources.census_column(cfg["census"])
 
 
 def config_subset(cfg: dict, keys) -> dict:

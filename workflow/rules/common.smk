@@ -9,6 +9,7 @@ REPO = Path(workflow.basedir)
 # (.venv/ has it through a .pth file, see tools/venv.sh).
 sys.path.insert(0, str(REPO / "src"))
 
+from uastpr.census_sources import input_files as census_input_files
 from uastpr.config import ConfigError, census_column, config_subset, snakemake_sources, validate_config
 from uastpr.names import param_text
 from uastpr.plan import ratio_tag
@@ -68,17 +69,9 @@ def repo_path(p):
 def census_input(wildcards):
     """The census file(s) of rasterize_census: ``census`` (the population file), for the
     dasymetric source ``landcover``, and ``supplement`` (census.supplement_path) if set."""
-    src = config["census"]["source"]
-    if src == "synthetic":
+    if config["census"]["source"] == "synthetic":
         return {"census": f"results/{wildcards.scenario}/inputs/synthetic_census_100m.gpkg"}
-    files = {}
-    if src in ("cbs_grid", "cbs_polygons", "raster", "dasymetric"):
-        files["census"] = repo_path(config["census"]["path"])
-    if src == "dasymetric":
-        files["landcover"] = repo_path(config["census"]["landcover_path"])
-    if src in ("cbs_polygons", "dasymetric") and config["census"]["supplement_path"]:
-        files["supplement"] = repo_path(config["census"]["supplement_path"])
-    return files
+    return {role: repo_path(p) for role, p in census_input_files(config["census"]).items()}
 
 
 from uastpr import shelter as ushelter

@@ -9,6 +9,7 @@ import pandas as pd
 
 from .. import census as cen
 from ..census_raster import rasterize_population_raster
+from ..census_sources import SOURCES
 from ..dasymetric import dasymetric_population, landcover_densities
 from ..figures import population_map, wind_rose, wind_speed_distribution
 from ..grid import DEFAULT_CRS, Grid, meridian_convergence_deg
@@ -83,9 +84,8 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
                                            min_coverage=census["landcover_min_coverage"], path=str(path))
         extra.update(names)
     else:
-        src = "cbs_grid" if source == "synthetic" else source
-        gdf = cen.read_census(path, column, source=src, layer=census["layer"], secret_value=census["secret_value"],
-                              crs=grid.crs)
+        gdf = cen.read_census(path, column, source=SOURCES[source].reader, layer=census["layer"],
+                              secret_value=census["secret_value"], crs=grid.crs)
         n_secret = gdf.attrs["n_secret"]
         total_file = float(gdf["population"].sum())
         gdf, extra = _supplement(gdf, inputs, census, grid.crs)
