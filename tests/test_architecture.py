@@ -70,3 +70,17 @@ def test_nothing_cites_files_outside_the_repository():
             continue
         hits += [f"{f}:{i + 1}" for i, line in enumerate(text.splitlines()) if pattern.search(line)]
     assert not hits, hits
+
+
+def test_every_rule_has_a_log_and_a_benchmark_of_its_own():
+    """Every rule, derived ones (``use rule``) included, logs to ``logs/<rule>/`` and records its
+    time and memory in ``benchmarks/<rule>/`` (tools/bench_dag.py sums them)."""
+    bad = []
+    for smk in sorted((REPO / "workflow" / "rules").glob("*.smk")):
+        for block in re.split(r"^(?=(?:rule|checkpoint|use rule) )", smk.read_text(), flags=re.M)[1:]:
+            m = re.match(r"(?:rule|checkpoint)\s+(\w+)|use rule \w+ as (\w+)", block)
+            name = m.group(1) or m.group(2)
+            for kind, folder in (("log", "logs"), ("benchmark", "benchmarks")):
+                if not re.search(rf'^    {kind}:\n        "{folder}/{name}/', block, re.M):
+                    bad.append(f"{smk.name}: {name} has no {kind} under {folder}/{name}/")
+    assert not bad, bad

@@ -60,6 +60,8 @@ use rule reduce_he_variant as reduce_convergence_he_variant with:
         contours=f"{CONV_DIR}/he2022/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir_contours.gpkg",
     log:
         "logs/reduce_convergence_he_variant/{scenario}/{runs}_{ratio}.log",
+    benchmark:
+        "benchmarks/reduce_convergence_he_variant/{scenario}/{runs}_{ratio}.tsv"
     params:
         cfg=cfg_keys(*REDUCE_KEYS),
         store_cfg=convergence_sim_config("he2022", HE_SIM_KEYS),
@@ -89,6 +91,8 @@ use rule reduce_he_variant as reduce_convergence_he_histogram_variant with:
         contours=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir_contours.gpkg",
     log:
         "logs/reduce_convergence_he_histogram_variant/{scenario}/{runs}_{ratio}.log",
+    benchmark:
+        "benchmarks/reduce_convergence_he_histogram_variant/{scenario}/{runs}_{ratio}.tsv"
     params:
         cfg=cfg_keys(*REDUCE_KEYS),
         store_cfg=convergence_sim_config("he2022_histogram", HE_SIM_KEYS),
@@ -120,5 +124,7 @@ rule summarize_convergence:
         "../envs/uastpr.yaml"
     log:
         "logs/summarize_convergence/{scenario}.log",
+    benchmark:
+        "benchmarks/summarize_convergence/{scenario}.tsv"
     script:
         "../../scripts/summarize_convergence.py"

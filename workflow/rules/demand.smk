@@ -47,5 +47,7 @@ rule build_he_destinations:
         "../envs/uastpr.yaml"
     log:
         "logs/build_he_destinations/{scenario}.log",
+    benchmark:
+        "benchmarks/build_he_destinations/{scenario}.tsv"
     script:
         "../../scripts/build_he_destinations.py"

@@ -51,6 +51,8 @@ rule reduce_he_variant:
         "../envs/uastpr.yaml"
     log:
         "logs/reduce_he_variant/{scenario}/{variant}.log",
+    benchmark:
+        "benchmarks/reduce_he_variant/{scenario}/{variant}.tsv"
     script:
         "../../scripts/reduce_he_variant.py"
 
@@ -73,6 +75,8 @@ rule export_he_routes:
         "../envs/uastpr.yaml"
     log:
         "logs/export_he_routes/{scenario}_{ratio}.log",
+    benchmark:
+        "benchmarks/export_he_routes/{scenario}_{ratio}.tsv"
     script:
         "../../scripts/export_he_routes.py"
 
@@ -103,6 +107,8 @@ rule plot_blom_risk:
         "../envs/uastpr.yaml"
     log:
         "logs/plot_blom_risk/{scenario}.log",
+    benchmark:
+        "benchmarks/plot_blom_risk/{scenario}.tsv"
     script:
         "../../scripts/plot_blom_risk.py"
 
@@ -120,6 +126,8 @@ rule plot_flight_profiles:
         "../envs/uastpr.yaml"
     log:
         "logs/plot_flight_profiles/{scenario}.log",
+    benchmark:
+        "benchmarks/plot_flight_profiles/{scenario}.tsv"
     script:
         "../../scripts/plot_flight_profiles.py"
 
@@ -137,6 +145,8 @@ rule compare_blom:
         "../envs/uastpr.yaml"
     log:
         "logs/compare_blom/{scenario}.log",
+    benchmark:
+        "benchmarks/compare_blom/{scenario}.tsv"
     script:
         "../../scripts/compare_blom.py"
 
@@ -166,6 +176,8 @@ rule summarize_he_experiment1:
         "../envs/uastpr.yaml"
     log:
         "logs/summarize_he_experiment1/{scenario}.log",
+    benchmark:
+        "benchmarks/summarize_he_experiment1/{scenario}.tsv"
     script:
         "../../scripts/summarize_he_experiment1.py"
 
@@ -196,6 +208,8 @@ rule summarize_he_experiment2:
         "../envs/uastpr.yaml"
     log:
         "logs/summarize_he_experiment2/{scenario}.log",
+    benchmark:
+        "benchmarks/summarize_he_experiment2/{scenario}.tsv"
     script:
         "../../scripts/summarize_he_experiment2.py"
 
@@ -229,5 +243,7 @@ rule summarize_he_experiment3:
         "../envs/uastpr.yaml"
     log:
         "logs/summarize_he_experiment3/{scenario}.log",
+    benchmark:
+        "benchmarks/summarize_he_experiment3/{scenario}.tsv"
     script:
         "../../scripts/summarize_he_experiment3.py"

@@ -17,6 +17,8 @@ rule generate_synthetic_census:
         "../envs/uastpr.yaml"
     log:
         "logs/generate_synthetic_census/{scenario}.log",
+    benchmark:
+        "benchmarks/generate_synthetic_census/{scenario}.tsv"
     script:
         "../../scripts/generate_synthetic_census.py"
 
@@ -34,6 +36,8 @@ rule generate_synthetic_wind:
         "../envs/uastpr.yaml"
     log:
         "logs/generate_synthetic_wind/{scenario}.log",
+    benchmark:
+        "benchmarks/generate_synthetic_wind/{scenario}.tsv"
     script:
         "../../scripts/generate_synthetic_wind.py"
 
@@ -78,6 +82,8 @@ rule rasterize_shelter:
         "../envs/uastpr.yaml"
     log:
         "logs/rasterize_shelter/{scenario}.log",
+    benchmark:
+        "benchmarks/rasterize_shelter/{scenario}.tsv"
     script:
         "../../scripts/rasterize_shelter.py"
 
@@ -95,6 +101,8 @@ rule rasterize_service_areas:
         "../envs/uastpr.yaml"
     log:
         "logs/rasterize_service_areas/{scenario}.log",
+    benchmark:
+        "benchmarks/rasterize_service_areas/{scenario}.tsv"
     script:
         "../../scripts/rasterize_service_areas.py"
 
@@ -117,6 +125,8 @@ rule ingest_wind:
         "../envs/uastpr.yaml"
     log:
         "logs/ingest_wind/{scenario}.log",
+    benchmark:
+        "benchmarks/ingest_wind/{scenario}.tsv"
     script:
         "../../scripts/ingest_wind.py"
 
@@ -141,6 +151,8 @@ rule plot_population_map:
         "../envs/uastpr.yaml"
     log:
         "logs/plot_population_map/{scenario}.log",
+    benchmark:
+        "benchmarks/plot_population_map/{scenario}.tsv"
     script:
         "../../scripts/plot_population_map.py"
 
@@ -167,5 +179,7 @@ rule plot_wind:
         "../envs/uastpr.yaml"
     log:
         "logs/plot_wind/{scenario}.log",
+    benchmark:
+        "benchmarks/plot_wind/{scenario}.tsv"
     script:
         "../../scripts/plot_wind.py"

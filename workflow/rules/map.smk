@@ -24,6 +24,8 @@ rule map_scenario:
         "../envs/uastpr.yaml"
     log:
         "logs/map_scenario/{scenario}.log",
+    benchmark:
+        "benchmarks/map_scenario/{scenario}.tsv"
     script:
         "../../scripts/map_scenario.py"
 
@@ -65,5 +67,7 @@ rule plot_route_profiles:
         "../envs/uastpr.yaml"
     log:
         "logs/plot_route_profiles/{scenario}_{ratio}.log",
+    benchmark:
+        "benchmarks/plot_route_profiles/{scenario}_{ratio}.tsv"
     script:
         "../../scripts/plot_route_profiles.py"

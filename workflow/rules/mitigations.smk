@@ -21,6 +21,8 @@ use rule rasterize_shelter as rasterize_mitigation_shelter with:
         shelter=_variant_shelter,
     log:
         "logs/rasterize_mitigation_shelter/{scenario}/{mitigation}.log",
+    benchmark:
+        "benchmarks/rasterize_mitigation_shelter/{scenario}/{mitigation}.tsv"
 
 
 use rule simulate_blom_chunk as simulate_mitigation_blom_chunk with:
@@ -87,6 +89,8 @@ use rule reduce_he_variant as reduce_mitigation_he_variant with:
         contours=f"{MIT_DIR}/{{mitigation}}/he2022/risk_ratio~{{ratio}}/ir_contours.gpkg",
     log:
         "logs/reduce_mitigation_he_variant/{scenario}/{mitigation}_{ratio}.log",
+    benchmark:
+        "benchmarks/reduce_mitigation_he_variant/{scenario}/{mitigation}_{ratio}.tsv"
     params:
         cfg=cfg_keys(*REDUCE_KEYS),
         store_cfg=mitigation_config(HE_SIM_KEYS, "he2022"),
@@ -109,6 +113,8 @@ rule descent_mode_statistics:
         "../envs/uastpr.yaml"
     log:
         "logs/descent_mode_statistics/{scenario}.log",
+    benchmark:
+        "benchmarks/descent_mode_statistics/{scenario}.tsv"
     script:
         "../../scripts/descent_mode_statistics.py"
 
@@ -134,5 +140,7 @@ rule summarize_mitigations:
         "../envs/uastpr.yaml"
     log:
         "logs/summarize_mitigations/{scenario}.log",
+    benchmark:
+        "benchmarks/summarize_mitigations/{scenario}.tsv"
     script:
         "../../scripts/summarize_mitigations.py"

@@ -17,6 +17,8 @@ rule ingest_routes:
         "../envs/uastpr.yaml"
     log:
         "logs/ingest_routes/{scenario}.log",
+    benchmark:
+        "benchmarks/ingest_routes/{scenario}.tsv"
     script:
         "../../scripts/ingest_routes.py"
 
@@ -67,6 +69,8 @@ rule reduce_operation:
         "../envs/uastpr.yaml"
     log:
         "logs/reduce_operation/{scenario}.log",
+    benchmark:
+        "benchmarks/reduce_operation/{scenario}.tsv"
     script:
         "../../scripts/reduce_operation.py"
 
@@ -89,5 +93,7 @@ rule export_operation_routes:
         "../envs/uastpr.yaml"
     log:
         "logs/export_operation_routes/{scenario}.log",
+    benchmark:
+        "benchmarks/export_operation_routes/{scenario}.tsv"
     script:
         "../../scripts/export_operation_routes.py"

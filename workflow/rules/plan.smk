@@ -45,5 +45,7 @@ rule plot_he_paths:
         "../envs/uastpr.yaml"
     log:
         "logs/plot_he_paths/{scenario}.log",
+    benchmark:
+        "benchmarks/plot_he_paths/{scenario}.tsv"
     script:
         "../../scripts/plot_he_paths.py"

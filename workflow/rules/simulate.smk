@@ -69,6 +69,8 @@ rule simulate_he_sensitivity:
         "../envs/uastpr.yaml"
     log:
         "logs/simulate_he_sensitivity/{scenario}/{param}~{value}.log",
+    benchmark:
+        "benchmarks/simulate_he_sensitivity/{scenario}/{param}~{value}.tsv"
     script:
         "../../scripts/simulate_he_sensitivity.py"
 
@@ -92,5 +94,7 @@ rule reuse_he_runs:
         "../envs/uastpr.yaml"
     log:
         "logs/reuse_he_runs/{scenario}/{param}~{value}.log",
+    benchmark:
+        "benchmarks/reuse_he_runs/{scenario}/{param}~{value}.tsv"
     script:
         "../../scripts/reuse_he_runs.py"

@@ -79,5 +79,7 @@ rule assess_operation_sora:
         "../envs/uastpr.yaml"
     log:
         "logs/assess_operation_sora/{scenario}.log",
+    benchmark:
+        "benchmarks/assess_operation_sora/{scenario}.tsv"
     script:
         "../../scripts/assess_operation_sora.py"

@@ -102,6 +102,8 @@ use rule reduce_he_variant as reduce_volume_aware with:
         plan="base|max_volume",
     log:
         "logs/reduce_volume_aware/{scenario}/{plan}.log",
+    benchmark:
+        "benchmarks/reduce_volume_aware/{scenario}/{plan}.tsv"
 
 
 rule summarize_volume_aware:
@@ -140,5 +142,7 @@ rule summarize_volume_aware:
         "../envs/uastpr.yaml"
     log:
         "logs/summarize_volume_aware/{scenario}.log",
+    benchmark:
+        "benchmarks/summarize_volume_aware/{scenario}.tsv"
     script:
         "../../scripts/summarize_volume_aware.py"
