@@ -84,3 +84,14 @@ def test_every_rule_has_a_log_and_a_benchmark_of_its_own():
                 if not re.search(rf'^    {kind}:\n        "{folder}/{name}/', block, re.M):
                     bad.append(f"{smk.name}: {name} has no {kind} under {folder}/{name}/")
     assert not bad, bad
+
+
+def test_the_shared_files_are_named_once():
+    """The files many rules read (population, wind, Blom's flights, He's OD pairs and paths) are
+    spelled once, as constants of common.smk, not as a literal in each rule."""
+    common = (REPO / "workflow" / "rules" / "common.smk").read_text()
+    shared = dict(re.findall(r'^([A-Z_]+) = "(results/\{scenario\}/[^"]+)"', common, re.M))
+    assert {"POPULATION", "WIND", "BLOM_FLIGHTS", "HE_OD", "HE_PATHS"} <= set(shared)
+    spelled = [f"{smk.name}: {path}" for smk in sorted((REPO / "workflow" / "rules").glob("*.smk"))
+               for path in shared.values() if smk.read_text().count(f'"{path}"') > (smk.name == "common.smk")]
+    assert not spelled, spelled

@@ -61,6 +61,14 @@ wildcard_constraints:
     runs=r"[0-9.e+-]+",
 
 
+#: The scenario's files that many rules read, named once: rules take them from here.
+POPULATION = "results/{scenario}/inputs/population.tif"  # residents per cell (rule rasterize_census)
+WIND = "results/{scenario}/inputs/wind_120m.parquet"  # the hourly wind at 120 m (rule ingest_wind)
+BLOM_FLIGHTS = "results/{scenario}/blom2021/demand/flights.parquet"  # Blom's sampled flights (checkpoint sample_blom_demand)
+HE_OD = "results/{scenario}/he2022/demand/od_destinations.parquet"  # He's OD destinations (rule build_he_destinations)
+HE_PATHS = "results/{scenario}/he2022/plans/paths.gpkg"  # He's planned paths of every ratio (rule plan_he_paths)
+
+
 def repo_path(p):
     """A config path (relative to the repository root) as an absolute path."""
     return str((REPO / p).resolve())
@@ -106,8 +114,8 @@ def wind_input(wildcards):
 def inputs_targets():
     return expand(
         [
-            "results/{scenario}/inputs/population.tif",
-            "results/{scenario}/inputs/wind_120m.parquet",
+            POPULATION,
+            WIND,
             "results/{scenario}/figures/population_map.png",
             "results/{scenario}/figures/wind_speed_120m.png",
             "results/{scenario}/figures/wind_rose_120m.png",

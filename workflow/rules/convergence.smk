@@ -20,7 +20,7 @@ use rule simulate_blom_chunk as simulate_convergence_blom_chunk with:
 use rule reduce_blom as reduce_convergence_blom with:
     input:
         chunks=convergence_blom_chunk_stores,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif=f"{CONV_DIR}/blom2021/runs_per_second~{{runs}}/ir.tif",
         ir_zarr=directory(f"{CONV_DIR}/blom2021/runs_per_second~{{runs}}/ir.zarr"),
@@ -51,7 +51,7 @@ use rule simulate_he_ratio as simulate_convergence_he_ratio with:
 use rule reduce_he_variant as reduce_convergence_he_variant with:
     input:
         store=f"{CONV_DIR}/he2022/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/sim.zarr",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif=f"{CONV_DIR}/he2022/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir.tif",
         ir_zarr=directory(f"{CONV_DIR}/he2022/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir.zarr"),
@@ -82,7 +82,7 @@ use rule simulate_he_ratio as simulate_convergence_he_histogram_ratio with:
 use rule reduce_he_variant as reduce_convergence_he_histogram_variant with:
     input:
         store=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/sim.zarr",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif=f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir.tif",
         ir_zarr=directory(f"{CONV_DIR}/he2022_histogram/runs_per_second~{{runs}}/risk_ratio~{{ratio}}/ir.zarr"),

@@ -7,10 +7,10 @@ checkpoint sample_blom_demand:
         runtime=runtime_min(20),
     input:
         unpack(service_area_input),
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        population=POPULATION,
+        wind=WIND,
     output:
-        flights="results/{scenario}/blom2021/demand/flights.parquet",
+        flights=BLOM_FLIGHTS,
         summary="results/{scenario}/blom2021/demand/summary.json",
     params:
         seed=config["seed"],
@@ -35,9 +35,9 @@ rule build_he_destinations:
         runtime=runtime_min(10),
     input:
         unpack(service_area_input),
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
-        od="results/{scenario}/he2022/demand/od_destinations.parquet",
+        od=HE_OD,
         summary="results/{scenario}/he2022/demand/summary.json",
     params:
         hubs_xy=HUBS_XY,

@@ -57,7 +57,7 @@ if EXPERIMENT:
         input:
             unpack(service_area_input),
             store=f"{EXP_DIR}/{POINTS.wildcard_pattern}/sim.zarr",
-            population="results/{scenario}/inputs/population.tif",
+            population=POPULATION,
         output:
             ir_tif=f"{EXP_DIR}/{POINTS.wildcard_pattern}/ir.tif",
             ir_zarr=directory(f"{EXP_DIR}/{POINTS.wildcard_pattern}/ir.zarr"),

@@ -8,7 +8,7 @@ rule reduce_blom:
     input:
         unpack(service_area_input),
         chunks=blom_chunk_stores,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif="results/{scenario}/blom2021/ir.tif",
         ir_zarr=directory("results/{scenario}/blom2021/ir.zarr"),
@@ -36,7 +36,7 @@ rule reduce_he_variant:
     input:
         unpack(service_area_input),
         store="results/{scenario}/he2022/{variant}/sim.zarr",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif="results/{scenario}/he2022/{variant}/ir.tif",
         ir_zarr=directory("results/{scenario}/he2022/{variant}/ir.zarr"),
@@ -62,7 +62,7 @@ rule export_he_routes:
         mem_mb=mem_mb("export_he_routes"),
         runtime=runtime_min(10),
     input:
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        paths=HE_PATHS,
         table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
     output:
         geojson=report("results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
@@ -85,10 +85,10 @@ rule plot_blom_risk:
     localrule: True
     input:
         table="results/{scenario}/blom2021/flight_risk.parquet",
-        flights="results/{scenario}/blom2021/demand/flights.parquet",
+        flights=BLOM_FLIGHTS,
         ir="results/{scenario}/blom2021/ir.tif",
         indicators="results/{scenario}/blom2021/indicators.json",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         fig5=report("results/{scenario}/blom2021/figures/fig5_cgrfh_histogram.png",
                     caption="../report/fig5.rst", category="Blom 2021"),
@@ -187,7 +187,7 @@ rule summarize_he_experiment2:
     input:
         store=he_sweep_file("sim.zarr"),
         table=he_sweep_file("path_risk.parquet"),
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         table=report("results/{scenario}/he2022/experiment2/volume_sweep.csv", caption="../report/he_exp2.rst",
                      category="He 2022"),

@@ -49,7 +49,7 @@ rule rasterize_census:
     input:
         unpack(census_input),
     output:
-        raster="results/{scenario}/inputs/population.tif",
+        raster=POPULATION,
         summary="results/{scenario}/inputs/population_summary.json",
     params:
         census=config["census"],
@@ -73,7 +73,7 @@ rule rasterize_shelter:
     localrule: True
     input:
         source=shelter_source,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         raster="results/{scenario}/inputs/shelter.tif",
     params:
@@ -92,7 +92,7 @@ rule rasterize_service_areas:
     localrule: True
     input:
         areas=service_area_file,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         raster="results/{scenario}/inputs/service_areas.tif",
     params:
@@ -114,7 +114,7 @@ rule ingest_wind:
     input:
         wind=wind_input,
     output:
-        table="results/{scenario}/inputs/wind_120m.parquet",
+        table=WIND,
         summary="results/{scenario}/inputs/wind_summary.json",
     params:
         seed=config["seed"],
@@ -134,7 +134,7 @@ rule ingest_wind:
 rule plot_population_map:
     localrule: True
     input:
-        raster="results/{scenario}/inputs/population.tif",
+        raster=POPULATION,
     output:
         figure=report(
             "results/{scenario}/figures/population_map.png",
@@ -160,7 +160,7 @@ rule plot_population_map:
 rule plot_wind:
     localrule: True
     input:
-        table="results/{scenario}/inputs/wind_120m.parquet",
+        table=WIND,
     output:
         speed=report(
             "results/{scenario}/figures/wind_speed_120m.png",

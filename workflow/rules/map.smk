@@ -10,7 +10,7 @@ rule map_scenario:
         unpack(map_context_input),
         ir=rules.reduce_blom.output.ir_tif,
         contours=rules.reduce_blom.output.contours,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
         routes=he_variant_files("routes.geojson"),
         footprints=he_variant_files("sora_footprints.geojson"),
     output:
@@ -35,8 +35,8 @@ rule profile_he_routes:
     input:
         unpack(shelter_input),
         store="results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr",
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
-        population="results/{scenario}/inputs/population.tif",
+        paths=HE_PATHS,
+        population=POPULATION,
     output:
         table=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
                      caption="../report/map_route_profiles_table.rst", category="He 2022"),

@@ -14,7 +14,7 @@ wildcard_constraints:
 use rule rasterize_shelter as rasterize_mitigation_shelter with:
     input:
         source=mitigation_shelter_source,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         raster=f"{MIT_DIR}/{{mitigation}}/shelter.tif",
     params:
@@ -28,8 +28,8 @@ use rule rasterize_shelter as rasterize_mitigation_shelter with:
 use rule simulate_blom_chunk as simulate_mitigation_blom_chunk with:
     input:
         unpack(mitigation_shelter_input),
-        flights="results/{scenario}/blom2021/demand/flights.parquet",
-        population="results/{scenario}/inputs/population.tif",
+        flights=BLOM_FLIGHTS,
+        population=POPULATION,
     output:
         store=directory(f"{MIT_DIR}/{{mitigation}}/blom2021/sim/chunk_{{chunk}}.zarr"),
     params:
@@ -43,7 +43,7 @@ use rule simulate_blom_chunk as simulate_mitigation_blom_chunk with:
 use rule reduce_blom as reduce_mitigation_blom with:
     input:
         chunks=mitigation_blom_chunk_stores,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif=f"{MIT_DIR}/{{mitigation}}/blom2021/ir.tif",
         ir_zarr=directory(f"{MIT_DIR}/{{mitigation}}/blom2021/ir.zarr"),
@@ -63,10 +63,10 @@ use rule reduce_blom as reduce_mitigation_blom with:
 use rule simulate_he_ratio as simulate_mitigation_he_ratio with:
     input:
         unpack(mitigation_shelter_input),
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
-        od="results/{scenario}/he2022/demand/od_destinations.parquet",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        paths=HE_PATHS,
+        od=HE_OD,
+        population=POPULATION,
+        wind=WIND,
     output:
         store=directory(f"{MIT_DIR}/{{mitigation}}/he2022/risk_ratio~{{ratio}}/sim.zarr"),
     params:
@@ -80,7 +80,7 @@ use rule simulate_he_ratio as simulate_mitigation_he_ratio with:
 use rule reduce_he_variant as reduce_mitigation_he_variant with:
     input:
         store=f"{MIT_DIR}/{{mitigation}}/he2022/risk_ratio~{{ratio}}/sim.zarr",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif=f"{MIT_DIR}/{{mitigation}}/he2022/risk_ratio~{{ratio}}/ir.tif",
         ir_zarr=directory(f"{MIT_DIR}/{{mitigation}}/he2022/risk_ratio~{{ratio}}/ir.zarr"),
@@ -102,8 +102,8 @@ rule descent_mode_statistics:
         mem_mb=mem_mb("descent_mode_statistics"),
         runtime=runtime_min(20),
     input:
-        flights="results/{scenario}/blom2021/demand/flights.parquet",
-        population="results/{scenario}/inputs/population.tif",
+        flights=BLOM_FLIGHTS,
+        population=POPULATION,
     output:
         table=report(f"{MIT_DIR}/descent_modes.csv", caption="../report/mitigations.rst", category="Mitigations"),
     params:

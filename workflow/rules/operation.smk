@@ -7,7 +7,7 @@ rule ingest_routes:
     localrule: True
     input:
         routes=operation_route_input,
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         routes="results/{scenario}/operation/routes.gpkg",
     params:
@@ -30,8 +30,8 @@ rule simulate_operation:
     input:
         unpack(shelter_input),
         routes="results/{scenario}/operation/routes.gpkg",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        population=POPULATION,
+        wind=WIND,
     output:
         store=directory("results/{scenario}/operation/sim.zarr"),
     params:
@@ -53,7 +53,7 @@ rule reduce_operation:
     input:
         unpack(service_area_input),
         store="results/{scenario}/operation/sim.zarr",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif="results/{scenario}/operation/ir.tif",
         ir_zarr=directory("results/{scenario}/operation/ir.zarr"),

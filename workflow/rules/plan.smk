@@ -7,10 +7,10 @@ rule plan_he_paths:
         runtime=runtime_min(30),
     input:
         unpack(service_area_input),
-        population="results/{scenario}/inputs/population.tif",
-        od="results/{scenario}/he2022/demand/od_destinations.parquet",
+        population=POPULATION,
+        od=HE_OD,
     output:
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        paths=HE_PATHS,
         summary="results/{scenario}/he2022/plans/summary.csv",
     params:
         hubs_xy=HUBS_XY,
@@ -29,8 +29,8 @@ rule plan_he_paths:
 rule plot_he_paths:
     localrule: True
     input:
-        population="results/{scenario}/inputs/population.tif",
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        population=POPULATION,
+        paths=HE_PATHS,
     output:
         figure=report(
             "results/{scenario}/he2022/figures/paths_by_ratio.png",

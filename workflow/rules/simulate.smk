@@ -7,8 +7,8 @@ rule simulate_blom_chunk:
         runtime=runtime_min(10, per_chunk_flight=1 / 20000),
     input:
         unpack(shelter_input),
-        flights="results/{scenario}/blom2021/demand/flights.parquet",
-        population="results/{scenario}/inputs/population.tif",
+        flights=BLOM_FLIGHTS,
+        population=POPULATION,
     output:
         store=directory("results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"),
     params:
@@ -30,10 +30,10 @@ rule simulate_he_ratio:
         runtime=runtime_min(30),
     input:
         unpack(shelter_input),
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
-        od="results/{scenario}/he2022/demand/od_destinations.parquet",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        paths=HE_PATHS,
+        od=HE_OD,
+        population=POPULATION,
+        wind=WIND,
     output:
         store=directory("results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"),
     params:
@@ -54,10 +54,10 @@ rule simulate_he_sensitivity:
         runtime=runtime_min(30),
     input:
         unpack(shelter_input),
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
-        od="results/{scenario}/he2022/demand/od_destinations.parquet",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        paths=HE_PATHS,
+        od=HE_OD,
+        population=POPULATION,
+        wind=WIND,
     output:
         store=directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
     wildcard_constraints:
@@ -82,7 +82,7 @@ rule reuse_he_runs:
     input:
         unpack(shelter_input),
         base=he_sweep_file("sim.zarr"),
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         store=directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
     wildcard_constraints:

@@ -18,8 +18,8 @@ rule assess_he_sora:
     input:
         paths=rules.plan_he_paths.output.paths,
         table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        population=POPULATION,
+        wind=WIND,
     output:
         csv=report("results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv", caption="../report/sora_he.rst",
                    category="SORA 2.5"),
@@ -42,9 +42,9 @@ rule assess_blom_sora:
     resources:
         runtime=runtime_min(10),
     input:
-        flights="results/{scenario}/blom2021/demand/flights.parquet",
+        flights=BLOM_FLIGHTS,
         table="results/{scenario}/blom2021/flight_risk.parquet",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         csv=report("results/{scenario}/blom2021/sora.csv", caption="../report/sora_blom.rst", category="SORA 2.5"),
     params:
@@ -65,8 +65,8 @@ rule assess_operation_sora:
     input:
         routes="results/{scenario}/operation/routes.gpkg",
         table="results/{scenario}/operation/route_risk.parquet",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        population=POPULATION,
+        wind=WIND,
     output:
         csv=report("results/{scenario}/operation/sora.csv", caption="../report/sora_operation.rst",
                    category="Operation"),

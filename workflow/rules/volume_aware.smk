@@ -24,9 +24,9 @@ use rule plan_he_paths as plan_volume_aware_candidates with:
 use rule simulate_he_ratio as simulate_volume_aware_candidate with:
     input:
         paths=f"{VA_DIR}/candidates/paths.gpkg",
-        od="results/{scenario}/he2022/demand/od_destinations.parquet",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        od=HE_OD,
+        population=POPULATION,
+        wind=WIND,
     output:
         store=directory(f"{VA_DIR}/candidates/risk_ratio~{{ratio}}/sim.zarr"),
     log:
@@ -40,8 +40,8 @@ rule plan_volume_aware:
         mem_mb=mem_mb("plan_volume_aware"),
         runtime=runtime_min(60),
     input:
-        paths=["results/{scenario}/he2022/plans/paths.gpkg", *([f"{VA_DIR}/candidates/paths.gpkg"] if VA_EXTRA else [])],
-        population="results/{scenario}/inputs/population.tif",
+        paths=[HE_PATHS, *([f"{VA_DIR}/candidates/paths.gpkg"] if VA_EXTRA else [])],
+        population=POPULATION,
         stores=va_candidate_stores,
     output:
         base=f"{VA_DIR}/plans/base.gpkg",
@@ -70,8 +70,8 @@ rule simulate_volume_aware:
     input:
         unpack(shelter_input),
         plan=f"{VA_DIR}/plans/{{plan}}.gpkg",
-        population="results/{scenario}/inputs/population.tif",
-        wind="results/{scenario}/inputs/wind_120m.parquet",
+        population=POPULATION,
+        wind=WIND,
     output:
         store=directory(f"{VA_DIR}/{{plan}}/sim.zarr"),
     wildcard_constraints:
@@ -91,7 +91,7 @@ rule simulate_volume_aware:
 use rule reduce_he_variant as reduce_volume_aware with:
     input:
         store=f"{VA_DIR}/{{plan}}/sim.zarr",
-        population="results/{scenario}/inputs/population.tif",
+        population=POPULATION,
     output:
         ir_tif=f"{VA_DIR}/{{plan}}/ir.tif",
         ir_zarr=directory(f"{VA_DIR}/{{plan}}/ir.zarr"),
@@ -112,8 +112,8 @@ rule summarize_volume_aware:
         mem_mb=mem_mb("summarize_volume_aware"),
     input:
         unpack(shelter_input),
-        population="results/{scenario}/inputs/population.tif",
-        paths="results/{scenario}/he2022/plans/paths.gpkg",
+        population=POPULATION,
+        paths=HE_PATHS,
         surrogate=f"{VA_DIR}/plans/surrogate.json",
         ratio_stores=he_variant_files("sim.zarr"),
         ratio_indicators=he_variant_files("indicators.json"),
