@@ -18,6 +18,18 @@ QUICK = REPO / "config" / "quick.yaml"
 CBS_WIJK_2017 = DELFT / "population" / "cbs_wijk_2017_attrs_on_2016_generalized_geom_delft_region.geojson"
 
 
+def load_tool(name: str):
+    """The script ``tools/<name>.py`` as a module (registered under ``name``, so that its
+    dataclasses find their module)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, REPO / "tools" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(name, mod)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def snakemake(*args, cwd=None, check=True, timeout=900):
     """Run the workflow's snakemake (from the test interpreter's environment)."""
     exe = Path(sys.executable).with_name("snakemake")

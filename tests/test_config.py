@@ -8,7 +8,7 @@ import re
 import pytest
 import yaml
 
-from conftest import REPO, snakemake
+from conftest import REPO, load_tool, snakemake
 from uastpr.config import ConfigError, load_schema, validate_config
 
 
@@ -120,11 +120,7 @@ def test_workflow_refuses_a_bad_config_before_any_job(tmp_path):
 
 
 def test_config_readme_is_current():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("config_docs", REPO / "tools" / "config_docs.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_tool("config_docs")
     assert (REPO / "config" / "README.md").read_text() == mod.render(), "run: python tools/config_docs.py"
 
 

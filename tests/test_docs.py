@@ -10,7 +10,7 @@ import unicodedata
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, load_tool
 
 #: Lines of a terminal screen: the README's set-up commands must show within them.
 FIRST_SCREEN_LINES = 40
@@ -101,12 +101,7 @@ def test_no_code_cites_a_missing_document():
 
 
 def test_the_mutation_count_the_documents_state_is_the_harness():
-    import importlib.util
-    import sys
-    spec = importlib.util.spec_from_file_location("mutants", REPO / "tools" / "mutants.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("mutants", mod)
-    spec.loader.exec_module(mod)
+    mod = load_tool("mutants")
     stated = []
     for doc in _documents():
         stated += [(doc, int(n.replace(",", ""))) for n in
@@ -116,16 +111,8 @@ def test_the_mutation_count_the_documents_state_is_the_harness():
     assert not wrong, f"the harness has {len(mod.MUTANTS)} mutations; documents say {wrong}"
 
 
-def _architecture_docs():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("architecture_docs", REPO / "tools" / "architecture_docs.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_the_architecture_tables_and_dag_are_generated_and_current():
-    mod = _architecture_docs()
+    mod = load_tool("architecture_docs")
     text = (REPO / "docs" / "architecture.md").read_text()
     assert text == mod.render(text), "run: python tools/architecture_docs.py"
     # the generated graph is Snakemake's: it holds the default target's rules

@@ -3,19 +3,13 @@ exactly once in its file, names are unique, and the list covers every module it 
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from collections import Counter
 
-from conftest import REPO
+from conftest import load_tool
 
 
 def _mutants():
-    spec = importlib.util.spec_from_file_location("mutants", REPO / "tools" / "mutants.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("mutants", mod)  # dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
+    return load_tool("mutants")
 
 
 def test_every_mutation_snippet_matches_exactly_once():

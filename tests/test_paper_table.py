@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-
 import pandas as pd
 
-from conftest import REPO
+from conftest import load_tool
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("paper_table", REPO / "tools" / "paper_table.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_tool("paper_table")
 
 
 def _write(root, blom_cgr):

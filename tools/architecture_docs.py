@@ -19,8 +19,6 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 DOC = REPO / "docs" / "architecture.md"
 
-RULE = re.compile(r"^(?:rule|checkpoint)\s+(\w+)\s*:", re.M)
-USE_RULE = re.compile(r"^use rule (\w+) as (\w+)", re.M)
 ANY_RULE = re.compile(r"^(?:(?:rule|checkpoint)\s+(\w+)\s*:|use rule (\w+) as (\w+))", re.M)
 
 
