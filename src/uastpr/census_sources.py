@@ -53,6 +53,16 @@ def census_column(census: Mapping) -> str | None:
     return census["column"] or census_source(census).default_column
 
 
+#: The supplement census (``census.supplement_path``) is read as this source.
+SUPPLEMENT_READER = "cbs_polygons"
+
+
+def supplement_column(census: Mapping) -> str:
+    """The population column of the supplement census: ``census.supplement_column``, or the
+    default of the source it is read as (:data:`SUPPLEMENT_READER`)."""
+    return census["supplement_column"] or SOURCES[SUPPLEMENT_READER].default_column
+
+
 def input_files(census: Mapping) -> dict[str, str]:
     """The input files the source reads from the repository, by role (``census``, ``landcover``,
     ``supplement``), as the config gives them (relative to the repository root). The synthetic

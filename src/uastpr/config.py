@@ -275,7 +275,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         else:
             errs += [e.replace("'census.path'", "'census.supplement_path'")
                      for e in cf.census_file_checks({**census, "layer": None, "column_key": "census.supplement_column",
-                                                   "column_checked": census["supplement_column"] or "AANT_INW"}, sp)]
+                                                   "column_checked": census_sources.supplement_column(census)}, sp)]
     if census["source"] == "synthetic":
         g = census["synthetic"]["grid_cell_m"]
         for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):

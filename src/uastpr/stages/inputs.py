@@ -9,7 +9,7 @@ import pandas as pd
 
 from .. import census as cen
 from ..census_raster import rasterize_population_raster
-from ..census_sources import SOURCES
+from ..census_sources import SOURCES, SUPPLEMENT_READER, supplement_column
 from ..dasymetric import dasymetric_population, landcover_densities
 from ..figures import population_map, wind_rose, wind_speed_distribution
 from ..grid import DEFAULT_CRS, Grid, meridian_convergence_deg
@@ -138,9 +138,8 @@ def _supplement(gdf, inputs, census: dict, crs):
     """``gdf`` plus the supplement census around it (census.supplement_path), if one is given."""
     if "supplement" not in inputs:
         return gdf, {}
-    column = census["supplement_column"] or "AANT_INW"
-    sup = cen.read_census(inputs["supplement"], column, source="cbs_polygons", secret_value=census["secret_value"],
-                          crs=crs)
+    sup = cen.read_census(inputs["supplement"], supplement_column(census), source=SUPPLEMENT_READER,
+                          secret_value=census["secret_value"], crs=crs)
     return cen.add_supplement(gdf, sup, inputs["supplement"])
 
 
