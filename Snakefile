@@ -35,6 +35,7 @@ include: "workflow/rules/map.smk"
 include: "workflow/rules/convergence.smk"
 include: "workflow/rules/mitigations.smk"
 include: "workflow/rules/volume_aware.smk"
+include: "workflow/rules/time_of_day.smk"
 
 
 rule all:
@@ -86,3 +87,9 @@ rule mitigations:
 rule volume_aware:
     input:
         volume_aware_targets(),
+
+
+# risk by time of day (not part of `all`): snakemake --cores 2 time_of_day
+rule time_of_day:
+    input:
+        time_of_day_targets(),

@@ -30,7 +30,10 @@ def test_every_object_rejects_unknown_keys():
     objs = [p for p, sub in _walk(load_schema()) if sub.get("type") == "object"]
     # experiment.vary is a map from config keys to values: its keys are checked by uastpr.experiment;
     # mitigations.variants maps names to config overlays, each validated merged (uastpr.mitigations)
-    maps = ("config.experiment.vary", "config.mitigations.variants")
+    # time_of_day.periods, .population.rasters and .population.model.groups map names (a propertyNames
+    # pattern) to hours, files and groups, each checked by uastpr.config_files.time_of_day_checks
+    maps = ("config.experiment.vary", "config.mitigations.variants", "config.time_of_day.periods",
+            "config.time_of_day.population.rasters", "config.time_of_day.population.model.groups")
     assert objs and all(sub.get("additionalProperties") is False for p, sub in _walk(load_schema())
                         if sub.get("type") == "object" and p not in maps)
 
@@ -212,8 +215,8 @@ def test_the_memory_model_is_the_one_the_rules_declare():
     declared = {}
     for smk in (REPO / "workflow" / "rules").glob("*.smk"):
         text = smk.read_text()
-        for m in re.finditer(r"^\s*(?:rule|checkpoint) (\w+):(.*?)(?=^\s*(?:rule|checkpoint) \w+:|\Z)", text,
-                             re.M | re.S):
+        head = r"^\s*(?:rule|checkpoint|use rule \w+ as) (\w+)(?: with)?:"  # a derived rule may set its own
+        for m in re.finditer(head + r"(.*?)(?=" + head.replace(r"(\w+)", r"\w+") + r"|\Z)", text, re.M | re.S):
             call = re.search(r"mem_mb=mem_mb\(([^)]*)\)", m.group(2))
             if call:
                 declared[m.group(1)] = call.group(1)

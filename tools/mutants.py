@@ -78,6 +78,7 @@ T_RIN = ("tests/test_routes_in.py",)
 T_RIO = ("tests/test_routes_io.py",)
 T_KML = ("tests/test_kml.py",)
 T_INTENTS = ("tests/test_intents.py",)
+T_TOD = ("tests/test_time_of_day.py",)
 
 
 @dataclass(frozen=True)
@@ -337,7 +338,8 @@ MUTANTS: tuple[Mutant, ...] = (
     M("estimator-piece-share-ignored", S + "estimator.py",
       "            tab[c, _PATH_PF] += f * fr", "            tab[c, _PATH_PF] += f", T_CORE),
     M("estimator-track-density-not-averaged", S + "estimator.py",
-      "            rho += fr * tab[c, _DENS]", "            rho += tab[c, _DENS]", T_CORE),
+      "            rho += fr * (tab[c, _DENS] if lay < 0 else dens_layers[c, lay])",
+      "            rho += (tab[c, _DENS] if lay < 0 else dens_layers[c, lay])", T_CORE),
     M("estimator-piece-index-off-by-one", S + "estimator.py",
       "    j = min(int(at * n), n - 1)", "    j = min(int(at * n) + 1, n - 1)", T_CORE),
     M("estimator-traversal-steps-two-columns", S + "estimator.py",
@@ -677,6 +679,28 @@ MUTANTS: tuple[Mutant, ...] = (
     M("crash-area-stored-factor-not-relative", S + "simulate.py",
       "area_factor[glide] = runs[_RUN_AREA, glide] / float(planform_area)",
       "area_factor[glide] = runs[_RUN_AREA, glide]", T_MODES),
+    # --- risk by time of day (time_of_day, the kernel's period populations, the scheduled draw)
+    M("tod-kernel-ignores-the-period-layer", S + "simulate.py",
+      "pop_i = population if layer[i] < 0 else pop_layers[:, layer[i]]", "pop_i = population", T_TOD),
+    M("tod-smoothed-meets-the-table-population", S + "simulate.py",
+      "dens += wy[a] * wx[b] * population[c]", "dens += wy[a] * wx[b] * sums[c, _CELL_POP]", T_TOD),
+    M("tod-demand-draw-ignores-the-profile", S + "demand.py",
+      'wind_hour = draw_wind_hours(draw("wind_hour"), hours, hour_weights)',
+      'wind_hour = draw_wind_hours(draw("wind_hour"), hours)', T_TOD),
+    M("tod-clock-hour-at-the-stamp", S + "time_of_day.py",
+      "(t - pd.Timedelta(minutes=30))", "(t - pd.Timedelta(minutes=0))", T_TOD),
+    M("tod-hour-weights-ignore-the-record-counts", S + "time_of_day.py",
+      "return p[h] / count[h]", "return p[h] / count.mean()", T_TOD),
+    M("tod-period-mean-ignores-the-profile", S + "time_of_day.py",
+      "out[j, hs] = w / w.sum() if w.sum() > 0 else 1.0 / len(hs)", "out[j, hs] = 1.0 / len(hs)", T_TOD),
+    M("tod-activity-on-residential-land-too", S + "time_of_day.py",
+      "return built_up * np.clip(1.0 - residential_share, 0.0, 1.0)", "return built_up", T_TOD),
+    M("tod-confidential-code-counts", S + "time_of_day.py",
+      "values = np.where(np.isfinite(values) & (values > 0), values, 0.0)",
+      "values = np.where(np.isfinite(values), values, 0.0)", T_TOD),
+    M("tod-period-interval-given-the-flights", S + "time_of_day.py",
+      "se = math.sqrt(n * y.var(ddof=1)) if n > 1 else math.nan",
+      "se = math.sqrt(y.var(ddof=1)) if n > 1 else math.nan", T_TOD),
 )
 
 

@@ -371,7 +371,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     if blom["payload_min_kg"] > cap:
         errs.append(f"config key 'demand.blom.payload_min_kg': {blom['payload_min_kg']} kg exceeds every UA type's "
                     f"payload capacity (largest {cap} kg)")
-    return errs + cf.operation_checks(cfg, repo, names)
+    return errs + cf.operation_checks(cfg, repo, names) + cf.time_of_day_checks(cfg, repo)
 
 
 def _mode_checks(ua_types: list[dict]) -> list[str]:

@@ -215,3 +215,73 @@ def shelter_raster_values(key: str, path: Path) -> list[str]:
         return [f"config key '{key}': {path} has P(S) {values[r, c]:g} at row {r}, column {c} "
                 f"({int(bad.sum())} cells outside [0, 1]); expected probabilities in [0, 1]"]
     return []
+
+
+def time_of_day_checks(cfg: dict, repo: Path) -> list[str]:
+    """The time-of-day section (:mod:`uastpr.time_of_day`): periods covering each clock hour once,
+    a delivery profile of 24 shares summing to 1, a known time zone, and the population inputs:
+    one readable raster per period, all on one grid, or the model's tables, their columns and
+    shares summing to 1 at every hour."""
+    from zoneinfo import ZoneInfo
+
+    from . import time_of_day as tod
+
+    td = cfg["time_of_day"]
+    errs = tod.period_errors(td["periods"]) + tod.profile_errors(cfg["demand"]["hourly_profile"])
+    try:
+        ZoneInfo(td["timezone"])
+    except Exception:  # ZoneInfoNotFoundError, or a name the tz database cannot hold
+        errs.append(f"config key 'time_of_day.timezone': unknown time zone '{td['timezone']}' (an IANA name, e.g. "
+                    "Europe/Amsterdam)")
+    pop = td["population"]
+    if pop["source"] == "rasters":
+        rasters = pop["rasters"]
+        missing = [p for p in td["periods"] if p not in rasters]
+        extra = [p for p in rasters if p not in td["periods"]]
+        if missing:
+            errs.append(f"config key 'time_of_day.population.rasters': no raster for the periods {missing} (every "
+                        f"period of time_of_day.periods needs one)")
+        if extra:
+            errs.append(f"config key 'time_of_day.population.rasters': {extra} are not periods of time_of_day.periods")
+        first = None
+        for name, p in rasters.items():
+            key, path = f"time_of_day.population.rasters.{name}", repo / p
+            if not path.is_file():
+                errs.append(f"config key '{key}': file not found: {path}")
+                continue
+            bad = raster_file_checks(key, path, integer=False)
+            errs += bad
+            if bad:
+                continue
+            g = tod.grid_key(path)
+            if first is None:
+                first = (key, path, g)
+            elif g != first[2]:
+                errs.append(f"config key '{key}': {path} is on another grid (CRS, transform or size) than {first[1]} "
+                            f"({first[0]}); the period rasters must share one grid")
+        return errs
+    model = pop["model"]
+    places = {g["place"] for g in model["groups"].values()} - {tod.RESIDENTS}
+    for k in ("location_shares", "areas_path", "residential_landuse_path"):
+        if not (repo / model[k]).is_file():
+            errs.append(f"config key 'time_of_day.population.model.{k}': file not found: {repo / model[k]}")
+    if (repo / model["location_shares"]).is_file():
+        try:
+            tod.read_location_shares(repo / model["location_shares"],
+                                     {g: v["columns"] for g, v in model["groups"].items()})
+        except ValueError as exc:
+            errs.append(f"config key 'time_of_day.population.model.location_shares': {exc}")
+    if places and (repo / model["areas_path"]).is_file():
+        import pyogrio
+
+        try:
+            fields = set(pyogrio.read_info(repo / model["areas_path"])["fields"])
+        except Exception as exc:  # pyogrio raises DataSourceError and others for unreadable files
+            errs.append(f"config key 'time_of_day.population.model.areas_path': {repo / model['areas_path']}: cannot "
+                        f"read as a vector file ({exc})")
+        else:
+            for g, v in model["groups"].items():
+                if v["place"] != tod.RESIDENTS and v["place"] not in fields:
+                    errs.append(f"config key 'time_of_day.population.model.groups.{g}.place': column '{v['place']}' "
+                                f"not in {repo / model['areas_path']} (nor 'residents')")
+    return errs

@@ -204,6 +204,24 @@ def choose_ua_type(
     return choice
 
 
+def draw_wind_hours(u: np.ndarray, hours: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """The wind-record row of each flight from its uniform ``u``: uniform over the eligible
+    ``hours`` (the papers' draw), or, with ``weights`` (one per record row), by inverse CDF over
+    the eligible rows' weights; weights equal on every eligible row give the uniform draw itself,
+    bit for bit (a flat delivery profile on a complete record)."""
+    if weights is not None:
+        w = np.asarray(weights, dtype=np.float64)[hours]
+        if not np.all(np.isfinite(w)) or (w < 0).any() or w.sum() <= 0:
+            raise ValueError("hour weights must be finite, >= 0 and positive on some hour at or below the cut-off")
+        if np.all(w == w[0]):
+            weights = None
+    if weights is None:
+        return hours[np.minimum((u * hours.size).astype(np.int64), hours.size - 1)]
+    cdf = np.cumsum(w)
+    pick = np.searchsorted(cdf, u * cdf[-1], side="right")
+    return hours[np.minimum(pick, hours.size - 1)]
+
+
 def sample_blom_flights(
     population: np.ndarray,
     grid: Grid,
@@ -216,6 +234,7 @@ def sample_blom_flights(
     cutoff: float | None,
     seed: int,
     service_hub: np.ndarray | None = None,
+    hour_weights: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """Sample the annual Blom demand: one row per flight, ``flight_id`` 0 … N−1.
 
@@ -231,7 +250,9 @@ def sample_blom_flights(
     row with ``served`` False, ``ua_type`` −1 and ``ua_name`` missing, and are counted in
     ``attrs["n_unserved"]`` and the log.  Wind: one hour per flight, uniform over the rows of
     ``wind_table`` not flagged ``above_cutoff`` (and, if ``cutoff`` (m/s) is given, with
-    ``speed120_ms <= cutoff``); ``wind_hour`` is the positional row index.
+    ``speed120_ms <= cutoff``); ``wind_hour`` is the positional row index.  ``hour_weights``
+    (one per row of ``wind_table``, :func:`uastpr.time_of_day.hour_weights`): the draw weighted
+    by the flights' delivery profile instead (:func:`draw_wind_hours`, the same uniform).
 
     Columns: ``flight_id`` int64, ``dest_x_m``, ``dest_y_m``, ``distance_m`` (straight hub →
     destination), ``payload_kg``, ``ua_type`` int8, ``ua_name`` (categorical), ``served``,
@@ -281,7 +302,7 @@ def sample_blom_flights(
     payload = a + (b - a) * draw("payload")
     ua_type = choose_ua_type(payload, 2.0 * distance, types)
     served = ua_type >= 0
-    wind_hour = hours[np.minimum((draw("wind_hour") * hours.size).astype(np.int64), hours.size - 1)]
+    wind_hour = draw_wind_hours(draw("wind_hour"), hours, hour_weights)
 
     names = [str(t["name"]) for t in types]
     flights = pd.DataFrame(

@@ -305,13 +305,15 @@ _DENS, _MARK, _PATH_PF, _GROUP0 = 0, 1, 2, 3
 
 @njit
 def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ymax, csize, coef_g, tab,
-                   touched, nt, x_out, sums, scratch_c, scratch_f):
+                   touched, nt, x_out, sums, scratch_c, scratch_f, layer, dens_layers):
     """Add the runs of path ``p`` (``cell``, ``pf``, group ``g``, footprints ``lines`` used when
     ``track``) to the cell table ``tab`` (columns :data:`_DENS` …: the open path's per-cell
     Σ P(F), its cells listed in ``touched``, ``nt`` of them, and the replicate groups, ``coef_g``
     = w P(e)|A| / (|G| K) of the path); each run's X = P(F)·ρ into ``x_out`` and the path's
     sums into row p of ``sums`` (Σ X, Σ X², Σ P(F), runs outside the grid); ``piece_m``: the
-    length of the pieces a footprint is cut into (:func:`_piece`).  Returns the new ``nt``."""
+    length of the pieces a footprint is cut into (:func:`_piece`).  ``layer``: per run, the
+    column of ``dens_layers`` (cells, J) whose density ρ it meets (the time of day,
+    ``docs/model.md`` §14), −1 for the table's :data:`_DENS`.  Returns the new ``nt``."""
     mk = p + 1.0
     sx, sx2, spf, nout = sums[p, 0], sums[p, 1], sums[p, 2], sums[p, 3]
     for q in range(cell.size):
@@ -327,10 +329,11 @@ def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ym
             scratch_f[0] = 1.0
             n = 1
         rho = 0.0
+        lay = layer[q]
         for j in range(n):
             c = scratch_c[j]
             fr = scratch_f[j]
-            rho += fr * tab[c, _DENS]
+            rho += fr * (tab[c, _DENS] if lay < 0 else dens_layers[c, lay])
             if tab[c, _MARK] != mk:
                 tab[c, _MARK] = mk
                 touched[nt] = c
@@ -401,14 +404,17 @@ class PathEstimator:
     :meth:`add` takes consecutive blocks of runs in path and run order (a path's runs may span
     blocks).  ``estimator``: one of :data:`PATH_ESTIMATORS` (``track`` needs the runs'
     footprints).  ``keep_cells``: keep each path's (cells, R_I^i) for :meth:`path_cell_ir` (the
-    volume-aware surrogate).  Memory: the cell table and the grids (7 + G floats and 1 int a cell) and ~150 bytes
-    a run of a block.
+    volume-aware surrogate).  ``populations`` (J, rows, cols): the populations of the periods of
+    the day (``docs/model.md`` §14); :meth:`add` then takes each run's period (``run_layer``) and
+    its weight for the delivery profile (``run_weight``), and the result holds every path's CGRf,
+    its variance and FN from each period's runs.  Memory: the cell table and the grids (7 + G
+    floats and 1 int a cell; J more with ``populations``) and ~150 bytes a run of a block.
     """
 
     def __init__(self, n_paths: int, duration_s, n_runs, weight, planform_m2, population, grid, *,
                  failure_rate_per_h: float, fatality_a_j: float, fatality_b: float, shelter_probability: float,
                  fn_max: int, flight_id=None, seed: int = 0, estimator: str = "histogram", keep_cells: bool = False,
-                 piece_m: float = 0.0):
+                 piece_m: float = 0.0, populations=None):
         if estimator not in PATH_ESTIMATORS:
             raise ValueError(f"path estimator '{estimator}' is not one of {', '.join(PATH_ESTIMATORS)}")
         self.estimator, self.track, self.piece_m = estimator, estimator == "track", float(piece_m)
@@ -439,11 +445,23 @@ class PathEstimator:
         self.open = 0  # the path whose runs come next
         self.keep_cells = keep_cells
         self.cells: list[tuple[np.ndarray, np.ndarray]] = []
+        self.layers, self.by_layer = np.zeros((1, 1)), None
+        if populations is not None:
+            stack = np.asarray(populations, dtype=float)
+            if stack.ndim != 3 or stack.shape[1:] != grid.shape:
+                raise ValueError(f"populations has shape {stack.shape}, expected (J, {grid.nrows}, {grid.ncols})")
+            self.layers = np.ascontiguousarray(stack.reshape(stack.shape[0], -1).T / grid.cell_area)
+            # per path and period: Σ X, Σ X² of the period's runs (X = 0 for the others), FN sums
+            self.by_layer = np.zeros((n, stack.shape[0], 2))
+            self.fn_by_layer = np.zeros((n, stack.shape[0], self.fn_max))
 
-    def add(self, run_path, run_cell, run_energy, run_area_factor=None, run_line=None) -> np.ndarray:
+    def add(self, run_path, run_cell, run_energy, run_area_factor=None, run_line=None, run_layer=None,
+            run_weight=None) -> np.ndarray:
         """The next block of runs: path index, impact cell (−1 outside), energy (J), crash area
-        over |A_i| (None: 1) and footprint (5, n; needed by ``track``) per run.  Returns each run's
-        X = P(F)·ρ (persons/m²), the term of its path's CGRf."""
+        over |A_i| (None: 1) and footprint (5, n; needed by ``track``) per run; with
+        ``populations``, each run's period (``run_layer``) and weight (``run_weight``, None: 1),
+        which multiplies its P(F) in the IR and CGRf and its FN terms.  Returns each run's
+        X = P(F)·ρ (persons/m²; weighted), the term of its path's CGRf."""
         from scipy.special import pdtrc  # = scipy.stats.poisson.sf(n − 1, μ), without importing scipy.stats
 
         run_path = np.asarray(run_path, dtype=np.int64)
@@ -455,12 +473,29 @@ class PathEstimator:
         if self.track and run_line is None:
             raise ValueError("the track estimator needs the runs' footprints (run_line), which this store lacks: "
                              "re-simulate it, or set simulation.path_estimator: histogram")
+        if (self.by_layer is None) != (run_layer is None) or (run_weight is not None and run_layer is None):
+            raise ValueError("run_layer (and run_weight) go with the estimator's populations")
         pf = np.ascontiguousarray(run_p_fatality(run_energy, run_area_factor, self.a, self.b))
         lines = np.ascontiguousarray(run_line, dtype=np.float64) if self.track else np.zeros((5, 1))
-        mu = point_density(run_cell, self.dens) * (1.0 - self.shelter) * self.A[run_path] * pf
+        if run_layer is None:
+            layer = np.full(run_path.size, -1, dtype=np.int64)
+            mu = point_density(run_cell, self.dens) * (1.0 - self.shelter) * self.A[run_path] * pf
+        else:
+            layer = np.ascontiguousarray(run_layer, dtype=np.int64)
+            if layer.shape != run_path.shape or layer.min() < 0 or layer.max() >= self.layers.shape[1]:
+                raise ValueError(f"run_layer must hold one index into the {self.layers.shape[1]} populations a run")
+            inside = run_cell >= 0
+            rho = np.zeros(run_path.size)
+            rho[inside] = self.layers[run_cell[inside], layer[inside]]
+            mu = rho * (1.0 - self.shelter) * self.A[run_path] * pf
+        v = None if run_weight is None else np.asarray(run_weight, dtype=float)
+        pf = pf if v is None else np.ascontiguousarray(pf * v)
         hit = np.flatnonzero(mu > 0.0)  # P(N ≥ n) = 0 where μ = 0
         for n in range(1, self.fn_max + 1):
-            _add_rows(self.fn, n - 1, run_path[hit], pdtrc(n - 1, mu[hit]))
+            tail = pdtrc(n - 1, mu[hit]) * (1.0 if v is None else v[hit])  # × 1.0: bit for bit
+            _add_rows(self.fn, n - 1, run_path[hit], tail)
+            if run_layer is not None:
+                np.add.at(self.fn_by_layer[:, :, n - 1], (run_path[hit], layer[hit]), tail)
         paths, starts = np.unique(run_path, return_index=True)
         if self.flight_id is not None:
             first = np.repeat(starts - self.seen[paths], np.diff(np.append(starts, run_path.size)))
@@ -479,23 +514,26 @@ class PathEstimator:
                 self._close()
             self.nt = _add_path_runs(p, run_cell[lo:hi], pf[lo:hi], g[lo:hi], lines[:, lo:hi] if self.track else lines,
                                      self.track, self.piece_m, *kw, float(self.coef_g[p]), self.tab, self.touched,
-                                     self.nt, x[lo:hi], self.sums, sc, sf)
+                                     self.nt, x[lo:hi], self.sums, sc, sf, layer[lo:hi], self.layers)
             self.seen[p] += hi - lo
             if self.seen[p] > self.Ki[p]:
                 raise ValueError(f"path {p}: more stored runs than its n_runs ({self.Ki[p]})")
             if self.seen[p] == self.Ki[p]:
                 self._close()
+        if run_layer is not None:
+            np.add.at(self.by_layer[:, :, 0], (run_path, layer), x)
+            np.add.at(self.by_layer[:, :, 1], (run_path, layer), x * x)
         return x
 
-    def add_stored(self, runs, lo: int = 0, hi: int | None = None) -> np.ndarray:
+    def add_stored(self, runs, lo: int = 0, hi: int | None = None, run_layer=None, run_weight=None) -> np.ndarray:
         """:meth:`add` of stored runs ``lo:hi``: ``runs`` maps the names of :data:`RUN_ARRAYS` to
         arrays (a store's ``runs`` group); those an older store lacks are taken as 1 (area
-        factor) or absent (footprints)."""
+        factor) or absent (footprints); ``run_layer``, ``run_weight`` as :meth:`add` takes them."""
         def get(k):
             return np.asarray(runs[k][lo:hi]) if k in runs else None
 
         return self.add(get("run_path"), get("run_cell"), get("run_energy_j"), get("run_area_factor"),
-                        stored_lines(runs, lo, hi))
+                        stored_lines(runs, lo, hi), run_layer, run_weight)
 
     def _close(self) -> None:
         p = self.open
@@ -521,7 +559,15 @@ class PathEstimator:
             fn[:, n] = self.fn[:, n] * self.p_crash / self.K
         shape = self.grid.shape
         group = None if self.flight_id is None else np.ascontiguousarray(self.tab[:, _GROUP0:].T)
-        return {"p_crash": self.p_crash, "cgrf": cgrf, "cgrf_var": cgrf_var, "fn": fn,
+        by_layer = {}
+        if self.by_layer is not None:  # CGRf_i = Σ_p CGRf_i,p: the mean over all K_i runs of X·1[run in p]
+            J = self.by_layer.shape[1]
+            pairs = [cgrf_estimate(self.p_crash, self.A, self.shelter, self.by_layer[:, j, 0], self.by_layer[:, j, 1],
+                                   self.K) for j in range(J)]
+            by_layer = {"cgrf_by_layer": np.stack([c for c, _ in pairs], axis=1),
+                        "cgrf_var_by_layer": np.stack([v for _, v in pairs], axis=1),
+                        "fn_by_layer": self.fn_by_layer * (self.p_crash / self.K)[:, None, None]}
+        return {"p_crash": self.p_crash, "cgrf": cgrf, "cgrf_var": cgrf_var, "fn": fn, **by_layer,
                 "log1m_ir": self.log1m.reshape(shape), "sum_ir": self.lin.reshape(shape),
                 "group_ir": None if group is None else group.reshape(N_GROUPS, *shape),
                 "n_outside": n_outside.astype(np.int64), "sum_pf": np.ascontiguousarray(sum_pf)}

@@ -349,3 +349,31 @@ def mitigations_summary(table, path, *, label: str):
             ax.set_xticks(x, t["variant"], fontsize=8, rotation=15)
     fig.suptitle(f"Mitigations: annual CGR and IR areas, 95 % intervals [{plain_text(label)}]", fontsize=10)
     _save(fig, path)
+
+
+def cgr_by_hour(hourly, path, *, label: str):
+    """The time-of-day target's figure: the annual CGR of each clock hour's flights with the
+    population of the hour and with the residents only, beside the flights per hour and the
+    people in the domain and at home per hour."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    h = hourly["hour"].to_numpy()
+    a1.bar(h, hourly["annual_cgr"], color="tab:red", label="annual CGR of the hour's flights (population of the hour)")
+    a1.step(h, hourly["annual_cgr_residents_only"], where="mid", color="k", ls="--",
+            label="the same with the residents only (the papers)")
+    a1.set_ylabel("fatalities / year")
+    a1.legend(fontsize=8)
+    a1.set_title(plain_text(f"Collective ground risk by local clock hour — {label}"))
+    a2.bar(h, hourly["flights"], color="tab:blue", alpha=0.6, label="flights / year")
+    a2.set_ylabel("flights / year")
+    a2.set_xlabel("local clock hour")
+    b = a2.twinx()
+    b.plot(h, hourly["persons"], "k-", label="persons in the domain")
+    if hourly["persons_at_home"].notna().all():
+        b.plot(h, hourly["persons_at_home"], "g-o", ms=3, label="persons at home")
+    b.set_ylabel("persons")
+    b.set_ylim(bottom=0)
+    lines = a2.get_legend_handles_labels()
+    more = b.get_legend_handles_labels()
+    a2.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="lower right")
+    a2.set_xticks(range(0, 24, 2))
+    _save(fig, path)

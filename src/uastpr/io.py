@@ -138,21 +138,38 @@ def read_json(path):
 
 def write_raster(path, array: np.ndarray, grid, *, units: str, description: str, tags: dict | None = None) -> None:
     """Write a single-band float64 GeoTIFF on ``grid`` (in the grid's CRS), atomically."""
+    write_bands(path, np.asarray(array, dtype=np.float64)[None], grid, units=units, descriptions=[description],
+                tags=tags)
+
+
+def write_bands(path, arrays: np.ndarray, grid, *, units: str, descriptions, tags: dict | None = None) -> None:
+    """Write a float64 GeoTIFF of one band per ``arrays[b]`` (B × grid) on ``grid``, each band
+    named by ``descriptions[b]``, atomically."""
     import rasterio
 
-    arr = np.asarray(array, dtype=np.float64)
-    if arr.shape != grid.shape:
-        raise ValueError(f"array shape {arr.shape} does not match the grid {grid.shape}")
+    arr = np.asarray(arrays, dtype=np.float64)
+    if arr.ndim != 3 or arr.shape[1:] != grid.shape or len(descriptions) != arr.shape[0]:
+        raise ValueError(f"array shape {arr.shape} does not match {len(descriptions)} bands of the grid {grid.shape}")
     with atomic_path(path) as tmp:
         with rasterio.open(
-            tmp, "w", driver="GTiff", height=grid.nrows, width=grid.ncols, count=1, dtype="float64",
+            tmp, "w", driver="GTiff", height=grid.nrows, width=grid.ncols, count=arr.shape[0], dtype="float64",
             crs=grid.crs, transform=grid.transform, compress="deflate", predictor=3, tiled=True,
             blockxsize=256, blockysize=256,
         ) as dst:
-            dst.write(arr, 1)
+            dst.write(arr)
             dst.update_tags(units=units, **{k: str(v) for k, v in (tags or {}).items()})
-            dst.set_band_description(1, description)
-            dst.set_band_unit(1, units)
+            for b, d in enumerate(descriptions, start=1):
+                dst.set_band_description(b, d)
+                dst.set_band_unit(b, units)
+
+
+def read_bands(path, crs=None):
+    """Every band of a raster written by :func:`write_bands`: (B × rows × cols array, Grid, band names)."""
+    import rasterio
+
+    _, grid, _ = read_raster(path, crs)
+    with rasterio.open(path) as src:
+        return src.read().astype(np.float64), grid, list(src.descriptions)
 
 
 def read_raster(path, crs=None):

@@ -73,6 +73,15 @@ RULE_MEMORY: dict[str, MemoryModel] = {
     "plan_volume_aware": MemoryModel(1500, per_mcell=400),
     "simulate_volume_aware": _HE_PATH_JOB,
     "summarize_volume_aware": MemoryModel(1500, per_mcell=450),
+    # the residents, the period layers and the activity layers on the grid, the dasymetric
+    # method's 5 x 5 sub-cell area ids (int32) and one upsampled strip
+    "population_by_period": MemoryModel(1000, per_mcell=450),
+    # simulate_blom_chunk's, plus the period populations (cells x periods float64)
+    "simulate_time_of_day_blom_chunk": MemoryModel(1000, per_mcell=350, per_chunk_flight=0.005),
+    "summarize_time_of_day": MemoryModel(1500, per_mcell=300, per_flight=0.001),
+    # a He path job's, plus the period populations (cells x periods float64)
+    "reuse_time_of_day_runs": MemoryModel(800, per_mcell=300),
+    "summarize_time_of_day_paths": MemoryModel(1000),
 }
 
 

@@ -268,6 +268,7 @@ class KernelFlights(NamedTuple):
     wind_u_ms: np.ndarray        # wind at the reference height, east (m/s), unless drawn per run
     wind_v_ms: np.ndarray        # north
     modes: np.ndarray            # (n, _MODE_COLS) the descent modes of the flight's UA type (ua_modes)
+    pop_layer: np.ndarray        # int64, the column of ``pop_layers`` its runs meet; -1: the one population
 
 
 class KernelSegments(NamedTuple):
@@ -727,7 +728,7 @@ def _axis_weights(u, lo_edge, cell, n, sigma, out):
 
 
 @njit
-def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx, wy):
+def _spread_runs(model, grid, K, sums, population, runs, o, p_fatal, coef, w, g, touched, wx, wy):
     """The smoothed estimator's per-cell sums of one flight's K descended runs (columns
     ``o .. o+K-1`` of ``runs``, ``p_fatal`` from :func:`_score_runs`).
 
@@ -737,7 +738,8 @@ def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx
     replicate group's column (``g``: the column of run 0's group), ``W_kj`` the separable cell
     integrals (:func:`_axis_weights`).  The flight's ``log1p`` and sum terms are then added per
     cell touched, as in :func:`_simulate` (``coef`` = P(e|i)|A_i|/(|G| K_i), ``w`` the flight's
-    weight w_i).  ``touched`` (≥ K·``smooth_patch_cells``² or the cell count), ``wx``, ``wy``
+    weight w_i).  ``population``: persons per flat cell the flight meets.
+    ``touched`` (≥ K·``smooth_patch_cells``² or the cell count), ``wx``, ``wy``
     (≥ ``smooth_patch_cells``): scratch.  Returns (Σ X, Σ X²) with X_k = P(F_k)·Σ_j W_kj ρ_j.
     """
     nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
@@ -771,7 +773,7 @@ def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx
                             nt += 1
                         sums[c, _CELL_FLIGHT_PF] += v
                         sums[c, g] += ga * wx[b]
-                        dens += wy[a] * wx[b] * sums[c, _CELL_POP]
+                        dens += wy[a] * wx[b] * population[c]
             xk = pf * dens / area
             s_x += xk
             s_x2 += xk * xk
@@ -788,7 +790,7 @@ def _spread_runs(model, grid, K, sums, runs, o, p_fatal, coef, w, g, touched, wx
 
 
 @jit(parallel=True)
-def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smoothed=False):
+def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, pop_layers, smoothed=False):
     """Every run of every flight of ``flights``; per-flight results into ``out``, grid sums into
     ``cell_sums``.
 
@@ -798,7 +800,9 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
     ``cell_sums``: (n_blocks, nrows·ncols, ``_CELL_COLS``) per-thread cell tables, column
     ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry, the replicate groups from
     ``_CELL_GROUP`` on; the flights are split
-    into n_blocks contiguous blocks, one per table (see the module docstring).  ``smoothed``:
+    into n_blocks contiguous blocks, one per table (see the module docstring).  ``pop_layers``:
+    (cells, J) the populations of the time of day (``docs/model.md`` §14), flight i's runs meeting
+    column ``flights.pop_layer[i]``, or the table's ``_CELL_POP`` where that is −1.  ``smoothed``:
     the grid sums and CGRf sums of the smoothed estimator (:func:`_spread_runs`) instead of the
     histogram's; the draws, ``n_outside``, ``sum_pf`` and the FN sums are the same.
     """
@@ -806,6 +810,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
     # array reached through a named tuple's attribute (numba/numba#5872); calls may take tuples
     K, weight, p_crash, planform = flights.n_runs, flights.weight, flights.p_crash, flights.planform_area_m2
     fids = flights.flight_id
+    layer = flights.pop_layer
     n_outside, sum_pf, sum_x, sum_x2, fn = out
     n = K.size
     n_blocks = cell_sums.shape[0]
@@ -842,7 +847,8 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
             for i in range(i0, i1):
                 Ki = K[i]
                 o = offs[i - i0]
-                nout, spf, sx, sx2 = _score_runs(model, grid, i, Ki, planform[i], population, runs, o, impact_cell,
+                pop_i = population if layer[i] < 0 else pop_layers[:, layer[i]]
+                nout, spf, sx, sx2 = _score_runs(model, grid, i, Ki, planform[i], pop_i, runs, o, impact_cell,
                                                  p_fatal, fn, terms, energy, pf_work)
                 n_outside[i] = nout
                 sum_pf[i] = spf
@@ -854,7 +860,8 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, smooth
                 wcoef = w * coef
                 g = _CELL_GROUP + _group_offset(seed, fids[i])
                 if smoothed:
-                    sum_x[i], sum_x2[i] = _spread_runs(model, grid, Ki, sums, runs, o, p_fatal, coef, w, g, touched_s,
+                    sum_x[i], sum_x2[i] = _spread_runs(model, grid, Ki, sums, pop_i, runs, o, p_fatal, coef, w, g,
+                                                       touched_s,
                                                        wx, wy)
                     for n_ in range(fn_max):
                         fn[i, n_] *= p_crash[i] / Ki
@@ -919,9 +926,25 @@ def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
             group_ir[g, c] = v
 
 
+def _population_layers(pop_layers, pop_layer, n: int, grid) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's (cells, J) population columns and each flight's column (−1: the one population)."""
+    if pop_layers is None:
+        if pop_layer is not None:
+            raise ValueError("pop_layer needs pop_layers")
+        return np.empty((grid.nrows * grid.ncols, 0)), np.full(n, -1, dtype=np.int64)
+    stack = np.asarray(pop_layers, dtype=np.float64)
+    if stack.ndim != 3 or stack.shape[1:] != grid.shape:
+        raise ValueError(f"pop_layers has shape {stack.shape}, expected (J, {grid.nrows}, {grid.ncols})")
+    layer = np.ascontiguousarray(pop_layer, dtype=np.int64)
+    if layer.shape != (n,) or (n and (layer.min() < 0 or layer.max() >= stack.shape[0])):
+        raise ValueError(f"pop_layer must be ({n},) indices into the {stack.shape[0]} pop_layers")
+    return np.ascontiguousarray(stack.reshape(stack.shape[0], -1).T), layer
+
+
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
                    seed: int, *, wind_u=None, wind_v=None, wind_hours_uv=None, threads: int = 1,
-                   progress_batches: int = 20, estimator: str = "histogram", modes=None) -> ChunkResult:
+                   progress_batches: int = 20, estimator: str = "histogram", modes=None, pop_layers=None,
+                   pop_layer=None) -> ChunkResult:
     """Simulate every run of a chunk of flights (or OD paths) and return its per-flight arrays and grids.
 
     Wind: per flight (``wind_u``, ``wind_v`` at 120 m, Blom) or, with ``wind_hours_uv`` (n×2),
@@ -929,6 +952,9 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     after each of ``progress_batches`` batches of flights.  ``estimator``: one of
     :data:`ESTIMATORS` (``simulation.estimator``, docs/model.md §6.7); the runs drawn are the same.
     ``modes``: each flight's descent modes (:func:`ua_modes`, (n, ``_MODE_COLS``)); None: ballistic.
+    ``pop_layers`` (J, rows, cols) and ``pop_layer`` (n,): the populations of the time of day
+    (``docs/model.md`` §14), flight i's runs scored against ``pop_layers[pop_layer[i]]`` instead of
+    ``population`` (which the IR does not use either way); None: every flight meets ``population``.
     """
     if estimator not in ESTIMATORS:
         raise ValueError(f"estimator '{estimator}' is not one of {', '.join(ESTIMATORS)}")
@@ -956,8 +982,9 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     modes = np.zeros((n, _MODE_COLS)) if modes is None else np.ascontiguousarray(modes, dtype=np.float64)
     if modes.shape != (n, _MODE_COLS):
         raise ValueError(f"modes has shape {modes.shape}, expected ({n}, {_MODE_COLS})")
+    layers, layer = _population_layers(pop_layers, pop_layer, n, grid)
     flights = KernelFlights(flight_id, weight, profiles.seg_start, profiles.seg_end, T, K, p_crash,
-                            np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv, modes)
+                            np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv, modes, layer)
     blocks = max(1, int(threads))
     cell_sums = np.empty((blocks, grid.nrows * grid.ncols, _CELL_COLS))
     _init_tables(cell_sums, np.ascontiguousarray(population, dtype=np.float64).ravel())
@@ -977,7 +1004,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     for lo in range(0, n, step):  # batches only for progress reports; each flight's result is unchanged
         sl = slice(lo, min(lo + step, n))
         _simulate(model, np.uint64(seed), KernelFlights(*(a[sl] for a in flights)), segments, wind, kgrid,
-                  KernelOut(*(a[sl] for a in out)), cell_sums, smoothed)
+                  KernelOut(*(a[sl] for a in out)), cell_sums, layers, smoothed)
         done += int(K[sl].sum())
         el = time.perf_counter() - start
         rate = done / el if el > 0 else float("nan")
@@ -1028,7 +1055,7 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
                             np.array([float(planform_area)]), np.array([float(wind_uv[0] * f)]),
                             np.array([float(wind_uv[1] * f)]),
                             (np.zeros(_MODE_COLS) if modes is None else np.asarray(modes, dtype=np.float64))
-                            .reshape(1, _MODE_COLS))
+                            .reshape(1, _MODE_COLS), np.full(1, -1, dtype=np.int64))
     model = _kernel_model(params)
     runs = np.empty((_RUN_ROWS, K))
     impact_cell = np.empty(K, dtype=np.int64)

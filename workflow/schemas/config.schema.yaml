@@ -687,6 +687,13 @@ properties:
             type: number
             minimum: 0
             default: 2.2
+      hourly_profile:
+        description: "Share of the day's flights in each local clock hour 0-23 (time_of_day.timezone), 24 shares summing to 1; null is flat, every hour alike (the papers' flights: a wind hour drawn uniformly from the record). Used by the time_of_day target (docs/model.md §14): each flight's wind hour is drawn from the record's hours of its clock hour, with the same random number as the papers' draw; the papers' own targets keep their flights."
+        type: [array, "null"]
+        minItems: 24
+        maxItems: 24
+        items: {type: number, minimum: 0, description: share of the day's flights in the hour, default: 0.0416667}
+        default: null
       he:
         description: He 2022 Step 0.
         type: object
@@ -918,6 +925,100 @@ properties:
         type: integer
         minimum: 1
         default: 200
+  time_of_day:
+    description: "Risk by time of day (target: snakemake time_of_day; not part of the default target; docs/model.md §14): the Blom scenario's flights, each at a clock hour (demand.hourly_profile), their crash runs scored against the population of their period; He's ratios and the operator's routes from their stored runs, each run at the clock hour of its wind hour. Results in results/<scenario>/time_of_day/."
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      timezone:
+        description: IANA time zone of the clock hours (the wind record's UTC stamps are converted to it, summer time included).
+        type: string
+        pattern: "^[A-Za-z][A-Za-z0-9_+-]*(/[A-Za-z0-9_+-]+)*$"
+        default: Europe/Amsterdam
+      periods:
+        description: "The periods of the day and their clock hours 0-23 (local); every hour in exactly one period. Each period has one population raster."
+        type: object
+        minProperties: 1
+        propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]{0,31}$"}
+        additionalProperties:
+          type: array
+          items: {type: integer, minimum: 0, maximum: 23, description: a clock hour, default: 0}
+          description: the period's clock hours
+          default: []
+        default:
+          night: [0, 1, 2, 3, 4, 5, 6]
+          morning: [7, 8, 9]
+          midday: [10, 11, 12, 13]
+          afternoon: [14, 15, 16, 17]
+          evening: [18, 19, 20, 21, 22, 23]
+      population:
+        description: Where the population of each period comes from.
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          source:
+            description: "model: the residents moved by the hourly location shares (keys under model); rasters: one population GeoTIFF per period (key rasters)."
+            type: string
+            enum: [model, rasters]
+            default: model
+          rasters:
+            description: "source rasters: one GeoTIFF (persons per pixel) per period, all on one grid (CRS, transform, size), each regridded to the analysis grid conserving its in-extent total."
+            type: object
+            propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]{0,31}$"}
+            additionalProperties: {type: string, description: path of the period's population GeoTIFF, default: ""}
+            default: {}
+          model:
+            description: "source model (docs/model.md §14): at each clock hour a group's share of the residents' total is placed on its layer; the shares of an hour sum to 1, so the total is the residents' at every hour."
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              location_shares:
+                description: "CSV with a column hour (0-23, once each) and the location columns the groups sum (default: the NHAPS hourly location shares as the SEEDPOD tool ships them, US 1992-94; no Dutch hourly table is open)."
+                type: string
+                default: resources/delft/daytime/nhaps_hourly_location_fractions.csv
+              areas_path:
+                description: "Census of areas (GeoJSON/GeoPackage in scenario.crs or with its CRS) holding the activity columns that the groups' layers name (default: CBS 2024 wijken, establishments per sector)."
+                type: string
+                default: resources/delft/daytime/cbs_wijk_2024_delft_region.geojson
+              residential_landuse_path:
+                description: "Polygons of residential land use (default: OpenStreetMap landuse=residential around Delft); an activity layer is the built-up land (census.landcover_path's built-up class) outside them."
+                type: string
+                default: resources/delft/daytime/osm_landuse_residential_delft_box.gpkg
+              built_up_class:
+                description: The land-cover class of built-up land (ESA WorldCover 50) in census.landcover_path, on which the activity layers lie.
+                type: integer
+                default: 50
+              groups:
+                description: "Location groups: the table columns each sums and the layer it is placed on (residents: where people live; else a column of areas_path, spread over each area's non-residential built-up land). Defaults: home on the residents; work (offices, factories, other indoor) on all establishments; education (schools, public buildings) on the public-sector/education/care establishments; shops (stores, bars, restaurants) on the trade-and-hospitality establishments; people in transit or outdoors stay with the residents (a stated assumption: they are near where they live and counted once)."
+                type: object
+                minProperties: 1
+                propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]{0,31}$"}
+                additionalProperties:
+                  type: object
+                  additionalProperties: false
+                  required: [columns, place]
+                  description: one location group
+                  default: {}
+                  properties:
+                    columns:
+                      type: array
+                      minItems: 1
+                      items: {type: string, description: a column of location_shares, default: residence_indoors}
+                      description: columns of location_shares that the group sums
+                      default: []
+                    place:
+                      type: string
+                      description: "residents, or a column of areas_path"
+                      default: residents
+                default:
+                  home: {columns: [residence_indoors, residence_outdoors], place: residents}
+                  work: {columns: [office_factory, other_indoor], place: aantal_bedrijfsvestigingen}
+                  education: {columns: [school_public_bldg], place: aantal_bedrijven_overheid_onderwijs_en_zorg}
+                  shops: {columns: [mall_store, bar_restaurant], place: aantal_bedrijven_handel_en_horeca}
+                  transit: {columns: [inside_vehicle, near_vehicle, other_outdoor], place: residents}
   experiment:
     description: "A sweep of your own (a config/experiments/*.yaml file sets it): its variants are every combination of the values in 'vary', each the He scenario at demand.he.volume_sweep_ratio and the base volume with those parameters. Results go to results/<scenario>/<name>/<variant>/, one directory per variant named by its parameters (Paramspace, e.g. shelter~0.8_failure_rate_per_h~3.42e-05). Target: snakemake experiment. Empty name: no experiment."
     type: object

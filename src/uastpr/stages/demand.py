@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import logging
 
+import numpy as np
 import pandas as pd
 
+from .. import time_of_day as tod
 from ..demand import blom_flight_count, he_destinations, residents_within, sample_blom_flights
 from ..io import read_raster, read_service_areas, write_json, write_table
 
@@ -14,12 +16,19 @@ log = logging.getLogger(__name__)
 
 
 def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m: float, blom: dict, ua_types,
-                       cutoff_ms: float) -> None:
+                       cutoff_ms: float, schedule: dict | None = None) -> None:
     """One row per Blom flight (``outputs["flights"]``) and a summary (``outputs["summary"]``:
     N and how it was set, flights per UA type and per hub, unserved flights).  ``hubs_xy``:
-    [[x, y], …]; each destination is flown from its nearest hub."""
+    [[x, y], …]; each destination is flown from its nearest hub.  ``schedule`` (the time-of-day
+    target): ``hourly_profile``, ``timezone`` and ``periods``; each flight's wind hour is then
+    drawn by the profile (:func:`uastpr.time_of_day.hour_weights`, the same random number) and
+    the table gains its local ``clock_hour`` and the index of its ``period``."""
     population, grid, _ = read_raster(inputs["population"])
     wind_table = pd.read_parquet(inputs["wind"])
+    weights = clock = None
+    if schedule is not None:
+        clock = tod.clock_hours(wind_table["time_utc"], schedule["timezone"])
+        weights = tod.hour_weights(clock, schedule["hourly_profile"])
     hub_xy = hubs_xy[0] if len(hubs_xy) == 1 else hubs_xy
     sh = read_service_areas(inputs, grid)
     residents = residents_within(population, grid, hub_xy, service_radius_m, sh)
@@ -27,7 +36,10 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m:
                           blom["n_flights"], sh)
     flights = sample_blom_flights(population, grid, hub_xy, service_radius_m, n,
                                   (blom["payload_min_kg"], blom["payload_max_kg"]), ua_types, wind_table,
-                                  cutoff_ms, seed, service_hub=sh)
+                                  cutoff_ms, seed, service_hub=sh, hour_weights=weights)
+    if clock is not None:
+        flights["clock_hour"] = clock[flights["wind_hour"].to_numpy()].astype(np.int8)
+        flights["period"] = tod.period_of_hour(schedule["periods"])[flights["clock_hour"].to_numpy()].astype(np.int8)
     by_type = flights["ua_name"].value_counts().reindex([t["name"] for t in ua_types], fill_value=0)
     summary = {
         "residents_within_radius": residents,
@@ -41,6 +53,10 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m:
         "mean_distance_m": float(flights["distance_m"].mean()) if n else None,
         "mean_payload_kg": float(flights["payload_kg"].mean()) if n else None,
     }
+    if clock is not None:
+        names = tod.period_names(schedule["periods"])
+        summary["flights_by_clock_hour"] = np.bincount(flights["clock_hour"], minlength=tod.HOURS).tolist()
+        summary["flights_by_period"] = dict(zip(names, np.bincount(flights["period"], minlength=len(names)).tolist()))
     log.info("Blom demand: %d flights (%s); by type %s; %d unserved", n, summary["n_flights_source"],
              summary["flights_by_ua_type"], summary["n_unserved"])
     write_table(flights, outputs["flights"])

@@ -24,7 +24,7 @@ import pandas as pd
 from .. import store
 from ..demand import eligible_hours, he_ua_type
 from ..estimator import LINE_ARRAYS, RUN_ARRAYS, PathEstimator, failure_times, track_lines
-from ..io import read_raster
+from ..io import read_bands, read_raster
 from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
 from ..profile import build_profiles, build_straight_profiles
@@ -78,6 +78,14 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     f = flights.iloc[sl]
     f = f[f["served"]]
     pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
+    layers = layer = None
+    if inputs.get("periods"):  # the time-of-day target: each flight meets its period's population
+        layers, _, names = read_bands(inputs["periods"], grid.crs)
+        log.info("chunk %d: the populations of the periods %s (%s persons)", chunk, names,
+                 ", ".join(f"{a.sum():.0f}" for a in layers))
+        for j in range(len(layers)):  # in place: one copy of the periods' grids in memory
+            layers[j] = population_at_risk(layers[j], grid, cfg["model"]["shelter"], inputs.get("shelter"))
+        layer = f["period"].to_numpy(dtype=np.int64)
     ua = cfg["ua_types"]
     t = f["ua_type"].to_numpy()
     # each flight from its hub (demand tables of several hubs; an older table: the scenario's hub)
@@ -89,7 +97,8 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
              threads, cfg["simulation"]["estimator"])
     res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(len(f)), frontal, planform, pop, grid, _model(cfg),
                          cfg["seed"], wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
-                         threads=threads, estimator=cfg["simulation"]["estimator"], modes=ua_modes(ua, t))
+                         threads=threads, estimator=cfg["simulation"]["estimator"], modes=ua_modes(ua, t),
+                         pop_layers=layers, pop_layer=layer)
     log.info("chunk %d: %d runs in %.1f s (%.2f M runs/s)", chunk, res.runs_done, res.seconds,
              res.runs_done / max(res.seconds, 1e-9) / 1e6)
     store.write_chunk(res, outputs["store"], grid, extra={"ua_type": t.astype(np.int8)},
@@ -184,29 +193,38 @@ def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
     so a ``wind.shear_exponent`` variant changes both; with the exponent the table was built
     with, the hours equal the table's ``u120_ms``, ``v120_ms`` exactly.
     """
+    return he_wind_rows(wind, wind_cfg)[1]
+
+
+def he_wind_rows(wind: pd.DataFrame, wind_cfg: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of the wind table that a He run may draw, and their (u, v) of :func:`he_wind_hours`
+    (a run's draw picks its hour among these, in this order)."""
     s120 = to_reference_height(wind["speed10_ms"].to_numpy(), wind_cfg["measurement_height_m"],
                                wind_cfg["shear_exponent"])
     u, v = direction_to_uv(s120, wind["dd_grid_deg"].to_numpy())
     table = pd.DataFrame({"speed120_ms": s120, "u120_ms": u, "v120_ms": v,
                           "above_cutoff": s120 > wind_cfg["cutoff_speed_ms"]})
-    return table[["u120_ms", "v120_ms"]].to_numpy()[eligible_hours(table, None)]
+    rows = eligible_hours(table, None)
+    return rows, table[["u120_ms", "v120_ms"]].to_numpy()[rows]
 
 
-def run_estimator(per_path: dict, population, grid, cfg: dict) -> PathEstimator:
+def run_estimator(per_path: dict, population, grid, cfg: dict, populations=None) -> PathEstimator:
     """The estimator core (:class:`uastpr.estimator.PathEstimator`, ``simulation.path_estimator``)
-    for the paths of ``per_path`` with the model of ``cfg``; runs are then added block by block."""
+    for the paths of ``per_path`` with the model of ``cfg``; runs are then added block by block.
+    ``populations``: the periods' populations of the time of day (``docs/model.md`` §14)."""
     return PathEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
                          per_path["planform_m2"], population, grid,
                          **estimator_model(cfg["model"]), fn_max=cfg["simulation"]["fn_max"],
                          flight_id=per_path["flight_id"], seed=cfg["seed"],
-                         estimator=cfg["simulation"]["path_estimator"], piece_m=cfg["simulation"]["track_piece_m"])
+                         estimator=cfg["simulation"]["path_estimator"], piece_m=cfg["simulation"]["track_piece_m"],
+                         populations=populations)
 
 
 def chunk_result(est: PathEstimator, per_path: dict) -> ChunkResult:
     """The :class:`ChunkResult` of a :class:`uastpr.estimator.PathEstimator` that has every run."""
     return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
                        n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0,
-                       **est.result())
+                       **{k: v for k, v in est.result().items() if not k.endswith("_by_layer")})
 
 
 def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
