@@ -26,7 +26,7 @@ from .reuse import REUSABLE_MODEL_KEYS
 REUSABLE = tuple(f"model.{k}" for k in REUSABLE_MODEL_KEYS)
 #: Folders the rules write under results/<scenario>/ (tests/test_names.py reads them from the rules).
 RESERVED_NAMES = ("inputs", "figures", "blom2021", "he2022", "experiment", "mitigations", "operation", "convergence",
-                  "map")
+                  "map", "time_of_day")
 #: Model keys a He simulation does not read (its runs per path come from
 #: ``simulation.he_runs_per_second``): varying them would give identical variants.
 UNUSED_BY_HE = {"model.runs_per_second": "simulation.he_runs_per_second sets the runs of a He path",

@@ -940,7 +940,7 @@ properties:
         description: "The periods of the day and their clock hours 0-23 (local); every hour in exactly one period. Each period has one population raster."
         type: object
         minProperties: 1
-        propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]{0,31}$"}
+        propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"}
         additionalProperties:
           type: array
           items: {type: integer, minimum: 0, maximum: 23, description: a clock hour, default: 0}
@@ -966,7 +966,7 @@ properties:
           rasters:
             description: "source rasters: one GeoTIFF (persons per pixel) per period, all on one grid (CRS, transform, size), each regridded to the analysis grid conserving its in-extent total."
             type: object
-            propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]{0,31}$"}
+            propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"}
             additionalProperties: {type: string, description: path of the period's population GeoTIFF, default: ""}
             default: {}
           model:
@@ -995,7 +995,7 @@ properties:
                 description: "Location groups: the table columns each sums and the layer it is placed on (residents: where people live; else a column of areas_path, spread over each area's non-residential built-up land). Defaults: home on the residents; work (offices, factories, other indoor) on all establishments; education (schools, public buildings) on the public-sector/education/care establishments; shops (stores, bars, restaurants) on the trade-and-hospitality establishments; people in transit or outdoors stay with the residents (a stated assumption: they are near where they live and counted once)."
                 type: object
                 minProperties: 1
-                propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]{0,31}$"}
+                propertyNames: {pattern: "^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"}
                 additionalProperties:
                   type: object
                   additionalProperties: false
