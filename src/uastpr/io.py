@@ -164,11 +164,12 @@ def write_bands(path, arrays: np.ndarray, grid, *, units: str, descriptions, tag
 
 
 def read_bands(path, crs=None):
-    """Every band of a raster written by :func:`write_bands`: (B × rows × cols array, Grid, band names)."""
+    """Every band of a raster written by :func:`write_bands`: (B × rows × cols array, Grid, band
+    names), with the checks of :func:`read_raster`."""
     import rasterio
 
-    _, grid, _ = read_raster(path, crs)
     with rasterio.open(path) as src:
+        grid = _raster_grid(src, path, crs)
         return src.read().astype(np.float64), grid, list(src.descriptions)
 
 
@@ -178,28 +179,34 @@ def read_raster(path, crs=None):
     The grid carries the raster's CRS, which must be a projected CRS in metres; with ``crs``
     (the analysis CRS) given, the raster must be in it."""
     import rasterio
+
+    with rasterio.open(path) as src:
+        grid = _raster_grid(src, path, crs)
+        return src.read(1).astype(np.float64), grid, src.tags()
+
+
+def _raster_grid(src, path, crs):
+    """The :class:`uastpr.grid.Grid` of the open raster ``src``: a projected CRS in metres (``crs``,
+    if given), north up, square cells."""
     from pyproj import CRS as PCRS
 
     from .grid import Grid, normalize_crs
 
-    with rasterio.open(path) as src:
-        if src.crs is None:
-            raise ValueError(f"{path}: the raster has no CRS; expected the analysis CRS "
-                             f"({crs or 'a projected CRS in metres'})")
-        epsg = src.crs.to_epsg()
-        try:
-            file_crs = normalize_crs(f"EPSG:{epsg}" if epsg else src.crs.to_wkt())
-        except ValueError as exc:  # not a projected CRS in metres (grid.crs_problem says why)
-            raise ValueError(f"{path}: {exc}") from None
-        if crs is not None and not PCRS.from_user_input(file_crs).equals(PCRS.from_user_input(crs)):
-            raise ValueError(f"{path}: expected a raster in the analysis CRS {crs}, got {file_crs}")
-        t = src.transform
-        if t.b != 0 or t.d != 0 or t.a != -t.e:
-            raise ValueError(f"{path}: expected a north-up raster with square cells, got transform {t}")
-        arr = src.read(1).astype(np.float64)
-        b = src.bounds
-        grid = Grid(b.left, b.bottom, b.right, b.top, t.a, file_crs)
-        return arr, grid, src.tags()
+    if src.crs is None:
+        raise ValueError(f"{path}: the raster has no CRS; expected the analysis CRS "
+                         f"({crs or 'a projected CRS in metres'})")
+    epsg = src.crs.to_epsg()
+    try:
+        file_crs = normalize_crs(f"EPSG:{epsg}" if epsg else src.crs.to_wkt())
+    except ValueError as exc:  # not a projected CRS in metres (grid.crs_problem says why)
+        raise ValueError(f"{path}: {exc}") from None
+    if crs is not None and not PCRS.from_user_input(file_crs).equals(PCRS.from_user_input(crs)):
+        raise ValueError(f"{path}: expected a raster in the analysis CRS {crs}, got {file_crs}")
+    t = src.transform
+    if t.b != 0 or t.d != 0 or t.a != -t.e:
+        raise ValueError(f"{path}: expected a north-up raster with square cells, got transform {t}")
+    b = src.bounds
+    return Grid(b.left, b.bottom, b.right, b.top, t.a, file_crs)
 
 
 def write_csv(df, path, float_format: str | None = None) -> None:

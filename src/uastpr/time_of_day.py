@@ -276,7 +276,7 @@ def grid_key(path) -> tuple:
         return (ds.crs.to_wkt() if ds.crs else None, tuple(ds.transform)[:6], (ds.height, ds.width))
 
 
-def raster_population(paths: Mapping[str, str], grid, repo: Path | None = None) -> tuple[np.ndarray, dict]:
+def raster_population(paths: Mapping[str, str], grid) -> tuple[np.ndarray, dict]:
     """(P, rows, cols) persons per cell from one population GeoTIFF per period, each regridded
     to the analysis grid conserving its in-extent total (:func:`uastpr.census_raster.rasterize_population_raster`);
     the totals read per period."""
@@ -284,8 +284,7 @@ def raster_population(paths: Mapping[str, str], grid, repo: Path | None = None) 
 
     out, info = [], {}
     for name, p in paths.items():
-        path = Path(p) if repo is None or Path(p).is_absolute() else Path(repo) / p
-        a, totals = rasterize_population_raster(path, grid)
+        a, totals = rasterize_population_raster(Path(p), grid)
         out.append(a)
         info[name] = {"path": str(p), **totals, "on_grid": float(a.sum())}
     return np.stack(out), info

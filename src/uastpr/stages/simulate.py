@@ -161,7 +161,7 @@ def simulate_paths(flown, per_path: dict, pop, grid, hours, cfg: dict, out_path,
                 for name, f in files.items():
                     f.append(block[name])
                 est.add_stored(block)
-        res = chunk_result(est, per_path)
+        res = chunk_result(est.result(), per_path)
         res.seconds = time.perf_counter() - start
         log.info("%s: %d paths, %d runs in %.1f s", attrs, len(flown), res.runs_done, res.seconds)
         store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
@@ -220,18 +220,19 @@ def run_estimator(per_path: dict, population, grid, cfg: dict, populations=None)
                          populations=populations)
 
 
-def chunk_result(est: PathEstimator, per_path: dict) -> ChunkResult:
-    """The :class:`ChunkResult` of a :class:`uastpr.estimator.PathEstimator` that has every run."""
+def chunk_result(result: dict, per_path: dict) -> ChunkResult:
+    """The :class:`ChunkResult` of :meth:`uastpr.estimator.PathEstimator.result` (every run added)
+    for the paths of ``per_path``; the time of day's per-period arrays are left to the caller."""
     return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
                        n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0,
-                       **{k: v for k, v in est.result().items() if not k.endswith("_by_layer")})
+                       **{k: v for k, v in result.items() if not k.endswith("_by_layer")})
 
 
 def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
     """A :class:`ChunkResult` from stored runs (:mod:`uastpr.reuse`) with the model of ``cfg``."""
     est = run_estimator(per_path, population, grid, cfg)
     est.add_stored(per_run)
-    return chunk_result(est, per_path)
+    return chunk_result(est.result(), per_path)
 
 
 def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, shelter_path=None) -> None:
@@ -248,7 +249,7 @@ def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, sh
     total = runs["run_path"].shape[0]
     for lo in range(0, total, HE_BLOCK_RUNS):
         est.add_stored(runs, lo, lo + HE_BLOCK_RUNS)
-    res = chunk_result(est, per_path)
+    res = chunk_result(est.result(), per_path)
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
                       attrs={"kind": "he2022-reused", "base": str(base_store), "estimator": est.estimator,
                              "track_piece_m": est.piece_m, **attrs})

@@ -184,8 +184,8 @@ def reuse_time_of_day_runs(inputs, outputs, *, cfg: dict) -> None:
         hour = tod.run_wind_hours(cfg["seed"], fids[path], np.arange(lo, hi) - start[path], rows.size)
         est.add_stored(runs, lo, hi, run_layer=period[rows[hour]],
                        run_weight=None if weights is None else weights[hour])
-    res = chunk_result(est, per_path)
     by = est.result()
+    res = chunk_result(by, per_path)
     extra = {k: per_path[k] for k in ("ua_type", "planform_m2")}
     for j, name in enumerate(names):
         extra[f"period_{name}_cgrf"] = by["cgrf_by_layer"][:, j]
