@@ -129,9 +129,9 @@ def _merge_spread(acc, v: np.ndarray):
 
 def t95(df: int) -> float:
     """The 97.5 % quantile of Student's t with ``df`` degrees of freedom (a two-sided 95 % interval)."""
-    from scipy.stats import t
+    from scipy.special import stdtrit  # scipy.stats.t.ppf's own function, without importing scipy.stats
 
-    return float(t.ppf(0.975, df))
+    return float(stdtrit(df, 0.975))
 
 
 def jackknife(stat, group_ir: np.ndarray) -> dict:
@@ -199,12 +199,12 @@ def p_above(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int) -> np.nd
     """Per cell, the probability that the cell's estimate lies above ``level``: Student's t with
     ``df`` degrees of freedom at (IR_j − level)/SE_j, SE_j = (1 − IR_j)·√var_sum_j (the IR's
     derivative in the sum form); a cell with no variance is above or not, 1 or 0."""
-    from scipy.stats import t
+    from scipy.special import stdtr  # scipy.stats.t.cdf's own function
 
     se = (1.0 - ir) * np.sqrt(var_sum)
     out = (ir > level).astype(float)
     pos = se > 0
-    out[pos] = t.cdf((ir[pos] - level) / se[pos], df)
+    out[pos] = stdtr(df, (ir[pos] - level) / se[pos])
     return out
 
 
@@ -223,14 +223,15 @@ def kernel_correlation(sigma_m: float, cell_m: float) -> dict:
     in closed form the second difference c(d) = Ψ((d+1)h) − 2Ψ(dh) + Ψ((d−1)h) of
     Ψ(t) = tΦ(t/s) + sφ(t/s), s = σ√2.  Returns {Δ: ρ} over the offsets of one half-plane
     (Δr > 0, or Δr = 0 and Δc > 0) with ρ ≥ :data:`RHO_MIN`; empty for σ = 0 (the histogram)."""
-    from scipy.stats import norm
+    from scipy.special import ndtr  # Φ, as scipy.stats.norm.cdf computes it (importing scipy.stats costs ~0.6 s a job)
 
     if sigma_m <= 0.0:
         return {}
     s = sigma_m * math.sqrt(2.0)
 
     def psi(t):
-        return t * norm.cdf(t / s) + s * norm.pdf(t / s)
+        z = np.float64(t / s)
+        return t * ndtr(z) + s * (np.exp(-z ** 2 / 2.0) / np.sqrt(2.0 * np.pi))  # φ as scipy.stats.norm.pdf
 
     def c(d):
         return psi((d + 1) * cell_m) - 2.0 * psi(d * cell_m) + psi((d - 1) * cell_m)
