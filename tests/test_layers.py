@@ -144,3 +144,22 @@ def test_a_long_module_says_why_it_is_one():
         if len(text.splitlines()) > LONG_MODULE_LINES and "over 600 lines, on purpose:" not in doc:
             unexplained.append(f"{name} ({len(text.splitlines())} lines)")
     assert not unexplained, f"modules over {LONG_MODULE_LINES} lines without a reason at their top: {unexplained}"
+
+
+#: Libraries a stage module must not import when it is loaded (each costs 0.5–1 s of every job,
+#: issue 26): the functions that draw or fit import them themselves.
+HEAVY = ("matplotlib", "scipy.stats", "scipy.signal", "bokeh")
+
+
+def test_no_stage_module_loads_a_plotting_or_statistics_library_at_import():
+    import subprocess
+    import sys
+
+    stages = sorted(name.rpartition(".")[2] for name in MODULES if name.startswith("uastpr.stages."))
+    assert len(stages) >= 10
+    code = ("import sys, importlib\n"
+            f"for s in {stages!r}:\n"
+            "    importlib.import_module('uastpr.stages.' + s)\n"
+            f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
+    assert out.stdout.strip() == "[]", out.stdout

@@ -27,7 +27,6 @@ import datetime as dt
 import math
 
 import numpy as np
-from scipy.signal import lfilter
 
 from . import CRS
 
@@ -183,6 +182,8 @@ KNMI_HEADER = """\
 
 def _ar1(rng: np.random.Generator, n: int, phi: float) -> np.ndarray:
     """Stationary Gaussian AR(1) with unit variance and lag-1 correlation ``phi``."""
+    from scipy.signal import lfilter  # here: ~1 s to import, which a real city's input jobs need not pay
+
     e = rng.standard_normal(n) * math.sqrt(1 - phi * phi)
     e[0] = rng.standard_normal()
     return lfilter([1.0], [1.0, -phi], e)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 
-from .. import figures_risk as fr
 from ..convergence import convergence_table
 from ..io import read_json, write_csv
 
@@ -33,6 +32,7 @@ def summarize_convergence(inputs, outputs, *, blom_runs: list, he_runs: list, ra
     ``inputs["blom"]`` one file per ``blom_runs`` value, ``inputs["he"]`` one per (``he_runs``
     value, ratio), ratios inner, ``inputs["he_histogram"]`` the same for ``he_histogram_runs``
     (the histogram estimator)."""
+    from .. import figures_risk as fr
     blom = {float(r): read_json(f) for r, f in zip(blom_runs, inputs["blom"], strict=True)}
     he = _he_results(inputs["he"], he_runs, ratios)
     hist = _he_results(inputs.get("he_histogram", []), list(he_histogram_runs), ratios) if he_histogram_runs else {}

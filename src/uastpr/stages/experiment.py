@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import logging
 
-from .. import figures_risk as fr
 from ..experiment import summary_table
 from ..io import read_json, write_csv
 from .indicators import reduce_simulation
@@ -42,6 +41,7 @@ def reduce_experiment_variant(inputs, outputs, *, cfg: dict, service_radius_m: f
 def summarize_experiment(inputs, outputs, *, experiment: dict, points: list[dict], names: list[str], reuse: bool,
                          label: str) -> None:
     """One row per variant (``outputs["table"]``) and the summary figure (``outputs["figure"]``)."""
+    from .. import figures_risk as fr
     table = summary_table(points, names, [read_json(f) for f in inputs["indicators"]], reused=reuse, label=label)
     write_csv(table, outputs["table"])
     log.info("\n%s", table.to_string(index=False))

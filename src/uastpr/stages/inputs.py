@@ -11,7 +11,6 @@ from .. import census as cen
 from ..census_raster import rasterize_population_raster
 from ..census_sources import SOURCES, SUPPLEMENT_READER, supplement_column
 from ..dasymetric import dasymetric_population, landcover_densities
-from ..figures import population_map, wind_rose, wind_speed_distribution
 from ..grid import DEFAULT_CRS, Grid, meridian_convergence_deg
 from ..io import read_raster, write_json, write_raster, write_table
 from ..synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
@@ -174,6 +173,7 @@ def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = DE
 def plot_population_map(inputs, outputs, *, hub_xy, service_radius_m: float, he_radius_m: float,
                         square_side_m: float, label: str) -> None:
     """Population density with the hub, the service circles and the He square (Blom Fig 1)."""
+    from ..figures import population_map
     pop, grid, _ = read_raster(inputs["raster"])
     population_map(pop, grid, hub_xy, outputs["figure"], label=label, radii_m=(service_radius_m, he_radius_m),
                    square_side_m=square_side_m)
@@ -181,6 +181,7 @@ def plot_population_map(inputs, outputs, *, hub_xy, service_radius_m: float, he_
 
 def plot_wind(inputs, outputs, *, label: str, cutoff_ms: float) -> None:
     """Wind speed distribution at 120 m with the cut-off, and the wind rose (Blom Figs 2, 3)."""
+    from ..figures import wind_rose, wind_speed_distribution
     table = pd.read_parquet(inputs["table"])
     wind_speed_distribution(table, outputs["speed"], label=label, cutoff_ms=cutoff_ms)
     wind_rose(table, outputs["rose"], label=label)

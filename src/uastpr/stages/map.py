@@ -22,7 +22,6 @@ import pandas as pd
 
 from .. import route_profile, store, webmap
 from ..demand import he_ua_type
-from ..figures_routes import route_profiles_figure
 from ..io import read_raster, write_csv
 from ..paths_io import polylines, read_paths
 from ..plan import ratio_from_tag
@@ -171,6 +170,7 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
 def plot_route_profiles(inputs, outputs, *, ratio: str, label: str) -> None:
     """The small-multiples figure ``outputs["figure"]`` of one ratio's route profiles (``table``),
     the routes ordered by their share of the annual CGR (``routes``, routes.geojson)."""
+    from ..figures_routes import route_profiles_figure
     table = pd.read_csv(inputs["table"])
     fc = _read_geojson(inputs["routes"])
     share = {f["properties"]["route_id"]: f["properties"]["annual_cgr_share"] for f in fc["features"]}

@@ -10,7 +10,6 @@ import logging
 import numpy as np
 import pandas as pd
 
-from .. import figures_risk as fr
 from .. import mitigations as umit
 from ..io import read_json, read_raster, write_csv
 from ..profile import build_straight_profiles
@@ -60,6 +59,7 @@ def summarize_mitigations(inputs, outputs, *, variants: list[str], label: str, h
     figures: annual CGR and the area and residents above 1e-6 with their intervals
     (``outputs["figure"]``), the IR maps side by side (``outputs["ir_maps"]``) and the CGR per
     flight hour by UA type (``outputs["cgrfh"]``)."""
+    from .. import figures_risk as fr
     keys = [(s, v) for s in umit.SCENARIOS for v in variants]
     indicators = {k: read_json(f) for k, f in zip(keys, inputs["indicators"])}
     table = umit.summary_table(indicators, variants)
