@@ -7,6 +7,8 @@ experiment machinery in turn; nothing here imports the rest of the package.
 
 from __future__ import annotations
 
+import copy
+import functools
 from pathlib import Path
 
 import yaml
@@ -15,6 +17,17 @@ SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "co
 
 
 def load_schema(path: Path | str = SCHEMA_PATH) -> dict:
-    """The schema as a dict (YAML)."""
+    """The schema as a dict (YAML): a copy of its one parse in this process (by file, size and
+    time of change), so that the caller may change it."""
+    p = Path(path).resolve()
+    st = p.stat()
+    return copy.deepcopy(_parse(p, st.st_size, st.st_mtime_ns))
+
+
+@functools.lru_cache(maxsize=4)
+def _parse(path: Path, size: int, mtime_ns: int) -> dict:
+    """The schema file parsed, with libyaml's loader where PyYAML has it (the same dict as
+    ``yaml.safe_load``; 20 ms instead of 160 ms, paid by every job and every config check)."""
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     with open(path) as fh:
-        return yaml.safe_load(fh)
+        return yaml.load(fh, Loader=loader)
