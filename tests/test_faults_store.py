@@ -18,7 +18,9 @@ from uastpr.grid import Grid
 from uastpr.simulate import ChunkResult
 
 QUICK = REPO / "config" / "quick.yaml"
-GRID = Grid(0.0, 0.0, 3000.0, 3000.0, 5.0)     # 600 x 600 cells: 3 x 3 grid chunks of 256
+C = store.GRID_CHUNK
+N = 12 * C // 5   # 2.4 C cells a side: 3 x 3 grid chunks
+GRID = Grid(0.0, 0.0, 5.0 * N, 5.0 * N, 5.0)
 
 
 def _result(n=50, ids=None) -> ChunkResult:
@@ -26,7 +28,7 @@ def _result(n=50, ids=None) -> ChunkResult:
     r = np.random.default_rng(5)
     log1m = np.zeros(GRID.shape)
     log1m[10:200, 20:100] = -r.uniform(1e-9, 1e-7, (190, 80))
-    log1m[300:400, 300:500] = -r.uniform(1e-9, 1e-7, (100, 200))
+    log1m[C + 44:C + 144, C + 44:C + 244] = -r.uniform(1e-9, 1e-7, (100, 200))
     return ChunkResult(flight_id=np.arange(n) if ids is None else ids, weight=np.ones(n),
                        duration_s=r.uniform(60, 600, n), p_crash=r.uniform(1e-6, 1e-4, n),
                        n_runs=np.full(n, 40), n_outside=np.zeros(n, dtype=np.int64), sum_pf=r.uniform(0, 40, n),

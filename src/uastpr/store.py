@@ -3,7 +3,7 @@
 A chunk store (Zarr v3 directory) holds per-flight arrays (``flight_id``, ``weight``,
 ``duration_s``, ``p_crash``, ``n_runs``, ``n_outside``, ``sum_pf``, ``cgrf``, ``cgrf_var``, ``fn``)
 and two grids on the analysis grid, ``log1m_ir`` = Σ_i w_i log1p(−R_I^i) and ``sum_ir`` =
-Σ_i w_i R_I^i, in 256×256 compressed chunks, and the replicate grids ``group_ir`` (one
+Σ_i w_i R_I^i, in 512×512 compressed chunks, and the replicate grids ``group_ir`` (one
 ``sum_ir`` per group of runs, ``uastpr.simulate.run_group``); all-zero chunks are not written, so sparse grids
 cost little.  Stores are written to a temporary directory and renamed into place only when
 complete, so a killed job leaves nothing a rerun could take for finished.
@@ -48,7 +48,7 @@ from . import __version__
 from .io import atomic_path
 
 PER_FLIGHT = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var")
-GRID_CHUNK = 256
+GRID_CHUNK = 512
 #: The codec of the per-run arrays (hundreds of MB a He simulation): LZ4 after a byte shuffle
 #: writes them in 60 % of the time of Zarr's default (Zstandard) at a 8 % smaller size
 #: (measured on He Experiment I's 1:0 store, 4.7 M runs).
