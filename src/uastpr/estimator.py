@@ -298,14 +298,16 @@ def run_group(seed: int, flight_id, k) -> np.ndarray:
 
 
 #: Columns of the estimator's cell table (one row a cell, so that a run's updates of a cell share
-#: its cache lines): the population density (persons/m²), the mark (p + 1 once path p touched
-#: the cell), the open path's Σ P(F), then the replicate groups' Σ w P(e)|A| P(F) / (|G| K).
+#: its cache lines): the population density (persons/m², copied in when a path first touches the
+#: cell, so that the pages of cells no run reaches are never written), the mark (p + 1 once path
+#: p touched the cell; 0 never), the open path's Σ P(F), then the replicate groups'
+#: Σ w P(e)|A| P(F) / (|G| K).
 _DENS, _MARK, _PATH_PF, _GROUP0 = 0, 1, 2, 3
 
 
 @njit
 def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ymax, csize, coef_g, tab,
-                   touched, nt, x_out, sums, scratch_c, scratch_f, layer, dens_layers):
+                   touched, nt, x_out, sums, scratch_c, scratch_f, layer, dens_layers, dens):
     """Add the runs of path ``p`` (``cell``, ``pf``, group ``g``, footprints ``lines`` used when
     ``track``) to the cell table ``tab`` (columns :data:`_DENS` …: the open path's per-cell
     Σ P(F), its cells listed in ``touched``, ``nt`` of them, and the replicate groups, ``coef_g``
@@ -313,7 +315,8 @@ def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ym
     sums into row p of ``sums`` (Σ X, Σ X², Σ P(F), runs outside the grid); ``piece_m``: the
     length of the pieces a footprint is cut into (:func:`_piece`).  ``layer``: per run, the
     column of ``dens_layers`` (cells, J) whose density ρ it meets (the time of day,
-    ``docs/model.md`` §14), −1 for the table's :data:`_DENS`.  Returns the new ``nt``."""
+    ``docs/model.md`` §14), −1 for the table's :data:`_DENS`, which a cell takes from ``dens``
+    (per flat cell) when first touched.  Returns the new ``nt``."""
     mk = p + 1.0
     sx, sx2, spf, nout = sums[p, 0], sums[p, 1], sums[p, 2], sums[p, 3]
     for q in range(cell.size):
@@ -333,6 +336,8 @@ def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ym
         for j in range(n):
             c = scratch_c[j]
             fr = scratch_f[j]
+            if tab[c, _MARK] == 0.0:  # no path touched the cell before
+                tab[c, _DENS] = dens[c]
             rho += fr * (tab[c, _DENS] if lay < 0 else dens_layers[c, lay])
             if tab[c, _MARK] != mk:
                 tab[c, _MARK] = mk
@@ -435,9 +440,11 @@ class PathEstimator:
         self.sums = np.zeros((n, 4))  # per path Σ X, Σ X², Σ P(F), runs outside the grid
         self.fn = np.zeros((n, self.fn_max))
         self.log1m, self.lin = np.zeros(self.ncell), np.zeros(self.ncell)
-        # the cell table (columns _DENS …); without flight ids the runs go to one scratch group
+        # the cell table (columns _DENS …); without flight ids the runs go to one scratch group.  Its
+        # rows are written only where runs land (np.zeros leaves untouched pages unallocated), and
+        # ``reached`` marks them for :meth:`result`
         self.tab = np.zeros((self.ncell, _GROUP0 + (N_GROUPS if flight_id is not None else 1)))
-        self.tab[:, _DENS] = self.dens
+        self.reached = np.zeros(self.ncell, dtype=bool)
         self.touched = np.empty(self.ncell, dtype=np.int64)
         self.nt = 0
         self.r_out = np.empty(self.ncell)
@@ -514,7 +521,7 @@ class PathEstimator:
                 self._close()
             self.nt = _add_path_runs(p, run_cell[lo:hi], pf[lo:hi], g[lo:hi], lines[:, lo:hi] if self.track else lines,
                                      self.track, self.piece_m, *kw, float(self.coef_g[p]), self.tab, self.touched,
-                                     self.nt, x[lo:hi], self.sums, sc, sf, layer[lo:hi], self.layers)
+                                     self.nt, x[lo:hi], self.sums, sc, sf, layer[lo:hi], self.layers, self.dens)
             self.seen[p] += hi - lo
             if self.seen[p] > self.Ki[p]:
                 raise ValueError(f"path {p}: more stored runs than its n_runs ({self.Ki[p]})")
@@ -539,6 +546,7 @@ class PathEstimator:
         p = self.open
         cells = np.sort(self.touched[:self.nt])
         self.touched[:self.nt] = cells  # each cell's grid terms in increasing cell order
+        self.reached[cells] = True
         _close_path(float(self.coef_r[p]), float(self.w[p]), self.tab, self.touched, self.nt, self.log1m,
                     self.lin, self.r_out)
         if self.keep_cells:
@@ -558,7 +566,11 @@ class PathEstimator:
         for n in range(self.fn_max):
             fn[:, n] = self.fn[:, n] * self.p_crash / self.K
         shape = self.grid.shape
-        group = None if self.flight_id is None else np.ascontiguousarray(self.tab[:, _GROUP0:].T)
+        group = None
+        if self.flight_id is not None:  # the groups' columns of the reached cells, 0 elsewhere
+            group = np.zeros((N_GROUPS, self.ncell))
+            idx = np.flatnonzero(self.reached)
+            group[:, idx] = self.tab[idx, _GROUP0:].T
         by_layer = {}
         if self.by_layer is not None:  # CGRf_i = Σ_p CGRf_i,p: the mean over all K_i runs of X·1[run in p]
             J = self.by_layer.shape[1]
