@@ -6,6 +6,7 @@ convergence (the angle between true and grid north) that rotates the wind into t
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -84,18 +85,22 @@ def outside_area_of_use(crs, x: float, y: float, tol_deg: float = 0.1) -> str | 
 
 def lonlat_to_xy(crs, lon: float, lat: float) -> tuple[float, float]:
     """(x, y) in ``crs`` (m) of a WGS 84 longitude/latitude (degrees)."""
-    from pyproj import Transformer
-
-    tr = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
-    x, y = tr.transform(float(lon), float(lat))
+    x, y = _transformer("EPSG:4326", crs).transform(float(lon), float(lat))
     return float(x), float(y)
 
 
 def lonlat_transformer(crs):
     """The pyproj Transformer from ``crs`` to WGS 84 longitude, latitude (degrees; arrays too)."""
+    return _transformer(crs, "EPSG:4326")
+
+
+@functools.lru_cache(maxsize=16)
+def _transformer(src, dst):
+    """One pyproj Transformer per (source, target) CRS a process (making one costs 20–30 ms; a
+    route export makes hundreds of plans); ``src``, ``dst``: CRS strings or pyproj CRS objects."""
     from pyproj import Transformer
 
-    return Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    return Transformer.from_crs(src, dst, always_xy=True)
 
 
 def xy_to_lonlat(crs, x: float, y: float) -> tuple[float, float]:

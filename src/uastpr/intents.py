@@ -81,10 +81,11 @@ def operational_intent(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mappi
     """The ``OperationalIntentDetails`` of one delivery along ``line_xy`` (n, 2; hub first, in
     ``crs``), or of one of its legs (``leg``: ``round_trip``, ``outbound``, ``return``), the
     delivery starting at ``start_time`` (an aware datetime; the return leg starts where the
-    outbound one lands): one ``Volume4D`` per profile segment (see the module docstring)."""
-    from implicitdict import ImplicitDict
-    from uas_standards.astm.f3548.v21.api import OperationalIntentDetails
+    outbound one lands): one ``Volume4D`` per profile segment (see the module docstring).
 
+    Returned as its JSON object (a dict); :func:`intent_errors` types it with the uas-standards
+    classes (which :func:`write_intents` does to every intent it writes: parsing one costs
+    ~10 ms, so it is done once)."""
     if half_width_m <= 0 or vertical_margin_m < 0 or time_margin_s < 0:
         raise ValueError(f"half-width must be > 0 m and the margins >= 0 (got {half_width_m} m, "
                          f"{vertical_margin_m} m, {time_margin_s} s)")
@@ -115,7 +116,7 @@ def operational_intent(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mappi
             "time_end": {"value": _rfc3339(start_time + dt.timedelta(seconds=tb + time_margin_s)),
                          "format": "RFC3339"},
         })
-    return ImplicitDict.parse({"volumes": volumes, "off_nominal_volumes": []}, OperationalIntentDetails)
+    return {"volumes": volumes, "off_nominal_volumes": []}
 
 
 def _when(t) -> dt.datetime:

@@ -351,10 +351,14 @@ def plan_schema() -> dict:
     return json.loads(PLAN_SCHEMA_PATH.read_text())
 
 
+@lru_cache(maxsize=1)
+def _plan_validator() -> jsonschema.Draft202012Validator:
+    return jsonschema.Draft202012Validator(plan_schema())
+
+
 def validate_plan(plan: dict, name: str = "plan") -> None:
     """Raise ``ValueError`` naming ``name`` and the first offending key when ``plan`` is not a valid QGC plan."""
-    validator = jsonschema.Draft202012Validator(plan_schema())
-    errors = sorted(validator.iter_errors(plan), key=lambda e: list(e.absolute_path))
+    errors = sorted(_plan_validator().iter_errors(plan), key=lambda e: list(e.absolute_path))
     if errors:
         e = errors[0]
         where = "/".join(str(p) for p in e.absolute_path) or "(top level)"
