@@ -1,5 +1,9 @@
 """The estimator core of path simulations: per-run scores and per-path accumulators on plain arrays.
 
+One module of over 600 lines, on purpose: the one home of the path simulations' scoring (the
+per-run scores, the footprints and the accumulators share the cell table's layout and the
+order in which runs are summed, which a split would write twice).
+
 Every path-based result (He's ratio and sensitivity simulations, reused stored runs, the
 operator's routes, the volume-aware surrogate and its Monte Carlo, the route profiles) scores
 its crash runs here, from the arrays a He store keeps per run (``docs/model.md`` §6.9):
@@ -298,10 +302,9 @@ def run_group(seed: int, flight_id, k) -> np.ndarray:
 
 
 #: Columns of the estimator's cell table (one row a cell, so that a run's updates of a cell share
-#: its cache lines): the population density (persons/m², copied in when a path first touches the
-#: cell, so that the pages of cells no run reaches are never written), the mark (p + 1 once path
-#: p touched the cell; 0 never), the open path's Σ P(F), then the replicate groups'
-#: Σ w P(e)|A| P(F) / (|G| K).
+#: its cache lines; a row is first written when a run reaches the cell): the population density
+#: (persons/m²), the mark (p + 1 once path p touched the cell; 0 never), the open path's Σ P(F),
+#: then the replicate groups' Σ w P(e)|A| P(F) / (|G| K).
 _DENS, _MARK, _PATH_PF, _GROUP0 = 0, 1, 2, 3
 
 
@@ -440,9 +443,8 @@ class PathEstimator:
         self.sums = np.zeros((n, 4))  # per path Σ X, Σ X², Σ P(F), runs outside the grid
         self.fn = np.zeros((n, self.fn_max))
         self.log1m, self.lin = np.zeros(self.ncell), np.zeros(self.ncell)
-        # the cell table (columns _DENS …); without flight ids the runs go to one scratch group.  Its
-        # rows are written only where runs land (np.zeros leaves untouched pages unallocated), and
-        # ``reached`` marks them for :meth:`result`
+        # the cell table (columns _DENS …; untouched pages stay unallocated, ``reached`` marks the
+        # rows written); without flight ids the runs go to one scratch group
         self.tab = np.zeros((self.ncell, _GROUP0 + (N_GROUPS if flight_id is not None else 1)))
         self.reached = np.zeros(self.ncell, dtype=bool)
         self.touched = np.empty(self.ncell, dtype=np.int64)
@@ -566,10 +568,9 @@ class PathEstimator:
         for n in range(self.fn_max):
             fn[:, n] = self.fn[:, n] * self.p_crash / self.K
         shape = self.grid.shape
-        group = None
+        group, idx = None, np.flatnonzero(self.reached)
         if self.flight_id is not None:  # the groups' columns of the reached cells, 0 elsewhere
             group = np.zeros((N_GROUPS, self.ncell))
-            idx = np.flatnonzero(self.reached)
             group[:, idx] = self.tab[idx, _GROUP0:].T
         by_layer = {}
         if self.by_layer is not None:  # CGRf_i = Σ_p CGRf_i,p: the mean over all K_i runs of X·1[run in p]
