@@ -163,8 +163,9 @@ def test_group_correlation_of_neighbouring_cells_is_the_kernels():
 
 
 @pytest.mark.parametrize("shape, n_cells, hits", [
-    (_ramp, (12, 80), 100.0),  # about 100 run centres a cell at the level
-    (_ramp, (24, 80), 10.0),
+    # the two ramps are repeated Monte Carlo studies of 10-15 s each: the slow tier's
+    pytest.param(_ramp, (12, 80), 100.0, marks=pytest.mark.slow),  # about 100 run centres a cell at the level
+    pytest.param(_ramp, (24, 80), 10.0, marks=pytest.mark.slow),
     (_disc, (40, 40), 20.0),   # a round contour: the cells correlated along and across it
 ], ids=["ramp-100", "ramp-10", "disc-20"])
 def test_correlated_contour_se_matches_the_spread_of_the_smoothed_area(shape, n_cells, hits):

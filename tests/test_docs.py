@@ -111,6 +111,7 @@ def test_the_mutation_count_the_documents_state_is_the_harness():
     assert not wrong, f"the harness has {len(mod.MUTANTS)} mutations; documents say {wrong}"
 
 
+@pytest.mark.slow  # over 10 s (a Snakemake run, or every figure drawn): not the fast tier's
 def test_the_architecture_tables_and_dag_are_generated_and_current():
     mod = load_tool("architecture_docs")
     text = (REPO / "docs" / "architecture.md").read_text()

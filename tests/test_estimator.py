@@ -207,6 +207,7 @@ def _agree(a, se_a, b, se_b, z=1.96):
     return abs(a - b) <= z * math.hypot(se_a, se_b)
 
 
+@pytest.mark.slow  # over 10 s (a Snakemake run, or every figure drawn): not the fast tier's
 def test_both_estimators_agree_within_their_intervals_on_the_quick_config(quick_both):
     """Every indicator of indicators.json: annual CGR, mean CGRfh, IR max, the contour areas and
     shares (their per-cell-formula SEs), the FN points (the same sums in both)."""

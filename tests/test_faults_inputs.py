@@ -103,6 +103,7 @@ def test_a_census_of_lines_is_refused_naming_the_file(tmp_path):
 # ---------------------------------------------------------------- defect 5: a label matplotlib would parse
 
 
+@pytest.mark.slow  # over 10 s (a Snakemake run, or every figure drawn): not the fast tier's
 def test_a_dollar_label_draws_every_input_figure(tmp_path):
     overlay = ("scenario:\n  label: 'Delft $\\alpha_$'\ncensus:\n  source: uniform\n  uniform_density_per_km2: 4000\n"
                "wind:\n  source: calm\n")
