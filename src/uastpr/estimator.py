@@ -568,8 +568,9 @@ class PathEstimator:
         for n in range(self.fn_max):
             fn[:, n] = self.fn[:, n] * self.p_crash / self.K
         shape = self.grid.shape
-        group, idx = None, np.flatnonzero(self.reached)
+        group = None
         if self.flight_id is not None:  # the groups' columns of the reached cells, 0 elsewhere
+            idx = np.flatnonzero(self.reached)
             group = np.zeros((N_GROUPS, self.ncell))
             group[:, idx] = self.tab[idx, _GROUP0:].T
         by_layer = {}
