@@ -55,14 +55,14 @@ def unmix64(z: int) -> int:
 
 # ----------------------------------------------------------------------------- path estimators
 # The NumPy estimators of stored runs as they stood before the estimator core
-# (uastpr.estimator.PathEstimator): bincounts over all runs at once, the histogram estimator
+# (uastpr.risk.estimator.PathEstimator): bincounts over all runs at once, the histogram estimator
 # only.  The core's histogram must equal them bit for bit (tests/test_estimator_core.py).
 
 import numpy as np  # noqa: E402
 from scipy.stats import poisson  # noqa: E402
 
-from uastpr import estimator as _core  # noqa: E402
-from uastpr.fatality import p_fatality  # noqa: E402
+from uastpr.physics.fatality import p_fatality  # noqa: E402
+from uastpr.risk import estimator as _core  # noqa: E402
 
 
 def area_weighted(pf, run_area_factor):

@@ -42,9 +42,9 @@ import numpy as np
 import pytest
 
 from conftest import QUICK, snakemake
-from uastpr import webmap
-from uastpr.grid import lonlat_transformer
-from uastpr.plan import ratio_tag
+from uastpr.outputs import webmap
+from uastpr.physics.grid import lonlat_transformer
+from uastpr.planning.plan import ratio_tag
 
 pytestmark = pytest.mark.slow
 

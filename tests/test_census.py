@@ -10,9 +10,9 @@ import pytest
 from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
 
 from conftest import CBS_WIJK_2017
-from uastpr import census
-from uastpr.census import CensusError, rasterize_population, read_census, residents_within, uniform_population
-from uastpr.grid import Grid
+from uastpr.inputs import census
+from uastpr.inputs.census import CensusError, rasterize_population, read_census, residents_within, uniform_population
+from uastpr.physics.grid import Grid
 
 GRID = Grid(1000.0, 2000.0, 2000.0, 3000.0, 5.0)
 

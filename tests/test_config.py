@@ -28,8 +28,8 @@ def test_every_key_has_description_and_default():
 
 def test_every_object_rejects_unknown_keys():
     objs = [p for p, sub in _walk(load_schema()) if sub.get("type") == "object"]
-    # experiment.vary is a map from config keys to values: its keys are checked by uastpr.experiment;
-    # mitigations.variants maps names to config overlays, each validated merged (uastpr.mitigations)
+    # experiment.vary is a map from config keys to values: its keys are checked by uastpr.studies.experiment;
+    # mitigations.variants maps names to config overlays, each validated merged (uastpr.studies.mitigations)
     # time_of_day.periods, .population.rasters and .population.model.groups map names (a propertyNames
     # pattern) to hours, files and groups, each checked by uastpr.config_files.time_of_day_checks
     maps = ("config.experiment.vary", "config.mitigations.variants", "config.time_of_day.periods",
@@ -387,7 +387,7 @@ def test_a_source_change_keeps_the_sections_model_keys(tmp_path):
 
 
 def test_the_census_sources_are_the_schemas():
-    from uastpr.census_sources import SOURCES, input_files
+    from uastpr.inputs.census_sources import SOURCES, input_files
 
     enum = load_schema()["properties"]["census"]["properties"]["source"]["enum"]
     assert list(SOURCES) == enum

@@ -1,4 +1,4 @@
-"""The convergence study (uastpr.convergence, rule summarize_convergence, target ``convergence``):
+"""The convergence study (uastpr.studies.convergence, rule summarize_convergence, target ``convergence``):
 the table and figures on hand-made indicators, the nesting of the runs across run counts, and
 the workflow on the quick config with two tiny run counts."""
 
@@ -10,13 +10,13 @@ import pytest
 from test_stages import he_inputs  # noqa: F401  (a module fixture: a small He city simulated at 2 runs/s)
 
 from conftest import REPO, snakemake
-from uastpr import convergence as conv
-from uastpr import store
-from uastpr.compare import BLOM_2021, HE_2022_EXP1
 from uastpr.config import ConfigError, config_subset, validate_config
 from uastpr.io import read_json, write_json
+from uastpr.risk import store
 from uastpr.stages.convergence import summarize_convergence
 from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
+from uastpr.studies import convergence as conv
+from uastpr.studies.compare import BLOM_2021, HE_2022_EXP1
 
 LEVELS = (1e-6, 1e-5, 1e-4)
 

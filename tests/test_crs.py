@@ -13,10 +13,12 @@ from pyproj import CRS as PCRS
 from pyproj import Geod, Transformer
 
 from conftest import CBS_WIJK_2017, KNMI_RAW
-from uastpr import figures, indicators, store
-from uastpr.census import read_census
 from uastpr.config import ConfigError, validate_config
-from uastpr.grid import (
+from uastpr.inputs.census import read_census
+from uastpr.inputs.wind import direction_to_uv, grid_direction, ingest_knmi, rotate_to_grid
+from uastpr.io import read_json, read_raster, write_raster
+from uastpr.outputs import figures
+from uastpr.physics.grid import (
     Grid,
     crs_problem,
     derived_extent,
@@ -26,12 +28,11 @@ from uastpr.grid import (
     snap_unit,
     xy_to_lonlat,
 )
-from uastpr.io import read_json, read_raster, write_raster
-from uastpr.paths_io import paths_to_geodataframe, read_paths, write_paths_gpkg
-from uastpr.plan import PathSet
-from uastpr.simulate import ChunkResult
+from uastpr.planning.paths_io import paths_to_geodataframe, read_paths, write_paths_gpkg
+from uastpr.planning.plan import PathSet
+from uastpr.risk import indicators, store
+from uastpr.risk.simulate import ChunkResult
 from uastpr.stages.inputs import ingest_wind, rasterize_census
-from uastpr.wind import direction_to_uv, grid_direction, ingest_knmi, rotate_to_grid
 
 RD_HUB = (84500.0, 446500.0)
 RD_HUB_LONLAT = (4.360505175, 52.002392316)  # RD_HUB in WGS 84 (pyproj)

@@ -7,14 +7,14 @@ import pandas as pd
 import pytest
 from naive import demand_uniform
 
-from uastpr.demand import (
+from uastpr.physics.grid import Grid
+from uastpr.planning.demand import (
     blom_flight_count,
     choose_ua_type,
     he_destinations,
     residents_within,
     sample_blom_flights,
 )
-from uastpr.grid import Grid
 
 SMALL = dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
              ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1)
@@ -122,7 +122,7 @@ def test_ua_choice_rule():
 
 
 def test_unserved_flights_are_flagged_and_logged(population, wind, caplog):
-    with caplog.at_level(logging.WARNING, logger="uastpr.demand"):
+    with caplog.at_level(logging.WARNING, logger="uastpr.planning.demand"):
         got = _sample(population, wind, n=20_000, payload_range_kg=(0.1, 4.0))
     unserved = got["payload_kg"] > 3.0
     assert len(got) == 20_000
@@ -281,7 +281,7 @@ def test_bad_he_input_is_rejected(he_population, kwargs, match):
 
 def test_the_he_ua_type_has_one_home():
     from uastpr.config import validate_config
-    from uastpr.demand import he_ua_type, ua_type
+    from uastpr.planning.demand import he_ua_type, ua_type
 
     cfg = validate_config({"demand": {"he": {"ua_type": "large", "payload_kg": 1.0}}})
     k, ua = he_ua_type(cfg)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from uastpr.descent import (
+from uastpr.physics.descent import (
     ERROR_BOUNDS,
     _descend,
     _descend_many,
@@ -246,7 +246,7 @@ def test_single_run_and_empty_calls():
 
 @pytest.mark.parametrize("alpha", [0.0, 0.05, 0.14, 0.27, 0.5, 1.0])
 def test_shear_factor_matches_the_power_law(alpha):
-    from uastpr.descent import _shear
+    from uastpr.physics.descent import _shear
 
     table = _shear_table(alpha, 120.0)
     cf, fo = tuple(table[:7]), tuple(table[7:])

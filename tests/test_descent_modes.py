@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from uastpr.descent import ERROR_BOUNDS, _descend, _shear_table, reference_impact
-from uastpr.descent_modes import (
+from uastpr.physics.descent import ERROR_BOUNDS, _descend, _shear_table, reference_impact
+from uastpr.physics.descent_modes import (
     PARACHUTE_ERROR_BOUNDS,
     _glide_descend,
     _gliding_critical_area,

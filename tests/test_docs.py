@@ -122,7 +122,11 @@ def test_the_architecture_tables_and_dag_are_generated_and_current():
 
 def test_the_architecture_names_every_module_and_rule_file():
     text = (REPO / "docs" / "architecture.md").read_text()
-    modules = [p.stem for p in (REPO / "src" / "uastpr").glob("*.py") if not p.stem.startswith("_")]
+    src = REPO / "src"
+    modules = [".".join(p.relative_to(src).with_suffix("").parts) for p in (src / "uastpr").rglob("*.py")
+               if p.name != "__init__.py" and "__pycache__" not in p.parts]
+    modules += [p.parent.relative_to(src).as_posix().replace("/", ".") for p in (src / "uastpr").glob("*/__init__.py")]
+    assert len(modules) > 60
     missing = [m for m in modules if f"`{m}`" not in text]
     missing += [p.name for p in (REPO / "workflow" / "rules").glob("*.smk") if p.name not in text]
     assert not missing, f"docs/architecture.md does not name {missing}"

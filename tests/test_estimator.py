@@ -12,11 +12,11 @@ import pandas as pd
 import pytest
 from scipy.stats import norm
 
-from uastpr import indicators as ind
 from uastpr.config import ConfigError, load_config_file, validate_config
-from uastpr.grid import Grid
-from uastpr.profile import Profiles, build_straight_profiles
-from uastpr.simulate import N_GROUPS, ModelParams, crash_runs, simulate_chunk, ua_areas
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import Profiles, build_straight_profiles
+from uastpr.risk import indicators as ind
+from uastpr.risk.simulate import N_GROUPS, ModelParams, crash_runs, simulate_chunk, ua_areas
 
 CFG = validate_config({})
 GRID = Grid(0.0, 0.0, 400.0, 300.0, 5.0)
@@ -161,10 +161,10 @@ def test_unknown_estimator_is_refused_at_config_validation_and_by_the_kernel():
 def quick_both():
     """Both estimators on the quick config's Blom demand (synthetic city, 20,000 flights)."""
     from conftest import REPO
-    from uastpr.census import rasterize_population
-    from uastpr.demand import sample_blom_flights
-    from uastpr.synthetic import synthetic_city, synthetic_wind
-    from uastpr.wind import calm_table
+    from uastpr.inputs.census import rasterize_population
+    from uastpr.inputs.synthetic import synthetic_city, synthetic_wind
+    from uastpr.inputs.wind import calm_table
+    from uastpr.planning.demand import sample_blom_flights
 
     cfg = validate_config(load_config_file(REPO / "config/quick.yaml"))
     sc = cfg["scenario"]
@@ -242,8 +242,8 @@ def test_both_estimators_agree_within_their_intervals_on_the_quick_config(quick_
 
 def test_blom_chunk_stage_passes_the_estimator_through(tmp_path):
     """``simulation.estimator`` reaches the kernel from the stage and is recorded in the store."""
-    from uastpr import store
     from uastpr.io import write_raster
+    from uastpr.risk import store
     from uastpr.stages.simulate import BLOM_SIM_KEYS, simulate_blom_chunk
 
     assert "simulation.estimator" in BLOM_SIM_KEYS  # a change reruns the chunk jobs

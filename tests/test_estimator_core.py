@@ -1,4 +1,4 @@
-"""The estimator core of path simulations (uastpr.estimator): the footprints, the exact line
+"""The estimator core of path simulations (uastpr.risk.estimator): the footprints, the exact line
 traversal, the track estimator against the histogram and against a closed form (docs/model.md §6.9)."""
 
 from __future__ import annotations
@@ -9,13 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from uastpr import estimator as est
-from uastpr import indicators as ind
 from uastpr.config import validate_config
-from uastpr.grid import Grid
-from uastpr.profile import _segment_of, build_profiles
-from uastpr.reuse import estimator_model
-from uastpr.simulate import ModelParams
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import _segment_of, build_profiles
+from uastpr.risk import estimator as est
+from uastpr.risk import indicators as ind
+from uastpr.risk.reuse import estimator_model
+from uastpr.risk.simulate import ModelParams
 from uastpr.stages.simulate import path_runs
 
 CFG = validate_config({})

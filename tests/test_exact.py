@@ -22,11 +22,11 @@ from naive import MASK, PHI, mix64, run_key, uniform, unmix64
 from scipy.special import ndtri as exact_ndtri
 from scipy.stats import norm, poisson
 
-from uastpr import rng
 from uastpr.config import validate_config
-from uastpr.grid import Grid
-from uastpr.profile import build_straight_profiles, reference_state
-from uastpr.simulate import ModelParams, _log1m, crash_runs, p_crash, simulate_chunk
+from uastpr.physics import rng
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_straight_profiles, reference_state
+from uastpr.risk.simulate import ModelParams, _log1m, crash_runs, p_crash, simulate_chunk
 
 CFG = validate_config({})
 SMALL = CFG["ua_types"][0]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from uastpr.fatality import _ERFCX_C, _ERFCX_K, _p_fatality, _p_fatality_many, p_fatality
+from uastpr.physics.fatality import _ERFCX_C, _ERFCX_K, _p_fatality, _p_fatality_many, p_fatality
 
 
 def test_half_at_a():

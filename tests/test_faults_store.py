@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from conftest import REPO, snakemake
-from uastpr import store
-from uastpr.grid import Grid
-from uastpr.simulate import ChunkResult
+from uastpr.physics.grid import Grid
+from uastpr.risk import store
+from uastpr.risk.simulate import ChunkResult
 
 QUICK = REPO / "config" / "quick.yaml"
 C = store.GRID_CHUNK
@@ -203,7 +203,7 @@ CFG = {"seed": 7, "model": {"failure_rate_per_h": 3.42e-4, "shelter": 0.9}, "ua_
 
 
 def test_a_store_records_its_config_seed_and_kernel_version(tmp_path):
-    from uastpr.simulate import KERNEL_VERSION
+    from uastpr.risk.simulate import KERNEL_VERSION
 
     p = _stamped(tmp_path, CFG)
     made = store.store_attrs(p)["provenance"]
@@ -229,7 +229,7 @@ def test_a_store_of_another_config_or_seed_is_refused_naming_store_key_and_value
 
 
 def test_a_store_of_another_kernel_version_is_refused(tmp_path, monkeypatch):
-    from uastpr import simulate
+    from uastpr.risk import simulate
 
     p = _stamped(tmp_path, CFG)
     monkeypatch.setattr(simulate, "KERNEL_VERSION", "1999.01-1")

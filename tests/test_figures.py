@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uastpr import figures, figures_risk
 from uastpr.config import validate_config
-from uastpr.grid import Grid
+from uastpr.outputs import figures, figures_risk
+from uastpr.physics.grid import Grid
 
 LABEL = r"Delft $\alpha_$"  # mathtext would fail on it ("$\alpha_$" is a subscript without a base)
 GRID = Grid(1000.0, 2000.0, 1500.0, 2500.0, 5.0)

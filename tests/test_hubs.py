@@ -12,14 +12,14 @@ import pytest
 import shapely
 import yaml
 
-from uastpr import indicators as ind
 from uastpr.config import ConfigError, validate_config
-from uastpr.demand import he_destinations, residents_within, sample_blom_flights
-from uastpr.grid import Grid, hubs_array, nearest_hub
+from uastpr.inputs.routes_in import Hub, RouteError, hubs_xy, service_area_hubs
 from uastpr.io import write_raster, write_table
-from uastpr.paths_io import read_paths
-from uastpr.profile import build_straight_profiles
-from uastpr.routes_in import Hub, RouteError, hubs_xy, service_area_hubs
+from uastpr.physics.grid import Grid, hubs_array, nearest_hub
+from uastpr.physics.profile import build_straight_profiles
+from uastpr.planning.demand import he_destinations, residents_within, sample_blom_flights
+from uastpr.planning.paths_io import read_paths
+from uastpr.risk import indicators as ind
 from uastpr.stages.plan import plan_he_paths
 
 UA = [dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12, ascent_speed_ms=7.5,

@@ -14,9 +14,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uastpr import store
-from uastpr.grid import Grid
-from uastpr.indicators import CGRFH_THRESHOLD, FlightSums, compute, jackknife
+from uastpr.physics.grid import Grid
+from uastpr.risk import store
+from uastpr.risk.indicators import CGRFH_THRESHOLD, FlightSums, compute, jackknife
 
 GRID = Grid(0.0, 0.0, 100.0, 60.0, 5.0)  # 20 columns, 12 rows
 HUB = (52.5, 32.5)                       # a cell centre

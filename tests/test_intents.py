@@ -1,4 +1,4 @@
-"""Routes as ASTM F3548-21 operational intents (uastpr.intents): volumes that contain the nominal
+"""Routes as ASTM F3548-21 operational intents (uastpr.outputs.intents): volumes that contain the nominal
 profile in space and time, typed by the uas-standards package, and the checker of the standard's
 rules that the types do not encode."""
 
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import shapely
 
-from uastpr import intents
-from uastpr.grid import lonlat_transformer
-from uastpr.profile import build_profiles, one_leg
+from uastpr.outputs import intents
+from uastpr.physics.grid import lonlat_transformer
+from uastpr.physics.profile import build_profiles, one_leg
 
 UA = {"name": "small", "mass_kg": 3.7, "cruise_speed_ms": 12.0, "ascent_speed_ms": 5.0, "descent_speed_ms": 3.0}
 PROFILE = {"hover_height_m": 20.0, "cruise_height_m": 100.0, "inbound_extra_height_m": 10.0}

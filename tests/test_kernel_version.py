@@ -16,9 +16,9 @@ import hashlib
 import numpy as np
 
 from uastpr.config import validate_config
-from uastpr.grid import Grid
-from uastpr.profile import build_straight_profiles
-from uastpr.simulate import KERNEL_VERSION, ModelParams, crash_runs, mode_row
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_straight_profiles
+from uastpr.risk.simulate import KERNEL_VERSION, ModelParams, crash_runs, mode_row
 
 #: The digest of the runs below for each kernel version (add a line when the version is raised).
 DIGESTS = {
@@ -59,5 +59,5 @@ def test_the_kernel_version_names_the_kernels_numbers():
     assert KERNEL_VERSION in DIGESTS, f"record the digest of KERNEL_VERSION {KERNEL_VERSION!r}: {digest}"
     assert digest == DIGESTS[KERNEL_VERSION], (
         f"the crash kernel's numbers changed (digest {digest}): if that is intended, raise "
-        f"uastpr.simulate.KERNEL_VERSION (so that stores of the old kernel are refused) and record the new digest "
+        f"uastpr.risk.simulate.KERNEL_VERSION (so that stores of the old kernel are refused) and record the new digest "
         "in DIGESTS; if not, it is a bug")

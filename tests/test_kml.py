@@ -1,4 +1,4 @@
-"""SORA volumes (uastpr.sora.volumes) and their KML (uastpr.kml): the nesting and sizes of the
+"""SORA volumes (uastpr.studies.sora.volumes) and their KML (uastpr.outputs.kml): the nesting and sizes of the
 volumes, the document as GDAL's two KML readers (LIBKML, Google's reference library QGIS uses,
 and GDAL's own KML driver) read it, and the KML 2.2 rules the checker enforces."""
 
@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import shapely
 
-from uastpr import kml, sora
+from uastpr.outputs import kml
+from uastpr.studies import sora
 
 LINE = shapely.LineString([(85000.0, 446000.0), (86000.0, 446000.0)])        # RD New, 1 km east
 LOOP = shapely.LineString([(85000.0, 447000.0), (85600.0, 447000.0), (85600.0, 447600.0), (85000.0, 447600.0),

@@ -1,7 +1,8 @@
 """The package's imports go one way: no module of ``uastpr`` imports itself back through others
-(no cycle), and the physics layer (descent, descent modes, fatality, random numbers, profiles,
-the grid, the estimator core) imports neither the configuration, the stages, the studies'
-machinery nor Snakemake, directly or through another module.
+(no cycle); the physics layer (descent, descent modes, fatality, random numbers, profiles,
+the grid) and the estimator core import neither the configuration, the stages, the studies'
+machinery nor Snakemake, directly or through another module; and every import goes down the
+layers the subpackages show (:data:`LAYERS`), or stays within one.
 
 The import graph is read from the source (``ast``), imports inside functions included: a lazy
 import is still a dependency, and a cycle through one is still a cycle.
@@ -16,11 +17,16 @@ import pytest
 from conftest import REPO
 
 PACKAGE = REPO / "src" / "uastpr"
-#: The physics and estimator layer: plain arrays in, plain arrays out.
-PHYSICS = ("descent", "descent_modes", "fatality", "rng", "profile", "grid", "estimator", "_numba")
+#: The physics layer and the estimator core: plain arrays in, plain arrays out.
+PHYSICS = ("physics.descent", "physics.descent_modes", "physics.fatality", "physics.rng", "physics.profile",
+           "physics.grid", "risk.estimator", "_numba")
 #: What the physics layer must not reach.
-UPPER = ("uastpr.config", "uastpr.stages", "uastpr.experiment", "uastpr.workdir", "uastpr.convergence",
-         "uastpr.mitigations")
+UPPER = ("uastpr.config", "uastpr.config_files", "uastpr.stages", "uastpr.studies", "uastpr.workdir",
+         "uastpr.planning", "uastpr.outputs")
+#: The layers, bottom up: a module may import its own layer's modules and those of the layers
+#: below it, never one above (the top-level plumbing modules not named here are layer 0).
+LAYERS = {"physics": 1, "io": 2, "inputs": 3, "risk": 4, "planning": 5, "studies": 6, "outputs": 7,
+          "config_files": 8, "config": 8, "stages": 9}
 
 
 def _modules() -> dict[str, object]:
@@ -112,9 +118,9 @@ def _reach(name: str) -> set[str]:
 
 def test_the_graph_is_read():
     # a known edge each way, so that a broken reader cannot pass the tests below by finding nothing
-    assert "uastpr.rng" in GRAPH["uastpr.estimator"]
+    assert "uastpr.physics.rng" in GRAPH["uastpr.risk.estimator"]
     assert "uastpr.schema" in GRAPH["uastpr.config"]
-    assert "uastpr.experiment" in GRAPH["uastpr.config"]  # a lazy import, inside a function
+    assert "uastpr.studies.experiment" in GRAPH["uastpr.config"]  # a lazy import, inside a function
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
@@ -130,6 +136,34 @@ def test_the_physics_layer_imports_nothing_above_it(module):
     assert not up, f"{name} reaches {up}"
     third_party = set().union(*(imports(m)[1] for m in reached))
     assert "snakemake" not in third_party, f"{name} reaches Snakemake"
+
+
+def layer(name: str) -> int:
+    """The layer of module ``name`` (:data:`LAYERS`; 0 for the plumbing: names, schema, _numba …)."""
+    return LAYERS.get(name.split(".")[1], 0) if "." in name else 0
+
+
+def test_every_module_of_a_subpackage_is_in_a_layer():
+    subpackages = {p.parent.name for p in PACKAGE.glob("*/__init__.py")}
+    assert subpackages == {k for k in LAYERS if (PACKAGE / k).is_dir()}
+    for sub in subpackages:  # each says what it owns
+        assert len(ast.get_docstring(ast.parse((PACKAGE / sub / "__init__.py").read_text())) or "") > 200, sub
+
+
+def _upward(graph: dict[str, set[str]]) -> list[str]:
+    return sorted(f"{a} (layer {layer(a)}) imports {b} (layer {layer(b)})"
+                  for a, targets in graph.items() for b in targets if layer(b) > layer(a))
+
+
+def test_imports_go_down_the_layers():
+    assert _upward(GRAPH) == []
+
+
+def test_the_layer_check_finds_an_upward_import():
+    assert layer("uastpr.physics.grid") == 1 and layer("uastpr.names") == 0 and layer("uastpr.stages.map") == 9
+    graph = {"uastpr.inputs.routes_in": {"uastpr.outputs.routes_io", "uastpr.physics.grid"},
+             "uastpr.outputs.routes_io": {"uastpr.inputs.qgc_plan"}}
+    assert _upward(graph) == ["uastpr.inputs.routes_in (layer 3) imports uastpr.outputs.routes_io (layer 7)"]
 
 
 #: A module longer than this says at its top why it is one module.

@@ -1,4 +1,4 @@
-"""The mitigations study's library (uastpr.mitigations): variant configs, their checks, the tables."""
+"""The mitigations study's library (uastpr.studies.mitigations): variant configs, their checks, the tables."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uastpr import mitigations as umit
 from uastpr.config import ConfigError, validate_config
+from uastpr.studies import mitigations as umit
 
 CHUTE = {"canopy_cd_area_m2": 2.37, "deploy_delay_s": 0.5}
 

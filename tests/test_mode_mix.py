@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from uastpr.config import ConfigError, validate_config
-from uastpr.grid import Grid
-from uastpr.profile import build_straight_profiles
-from uastpr.simulate import (
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_straight_profiles
+from uastpr.risk.simulate import (
     MODE_BALLISTIC,
     MODE_CHUTE_FAILED,
     MODE_CHUTE_LATE,
@@ -122,7 +122,7 @@ def test_ballistic_runs_of_a_mix_equal_the_same_runs_without_it():
 def test_a_glides_crash_area_weights_its_run_alike_in_the_kernel_and_the_stored_runs():
     """The stored-run estimators (He paths, sweeps) with the runs' area factors reproduce the
     kernel's per-flight results for a glide mix."""
-    from uastpr.estimator import estimate_runs as estimate_from_runs
+    from uastpr.risk.estimator import estimate_runs as estimate_from_runs
 
     wing = _ua(SMALL, {"ballistic": 0.4, "gliding": 0.6}, glide=GLIDE)
     pop = np.random.default_rng(2).uniform(0, 0.5, GRID.shape)
@@ -171,7 +171,7 @@ def test_bad_descent_modes_are_refused_naming_the_ua_type(ua, message):
 
 def test_the_kernels_defaults_of_optional_mode_keys_are_the_schemas():
     from uastpr.config import load_schema
-    from uastpr.simulate import GLIDE_DEFAULTS, PARACHUTE_DEFAULTS
+    from uastpr.risk.simulate import GLIDE_DEFAULTS, PARACHUTE_DEFAULTS
 
     item = load_schema()["properties"]["ua_types"]["items"]["properties"]
     for block, defaults in (("parachute", PARACHUTE_DEFAULTS), ("glide", GLIDE_DEFAULTS)):
@@ -186,7 +186,7 @@ def _chute_types():
 
 
 def test_a_sweep_sets_a_parachute_key_of_every_type_or_of_one():
-    from uastpr import experiment
+    from uastpr.studies import experiment
 
     cfg = validate_config({"ua_types": _chute_types(), "experiment": {
         "name": "chute", "vary": {"ua_types.*.parachute.failure_probability": [0.0, 0.2],
@@ -222,7 +222,7 @@ def test_the_mode_is_independent_of_the_failure_time():
 
 def test_an_opened_parachute_lands_at_its_sink_rate():
     """In still air a canopy opened high lands at sqrt(2 m g / (ρ C_D A)), m the run's mass."""
-    from uastpr.descent_modes import sink_rate_ms
+    from uastpr.physics.descent_modes import sink_rate_ms
 
     runs = _runs(_ua(SMALL, {"parachute": 1.0}, parachute={**CHUTE, "failure_probability": 0.0}), n_runs=4000,
                  wind=(0.0, 0.0))
@@ -246,8 +246,8 @@ def _mix3_runs(n_runs=900, seed=11, wind=(5.0, -2.0)):
 def test_each_runs_mode_is_its_own_mode_draw_run_by_run():
     """Run k's mode is what its key's DRAW_MODE and DRAW_DEPLOY uniforms give by the mix's bands
     (ballistic, then parachute, then gliding) and the failure probability."""
-    from uastpr import rng
-    from uastpr.simulate import DRAW_DEPLOY, DRAW_MODE
+    from uastpr.physics import rng
+    from uastpr.risk.simulate import DRAW_DEPLOY, DRAW_MODE
 
     _, runs = _mix3_runs()
     mode = runs["mode"].to_numpy()
@@ -266,9 +266,9 @@ def test_the_kernels_parachute_runs_are_parachute_impact_run_by_run():
     """Every parachute run of the kernel lands where descent_modes.parachute_impact puts its failure
     state with its own draws: the deployment delay uniform in the bounds (draw DRAW_DELAY), the canopy's
     drag factor (C_D A) rho / (2 m) of the run's mass, the inflation time and the minimum height."""
-    from uastpr import rng
-    from uastpr.descent_modes import parachute_impact
-    from uastpr.simulate import DRAW_DELAY
+    from uastpr.physics import rng
+    from uastpr.physics.descent_modes import parachute_impact
+    from uastpr.risk.simulate import DRAW_DELAY
 
     _, runs = _mix3_runs()
     p = ModelParams.from_config(CFG)
@@ -298,7 +298,7 @@ def test_the_kernels_glide_runs_and_crash_areas_are_the_python_functions_run_by_
     (the UA type's airspeed and glide ratio), and its crash area (area_factor x planform) is
     descent_modes.gliding_critical_area of its span (the characteristic dimension), impact speed,
     impact angle to the ground, mass and friction, with the JARUS person and Annex F's defaults."""
-    from uastpr.descent_modes import glide_impact, gliding_critical_area
+    from uastpr.physics.descent_modes import glide_impact, gliding_critical_area
 
     ua, runs = _mix3_runs()
     p = ModelParams.from_config(CFG)

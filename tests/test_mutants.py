@@ -21,13 +21,13 @@ def test_the_list_covers_the_physics_and_the_estimators():
     mod = _mutants()
     modules = {m.module for m in mod.MUTANTS}
     assert len(mod.MUTANTS) >= 40
-    assert {"descent", "fatality", "simulate", "profile", "rng", "demand", "census", "wind", "indicators", "estimator",
-            "store", "stages.indicators"} <= modules
+    assert {"physics.descent", "physics.fatality", "risk.simulate", "physics.profile", "physics.rng", "planning.demand",
+            "inputs.census", "inputs.wind", "risk.indicators", "risk.estimator", "risk.store", "stages.indicators"} <= modules
 
 
 #: The newer model modules, each with at least eight mutations of its own.
-NEWER_MODULES = ("shelter", "dasymetric", "census_raster", "plan", "volume_plan", "sora", "routes_in", "routes_io",
-                 "descent_modes")
+NEWER_MODULES = ("inputs.shelter", "inputs.dasymetric", "inputs.census_raster", "planning.plan", "planning.volume_plan",
+                 "studies.sora", "inputs.routes_in", "outputs.routes_io", "physics.descent_modes")
 #: Name prefixes of the kernel's descent-mode draws and crash areas in simulate.py.
 KERNEL_MODE_PREFIXES = ("modes-draw-", "modes-row-", "crash-area-")
 
@@ -37,8 +37,8 @@ def test_every_newer_model_module_has_eight_mutations():
     per_module = Counter(m.module for m in mod.MUTANTS)
     short = {m: per_module[m] for m in NEWER_MODULES if per_module[m] < 8}
     assert not short, f"modules with fewer than 8 mutations: {short}"
-    assert per_module["estimator"] >= 15
-    kernel_modes = [m for m in mod.MUTANTS if m.module == "simulate" and m.name.startswith(KERNEL_MODE_PREFIXES)]
+    assert per_module["risk.estimator"] >= 15
+    kernel_modes = [m for m in mod.MUTANTS if m.module == "risk.simulate" and m.name.startswith(KERNEL_MODE_PREFIXES)]
     assert len(kernel_modes) >= 8, [m.name for m in kernel_modes]
     # and every mutation runs the fast tier of test files that exist
     assert all(m.tests and all(t.startswith("tests/test_") for t in m.tests) for m in mod.MUTANTS)

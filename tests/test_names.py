@@ -17,7 +17,6 @@ import pytest
 import yaml
 
 from conftest import REPO
-from uastpr import experiment
 from uastpr.config import ConfigError, ConfigValidator, load_schema, validate_config
 from uastpr.names import (
     PARAM_TEXT_MARK,
@@ -28,6 +27,7 @@ from uastpr.names import (
     name_problem,
     param_text,
 )
+from uastpr.studies import experiment
 
 QUICK = REPO / "config" / "quick.yaml"
 HOSTILE = ["../../ESCAPED", "/tmp/ESCAPED", "a/b", "a\\b", "..", ".", ".hidden", "-rf", "a b", "a\nb", "", "é",

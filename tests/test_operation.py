@@ -14,12 +14,15 @@ import pytest
 import shapely
 import yaml
 
-from uastpr import CRS, routes_io, store
-from uastpr.config import ConfigError, _merge, config_subset, validate_config
-from uastpr.grid import Grid
-from uastpr.intents import intent_errors
+from uastpr import CRS
+from uastpr.config import ConfigError, config_subset, validate_config
+from uastpr.inputs.routes_in import ROUTE_TABLE_COLUMNS, read_operation_routes
 from uastpr.io import write_raster, write_table
-from uastpr.routes_in import ROUTE_TABLE_COLUMNS, read_operation_routes
+from uastpr.outputs import routes_io
+from uastpr.outputs.intents import intent_errors
+from uastpr.physics.grid import Grid
+from uastpr.risk import store
+from uastpr.schema import merge_config
 from uastpr.stages.operation import OPERATION_KEYS, export_operation_routes, simulate_operation
 from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
 
@@ -157,7 +160,7 @@ def _example_config(**routes):
     base = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     over = yaml.safe_load((REPO / "config" / "examples" / "delft-operator.yaml").read_text())
     over["operation"]["routes"].update(routes)
-    return _merge(base, over)
+    return merge_config(base, over)
 
 
 def test_the_worked_example_validates_and_reads():
@@ -187,7 +190,7 @@ def test_a_bad_route_stops_the_configuration_naming_file_feature_and_field(tmp_p
 
 
 def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
-    from uastpr.kml import kml_errors
+    from uastpr.outputs.kml import kml_errors
     from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
     from uastpr.stages.sora import SORA_KEYS, assess_operation_sora
 

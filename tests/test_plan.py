@@ -1,4 +1,4 @@
-"""Risk-aware path planning (uastpr.plan) on synthetic cities."""
+"""Risk-aware path planning (uastpr.planning.plan) on synthetic cities."""
 
 from __future__ import annotations
 
@@ -9,10 +9,11 @@ import pytest
 from scipy.ndimage import gaussian_filter
 from skimage.graph import MCP_Geometric
 
-from uastpr import CRS, paths_io
-from uastpr import plan as P
-from uastpr.figures import paths_by_ratio
-from uastpr.grid import Grid
+from uastpr import CRS
+from uastpr.outputs.figures import paths_by_ratio
+from uastpr.physics.grid import Grid
+from uastpr.planning import paths_io
+from uastpr.planning import plan as P
 
 RATIOS = P.HE_RATIOS  # 0:1, 1:4, 1:1, 4:1, 1:0 — increasing ω_r/ω_l
 BG = 100.0  # persons/km², background of the disc city

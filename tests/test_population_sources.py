@@ -10,12 +10,12 @@ import pytest
 from affine import Affine
 
 from conftest import CBS_WIJK_2017, DELFT, REPO
-from uastpr.census import CONSERVATION_RTOL, CensusError, add_supplement, read_census
-from uastpr.census_raster import rasterize_population_raster
 from uastpr.config import ConfigError, validate_config
-from uastpr.dasymetric import dasymetric_population, landcover_densities
-from uastpr.grid import Grid
-from uastpr.regrid import cell_quads, in_extent_totals, spread_totals
+from uastpr.inputs.census import CONSERVATION_RTOL, CensusError, add_supplement, read_census
+from uastpr.inputs.census_raster import rasterize_population_raster
+from uastpr.inputs.dasymetric import dasymetric_population, landcover_densities
+from uastpr.inputs.regrid import cell_quads, in_extent_totals, spread_totals
+from uastpr.physics.grid import Grid
 
 WORLDPOP = DELFT / "population" / "worldpop_delft_28992_72m.tif"
 WORLDCOVER = DELFT / "landcover" / "esa_worldcover_delft_28992_7m.tif"
@@ -104,7 +104,7 @@ def test_kernel_equals_a_shapely_reference_cell_by_cell():
 
 
 def test_gdal_sum_resampling_conserves_only_without_reprojection():
-    """Why uastpr.regrid exists: GDAL's sum resampling (the locked GDAL 3.10) conserves a total
+    """Why uastpr.inputs.regrid exists: GDAL's sum resampling (the locked GDAL 3.10) conserves a total
     between grids of one CRS but not to CONSERVATION_RTOL when it reprojects."""
     from rasterio.warp import Resampling, reproject
 
@@ -204,7 +204,7 @@ def test_dasymetric_conserves_each_area_and_leaves_water_empty(toy, caplog):
     path, gdf, grid = toy
     density, dry, covered, _ = landcover_densities(path, grid, [{"class": BUILT, "weight": 1.0}])
     assert covered.min() == 1.0
-    with caplog.at_level(logging.WARNING, logger="uastpr.dasymetric"):
+    with caplog.at_level(logging.WARNING, logger="uastpr.inputs.dasymetric"):
         pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=2)
     west, east = pop[:, :20], pop[:, 20:]
     assert west.sum() == pytest.approx(1000.0, rel=1e-12)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uastpr.profile import build_profiles, build_straight_profiles, reference_state
+from uastpr.physics.profile import build_profiles, build_straight_profiles, reference_state
 
 SMALL = dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
              ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1)
@@ -203,7 +203,7 @@ def test_state_at_a_segment_start_is_the_later_segment(mixed):
 def test_state_at_a_segment_start_is_the_later_segment_on_a_long_polyline():
     """The same on a flight of more segments than the linear search takes (a 14-vertex zigzag
     each way): the binary search of profile._segment_of also picks the later segment."""
-    from uastpr.profile import _LINEAR_SEARCH_MAX
+    from uastpr.physics.profile import _LINEAR_SEARCH_MAX
 
     zigzag = np.array([[300.0 * k, 200.0 * (k % 2)] for k in range(14)])
     prof = build_profiles(polylines=[zigzag], payloads=[0.5], ua_params=SMALL, profile_cfg=CFG)

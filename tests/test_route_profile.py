@@ -1,4 +1,4 @@
-"""Risk profile along a route (uastpr.route_profile, rule profile_he_routes)."""
+"""Risk profile along a route (uastpr.risk.route_profile, rule profile_he_routes)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 from shapely.geometry import LineString, Point
 
-from uastpr import route_profile as rp
 from uastpr.config import validate_config
-from uastpr.fatality import p_fatality
-from uastpr.grid import Grid
-from uastpr.profile import build_profiles, build_straight_profiles, reference_state
-from uastpr.simulate import ModelParams, crash_runs, simulate_chunk
+from uastpr.physics.fatality import p_fatality
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_profiles, build_straight_profiles, reference_state
+from uastpr.risk import route_profile as rp
+from uastpr.risk.simulate import ModelParams, crash_runs, simulate_chunk
 
 CFG = validate_config({})
 SMALL = CFG["ua_types"][0]
@@ -124,7 +124,7 @@ def test_uniform_population_level_cruise_is_flat():
 
 
 def test_route_profiles_of_stored_runs_equal_the_reuse_estimates():
-    from uastpr.estimator import estimate_runs as estimate_from_runs
+    from uastpr.risk.estimator import estimate_runs as estimate_from_runs
 
     params = _params()
     lines = [np.array([HUB, (1600.0, 2500.0), (2500.0, 2500.0)]), np.array([HUB, (400.0, 1200.0)]),
@@ -166,9 +166,9 @@ def test_profile_he_routes_stage(tmp_path):
     """The rules' functions on a real He store: CSV sums equal the store's CGRf; the figure."""
     import geopandas as gpd
 
-    from uastpr import store
-    from uastpr.figures_routes import route_profiles_figure
     from uastpr.io import write_raster
+    from uastpr.outputs.figures_routes import route_profiles_figure
+    from uastpr.risk import store
     from uastpr.stages.map import PROFILE_KEYS, plot_route_profiles, profile_he_routes
     from uastpr.stages.simulate import chunk_from_runs, path_runs
 

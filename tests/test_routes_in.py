@@ -1,4 +1,4 @@
-"""Routes in (uastpr.routes_in): the operator's route files read, placed on the hubs and refused
+"""Routes in (uastpr.inputs.routes_in): the operator's route files read, placed on the hubs and refused
 with messages naming the file, the feature and the field."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import shapely
 
-from uastpr import routes_io
-from uastpr.grid import lonlat_transformer
-from uastpr.routes_in import Hub, RouteError, read_routes, route_flight_id
+from uastpr.inputs.routes_in import Hub, RouteError, read_routes, route_flight_id
+from uastpr.outputs import routes_io
+from uastpr.physics.grid import lonlat_transformer
 
 CRS = "EPSG:28992"
 EXTENT = (80500.0, 442000.0, 88500.0, 451000.0)

@@ -1,4 +1,4 @@
-"""Routes out: GeoJSON (EPSG:4326) and QGroundControl plans of the evaluated routes (uastpr.routes_io).
+"""Routes out: GeoJSON (EPSG:4326) and QGroundControl plans of the evaluated routes (uastpr.outputs.routes_io).
 
 Every plan written is validated against workflow/schemas/qgc_plan.schema.json (the documented
 format, checked against QGroundControl's loader) and against the mission rules of PX4 and
@@ -21,7 +21,9 @@ import pytest
 import shapely
 from pyproj import Transformer
 
-from uastpr import profile, routes_io
+from uastpr.inputs import qgc_plan
+from uastpr.outputs import routes_io
+from uastpr.physics import profile
 from uastpr.stages.indicators import export_he_routes
 
 UA = [
@@ -95,7 +97,7 @@ def _plans(out):
 
 
 def _validator():
-    schema = json.loads(routes_io.PLAN_SCHEMA_PATH.read_text())
+    schema = json.loads(qgc_plan.PLAN_SCHEMA_PATH.read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     return jsonschema.Draft202012Validator(schema)
 

@@ -1,4 +1,4 @@
-"""A shelter that depends on the ground (``model.shelter``, :mod:`uastpr.shelter`).
+"""A shelter that depends on the ground (``model.shelter``, :mod:`uastpr.inputs.shelter`).
 
 The config's three forms and their errors; the P(S) raster of a small land cover (class
 values, ``other``, ``outside``, water 1); a uniform P(S) raster gives the constant's CGRf and FN
@@ -19,13 +19,19 @@ from affine import Affine
 from he_case import write_od_and_wind, write_straight_paths
 from naive import track_density
 
-from uastpr import store
 from uastpr.config import ConfigError, config_subset, validate_config
-from uastpr.fatality import p_fatality
-from uastpr.grid import Grid
+from uastpr.inputs.shelter import (
+    ESA_WORLDCOVER_SHELTER,
+    exposed_population,
+    kernel_constant,
+    population_at_risk,
+    shelter_grid,
+)
 from uastpr.io import read_raster, write_raster
-from uastpr.shelter import ESA_WORLDCOVER_SHELTER, exposed_population, kernel_constant, population_at_risk, shelter_grid
-from uastpr.simulate import ModelParams, p_crash
+from uastpr.physics.fatality import p_fatality
+from uastpr.physics.grid import Grid
+from uastpr.risk import store
+from uastpr.risk.simulate import ModelParams, p_crash
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.inputs import rasterize_shelter
 from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS, simulate_blom_chunk, simulate_he_ratio
@@ -95,7 +101,7 @@ def test_config_errors_name_the_key_and_file(tmp_path):
 
 
 def test_null_landcover_path_is_the_census_land_cover(tmp_path):
-    from uastpr.shelter import spec
+    from uastpr.inputs.shelter import spec
 
     s = spec({"landcover": {"path": None, "classes": TABLE}}, "resources/x.tif")
     assert s["path"] == "resources/x.tif" and s["classes"][50] == 0.9 and s["classes"][80] == 1.0
@@ -291,8 +297,8 @@ def test_blom_chunk_uniform_raster_equals_the_constant(tmp_path, city):
 
 def test_the_kernel_sees_the_exposed_population(city):
     """simulate_chunk with the population and P(S) 0.9 against the exposed population and 0."""
-    from uastpr.profile import build_straight_profiles
-    from uastpr.simulate import simulate_chunk
+    from uastpr.physics.profile import build_straight_profiles
+    from uastpr.risk.simulate import simulate_chunk
 
     cfg = validate_config({"model": {"runs_per_flight": 200}})
     params = ModelParams.from_config(cfg)

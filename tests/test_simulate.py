@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from uastpr.config import validate_config
-from uastpr.descent import _shear_table, ballistic_impact
-from uastpr.fatality import p_fatality
-from uastpr.grid import Grid
-from uastpr.indicators import FlightSums
-from uastpr.profile import build_straight_profiles, reference_state
-from uastpr.simulate import _WRAPPER_FIELDS, KernelModel, ModelParams, _kernel_model, crash_runs, simulate_chunk
+from uastpr.physics.descent import _shear_table, ballistic_impact
+from uastpr.physics.fatality import p_fatality
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_straight_profiles, reference_state
+from uastpr.risk.indicators import FlightSums
+from uastpr.risk.simulate import _WRAPPER_FIELDS, KernelModel, ModelParams, _kernel_model, crash_runs, simulate_chunk
 
 CFG = validate_config({})
 SMALL, LARGE = CFG["ua_types"]
@@ -54,8 +54,8 @@ def _run(n=60, pop=None, params=None, threads=1, ids=None, sl=slice(None), wind=
 def reduce_chunks(tmp_path, results, attrs=None):
     """Write ``results`` (kernel results on ``GRID``) as chunk stores and reduce them with the
     ``reduce_blom`` stage over 0.25 persons per cell; returns (outputs, population)."""
-    from uastpr import store
     from uastpr.io import write_raster
+    from uastpr.risk import store
     from uastpr.stages.indicators import reduce_blom
 
     paths = []
@@ -165,7 +165,7 @@ def test_per_flight_results_do_not_depend_on_chunking():
 
 
 def test_runs_fall_in_balanced_replicate_groups_keyed_by_flight_and_run():
-    from uastpr.simulate import N_GROUPS, run_group
+    from uastpr.risk.simulate import N_GROUPS, run_group
 
     g = run_group(3, 17, np.arange(245))
     assert set(np.bincount(g, minlength=N_GROUPS)) == {24, 25}
@@ -214,7 +214,7 @@ def test_he_mode_draws_a_wind_hour_per_run():
 
 def test_estimates_from_stored_runs_equal_the_kernel():
     """The estimator core applied to the runs that crash_runs returns reproduces simulate_chunk per path."""
-    from uastpr.estimator import estimate_runs as estimate_from_runs
+    from uastpr.risk.estimator import estimate_runs as estimate_from_runs
 
     params = _params()
     x, y, payload = _flights(6)
@@ -256,9 +256,9 @@ def test_streamed_reduction_equals_one_table(tmp_path):
     the chunks' grids."""
     import pandas as pd
 
-    from uastpr import store
-    from uastpr.indicators import compute
     from uastpr.io import read_json, read_raster
+    from uastpr.risk import store
+    from uastpr.risk.indicators import compute
 
     results = [_run(n=60, sl=sl) for sl in (slice(0, 20), slice(20, 45), slice(45, 60))]
     out, pop = reduce_chunks(tmp_path, results)
@@ -330,12 +330,12 @@ def test_fewer_threads_than_the_default_still_compile():
 
 
 def test_blocked_run_estimates_equal_all_runs_at_once():
-    """The estimator core (uastpr.estimator.PathEstimator, histogram), fed the stored runs in
+    """The estimator core (uastpr.risk.estimator.PathEstimator, histogram), fed the stored runs in
     blocks of any size (a path's runs split across blocks), gives the NumPy reference estimator's
     arrays (tests/naive.py) bit for bit."""
     from naive import estimate_from_runs
 
-    from uastpr.estimator import PathEstimator
+    from uastpr.risk.estimator import PathEstimator
 
     params = _params()
     x, y, _ = _flights(6)

@@ -256,13 +256,13 @@ COMPARE = {".tif": _compare_tif, ".parquet": _compare_parquet, ".gpkg": _compare
 
 def _compare_zarr(a: Path, b: Path):
     """Every array of two Zarr stores equal (attributes hold timings, so they are not compared)."""
-    from uastpr.store import open_store
+    from uastpr.risk.store import open_store
 
     _compare_groups(open_store(a), open_store(b))
 
 
 def _compare_groups(ga, gb):
-    from uastpr.store import member_names
+    from uastpr.risk.store import member_names
 
     arrays_a, groups_a = member_names(ga)
     assert (arrays_a, groups_a) == member_names(gb)

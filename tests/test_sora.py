@@ -12,12 +12,12 @@ import pytest
 import shapely
 from scipy.stats import norm
 
-from uastpr import sora
 from uastpr.config import ConfigError, validate_config
-from uastpr.grid import Grid
-from uastpr.simulate import ModelParams
+from uastpr.physics.grid import Grid
+from uastpr.risk.simulate import ModelParams
+from uastpr.studies import sora
 
-#: The iGRC table of the issue, transcribed separately from uastpr.sora.IGRC_TABLE.
+#: The iGRC table of the issue, transcribed separately from uastpr.studies.sora.IGRC_TABLE.
 ISSUE_TABLE = """
 controlled ground area | 1 | 1 | 2 | 3 | 3
 < 5      | 2 | 3 | 4 | 5 | 6
@@ -268,8 +268,8 @@ def _stage_inputs(tmp_path):
     import geopandas as gpd
     import pandas as pd
 
-    from uastpr import profile
     from uastpr.io import write_raster
+    from uastpr.physics import profile
 
     pop = np.full(STAGE_GRID.shape, 0.01)
     r0, c0 = int((STAGE_GRID.ymax - HOT[3]) / 5), int((HOT[0] - STAGE_GRID.xmin) / 5)
@@ -297,9 +297,9 @@ def test_assess_he_sora_writes_the_table_and_the_footprints(tmp_path):
     import pandas as pd
 
     from uastpr.config import config_subset
-    from uastpr.kml import kml_errors
-    from uastpr.sora import VOLUMES
+    from uastpr.outputs.kml import kml_errors
     from uastpr.stages.sora import SORA_COLUMNS, SORA_KEYS, assess_he_sora
+    from uastpr.studies.sora import VOLUMES
 
     cfg = config_subset(validate_config({"sora": {"buffer_runs": 2000, "buffer_headings": 4}}), SORA_KEYS)
     out = {"csv": str(tmp_path / "sora.csv"), "footprints": str(tmp_path / "sora_footprints.geojson"),
@@ -340,7 +340,7 @@ def test_assess_he_sora_writes_the_table_and_the_footprints(tmp_path):
 def test_a_compared_footprint_leaving_the_raster_is_marked_not_fatal():
     import shapely
 
-    from uastpr.grid import Grid
+    from uastpr.physics.grid import Grid
     from uastpr.stages.sora import OUTSIDE_RASTER, _compared
 
     grid = Grid(0.0, 0.0, 1000.0, 1000.0, 5.0)

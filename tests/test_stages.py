@@ -13,12 +13,12 @@ import pandas as pd
 import pytest
 from he_case import write_od_and_wind, write_straight_paths
 
-from uastpr import store
 from uastpr.config import config_subset, validate_config
-from uastpr.grid import Grid
 from uastpr.io import read_json, write_raster
-from uastpr.reuse import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
-from uastpr.simulate import p_crash
+from uastpr.physics.grid import Grid
+from uastpr.risk import store
+from uastpr.risk.reuse import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
+from uastpr.risk.simulate import p_crash
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
 from uastpr.stages.simulate import HE_SIM_KEYS, reuse_he_runs, simulate_he_ratio
@@ -101,9 +101,9 @@ def test_he_wind_hours_follow_the_shear_exponent():
     table's own α reproduces its 120 m winds (rotated into the grid) exactly, another α scales
     them by 12^Δα."""
     from conftest import KNMI_RAW
-    from uastpr.demand import eligible_hours
+    from uastpr.inputs.wind import ingest_knmi, rotate_to_grid
+    from uastpr.planning.demand import eligible_hours
     from uastpr.stages.simulate import he_wind_hours
-    from uastpr.wind import ingest_knmi, rotate_to_grid
 
     table, _ = ingest_knmi(KNMI_RAW, seed=1, measurement_height_m=10.0, shear_exponent=0.27, cutoff_speed_ms=10.0)
     table = rotate_to_grid(table, -0.81)
@@ -119,7 +119,7 @@ def test_he_wind_hours_follow_the_shear_exponent():
 
 def test_schema_text_names_the_same_reuse_split():
     """The schema's description of He Experiment III says which parameters reuse runs: the
-    same split as the code derives from uastpr.reuse.REUSABLE_MODEL_KEYS."""
+    same split as the code derives from uastpr.risk.reuse.REUSABLE_MODEL_KEYS."""
     from uastpr.config import load_schema
 
     he = load_schema()["properties"]["demand"]["properties"]["he"]["properties"]

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uastpr.census import rasterize_population, read_census, residents_in_square, residents_within
 from uastpr.config import validate_config
-from uastpr.grid import Grid
-from uastpr.synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
-from uastpr.wind import ingest_knmi, read_knmi
+from uastpr.inputs.census import rasterize_population, read_census, residents_in_square, residents_within
+from uastpr.inputs.synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
+from uastpr.inputs.wind import ingest_knmi, read_knmi
+from uastpr.physics.grid import Grid
 
 CFG = validate_config({})
 SC = CFG["scenario"]

@@ -1,4 +1,4 @@
-"""Risk by time of day (uastpr.time_of_day, docs/model.md §14): the flights' clock hours, the
+"""Risk by time of day (uastpr.studies.time_of_day, docs/model.md §14): the flights' clock hours, the
 population of each period, the kernel scoring each flight against its period's population, and
 the checks that refuse bad inputs before any job."""
 
@@ -14,12 +14,12 @@ import pandas as pd
 import pytest
 from affine import Affine
 
-from uastpr import time_of_day as tod
 from uastpr.config import ConfigError, validate_config
-from uastpr.demand import draw_wind_hours, sample_blom_flights
-from uastpr.grid import Grid
-from uastpr.profile import build_straight_profiles
-from uastpr.simulate import ModelParams, simulate_chunk
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_straight_profiles
+from uastpr.planning.demand import draw_wind_hours, sample_blom_flights
+from uastpr.risk.simulate import ModelParams, simulate_chunk
+from uastpr.studies import time_of_day as tod
 
 REPO = Path(__file__).resolve().parents[1]
 CFG = validate_config({})
@@ -30,7 +30,7 @@ PERIODS = {"night": list(range(0, 10)), "day": list(range(10, 24))}
 
 
 def _wind_table(days: int = 4, start="2018-03-01") -> pd.DataFrame:
-    """Hourly winds of whole UTC days (the shape of uastpr.wind.wind_table's output)."""
+    """Hourly winds of whole UTC days (the shape of uastpr.inputs.wind.wind_table's output)."""
     t = pd.date_range(start, periods=24 * days, freq="h") + pd.Timedelta(hours=1)  # KNMI: end of the hour block
     g = np.random.default_rng(3)
     u, v = g.normal(0, 4, t.size), g.normal(0, 4, t.size)
@@ -157,7 +157,7 @@ def test_two_periods_all_flights_in_one_give_that_periods_cgr_on_a_uniform_city(
 
 
 def test_the_whole_day_row_is_the_indicators_whole_monte_carlo_cgr():
-    from uastpr import indicators as ind
+    from uastpr.risk import indicators as ind
 
     g = np.random.default_rng(8)
     n = 500
@@ -177,7 +177,7 @@ def test_the_whole_day_row_is_the_indicators_whole_monte_carlo_cgr():
 
 
 def test_the_runs_wind_hours_made_again_are_the_kernels():
-    from uastpr.simulate import crash_runs
+    from uastpr.risk.simulate import crash_runs
 
     hours = np.random.default_rng(9).normal(0, 5, (37, 2))
     prof = build_straight_profiles(HUB, np.array([3100.0]), np.array([2500.0]), np.array([1.0]), SMALL, CFG["profile"])
@@ -325,7 +325,7 @@ def _path_runs(n_paths=4, k=300, seed=12):
 
 
 def _estimator(n_runs, populations=None, pop=None):
-    from uastpr.estimator import PathEstimator
+    from uastpr.risk.estimator import PathEstimator
 
     n = n_runs.size
     return PathEstimator(n, np.full(n, 600.0), n_runs, np.arange(1.0, n + 1) * 100, np.full(n, 1.1),
@@ -353,7 +353,7 @@ def test_weighted_path_runs_meet_their_periods_population_closed_form():
     """Runs weighted for a profile that flies only by day, on a uniform city of ρ_night, ρ_day:
     CGRf_i = P(e|i)|A|(1 − P(S)) ρ_day mean_k(v_k P(F_k) 1[run k by day] 1[inside]), the night
     period carries nothing, and the weights average 1 over the record's rows."""
-    from uastpr.estimator import p_crash, run_p_fatality
+    from uastpr.risk.estimator import p_crash, run_p_fatality
 
     n_runs, run_path, run_cell, run_energy = _path_runs(k=500)
     clock = np.tile(np.arange(24), 10)  # a record of 10 whole days
@@ -380,7 +380,7 @@ def test_weighted_path_runs_meet_their_periods_population_closed_form():
 
 
 def test_the_path_table_per_period_adds_up_to_the_whole_day():
-    from uastpr import indicators as ind
+    from uastpr.risk import indicators as ind
 
     g = np.random.default_rng(10)
     n = 30

@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uastpr.grid import Grid
-from uastpr.indicators import (
+from uastpr.physics.grid import Grid
+from uastpr.risk.indicators import (
     CONTOUR_LEVELS,
     CONTOUR_STATS,
     FlightSums,
@@ -172,8 +172,8 @@ def test_every_indicator_and_comparison_row_carries_its_intervals(tmp_path):
     the Blom comparison and He's Tables 2/3 and their comparison."""
     from test_simulate import _run, reduce_chunks
 
-    from uastpr.compare import blom_comparison, he_experiment1
     from uastpr.io import read_json
+    from uastpr.studies.compare import blom_comparison, he_experiment1
 
     out, _ = reduce_chunks(tmp_path, [_run(n=60, sl=sl) for sl in (slice(0, 30), slice(30, 60))],
                              attrs={"kind": "blom2021"})

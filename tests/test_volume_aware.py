@@ -15,13 +15,14 @@ import shapely
 from he_case import write_od_and_wind
 
 from conftest import QUICK, snakemake
-from uastpr import CRS, store
-from uastpr import volume_plan as vp
+from uastpr import CRS
 from uastpr.config import config_subset, validate_config
-from uastpr.grid import Grid
-from uastpr.indicators import cgr_threshold
 from uastpr.io import read_json, write_raster
-from uastpr.paths_io import read_paths
+from uastpr.physics.grid import Grid
+from uastpr.planning import volume_plan as vp
+from uastpr.planning.paths_io import read_paths
+from uastpr.risk import store
+from uastpr.risk.indicators import cgr_threshold
 from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
 from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
 from uastpr.stages.volume_aware import PLAN_RATIO, plan_rows, plan_volume_aware, simulate_volume_aware

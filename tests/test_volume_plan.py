@@ -1,4 +1,4 @@
-"""The volume-aware planner (uastpr.volume_plan): closed forms on two-path toys, the criteria
+"""The volume-aware planner (uastpr.planning.volume_plan): closed forms on two-path toys, the criteria
 respected by its plans, and one candidate per OD pair giving back that fixed plan."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from uastpr.volume_plan import (
+from uastpr.planning.volume_plan import (
     Candidates,
     fixed_max_volume,
     max_volume,
@@ -152,8 +152,8 @@ def test_constrained_cells_are_the_populated_cells_outside_the_hub_zone():
     """IR is constrained only where people live, outside the hub zone: on a 5 × 5 grid of 10 m
     cells with residents along the top row and at the hub, the top row's five cells (20 m or
     more from the hub) are constrained, the hub's cell (inside 15 m) and the empty cells are not."""
-    from uastpr.grid import Grid
-    from uastpr.volume_plan import constrained_cells
+    from uastpr.physics.grid import Grid
+    from uastpr.planning.volume_plan import constrained_cells
 
     grid = Grid(0.0, 0.0, 50.0, 50.0, 10.0)
     pop = np.zeros(grid.shape)

@@ -1,4 +1,4 @@
-"""The scenario map (uastpr.webmap, uastpr.stages.map.map_scenario): layers, offline page, hover data."""
+"""The scenario map (uastpr.outputs.webmap, uastpr.stages.map.map_scenario): layers, offline page, hover data."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 from shapely.geometry import LineString, Point
 
-from uastpr import routes_io, webmap
-from uastpr.grid import Grid, lonlat_transformer
 from uastpr.io import write_raster
+from uastpr.outputs import routes_io, webmap
+from uastpr.physics.grid import Grid, lonlat_transformer
 from uastpr.stages.map import map_scenario
 
 HUB = (84500.0, 446500.0)

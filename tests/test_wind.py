@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from conftest import KNMI_CSV, KNMI_RAW
-from uastpr.wind import WindError, direction_to_uv, ingest_knmi, read_knmi, to_reference_height
+from uastpr.inputs.wind import WindError, direction_to_uv, ingest_knmi, read_knmi, to_reference_height
 
 OFFICIAL = """\
 BRON: KONINKLIJK NEDERLANDS METEOROLOGISCH INSTITUUT (KNMI)

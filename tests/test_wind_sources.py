@@ -9,10 +9,10 @@ import pytest
 
 from conftest import REPO
 from uastpr.config import ConfigError, validate_config
+from uastpr.inputs.wind import WindError, ingest_knmi
+from uastpr.inputs.wind_sources import hub_lonlat, ingest_wind_file, read_era5, read_wind_csv
 from uastpr.io import read_json
 from uastpr.stages.inputs import ingest_wind
-from uastpr.wind import WindError, ingest_knmi
-from uastpr.wind_sources import hub_lonlat, ingest_wind_file, read_era5, read_wind_csv
 
 HUB = (84500, 446500)
 UP = (120 / 10) ** 0.27  # 10 m → 120 m, shear exponent 0.27

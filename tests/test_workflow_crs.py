@@ -18,7 +18,7 @@ import pytest
 import rasterio
 
 from conftest import REPO, snakemake
-from uastpr import store
+from uastpr.risk import store
 
 pytestmark = pytest.mark.slow  # two end-to-end runs of the Blom target (about 3 min)
 

@@ -242,12 +242,13 @@ def check_routes_out(ratio_dir: Path) -> int:
     in Delft's longitude/latitude range, intervals around their estimates; returns the route count."""
     import jsonschema
 
-    from uastpr import routes_io
+    from uastpr.inputs import qgc_plan
+    from uastpr.outputs import routes_io
 
     fc = json.loads((ratio_dir / "routes.geojson").read_text())
     risk = pd.read_parquet(ratio_dir / "path_risk.parquet")
     assert fc["type"] == "FeatureCollection" and len(fc["features"]) == len(risk) > 0
-    validator = jsonschema.Draft202012Validator(json.loads(routes_io.PLAN_SCHEMA_PATH.read_text()))
+    validator = jsonschema.Draft202012Validator(json.loads(qgc_plan.PLAN_SCHEMA_PATH.read_text()))
     plans = sorted((ratio_dir / "plans").glob("*/*.plan"))
     assert len(plans) == 2 * len(risk)  # one mission per leg
     for f in fc["features"]:
@@ -265,8 +266,8 @@ def check_routes_out(ratio_dir: Path) -> int:
             assert [items[0]["params"][5], items[0]["params"][4]] == pytest.approx(start.tolist(), abs=1e-7)
             assert [items[-1]["params"][5], items[-1]["params"][4]] == pytest.approx(end.tolist(), abs=1e-7)
     # each leg as an F3548-21 operational intent, and the SORA volumes as KML with a folder each
-    from uastpr.intents import intent_errors
-    from uastpr.kml import FOLDERS, kml_errors
+    from uastpr.outputs.intents import intent_errors
+    from uastpr.outputs.kml import FOLDERS, kml_errors
 
     intents = sorted((ratio_dir / "intents").glob("*/*.json"))
     assert len(intents) == 2 * len(risk)

@@ -2,13 +2,15 @@
 """Write the generated parts of docs/architecture.md from the workflow itself:
 `python tools/architecture_docs.py` (tests check they are current).
 
-Two blocks, each between its marker comments: the table of rules per rule file (read from
-`workflow/rules/*.smk`, `use rule` derivations included) and the default target's rule graph
+Three blocks, each between its marker comments: the table of rules per rule file (read from
+`workflow/rules/*.smk`, `use rule` derivations included), the package's modules by layer (each
+subpackage's and module's own docstring, first sentence) and the default target's rule graph
 as Mermaid (Snakemake's own `--rulegraph mermaid-js`, its nodes named by rule and sorted).
 """
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 import subprocess
@@ -37,6 +39,35 @@ def rules_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+PACKAGE = REPO / "src" / "uastpr"
+#: The subpackages bottom up, as ``tests/test_layers.py`` orders them (the plumbing first).
+LAYER_ORDER = ("physics", "inputs", "risk", "planning", "studies", "outputs", "stages")
+
+
+def _summary(path: Path) -> str:
+    """The first sentence of a module's docstring, on one line."""
+    doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+    first = " ".join(doc.split("\n\n")[0].split())
+    # a sentence ends at a full stop before a capital, not at "et al." or "e.g."
+    first = re.split(r"(?<!\bal)(?<!\be\.g)(?<!\bi\.e)\.\s+(?=[A-Z])", first)[0].rstrip(".") + "."
+    first = re.sub(r":\w+:`~?([^`]+)`", r"`\1`", first).replace("``", "`")
+    return first.replace("|", "\\|")
+
+
+def modules_table() -> str:
+    lines = ["| layer | module | what it holds |", "|---|---|---|"]
+    top = sorted(p for p in PACKAGE.glob("*.py") if p.name != "__init__.py")
+    for p in top:
+        lines.append(f"| plumbing and configuration | `uastpr.{p.stem}` | {_summary(p)} |")
+    for sub in LAYER_ORDER:
+        init = PACKAGE / sub / "__init__.py"
+        lines.append(f"| **{sub}** | `uastpr.{sub}` | {_summary(init)} |")
+        for p in sorted((PACKAGE / sub).glob("*.py")):
+            if p.name != "__init__.py":
+                lines.append(f"| {sub} | `uastpr.{sub}.{p.stem}` | {_summary(p)} |")
+    return "\n".join(lines) + "\n"
+
+
 def rule_graph() -> str:
     """The default target's rule graph, as Snakemake draws it in an empty directory."""
     env = {**os.environ, "PYTHONPATH": str(REPO / "src")}
@@ -52,7 +83,7 @@ def rule_graph() -> str:
     return "```mermaid\n" + "\n".join(lines) + "\n```\n"
 
 
-BLOCKS = {"rules table": rules_table, "rule graph": rule_graph}
+BLOCKS = {"rules table": rules_table, "modules table": modules_table, "rule graph": rule_graph}
 
 
 def _markers(name: str) -> tuple[str, str]:

@@ -62,7 +62,7 @@ def main(commit: str = "HEAD", n: int = 20000, repeats: int = 10, threads: int =
     with tempfile.TemporaryDirectory() as tmp:
         sys.path.insert(0, tmp)
         ref = importlib.import_module(export_reference(commit, Path(tmp)) + ".simulate")
-        new = importlib.import_module("uastpr.simulate")
+        new = importlib.import_module("uastpr.risk.simulate")
 
         def call(mod):
             params = mod.ModelParams.from_config(cfg)

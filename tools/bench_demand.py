@@ -14,9 +14,9 @@ import time
 import numpy as np
 import pandas as pd
 
-from uastpr.demand import residents_within, sample_blom_flights
-from uastpr.grid import Grid
-from uastpr.profile import build_straight_profiles
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_straight_profiles
+from uastpr.planning.demand import residents_within, sample_blom_flights
 
 GRID = Grid(81000.0, 443000.0, 88000.0, 450000.0, 5.0)
 HUB = (84500.0, 446500.0)

@@ -8,7 +8,7 @@ Speed: descents per second on one core, median of 5 repetitions after a warm-up 
 runs, and from a Numba loop in short calls of 200 runs into a non-contiguous ``out`` view, the
 cost of per-flight calls that the crash simulation avoids by batching flights) and (b) for a
 loop that per run
-draws 1 uniform and 8 normals with ``uastpr.rng``, perturbs a nominal cruise state, descends,
+draws 1 uniform and 8 normals with ``uastpr.physics.rng``, perturbs a nominal cruise state, descends,
 computes P(F) and bins P(F) into a 5 m grid, as the crash simulation does.
 """
 
@@ -22,9 +22,9 @@ import numba
 import numpy as np
 
 from uastpr._numba import njit
-from uastpr.descent import _descend, _descend_many, _shear_table, ballistic_impact, reference_impact
-from uastpr.fatality import _p_fatality
-from uastpr.rng import normal_pair, run_key, uniform
+from uastpr.physics.descent import _descend, _descend_many, _shear_table, ballistic_impact, reference_impact
+from uastpr.physics.fatality import _p_fatality
+from uastpr.physics.rng import normal_pair, run_key, uniform
 
 G = 9.81
 RHO = 1.225

@@ -1,4 +1,4 @@
-"""Benchmark and accuracy check of the parachute and glide kernels (``uastpr.descent_modes``);
+"""Benchmark and accuracy check of the parachute and glide kernels (``uastpr.physics.descent_modes``);
 prints figures, asserts nothing.
 
     .venv/bin/python tools/bench_descent_modes.py              # µs per descent, one core
@@ -21,8 +21,8 @@ import time
 import numpy as np
 
 from uastpr._numba import njit
-from uastpr.descent import _descend, _shear_table
-from uastpr.descent_modes import (
+from uastpr.physics.descent import _descend, _shear_table
+from uastpr.physics.descent_modes import (
     _glide_descend,
     _parachute_descend,
     _shear_integral,

@@ -50,11 +50,11 @@ import numba
 import numpy as np
 import pandas as pd
 
-from uastpr import indicators as ind
 from uastpr.config import load_config_file, validate_config
 from uastpr.io import read_raster
-from uastpr.profile import build_straight_profiles
-from uastpr.simulate import ESTIMATORS, N_GROUPS, ModelParams, simulate_chunk, ua_areas
+from uastpr.physics.profile import build_straight_profiles
+from uastpr.risk import indicators as ind
+from uastpr.risk.simulate import ESTIMATORS, N_GROUPS, ModelParams, simulate_chunk, ua_areas
 
 STATS = ("area_share", "residents_share")
 

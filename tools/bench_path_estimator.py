@@ -12,7 +12,7 @@ they are; the model is that of ``config/config.yaml``.  For each ratio, run coun
 (:func:`uastpr.stages.simulate.simulate_he_paths`) into a temporary store,
 each estimator with its own runs (the track estimator's wind hours drawn by stratum, the
 histogram's iid), estimated from the stored runs (:func:`uastpr.stages.simulate.chunk_from_runs`) and
-reduced by :func:`uastpr.indicators.compute` as ``reduce_he_variant`` does.  Per row: the area
+reduced by :func:`uastpr.risk.indicators.compute` as ``reduce_he_variant`` does.  Per row: the area
 (km²) and residents with IR > 1e-6, their SE and 95 % interval as indicators.json gives them,
 annual CGR and its SE, and the seconds of the simulation and of each estimate.
 
@@ -33,10 +33,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from uastpr import indicators as ind
-from uastpr import store
 from uastpr.config import load_config_file, validate_config
 from uastpr.io import read_raster
+from uastpr.risk import indicators as ind
+from uastpr.risk import store
 from uastpr.stages.simulate import chunk_from_runs, simulate_he_paths
 
 REPO = Path(__file__).resolve().parents[1]

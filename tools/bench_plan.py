@@ -1,9 +1,9 @@
-"""Benchmark of risk-aware path planning (uastpr.plan); prints seconds, median of 3.
+"""Benchmark of risk-aware path planning (uastpr.planning.plan); prints seconds, median of 3.
 
 (a) 71 He-like destinations × the 5 He ratios at 50 m on a 7 km × 7 km synthetic city
-    (5 m population, 1400 × 1400 cells), with :func:`uastpr.plan.plan_sweep`;
+    (5 m population, 1400 × 1400 cells), with :func:`uastpr.planning.plan.plan_sweep`;
 (b) 1,582,985 destinations drawn ∝ population on the 5 m grid (uniform in the drawn cell)
-    within 2.5 km of the hub, ratio 1:1, one search (:func:`uastpr.plan.plan_paths`,
+    within 2.5 km of the hub, ratio 1:1, one search (:func:`uastpr.planning.plan.plan_paths`,
     aggregation included).
 
 Usage: ``.venv/bin/python tools/bench_plan.py``
@@ -17,8 +17,8 @@ import time
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from uastpr.grid import Grid
-from uastpr.plan import aggregate_population, plan_paths, plan_sweep, reference_density
+from uastpr.physics.grid import Grid
+from uastpr.planning.plan import aggregate_population, plan_paths, plan_sweep, reference_density
 
 HUB = (84500.0, 446500.0)
 N_BLOM = 1_582_985

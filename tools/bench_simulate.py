@@ -21,14 +21,14 @@ import time
 import numba
 import numpy as np
 
-from uastpr.census import rasterize_population
 from uastpr.config import validate_config
-from uastpr.demand import sample_blom_flights
-from uastpr.grid import Grid
-from uastpr.profile import build_straight_profiles
-from uastpr.simulate import ModelParams, simulate_chunk, ua_areas
-from uastpr.synthetic import synthetic_city, synthetic_wind
-from uastpr.wind import calm_table
+from uastpr.inputs.census import rasterize_population
+from uastpr.inputs.synthetic import synthetic_city, synthetic_wind
+from uastpr.inputs.wind import calm_table
+from uastpr.physics.grid import Grid
+from uastpr.physics.profile import build_straight_profiles
+from uastpr.planning.demand import sample_blom_flights
+from uastpr.risk.simulate import ModelParams, simulate_chunk, ua_areas
 
 
 def blom_inputs(n: int):

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Chebyshev coefficients of erfcx(t) = exp(t²) erfc(t) for ``uastpr.fatality`` (prints them).
+"""Chebyshev coefficients of erfcx(t) = exp(t²) erfc(t) for ``uastpr.physics.fatality`` (prints them).
 
     pip install mpmath && python tools/fit_erfcx.py [K=4] [degree=24]
 

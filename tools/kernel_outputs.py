@@ -4,7 +4,7 @@
     .venv/bin/python tools/kernel_outputs.py save    OUT.npz [n_flights]
     .venv/bin/python tools/kernel_outputs.py compare OUT.npz [n_flights]
 
-For a refactoring of :mod:`uastpr.simulate` that must not change any result: save before,
+For a refactoring of :mod:`uastpr.risk.simulate` that must not change any result: save before,
 compare after.  Inputs are those of ``tools/bench_simulate.py`` (synthetic default city, a
 Blom demand sample of ``n_flights``, 2,000 by default) plus six He-style polyline paths on
 the same city.  Outputs: every ``ChunkResult`` array of ``simulate_chunk`` for the Blom
@@ -22,8 +22,8 @@ import numba
 import numpy as np
 from bench_simulate import blom_inputs, blom_profiles  # tools/ is on the path of a script run from it
 
-from uastpr.profile import build_profiles
-from uastpr.simulate import ModelParams, crash_runs, simulate_chunk
+from uastpr.physics.profile import build_profiles
+from uastpr.risk.simulate import ModelParams, crash_runs, simulate_chunk
 
 _RESULT_ARRAYS = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var",
                   "fn", "log1m_ir", "sum_ir")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Probe the volume-aware planner (uastpr.volume_plan) on a finished He Experiment I run.
+"""Probe the volume-aware planner (uastpr.planning.volume_plan) on a finished He Experiment I run.
 
     .venv/bin/python tools/volume_plan_probe.py [results/<scenario>] [--config OVERLAY] [--hub-zone-m 100] [--plan]
 
@@ -21,17 +21,19 @@ from pathlib import Path
 
 import yaml
 
-from uastpr import volume_plan as vp
-from uastpr.config import _merge, validate_config
-from uastpr.indicators import cgr_threshold
+from uastpr.config import validate_config
 from uastpr.io import read_raster
-from uastpr.plan import ratio_tag
+from uastpr.planning import volume_plan as vp
+from uastpr.planning.plan import ratio_tag
+from uastpr.risk.indicators import cgr_threshold
+from uastpr.schema import merge_config
 
 RATIOS = ("0:1", "1:4", "1:1", "4:1", "1:0")
 
 
 def candidates(root: Path, grid, model: dict):
-    """The five ratios' candidates and the OD pairs' flights a year (uastpr.volume_plan.candidates_from_stores)."""
+    """The five ratios' candidates and the OD pairs' flights a year
+    (uastpr.planning.volume_plan.candidates_from_stores)."""
     stores = {r: root / "he2022" / f"risk_ratio~{ratio_tag(r)}" / "sim.zarr" for r in RATIOS}
     c, weight, _, _ = vp.candidates_from_stores(stores, grid, model)
     return c, weight
@@ -46,7 +48,7 @@ def main() -> None:
     a = ap.parse_args()
     root = Path(a.root)
     pop, grid, _ = read_raster(root / "inputs" / "population.tif")
-    cfg = validate_config(_merge(yaml.safe_load(open("config/config.yaml")),
+    cfg = validate_config(merge_config(yaml.safe_load(open("config/config.yaml")),
                                  yaml.safe_load(open(a.config)) if a.config else {}))
     hub = cfg["scenario"]["hub_xy"]
     t0 = time.perf_counter()

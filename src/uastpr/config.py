@@ -27,10 +27,10 @@ from typing import Any
 import jsonschema
 import yaml
 
-from . import census_sources
 from . import config_files as cf
-from .census_sources import SUPPLEMENT_SOURCES, census_source
-from .schema import SCHEMA_PATH, load_schema  # noqa: F401 (the schema's home; re-exported for callers of config)
+from .inputs import census_sources
+from .inputs.census_sources import SUPPLEMENT_SOURCES, census_source
+from .schema import SCHEMA_PATH, load_schema, merge_config  # noqa: F401 (the schema's home; re-exported for callers of config)
 
 
 class ConfigError(ValueError):
@@ -176,7 +176,7 @@ def _raw_scenario_nulls(config: dict | None) -> dict | None:
 def resolve_scenario(cfg: dict) -> list[str]:
     """Resolve the analysis CRS, the hub and the extent of ``cfg["scenario"]`` in place.
 
-    ``crs`` must be a projected CRS in metres (:func:`uastpr.grid.crs_problem`); it is
+    ``crs`` must be a projected CRS in metres (:func:`uastpr.physics.grid.crs_problem`); it is
     normalised ('EPSG:32631').  ``hub_lonlat`` (WGS 84 degrees) gives ``hub_xy`` in that CRS; a
     ``hub_xy`` given beside it must be that point (to 0.01 m), so a resolved config resolves to
     itself.  A null ``extent`` becomes the square around the hub of half side the largest of
@@ -184,7 +184,7 @@ def resolve_scenario(cfg: dict) -> list[str]:
     ``extent_margin_m``, snapped outward to multiples of the cell size, ``plan.cell_m`` and (for
     the synthetic census) ``census.synthetic.grid_cell_m``.  Returns the problems found.
     """
-    from .grid import crs_problem, derived_extent, lonlat_to_xy, normalize_crs, snap_unit
+    from .physics.grid import crs_problem, derived_extent, lonlat_to_xy, normalize_crs, snap_unit
 
     sc = cfg["scenario"]
     problem = crs_problem(sc["crs"])
@@ -234,7 +234,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
     if not (xmin <= hx < xmax and ymin <= hy < ymax):
         errs.append(f"config key 'scenario.hub_xy': hub {sc['hub_xy']} lies outside scenario.extent {sc['extent']}")
     else:
-        from .grid import outside_area_of_use
+        from .physics.grid import outside_area_of_use
 
         where = outside_area_of_use(sc["crs"], hx, hy)
         if where:
@@ -347,7 +347,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         errs.append(f"config key 'sora.flight_geography_half_width_m': {fg} m is wider than "
                     f"sora.operational_volume_half_width_m={ov} m, which holds it")
     try:
-        from .intents import parse_start_time
+        from .outputs.intents import parse_start_time
 
         parse_start_time(cfg["intents"]["start_time_utc"])
     except ValueError as exc:
@@ -372,7 +372,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         errs.append(f"config key 'demand.blom.payload_min_kg': {blom['payload_min_kg']} kg exceeds every UA type's "
                     f"payload capacity (largest {cap} kg)")
     if cfg["map"]["basemap_url"] is not None:
-        from .webmap import basemap_url_problem
+        from .outputs.webmap import basemap_url_problem
 
         problem = basemap_url_problem(cfg["map"]["basemap_url"])
         if problem:
@@ -441,7 +441,7 @@ def restart_changed_sources(config: dict, configfiles: Sequence[Path | str] = ()
             for layer in layers[start:]:
                 part = layer.get(section) if isinstance(layer, dict) else None
                 if isinstance(part, dict) and key in part:
-                    merged[key] = _merge(merged[key], part[key]) if isinstance(part[key], dict) and isinstance(
+                    merged[key] = merge_config(merged[key], part[key]) if isinstance(part[key], dict) and isinstance(
                         merged.get(key), dict) else part[key]
         out[section] = merged
     return out
@@ -476,14 +476,6 @@ def _renamed_keys(config: dict) -> list[str]:
         if isinstance(vary, dict) and f"{section}.{name}" in vary:
             msgs.append(f"config key 'experiment.vary.{section}.{name}' was renamed to 'experiment.vary.{new}'")
     return msgs
-
-
-def _merge(base: dict, over: dict) -> dict:
-    """``over`` merged into a copy of ``base`` as Snakemake merges configs (mappings key by key)."""
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
 
 
 def validate_config(config: dict | None, repo: Path | str | None = None, schema: dict | None = None, *,
@@ -711,7 +703,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _check_experiment(cfg: dict, repo: Path, schema: dict) -> list[str]:
     """The experiment section, and every variant's config (validated as a config of its own)."""
-    from . import experiment
+    from .studies import experiment
 
     msgs = experiment.check(cfg, schema)
     if msgs or not cfg["experiment"]["name"]:
@@ -729,7 +721,7 @@ def _check_experiment(cfg: dict, repo: Path, schema: dict) -> list[str]:
 
 def census_column(cfg: dict) -> str | None:
     """The population column to read for the configured census source
-    (:func:`uastpr.census_sources.census_column`)."""
+    (:func:`uastpr.inputs.census_sources.census_column`)."""
     return census_sources.census_column(cfg["census"])
 
 

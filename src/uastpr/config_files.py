@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .worldcover import WATER_CLASS
+from .inputs.worldcover import WATER_CLASS
 
 
 def census_file_checks(census: dict, path: Path) -> list[str]:
@@ -104,8 +104,8 @@ def wind_csv_checks(wind: dict, path: Path) -> list[str]:
 
 def era5_checks(path: Path, hub_xy, crs, max_distance_km: float) -> list[str]:
     """The file has u10 and v10 on (time, latitude, longitude), and a grid point near the hub."""
-    from .wind import WindError
-    from .wind_sources import era5_grid_point, hub_lonlat, open_era5
+    from .inputs.wind import WindError
+    from .inputs.wind_sources import era5_grid_point, hub_lonlat, open_era5
 
     try:
         with open_era5(path) as ds:
@@ -117,7 +117,7 @@ def era5_checks(path: Path, hub_xy, crs, max_distance_km: float) -> list[str]:
 
 def knmi_checks(path: Path) -> list[str]:
     """Every row of a KNMI record (0.4 s for six years): a bad row stops the run before any job."""
-    from .wind import WindError, read_knmi
+    from .inputs.wind import WindError, read_knmi
 
     try:
         read_knmi(path)
@@ -128,7 +128,7 @@ def knmi_checks(path: Path) -> list[str]:
 
 def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
     """The operator's hubs (inside the extent) and route file (read and checked in full: it is small)."""
-    from .routes_in import RouteError, operation_hubs, read_operation_routes
+    from .inputs.routes_in import RouteError, operation_hubs, read_operation_routes
 
     op = cfg["operation"]
     try:
@@ -152,8 +152,8 @@ def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
         errs.append(f"config key 'operation.routes.ua_type': '{rc['ua_type']}' is not one of ua_types {ua_names}")
     sa = op["service_areas"]
     if sa["path"] is not None:
-        from .grid import Grid
-        from .routes_in import service_area_hubs
+        from .inputs.routes_in import service_area_hubs
+        from .physics.grid import Grid
 
         if not (repo / sa["path"]).exists():
             return errs + [f"config key 'operation.service_areas.path': {repo / sa['path']} does not exist"]
@@ -175,8 +175,8 @@ def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
 
 def shelter_checks(cfg: dict, repo: Path) -> list[str]:
     """A spatial ``model.shelter`` that cannot start a run: a file missing or not a raster, no
-    CRS, a land cover not of integer classes, a class listed twice (:mod:`uastpr.shelter`)."""
-    from . import shelter as sh
+    CRS, a land cover not of integer classes, a class listed twice (:mod:`uastpr.inputs.shelter`)."""
+    from .inputs import shelter as sh
 
     if sh.is_constant(cfg["model"]["shelter"]):
         return []
@@ -206,7 +206,7 @@ def shelter_checks(cfg: dict, repo: Path) -> list[str]:
 
 def shelter_raster_values(key: str, path: Path) -> list[str]:
     """A P(S) raster with a value outside [0, 1] (nodata and NaN aside)."""
-    from .census_raster import open_single_band
+    from .inputs.census_raster import open_single_band
 
     values, mask, *_ = open_single_band(path, "shelter raster")
     bad = ~mask & ((values < 0) | (values > 1))
@@ -218,13 +218,13 @@ def shelter_raster_values(key: str, path: Path) -> list[str]:
 
 
 def time_of_day_checks(cfg: dict, repo: Path) -> list[str]:
-    """The time-of-day section (:mod:`uastpr.time_of_day`): periods covering each clock hour once,
+    """The time-of-day section (:mod:`uastpr.studies.time_of_day`): periods covering each clock hour once,
     a delivery profile of 24 shares summing to 1, a known time zone, and the population inputs:
     one readable raster per period, all on one grid, or the model's tables, their columns and
     shares summing to 1 at every hour."""
     from zoneinfo import ZoneInfo
 
-    from . import time_of_day as tod
+    from .studies import time_of_day as tod
 
     td = cfg["time_of_day"]
     errs = tod.period_errors(td["periods"]) + tod.profile_errors(cfg["demand"]["hourly_profile"])

@@ -186,11 +186,11 @@ def read_raster(path, crs=None):
 
 
 def _raster_grid(src, path, crs):
-    """The :class:`uastpr.grid.Grid` of the open raster ``src``: a projected CRS in metres (``crs``,
+    """The :class:`uastpr.physics.grid.Grid` of the open raster ``src``: a projected CRS in metres (``crs``,
     if given), north up, square cells."""
     from pyproj import CRS as PCRS
 
-    from .grid import Grid, normalize_crs
+    from .physics.grid import Grid, normalize_crs
 
     if src.crs is None:
         raise ValueError(f"{path}: the raster has no CRS; expected the analysis CRS "

@@ -1,6 +1,6 @@
 """The configuration schema, ``workflow/schemas/config.schema.yaml``: where it is and how it is read.
 
-Its own module so that a module which needs the schema's keys (:mod:`uastpr.reuse` reads He
+Its own module so that a module which needs the schema's keys (:mod:`uastpr.risk.reuse` reads He
 Experiment III's parameters from it) need not import :mod:`uastpr.config`, which imports the
 experiment machinery in turn; nothing here imports the rest of the package.
 """
@@ -31,3 +31,11 @@ def _parse(path: Path, size: int, mtime_ns: int) -> dict:
     loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     with open(path) as fh:
         return yaml.load(fh, Loader=loader)
+
+
+def merge_config(base: dict, over: dict) -> dict:
+    """``over`` merged into a copy of ``base`` as Snakemake merges configs (mappings key by key)."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = merge_config(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out

@@ -9,13 +9,13 @@ REPO = Path(workflow.basedir)
 # (.venv/ has it through a .pth file, see tools/venv.sh).
 sys.path.insert(0, str(REPO / "src"))
 
-from uastpr.census_sources import input_files as census_input_files
+from uastpr.inputs.census_sources import input_files as census_input_files
 from uastpr.config import ConfigError, census_column, config_subset, snakemake_sources, validate_config
 from uastpr.names import param_text
-from uastpr.plan import ratio_tag
-from uastpr.routes_in import hubs_xy
+from uastpr.planning.plan import ratio_tag
+from uastpr.inputs.routes_in import hubs_xy
 from uastpr.resources import job_mem_mb
-from uastpr.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
+from uastpr.risk.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.stages.indicators import REDUCE_KEYS, ROUTE_KEYS
 from uastpr.stages.operation import OPERATION_KEYS
 from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS
@@ -82,7 +82,7 @@ def census_input(wildcards):
     return {role: repo_path(p) for role, p in census_input_files(config["census"]).items()}
 
 
-from uastpr import shelter as ushelter
+from uastpr.inputs import shelter as ushelter
 
 #: Whether model.shelter is spatial (a land cover or a P(S) raster, rule rasterize_shelter);
 #: a constant adds no input, so the rule is in no job's DAG.
@@ -287,7 +287,7 @@ def map_targets():
 
 # ---------------------------------------------------------------- a user experiment (experiment.smk)
 
-from uastpr import experiment as uexp
+from uastpr.studies import experiment as uexp
 
 EXPERIMENT = config["experiment"]["name"]
 if EXPERIMENT:
@@ -328,7 +328,7 @@ def experiment_variant_inputs(wildcards):
 
 # ---------------------------------------------------------------- the convergence study (convergence.smk)
 
-from uastpr import convergence as uconv
+from uastpr.studies import convergence as uconv
 
 CONV_DIR = "results/{scenario}/convergence"
 
@@ -375,7 +375,7 @@ def convergence_targets():
 
 # ---------------------------------------------------------------- the mitigations study (mitigations.smk)
 
-from uastpr import mitigations as umit
+from uastpr.studies import mitigations as umit
 
 MIT_DIR = "results/{scenario}/mitigations"
 MIT_VARIANTS = list(config["mitigations"]["variants"])
@@ -499,7 +499,7 @@ def time_of_day_targets():
 
 # ---------------------------------------------------------------- volume-aware planning (volume_aware.smk)
 
-from uastpr.plan import ratio_label
+from uastpr.planning.plan import ratio_label
 
 VA_DIR = "results/{scenario}/he2022/volume_aware"
 

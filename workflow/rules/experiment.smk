@@ -1,6 +1,6 @@
 # A user's own sweep (an `experiment` section, from a config/experiments/*.yaml file): one
 # directory per variant, named by its parameters (snakemake.utils.Paramspace), then a summary.
-# A sweep of reusable parameters only (uastpr.reuse.REUSABLE_MODEL_KEYS) takes the stored runs
+# A sweep of reusable parameters only (uastpr.risk.reuse.REUSABLE_MODEL_KEYS) takes the stored runs
 # of the base He simulation; any other sweep simulates each variant.  The input functions are
 # in common.smk.
 

@@ -1,4 +1,4 @@
-# The mitigations study (target `mitigations`, not part of `all`; uastpr.mitigations): the Blom
+# The mitigations study (target `mitigations`, not part of `all`; uastpr.studies.mitigations): the Blom
 # scenario and He's plan of ratio mitigations.he_ratio under each variant of mitigations.variants
 # (an overlay on the config: parachutes, descent-mode mixes, shelter), then one table and the
 # figures.  The simulations and reductions are the Blom and He rules themselves (`use rule`)

@@ -1,5 +1,5 @@
 # SORA stage: the SORA 2.5 intrinsic ground-risk class (iGRC) beside the TPR indicators, per He
-# route and for Blom's service area (docs/model.md §12; uastpr.sora, uastpr.stages.sora).
+# route and for Blom's service area (docs/model.md §12; uastpr.studies.sora, uastpr.stages.sora).
 
 from uastpr.stages.sora import SORA_KEYS
 

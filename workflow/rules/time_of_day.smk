@@ -1,4 +1,4 @@
-# Risk by time of day (target `time_of_day`, not part of `all`; uastpr.time_of_day,
+# Risk by time of day (target `time_of_day`, not part of `all`; uastpr.studies.time_of_day,
 # docs/model.md §14): the population of each period of the day, the Blom flights on the
 # delivery profile (demand.hourly_profile; the default flights when it is flat), their crash
 # runs scored against the population of their period (the Blom rules themselves, `use rule`),

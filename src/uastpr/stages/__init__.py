@@ -25,7 +25,7 @@ def run(fn, smk):
     of the same name (``scenario`` is both the wildcard and a section of the config).  Before
     ``fn`` runs, every chunk store among the inputs is checked against the rule's ``store_cfg``
     param (:func:`check_input_stores`); the stores ``fn`` writes record the rule's ``cfg``
-    param, seed and kernel version (:func:`uastpr.store.provenance`).
+    param, seed and kernel version (:func:`uastpr.risk.store.provenance`).
     """
     from ..io import script_logging
     from ..workdir import watch_snakemake
@@ -44,7 +44,7 @@ def run(fn, smk):
     if "threads" in names:
         kwargs["threads"] = smk.threads
     from ..io import reset_write_roots, set_write_roots
-    from ..store import reset_job_config, set_job_config
+    from ..risk.store import reset_job_config, set_job_config
     from ..workdir import OUTPUT_FOLDERS
 
     token = set_job_config(params.get("cfg"))
@@ -59,8 +59,8 @@ def run(fn, smk):
 def check_input_stores(rule: str, inputs: dict, store_cfg: dict | None) -> None:
     """Every chunk store among ``inputs`` (a path or a list of paths) must have been made with
     ``store_cfg`` (the producing rule's ``cfg`` param), its seed and this kernel version
-    (:func:`uastpr.store.check_provenance`); a rule that reads stores must say what it expects."""
-    from ..store import check_provenance, is_chunk_store
+    (:func:`uastpr.risk.store.check_provenance`); a rule that reads stores must say what it expects."""
+    from ..risk.store import check_provenance, is_chunk_store
 
     for value in inputs.values():
         for path in value if isinstance(value, list) else [value]:

@@ -3,15 +3,15 @@ scenario and He Experiment I at several crash-run counts, as one table and a fig
 
 The simulations and reductions at each run count are the Blom and He rules themselves
 (``use rule … with:`` in the rules file, the run count in their ``cfg`` param); this stage
-only summarises their ``indicators.json`` (:mod:`uastpr.convergence`).
+only summarises their ``indicators.json`` (:mod:`uastpr.studies.convergence`).
 """
 
 from __future__ import annotations
 
 import logging
 
-from ..convergence import convergence_table
 from ..io import read_json, write_csv
+from ..studies.convergence import convergence_table
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +32,7 @@ def summarize_convergence(inputs, outputs, *, blom_runs: list, he_runs: list, ra
     ``inputs["blom"]`` one file per ``blom_runs`` value, ``inputs["he"]`` one per (``he_runs``
     value, ratio), ratios inner, ``inputs["he_histogram"]`` the same for ``he_histogram_runs``
     (the histogram estimator)."""
-    from .. import figures_risk as fr
+    from ..outputs import figures_risk as fr
     blom = {float(r): read_json(f) for r, f in zip(blom_runs, inputs["blom"], strict=True)}
     he = _he_results(inputs["he"], he_runs, ratios)
     hist = _he_results(inputs.get("he_histogram", []), list(he_histogram_runs), ratios) if he_histogram_runs else {}

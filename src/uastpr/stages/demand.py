@@ -8,9 +8,9 @@ import logging
 import numpy as np
 import pandas as pd
 
-from .. import time_of_day as tod
-from ..demand import blom_flight_count, he_destinations, residents_within, sample_blom_flights
 from ..io import read_raster, read_service_areas, write_json, write_table
+from ..planning.demand import blom_flight_count, he_destinations, residents_within, sample_blom_flights
+from ..studies import time_of_day as tod
 
 log = logging.getLogger(__name__)
 
@@ -21,7 +21,7 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m:
     N and how it was set, flights per UA type and per hub, unserved flights).  ``hubs_xy``:
     [[x, y], …]; each destination is flown from its nearest hub.  ``schedule`` (the time-of-day
     target): ``hourly_profile``, ``timezone`` and ``periods``; each flight's wind hour is then
-    drawn by the profile (:func:`uastpr.time_of_day.hour_weights`, the same random number) and
+    drawn by the profile (:func:`uastpr.studies.time_of_day.hour_weights`, the same random number) and
     the table gains its local ``clock_hour`` and the index of its ``period``."""
     population, grid, _ = read_raster(inputs["population"])
     wind_table = pd.read_parquet(inputs["wind"])

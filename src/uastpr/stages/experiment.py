@@ -2,7 +2,7 @@
 ``config/experiments/*.yaml`` file): one directory per variant, named by its parameters, then a
 summary table and figure.
 
-A variant that changes only keys of :data:`uastpr.reuse.REUSABLE_MODEL_KEYS` takes the stored
+A variant that changes only keys of :data:`uastpr.risk.reuse.REUSABLE_MODEL_KEYS` takes the stored
 runs of the base He simulation (rule ``reuse_experiment_runs``); any other variant simulates
 He's paths again (rule ``simulate_experiment_variant``).
 """
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import logging
 
-from ..experiment import summary_table
 from ..io import read_json, write_csv
+from ..studies.experiment import summary_table
 from .indicators import reduce_simulation
 from .simulate import reuse_runs, simulate_he_paths
 
@@ -41,7 +41,7 @@ def reduce_experiment_variant(inputs, outputs, *, cfg: dict, service_radius_m: f
 def summarize_experiment(inputs, outputs, *, experiment: dict, points: list[dict], names: list[str], reuse: bool,
                          label: str) -> None:
     """One row per variant (``outputs["table"]``) and the summary figure (``outputs["figure"]``)."""
-    from .. import figures_risk as fr
+    from ..outputs import figures_risk as fr
     table = summary_table(points, names, [read_json(f) for f in inputs["indicators"]], reused=reuse, label=label)
     write_csv(table, outputs["table"])
     log.info("\n%s", table.to_string(index=False))

@@ -13,9 +13,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import indicators as ind
-from .. import store
-from ..compare import (
+from ..inputs.routes_in import hubs_xy
+from ..io import atomic_path, read_json, read_raster, read_service_areas, write_csv, write_json, write_raster
+from ..risk import indicators as ind
+from ..risk import store
+from ..studies.compare import (
     blom_comparison,
     he_experiment1,
     he_experiment2,
@@ -24,8 +26,6 @@ from ..compare import (
     he_experiment3_comparison,
     he_table6,
 )
-from ..io import atomic_path, read_json, read_raster, read_service_areas, write_csv, write_json, write_raster
-from ..routes_in import hubs_xy
 
 log = logging.getLogger(__name__)
 
@@ -140,7 +140,7 @@ def reduce_he_variant(inputs, outputs, *, cfg: dict, service_radius_m: float) ->
 
 def plot_blom_risk(inputs, outputs, *, hub_xy, label: str) -> None:
     """Blom Figs 5–8 and the FN curve."""
-    from .. import figures_risk as fr
+    from ..outputs import figures_risk as fr
     table = pd.read_parquet(inputs["table"])
     ir, grid, _ = read_raster(inputs["ir"])
     pop, _, _ = read_raster(inputs["population"])
@@ -155,7 +155,7 @@ def plot_blom_risk(inputs, outputs, *, hub_xy, label: str) -> None:
 
 def plot_flight_profiles(inputs, outputs, *, ua_types, profile: dict, label: str) -> None:
     """The nominal flight profile of each UA type (Blom Fig 4)."""
-    from ..figures import flight_profiles
+    from ..outputs.figures import flight_profiles
     flight_profiles(ua_types, profile, outputs["figure"], label=label)
 
 
@@ -168,7 +168,7 @@ def compare_blom(inputs, outputs, *, label: str) -> None:
 
 def summarize_he_experiment1(inputs, outputs, *, ratios, hub_xy, label: str) -> None:
     """He Experiment I: Tables 2–3, the comparison with He, Figs 6, 7 and A1."""
-    from .. import figures_risk as fr
+    from ..outputs import figures_risk as fr
     inds = {r: read_json(f) for r, f in zip(ratios, inputs["indicators"])}
     table, comparison = he_experiment1(inds, label)
     write_csv(table, outputs["table"])
@@ -187,7 +187,7 @@ def summarize_he_experiment1(inputs, outputs, *, ratios, hub_xy, label: str) -> 
 def summarize_he_experiment2(inputs, outputs, *, volumes, base_volume: float, label: str) -> None:
     """He Experiment II: the flight-volume sweep (from the swept ratio's runs: IR and CGR scale
     with the volume), its comparison, Figs 8a, 8b and A3."""
-    from .. import figures_risk as fr
+    from ..outputs import figures_risk as fr
     _, grid, _ = read_raster(inputs["population"])
     root = store.open_store(inputs["store"])
     log1m = root["log1m_ir"][:]
@@ -206,7 +206,7 @@ def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_ua, air_d
                              gravity_ms2: float, shear_exponent: float, hub_xy, label: str) -> None:
     """He Experiment III: Tables 5, A2 and 6, the comparison, Fig 9 and the IR maps per
     parameter (Figs 10, A5–A9)."""
-    from .. import figures_risk as fr
+    from ..outputs import figures_risk as fr
     keys = [(param, float(v)) for param, values in sensitivity.items() for v in values]
     table = he_experiment3({k: read_json(f) for k, f in zip(keys, inputs["indicators"])}, label)
     t6 = he_table6(he_ua, air_density_kgm3, shear_exponent, gravity_ms2)
@@ -236,10 +236,10 @@ def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     missions, ``plans/outbound/<route_id>.plan`` and ``plans/return/<route_id>.plan``, and its two
     ASTM F3548-21 operational intents, ``intents/<leg>/<route_id>.json`` (wildcard ``ratio`` is its
     tag, "1-4")."""
-    from .. import routes_io
-    from ..intents import route_intents, write_intents
-    from ..paths_io import read_paths
-    from ..plan import ratio_from_tag
+    from ..outputs import routes_io
+    from ..outputs.intents import route_intents, write_intents
+    from ..planning.paths_io import read_paths
+    from ..planning.plan import ratio_from_tag
 
     r = ratio_from_tag(ratio)
     paths = read_paths(inputs["paths"])

@@ -7,15 +7,15 @@ import logging
 
 import pandas as pd
 
-from .. import census as cen
-from ..census_raster import rasterize_population_raster
-from ..census_sources import SOURCES, SUPPLEMENT_READER, supplement_column
-from ..dasymetric import dasymetric_population, landcover_densities
-from ..grid import DEFAULT_CRS, Grid, meridian_convergence_deg
+from ..inputs import census as cen
+from ..inputs.census_raster import rasterize_population_raster
+from ..inputs.census_sources import SOURCES, SUPPLEMENT_READER, supplement_column
+from ..inputs.dasymetric import dasymetric_population, landcover_densities
+from ..inputs.synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
+from ..inputs.wind import calm_table, ingest_knmi, rotate_to_grid
+from ..inputs.wind_sources import ingest_wind_file
 from ..io import read_raster, write_json, write_raster, write_table
-from ..synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
-from ..wind import calm_table, ingest_knmi, rotate_to_grid
-from ..wind_sources import ingest_wind_file
+from ..physics.grid import DEFAULT_CRS, Grid, meridian_convergence_deg
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +43,7 @@ def generate_synthetic_wind(inputs, outputs, *, seed: int, synthetic: dict) -> N
 def rasterize_service_areas(inputs, outputs, *, cfg: dict) -> None:
     """The hub serving each analysis cell from the service-area polygons (``operation.service_areas``):
     a GeoTIFF of hub indices into ``operation.hubs`` (−1 outside every area) on the population's grid."""
-    from ..routes_in import operation_hubs, service_area_hubs
+    from ..inputs.routes_in import operation_hubs, service_area_hubs
 
     _, grid, _ = read_raster(inputs["population"])
     hubs = operation_hubs(cfg)
@@ -120,7 +120,7 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
 def rasterize_shelter(inputs, outputs, *, shelter) -> None:
     """P(S) per cell of the population's grid (``outputs["raster"]``) for a spatial
     ``model.shelter``, from its land cover or P(S) raster (``inputs["source"]``)."""
-    from ..shelter import shelter_grid
+    from ..inputs.shelter import shelter_grid
 
     pop, grid, _ = read_raster(inputs["population"])
     ps = shelter_grid(shelter, grid, inputs["source"])
@@ -147,7 +147,7 @@ def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = DE
 
     ``hub_xy`` (in the analysis CRS ``crs``) picks the grid point of an ERA5 record and is where
     the meridian convergence that rotates the wind from true into grid north is taken
-    (:func:`uastpr.wind.rotate_to_grid`, the one place the wind is rotated)."""
+    (:func:`uastpr.inputs.wind.rotate_to_grid`, the one place the wind is rotated)."""
     if wind["source"] == "calm":
         table, summary = calm_table(wind["cutoff_speed_ms"])
     elif wind["source"] in ("csv", "era5"):
@@ -173,7 +173,7 @@ def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = DE
 def plot_population_map(inputs, outputs, *, hub_xy, service_radius_m: float, he_radius_m: float,
                         square_side_m: float, label: str) -> None:
     """Population density with the hub, the service circles and the He square (Blom Fig 1)."""
-    from ..figures import population_map
+    from ..outputs.figures import population_map
     pop, grid, _ = read_raster(inputs["raster"])
     population_map(pop, grid, hub_xy, outputs["figure"], label=label, radii_m=(service_radius_m, he_radius_m),
                    square_side_m=square_side_m)
@@ -181,7 +181,7 @@ def plot_population_map(inputs, outputs, *, hub_xy, service_radius_m: float, he_
 
 def plot_wind(inputs, outputs, *, label: str, cutoff_ms: float) -> None:
     """Wind speed distribution at 120 m with the cut-off, and the wind rose (Blom Figs 2, 3)."""
-    from ..figures import wind_rose, wind_speed_distribution
+    from ..outputs.figures import wind_rose, wind_speed_distribution
     table = pd.read_parquet(inputs["table"])
     wind_speed_distribution(table, outputs["speed"], label=label, cutoff_ms=cutoff_ms)
     wind_rose(table, outputs["rose"], label=label)

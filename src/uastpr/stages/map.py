@@ -1,10 +1,10 @@
 """Scenario map and route risk profiles (``workflow/rules/map.smk``).
 
 * :func:`map_scenario` — one self-contained interactive HTML map of the scenario
-  (:mod:`uastpr.webmap`): Blom IR raster with its contours, population, hub, the He routes
+  (:mod:`uastpr.outputs.webmap`): Blom IR raster with its contours, population, hub, the He routes
   of every ratio coloured by CGRfh, and, when given, the SORA footprints of each ratio.
 * :func:`profile_he_routes` — per He route, the share of its CGRf per 100 m of track
-  (:mod:`uastpr.route_profile`), from the ratio's stored runs: a CSV of all routes;
+  (:mod:`uastpr.risk.route_profile`), from the ratio's stored runs: a CSV of all routes;
 * :func:`plot_route_profiles` — their small-multiples figure (a presentation rule: the
   scenario label reaches it, not the CSV).
 """
@@ -20,15 +20,16 @@ import geopandas as gpd
 import numpy as np
 import pandas as pd
 
-from .. import route_profile, store, webmap
-from ..demand import he_ua_type
+from ..inputs.worldcover import WATER_CLASS
 from ..io import read_raster, write_csv
-from ..paths_io import polylines, read_paths
-from ..plan import ratio_from_tag
-from ..profile import build_profiles
-from ..reuse import estimator_model
-from ..routes_io import route_id
-from ..worldcover import WATER_CLASS
+from ..outputs import webmap
+from ..outputs.routes_io import route_id
+from ..physics.profile import build_profiles
+from ..planning.demand import he_ua_type
+from ..planning.paths_io import polylines, read_paths
+from ..planning.plan import ratio_from_tag
+from ..risk import route_profile, store
+from ..risk.reuse import estimator_model
 from .simulate import read_population_at_risk
 
 log = logging.getLogger(__name__)
@@ -142,7 +143,7 @@ def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str, service_radius_
 
 def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     """Risk profiles of the routes of one He ratio (wildcard ``ratio`` is its tag, "1-4"): the
-    CSV ``outputs["table"]`` (:data:`uastpr.route_profile.PROFILE_COLUMNS`) from the ratio's
+    CSV ``outputs["table"]`` (:data:`uastpr.risk.route_profile.PROFILE_COLUMNS`) from the ratio's
     stored runs (``store``), its ``paths`` and the ``population``."""
     r = ratio_from_tag(ratio)
     paths = read_paths(inputs["paths"], r)
@@ -170,7 +171,7 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
 def plot_route_profiles(inputs, outputs, *, ratio: str, label: str) -> None:
     """The small-multiples figure ``outputs["figure"]`` of one ratio's route profiles (``table``),
     the routes ordered by their share of the annual CGR (``routes``, routes.geojson)."""
-    from ..figures_routes import route_profiles_figure
+    from ..outputs.figures_routes import route_profiles_figure
     table = pd.read_csv(inputs["table"])
     fc = _read_geojson(inputs["routes"])
     share = {f["properties"]["route_id"]: f["properties"]["annual_cgr_share"] for f in fc["features"]}

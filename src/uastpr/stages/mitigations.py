@@ -1,4 +1,4 @@
-"""The mitigations study (``workflow/rules/mitigations.smk``, :mod:`uastpr.mitigations`): the Blom
+"""The mitigations study (``workflow/rules/mitigations.smk``, :mod:`uastpr.studies.mitigations`): the Blom
 scenario and He's plan of one ratio under each variant of ``mitigations.variants``, a sample of
 crash runs per variant for the impact energy and drift of each descent mode, then one table and
 the figures."""
@@ -10,10 +10,10 @@ import logging
 import numpy as np
 import pandas as pd
 
-from .. import mitigations as umit
 from ..io import read_json, read_raster, write_csv
-from ..profile import build_straight_profiles
-from ..simulate import MODE_NAMES, ModelParams, crash_runs, mode_row
+from ..physics.profile import build_straight_profiles
+from ..risk.simulate import MODE_NAMES, ModelParams, crash_runs, mode_row
+from ..studies import mitigations as umit
 
 log = logging.getLogger(__name__)
 
@@ -22,7 +22,7 @@ def descent_mode_statistics(inputs, outputs, *, cfgs: dict, n_flights: int) -> p
     """Every crash run of the first ``n_flights`` served Blom flights of each UA type, under each
     variant's config (``cfgs``: variant → config with ``seed``, ``model``, ``wind``, ``ua_types``,
     ``profile``, ``scenario``), summarised per variant, UA type and mode
-    (:func:`uastpr.mitigations.mode_statistics`) into ``outputs["table"]``."""
+    (:func:`uastpr.studies.mitigations.mode_statistics`) into ``outputs["table"]``."""
     flights = pd.read_parquet(inputs["flights"])
     flights = flights[flights["served"]]
     pop, grid, _ = read_raster(inputs["population"])
@@ -55,11 +55,11 @@ def descent_mode_statistics(inputs, outputs, *, cfgs: dict, n_flights: int) -> p
 
 
 def summarize_mitigations(inputs, outputs, *, variants: list[str], label: str, hub_xy) -> pd.DataFrame:
-    """The study's table (``outputs["table"]``: :func:`uastpr.mitigations.summary_table`) and its
+    """The study's table (``outputs["table"]``: :func:`uastpr.studies.mitigations.summary_table`) and its
     figures: annual CGR and the area and residents above 1e-6 with their intervals
     (``outputs["figure"]``), the IR maps side by side (``outputs["ir_maps"]``) and the CGR per
     flight hour by UA type (``outputs["cgrfh"]``)."""
-    from .. import figures_risk as fr
+    from ..outputs import figures_risk as fr
     keys = [(s, v) for s in umit.SCENARIOS for v in variants]
     indicators = {k: read_json(f) for k, f in zip(keys, inputs["indicators"])}
     table = umit.summary_table(indicators, variants)

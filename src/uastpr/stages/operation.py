@@ -1,12 +1,12 @@
 """The operator's own network stage (``workflow/rules/operation.smk``): routes in, their crash
 Monte Carlo, their indicators and their routes out.
 
-The routes (:mod:`uastpr.routes_in`) are flown as He's shared paths are: each route is one
+The routes (:mod:`uastpr.inputs.routes_in`) are flown as He's shared paths are: each route is one
 path with ``flights_per_year`` flights, ``simulation.he_runs_per_second`` runs per second of
 its round trip, an hour of the wind record drawn per run (:func:`uastpr.stages.simulate.he_wind_hours`),
 its runs keyed by the route's flight id (a hash of its name), so a route's runs do not change
 when another route is added.  Each route flies its own UA type, payload and cruise height, and
-its round trip or one of its legs (``legs``: :func:`uastpr.profile.one_leg`).
+its round trip or one of its legs (``legs``: :func:`uastpr.physics.profile.one_leg`).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 
 from ..io import atomic_path
-from ..paths_io import polylines
-from ..profile import build_profiles, one_leg
+from ..physics.profile import build_profiles, one_leg
+from ..planning.paths_io import polylines
 from .indicators import reduce_simulation
 from .simulate import he_wind_hours, read_population_at_risk, simulate_paths
 
@@ -47,7 +47,7 @@ def _legs(row) -> str:
 
 def ingest_routes(inputs, outputs, *, cfg: dict, repo: str) -> None:
     """The operator's routes (``operation.routes``), checked, in the analysis CRS, to a GeoPackage."""
-    from ..routes_in import read_operation_routes
+    from ..inputs.routes_in import read_operation_routes
 
     routes = read_operation_routes(cfg, repo)
     with atomic_path(outputs["routes"]) as tmp:
@@ -88,8 +88,8 @@ def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:
     type, length, CGRf and CGRfh with 95 % intervals) and per route one QGroundControl ``.plan``
     mission per leg it flies, ``plans/outbound/<route>.plan`` and ``plans/return/<route>.plan``, and
     its ASTM F3548-21 operational intents in the same layout, ``intents/<leg>/<route>.json``."""
-    from .. import routes_io
-    from ..intents import route_intents, write_intents
+    from ..outputs import routes_io
+    from ..outputs.intents import route_intents, write_intents
 
     routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
     risk = pd.read_parquet(inputs["table"])

@@ -9,10 +9,10 @@ import geopandas as gpd
 import numpy as np
 import pandas as pd
 
-from ..grid import hubs_array
 from ..io import atomic_path, read_raster, read_service_areas, write_csv
-from ..paths_io import paths_to_geodataframe, polylines, read_paths, write_paths_gpkg
-from ..plan import aggregate_population, plan_sweep, ratio_label, reference_density
+from ..physics.grid import hubs_array
+from ..planning.paths_io import paths_to_geodataframe, polylines, read_paths, write_paths_gpkg
+from ..planning.plan import aggregate_population, plan_sweep, ratio_label, reference_density
 
 log = logging.getLogger(__name__)
 
@@ -69,7 +69,7 @@ def plan_he_paths(inputs, outputs, *, hubs_xy, plan: dict, he_radius_m: float) -
 
 def plot_he_paths(inputs, outputs, *, hub_xy, ratios, label: str) -> None:
     """One panel per ratio: its planned paths over the population density (He Fig 5)."""
-    from ..figures import paths_by_ratio
+    from ..outputs.figures import paths_by_ratio
     population, grid, _ = read_raster(inputs["population"])
     paths = read_paths(inputs["paths"])
     lines = {r: polylines(paths[paths["ratio"] == r].sort_values("dest_id")) for r in ratios}

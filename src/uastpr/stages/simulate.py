@@ -2,7 +2,7 @@
 flights, per He ratio and per He Experiment III value.
 
 He simulations keep every run's impact (path, cell, energy, footprint) in their store; the
-estimators then come from the stored runs by the estimator core (:mod:`uastpr.estimator`,
+estimators then come from the stored runs by the estimator core (:mod:`uastpr.risk.estimator`,
 ``simulation.path_estimator``), so failure-rate, fatality-model and shelter variants reuse the
 descents of the base simulation (:func:`reuse_he_runs`).  Both take
 the runs ``HE_BLOCK_RUNS`` at a time (simulated runs go to files beside the store until it is
@@ -21,17 +21,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import store
-from ..demand import eligible_hours, he_ua_type
-from ..estimator import LINE_ARRAYS, RUN_ARRAYS, PathEstimator, failure_times, track_lines
+from ..inputs.shelter import population_at_risk
+from ..inputs.wind import direction_to_uv, to_reference_height
 from ..io import read_bands, read_raster
-from ..paths_io import polylines, read_paths
-from ..plan import ratio_from_tag
-from ..profile import build_profiles, build_straight_profiles
-from ..reuse import HE_SENSITIVITY_REUSED, estimator_model
-from ..shelter import population_at_risk
-from ..simulate import ChunkResult, ModelParams, crash_runs, mode_row, simulate_chunk, ua_areas, ua_modes
-from ..wind import direction_to_uv, to_reference_height
+from ..physics.profile import build_profiles, build_straight_profiles
+from ..planning.demand import eligible_hours, he_ua_type
+from ..planning.paths_io import polylines, read_paths
+from ..planning.plan import ratio_from_tag
+from ..risk import store
+from ..risk.estimator import LINE_ARRAYS, RUN_ARRAYS, PathEstimator, failure_times, track_lines
+from ..risk.reuse import HE_SENSITIVITY_REUSED, estimator_model
+from ..risk.simulate import ChunkResult, ModelParams, crash_runs, mode_row, simulate_chunk, ua_areas, ua_modes
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +56,7 @@ def _model(cfg) -> ModelParams:
 def read_population_at_risk(population_path, shelter_path, cfg: dict):
     """(persons per cell the estimators take, grid): the population raster, exposed
     (× (1 − P(S)) of ``shelter_path``) when ``model.shelter`` is spatial
-    (:func:`uastpr.shelter.population_at_risk`)."""
+    (:func:`uastpr.inputs.shelter.population_at_risk`)."""
     pop, grid, _ = read_raster(population_path)
     return population_at_risk(pop, grid, cfg["model"]["shelter"], shelter_path), grid
 
@@ -173,8 +173,8 @@ def path_runs(prof, index: int, flight_id: int, ua: dict, population, grid, para
               first_run: int, n_runs: int) -> dict:
     """Runs ``first_run … first_run + n_runs − 1`` of one path (flight ``index`` of ``prof``, UA
     type ``ua``, an hour of ``hours`` drawn per run) as a He store keeps them: the arrays of
-    :data:`uastpr.estimator.RUN_ARRAYS` but ``run_path``.  The kernel's own per-flight code
-    (:func:`uastpr.simulate.crash_runs`), then the footprints (:func:`uastpr.estimator.track_lines`)
+    :data:`uastpr.risk.estimator.RUN_ARRAYS` but ``run_path``.  The kernel's own per-flight code
+    (:func:`uastpr.risk.simulate.crash_runs`), then the footprints (:func:`uastpr.risk.estimator.track_lines`)
     from the runs' failure times."""
     r = crash_runs(prof, index, int(flight_id), ua["frontal_area_m2"], ua["planform_area_m2"], population, grid,
                    params, seed, wind_hours_uv=hours, n_runs=n_runs, first_run=first_run, modes=mode_row(ua))
@@ -186,7 +186,7 @@ def path_runs(prof, index: int, flight_id: int, ua: dict, population, grid, para
 
 def he_wind_hours(wind: pd.DataFrame, wind_cfg: dict) -> np.ndarray:
     """(u, v) at 120 m (m/s, grid axes) of the hours a He run may draw (at or below the cut-off),
-    from the measured speed and the grid direction (``dd_grid_deg``, :func:`uastpr.wind.rotate_to_grid`)
+    from the measured speed and the grid direction (``dd_grid_deg``, :func:`uastpr.inputs.wind.rotate_to_grid`)
     of the wind table with ``wind_cfg``'s shear exponent.
 
     The same exponent then converts the record to 120 m and shapes the descent's wind profile,
@@ -209,7 +209,7 @@ def he_wind_rows(wind: pd.DataFrame, wind_cfg: dict) -> tuple[np.ndarray, np.nda
 
 
 def run_estimator(per_path: dict, population, grid, cfg: dict, populations=None) -> PathEstimator:
-    """The estimator core (:class:`uastpr.estimator.PathEstimator`, ``simulation.path_estimator``)
+    """The estimator core (:class:`uastpr.risk.estimator.PathEstimator`, ``simulation.path_estimator``)
     for the paths of ``per_path`` with the model of ``cfg``; runs are then added block by block.
     ``populations``: the periods' populations of the time of day (``docs/model.md`` §14)."""
     return PathEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
@@ -221,7 +221,7 @@ def run_estimator(per_path: dict, population, grid, cfg: dict, populations=None)
 
 
 def chunk_result(result: dict, per_path: dict) -> ChunkResult:
-    """The :class:`ChunkResult` of :meth:`uastpr.estimator.PathEstimator.result` (every run added)
+    """The :class:`ChunkResult` of :meth:`uastpr.risk.estimator.PathEstimator.result` (every run added)
     for the paths of ``per_path``; the time of day's per-period arrays are left to the caller."""
     return ChunkResult(flight_id=per_path["flight_id"], weight=per_path["weight"], duration_s=per_path["duration_s"],
                        n_runs=per_path["n_runs"], runs_done=int(np.sum(per_path["n_runs"])), seconds=0.0,
@@ -229,7 +229,7 @@ def chunk_result(result: dict, per_path: dict) -> ChunkResult:
 
 
 def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) -> ChunkResult:
-    """A :class:`ChunkResult` from stored runs (:mod:`uastpr.reuse`) with the model of ``cfg``."""
+    """A :class:`ChunkResult` from stored runs (:mod:`uastpr.risk.reuse`) with the model of ``cfg``."""
     est = run_estimator(per_path, population, grid, cfg)
     est.add_stored(per_run)
     return chunk_result(est.result(), per_path)
@@ -237,7 +237,7 @@ def chunk_from_runs(per_run: dict, per_path: dict, population, grid, cfg: dict) 
 
 def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, shelter_path=None) -> None:
     """A chunk store for ``cfg`` from a He simulation's stored runs (``cfg`` may differ from the
-    base only in the keys of :data:`uastpr.reuse.REUSABLE_MODEL_KEYS`: nothing else is applied),
+    base only in the keys of :data:`uastpr.risk.reuse.REUSABLE_MODEL_KEYS`: nothing else is applied),
     read ``HE_BLOCK_RUNS`` runs at a time.  The runs store impact cells: the population is
     read here, exposed with ``shelter_path`` when ``cfg``'s ``model.shelter`` is spatial (a
     constant variant of a spatial base takes its constant everywhere)."""
@@ -258,7 +258,7 @@ def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, sh
 
 class _RunFile:
     """A per-run array kept in a raw file while a He simulation runs: appended block by block,
-    read back by slices (``len``, ``dtype``, ``[lo:hi]``, what :func:`uastpr.store.write_chunk`
+    read back by slices (``len``, ``dtype``, ``[lo:hi]``, what :func:`uastpr.risk.store.write_chunk`
     needs to copy it into the store a chunk at a time)."""
 
     def __init__(self, path: Path, dtype):

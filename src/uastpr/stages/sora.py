@@ -1,6 +1,6 @@
 """SORA stage (``workflow/rules/sora.smk``): the SORA 2.5 intrinsic ground-risk class beside the
 TPR indicators, per He route (``assess_he_sora``) and for Blom's service area
-(``assess_blom_sora``); the model is :mod:`uastpr.sora`."""
+(``assess_blom_sora``); the model is :mod:`uastpr.studies.sora`."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ import logging
 import numpy as np
 import pandas as pd
 
-from .. import sora
-from ..demand import he_ua_type, ua_type
-from ..indicators import CGRFH_THRESHOLD
 from ..io import atomic_path, read_raster, write_csv
-from ..simulate import ModelParams
+from ..planning.demand import he_ua_type, ua_type
+from ..risk.indicators import CGRFH_THRESHOLD
+from ..risk.simulate import ModelParams
+from ..studies import sora
 
 log = logging.getLogger(__name__)
 
@@ -100,7 +100,7 @@ def _assess(geom, population, grid, ua, buffers, cfg) -> dict:
 
 
 def _volumes(geom, row, cfg) -> list[dict]:
-    """SORA's three volumes of a route (:func:`uastpr.sora.volumes`) for its row of ``sora.csv``
+    """SORA's three volumes of a route (:func:`uastpr.studies.sora.volumes`) for its row of ``sora.csv``
     (its maximum height and the ground-risk buffer in use)."""
     s = cfg["sora"]
     return sora.volumes(geom, flight_geography_half_width_m=s["flight_geography_half_width_m"],
@@ -112,10 +112,10 @@ def _volumes(geom, row, cfg) -> list[dict]:
 def _write_volumes(vols, crs, outputs, what: str) -> None:
     """``sora_volumes.geojson`` (RFC 7946: one Polygon per route and volume with ``route``,
     ``volume``, ``half_width_m``, ``floor_m_agl``, ``ceiling_m_agl``) and ``sora_volumes.kml``
-    (:func:`uastpr.kml.sora_volumes_kml`: a folder per volume), both in WGS 84."""
+    (:func:`uastpr.outputs.kml.sora_volumes_kml`: a folder per volume), both in WGS 84."""
     import geopandas as gpd
 
-    from ..kml import FIELDS, sora_volumes_kml
+    from ..outputs.kml import FIELDS, sora_volumes_kml
 
     frame = gpd.GeoDataFrame({"route": [v["route"] for v in vols], "volume": [v["volume"] for v in vols],
                               "half_width_m": [v["half_width_m"] for v in vols],
@@ -175,9 +175,9 @@ def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
     flight hour) and ``sora_footprints.geojson`` (EPSG:4326 footprint polygons with route,
     iGRC and density); wildcard ``ratio`` is the ratio's tag ("1-4")."""
 
-    from .. import routes_io
-    from ..paths_io import read_paths
-    from ..plan import ratio_from_tag
+    from ..outputs import routes_io
+    from ..planning.paths_io import read_paths
+    from ..planning.plan import ratio_from_tag
     from .simulate import he_wind_hours
 
     r = ratio_from_tag(ratio)
@@ -201,7 +201,7 @@ def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
     heights, the ground-risk buffer simulated once per (UA type, payload, cruise height)."""
     import geopandas as gpd
 
-    from .. import routes_io
+    from ..outputs import routes_io
     from .operation import route_profile_cfg
     from .simulate import he_wind_hours
 

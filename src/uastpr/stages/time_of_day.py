@@ -8,10 +8,10 @@ import logging
 import numpy as np
 import pandas as pd
 
-from .. import store
-from .. import time_of_day as tod
+from ..inputs.shelter import population_at_risk
 from ..io import read_bands, read_json, read_raster, write_bands, write_csv, write_json
-from ..shelter import population_at_risk
+from ..risk import store
+from ..studies import time_of_day as tod
 from .simulate import HE_BLOCK_RUNS, HE_RUN_ARRAYS, chunk_result, he_wind_rows, read_population_at_risk, run_estimator
 
 log = logging.getLogger(__name__)
@@ -61,7 +61,7 @@ def _activity_layers(inputs, grid, model: dict, columns) -> tuple[dict, dict]:
     its non-residential built-up land."""
     import geopandas as gpd
 
-    from ..dasymetric import landcover_densities
+    from ..inputs.dasymetric import landcover_densities
 
     if not columns:
         return {}, {}
@@ -96,7 +96,7 @@ def summarize_time_of_day(inputs, outputs, *, periods: dict, timezone: str, labe
     (``outputs["figure"]``).  The residents-only run's flights count in the period of their own
     clock hour; where they are the time-of-day run's flights (a flat profile), the difference of
     the two runs, flight by flight, gets its own interval."""
-    from ..figures_risk import cgr_by_hour
+    from ..outputs.figures_risk import cgr_by_hour
 
     names = tod.period_names(periods)
     cols = ["flight_id", "wind_hour", "clock_hour", "period"]

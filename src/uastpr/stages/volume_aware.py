@@ -2,7 +2,7 @@
 the plan from the ratio sweep's stored runs, its independent crash Monte Carlo, and the
 comparison with the fixed ratios (``docs/model.md`` §9.2).
 
-A plan is a GeoPackage in the layout of :mod:`uastpr.paths_io` (``ratio`` = ``volume_aware``),
+A plan is a GeoPackage in the layout of :mod:`uastpr.planning.paths_io` (``ratio`` = ``volume_aware``),
 one row per (OD pair, candidate) that carries flights, with ``candidate`` (the ratio whose path
 it is), ``share`` of the OD pair's flights, ``flights_per_year`` and ``flight_id``: the key of
 its random draws, ``dest_id + key_offset · (1 + slot)`` with ``slot`` the candidate's ratio in
@@ -20,13 +20,13 @@ import geopandas as gpd
 import numpy as np
 import pandas as pd
 
-from .. import store
-from .. import volume_plan as vp
-from ..demand import he_ua_type
-from ..indicators import cell_variance, cgr_threshold, interval, level_se
 from ..io import atomic_path, read_json, read_raster, write_csv
-from ..paths_io import polylines, read_paths, write_paths_gpkg
-from ..profile import build_profiles
+from ..physics.profile import build_profiles
+from ..planning import volume_plan as vp
+from ..planning.demand import he_ua_type
+from ..planning.paths_io import polylines, read_paths, write_paths_gpkg
+from ..risk import store
+from ..risk.indicators import cell_variance, cgr_threshold, interval, level_se
 from .simulate import chunk_from_runs, he_wind_hours, read_population_at_risk, simulate_paths
 
 log = logging.getLogger(__name__)
@@ -153,7 +153,7 @@ def plan_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settings: d
     """The volume-aware plans from the candidates' stores (``ratios``: the ratio of each store,
     the ratio sweep's then the extra ones): at the base volume (least area above 1e-6 under the
     CGR and residents caps of ``settings``) and at the largest volume factor that meets both
-    criteria (:func:`uastpr.volume_plan.max_volume`); their GeoPackages and the surrogate's
+    criteria (:func:`uastpr.planning.volume_plan.max_volume`); their GeoPackages and the surrogate's
     figures (JSON)."""
     t0 = time.perf_counter()
     stores = _stores(inputs, ratios)
@@ -242,7 +242,7 @@ def mc_figures(path, indicators: dict, population, grid, cfg: dict, hub_xy, hub_
                lengths=None, at_risk=None) -> dict:
     """A plan's Monte Carlo figures: annual CGR (95 % interval), area (km²) and residents with
     IR > 1e-6 over the whole grid (He's contour) and outside the hub zone (95 % intervals from
-    the replicate groups, :func:`uastpr.indicators.contour_se`), its largest volume factor (sum
+    the replicate groups, :func:`uastpr.risk.indicators.contour_se`), its largest volume factor (sum
     form, populated cells outside the hub zone) and the flights' mean length and flight time."""
     ir, sum_ir, groups = store_grids(path, at_risk if at_risk is not None else population, grid, cfg)
     root = store.open_store(path)
@@ -330,7 +330,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
     write_csv(pd.DataFrame(vol), outputs["volume"])
     tradeoff_figure(rows, ratios, outputs["figure"], label, hz)
     if "paths_map" in outputs:  # the plan's paths beside the ratios' (He Fig 5)
-        from ..figures import paths_by_ratio
+        from ..outputs.figures import paths_by_ratio
 
         lines = {r: polylines(paths[paths["ratio"] == r].sort_values("dest_id")) for r in ratios}
         lines["volume-aware plan"] = polylines(read_paths(inputs["base_plan"], PLAN_RATIO).sort_values("flight_id"))

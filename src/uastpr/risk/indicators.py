@@ -1,0 +1,553 @@
+"""Third-party-risk indicators from a reduced simulation (Blom 2021 §6, He 2022 §4).
+
+Inputs: the annual IR grid, the per-flight tables of :func:`uastpr.risk.store.iter_chunks` (summed
+chunk by chunk in :class:`FlightSums`), the
+population raster and the scenario.  Monte Carlo uncertainty: every per-flight estimate
+``CGRf_i`` is a mean over its K_i independent runs, so its variance is estimated from the
+within-flight sample variance (``cgrf_var``); flights are independent, so
+
+* ``Var(annual CGR) = Σ_i w_i² Var(CGRf_i)`` (a path flown by w_i flights shares one estimate),
+* ``Var(mean CGRfh) = Σ_i w_i² Var(CGRf_i) / T_i² / (Σ_i w_i)²``,
+
+and the 95 % intervals are ±1.96 standard errors.  They cover the crash-run sampling given
+the sampled demand (destinations, payloads, wind hours), not the demand sampling itself
+(keys ``*_given_demand``).  When the flights are independent draws of the demand (Blom), the
+per-flight estimates ``CGRf_i`` are iid across flights, and their spread gives the standard
+error of the whole Monte Carlo, demand and crash runs together (keys ``*_whole_mc``):
+
+* ``SE(annual CGR) = (N s²_CGRf)^½``, ``SE(mean CGRfh) = (s²_CGRfh / N)^½``.
+
+The IR-grid indicators (contour areas and resident shares, IR max) are nonlinear in the grid;
+their intervals come from the replicate grids of :attr:`uastpr.risk.simulate.ChunkResult.group_ir`
+(``docs/model.md`` §6.6): per cell, the variance from the groups and the probability of
+lying above a level (:func:`contour_se`); for IR max a delete-one-group :func:`jackknife`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from ..physics.grid import hubs_array
+
+CONTOUR_LEVELS = (1e-6, 1e-5, 1e-4)
+#: Lower levels, for how widely a risk is spread (``contours_low`` of the indicators; no contour
+#: lines): a drifting descent (a parachute) can lower the risk above 1e-6 and spread it below.
+LOW_LEVELS = (1e-8, 1e-7)
+#: The contour statistics that carry an interval (``<stat>_se``, ``<stat>_ci95``), and the
+#: upper bound of each (the interval is clipped to it and 0).
+CONTOUR_STATS = {"area_km2": math.inf, "area_share": 1.0, "residents": math.inf, "residents_share": 1.0}
+#: How the contour intervals are computed (``replicates.contours`` of indicators.json, §6.6).
+CONTOUR_METHOD = "per-cell t approximation from the groups"
+#: How the track estimator's contour intervals are made (``contour_jackknife``).
+CONTOUR_JACKKNIFE = "delete-one-group jackknife of the areas and residents, t with G - 1 df (track estimator)"
+CONTOUR_CORRELATED = (", neighbouring cells correlated by the smoothing kernel (N(0, {sigma:g} m^2) on the cells, "
+                      "Gaussian copula of the per-cell t probabilities), normal sum")
+CGRFH_THRESHOLD = 1e-6       # fatalities per flight hour
+FN_C = 1e-3
+FN_ALPHA = 2.0
+
+
+def cgr_threshold(c: float = FN_C, alpha: float = FN_ALPHA) -> float:
+    """C·ζ(α): the annual CGR bound implied by the FN limit line C/n^α (Blom eq. 3.5)."""
+    from scipy.special import zeta
+
+    return float(c * zeta(alpha))
+
+
+class FlightSums:
+    """Running sums over per-flight tables, chunk by chunk, for :func:`compute` (memory O(1) in N).
+
+    ``add(table)`` takes a per-flight table (columns of :func:`uastpr.risk.store.iter_chunks`, plus
+    ``ua_name`` when the UA types are to be reported apart).
+    """
+
+    def __init__(self):
+        self.n = 0
+        self.w = self.cgr = self.var = self.fh = self.fh_var = self.hours = 0.0
+        self.fh_max = -math.inf
+        self.w_above = 0.0
+        self.runs = self.outside = 0
+        self.fn_log = None
+        self.fn_lin = None
+        self.by_type = {}
+        # unweighted count, mean and sum of squared deviations of CGRf_i and CGRfh_i over the rows
+        # (Chan et al.'s pairwise update, chunk by chunk): the between-flight spread
+        self.spread = {"cgrf": (0, 0.0, 0.0), "cgrfh": (0, 0.0, 0.0)}
+
+    def add(self, table: pd.DataFrame) -> None:
+        w = table["weight"].to_numpy(dtype=float)
+        hours = table["duration_s"].to_numpy() / 3600.0
+        cgrf = table["cgrf"].to_numpy()
+        var = table["cgrf_var"].to_numpy()
+        fh = cgrf / hours
+        self.n += len(table)
+        self.w += float(w.sum())
+        self.cgr += float(np.sum(w * cgrf))
+        self.var += float(np.sum(w * w * var))
+        self.fh += float(np.sum(w * fh))
+        self.fh_var += float(np.sum(w * w * var / hours ** 2))
+        self.hours += float(np.sum(w * hours))
+        if len(table):
+            self.fh_max = max(self.fh_max, float(fh.max()))
+        self.w_above += float(w[fh > CGRFH_THRESHOLD].sum())
+        for name, v in (("cgrf", cgrf), ("cgrfh", fh)):
+            self.spread[name] = _merge_spread(self.spread[name], v)
+        self.runs += int(table["n_runs"].sum())
+        self.outside += int(table["n_outside"].sum())
+        _, log, lin = _fn_sums(table, w)
+        self.fn_log = log if self.fn_log is None else self.fn_log + log
+        self.fn_lin = lin if self.fn_lin is None else self.fn_lin + lin
+        if "ua_name" in table.columns:
+            for name, idx in table.groupby("ua_name", observed=True).indices.items():
+                gw, gfh = w[idx], fh[idx]
+                s = self.by_type.setdefault(str(name), [0.0, 0.0, -math.inf, 0.0])
+                s[0] += float(gw.sum())
+                s[1] += float(np.sum(gw * gfh))
+                s[2] = max(s[2], float(gfh.max()))
+                s[3] += float(gw[gfh > CGRFH_THRESHOLD].sum())
+
+    def fn(self) -> list[dict]:
+        """R_FN(n) = 1 − Π_i (1 − P{n_F^i ≥ n})^{w_i}."""
+        return [{"n": n + 1, "r_fn": float(-np.expm1(v))} for n, v in enumerate(self.fn_log)]
+
+
+def _merge_spread(acc, v: np.ndarray):
+    """(count, mean, Σ (x − mean)²) of the values of ``acc`` and those of ``v`` together."""
+    n_a, mean_a, m2_a = acc
+    n_b = int(v.size)
+    if n_b == 0:
+        return acc
+    mean_b = float(v.mean())
+    m2_b = float(np.sum((v - mean_b) ** 2))
+    n = n_a + n_b
+    delta = mean_b - mean_a
+    return n, mean_a + delta * n_b / n, m2_a + m2_b + delta * delta * n_a * n_b / n
+
+
+def t95(df: int) -> float:
+    """The 97.5 % quantile of Student's t with ``df`` degrees of freedom (a two-sided 95 % interval)."""
+    from scipy.special import stdtrit  # scipy.stats.t.ppf's own function, without importing scipy.stats
+
+    return float(stdtrit(df, 0.975))
+
+
+def jackknife(stat, group_ir: np.ndarray) -> dict:
+    """Delete-one-group jackknife of ``stat`` over G replicate grids (``docs/model.md`` §6.6).
+
+    ``group_ir``: (G, nrows, ncols), group g's Σ_i w_i R_I^i over its runs (the groups sum to
+    the full sum form); ``stat``: an IR grid → a 1-D array of statistics.  Replicate ``−g`` is
+    the IR of the other G−1 groups, ``−expm1(−G/(G−1)·(S − S_g))`` with S = Σ_g S_g, so it
+    holds (G−1)/G of every flight's runs.  Returns ``se`` = ((G−1)/G Σ_g (θ_{−g} − θ̄)²)^½,
+    ``bias`` = (G−1)(θ̄ − θ(S)), ``df`` = G − 1 and ``replicates`` (G × statistics).  Valid for
+    statistics smooth in the grid (IR max at a distinct peak); not for counts of cells above a
+    level, whose SE it overstates (1.6× at G = 10, tested): those use :func:`cell_variance`.
+    """
+    G = int(group_ir.shape[0])
+    if G < 2:
+        raise ValueError("the jackknife needs at least two replicate groups")
+    total = group_ir.sum(axis=0)
+    full = np.asarray(stat(-np.expm1(-total)), dtype=float)
+    thetas = np.array([stat(-np.expm1(-(total - group_ir[g]) * (G / (G - 1)))) for g in range(G)], dtype=float)
+    mean = thetas.mean(axis=0)
+    var = (G - 1) / G * np.sum((thetas - mean) ** 2, axis=0)
+    return {"se": np.sqrt(var), "bias": (G - 1) * (mean - full), "df": G - 1, "replicates": thetas}
+
+
+def cell_variance(group_ir: np.ndarray) -> np.ndarray:
+    """Per cell, the Monte Carlo variance of the sum form S_j = Σ_g S_gj from the G independent
+    groups: ``G/(G−1) Σ_g (S_gj − S_j/G)²`` (unbiased; one group's grid in memory at a time)."""
+    G = int(group_ir.shape[0])
+    if G < 2:
+        raise ValueError("the cell variance needs at least two replicate groups")
+    mean = group_ir.sum(axis=0) / G
+    acc = np.zeros_like(mean)
+    for g in range(G):
+        acc += (group_ir[g] - mean) ** 2
+    return G / (G - 1) * acc
+
+
+def group_correlation(group_ir: np.ndarray, mask: np.ndarray, offsets) -> list[float]:
+    """The replicate groups' correlation of two cells an offset (Δr, Δc) ≥ 0 apart, averaged over
+    the cells j of ``mask`` (``docs/model.md`` §6.6: the check of :func:`kernel_correlation` on a
+    run's own grids).  Per pair the sample correlation r of the G groups' values, corrected for
+    its bias by Olkin and Pratt's r (1 + (1 − r²)/(2(G − 3))); pairs where a cell has no variance
+    are left out.  One group's grid in memory at a time."""
+    G = int(group_ir.shape[0])
+    mean = group_ir.sum(axis=0) / G
+    ny, nx = mask.shape
+    ss = np.zeros(mask.shape)
+    prods = [np.zeros(int(mask[:ny - dr, :nx - dc].sum())) for dr, dc in offsets]
+    for g in range(G):
+        d = group_ir[g] - mean
+        ss += d * d
+        for (dr, dc), acc in zip(offsets, prods):
+            m = mask[:ny - dr, :nx - dc]
+            acc += d[:ny - dr, :nx - dc][m] * d[dr:, dc:][m]
+    out = []
+    for (dr, dc), acc in zip(offsets, prods):
+        m = mask[:ny - dr, :nx - dc]
+        den = np.sqrt(ss[:ny - dr, :nx - dc][m] * ss[dr:, dc:][m])
+        r = acc[den > 0] / den[den > 0]
+        out.append(float(np.mean(r * (1.0 + (1.0 - r * r) / (2.0 * (G - 3))))) if r.size else math.nan)
+    return out
+
+
+def p_above(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int) -> np.ndarray:
+    """Per cell, the probability that the cell's estimate lies above ``level``: Student's t with
+    ``df`` degrees of freedom at (IR_j − level)/SE_j, SE_j = (1 − IR_j)·√var_sum_j (the IR's
+    derivative in the sum form); a cell with no variance is above or not, 1 or 0."""
+    from scipy.special import stdtr  # scipy.stats.t.cdf's own function
+
+    se = (1.0 - ir) * np.sqrt(var_sum)
+    out = (ir > level).astype(float)
+    pos = se > 0
+    out[pos] = stdtr(df, (ir[pos] - level) / se[pos])
+    return out
+
+
+#: Smallest kernel correlation ρ(Δ) of two cells that :func:`contour_se` keeps (``docs/model.md`` §6.6).
+RHO_MIN = 1e-4
+#: Smallest p_j(1 − p_j) of a cell whose covariances with its neighbours :func:`contour_se` sums
+#: (the t tails make most cells of a grid exceed 1e-12; leaving out those below 1e-9 changed no
+#: SE by 0.2 % on a 1,600 × 1,800 grid, and halves the time).
+Q_MIN = 1e-9
+
+
+def kernel_correlation(sigma_m: float, cell_m: float) -> dict:
+    """The correlation of two cells' smoothed estimates a cell offset Δ = (Δr, Δc) apart
+    (``docs/model.md`` §6.6): ρ(Δ) = c(Δr) c(Δc) / c(0)², c(d) = ∫ w_0(u) w_d(u) du the overlap of
+    the 1-D cell integrals w_d(u) = Φ(((d+1)h − u)/σ) − Φ((dh − u)/σ) of N(u, σ²) (h = ``cell_m``),
+    in closed form the second difference c(d) = Ψ((d+1)h) − 2Ψ(dh) + Ψ((d−1)h) of
+    Ψ(t) = tΦ(t/s) + sφ(t/s), s = σ√2.  Returns {Δ: ρ} over the offsets of one half-plane
+    (Δr > 0, or Δr = 0 and Δc > 0) with ρ ≥ :data:`RHO_MIN`; empty for σ = 0 (the histogram)."""
+    from scipy.special import ndtr  # Φ, as scipy.stats.norm.cdf computes it (importing scipy.stats costs ~0.6 s a job)
+
+    if sigma_m <= 0.0:
+        return {}
+    s = sigma_m * math.sqrt(2.0)
+
+    def psi(t):
+        z = np.float64(t / s)
+        return t * ndtr(z) + s * (np.exp(-z ** 2 / 2.0) / np.sqrt(2.0 * np.pi))  # φ as scipy.stats.norm.pdf
+
+    def c(d):
+        return psi((d + 1) * cell_m) - 2.0 * psi(d * cell_m) + psi((d - 1) * cell_m)
+
+    ratio = [1.0]  # the 1-D ratios c(d)/c(0) while ≥ RHO_MIN
+    while (r := float(c(len(ratio)) / c(0))) >= RHO_MIN:
+        ratio.append(r)
+    n = len(ratio)
+    return {(dr, dc): float(ratio[dr] * ratio[abs(dc)])
+            for dr in range(n) for dc in range(-n + 1, n)
+            if (dr > 0 or dc > 0) and ratio[dr] * ratio[abs(dc)] >= RHO_MIN}
+
+
+def bvn_cdf(x: np.ndarray, y: np.ndarray, rho: float) -> np.ndarray:
+    """Φ₂(x, y; ρ) = P(X < x, Y < y) of a standard bivariate normal with correlation ``rho``
+    (a scalar), elementwise: Genz's (2004) Gauss–Legendre forms of the Drezner–Wesolowsky
+    integral (6, 12 or 20 points for |ρ| < 0.3, 0.75, else; |ρ| ≥ 0.925 by the expansion of
+    1 − ρ²); within 2e-16 of scipy's ``multivariate_normal.cdf`` on random points."""
+    from scipy.special import ndtr
+
+    h = -np.asarray(x, dtype=float)
+    k = -np.asarray(y, dtype=float)
+    n = 6 if abs(rho) < 0.3 else 12 if abs(rho) < 0.75 else 20
+    nodes, w = np.polynomial.legendre.leggauss(n)
+    hk = h * k
+    if abs(rho) < 0.925:
+        hs = (h * h + k * k) / 2.0
+        asr = math.asin(rho)
+        bvn = np.zeros(np.broadcast(h, k).shape)
+        for xi, wi in zip(nodes, w):
+            sn = math.sin(asr * (1.0 + xi) / 2.0)
+            bvn += wi * np.exp((sn * hk - hs) / (1.0 - sn * sn))
+        return np.clip(bvn * asr / (4.0 * math.pi) + ndtr(-h) * ndtr(-k), 0.0, 1.0)
+    if rho < 0:
+        k = -k
+        hk = -hk
+    bvn = np.zeros(np.broadcast(h, k).shape)
+    if abs(rho) < 1.0:
+        a_s = (1.0 - rho) * (1.0 + rho)
+        a = math.sqrt(a_s)
+        bs = (h - k) ** 2
+        c = (4.0 - hk) / 8.0
+        d = (12.0 - hk) / 16.0
+        e = -(bs / a_s + hk) / 2.0
+        bvn = np.where(e > -100, a * np.exp(np.maximum(e, -100))
+                       * (1.0 - c * (bs - a_s) * (1.0 - d * bs / 5.0) / 3.0 + c * d * a_s * a_s / 5.0), 0.0)
+        b = np.sqrt(bs)
+        sp = math.sqrt(2.0 * math.pi) * ndtr(-b / a)
+        bvn = bvn - np.where(hk > -100, np.exp(-np.maximum(hk, -100) / 2.0) * sp * b
+                             * (1.0 - c * bs * (1.0 - d * bs / 5.0) / 3.0), 0.0)
+        a /= 2.0
+        for xi, wi in zip(nodes, w):
+            xs = (a * (1.0 + xi)) ** 2
+            rs = math.sqrt(1.0 - xs)
+            e = -(bs / xs + hk) / 2.0
+            sp = 1.0 + c * xs * (1.0 + d * xs)
+            ep = np.exp(-hk * xs / (2.0 * (1.0 + rs) ** 2)) / rs
+            bvn = bvn + np.where(e > -100, a * wi * np.exp(np.maximum(e, -100)) * (ep - sp), 0.0)
+        bvn = -bvn / (2.0 * math.pi)
+    if rho > 0:
+        bvn = bvn + ndtr(-np.maximum(h, k))
+    else:
+        bvn = -bvn + np.maximum(ndtr(-h) - ndtr(-k), 0.0)
+    return np.clip(bvn, 0.0, 1.0)
+
+
+def contour_se(ir: np.ndarray, var_sum: np.ndarray, level: float, df: int, weights: dict,
+               rho: dict | None = None) -> dict:
+    """Standard errors of Σ_j a_j 1[IR_j > level] for each array a of ``weights`` (cell areas,
+    residents, masked to the service disc, …), p_j = :func:`p_above` (``docs/model.md`` §6.6).
+
+    Without ``rho`` (the histogram: a run hits one cell) the cells' estimates are independent and
+    Var = Σ_j a_j² p_j (1 − p_j).  With ``rho`` (:func:`kernel_correlation`, the smoothed
+    estimator) the pairs of cells Δ apart add 2 Σ_j a_j a_{j+Δ} [Φ₂(z_j, z_{j+Δ}; ρ(Δ)) − p_j p_{j+Δ}]
+    (a Gaussian copula, z_j = Φ⁻¹(p_j) the normal score of the t probability, :func:`bvn_cdf`),
+    over the cells with p_j (1 − p_j) > :data:`Q_MIN` and their neighbours."""
+    from scipy.special import ndtri
+
+    p = p_above(ir, var_sum, level, df)
+    q = p * (1.0 - p)
+    var = {k: float(np.sum(q * np.asarray(a, dtype=float) ** 2)) for k, a in weights.items()}
+    if rho:
+        nrows, ncols = ir.shape
+        flat = np.flatnonzero(q > Q_MIN)  # the crossing cells, row-major
+        z = ndtri(p.ravel()[flat])
+        pc = p.ravel()[flat]
+        a = np.stack([np.broadcast_to(np.asarray(w, dtype=float), ir.shape).ravel()[flat] for w in weights.values()])
+        col = flat % ncols
+        index = np.full(ir.size, -1, dtype=np.int64)  # cell → its place among the crossing cells
+        index[flat] = np.arange(flat.size)
+        off = np.zeros(len(weights))
+        for (dr, dc), r in rho.items():
+            j = np.flatnonzero((flat < (nrows - dr) * ncols) & (col + dc >= 0) & (col + dc < ncols))
+            k = index[flat[j] + dr * ncols + dc]
+            j, k = j[k >= 0], k[k >= 0]
+            off += (a[:, j] * a[:, k]) @ (bvn_cdf(z[j], z[k], r) - pc[j] * pc[k])
+        var = {name: v + 2.0 * float(o) for (name, v), o in zip(var.items(), off)}
+    return {k: math.sqrt(max(v, 0.0)) for k, v in var.items()}
+
+
+def contour_jackknife(group_ir: np.ndarray, levels, weights: dict) -> dict:
+    """Standard errors of Σ_j a_j 1[IR_j > level] for each level of ``levels`` and each array a of
+    ``weights``, by the delete-one-group :func:`jackknife` over the G replicate grids: the contour
+    interval of the track estimator (``docs/model.md`` §6.9), whose cells' errors are correlated
+    along a path's legs (a run adds to a line of cells), which no per-cell formula models.
+    Returns {level: {name: se}}; the interval takes t with G − 1 degrees of freedom."""
+    arrays = {k: np.broadcast_to(np.asarray(a, dtype=float), group_ir.shape[1:]) for k, a in weights.items()}
+
+    def stat(ir):
+        return np.array([float(np.sum(a, where=ir > lv)) for lv in levels for a in arrays.values()])
+
+    se = jackknife(stat, group_ir)["se"].reshape(len(levels), len(arrays))
+    return {lv: {k: float(v) for k, v in zip(arrays, row)} for lv, row in zip(levels, se)}
+
+
+def level_se(ir: np.ndarray, group_ir: np.ndarray, level: float, weights: dict, estimator: str = "histogram",
+             var_sum: np.ndarray | None = None) -> tuple[dict, float]:
+    """(SEs of Σ_j a_j 1[IR_j > level] for each array of ``weights``, the t quantile of their 95 %
+    interval) as :func:`compute` makes them: :func:`contour_jackknife` for the track estimator,
+    else :func:`contour_se` with independent cells (``var_sum``: :func:`cell_variance`, made here
+    if not given) and 1.96."""
+    G = int(group_ir.shape[0])
+    if estimator == "track":
+        return contour_jackknife(group_ir, [level], weights)[level], t95(G - 1)
+    var_sum = cell_variance(group_ir) if var_sum is None else var_sum
+    return contour_se(ir, var_sum, level, G - 1, weights), 1.96
+
+
+def _contours(ir: np.ndarray, population: np.ndarray, in_area: np.ndarray, grid, residents_area: float,
+              levels=CONTOUR_LEVELS) -> list:
+    """Per level of ``levels``: the cells with IR > level, their area and residents, and the
+    shares of the service disc's cells and residents (``in_area``)."""
+    area_cells = int(in_area.sum())
+    contours = []
+    for level in levels:
+        m = ir > level
+        contours.append({
+            "level": level,
+            "area_km2": float(m.sum() * grid.cell_area / 1e6),
+            "area_share": float((m & in_area).sum() / area_cells),
+            "residents": float(population[m].sum()),
+            "residents_share": float(population[m & in_area].sum() / residents_area) if residents_area else 0.0,
+        })
+    return contours
+
+
+def interval(value: float, se: float, t: float, hi: float = math.inf) -> list[float]:
+    """value ± t·se, clipped to [0, hi] (a non-negative indicator)."""
+    return [max(value - t * se, 0.0), min(value + t * se, hi)]
+
+
+def ir_max_interval(ir_max: float, group_ir: np.ndarray) -> tuple[float, list[float], float]:
+    """(SE, 95 % interval, t quantile) of IR max from the replicate grids: the delete-one-group
+    :func:`jackknife` of the grid maximum, t with G − 1 degrees of freedom."""
+    res = jackknife(lambda x: np.array([x.max()]), group_ir)
+    t = t95(res["df"])
+    se = float(res["se"][0])
+    return se, interval(ir_max, se, t), t
+
+
+#: The offsets (Δr, Δc) whose correlation :func:`_correlation_check` reports.
+CHECK_OFFSETS = ((0, 1), (1, 0), (1, 1), (0, 2))
+
+
+def _correlation_check(ir, var_sum, group_ir, rho) -> dict:
+    """``contour_correlation`` of indicators.json: over the cells whose probability of lying above
+    a level of :data:`CONTOUR_LEVELS` is within 5–95 %, the groups' correlation of neighbouring
+    cells (:func:`group_correlation`) beside the kernel's ρ that the intervals use (§6.6)."""
+    G = int(group_ir.shape[0])
+    near = np.zeros(ir.shape, dtype=bool)
+    for level in CONTOUR_LEVELS:
+        p = p_above(ir, var_sum, level, G - 1)
+        near |= (p > 0.05) & (p < 0.95)
+    return {"contour_correlation": {"offsets_rows_cols": [list(o) for o in CHECK_OFFSETS],
+                                    "kernel": [rho.get(o, 0.0) for o in CHECK_OFFSETS],
+                                    "groups": [None if math.isnan(r) else r  # no such pair: null
+                                               for r in group_correlation(group_ir, near, CHECK_OFFSETS)],
+                                    "cells": int(near.sum())}}
+
+
+def _fn_sums(table: pd.DataFrame, w: np.ndarray):
+    """n of the fn_ge_<n> columns, Σ_i w_i log1p(−P{n_F^i ≥ n}) and Σ_i w_i P{n_F^i ≥ n}, per n."""
+    cols = sorted((c for c in table.columns if c.startswith("fn_ge_")), key=lambda c: int(c[6:]))
+    log = np.array([np.sum(w * np.log1p(-table[c].to_numpy())) for c in cols])
+    lin = np.array([np.sum(w * table[c].to_numpy()) for c in cols])
+    return [int(c[6:]) for c in cols], log, lin
+
+
+def compute(ir: np.ndarray, table, population: np.ndarray, grid, hub_xy, service_radius_m: float,
+            group_ir: np.ndarray | None = None, demand_sampled: bool = False,
+            service_area: np.ndarray | None = None, smoothing_sigma_m: float = 0.0,
+            estimator: str = "histogram") -> dict:
+    """The indicators.json content (see README, "Indicators").
+
+    ``table``: the per-flight table, or a :class:`FlightSums` over it.  ``group_ir``: the
+    replicate grids (G × grid), which give the IR-grid indicators their jackknife intervals;
+    without them those intervals are absent.  ``demand_sampled``: the rows are independent
+    draws of the demand, one flight each (Blom); then the ``*_whole_mc`` intervals come from
+    the between-flight spread, else (He's fixed OD paths, whose only randomness is in the runs)
+    they equal the ``*_given_demand`` ones.  ``hub_xy``: the hub, or a list of several: the
+    service area is then the cells within ``service_radius_m`` of any, and the IR maximum's
+    distance is to the nearest.  ``service_area`` (a boolean grid) replaces the discs.
+    ``smoothing_sigma_m``: σ of the smoothed estimator's kernel (``docs/model.md`` §6.7), whose
+    cells' errors are correlated (:func:`kernel_correlation`); 0, the histogram: independent cells.
+    ``estimator``: ``track`` (the path estimator of ``docs/model.md`` §6.9, cells correlated along
+    the legs) takes the contour intervals from :func:`contour_jackknife`, t with G − 1 df.
+    """
+    if isinstance(table, FlightSums):
+        s = table
+    else:
+        s = FlightSums()
+        s.add(table)
+    n_flights = s.w
+    annual = s.cgr
+    se = math.sqrt(s.var)
+    mean_fh = s.fh / n_flights
+    se_fh = math.sqrt(s.fh_var) / n_flights
+    thr = cgr_threshold()
+    r, c = np.unravel_index(int(np.argmax(ir)), ir.shape)
+    hubs = hubs_array(hub_xy)
+    in_area = grid.distance_from_hubs(hubs) <= service_radius_m if service_area is None else service_area
+    area_cells = int(in_area.sum())
+    residents_area = float(population[in_area].sum())
+    contours = _contours(ir, population, in_area, grid, residents_area)
+    low = _contours(ir, population, in_area, grid, residents_area, LOW_LEVELS)
+    jk = {}
+    if group_ir is not None:
+        G = int(group_ir.shape[0])
+        var_sum = cell_variance(group_ir)
+        rho = kernel_correlation(smoothing_sigma_m, grid.cell)
+        km2 = grid.cell_area / 1e6
+        weights = {"area_km2": np.full(ir.shape, km2), "area_share": in_area / area_cells,
+                   "residents": population,
+                   "residents_share": population * in_area / residents_area if residents_area else 0 * population}
+        track = estimator == "track"
+        jk_se = contour_jackknife(group_ir, [d["level"] for d in contours + low], weights) if track else {}
+        for d in contours + low:
+            se_d = jk_se[d["level"]] if track else contour_se(ir, var_sum, d["level"], G - 1, weights, rho)
+            for k, hi in CONTOUR_STATS.items():
+                d[f"{k}_se"] = se_d[k]
+                d[f"{k}_ci95"] = interval(d[k], se_d[k], t95(G - 1) if track else 1.96, hi)
+        check = _correlation_check(ir, var_sum, group_ir, rho) if rho else {}
+        del var_sum
+        se_max, ci_max, t = ir_max_interval(float(ir[r, c]), group_ir)
+        jk = {"ir_max_se": se_max, "ir_max_ci95": ci_max,
+              "replicates": {"groups": G, "t95": t, "covers": "crash-run sampling given the demand",
+                             "contours": CONTOUR_JACKKNIFE if track else
+                             CONTOUR_METHOD + (CONTOUR_CORRELATED.format(sigma=smoothing_sigma_m)
+                                               if rho else ", cells independent, normal sum"),
+                             "ir_max": "delete-one-group jackknife, t with G - 1 df", **check}}
+    if demand_sampled:
+        if s.w != s.n:
+            raise ValueError("whole-Monte-Carlo intervals need one row per sampled flight (every weight 1)")
+        n_y, _, m2_y = s.spread["cgrf"]
+        n_z, _, m2_z = s.spread["cgrfh"]
+        se_mc = math.sqrt(n_y * m2_y / (n_y - 1)) if n_y > 1 else math.nan
+        se_fh_mc = math.sqrt(m2_z / (n_z - 1) / n_z) if n_z > 1 else math.nan
+    else:
+        se_mc, se_fh_mc = se, se_fh
+    fn = s.fn()
+    by_type = {name: {"n_flights": v[0], "cgrfh_mean": v[1] / v[0], "cgrfh_max": v[2],
+                      "cgrfh_share_above_1e-6": v[3] / v[0]} for name, v in s.by_type.items()}
+    return {
+        "n_flights": n_flights,
+        "n_paths": int(s.n),
+        "n_runs": s.runs,
+        "flight_hours": s.hours,
+        "annual_cgr": annual,
+        "annual_cgr_se": se,
+        "annual_cgr_ci95": [annual - 1.96 * se, annual + 1.96 * se],
+        "demand_sampled": bool(demand_sampled),
+        "annual_cgr_se_given_demand": se,
+        "annual_cgr_ci95_given_demand": [annual - 1.96 * se, annual + 1.96 * se],
+        "annual_cgr_se_whole_mc": se_mc,
+        "annual_cgr_ci95_whole_mc": [annual - 1.96 * se_mc, annual + 1.96 * se_mc],
+        "annual_cgr_threshold": thr,
+        "annual_cgr_ratio_to_threshold": annual / thr,
+        "ir_max": float(ir[r, c]),
+        "ir_max_xy": [float(grid.x_centres()[c]), float(grid.y_centres()[r])],
+        "ir_max_distance_from_hub_m": float(min(math.hypot(grid.x_centres()[c] - hx, grid.y_centres()[r] - hy)
+                                                for hx, hy in hubs)),
+        **jk,
+        "cgrfh_mean": mean_fh,
+        "cgrfh_mean_ci95": [mean_fh - 1.96 * se_fh, mean_fh + 1.96 * se_fh],
+        "cgrfh_mean_se_given_demand": se_fh,
+        "cgrfh_mean_ci95_given_demand": [mean_fh - 1.96 * se_fh, mean_fh + 1.96 * se_fh],
+        "cgrfh_mean_se_whole_mc": se_fh_mc,
+        "cgrfh_mean_ci95_whole_mc": [mean_fh - 1.96 * se_fh_mc, mean_fh + 1.96 * se_fh_mc],
+        "cgrfh_max": s.fh_max,
+        "cgrfh_share_above_1e-6": s.w_above / n_flights,
+        "cgrfh_count_above_1e-6": s.w_above,
+        "cgrfh_by_ua_type": by_type,
+        "service_area_km2": float(area_cells * grid.cell_area / 1e6),
+        "residents_in_service_area": residents_area,
+        "contours": contours,
+        "contours_low": low,
+        "fn": fn,
+        "fn_sum": float(sum(p["r_fn"] for p in fn)),
+        "fn_sum_linear": float(np.sum(s.fn_lin)),
+        "fn_limit": [{"n": p["n"], "limit": FN_C / p["n"] ** FN_ALPHA} for p in fn],
+        "runs_outside_raster_share": s.outside / s.runs if s.runs else 0.0,
+    }
+
+
+def contour_polygons(ir: np.ndarray, population: np.ndarray, grid, levels=CONTOUR_LEVELS):
+    """IR > level regions as (multi)polygons, one row per level (GeoDataFrame in the grid's CRS)."""
+    import geopandas as gpd
+    from rasterio.features import shapes
+    from shapely.geometry import shape
+    from shapely.ops import unary_union
+
+    rows = []
+    for level in levels:
+        m = ir > level
+        geoms = [shape(g) for g, v in shapes(m.astype(np.uint8), mask=m, transform=grid.transform) if v == 1]
+        rows.append({"level": level, "area_km2": float(m.sum() * grid.cell_area / 1e6),
+                     "residents": float(population[m].sum()),
+                     "geometry": unary_union(geoms) if geoms else None})
+    return gpd.GeoDataFrame(rows, geometry="geometry", crs=grid.crs)
