@@ -92,6 +92,6 @@ def test_the_shared_files_are_named_once():
     common = (REPO / "workflow" / "rules" / "common.smk").read_text()
     shared = dict(re.findall(r'^([A-Z_]+) = "(results/\{scenario\}/[^"]+)"', common, re.M))
     assert {"POPULATION", "WIND", "BLOM_FLIGHTS", "HE_OD", "HE_PATHS"} <= set(shared)
-    spelled = [f"{smk.name}: {path}" for smk in sorted((REPO / "workflow" / "rules").glob("*.smk"))
+    spelled = [f"{smk.name}: {path}" for smk in sorted((REPO / "workflow" / "rules").rglob("*.smk"))
                for path in shared.values() if smk.read_text().count(f'"{path}"') > (smk.name == "common.smk")]
     assert not spelled, spelled
