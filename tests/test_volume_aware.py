@@ -25,7 +25,8 @@ from uastpr.risk import store
 from uastpr.risk.indicators import cgr_threshold
 from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
 from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
-from uastpr.stages.volume_aware import PLAN_RATIO, plan_rows, plan_volume_aware, simulate_volume_aware
+from uastpr.stages.volume_aware import plan_volume_aware, simulate_volume_aware
+from uastpr.studies.volume_aware import PLAN_RATIO, PLANS, plan_rows
 
 GRID = Grid(0.0, 0.0, 2000.0, 2000.0, 5.0)
 HUB = [1000.0, 1000.0]
@@ -160,15 +161,15 @@ def test_summary_agrees_with_the_reduction_and_reestimates_old_stores(case, monk
     d, cfg = case["dir"], case["cfg"]
     pop_path = case["inputs"]["population"]
     sim = config_subset(cfg, HE_SIM_KEYS)
-    for name in va.PLANS:
+    for name in PLANS:
         simulate_volume_aware({"plan": case["outputs"][name], "population": pop_path, "wind": case["inputs"]["wind"]},
                               {"store": d / f"va_{name}.zarr"}, cfg=sim, plan=name)
     inds = {r: _reduce(cfg, d, r.replace(":", "-"), pop_path, "_s") for r in RATIOS}
-    va_inds = {name: _reduce(cfg, d, f"va_{name}", pop_path) for name in va.PLANS}
+    va_inds = {name: _reduce(cfg, d, f"va_{name}", pop_path) for name in PLANS}
     inputs = {"population": pop_path, "paths": case["inputs"]["paths"], "surrogate": case["outputs"]["surrogate"],
               "ratio_stores": case["stores"],
               "ratio_indicators": [str(d / f"{r.replace(':', '-')}_s.json") for r in RATIOS]}
-    for name in va.PLANS:
+    for name in PLANS:
         inputs.update({f"{name}_plan": case["outputs"][name], f"{name}_store": d / f"va_{name}.zarr",
                        f"{name}_indicators": d / f"va_{name}.json"})
     out = {k: d / f"sum_{k}.{ext}" for k, ext in (("table", "csv"), ("surrogate_error", "csv"), ("volume", "csv"),

@@ -56,7 +56,7 @@ def _zarr(a: Path, b: Path) -> list[str]:
 
     import zarr
 
-    warnings.filterwarnings("ignore", message="Object at manifest.json")  # the store's own manifest, not Zarr's
+    warnings.filterwarnings("ignore", message="Object at .* is not recognized")  # the store's manifest, Snakemake's stamp
 
     za, zb = zarr.open_group(str(a), mode="r"), zarr.open_group(str(b), mode="r")
     out = []

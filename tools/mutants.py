@@ -378,14 +378,14 @@ MUTANTS: tuple[Mutant, ...] = (
       "ir = -np.expm1(log_sum)", "ir = sum_ir", T_REDUCE),
     M("reduce-sum-ir-last-chunk-only", S + "stages/indicators.py",
       "sum_ir += lin", "sum_ir = lin", T_REDUCE),
-    # --- volume-aware planning (volume_plan.plan_area_search, stages.volume_aware)
+    # --- volume-aware planning (volume_plan.plan_area_search, studies.volume_aware)
     M("area-search-cgr-cap-ignored", S + "planning/volume_plan.py",
       "if cgr_cap is not None and cgr + d_cgr > cgr_cap * (1 + 1e-12):\n                            continue",
       "if False:\n                            continue", T_VOLUME),
     M("area-search-one-step-only", S + "planning/volume_plan.py",
       "amounts = [k / steps for k in range(1, steps + 1) if k / steps < x[ca] - tol] + [x[ca]]",
       "amounts = sorted({min(x[ca], 1.0 / steps), x[ca]})", T_VOLUME),
-    M("volume-aware-keys-reuse-the-fitted-runs", S + "stages/volume_aware.py",
+    M("volume-aware-keys-reuse-the-fitted-runs", S + "studies/volume_aware.py",
       '"flight_id": d + int(key_offset) * (1 + list(ratios).index(r))',
       '"flight_id": d + int(key_offset) * list(ratios).index(r)', T_VOLUME),
     # --- shelter: the spatial P(S) (beyond the three above)

@@ -377,3 +377,36 @@ def cgr_by_hour(hourly, path, *, label: str):
     a2.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="lower right")
     a2.set_xticks(range(0, 24, 2))
     _save(fig, path)
+
+
+def volume_aware_tradeoff(rows: dict, ratios, path, label: str) -> None:
+    """Annual CGR versus area and residents with IR > 1e-6 (95 % intervals on both axes): the
+    fixed ratios and the volume-aware plan at the base volume, the target box dashed (``rows``:
+    :func:`uastpr.studies.volume_aware.mc_figures` per plan)."""
+    from ..io import atomic_path
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    plans = [*ratios, "volume_aware_base"]
+    for ax, key, xl in ((axes[0], "area_km2", "area with IR > 1e-6 (km²)"),
+                        (axes[1], "residents", "residents with IR > 1e-6")):
+        for p in plans:
+            d = rows[p]
+            x, (xlo, xhi) = d[key], d[f"{key}_ci95"]
+            y, (ylo, yhi) = d["annual_cgr"], d["annual_cgr_ci95"]
+            va = p.startswith("volume_aware")
+            ax.errorbar([x], [y], xerr=[[x - xlo], [xhi - x]], yerr=[[y - ylo], [yhi - y]], fmt="*" if va else "o",
+                        ms=12 if va else 6, color="C3" if va else "C0", capsize=3)
+            ax.annotate("volume-aware" if va else p, (x, y), textcoords="offset points", xytext=(6, -12 if va else 4),
+                        fontsize=8)
+        if "0:1" in rows and "1:1" in rows:
+            ax.axvline(rows["0:1"][key], ls="--", lw=0.8, color="grey")
+            ax.axhline(rows["1:1"]["annual_cgr"], ls="--", lw=0.8, color="grey")
+        ax.set_xlabel(xl)
+        ax.set_ylabel("annual CGR (fatalities / year)")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{label}\nvolume-aware plan vs fixed ratios, Monte Carlo, IR > 1e-6 over the whole grid "
+                 "(target: left of the 0:1 line, at or below the 1:1 line)", fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
