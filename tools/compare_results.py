@@ -56,7 +56,8 @@ def _zarr(a: Path, b: Path) -> list[str]:
 
     import zarr
 
-    warnings.filterwarnings("ignore", message="Object at .* is not recognized")  # the store's manifest, Snakemake's stamp
+    # the store's manifest and Snakemake's time stamp are files of the store, not of Zarr
+    warnings.filterwarnings("ignore", message="Object at .* is not recognized")
 
     za, zb = zarr.open_group(str(a), mode="r"), zarr.open_group(str(b), mode="r")
     out = []
