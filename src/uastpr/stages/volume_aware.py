@@ -54,7 +54,8 @@ def plan_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settings: d
     pop, grid, _ = read_raster(inputs["population"])
     paths = read_candidate_paths(inputs["paths"])
     cands, weight, dest, _ = vp.candidates_from_stores(stores, grid, cfg["model"], _ratio_lengths(paths, stores))
-    out, rows = study.volume_aware_plans(cands, weight, dest, paths, pop, grid, hub_xy, settings, ratios)
+    out, rows = study.volume_aware_plans(cands, weight, dest, paths, pop, grid, hub_xy,
+                                         study.Settings.from_config(settings), ratios)
     for name, gdf in rows.items():
         with atomic_path(outputs[name]) as tmp:
             write_paths_gpkg(gdf, tmp)
@@ -115,7 +116,8 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
     beside the ratios' (He Fig 5)."""
     pop, grid, _ = read_raster(inputs["population"])
     at_risk, _ = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
-    hz = float(settings["hub_zone_m"])
+    va = study.Settings.from_config(settings)
+    hz = va.hub_zone_m
     sur = read_json(inputs["surrogate"])
     paths = read_paths(inputs["paths"])
     stores = _stores({"stores": inputs["ratio_stores"]}, ratios)
@@ -130,7 +132,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
                                                   pop, grid, cfg, hub_xy, hz, plan["length_m"].to_numpy(), at_risk)
     table = study.comparison_table(rows, label)
     write_csv(table, outputs["table"])
-    write_csv(study.surrogate_error(rows, sur, settings["area_cells"]), outputs["surrogate_error"])
+    write_csv(study.surrogate_error(rows, sur, va.area_cells), outputs["surrogate_error"])
     write_csv(study.max_volume_rows(rows, sur, ratios, packages_per_person), outputs["volume"])
     from ..outputs.figures_risk import volume_aware_tradeoff
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 import geopandas as gpd
 import numpy as np
@@ -32,6 +34,41 @@ log = logging.getLogger(__name__)
 PLAN_RATIO = "volume_aware"
 #: The two plans of the stage: at the base volume, and at the largest volume the criteria allow.
 PLANS = ("base", "max_volume")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The ``volume_aware`` config section, typed: built once by :meth:`from_config` from the
+    validated section (every default filled in), and the only form the study reads it in
+    (``config/README.md`` describes each key)."""
+
+    hub_zone_m: float
+    method: str
+    area_cells: str
+    cgr_cap_ratio: str | None
+    residents_cap_ratio: str | None
+    start_ratio: str | None
+    cgr_prices: tuple
+    share_steps: int
+    max_sweeps: int
+    key_offset: int
+    extra_ratios: tuple = ()
+
+    @classmethod
+    def from_config(cls, section: Mapping) -> Settings:
+        return cls(hub_zone_m=float(section["hub_zone_m"]), method=str(section["method"]),
+                   area_cells=str(section["area_cells"]), cgr_cap_ratio=section["cgr_cap_ratio"],
+                   residents_cap_ratio=section["residents_cap_ratio"], start_ratio=section["start_ratio"],
+                   cgr_prices=tuple(section["cgr_prices"]), share_steps=int(section["share_steps"]),
+                   max_sweeps=int(section["max_sweeps"]), key_offset=int(section["key_offset"]),
+                   extra_ratios=tuple(section.get("extra_ratios", ())))
+
+    def check_ratios(self, ratios) -> None:
+        """Refuse a cap or start ratio that is not one of the candidates' ``ratios``."""
+        for name in ("cgr_cap_ratio", "residents_cap_ratio", "start_ratio"):
+            value = getattr(self, name)
+            if value is not None and value not in ratios:
+                raise ValueError(f"volume_aware.{name} {value!r} is not one of plan.ratios {list(ratios)}")
 
 
 def ratio_lengths(paths: gpd.GeoDataFrame, flight_ids: dict) -> dict:
@@ -71,13 +108,13 @@ def surrogate_figures(cands, weight, share, cells, population, grid, crit_cells)
             "mean_duration_s": float(np.sum(w * cands.duration_s) / np.sum(w))}
 
 
-def _search(cands, weight, cells, grid, population, settings, caps: dict, start: str, ratios):
+def _search(cands, weight, cells, grid, population, settings: Settings, caps: dict, start: str, ratios):
     """The least-area plan under the caps: a cap-constrained search from ``start``, and from every
     ratio a price sweep (no caps), the feasible result of least area polished under the caps.
     Returns the plan and the sweep's results (the surrogate's area–CGR front)."""
     res = population.ravel()[cells]
     km2 = grid.cell_area / 1e6
-    kw = {"residents": res, "steps": settings["share_steps"], "max_sweeps": settings["max_sweeps"]}
+    kw = {"residents": res, "steps": settings.share_steps, "max_sweeps": settings.max_sweeps}
     caps_kw = {"cgr_cap": caps["annual_cgr"], "residents_cap": caps["residents"]}
 
     def fig(p):
@@ -91,7 +128,7 @@ def _search(cands, weight, cells, grid, population, settings, caps: dict, start:
     best = vp.plan_area_search(cands, weight, cells, km2, start=(cands.name == start).astype(float), **caps_kw, **kw)
     log.info("search from %s: area %.4f km², residents %.0f, CGR %.4g (%s)", start, *fig(best), best.message)
     front = []
-    for price in settings["cgr_prices"]:
+    for price in settings.cgr_prices:
         for r in ratios:
             p = vp.plan_area_search(cands, weight, cells, km2, start=(cands.name == r).astype(float), cgr_price=price,
                                     **kw)
@@ -131,7 +168,7 @@ def _clean(share, od, floor: float = 1e-9) -> np.ndarray:
     return x / tot[od]
 
 
-def volume_aware_plans(cands, weight, dest, paths: gpd.GeoDataFrame, population, grid, hub_xy, settings: dict,
+def volume_aware_plans(cands, weight, dest, paths: gpd.GeoDataFrame, population, grid, hub_xy, settings: Settings,
                        ratios) -> tuple[dict, dict]:
     """The volume-aware plans of the candidates (:func:`uastpr.planning.volume_plan.candidates_from_stores`):
     at the base volume (least area above 1e-6 under the CGR and residents caps of ``settings``)
@@ -139,32 +176,28 @@ def volume_aware_plans(cands, weight, dest, paths: gpd.GeoDataFrame, population,
     (:func:`uastpr.planning.volume_plan.max_volume`).  Returns the surrogate's figures (the JSON
     the stage writes) and each plan's rows (:func:`plan_rows`)."""
     t0 = time.perf_counter()
-    hz = float(settings["hub_zone_m"])
-    cells = area_cells(population, grid, hub_xy, hz, settings["area_cells"])
+    hz = settings.hub_zone_m
+    cells = area_cells(population, grid, hub_xy, hz, settings.area_cells)
     crit = vp.constrained_cells(population, grid, hub_xy, hz)
     fixed = {r: surrogate_figures(cands, weight, (cands.name == r).astype(float), cells, population, grid, crit)
              for r in ratios}
-    for name in ("cgr_cap_ratio", "residents_cap_ratio", "start_ratio"):
-        if settings[name] is not None and settings[name] not in ratios:
-            raise ValueError(f"volume_aware.{name} {settings[name]!r} is not one of plan.ratios {list(ratios)}")
-    caps = {"annual_cgr": fixed[settings["cgr_cap_ratio"]]["annual_cgr"] if settings["cgr_cap_ratio"] else
-            cgr_threshold(),
-            "residents": fixed[settings["residents_cap_ratio"]]["residents"] if settings["residents_cap_ratio"] else
-            np.inf}
+    settings.check_ratios(ratios)
+    caps = {"annual_cgr": fixed[settings.cgr_cap_ratio]["annual_cgr"] if settings.cgr_cap_ratio else cgr_threshold(),
+            "residents": fixed[settings.residents_cap_ratio]["residents"] if settings.residents_cap_ratio else np.inf}
     log.info("%d candidates for %d OD pairs, %d cells scored, %d criterion cells (%.1f s)", cands.od.size,
              cands.n_od, cells.size, crit.size, time.perf_counter() - t0)
     t1 = time.perf_counter()
-    if settings["method"] == "area_search":
-        base, front = _search(cands, weight, cells, grid, population, settings, caps, settings["start_ratio"], ratios)
-    elif settings["method"] == "reweighted_l1":
+    if settings.method == "area_search":
+        base, front = _search(cands, weight, cells, grid, population, settings, caps, settings.start_ratio, ratios)
+    elif settings.method == "reweighted_l1":
         base, front = vp.plan_volume_aware(cands, weight, cells, cgr_cap=caps["annual_cgr"]), []
     else:
-        raise ValueError(f"volume_aware.method {settings['method']!r}")
+        raise ValueError(f"volume_aware.method {settings.method!r}")
     t_base = time.perf_counter() - t1
     t1 = time.perf_counter()
     top = vp.max_volume(cands, weight, crit, cgr_limit=cgr_threshold())
     t_top = time.perf_counter() - t1
-    out = {"method": settings["method"], "hub_zone_m": hz, "area_cells": settings["area_cells"],
+    out = {"method": settings.method, "hub_zone_m": hz, "area_cells": settings.area_cells,
            "caps": caps, "ratios": fixed, "front": front, "seconds": {"base": t_base, "max_volume": t_top}}
     rows = {}
     for name, plan in (("base", base), ("max_volume", top)):
@@ -174,7 +207,7 @@ def volume_aware_plans(cands, weight, dest, paths: gpd.GeoDataFrame, population,
         if name == "max_volume":
             fig["planned_volume_factor"] = plan.volume
         out[name] = fig
-        rows[name] = plan_rows(paths, cands, dest, share, weight, ratios, settings["key_offset"])
+        rows[name] = plan_rows(paths, cands, dest, share, weight, ratios, settings.key_offset)
         log.info("%s plan: %s", name, {k: v for k, v in fig.items() if k != "message"})
     return out, rows
 
