@@ -370,14 +370,14 @@ MUTANTS: tuple[Mutant, ...] = (
       'cols[f"fn_ge_{n + 1}"] = fn[:, n]', 'cols[f"fn_ge_{n}"] = fn[:, n]', T_STORE),
     M("store-overlap-check-misses-shared-flight", S + "risk/store.py",
       "(last is not None and ids[0] <= last)", "(last is not None and ids[0] < last)", T_STORE),
-    # --- the reduction (stages.indicators.reduce_simulation)
-    M("reduce-cgrfh-per-minute", S + "stages/indicators.py",
+    # --- the reduction (stages.indicators.reduce_simulation, its sums risk.store.ChunkSums)
+    M("reduce-cgrfh-per-minute", S + "risk/store.py",
       'table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)',
       'table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 60.0)', T_REDUCE),
-    M("reduce-ir-raster-sum-form", S + "stages/indicators.py",
-      "ir = -np.expm1(log_sum)", "ir = sum_ir", T_REDUCE),
-    M("reduce-sum-ir-last-chunk-only", S + "stages/indicators.py",
-      "sum_ir += lin", "sum_ir = lin", T_REDUCE),
+    M("reduce-ir-raster-sum-form", S + "risk/store.py",
+      "        return -np.expm1(self.log_sum)", "        return self.sum_ir", T_REDUCE),
+    M("reduce-sum-ir-last-chunk-only", S + "risk/store.py",
+      "self.sum_ir += lin", "self.sum_ir = lin", T_REDUCE),
     # --- volume-aware planning (volume_plan.plan_area_search, studies.volume_aware)
     M("area-search-cgr-cap-ignored", S + "planning/volume_plan.py",
       "if cgr_cap is not None and cgr + d_cgr > cgr_cap * (1 + 1e-12):\n                            continue",
@@ -849,7 +849,7 @@ def baseline(tests, base: Path, timeout: float) -> float:
     """Run the selection on an unmutated copy of the snapshot; raises RuntimeError unless it passes."""
     copy = _scratch_copy(base, "_baseline")
     try:
-        rc, out, secs = _run_pytest(copy, sorted(tests), "uastpr.risk.simulate", copy / S / "simulate.py",
+        rc, out, secs = _run_pytest(copy, sorted(tests), "uastpr.risk.simulate", copy / S / "risk" / "simulate.py",
                                     "def simulate_chunk", timeout)
     finally:
         shutil.rmtree(copy, ignore_errors=True)
