@@ -22,7 +22,7 @@ def test_the_list_covers_the_physics_and_the_estimators():
     modules = {m.module for m in mod.MUTANTS}
     assert len(mod.MUTANTS) >= 40
     assert {"physics.descent", "physics.fatality", "risk.simulate", "physics.profile", "physics.rng", "planning.demand",
-            "inputs.census", "inputs.wind", "risk.indicators", "risk.estimator", "risk.store", "stages.indicators"} <= modules
+            "inputs.census", "inputs.wind", "risk.indicators", "risk.estimator", "risk.store"} <= modules
 
 
 #: The newer model modules, each with at least eight mutations of its own.

@@ -232,3 +232,26 @@ def read_service_areas(inputs, grid):
     if g != grid:
         raise ValueError(f"{path}: the service areas are on grid {g}, the population on {grid}")
     return arr.astype(np.int8)
+
+
+@contextlib.contextmanager
+def parquet_row_groups(path):
+    """Write a Parquet file one row group at a time: yields ``write(table)``, which appends a
+    DataFrame (the first one's schema for all, no index) as a row group; the file is closed on
+    leaving (no file at all when no table was written)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    state = {"writer": None, "schema": None}
+
+    def write(table) -> None:
+        if state["writer"] is None:
+            state["schema"] = pa.Schema.from_pandas(table, preserve_index=False)
+            state["writer"] = pq.ParquetWriter(path, state["schema"])
+        state["writer"].write_table(pa.Table.from_pandas(table, schema=state["schema"], preserve_index=False))
+
+    try:
+        yield write
+    finally:
+        if state["writer"] is not None:
+            state["writer"].close()

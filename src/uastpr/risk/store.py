@@ -46,6 +46,7 @@ import zarr
 
 from .. import __version__
 from ..io import atomic_path
+from .indicators import FlightSums
 
 PER_FLIGHT = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var")
 GRID_CHUNK = 512
@@ -429,6 +430,52 @@ def iter_chunks(paths, grid, groups: bool = False):
             raise ValueError(f"{p}: the store has no replicate grids (group_ir): it was written by an older uastpr; "
                              "remove it and rerun snakemake to recompute it")
         yield root["log1m_ir"][:], root["sum_ir"][:], table, dict(root.attrs), root["group_ir"][:]
+
+
+class ChunkSums:
+    """The running sums of a reduction over chunk stores (:func:`iter_chunks`), chunk by chunk in
+    chunk order, so that memory holds the grids and one chunk whatever the number of flights:
+    the product form's Σ log(1 − IR) and the sum form's grids, the replicate grids (G × grid),
+    the flights' sums (:class:`uastpr.risk.indicators.FlightSums`), the chunks' kinds and
+    estimators (``simulation.estimator`` of a Blom chunk, ``simulation.path_estimator`` of a
+    path store; an older store's: histogram), the runs and the kernel's seconds."""
+
+    def __init__(self, shape, ua_names):
+        self.log_sum = np.zeros(shape)
+        self.sum_ir = np.zeros(shape)
+        self.group_ir = None
+        self.kinds, self.estimators = set(), set()
+        self.flights = FlightSums()
+        self.runs_done, self.kernel_seconds = 0, 0.0
+        self.ua_names = list(ua_names)
+
+    def add(self, log1m, lin, table: pd.DataFrame, attrs: dict, groups) -> pd.DataFrame:
+        """Add one chunk; returns its per-flight table with ``ua_name`` and ``cgrfh`` added."""
+        self.log_sum += log1m
+        self.sum_ir += lin
+        if self.group_ir is None:
+            self.group_ir = groups
+        else:
+            self.group_ir += groups
+        self.kinds.add(attrs.get("kind"))
+        self.estimators.add(attrs.get("estimator", "histogram"))
+        table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=self.ua_names)
+        table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
+        self.flights.add(table)
+        self.runs_done += int(attrs["runs_done"])
+        self.kernel_seconds += float(attrs["seconds"])
+        return table
+
+    @property
+    def ir(self) -> np.ndarray:
+        """The annual IR grid (product form), 1 − exp(Σ log(1 − IR))."""
+        return -np.expm1(self.log_sum)
+
+    @property
+    def estimator(self) -> str:
+        """The estimator whose contour interval :func:`uastpr.risk.indicators.compute` takes: track if
+        any store is."""
+        return "track" if "track" in self.estimators else "histogram"
 
 
 def write_ir_dataset(ir, sum_ir, grid, path, attrs: dict) -> None:

@@ -14,7 +14,16 @@ import numpy as np
 import pandas as pd
 
 from ..inputs.routes_in import hubs_xy
-from ..io import atomic_path, read_json, read_raster, read_service_areas, write_csv, write_json, write_raster
+from ..io import (
+    atomic_path,
+    parquet_row_groups,
+    read_json,
+    read_raster,
+    read_service_areas,
+    write_csv,
+    write_json,
+    write_raster,
+)
 from ..risk import indicators as ind
 from ..risk import store
 from ..studies.compare import (
@@ -49,63 +58,30 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     ``service_areas_path``: the service-area grid (rule ``rasterize_service_areas``) whose areas
     replace the service discs of the shares, if any.
     """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     pop, grid, _ = read_raster(population_path)
-    names = [u["name"] for u in cfg["ua_types"]]
-    log_sum = np.zeros(grid.shape)
-    sum_ir = np.zeros(grid.shape)
-    group_ir = None  # the replicate grids (G × grid), summed over the chunks in chunk order
-    kinds = set()
-    # simulation.estimator of the chunks, simulation.path_estimator of a path store (docs/model.md
-    # §6.7, §6.9); older stores: histogram
-    estimators = set()
-    sums = ind.FlightSums()
-    totals = {"runs_done": 0, "kernel_seconds": 0.0}
+    sums = store.ChunkSums(grid.shape, [u["name"] for u in cfg["ua_types"]])
     # chunk by chunk: grids summed, per-flight rows appended to the Parquet file (one row group
     # a chunk) and to the running sums of the indicators, so memory does not grow with N
-    with atomic_path(outputs["table"]) as tmp:
-        writer = None
-        try:
-            for log1m, lin, table, attrs, groups in store.iter_chunks(chunk_paths, grid, groups=True):
-                log_sum += log1m
-                sum_ir += lin
-                if group_ir is None:
-                    group_ir = groups
-                else:
-                    group_ir += groups
-                kinds.add(attrs.get("kind"))
-                estimators.add(attrs.get("estimator", "histogram"))
-                table["ua_name"] = pd.Categorical.from_codes(table["ua_type"].to_numpy(), categories=names)
-                table["cgrfh"] = table["cgrf"] / (table["duration_s"] / 3600.0)
-                sums.add(table)
-                if writer is None:
-                    schema = pa.Schema.from_pandas(table, preserve_index=False)
-                    writer = pq.ParquetWriter(tmp, schema)
-                writer.write_table(pa.Table.from_pandas(table, schema=schema, preserve_index=False))
-                totals["runs_done"] += int(attrs["runs_done"])
-                totals["kernel_seconds"] += float(attrs["seconds"])
-        finally:
-            if writer is not None:
-                writer.close()
-    ir = -np.expm1(log_sum)
-    meta = {"seed": cfg["seed"], "runs": totals["runs_done"]}
+    with atomic_path(outputs["table"]) as tmp, parquet_row_groups(tmp) as write:
+        for chunk in store.iter_chunks(chunk_paths, grid, groups=True):
+            write(sums.add(*chunk))
+    ir = sums.ir
+    meta = {"seed": cfg["seed"], "runs": sums.runs_done}
     write_raster(outputs["ir_tif"], ir, grid, units="1/year", description="annual individual risk",
                  tags={"seed": cfg["seed"]})
-    store.write_ir_dataset(ir, sum_ir, grid, outputs["ir_zarr"], meta)
+    store.write_ir_dataset(ir, sums.sum_ir, grid, outputs["ir_zarr"], meta)
     # Blom flights are independent draws of the demand, one row each; He paths are fixed
     hubs = hubs_xy(cfg)
     sh = read_service_areas({"service_areas": service_areas_path}, grid)
     # a smoothed chunk correlates neighbouring cells (docs/model.md §6.6); with histogram chunks
     # mixed in the correlation is lower, so the smoothed kernel's is conservative
-    sigma = cfg["model"]["nav_sigma_h_m"] if "smoothed" in estimators else 0.0
-    result = ind.compute(ir, sums, pop, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m, group_ir=group_ir,
-                         service_area=None if sh is None else sh >= 0,
-                         demand_sampled=kinds == {"blom2021"}, smoothing_sigma_m=sigma,
-                         estimator="track" if "track" in estimators else "histogram")
-    log.info("%d runs in %.1f s of kernel time over all chunks", totals["runs_done"], totals["kernel_seconds"])
-    result["estimator"] = "+".join(sorted(estimators))
+    sigma = cfg["model"]["nav_sigma_h_m"] if "smoothed" in sums.estimators else 0.0
+    result = ind.compute(ir, sums.flights, pop, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m,
+                         group_ir=sums.group_ir, service_area=None if sh is None else sh >= 0,
+                         demand_sampled=sums.kinds == {"blom2021"}, smoothing_sigma_m=sigma,
+                         estimator=sums.estimator)
+    log.info("%d runs in %.1f s of kernel time over all chunks", sums.runs_done, sums.kernel_seconds)
+    result["estimator"] = "+".join(sorted(sums.estimators))
     check = result.get("replicates", {}).get("contour_correlation")
     if check:
         log.info("smoothed cells' correlation at offsets %s (rows, columns) near the contours: kernel %s, groups %s "
