@@ -25,9 +25,10 @@ path file) with the results of its crash simulation (one row of ``path_risk.parq
   QGroundControl altitude mode 1, relative), i.e. the profile's heights above ground on
   flat ground; each mission's planned home is its takeoff point at AMSL altitude
   ``home_amsl_m`` (0 unless given: the pipeline has no terrain model).
-* :func:`validate_plan` checks a plan against ``workflow/schemas/qgc_plan.schema.json``
-  (the documented format, checked against QGroundControl's loader),
-  :func:`check_route_plan` the command sequence above, and :func:`px4_mission_errors` and
+* :func:`uastpr.inputs.qgc_plan.validate_plan` (the plan format's one home, which the route
+  reader uses too) checks a plan against ``workflow/schemas/qgc_plan.schema.json`` (the
+  documented format, checked against QGroundControl's loader), :func:`check_route_plan` the
+  command sequence above, and :func:`px4_mission_errors` and
   :func:`ardupilot_copter_mission_errors` the rules the two autopilots apply to a mission
   they are sent (PX4's ``FeasibilityChecker``; ArduPilot's ``AP_Mission`` and Copter's
   auto mode), so that every plan written is one each of them flies.
