@@ -47,31 +47,35 @@ def _stable(obj, root: str):
     return json.dumps(walk(obj), sort_keys=True, default=str)
 
 
-def _same(x, y, a: Path, b: Path) -> bool:
+def _same(x, y) -> bool:
+    """Whether two parsed JSON trees agree, the first from folder ``a``, the second from ``b``."""
     return _stable(x, ROOTS.get("a", "")) == _stable(y, ROOTS.get("b", ""))
 
 
+def _arrays(group) -> set[str]:
+    """The paths of a store's arrays, its subgroups' included (``uastpr.risk.store.member_names``,
+    which knows the store's own files)."""
+    from uastpr.risk.store import member_names
+
+    arrays, groups = member_names(group)
+    return set(arrays) | {f"{g}/{k}" for g in groups for k in _arrays(group[g])}
+
+
 def _zarr(a: Path, b: Path) -> list[str]:
-    import warnings
-
     import zarr
-
-    # the store's manifest and Snakemake's time stamp are files of the store, not of Zarr
-    warnings.filterwarnings("ignore", message="Object at .* is not recognized")
 
     za, zb = zarr.open_group(str(a), mode="r"), zarr.open_group(str(b), mode="r")
     out = []
-    if not _same(dict(za.attrs), dict(zb.attrs), a, b):
+    if not _same(dict(za.attrs), dict(zb.attrs)):
         out.append("attributes")
-    na = {k for k, _ in za.arrays()} | {f"{g}/{k}" for g, grp in za.groups() for k, _ in grp.arrays()}
-    nb = {k for k, _ in zb.arrays()} | {f"{g}/{k}" for g, grp in zb.groups() for k, _ in grp.arrays()}
+    na, nb = _arrays(za), _arrays(zb)
     if na != nb:
         out.append(f"arrays {sorted(na ^ nb)}")
     for k in sorted(na & nb):
         x, y = np.asarray(za[k][...]), np.asarray(zb[k][...])
         if x.dtype != y.dtype or x.shape != y.shape or x.tobytes() != y.tobytes():
             out.append(f"array {k}")
-        elif not _same(dict(za[k].attrs), dict(zb[k].attrs), a, b):
+        elif not _same(dict(za[k].attrs), dict(zb[k].attrs)):
             out.append(f"attributes of {k}")
     return out
 
@@ -133,7 +137,7 @@ def _compare(a: Path, b: Path) -> tuple[str, list[str]]:
     if suffix in (".parquet", ".csv"):
         return suffix[1:], _table(a, b)
     if suffix == ".json":
-        return "json", [] if _same(json.loads(a.read_text()), json.loads(b.read_text()), a, b) else ["document"]
+        return "json", [] if _same(json.loads(a.read_text()), json.loads(b.read_text())) else ["document"]
     if suffix == ".html":
         ta, tb = (_VOLATILE.sub("", p.read_text()) for p in (a, b))
         return "html", [] if ta == tb else ["text"]
