@@ -87,7 +87,11 @@ def store_grids(path, population, grid, cfg: dict):
     """A He store's annual IR (product form), its sum form and replicate grids: the store's own,
     or (an older store without them) re-estimated from its stored runs (``population``: the
     persons at risk, :func:`uastpr.stages.simulate.read_population_at_risk`)."""
-    root = store.open_store(path)
+    return _grids(store.open_store(path), population, grid, cfg)
+
+
+def _grids(root, population, grid, cfg: dict):
+    """:func:`store_grids` of a store already open (and so verified) as ``root``."""
     if "group_ir" in root:
         return -np.expm1(root["log1m_ir"][:]), root["sum_ir"][:], root["group_ir"][:]
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2")}
@@ -101,9 +105,10 @@ def store_grids(path, population, grid, cfg: dict):
 
 def mc_figures(path, indicators: dict, population, grid, cfg: dict, hub_xy, hub_zone_m: float,
                lengths=None, at_risk=None) -> dict:
-    """A plan's Monte Carlo figures from its store (:func:`uastpr.studies.volume_aware.mc_figures`)."""
-    ir, sum_ir, groups = store_grids(path, at_risk if at_risk is not None else population, grid, cfg)
+    """A plan's Monte Carlo figures from its store (:func:`uastpr.studies.volume_aware.mc_figures`),
+    the store opened, and so verified, once."""
     root = store.open_store(path)
+    ir, sum_ir, groups = _grids(root, at_risk if at_risk is not None else population, grid, cfg)
     return study.mc_figures(ir, sum_ir, groups, dict(root.attrs).get("estimator", "histogram"), root["weight"][:],
                             root["duration_s"][:], indicators, population, grid, hub_xy, hub_zone_m, lengths)
 

@@ -38,9 +38,10 @@ PLANS = ("base", "max_volume")
 
 @dataclass(frozen=True)
 class Settings:
-    """The ``volume_aware`` config section, typed: built once by :meth:`from_config` from the
-    validated section (every default filled in), and the only form the study reads it in
-    (``config/README.md`` describes each key)."""
+    """The ``volume_aware`` config section as the study reads it, typed: built once by
+    :meth:`from_config` from the validated section (every default filled in; ``extra_ratios``,
+    which adds candidates, is the workflow's: ``workflow/rules/common/volume_aware.smk``).
+    ``config/README.md`` describes each key."""
 
     hub_zone_m: float
     method: str
@@ -52,7 +53,6 @@ class Settings:
     share_steps: int
     max_sweeps: int
     key_offset: int
-    extra_ratios: tuple = ()
 
     @classmethod
     def from_config(cls, section: Mapping) -> Settings:
@@ -60,8 +60,7 @@ class Settings:
                    area_cells=str(section["area_cells"]), cgr_cap_ratio=section["cgr_cap_ratio"],
                    residents_cap_ratio=section["residents_cap_ratio"], start_ratio=section["start_ratio"],
                    cgr_prices=tuple(section["cgr_prices"]), share_steps=int(section["share_steps"]),
-                   max_sweeps=int(section["max_sweeps"]), key_offset=int(section["key_offset"]),
-                   extra_ratios=tuple(section.get("extra_ratios", ())))
+                   max_sweeps=int(section["max_sweeps"]), key_offset=int(section["key_offset"]))
 
     def check_ratios(self, ratios) -> None:
         """Refuse a cap or start ratio that is not one of the candidates' ``ratios``."""
