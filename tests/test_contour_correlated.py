@@ -88,7 +88,7 @@ def test_correlated_contour_variance_is_the_sum_over_all_pairs():
 
 def _lattice_weights(n_cells):
     """(n_cells·SUB, n_cells): the 1-D cell integrals of N(u_b, σ_H²) at the lattice's run
-    centres u_b (the smoothed estimator's W, ``simulate._axis_weights``, untruncated)."""
+    centres u_b (the smoothed estimator's W, ``estimator._axis_weights``, untruncated)."""
     u = (np.arange(n_cells * SUB) + 0.5) * CELL / SUB
     F = ndtr((np.arange(n_cells + 1)[None, :] * CELL - u[:, None]) / SIGMA)
     return F[:, 1:] - F[:, :-1]

@@ -123,7 +123,8 @@ def _estimate(runs, prof, K, w, pop, params, seed, ids, estimator, piece_m=200.0
                           **estimator_model({"failure_rate_per_h": params.failure_rate_per_h,
                                              "fatality_a_j": params.fatality_a_j, "fatality_b": params.fatality_b,
                                              "shelter": params.shelter_probability}),
-                          fn_max=3, flight_id=ids, seed=seed, estimator=estimator, piece_m=piece_m)
+                          fn_max=3, flight_id=ids, seed=seed, estimator=estimator, piece_m=piece_m,
+                          nav_sigma_h_m=params.nav_sigma_h_m)
     e.add_stored(runs)
     return e.result()
 
@@ -140,8 +141,9 @@ def test_track_keeps_every_runs_mass_and_the_histograms_draws():
     h = _estimate(runs, prof, K, np.array([300.0, 700.0]), pop, params, 4, ids, "histogram")
     t = _estimate(runs, prof, K, np.array([300.0, 700.0]), pop, params, 4, ids, "track")
     assert np.all(runs["run_cell"] >= 0)
-    assert t["sum_ir"].sum() == pytest.approx(h["sum_ir"].sum(), rel=1e-12)
-    np.testing.assert_allclose(t["group_ir"].sum(axis=(1, 2)), h["group_ir"].sum(axis=(1, 2)), rtol=1e-12)
+    # (the point runs' kernels lose 1.2e-12 of their mass to the truncation at 7.2 σ_H)
+    assert t["sum_ir"].sum() == pytest.approx(h["sum_ir"].sum(), rel=1e-11)
+    np.testing.assert_allclose(t["group_ir"].sum(axis=(1, 2)), h["group_ir"].sum(axis=(1, 2)), rtol=1e-11)
     np.testing.assert_array_equal(t["fn"], h["fn"])
     np.testing.assert_array_equal(t["n_outside"], h["n_outside"])
     np.testing.assert_array_equal(t["sum_pf"], h["sum_pf"])
@@ -276,3 +278,88 @@ def test_track_contour_intervals_cover_the_closed_form_area():
     rate = inside / len(seeds)
     assert 0.85 <= rate <= 1.0, rate
     assert 0.005 < np.median(widths) < 0.2
+
+
+# ----------------------------------------------------------------------------- the navigation error of point runs
+
+
+def test_nav_errors_are_the_kernels_draws():
+    """The navigation error the estimator recomputes from a run's key is the one the kernel drew:
+    the same runs with σ_H and with σ_H = 0 start apart by exactly it."""
+    prof = _profiles([[(800.0, 700.0), (1900.0, 1200.0)]])
+    base = dataclasses.replace(ModelParams.from_config(CFG), fn_max=3)
+    pop = np.zeros(GRID.shape)
+    from uastpr.risk.simulate import crash_runs
+
+    def starts(params):
+        r = crash_runs(prof, 0, 31, SMALL["frontal_area_m2"], SMALL["planform_area_m2"], pop, GRID, params, 9,
+                       wind_uv=(2.0, 1.0), n_runs=2000, first_run=40)
+        return r["x0_m"].to_numpy(), r["y0_m"].to_numpy()
+
+    x1, y1 = starts(base)
+    x0, y0 = starts(dataclasses.replace(base, nav_sigma_h_m=0.0))
+    dx, dy = est.nav_errors(9, np.full(2000, 31), np.arange(40, 2040), base.nav_sigma_h_m)
+    np.testing.assert_allclose(dx, x1 - x0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(dy, y1 - y0, rtol=0, atol=1e-9)
+    assert 0.9 < np.std(dx) / base.nav_sigma_h_m < 1.1 and abs(np.corrcoef(dx, dy)[0, 1]) < 0.1
+    only = np.arange(2000) % 3 == 0
+    ox, oy = est.nav_errors(9, np.full(2000, 31), np.arange(40, 2040), base.nav_sigma_h_m, where=only)
+    np.testing.assert_array_equal(ox[only], dx[only])
+    assert not ox[~only].any() and not oy[~only].any()
+
+
+def test_point_runs_spread_over_the_cell_integrals_of_their_navigation_error():
+    """Calm air, no velocity or altitude error: a run failing in a hover (the vertical segments at
+    the hub and at the destination) lands below its failure point moved by its navigation error
+    δ.  The track estimator scores it by the exact cell integrals of N(failure point, σ_H² I)
+    (docs/model.md §6.9), so the IR of the point runs alone is, per cell, W_j(hub) and W_j(dest)
+    times each place's Σ P(F) — exactly, whatever δ was drawn — with the histogram's
+    expectation; with σ_H = 0 it is the histogram, bit for bit."""
+    hub, dest = np.array([1000.0, 900.0]), np.array([1800.0, 1400.0])
+    prof = _profiles([[tuple(hub), tuple(dest)]])
+    sigma = 6.0
+    params = dataclasses.replace(ModelParams.from_config(CFG), nav_sigma_h_m=sigma, nav_sigma_v_m=0.0,
+                                 vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, fn_max=3)
+    pop = np.full(GRID.shape, 0.05)
+    ids = np.array([5])
+    runs, K = _runs(prof, ids, 3, 20, params, pop, np.zeros((1, 2)))
+    lines = np.stack([runs[k] for k in est.LINE_ARRAYS])
+    point = (lines[0] == lines[2]) & (lines[1] == lines[3])
+    dx, dy = est.nav_errors(3, np.full(K[0], 5), np.arange(K[0]), sigma)
+    u = np.stack([lines[0] - dx, lines[1] - dy])
+    # the hovers' runs, below themselves (the climbs and descents in cruise, also points, are thrown)
+    at_hub = point & (np.hypot(*(u - hub[:, None])) < 1e-6)
+    at_dest = point & (np.hypot(*(u - dest[:, None])) < 1e-6)
+    assert at_hub.sum() > 100 and at_dest.sum() > 100 and not np.any(at_hub & ~point)
+    hover = at_hub | at_dest
+    level_off = dict(runs, run_energy_j=np.where(hover, runs["run_energy_j"], 0.0))  # P(F) = 0 but in the hovers
+    res = _estimate(level_off, prof, K, np.array([W]), pop, params, 3, ids, "track")
+    pf = est.run_p_fatality(runs["run_energy_j"], runs["run_area_factor"], params.fatality_a_j, params.fatality_b)
+    coef = W * float(est.p_crash(params.failure_rate_per_h, prof.duration[0])) * 1.1 / (GRID.cell_area * K[0])
+
+    def kernel(c):  # W_j(c): the normal's integral over each cell
+        from scipy.stats import norm
+
+        xe = GRID.xmin + np.arange(GRID.ncols + 1) * GRID.cell
+        ye = GRID.ymax - np.arange(GRID.nrows + 1) * GRID.cell
+        wx = np.diff(norm.cdf(xe, c[0], sigma))
+        wy = -np.diff(norm.cdf(ye, c[1], sigma))
+        return np.outer(wy, wx)
+
+    expected = coef * (pf[at_hub].sum() * kernel(hub) + pf[at_dest].sum() * kernel(dest))
+    np.testing.assert_allclose(res["sum_ir"], expected, rtol=1e-9, atol=1e-12 * expected.max())
+    # the same runs by the histogram: the same mass around each place, within its sampling error
+    hist = _estimate(level_off, prof, K, np.array([W]), pop, params, 3, ids, "histogram")
+    X, Y = np.meshgrid(GRID.x_centres(), GRID.y_centres())
+    for c in (hub, dest):
+        near = np.hypot(X - c[0], Y - c[1]) < 2.0 * sigma
+        a, b = res["sum_ir"][near].sum(), hist["sum_ir"][near].sum()
+        assert 0.75 * a < b < 1.25 * a
+    # σ_H = 0: the point runs are their drawn impacts' cells, as by the histogram
+    zero = _estimate(level_off, prof, K, np.array([W]), pop, dataclasses.replace(params, nav_sigma_h_m=0.0), 3, ids,
+                     "track")
+    np.testing.assert_array_equal(zero["sum_ir"], hist["sum_ir"])
+    with pytest.raises(ValueError, match="flight ids"):
+        est.PathEstimator(1, prof.duration, K, np.ones(1), np.ones(1), pop, GRID, failure_rate_per_h=1e-4,
+                          fatality_a_j=100.0, fatality_b=0.5, shelter_probability=0.0, fn_max=1, estimator="track",
+                          nav_sigma_h_m=sigma)

@@ -23,6 +23,9 @@ from uastpr.risk.simulate import KERNEL_VERSION, ModelParams, crash_runs, mode_r
 #: The digest of the runs below for each kernel version (add a line when the version is raised).
 DIGESTS = {
     "2026.12-1": "d3e9ddff0f8caff1785223aa05de36d4ca243ffff941e5b5ba9254b75804a1ca",
+    # the same runs; the track estimator of path simulations integrates the navigation error out of
+    # the runs it scores as points, so a He store's estimates changed
+    "2026.12-2": "d3e9ddff0f8caff1785223aa05de36d4ca243ffff941e5b5ba9254b75804a1ca",
 }
 
 CFG = validate_config({})

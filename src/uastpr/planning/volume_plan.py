@@ -238,7 +238,7 @@ def candidates_from_stores(stores, grid, model: dict, lengths=None):
     candidate's path index in its store.  Every store must hold the same OD pairs with the same
     flights a year."""
     from ..risk import store
-    from ..risk.estimator import PathEstimator, stored_lines
+    from ..risk.estimator import PathEstimator, store_estimator, stored_lines
 
     blocks, od, name, cgrf, var, dur, length, index = [], [], [], [], [], [], [], []
     dest = weight = None
@@ -256,9 +256,8 @@ def candidates_from_stores(stores, grid, model: dict, lengths=None):
         # the store's own estimator on its own runs: the surrogate's IR is the store's IR, path by path
         est = PathEstimator(T.size, T, K, w, A, np.zeros(grid.shape), grid,  # IR only: no population needed
                             failure_rate_per_h=model["failure_rate_per_h"], fatality_a_j=model["fatality_a_j"],
-                            fatality_b=model["fatality_b"], shelter_probability=0.0, fn_max=1,
-                            estimator=dict(s.attrs).get("estimator", "histogram"),
-                            piece_m=float(dict(s.attrs).get("track_piece_m", 0.0)), keep_cells=True)
+                            fatality_b=model["fatality_b"], shelter_probability=0.0, fn_max=1, flight_id=fid,
+                            **store_estimator(s.attrs), keep_cells=True)
         est.add(run["run_path"], run["run_cell"], run["run_energy_j"], run.get("run_area_factor"), stored_lines(run))
         up, uc, rr = est.path_cell_ir()
         blocks.append(sp.csr_matrix((rr, (up, uc)), shape=(T.size, ncell)))

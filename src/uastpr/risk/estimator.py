@@ -26,13 +26,16 @@ Two estimators (``simulation.path_estimator``):
 
 ``track`` (the default for paths): run k scores P(F_k)·ℓ_j / ℓ in every cell j that its piece of
 footprint crosses (the footprint cut into pieces of about ``simulation.track_piece_m``,
-:func:`_piece`), ℓ_j the piece's length in the cell and ℓ its length (all in the drawn impact's
-cell for a point footprint).  The failure time is uniform over the path, so given the piece it
-falls in it is uniform over the piece, independent of every other draw; the length fractions
-are the conditional expectation of the histogram's score given the piece and the other draws
-(Rao–Blackwell): the same expectation, a variance no larger.  CGRf's
-X_k = P(F_k)·Σ_j (ℓ_j/ℓ)·ρ_j by the same argument; FN and the runs outside the grid are the
-drawn impact's, as by the histogram.
+:func:`_piece`), ℓ_j the piece's length in the cell and ℓ its length.  The failure time is
+uniform over the path, so given the piece it falls in it is uniform over the piece, independent
+of every other draw; the length fractions are the conditional expectation of the histogram's
+score given the piece and the other draws (Rao–Blackwell): the same expectation, a variance no
+larger.  A run with a point footprint (failing in a hover, climb or descent) scores P(F_k)·W_j
+in the cells of N(s_k − δ_k, σ_H² I), δ_k its horizontal navigation error (recomputed from its
+key, :func:`nav_errors`) and W_j the normal's exact cell integrals (:func:`_point_cells`, as the
+Blom kernel's smoothed estimator): its conditional expectation given every other draw.  CGRf's
+X_k = P(F_k)·Σ_j (ℓ_j/ℓ or W_j)·ρ_j by the same argument; FN and the runs outside the grid are
+the drawn impact's, as by the histogram.
 
 The accumulators (:class:`PathEstimator`) sum in a fixed order — per path in run order, per
 (path, cell) in run order, per cell over paths in path order, per replicate bin in run order —
@@ -56,6 +59,10 @@ PATH_ESTIMATORS = ("histogram", "track")
 N_GROUPS = 10
 GROUP_KEY = 0x47524F5550  # "GROUP": the run index of the key that places a flight's runs in the groups
 DRAW_FAILURE_TIME = 0
+#: The first of a run's six state errors (draws 1–6, three normal pairs): draws 1 and 2 are the
+#: horizontal navigation error's east and north deviates, which the track estimator integrates out
+#: of the runs it scores as points (:func:`nav_errors`).
+DRAW_STATE = 1
 #: The per-run arrays of a He store (group ``runs``), with their dtypes: the footprint's ends
 #: are ``run_line_x0`` … ``run_line_y1`` and ``run_line_at`` the drawn impact's place on it
 #: (:func:`stored_lines` stacks them).
@@ -117,6 +124,92 @@ def track_lines(profiles, index: int, t, x, y) -> np.ndarray:
                  float(profiles.duration[index]), t, np.ascontiguousarray(x, dtype=np.float64),
                  np.ascontiguousarray(y, dtype=np.float64), out)
     return out
+
+
+# ----------------------------------------------------------------------------- the navigation error
+
+#: Half-width of the smoothed kernels in σ_H (the Blom kernel's ``simulation.estimator: smoothed``
+#: and the track estimator's point runs): each axis keeps [−z σ_H, z σ_H], so the neglected mass of
+#: a run is 1 − (1 − 2 Q(z))² = 1.2e-12 at z = 7.2 (Q the normal tail).
+_SMOOTH_Z = 7.2
+_INV_SQRT2 = 1.0 / math.sqrt(2.0)
+
+
+@njit
+def smooth_patch_cells(sigma_m, cell_m):
+    """Most cells per axis that the smoothed kernel of one run covers."""
+    if sigma_m <= 0.0:
+        return 1
+    return int(math.floor(2.0 * _SMOOTH_Z * sigma_m / cell_m)) + 2
+
+
+@njit
+def _axis_weights(u, lo_edge, cell, n, sigma, out):
+    """Cell integrals of N(u, σ²) over cells ``[lo_edge + j·cell, lo_edge + (j+1)·cell)`` of an
+    axis of ``n`` cells, kept within ``u ± _SMOOTH_Z σ``: writes them to ``out[0 .. m-1]`` and
+    returns (first cell, m); m = 0 when the kept interval misses the axis.  σ = 0: the cell
+    holding u, weight 1.  Each weight is a difference of normal tails Q(a) − Q(b) (a < b)."""
+    if sigma <= 0.0:
+        j = int(math.floor((u - lo_edge) / cell))
+        if 0 <= j < n:
+            out[0] = 1.0
+            return j, 1
+        return 0, 0
+    h = _SMOOTH_Z * sigma
+    j0 = max(int(math.floor((u - h - lo_edge) / cell)), 0)
+    j1 = min(int(math.floor((u + h - lo_edge) / cell)), n - 1)
+    if j1 < j0:
+        return 0, 0
+    inv = _INV_SQRT2 / sigma
+    q_prev = 0.5 * math.erfc((lo_edge + j0 * cell - u) * inv)
+    for j in range(j0, j1 + 1):
+        q = 0.5 * math.erfc((lo_edge + (j + 1) * cell - u) * inv)
+        out[j - j0] = q_prev - q
+        q_prev = q
+    return j0, j1 - j0 + 1
+
+
+@njit
+def _point_cells(ux, uy, sigma, nrows, ncols, xmin, ymax, cell, wx, wy, cells, frac):
+    """The cells of N((``ux``, ``uy``), σ² I) and its integral over each (:func:`_axis_weights` on
+    each axis, rows counted down from ``ymax``), into ``cells`` and ``frac`` (capacity ≥
+    :func:`smooth_patch_cells`²); ``wx``, ``wy``: scratch.  Returns the number of cells."""
+    c0, mx = _axis_weights(ux, xmin, cell, ncols, sigma, wx)
+    # rows count down from ymax: the axis of −y from −ymax (the normal is symmetric), so that
+    # cell j is row j, with the histogram's floor((ymax − y)/cell) at σ = 0
+    r0, my = _axis_weights(-uy, -ymax, cell, nrows, sigma, wy)
+    n = 0
+    for a in range(my):
+        base = (r0 + a) * ncols + c0
+        for b in range(mx):
+            v = wy[a] * wx[b]
+            if v > 0.0:
+                cells[n] = base + b
+                frac[n] = v
+                n += 1
+    return n
+
+
+@njit
+def _nav_errors(seed, fid, k, sigma, point, dx, dy):
+    for q in range(k.size):
+        if point[q]:
+            key = rng.run_key(seed, fid[q], k[q])
+            dx[q] = sigma * rng.ndtri(rng.uniform(key, DRAW_STATE))
+            dy[q] = sigma * rng.ndtri(rng.uniform(key, DRAW_STATE + 1))
+
+
+def nav_errors(seed: int, flight_id, k, sigma_m: float, where=None) -> tuple[np.ndarray, np.ndarray]:
+    """The horizontal navigation error (east, north; m) that the crash kernel drew for run ``k`` of
+    flight ``flight_id`` (draws :data:`DRAW_STATE`, ``DRAW_STATE + 1`` of its key, times σ_H =
+    ``sigma_m``), the same values bit for bit; only where ``where`` (default: every run), 0
+    elsewhere."""
+    fid = np.ascontiguousarray(flight_id, dtype=np.int64).ravel()
+    kk = np.ascontiguousarray(k, dtype=np.int64).ravel()
+    point = np.ones(kk.size, dtype=np.bool_) if where is None else np.ascontiguousarray(where, dtype=np.bool_).ravel()
+    dx, dy = np.zeros(kk.size), np.zeros(kk.size)
+    _nav_errors(np.uint64(seed), fid, kk, float(sigma_m), point, dx, dy)
+    return dx, dy
 
 
 @njit
@@ -310,7 +403,7 @@ _DENS, _MARK, _PATH_PF, _GROUP0 = 0, 1, 2, 3
 
 @njit
 def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ymax, csize, coef_g, tab,
-                   touched, nt, x_out, sums, scratch_c, scratch_f, layer, dens_layers, dens):
+                   touched, nt, x_out, sums, scratch_c, scratch_f, layer, dens_layers, dens, sigma, dx, dy, wx, wy):
     """Add the runs of path ``p`` (``cell``, ``pf``, group ``g``, footprints ``lines`` used when
     ``track``) to the cell table ``tab`` (columns :data:`_DENS` …: the open path's per-cell
     Σ P(F), its cells listed in ``touched``, ``nt`` of them, and the replicate groups, ``coef_g``
@@ -319,7 +412,10 @@ def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ym
     length of the pieces a footprint is cut into (:func:`_piece`).  ``layer``: per run, the
     column of ``dens_layers`` (cells, J) whose density ρ it meets (the time of day,
     ``docs/model.md`` §14), −1 for the table's :data:`_DENS`, which a cell takes from ``dens``
-    (per flat cell) when first touched.  Returns the new ``nt``."""
+    (per flat cell) when first touched.  ``sigma`` > 0 (the track estimator's σ_H): a run scored
+    as a point (its footprint a point) adds to the cells of N(impact − (``dx``, ``dy``), σ² I) by
+    their integrals (:func:`_point_cells`; ``dx``, ``dy`` its navigation error, ``wx``, ``wy``
+    scratch) instead of to its drawn impact's cell.  Returns the new ``nt``."""
     mk = p + 1.0
     sx, sx2, spf, nout = sums[p, 0], sums[p, 1], sums[p, 2], sums[p, 3]
     for q in range(cell.size):
@@ -330,6 +426,9 @@ def _add_path_runs(p, cell, pf, g, lines, track, piece_m, nrows, ncols, xmin, ym
         if track and (lines[0, q] != lines[2, q] or lines[1, q] != lines[3, q]):
             ax, ay, bx, by = _piece(lines[0, q], lines[1, q], lines[2, q], lines[3, q], lines[4, q], piece_m)
             n = _line_cells(ax, ay, bx, by, nrows, ncols, xmin, ymax, csize, scratch_c, scratch_f)
+        elif sigma > 0.0:
+            n = _point_cells(lines[0, q] - dx[q], lines[1, q] - dy[q], sigma, nrows, ncols, xmin, ymax, csize, wx, wy,
+                             scratch_c, scratch_f)
         elif cell[q] >= 0:
             scratch_c[0] = cell[q]
             scratch_f[0] = 1.0
@@ -411,21 +510,29 @@ class PathEstimator:
 
     :meth:`add` takes consecutive blocks of runs in path and run order (a path's runs may span
     blocks).  ``estimator``: one of :data:`PATH_ESTIMATORS` (``track`` needs the runs'
-    footprints).  ``keep_cells``: keep each path's (cells, R_I^i) for :meth:`path_cell_ir` (the
-    volume-aware surrogate).  ``populations`` (J, rows, cols): the populations of the periods of
-    the day (``docs/model.md`` §14); :meth:`add` then takes each run's period (``run_layer``) and
-    its weight for the delivery profile (``run_weight``), and the result holds every path's CGRf,
-    its variance and FN from each period's runs.  Memory: the cell table and the grids (7 + G
-    floats and 1 int a cell; J more with ``populations``) and ~150 bytes a run of a block.
+    footprints); ``piece_m``: its pieces' length; ``nav_sigma_h_m``: σ_H, which ``track`` integrates
+    out of the runs it scores as points (it then needs ``flight_id`` and ``seed``, which recompute
+    each run's navigation error, :func:`nav_errors`).  ``keep_cells``: keep each path's
+    (cells, R_I^i) for :meth:`path_cell_ir` (the volume-aware surrogate).  ``populations``
+    (J, rows, cols): the populations of the periods of the day (``docs/model.md`` §14);
+    :meth:`add` then takes each run's period (``run_layer``) and its weight for the delivery
+    profile (``run_weight``), and the result holds every path's CGRf, its variance and FN from
+    each period's runs.  Memory: the cell table and the grids (7 + G floats and 1 int a cell; J
+    more with ``populations``) and ~150 bytes a run of a block.
     """
 
     def __init__(self, n_paths: int, duration_s, n_runs, weight, planform_m2, population, grid, *,
                  failure_rate_per_h: float, fatality_a_j: float, fatality_b: float, shelter_probability: float,
                  fn_max: int, flight_id=None, seed: int = 0, estimator: str = "histogram", keep_cells: bool = False,
-                 piece_m: float = 0.0, populations=None):
+                 piece_m: float = 0.0, nav_sigma_h_m: float = 0.0, populations=None):
         if estimator not in PATH_ESTIMATORS:
             raise ValueError(f"path estimator '{estimator}' is not one of {', '.join(PATH_ESTIMATORS)}")
         self.estimator, self.track, self.piece_m = estimator, estimator == "track", float(piece_m)
+        # the σ_H that the track estimator integrates out of its point runs (0: none, the histogram)
+        self.sigma = float(nav_sigma_h_m) if self.track else 0.0
+        if self.sigma < 0.0 or (self.sigma > 0.0 and flight_id is None):
+            raise ValueError("the track estimator integrates the navigation error (nav_sigma_h_m ≥ 0) out of the "
+                             "runs it scores as points: it needs the flight ids and the seed that drew them")
         self.n_paths, self.grid, self.seed, self.fn_max = int(n_paths), grid, seed, int(fn_max)
         self.T = np.asarray(duration_s, dtype=float)
         self.K = np.asarray(n_runs, dtype=float)
@@ -463,6 +570,12 @@ class PathEstimator:
             # per path and period: Σ X, Σ X² of the period's runs (X = 0 for the others), FN sums
             self.by_layer = np.zeros((n, stack.shape[0], 2))
             self.fn_by_layer = np.zeros((n, stack.shape[0], self.fn_max))
+
+    def store_attrs(self) -> dict:
+        """What a store records of the estimator that made its estimates (:func:`store_estimator`
+        reads it back): ``estimator``, ``track_piece_m``, ``nav_sigma_h_m`` and ``seed``."""
+        return {"estimator": self.estimator, "track_piece_m": self.piece_m, "nav_sigma_h_m": self.sigma,
+                "seed": int(self.seed)}
 
     def add(self, run_path, run_cell, run_energy, run_area_factor=None, run_line=None, run_layer=None,
             run_weight=None) -> np.ndarray:
@@ -506,13 +619,21 @@ class PathEstimator:
             if run_layer is not None:
                 np.add.at(self.fn_by_layer[:, :, n - 1], (run_path[hit], layer[hit]), tail)
         paths, starts = np.unique(run_path, return_index=True)
+        dx = dy = np.zeros(1)
         if self.flight_id is not None:
             first = np.repeat(starts - self.seen[paths], np.diff(np.append(starts, run_path.size)))
-            g = run_group(self.seed, self.flight_id[run_path], np.arange(run_path.size) - first)
+            k = np.arange(run_path.size) - first  # each run's index within its path
+            g = run_group(self.seed, self.flight_id[run_path], k)
+            if self.sigma > 0.0:
+                point = (lines[0] == lines[2]) & (lines[1] == lines[3])
+                dx, dy = nav_errors(self.seed, self.flight_id[run_path], k, self.sigma, point)
         else:
             g = np.zeros(run_path.size, dtype=np.int64)
         cap = _max_capacity(lines, float(self.grid.cell)) if self.track else 1
+        patch = smooth_patch_cells(self.sigma, float(self.grid.cell))
+        cap = max(cap, patch * patch)
         sc, sf = np.empty(cap, dtype=np.int64), np.empty(cap)
+        wx, wy = np.empty(patch), np.empty(patch)
         x = np.empty(run_path.size)
         ends = np.append(starts[1:], run_path.size)
         kw = (int(self.grid.nrows), int(self.grid.ncols), float(self.grid.xmin), float(self.grid.ymax),
@@ -523,7 +644,9 @@ class PathEstimator:
                 self._close()
             self.nt = _add_path_runs(p, run_cell[lo:hi], pf[lo:hi], g[lo:hi], lines[:, lo:hi] if self.track else lines,
                                      self.track, self.piece_m, *kw, float(self.coef_g[p]), self.tab, self.touched,
-                                     self.nt, x[lo:hi], self.sums, sc, sf, layer[lo:hi], self.layers, self.dens)
+                                     self.nt, x[lo:hi], self.sums, sc, sf, layer[lo:hi], self.layers, self.dens,
+                                     self.sigma, dx[lo:hi] if self.sigma > 0.0 else dx,
+                                     dy[lo:hi] if self.sigma > 0.0 else dy, wx, wy)
             self.seen[p] += hi - lo
             if self.seen[p] > self.Ki[p]:
                 raise ValueError(f"path {p}: more stored runs than its n_runs ({self.Ki[p]})")
@@ -597,15 +720,26 @@ class PathEstimator:
         return up, np.concatenate([c for c, _ in self.cells]), np.concatenate([r for _, r in self.cells])
 
 
+def store_estimator(attrs) -> dict:
+    """The keywords of :class:`PathEstimator` (``estimator``, ``piece_m``, ``nav_sigma_h_m``,
+    ``seed``) that made a store's estimates, from its attributes (:meth:`PathEstimator.store_attrs`);
+    a store written before an attribute was kept: the histogram, whole footprints, no
+    navigation error integrated out, seed 0."""
+    a = dict(attrs)
+    return {"estimator": a.get("estimator", "histogram"), "piece_m": float(a.get("track_piece_m", 0.0)),
+            "nav_sigma_h_m": float(a.get("nav_sigma_h_m", 0.0)), "seed": int(a.get("seed", 0))}
+
+
 def estimate_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2, population,
                   grid, *, failure_rate_per_h: float, fatality_a_j: float, fatality_b: float,
                   shelter_probability: float, fn_max: int, flight_id=None, seed: int = 0, run_area_factor=None,
-                  run_line=None, estimator: str = "histogram", piece_m: float = 0.0) -> dict:
+                  run_line=None, estimator: str = "histogram", piece_m: float = 0.0,
+                  nav_sigma_h_m: float = 0.0) -> dict:
     """:meth:`PathEstimator.result` of all the runs at once (arrays as :meth:`PathEstimator.add`
     takes them)."""
     est = PathEstimator(n_paths, duration_s, n_runs, weight, planform_m2, population, grid,
                         failure_rate_per_h=failure_rate_per_h, fatality_a_j=fatality_a_j, fatality_b=fatality_b,
                         shelter_probability=shelter_probability, fn_max=fn_max, flight_id=flight_id, seed=seed,
-                        estimator=estimator, piece_m=piece_m)
+                        estimator=estimator, piece_m=piece_m, nav_sigma_h_m=nav_sigma_h_m)
     est.add(run_path, run_cell, run_energy, run_area_factor, run_line)
     return est.result()

@@ -79,23 +79,25 @@ from ..physics.fatality import _p_fatality_many, p_fatality
 from ..physics.profile import _state_at
 from .estimator import (  # noqa: F401
     DRAW_FAILURE_TIME,
+    DRAW_STATE,
     GROUP_KEY,
     N_GROUPS,
+    _axis_weights,
     _group_offset,
     cgrf_estimate,
     p_crash,
     run_group,
+    smooth_patch_cells,
 )
 
 #: The version of the crash kernel and the estimators that fill a store: change it whenever the
 #: runs a seed gives, or what a store holds, change. Every store records it
 #: (:func:`uastpr.risk.store.provenance`) and a reader refuses a store of another version.
-KERNEL_VERSION = "2026.12-1"
+KERNEL_VERSION = "2026.12-2"
 
 log = logging.getLogger(__name__)
 
 #: Draw indices of a run (part of the reproducibility contract).
-DRAW_STATE = 1          # 1..6: three normal pairs
 DRAW_CD = 7             # 7, 8, then 9, 10, ... while redrawing (skipping DRAW_WIND_HOUR)
 DRAW_WIND_HOUR = 40
 #: Replicate groups of the runs (docs/model.md §6.6): run k of flight i is in group
@@ -687,46 +689,6 @@ def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p
 #: histogram of the drawn impacts, or the same runs with the horizontal navigation error
 #: integrated out (each run spread over the cells by the exact cell integrals of N(0, σ_H²)).
 ESTIMATORS = ("histogram", "smoothed")
-#: Half-width of the smoothed estimator's kernel in σ_H: each axis keeps [−z σ_H, z σ_H], so the
-#: neglected mass of a run is 1 − (1 − 2 Q(z))² = 1.2e-12 at z = 7.2 (Q the normal tail).
-_SMOOTH_Z = 7.2
-_INV_SQRT2 = 1.0 / math.sqrt(2.0)
-
-
-@njit
-def smooth_patch_cells(sigma_m, cell_m):
-    """Most cells per axis that the smoothed estimator's kernel of one run covers."""
-    if sigma_m <= 0.0:
-        return 1
-    return int(math.floor(2.0 * _SMOOTH_Z * sigma_m / cell_m)) + 2
-
-
-@njit
-def _axis_weights(u, lo_edge, cell, n, sigma, out):
-    """Cell integrals of N(u, σ²) over cells ``[lo_edge + j·cell, lo_edge + (j+1)·cell)`` of an
-    axis of ``n`` cells, kept within ``u ± _SMOOTH_Z σ``: writes them to ``out[0 .. m-1]`` and
-    returns (first cell, m); m = 0 when the kept interval misses the axis.  σ = 0: the cell
-    holding u, weight 1.  Each weight is a difference of normal tails Q(a) − Q(b) (a < b)."""
-    if sigma <= 0.0:
-        j = int(math.floor((u - lo_edge) / cell))
-        if 0 <= j < n:
-            out[0] = 1.0
-            return j, 1
-        return 0, 0
-    h = _SMOOTH_Z * sigma
-    j0 = max(int(math.floor((u - h - lo_edge) / cell)), 0)
-    j1 = min(int(math.floor((u + h - lo_edge) / cell)), n - 1)
-    if j1 < j0:
-        return 0, 0
-    inv = _INV_SQRT2 / sigma
-    q_prev = 0.5 * math.erfc((lo_edge + j0 * cell - u) * inv)
-    for j in range(j0, j1 + 1):
-        q = 0.5 * math.erfc((lo_edge + (j + 1) * cell - u) * inv)
-        out[j - j0] = q_prev - q
-        q_prev = q
-    return j0, j1 - j0 + 1
-
-
 @njit
 def _spread_runs(model, grid, K, sums, population, runs, o, p_fatal, coef, w, g, touched, wx, wy):
     """The smoothed estimator's per-cell sums of one flight's K descended runs (columns

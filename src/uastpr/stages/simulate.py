@@ -165,7 +165,7 @@ def simulate_paths(flown, per_path: dict, pop, grid, hours, cfg: dict, out_path,
         res.seconds = time.perf_counter() - start
         log.info("%s: %d paths, %d runs in %.1f s", attrs, len(flown), res.runs_done, res.seconds)
         store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                          attrs={**attrs, "estimator": est.estimator, "track_piece_m": est.piece_m}, runs=files)
+                          attrs={**attrs, **est.store_attrs()}, runs=files)
     return res
 
 
@@ -217,7 +217,7 @@ def run_estimator(per_path: dict, population, grid, cfg: dict, populations=None)
                          **estimator_model(cfg["model"]), fn_max=cfg["simulation"]["fn_max"],
                          flight_id=per_path["flight_id"], seed=cfg["seed"],
                          estimator=cfg["simulation"]["path_estimator"], piece_m=cfg["simulation"]["track_piece_m"],
-                         populations=populations)
+                         nav_sigma_h_m=cfg["model"]["nav_sigma_h_m"], populations=populations)
 
 
 def chunk_result(result: dict, per_path: dict) -> ChunkResult:
@@ -251,8 +251,7 @@ def reuse_runs(base_store, population_path, cfg: dict, out_path, attrs: dict, sh
         est.add_stored(runs, lo, lo + HE_BLOCK_RUNS)
     res = chunk_result(est.result(), per_path)
     store.write_chunk(res, out_path, grid, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},
-                      attrs={"kind": "he2022-reused", "base": str(base_store), "estimator": est.estimator,
-                             "track_piece_m": est.piece_m, **attrs})
+                      attrs={"kind": "he2022-reused", "base": str(base_store), **est.store_attrs(), **attrs})
     log.info("%s from %d stored runs: annual CGR %.4g", attrs, res.runs_done, float(np.sum(res.weight * res.cgrf)))
 
 

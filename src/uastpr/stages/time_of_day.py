@@ -195,7 +195,7 @@ def reuse_time_of_day_runs(inputs, outputs, *, cfg: dict) -> None:
     shares = tod.period_shares(period[rows], weights, len(names))
     store.write_chunk(res, outputs["store"], grid, extra=extra,
                       attrs={"kind": f"{root.attrs.get('kind', 'paths')}-time-of-day", "base": str(inputs["store"]),
-                             "estimator": est.estimator, "track_piece_m": est.piece_m, "periods": names,
+                             **est.store_attrs(), "periods": names,
                              "period_flight_shares": shares.tolist()})
     log.info("%s with the time of day: annual CGR %.4g (residents only %.4g); flights by period %s",
              inputs["store"], float(np.sum(res.weight * res.cgrf)), float(np.sum(root["weight"][:] * root["cgrf"][:])),

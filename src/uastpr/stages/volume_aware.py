@@ -18,6 +18,7 @@ from ..planning import volume_plan as vp
 from ..planning.demand import he_ua_type
 from ..planning.paths_io import polylines, read_paths, write_paths_gpkg
 from ..risk import store
+from ..risk.estimator import store_estimator
 from ..studies import volume_aware as study
 from ..studies.volume_aware import PLAN_RATIO, PLANS
 from .simulate import chunk_from_runs, he_wind_hours, read_population_at_risk, simulate_paths
@@ -96,10 +97,10 @@ def _grids(root, population, grid, cfg: dict):
         return -np.expm1(root["log1m_ir"][:]), root["sum_ir"][:], root["group_ir"][:]
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2")}
     runs = {k: root["runs"][k][:] for k in root["runs"]}
-    attrs = dict(root.attrs)
-    res = chunk_from_runs(runs, per_path, population, grid, {**cfg, "simulation": {
-        **cfg["simulation"], "path_estimator": attrs.get("estimator", "histogram"),
-        "track_piece_m": float(attrs.get("track_piece_m", cfg["simulation"]["track_piece_m"]))}})
+    made = store_estimator(root.attrs)
+    res = chunk_from_runs(runs, per_path, population, grid, {
+        **cfg, "seed": made["seed"], "model": {**cfg["model"], "nav_sigma_h_m": made["nav_sigma_h_m"]},
+        "simulation": {**cfg["simulation"], "path_estimator": made["estimator"], "track_piece_m": made["piece_m"]}})
     return -np.expm1(res.log1m_ir), res.sum_ir, res.group_ir
 
 
