@@ -626,9 +626,12 @@ properties:
           routes, the volume-aware plans and their surrogate) from the same stored crash runs.
           track (the default) spreads each run failing in a level cruise segment along the
           line of impact points it would have had failing anywhere else in that segment (the
-          failure time integrated out within the segment, every other draw kept), for the IR
-          grids, their replicate groups and CGRf: the histogram's expectation with a far lower
-          variance, so that the contour areas converge at the default run count. histogram is
+          failure time integrated out within the segment, every other draw kept), and each run
+          failing in a hover, climb or descent over the cells by the exact cell integrals of its
+          horizontal navigation error (N(0, model.nav_sigma_h_m²), integrated out as by
+          simulation.estimator smoothed), for the IR grids, their replicate groups and CGRf: the
+          histogram's expectation with a far lower variance, so that the contour areas and
+          residents converge at the default run count. histogram is
           the papers' (each run scores the cell of its drawn impact). FN, the runs outside the
           raster and the route profiles are scored as by histogram (docs/model.md §6.9).
         type: string
