@@ -169,15 +169,30 @@ def test_bad_descent_modes_are_refused_naming_the_ua_type(ua, message):
     assert message in str(info.value) and "ua_types" in str(info.value)
 
 
-def test_the_kernels_defaults_of_optional_mode_keys_are_the_schemas():
+def test_the_kernel_takes_the_optional_mode_keys_from_the_schema():
+    """A UA type's parachute and glide blocks get no defaults from the validation (array items);
+    the kernel's mode table fills each omitted optional key with the schema's default, and a
+    given value wins."""
     from uastpr.config import load_schema
-    from uastpr.risk.simulate import GLIDE_DEFAULTS, PARACHUTE_DEFAULTS
+    from uastpr.risk import simulate as sim
 
     item = load_schema()["properties"]["ua_types"]["items"]["properties"]
-    for block, defaults in (("parachute", PARACHUTE_DEFAULTS), ("glide", GLIDE_DEFAULTS)):
+    for block in ("parachute", "glide"):
         props = item[block]["properties"]
-        assert {k: props[k]["default"] for k in defaults} == defaults
-        assert set(defaults) == set(props) - set(item[block]["required"])
+        optional = set(props) - set(item[block]["required"])
+        assert optional and set(sim._mode_defaults(block)) == optional
+    chute = {"canopy_cd_area_m2": 2.4, "deploy_delay_s": 0.5}
+    glide = {"airspeed_ms": 16.0, "glide_ratio": 8.0}
+    ua = {**LARGE, "descent_modes": {"parachute": 0.5, "gliding": 0.5}, "parachute": chute, "glide": glide}
+    row = sim.mode_row(ua)
+    pd_, gd = item["parachute"]["properties"], item["glide"]["properties"]
+    assert row[sim._MODE_INFLATE] == pd_["inflation_s"]["default"]
+    assert row[sim._MODE_FAIL] == pd_["failure_probability"]["default"]
+    assert row[sim._MODE_MIN_H] == pd_["min_height_m"]["default"]
+    assert row[sim._MODE_FRICTION] == gd["friction_coefficient"]["default"]
+    given = sim.mode_row({**ua, "parachute": {**chute, "inflation_s": 2.5}, "glide": {**glide,
+                                                                                    "friction_coefficient": 0.3}})
+    assert given[sim._MODE_INFLATE] == 2.5 and given[sim._MODE_FRICTION] == 0.3
 
 
 def _chute_types():

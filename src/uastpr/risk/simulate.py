@@ -61,6 +61,7 @@ buffer (rows ``_RUN_*``, one column per run) and the per-thread cell table (colu
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -210,10 +211,16 @@ def ua_areas(ua_types, ua_index) -> tuple[np.ndarray, np.ndarray]:
     return frontal, planform
 
 
-#: The schema's defaults of the optional ``parachute`` and ``glide`` keys of a UA type (array items
-#: get no defaults filled in by the validation; tests/test_mode_mix.py compares them with the schema).
-PARACHUTE_DEFAULTS = {"inflation_s": 0.5, "failure_probability": 0.0, "min_height_m": 0.0}
-GLIDE_DEFAULTS = {"friction_coefficient": 0.65}
+@functools.cache
+def _mode_defaults(block: str) -> dict:
+    """The schema's defaults of the optional keys of a UA type's ``block`` (``parachute``,
+    ``glide``): the validation fills in no defaults inside array items, so they are read here,
+    from their one home."""
+    from ..schema import load_schema
+
+    spec = load_schema()["properties"]["ua_types"]["items"]["properties"][block]
+    required = set(spec.get("required", ()))
+    return {k: v["default"] for k, v in spec["properties"].items() if "default" in v and k not in required}
 
 
 def mode_row(ua: dict) -> np.ndarray:
@@ -224,13 +231,13 @@ def mode_row(ua: dict) -> np.ndarray:
     row[_MODE_P_CHUTE] = float(mix.get("parachute", 0.0))
     row[_MODE_P_GLIDE] = float(mix.get("gliding", 0.0))
     if row[_MODE_P_CHUTE] > 0:
-        pc = {**PARACHUTE_DEFAULTS, **ua["parachute"]}
+        pc = {**_mode_defaults("parachute"), **ua["parachute"]}
         delay = pc["deploy_delay_s"]
         lo, hi = (float(delay), float(delay)) if np.isscalar(delay) else (float(delay[0]), float(delay[1]))
         row[[_MODE_CANOPY_CDA, _MODE_DELAY_LO, _MODE_DELAY_HI, _MODE_INFLATE, _MODE_FAIL, _MODE_MIN_H]] = (
             pc["canopy_cd_area_m2"], lo, hi, pc["inflation_s"], pc["failure_probability"], pc["min_height_m"])
     if row[_MODE_P_GLIDE] > 0:
-        g = {**GLIDE_DEFAULTS, **ua["glide"]}
+        g = {**_mode_defaults("glide"), **ua["glide"]}
         row[[_MODE_GLIDE_SPEED, _MODE_GLIDE_RATIO, _MODE_SPAN, _MODE_FRICTION]] = (
             g["airspeed_ms"], g["glide_ratio"], ua["characteristic_dimension_m"], g["friction_coefficient"])
     return row
