@@ -26,3 +26,8 @@ demand:
 simulation:
   chunk_size_flights: 5000
   he_runs_per_second: 5
+volume_aware:
+  # a smaller search than the default's (2 extra candidate ratios, one price of the front): the
+  # same study and properties in a fraction of the time
+  extra_ratios: ["1:2", "2:1"]
+  cgr_prices: [1000]
