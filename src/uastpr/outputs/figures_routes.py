@@ -55,7 +55,10 @@ def route_profiles_figure(table, path, *, label: str, ratio: str, annual_cgr_sha
     more = f"; the {len(shown)} of {len(ids)} routes with the largest annual CGR" if len(shown) < len(ids) else ""
     fig.suptitle(plain_text(f"{label}: risk along each He route, ratio {ratio}\n(share of the route's CGRf per "
                             f"100 m of track, 95 % Monte Carlo band{more})"), fontsize=9)
-    height = 1.9 * nrow + 0.8
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.55 / height))
+    # fixed margins in inches (the labels' sizes are fixed): tight_layout measured every panel's
+    # text, most of this figure's time with 60 panels
+    width, height = 2.6 * ncol, 1.9 * nrow + 0.8
+    fig.subplots_adjust(left=0.6 / width, right=1 - 0.1 / width, bottom=0.45 / height, top=1 - 1.05 / height,
+                        wspace=0.12, hspace=0.45)
     _save(fig, path)
     return shown
