@@ -138,18 +138,36 @@ def estimate_from_runs(run_path, run_cell, run_energy, n_paths: int, duration_s,
 
 
 
-def track_density(runs: dict, density, grid, piece_m: float) -> np.ndarray:
+def track_density(runs: dict, density, grid, piece_m: float, nav_sigma: float = 0.0, nav_dx=None,
+                  nav_dy=None) -> np.ndarray:
     """Per stored run, the density (per m², ``density`` per flat cell) the track estimator scores
-    it with: the length-weighted mean over the cells of its piece of footprint (its cell for a
-    point footprint, 0 outside), one run at a time in Python."""
-    density = np.asarray(density, dtype=float).ravel()
+    it with: the length-weighted mean over the cells of its piece of footprint; for a point
+    footprint its cell (0 outside), or with ``nav_sigma`` > 0 the mean over N(impact − (``nav_dx``,
+    ``nav_dy``), σ² I) by the normal's cell integrals (scipy's CDF, 8 σ each way); one run at a
+    time in Python."""
+    from scipy.stats import norm
+
+    flat = np.asarray(density, dtype=float).ravel()
+    dens2 = flat.reshape(grid.nrows, grid.ncols)
     out = np.zeros(runs["run_cell"].size)
     for q in range(out.size):
         x0, y0, x1, y1, at = (float(runs[k][q]) for k in _core.LINE_ARRAYS)
+        if x0 == x1 and y0 == y1 and nav_sigma > 0.0:
+            ux, uy, h = x0 - float(nav_dx[q]), y0 - float(nav_dy[q]), 8.0 * nav_sigma
+            c0 = max(int(np.floor((ux - h - grid.xmin) / grid.cell)), 0)
+            c1 = min(int(np.floor((ux + h - grid.xmin) / grid.cell)) + 1, grid.ncols)
+            r0 = max(int(np.floor((grid.ymax - (uy + h)) / grid.cell)), 0)
+            r1 = min(int(np.floor((grid.ymax - (uy - h)) / grid.cell)) + 1, grid.nrows)
+            if c1 <= c0 or r1 <= r0:
+                continue
+            wx = np.diff(norm.cdf(grid.xmin + np.arange(c0, c1 + 1) * grid.cell, ux, nav_sigma))
+            wy = -np.diff(norm.cdf(grid.ymax - np.arange(r0, r1 + 1) * grid.cell, uy, nav_sigma))
+            out[q] = float(np.sum(np.outer(wy, wx) * dens2[r0:r1, c0:c1]))
+            continue
         if x0 == x1 and y0 == y1:
             c = int(runs["run_cell"][q])
-            out[q] = density[c] if c >= 0 else 0.0
+            out[q] = flat[c] if c >= 0 else 0.0
             continue
         cells, frac = _core.line_cells(_core._piece(x0, y0, x1, y1, at, piece_m), grid)
-        out[q] = float(np.sum(frac * density[cells]))
+        out[q] = float(np.sum(frac * flat[cells]))
     return out

@@ -31,6 +31,7 @@ from uastpr.io import read_raster, write_raster
 from uastpr.physics.fatality import p_fatality
 from uastpr.physics.grid import Grid
 from uastpr.risk import store
+from uastpr.risk.estimator import nav_errors
 from uastpr.risk.simulate import ModelParams, p_crash
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.inputs import rasterize_shelter
@@ -236,11 +237,17 @@ def test_two_zone_raster_gives_the_closed_form_cgrf(city):
     c = runs["run_cell"][inside]
     # the store's estimator (track: the density averaged over each run's piece of footprint)
     assert dict(var.attrs)["estimator"] == cfg["simulation"]["path_estimator"] == "track"
-    x = pf * track_density(runs, pop * (1 - two) / GRID.cell_area, GRID, cfg["simulation"]["track_piece_m"])
+    # (a run failing in a hover, climb or descent: the density around it by its navigation error)
     K = base["n_runs"][:]
+    path = runs["run_path"].astype(np.int64)
+    k = np.arange(path.size) - np.concatenate([[0], np.cumsum(K)[:-1]])[path]
+    sigma = m["nav_sigma_h_m"]
+    dx, dy = nav_errors(cfg["seed"], base["flight_id"][:][path], k, sigma)
+    x = pf * track_density(runs, pop * (1 - two) / GRID.cell_area, GRID, cfg["simulation"]["track_piece_m"],
+                           sigma, dx, dy)
     expect = (p_crash(m["failure_rate_per_h"], base["duration_s"][:]) * base["planform_m2"][:]
               * np.bincount(runs["run_path"], weights=x, minlength=K.size) / K)
-    np.testing.assert_allclose(var["cgrf"][:], expect, rtol=1e-12)
+    np.testing.assert_allclose(var["cgrf"][:], expect, rtol=1e-9)  # the kernel's 7.2 σ truncation
     # both zones are hit, and the two-zone result lies between the uniform 0.9 and 0.2 ones
     assert {0.9, 0.2} <= set(np.unique(two.ravel()[c]))
     total = float(np.sum(var["weight"][:] * var["cgrf"][:]))
