@@ -720,14 +720,14 @@ class PathEstimator:
         return up, np.concatenate([c for c, _ in self.cells]), np.concatenate([r for _, r in self.cells])
 
 
-def store_estimator(attrs) -> dict:
+def store_estimator(attrs, seed: int = 0) -> dict:
     """The keywords of :class:`PathEstimator` (``estimator``, ``piece_m``, ``nav_sigma_h_m``,
     ``seed``) that made a store's estimates, from its attributes (:meth:`PathEstimator.store_attrs`);
     a store written before an attribute was kept: the histogram, whole footprints, no
-    navigation error integrated out, seed 0."""
+    navigation error integrated out, the caller's ``seed``."""
     a = dict(attrs)
     return {"estimator": a.get("estimator", "histogram"), "piece_m": float(a.get("track_piece_m", 0.0)),
-            "nav_sigma_h_m": float(a.get("nav_sigma_h_m", 0.0)), "seed": int(a.get("seed", 0))}
+            "nav_sigma_h_m": float(a.get("nav_sigma_h_m", 0.0)), "seed": int(a.get("seed", seed))}
 
 
 def estimate_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_runs, weight, planform_m2, population,

@@ -97,7 +97,7 @@ def _grids(root, population, grid, cfg: dict):
         return -np.expm1(root["log1m_ir"][:]), root["sum_ir"][:], root["group_ir"][:]
     per_path = {k: root[k][:] for k in ("flight_id", "weight", "duration_s", "n_runs", "planform_m2")}
     runs = {k: root["runs"][k][:] for k in root["runs"]}
-    made = store_estimator(root.attrs)
+    made = store_estimator(root.attrs, seed=cfg["seed"])
     res = chunk_from_runs(runs, per_path, population, grid, {
         **cfg, "seed": made["seed"], "model": {**cfg["model"], "nav_sigma_h_m": made["nav_sigma_h_m"]},
         "simulation": {**cfg["simulation"], "path_estimator": made["estimator"], "track_piece_m": made["piece_m"]}})
