@@ -358,7 +358,7 @@ def test_a_contour_level_no_cell_reaches_draws_an_empty_layer(scenario, tmp_path
 
 def test_map_context_areas_and_water(tmp_path):
     """Census areas clipped to the map; water the land cover's class-80 cells, exactly."""
-    from uastpr.stages.map import map_context
+    from uastpr.outputs.map_layers import map_context
 
     areas = gpd.GeoDataFrame({"n": [1, 2, 3]}, geometry=[
         Point(HUB).buffer(300), Point(HUB[0] + 5000, HUB[1]).buffer(300),  # the second outside the map

@@ -1,8 +1,8 @@
 """The census sources (``census.source``) and what each reads: the one place that decides which
 input files a source needs, how its file is read and which population column it takes, for the
 workflow's rule inputs (``workflow/rules/common.smk``), the validation of the files before any
-job (:mod:`uastpr.config`, :mod:`uastpr.config_files`) and the rasterising stage
-(``uastpr.stages.inputs.rasterize_census``)."""
+job (:mod:`uastpr.config`, :mod:`uastpr.config_files`) and the rasterising
+(:func:`uastpr.inputs.residents.residents_grid`)."""
 
 from __future__ import annotations
 

@@ -438,3 +438,22 @@ def he_destinations(
     log.info("%d He destinations within %.0f m (threshold %.0f /km², %.0f flights a year)",
              len(dests), radius_m, density_threshold_per_km2, dests["flights_per_year"].sum())
     return dests
+
+
+def blom_demand_summary(flights: pd.DataFrame, *, residents: float, service_radius_m: float, n_flights: int,
+                        blom: Mapping, ua_names: Sequence[str], n_hubs: int) -> dict:
+    """The summary of a Blom demand table: N and how it was set (``blom``: the ``demand.blom``
+    section), flights per UA type and per hub, unserved flights, mean distance and payload."""
+    by_type = flights["ua_name"].value_counts().reindex(list(ua_names), fill_value=0)
+    return {
+        "residents_within_radius": residents,
+        "service_radius_m": service_radius_m,
+        "n_flights": n_flights,
+        "n_flights_source": "explicit demand.blom.n_flights" if blom["n_flights"] is not None
+        else f"{blom['parcels_per_person_per_year']} parcels/person/year x residents",
+        "flights_by_ua_type": {k: int(v) for k, v in by_type.items()},
+        "flights_by_hub": [int(v) for v in flights["hub"].value_counts().reindex(range(n_hubs), fill_value=0)],
+        "n_unserved": flights.attrs["n_unserved"],
+        "mean_distance_m": float(flights["distance_m"].mean()) if n_flights else None,
+        "mean_payload_kg": float(flights["payload_kg"].mean()) if n_flights else None,
+    }

@@ -25,12 +25,15 @@ lying above a level (:func:`contour_se`); for IR max a delete-one-group :func:`j
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
 import pandas as pd
 
 from ..physics.grid import hubs_array
+
+log = logging.getLogger(__name__)
 
 CONTOUR_LEVELS = (1e-6, 1e-5, 1e-4)
 #: Lower levels, for how widely a risk is spread (``contours_low`` of the indicators; no contour
@@ -551,3 +554,29 @@ def contour_polygons(ir: np.ndarray, population: np.ndarray, grid, levels=CONTOU
                      "residents": float(population[m].sum()),
                      "geometry": unary_union(geoms) if geoms else None})
     return gpd.GeoDataFrame(rows, geometry="geometry", crs=grid.crs)
+
+
+def of_reduction(sums, ir: np.ndarray, population: np.ndarray, grid, hubs, service_radius_m: float,
+                 service_area: np.ndarray | None, smoothing_sigma_m: float) -> dict:
+    """:func:`compute` on a reduction's running sums (:class:`uastpr.risk.store.ChunkSums`) and
+    their IR grid ``ir``, with
+    the estimators of its chunks.  Blom flights are independent draws of the demand, one row
+    each; He paths are fixed.  ``smoothing_sigma_m``: σ_H of the smoothed chunks among them (0:
+    none), whose kernel correlates neighbouring cells (``docs/model.md`` §6.6); with histogram
+    chunks mixed in the correlation is lower, so the smoothed kernel's is conservative."""
+    result = compute(ir, sums.flights, population, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m,
+                     group_ir=sums.group_ir, service_area=service_area, demand_sampled=sums.kinds == {"blom2021"},
+                     smoothing_sigma_m=smoothing_sigma_m, estimator=sums.estimator)
+    log.info("%d runs in %.1f s of kernel time over all chunks", sums.runs_done, sums.kernel_seconds)
+    result["estimator"] = "+".join(sorted(sums.estimators))
+    check = result.get("replicates", {}).get("contour_correlation")
+    if check:
+        log.info("smoothed cells' correlation at offsets %s (rows, columns) near the contours: kernel %s, groups %s "
+                 "(%d cells; the contour intervals use the kernel's, docs/model.md §6.6)", check["offsets_rows_cols"],
+                 [round(r, 3) for r in check["kernel"]], [r if r is None else round(r, 3) for r in check["groups"]],
+                 check["cells"])
+    share = result["runs_outside_raster_share"]
+    if share > 1e-3:
+        log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
+                    100 * share)
+    return result

@@ -5,11 +5,16 @@ from __future__ import annotations
 
 import logging
 
-import numpy as np
 import pandas as pd
 
 from ..io import read_raster, read_service_areas, write_json, write_table
-from ..planning.demand import blom_flight_count, he_destinations, residents_within, sample_blom_flights
+from ..planning.demand import (
+    blom_demand_summary,
+    blom_flight_count,
+    he_destinations,
+    residents_within,
+    sample_blom_flights,
+)
 from ..studies import time_of_day as tod
 
 log = logging.getLogger(__name__)
@@ -37,26 +42,10 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m:
     flights = sample_blom_flights(population, grid, hub_xy, service_radius_m, n,
                                   (blom["payload_min_kg"], blom["payload_max_kg"]), ua_types, wind_table,
                                   cutoff_ms, seed, service_hub=sh, hour_weights=weights)
-    if clock is not None:
-        flights["clock_hour"] = clock[flights["wind_hour"].to_numpy()].astype(np.int8)
-        flights["period"] = tod.period_of_hour(schedule["periods"])[flights["clock_hour"].to_numpy()].astype(np.int8)
-    by_type = flights["ua_name"].value_counts().reindex([t["name"] for t in ua_types], fill_value=0)
-    summary = {
-        "residents_within_radius": residents,
-        "service_radius_m": service_radius_m,
-        "n_flights": n,
-        "n_flights_source": "explicit demand.blom.n_flights" if blom["n_flights"] is not None
-        else f"{blom['parcels_per_person_per_year']} parcels/person/year x residents",
-        "flights_by_ua_type": {k: int(v) for k, v in by_type.items()},
-        "flights_by_hub": [int(v) for v in flights["hub"].value_counts().reindex(range(len(hubs_xy)), fill_value=0)],
-        "n_unserved": flights.attrs["n_unserved"],
-        "mean_distance_m": float(flights["distance_m"].mean()) if n else None,
-        "mean_payload_kg": float(flights["payload_kg"].mean()) if n else None,
-    }
-    if clock is not None:
-        names = tod.period_names(schedule["periods"])
-        summary["flights_by_clock_hour"] = np.bincount(flights["clock_hour"], minlength=tod.HOURS).tolist()
-        summary["flights_by_period"] = dict(zip(names, np.bincount(flights["period"], minlength=len(names)).tolist()))
+    by_clock = tod.add_schedule(flights, clock, schedule["periods"]) if clock is not None else {}
+    summary = blom_demand_summary(flights, residents=residents, service_radius_m=service_radius_m, n_flights=n,
+                                  blom=blom, ua_names=[t["name"] for t in ua_types], n_hubs=len(hubs_xy))
+    summary.update(by_clock)
     log.info("Blom demand: %d flights (%s); by type %s; %d unserved", n, summary["n_flights_source"],
              summary["flights_by_ua_type"], summary["n_unserved"])
     write_table(flights, outputs["flights"])

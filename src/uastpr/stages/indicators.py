@@ -70,28 +70,11 @@ def reduce_simulation(chunk_paths, population_path, cfg: dict, service_radius_m:
     write_raster(outputs["ir_tif"], ir, grid, units="1/year", description="annual individual risk",
                  tags={"seed": cfg["seed"]})
     store.write_ir_dataset(ir, sums.sum_ir, grid, outputs["ir_zarr"], meta)
-    # Blom flights are independent draws of the demand, one row each; He paths are fixed
-    hubs = hubs_xy(cfg)
     sh = read_service_areas({"service_areas": service_areas_path}, grid)
-    # a smoothed chunk correlates neighbouring cells (docs/model.md §6.6); with histogram chunks
-    # mixed in the correlation is lower, so the smoothed kernel's is conservative
+    # a smoothed chunk correlates neighbouring cells over the navigation error (docs/model.md §6.6)
     sigma = cfg["model"]["nav_sigma_h_m"] if "smoothed" in sums.estimators else 0.0
-    result = ind.compute(ir, sums.flights, pop, grid, hubs[0] if len(hubs) == 1 else hubs, service_radius_m,
-                         group_ir=sums.group_ir, service_area=None if sh is None else sh >= 0,
-                         demand_sampled=sums.kinds == {"blom2021"}, smoothing_sigma_m=sigma,
-                         estimator=sums.estimator)
-    log.info("%d runs in %.1f s of kernel time over all chunks", sums.runs_done, sums.kernel_seconds)
-    result["estimator"] = "+".join(sorted(sums.estimators))
-    check = result.get("replicates", {}).get("contour_correlation")
-    if check:
-        log.info("smoothed cells' correlation at offsets %s (rows, columns) near the contours: kernel %s, groups %s "
-                 "(%d cells; the contour intervals use the kernel's, docs/model.md §6.6)", check["offsets_rows_cols"],
-                 [round(r, 3) for r in check["kernel"]], [r if r is None else round(r, 3) for r in check["groups"]],
-                 check["cells"])
-    share = result["runs_outside_raster_share"]
-    if share > 1e-3:
-        log.warning("%.3f %% of crash runs landed outside the population raster (counted as no population)",
-                    100 * share)
+    result = ind.of_reduction(sums, ir, pop, grid, hubs_xy(cfg), service_radius_m, None if sh is None else sh >= 0,
+                              sigma)
     write_json(result, outputs["indicators"])
     gdf = ind.contour_polygons(ir, pop, grid)
     with atomic_path(outputs["contours"]) as tmp:

@@ -7,10 +7,7 @@ import logging
 
 import pandas as pd
 
-from ..inputs import census as cen
-from ..inputs.census_raster import rasterize_population_raster
-from ..inputs.census_sources import SOURCES, SUPPLEMENT_READER, supplement_column
-from ..inputs.dasymetric import dasymetric_population, landcover_densities
+from ..inputs.residents import residents_grid, residents_summary
 from ..inputs.synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
 from ..inputs.wind import calm_table, ingest_knmi, rotate_to_grid
 from ..inputs.wind_sources import ingest_wind_file
@@ -59,61 +56,17 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
                      he_radius_m: float) -> None:
     """Residents per analysis cell (``outputs["raster"]``, every area's total conserved) and the
     residents in the service areas (``outputs["summary"]``)."""
-    path = inputs.get("census")
     grid = Grid.from_config(scenario)
-    source = census["source"]
-    n_secret = 0
-    extra: dict = {}
-    if source == "uniform":
-        pop = cen.uniform_population(grid, census["uniform_density_per_km2"])
-        total_file = None
-    elif source == "raster":
-        pop, extra = rasterize_population_raster(path, grid, units=census["raster_units"])
-        total_file = extra.pop("residents_in_file")
-        extra["raster_units"] = census["raster_units"]
-    elif source == "dasymetric":
-        density, dry, covered, extra = landcover_densities(inputs["landcover"], grid, census["landcover_weights"])
-        gdf = cen.read_census(path, column, source=source, layer=census["layer"], secret_value=census["secret_value"],
-                              crs=grid.crs)
-        n_secret = gdf.attrs["n_secret"]
-        total_file = float(gdf["population"].sum())
-        gdf, sup = _supplement(gdf, inputs, census, grid.crs)
-        extra.update(sup)
-        pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=census["supersample"],
-                                           min_coverage=census["landcover_min_coverage"], path=str(path))
-        extra.update(names)
-    else:
-        gdf = cen.read_census(path, column, source=SOURCES[source].reader, layer=census["layer"],
-                              secret_value=census["secret_value"], crs=grid.crs)
-        n_secret = gdf.attrs["n_secret"]
-        total_file = float(gdf["population"].sum())
-        gdf, extra = _supplement(gdf, inputs, census, grid.crs)
-        pop = cen.rasterize_population(gdf, grid, supersample=census["supersample"], path=str(path))
-    hub = scenario["hub_xy"]
-    summary = {
-        "census_source": source,
-        "census_path": str(path) if path else None,
-        "grid": {"crs": grid.crs, "extent": list(grid.bounds), "cell_size_m": grid.cell, "shape": list(grid.shape)},
-        "hub_xy": list(hub),
-        "residents_on_grid": float(pop.sum()),
-        "residents_in_file": total_file,
-        "areas_with_secret_code": n_secret,
-        "residents_within_service_radius": cen.residents_within(pop, grid, hub, scenario["service_radius_m"]),
-        "service_radius_m": scenario["service_radius_m"],
-        "residents_within_he_radius": cen.residents_within(pop, grid, hub, he_radius_m),
-        "he_radius_m": he_radius_m,
-        "residents_in_square": cen.residents_in_square(pop, grid, hub, scenario["square_side_m"]),
-        "square_side_m": scenario["square_side_m"],
-        "max_density_per_km2": float(pop.max() / grid.cell_area * 1e6),
-        **extra,
-    }
+    res = residents_grid(census, column, grid, inputs)
+    summary = residents_summary(res, grid, census, scenario, he_radius_m, inputs.get("census"))
+    total_file = res.in_file
     log.info("residents: %s in the file, %.3f on the grid", "n/a" if total_file is None else f"{total_file:.3f}",
              summary["residents_on_grid"])
     log.info("residents within %.0f m of the hub: %.0f; in the %.0f m square: %.0f",
              scenario["service_radius_m"], summary["residents_within_service_radius"], scenario["square_side_m"],
              summary["residents_in_square"])
-    write_raster(outputs["raster"], pop, grid, units="persons per cell", description="residents per analysis cell",
-                 tags={"census_source": source})
+    write_raster(outputs["raster"], res.population, grid, units="persons per cell",
+                 description="residents per analysis cell", tags={"census_source": census["source"]})
     write_json(summary, outputs["summary"])
 
 
@@ -131,15 +84,6 @@ def rasterize_shelter(inputs, outputs, *, shelter) -> None:
     log.info("P(S) from %s (%s): mean %.3f over the cells, %.3f weighted by residents; %.0f of %.0f residents "
              "exposed", inputs["source"], kind, float(ps.mean()), float((ps * pop).sum() / max(pop.sum(), 1e-300)),
              exposed, float(pop.sum()))
-
-
-def _supplement(gdf, inputs, census: dict, crs):
-    """``gdf`` plus the supplement census around it (census.supplement_path), if one is given."""
-    if "supplement" not in inputs:
-        return gdf, {}
-    sup = cen.read_census(inputs["supplement"], supplement_column(census), source=SUPPLEMENT_READER,
-                          secret_value=census["secret_value"], crs=crs)
-    return cen.add_supplement(gdf, sup, inputs["supplement"])
 
 
 def ingest_wind(inputs, outputs, *, seed: int, wind: dict, hub_xy, crs: str = DEFAULT_CRS) -> None:

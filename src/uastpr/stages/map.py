@@ -11,18 +11,14 @@
 
 from __future__ import annotations
 
-import json
 import logging
-import os
-from pathlib import Path
 
 import geopandas as gpd
 import numpy as np
 import pandas as pd
 
-from ..inputs.worldcover import WATER_CLASS
 from ..io import read_raster, write_csv
-from ..outputs import webmap
+from ..outputs import map_layers, webmap
 from ..outputs.routes_io import route_id
 from ..physics.profile import build_profiles
 from ..planning.demand import he_ua_type
@@ -38,99 +34,23 @@ log = logging.getLogger(__name__)
 PROFILE_KEYS = ("seed", "model", "profile", "ua_types", "demand.he.ua_type", "demand.he.payload_kg")
 
 
-def _files(value) -> list[str]:
-    """A rule input that is one path or a list of them, as a list of paths."""
-    return [str(value)] if isinstance(value, (str, os.PathLike)) else [str(v) for v in value]
-
-
-def _read_geojson(path) -> dict:
-    fc = json.loads(Path(path).read_text(encoding="utf-8"))
-    if fc.get("type") != "FeatureCollection" or not isinstance(fc.get("features"), list):
-        raise ValueError(f"{path}: expected a GeoJSON FeatureCollection")
-    return fc
-
-
-
-
-def map_context(areas_path, landcover_path, bounds, crs) -> dict:
-    """The map's context inside ``bounds`` (x0, y0, x1, y1, m in ``crs``): ``areas``, the census
-    areas' polygons (any vector file; points and other geometries left out), and ``water``,
-    the polygons of the land cover's water cells (ESA WorldCover class 80), both in ``crs``;
-    each only when its path is given."""
-    import rasterio
-    import rasterio.features
-    import rasterio.windows
-    import shapely
-    import shapely.affinity
-    from shapely.geometry import box, shape
-
-    frame = box(*bounds)
-    out = {}
-    if areas_path:
-        a = gpd.read_file(areas_path, engine="pyogrio")
-        if a.crs is None:
-            raise ValueError(f"{areas_path}: the census file has no CRS")
-        a = a[a.geometry.geom_type.isin(["Polygon", "MultiPolygon"])].to_crs(crs)
-        a = a[a.intersects(frame)]
-        out["areas"] = gpd.GeoDataFrame(geometry=a.geometry.intersection(frame).to_numpy(), crs=crs)
-    if landcover_path:
-        with rasterio.open(landcover_path) as src:
-            if src.crs is None:
-                raise ValueError(f"{landcover_path}: the land cover has no CRS")
-            lb = gpd.GeoSeries([frame], crs=crs).to_crs(src.crs).total_bounds
-            win = rasterio.windows.from_bounds(*lb, transform=src.transform).round_offsets().round_lengths()
-            win = win.intersection(rasterio.windows.Window(0, 0, src.width, src.height))
-            band = src.read(1, window=win)
-            t, c0, r0 = src.transform, float(win.col_off), float(win.row_off)
-            # shapes in pixel coordinates of the window, placed by its affine here (rasterio's own
-            # placement multiplies affines with an operator affine deprecates)
-            place = (t.a, t.b, t.d, t.e, t.c + t.a * c0 + t.b * r0, t.f + t.d * c0 + t.e * r0)
-            polys = [shapely.affinity.affine_transform(shape(g), place)
-                     for g, v in rasterio.features.shapes((band == WATER_CLASS).astype(np.uint8),
-                                                          mask=band == WATER_CLASS) if v == 1]
-            w = gpd.GeoDataFrame(geometry=polys, crs=src.crs).to_crs(crs)
-        if len(w):
-            w = gpd.GeoDataFrame(geometry=[shapely.union_all(w.geometry.to_numpy()).intersection(frame)], crs=crs)
-            w = w.explode(index_parts=False)
-        out["water"] = w[~w.geometry.is_empty]
-    return out
-
-
 def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str, service_radius_m: float | None = None,
                  basemap_url: str | None = None, basemap_attribution: str = "") -> None:
     """The scenario's interactive map (``outputs["html"]``) from the Blom IR (``ir``,
     ``contours``), ``population``, the routes.geojson of each ratio (``routes``, in the order of
     ``ratios``) and, if the inputs have them, the SORA footprint GeoJSONs (``footprints``, same order),
     the operator's routes and footprints (``operation_routes``, ``operation_footprints``: the route
-    set "operator", shown first), and the context (``areas``: the census file's areas,
-    ``landcover``: water from the land cover, :func:`map_context`).  ``hub_xy``: the hub, or the
-    list of hubs; ``service_radius_m``: Blom's service disc around the first; ``basemap_url``,
+    set "operator", shown first; :func:`uastpr.outputs.map_layers.route_sets`), and the context
+    (``areas``: the census file's areas, ``landcover``: water from the land cover,
+    :func:`uastpr.outputs.map_layers.map_context`).  ``hub_xy``: the hub, or the list of hubs;
+    ``service_radius_m``: Blom's service disc around the first; ``basemap_url``,
     ``basemap_attribution``: the optional basemap (config ``map``)."""
     ir, ir_grid, _ = read_raster(inputs["ir"])
     pop, pop_grid, _ = read_raster(inputs["population"], crs=ir_grid.crs)
     contours = gpd.read_file(inputs["contours"], engine="pyogrio")
-    routes_files = _files(inputs["routes"])
-    if len(routes_files) != len(ratios):
-        raise ValueError(f"{len(routes_files)} routes files for {len(ratios)} ratios {list(ratios)}")
-    routes = {str(r): _read_geojson(f) for r, f in zip(ratios, routes_files)}
-    for r, fc in routes.items():  # the files hold the tag ("1-4", which no GIS reader takes for a time); shown: "1:4"
-        for f in fc["features"]:
-            f["properties"]["ratio"] = r
-    footprints = None
-    if inputs.get("footprints"):
-        fp_files = _files(inputs["footprints"])
-        if len(fp_files) != len(ratios):
-            raise ValueError(f"{len(fp_files)} footprint files for {len(ratios)} ratios {list(ratios)}")
-        footprints = {str(r): _read_geojson(f) for r, f in zip(ratios, fp_files)}
-    if inputs.get("operation_routes"):
-        fc = _read_geojson(inputs["operation_routes"])
-        for k, f in enumerate(fc["features"]):  # the He route fields an operator route has no value for
-            f["properties"].setdefault("ratio", f"operator, hub {f['properties'].get('hub')}")
-            f["properties"].setdefault("dest_id", k)
-        routes["operator"] = fc
-        if inputs.get("operation_footprints"):
-            footprints = {**(footprints or {}), "operator": _read_geojson(inputs["operation_footprints"])}
-    context = map_context(inputs.get("areas"), inputs.get("landcover"), ir_grid.bounds, ir_grid.crs)
+    routes, footprints = map_layers.route_sets(ratios, inputs["routes"], inputs.get("footprints"),
+                                               inputs.get("operation_routes"), inputs.get("operation_footprints"))
+    context = map_layers.map_context(inputs.get("areas"), inputs.get("landcover"), ir_grid.bounds, ir_grid.crs)
     basemap = {"url": basemap_url, "attribution": basemap_attribution} if basemap_url else None
     layout = webmap.scenario_map(ir, ir_grid, contours, pop, pop_grid, routes, hub_xy, label=label,
                                  footprints=footprints, service_radius_m=service_radius_m, context=context,
@@ -173,7 +93,7 @@ def plot_route_profiles(inputs, outputs, *, ratio: str, label: str) -> None:
     the routes ordered by their share of the annual CGR (``routes``, routes.geojson)."""
     from ..outputs.figures_routes import route_profiles_figure
     table = pd.read_csv(inputs["table"])
-    fc = _read_geojson(inputs["routes"])
+    fc = map_layers.read_geojson(inputs["routes"])
     share = {f["properties"]["route_id"]: f["properties"]["annual_cgr_share"] for f in fc["features"]}
     missing = sorted(set(table["route_id"]) - set(share))
     if missing:

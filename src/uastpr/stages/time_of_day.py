@@ -81,13 +81,6 @@ def _activity_layers(inputs, grid, model: dict, columns) -> tuple[dict, dict]:
     return out, info
 
 
-def _with_clock(table_path, flights: pd.DataFrame) -> pd.DataFrame:
-    table = pd.read_parquet(table_path).merge(flights, on="flight_id", how="left", validate="one_to_one")
-    if table["period"].isna().any():
-        raise ValueError(f"{table_path}: flights missing from the demand table")
-    return table
-
-
 def summarize_time_of_day(inputs, outputs, *, periods: dict, timezone: str, label: str) -> pd.DataFrame:
     """The Blom scenario's annual CGR, CGR per flight hour and FN per period and for the whole
     day beside the residents-only run's (``outputs["table"]``), the residents above each IR contour
@@ -99,58 +92,26 @@ def summarize_time_of_day(inputs, outputs, *, periods: dict, timezone: str, labe
     from ..outputs.figures_risk import cgr_by_hour
 
     names = tod.period_names(periods)
-    cols = ["flight_id", "wind_hour", "clock_hour", "period"]
-    flights = pd.read_parquet(inputs["flights"], columns=cols)
-    table = _with_clock(inputs["table"], flights)
-    # the residents-only run's flights at their clock hours
-    base = pd.read_parquet(inputs["residents_flights"], columns=["flight_id", "wind_hour"])
+    flights = pd.read_parquet(inputs["flights"], columns=["flight_id", "wind_hour", "clock_hour", "period"])
+    table = tod.with_clock(pd.read_parquet(inputs["table"]), flights, inputs["table"])
     clock = tod.clock_hours(pd.read_parquet(inputs["wind"], columns=["time_utc"])["time_utc"], timezone)
-    base["clock_hour"] = clock[base["wind_hour"].to_numpy()]
-    base["period"] = tod.period_of_hour(periods)[base["clock_hour"].to_numpy()]
-    res_table = _with_clock(inputs["residents_table"], base)
-    period = table["period"].to_numpy(dtype=np.int64)
-    by_period = tod.cgr_by_period(table, period, names)
-    res_period = tod.cgr_by_period(res_table, res_table["period"].to_numpy(dtype=np.int64), names)
-    paired = len(res_table) == len(table) and np.array_equal(
-        table.sort_values("flight_id")[["flight_id", "wind_hour"]].to_numpy(),
-        res_table.sort_values("flight_id")[["flight_id", "wind_hour"]].to_numpy())
-    diff = None
-    if paired:  # the same flights and crash runs scored against both populations
-        a, b = table.sort_values("flight_id"), res_table.sort_values("flight_id")
-        d = a.assign(cgrf=a["cgrf"].to_numpy() - b["cgrf"].to_numpy())
-        diff = tod.cgr_by_period(d, d["period"].to_numpy(dtype=np.int64), names)
-    by_period = tod.beside_residents_only(by_period, res_period, diff)
+    base = tod.at_clock_hours(pd.read_parquet(inputs["residents_flights"], columns=["flight_id", "wind_hour"]),
+                              clock, periods)
+    res_table = tod.with_clock(pd.read_parquet(inputs["residents_table"]), base, inputs["residents_table"])
+    by_period, diff = tod.compare_periods(table, res_table, names)
     ir, _, _ = read_raster(inputs["ir"])
     layers, _, _ = read_bands(inputs["layers"])
     residents, _, _ = read_raster(inputs["population"])
     above = tod.residents_above(ir, np.concatenate([layers, residents[None]]), [*names, "residents"])
-    tod_ind, res_ind = read_json(inputs["indicators"]), read_json(inputs["residents_only"])
-    summary = {"label": label, "periods": names,
-               "annual_cgr_time_of_day": tod_ind["annual_cgr"],
-               "annual_cgr_time_of_day_ci95": tod_ind["annual_cgr_ci95_whole_mc"],
-               "annual_cgr_residents_only": res_ind["annual_cgr"],
-               "annual_cgr_residents_only_ci95": res_ind["annual_cgr_ci95_whole_mc"],
-               "ratio": tod_ind["annual_cgr"] / res_ind["annual_cgr"],
-               "same_flights_and_runs": bool(paired),
-               "difference_ci95": ([float(diff["annual_cgr_ci95_low"].iloc[-1]),
-                                    float(diff["annual_cgr_ci95_high"].iloc[-1])] if paired else None),
-               "cgrfh_mean_time_of_day": tod_ind["cgrfh_mean"], "cgrfh_mean_residents_only": res_ind["cgrfh_mean"],
-               "by_period": by_period.to_dict(orient="records")}
+    summary = tod.comparison_summary(label, names, read_json(inputs["indicators"]),
+                                     read_json(inputs["residents_only"]), by_period, diff)
     log.info("annual CGR with the population of the hour %.4g (95%% CI %.4g-%.4g), residents only %.4g: %.3f x",
              summary["annual_cgr_time_of_day"], *summary["annual_cgr_time_of_day_ci95"],
              summary["annual_cgr_residents_only"], summary["ratio"])
     write_csv(by_period, outputs["table"])
     write_csv(above, outputs["residents"])
     write_json(summary, outputs["summary"])
-    hourly = pd.DataFrame({"hour": range(tod.HOURS)})
-    hourly["flights"] = np.bincount(table["clock_hour"].to_numpy(dtype=np.int64), minlength=tod.HOURS)
-    hourly["annual_cgr"] = np.bincount(table["clock_hour"].to_numpy(dtype=np.int64), weights=table["cgrf"],
-                                       minlength=tod.HOURS)
-    people = pd.read_csv(inputs["by_hour"])
-    hourly["annual_cgr_residents_only"] = np.bincount(res_table["clock_hour"].to_numpy(dtype=np.int64),
-                                                      weights=res_table["cgrf"], minlength=tod.HOURS)
-    hourly["persons_at_home"] = people["home"] if "home" in people.columns else np.nan
-    hourly["persons"] = people["total"]
+    hourly = tod.cgr_by_clock_hour(table, res_table, pd.read_csv(inputs["by_hour"]))
     cgr_by_hour(hourly, outputs["figure"], label=label)
     return by_period
 

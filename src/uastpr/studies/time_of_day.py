@@ -382,3 +382,77 @@ def residents_above(ir: np.ndarray, layers: np.ndarray, names: Sequence[str],
         inside = ir > level
         rows.append({"level": level, **{n: float(layers[j][inside].sum()) for j, n in enumerate(names)}})
     return pd.DataFrame(rows)
+
+
+def with_clock(table: pd.DataFrame, flights: pd.DataFrame, source: str) -> pd.DataFrame:
+    """A per-flight table with its flights' ``wind_hour``, ``clock_hour`` and ``period`` columns
+    (``source`` names the table in the error of a flight missing from ``flights``)."""
+    out = table.merge(flights, on="flight_id", how="left", validate="one_to_one")
+    if out["period"].isna().any():
+        raise ValueError(f"{source}: flights missing from the demand table")
+    return out
+
+
+def at_clock_hours(flights: pd.DataFrame, clock: np.ndarray, periods: Mapping[str, Sequence[int]]) -> pd.DataFrame:
+    """``flights`` (``flight_id``, ``wind_hour``) with the clock hour and period of its wind hour."""
+    out = flights.copy()
+    out["clock_hour"] = clock[out["wind_hour"].to_numpy()]
+    out["period"] = period_of_hour(periods)[out["clock_hour"].to_numpy()]
+    return out
+
+
+def compare_periods(table: pd.DataFrame, residents: pd.DataFrame,
+                    names: Sequence[str]) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """:func:`beside_residents_only` of the time-of-day run's per-flight ``table`` and the
+    residents-only run's; where both hold the same flights with the same wind hours (a flat
+    profile), the difference of the two, flight by flight, gets its own interval (returned
+    second; None when the runs are not paired)."""
+    def by(t):
+        return cgr_by_period(t, t["period"].to_numpy(dtype=np.int64), names)
+
+    keys = ["flight_id", "wind_hour"]
+    a, b = table.sort_values("flight_id"), residents.sort_values("flight_id")
+    paired = len(a) == len(b) and np.array_equal(a[keys].to_numpy(), b[keys].to_numpy())
+    diff = by(a.assign(cgrf=a["cgrf"].to_numpy() - b["cgrf"].to_numpy())) if paired else None
+    return beside_residents_only(by(table), by(residents), diff), diff
+
+
+def comparison_summary(label: str, names: Sequence[str], tod: Mapping, residents: Mapping,
+                       by_period: pd.DataFrame, diff: pd.DataFrame | None) -> dict:
+    """The summary of the time-of-day run (indicators ``tod``) against the residents-only one."""
+    return {"label": label, "periods": list(names),
+            "annual_cgr_time_of_day": tod["annual_cgr"],
+            "annual_cgr_time_of_day_ci95": tod["annual_cgr_ci95_whole_mc"],
+            "annual_cgr_residents_only": residents["annual_cgr"],
+            "annual_cgr_residents_only_ci95": residents["annual_cgr_ci95_whole_mc"],
+            "ratio": tod["annual_cgr"] / residents["annual_cgr"],
+            "same_flights_and_runs": diff is not None,
+            "difference_ci95": ([float(diff["annual_cgr_ci95_low"].iloc[-1]),
+                                 float(diff["annual_cgr_ci95_high"].iloc[-1])] if diff is not None else None),
+            "cgrfh_mean_time_of_day": tod["cgrfh_mean"], "cgrfh_mean_residents_only": residents["cgrfh_mean"],
+            "by_period": by_period.to_dict(orient="records")}
+
+
+def cgr_by_clock_hour(table: pd.DataFrame, residents: pd.DataFrame, people: pd.DataFrame) -> pd.DataFrame:
+    """Flights, annual CGR of both runs and persons (``people``: ``total``, optional ``home``) at
+    each clock hour, the rows of the time-of-day figure."""
+    hour = table["clock_hour"].to_numpy(dtype=np.int64)
+    out = pd.DataFrame({"hour": range(HOURS)})
+    out["flights"] = np.bincount(hour, minlength=HOURS)
+    out["annual_cgr"] = np.bincount(hour, weights=table["cgrf"], minlength=HOURS)
+    out["annual_cgr_residents_only"] = np.bincount(residents["clock_hour"].to_numpy(dtype=np.int64),
+                                                   weights=residents["cgrf"], minlength=HOURS)
+    out["persons_at_home"] = people["home"] if "home" in people.columns else np.nan
+    out["persons"] = people["total"]
+    return out
+
+
+def add_schedule(flights: pd.DataFrame, clock: np.ndarray, periods: Mapping[str, Sequence[int]]) -> dict:
+    """Give the demand table ``flights`` its flights' local ``clock_hour`` (of their wind hour) and
+    the index of their ``period`` (int8 columns, in place); returns the flights per clock hour
+    and per period for the demand's summary."""
+    flights["clock_hour"] = clock[flights["wind_hour"].to_numpy()].astype(np.int8)
+    flights["period"] = period_of_hour(periods)[flights["clock_hour"].to_numpy()].astype(np.int8)
+    names = period_names(periods)
+    return {"flights_by_clock_hour": np.bincount(flights["clock_hour"], minlength=HOURS).tolist(),
+            "flights_by_period": dict(zip(names, np.bincount(flights["period"], minlength=len(names)).tolist()))}
