@@ -14,7 +14,8 @@ from uastpr.config import ConfigError, config_subset, validate_config
 from uastpr.io import read_json, write_json
 from uastpr.risk import store
 from uastpr.stages.convergence import summarize_convergence
-from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
+from uastpr.stages.keys import HE_SIM_KEYS
+from uastpr.stages.simulate import simulate_he_ratio
 from uastpr.studies import convergence as conv
 from uastpr.studies.compare import BLOM_2021, HE_2022_EXP1
 

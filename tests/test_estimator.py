@@ -244,7 +244,8 @@ def test_blom_chunk_stage_passes_the_estimator_through(tmp_path):
     """``simulation.estimator`` reaches the kernel from the stage and is recorded in the store."""
     from uastpr.io import write_raster
     from uastpr.risk import store
-    from uastpr.stages.simulate import BLOM_SIM_KEYS, simulate_blom_chunk
+    from uastpr.stages.keys import BLOM_SIM_KEYS
+    from uastpr.stages.simulate import simulate_blom_chunk
 
     assert "simulation.estimator" in BLOM_SIM_KEYS  # a change reruns the chunk jobs
     r = np.random.default_rng(2)

@@ -13,7 +13,8 @@ import shapely
 import yaml
 
 from uastpr.config import ConfigError, validate_config
-from uastpr.inputs.routes_in import Hub, RouteError, hubs_xy, service_area_hubs
+from uastpr.inputs.hubs import Hub, hubs_xy
+from uastpr.inputs.routes_in import RouteError, service_area_hubs
 from uastpr.io import write_raster, write_table
 from uastpr.physics.grid import Grid, hubs_array, nearest_hub
 from uastpr.physics.profile import build_straight_profiles

@@ -23,8 +23,9 @@ from uastpr.outputs.intents import intent_errors
 from uastpr.physics.grid import Grid
 from uastpr.risk import store
 from uastpr.schema import merge_config
-from uastpr.stages.operation import OPERATION_KEYS, export_operation_routes, simulate_operation
-from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
+from uastpr.stages.keys import HE_SIM_KEYS, OPERATION_KEYS
+from uastpr.stages.operation import export_operation_routes, simulate_operation
+from uastpr.stages.simulate import simulate_he_ratio
 
 REPO = Path(__file__).resolve().parents[1]
 GRID = Grid(0.0, 0.0, 2000.0, 2000.0, 5.0)
@@ -120,7 +121,8 @@ def test_a_routes_cruise_height_reaches_its_profile_and_its_plan(city, tmp_path)
     assert low["duration_s"][0] == base["duration_s"][0]
     assert low["cgrf"][0] != base["cgrf"][0]
     assert not np.array_equal(low["runs"]["run_energy_j"][:], base["runs"]["run_energy_j"][:])
-    from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
+    from uastpr.stages.indicators import reduce_simulation
+    from uastpr.stages.keys import REDUCE_KEYS
 
     out = {k: tmp_path / f for k, f in (("ir_tif", "ir.tif"), ("ir_zarr", "ir.zarr"), ("table", "t.parquet"),
                                         ("indicators", "ind.json"), ("contours", "c.gpkg"))}
@@ -191,8 +193,9 @@ def test_a_bad_route_stops_the_configuration_naming_file_feature_and_field(tmp_p
 
 def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
     from uastpr.outputs.kml import kml_errors
-    from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
-    from uastpr.stages.sora import SORA_KEYS, assess_operation_sora
+    from uastpr.stages.indicators import reduce_simulation
+    from uastpr.stages.keys import REDUCE_KEYS, SORA_KEYS
+    from uastpr.stages.sora import assess_operation_sora
 
     d, cfg = city
     _simulate(d, cfg, "sora", [(0, 10, np.nan), (1, 11, 90.0)])
@@ -222,7 +225,8 @@ def test_the_operators_routes_get_their_sora_igrc(city, tmp_path):
 
 
 def test_one_way_routes_fly_one_leg(city, tmp_path):
-    from uastpr.stages.indicators import REDUCE_KEYS, reduce_simulation
+    from uastpr.stages.indicators import reduce_simulation
+    from uastpr.stages.keys import REDUCE_KEYS
 
     d, cfg = city
     both = _simulate(d, cfg, "both", [(0, 10, np.nan)])

@@ -169,7 +169,8 @@ def test_profile_he_routes_stage(tmp_path):
     from uastpr.io import write_raster
     from uastpr.outputs.figures_routes import route_profiles_figure
     from uastpr.risk import store
-    from uastpr.stages.map import PROFILE_KEYS, plot_route_profiles, profile_he_routes
+    from uastpr.stages.keys import PROFILE_KEYS
+    from uastpr.stages.map import plot_route_profiles, profile_he_routes
     from uastpr.stages.simulate import chunk_from_runs, path_runs
 
     params = _params()

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import shapely
 
-from uastpr.inputs.routes_in import Hub, RouteError, read_routes, route_flight_id
+from uastpr.inputs.hubs import Hub
+from uastpr.inputs.routes_in import RouteError, read_routes, route_flight_id
 from uastpr.outputs import routes_io
 from uastpr.physics.grid import lonlat_transformer
 

@@ -35,7 +35,8 @@ from uastpr.risk.estimator import nav_errors
 from uastpr.risk.simulate import ModelParams, p_crash
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.inputs import rasterize_shelter
-from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS, simulate_blom_chunk, simulate_he_ratio
+from uastpr.stages.keys import BLOM_SIM_KEYS, HE_SIM_KEYS
+from uastpr.stages.simulate import simulate_blom_chunk, simulate_he_ratio
 
 GRID = Grid(0.0, 0.0, 2000.0, 2000.0, 5.0)
 HUB = [1000.0, 1000.0]

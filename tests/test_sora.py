@@ -298,7 +298,8 @@ def test_assess_he_sora_writes_the_table_and_the_footprints(tmp_path):
 
     from uastpr.config import config_subset
     from uastpr.outputs.kml import kml_errors
-    from uastpr.stages.sora import SORA_COLUMNS, SORA_KEYS, assess_he_sora
+    from uastpr.stages.keys import SORA_KEYS
+    from uastpr.stages.sora import SORA_COLUMNS, assess_he_sora
     from uastpr.studies.sora import VOLUMES
 
     cfg = config_subset(validate_config({"sora": {"buffer_runs": 2000, "buffer_headings": 4}}), SORA_KEYS)

@@ -20,8 +20,9 @@ from uastpr.risk import store
 from uastpr.risk.reuse import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.risk.simulate import p_crash
 from uastpr.stages.experiment import reuse_experiment_runs
-from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
-from uastpr.stages.simulate import HE_SIM_KEYS, reuse_he_runs, simulate_he_ratio
+from uastpr.stages.indicators import reduce_he_variant
+from uastpr.stages.keys import HE_SIM_KEYS, REDUCE_KEYS
+from uastpr.stages.simulate import reuse_he_runs, simulate_he_ratio
 
 GRID = Grid(0.0, 0.0, 2000.0, 2000.0, 5.0)
 HUB = [1000.0, 1000.0]

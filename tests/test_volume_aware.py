@@ -23,8 +23,9 @@ from uastpr.planning import volume_plan as vp
 from uastpr.planning.paths_io import read_paths
 from uastpr.risk import store
 from uastpr.risk.indicators import cgr_threshold
-from uastpr.stages.indicators import REDUCE_KEYS, reduce_he_variant
-from uastpr.stages.simulate import HE_SIM_KEYS, simulate_he_ratio
+from uastpr.stages.indicators import reduce_he_variant
+from uastpr.stages.keys import HE_SIM_KEYS, REDUCE_KEYS
+from uastpr.stages.simulate import simulate_he_ratio
 from uastpr.stages.volume_aware import plan_volume_aware, simulate_volume_aware
 from uastpr.studies.volume_aware import PLAN_RATIO, PLANS, plan_rows
 

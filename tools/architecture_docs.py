@@ -2,10 +2,12 @@
 """Write the generated parts of docs/architecture.md from the workflow itself:
 `python tools/architecture_docs.py` (tests check they are current).
 
-Three blocks, each between its marker comments: the table of rules per rule file (read from
-`workflow/rules/*.smk`, `use rule` derivations included), the package's modules by layer (each
-subpackage's and module's own docstring, first sentence) and the default target's rule graph
-as Mermaid (Snakemake's own `--rulegraph mermaid-js`, its nodes named by rule and sorted).
+Four blocks, each between its marker comments: the config key lists of the jobs
+(`uastpr.stages.keys`, with the rules whose params name each), the table of rules per rule file
+(read from `workflow/rules/*.smk`, `use rule` derivations included), the package's modules by
+layer (each subpackage's and module's own docstring, first sentence) and the default target's
+rule graph as Mermaid (Snakemake's own `--rulegraph mermaid-js`, its nodes named by rule and
+sorted).
 """
 
 from __future__ import annotations
@@ -83,7 +85,40 @@ def rule_graph() -> str:
     return "```mermaid\n" + "\n".join(lines) + "\n```\n"
 
 
-BLOCKS = {"rules table": rules_table, "modules table": modules_table, "rule graph": rule_graph}
+KEYS = REPO / "src" / "uastpr" / "stages" / "keys.py"
+
+
+def keys_table() -> str:
+    """Each key list of ``uastpr.stages.keys``: what it is for, the rules whose params name it and
+    its config keys."""
+    tree = ast.parse(KEYS.read_text())
+    comments = {}
+    for k, line in enumerate(KEYS.read_text().splitlines(), start=1):
+        if line.startswith("#:"):
+            comments[k + 1] = line[2:].strip().replace("``", "`")
+    segments, alias = [], {}  # (rule name, text of its block) over every rule file; imported as
+    for smk in sorted((REPO / "workflow" / "rules").rglob("*.smk")):
+        text = smk.read_text()
+        alias.update(re.findall(r"import (\w+) as (\w+)", text))
+        heads = list(ANY_RULE.finditer(text))
+        for i, m in enumerate(heads):
+            end = heads[i + 1].start() if i + 1 < len(heads) else len(text)
+            segments.append((m.group(1) or m.group(3), text[m.start():end]))
+    lines = ["| key list | for | rules whose params name it | config keys |", "|---|---|---|---|"]
+    for node in tree.body:
+        if not isinstance(node, ast.Assign):
+            continue
+        name = node.targets[0].id
+        keys = ast.literal_eval(node.value)
+        names = {name, alias.get(name, name)}
+        rules = sorted({r for r, body in segments if any(re.search(rf"\b{n}\b", body) for n in names)})
+        lines.append(f"| `{name}` | {comments.get(node.lineno, '')} | {', '.join(f'`{r}`' for r in rules) or '—'} | "
+                     f"{', '.join(f'`{k}`' for k in keys)} |")
+    return "\n".join(lines) + "\n"
+
+
+BLOCKS = {"keys table": keys_table, "rules table": rules_table, "modules table": modules_table,
+          "rule graph": rule_graph}
 
 
 def _markers(name: str) -> tuple[str, str]:

@@ -128,7 +128,8 @@ def knmi_checks(path: Path) -> list[str]:
 
 def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
     """The operator's hubs (inside the extent) and route file (read and checked in full: it is small)."""
-    from .inputs.routes_in import RouteError, operation_hubs, read_operation_routes
+    from .inputs.hubs import operation_hubs
+    from .inputs.routes_in import RouteError, read_operation_routes
 
     op = cfg["operation"]
     try:

@@ -13,12 +13,10 @@ from uastpr.inputs.census_sources import input_files as census_input_files
 from uastpr.config import ConfigError, census_column, config_subset, snakemake_sources, validate_config
 from uastpr.names import param_text
 from uastpr.planning.plan import ratio_tag
-from uastpr.inputs.routes_in import hubs_xy
+from uastpr.inputs.hubs import hubs_xy
 from uastpr.resources import job_mem_mb
 from uastpr.risk.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
-from uastpr.stages.indicators import REDUCE_KEYS, ROUTE_KEYS
-from uastpr.stages.operation import OPERATION_KEYS
-from uastpr.stages.simulate import BLOM_SIM_KEYS, HE_SIM_KEYS
+from uastpr.stages.keys import BLOM_SIM_KEYS, HE_SIM_KEYS, OPERATION_KEYS, REDUCE_KEYS, ROUTE_KEYS
 
 try:
     _validated = validate_config(config, repo=REPO, **snakemake_sources(workflow))

@@ -1,6 +1,6 @@
 # The scenario's interactive map and the He routes' risk profiles (uastpr.stages.map).
 
-from uastpr.stages.map import PROFILE_KEYS
+from uastpr.stages.keys import PROFILE_KEYS
 
 
 rule map_scenario:

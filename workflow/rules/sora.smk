@@ -1,7 +1,7 @@
 # SORA stage: the SORA 2.5 intrinsic ground-risk class (iGRC) beside the TPR indicators, per He
 # route and for Blom's service area (docs/model.md §12; uastpr.studies.sora, uastpr.stages.sora).
 
-from uastpr.stages.sora import SORA_KEYS
+from uastpr.stages.keys import SORA_KEYS
 
 
 # the stage's targets (in rule all): every He ratio's routes and Blom's service area

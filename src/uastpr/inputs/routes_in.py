@@ -36,7 +36,6 @@ import hashlib
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import geopandas as gpd
@@ -46,6 +45,7 @@ import shapely
 
 from ..names import name_problem
 from ..physics.profile import LEGS
+from .hubs import Hub, operation_hubs
 from .qgc_plan import MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, validate_plan
 
 #: The per-route attributes: name → (required, kind).
@@ -70,15 +70,6 @@ _NAV_COMMANDS = (MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND)
 
 class RouteError(ValueError):
     """A route file that cannot be evaluated (the message names the file, feature and field)."""
-
-
-@dataclass(frozen=True)
-class Hub:
-    """A named hub at ``(x, y)`` in metres of the analysis CRS."""
-
-    name: str
-    x: float
-    y: float
 
 
 def route_flight_id(name: str) -> int:
@@ -328,30 +319,6 @@ def _route_hub(name, first, hub_by_name: Mapping[str, Hub], snap_m: float, where
     return hub_by_name[near]
 
 
-def operation_hubs(cfg: Mapping) -> list[Hub]:
-    """The hubs of ``cfg["operation"]["hubs"]`` in the analysis CRS (``lonlat`` transformed);
-    null: one hub named ``hub`` at ``scenario.hub_xy``.  Raises ``ValueError`` for a hub with
-    neither or both of ``xy`` and ``lonlat``, or a repeated name."""
-    from ..physics.grid import lonlat_to_xy
-
-    sc = cfg["scenario"]
-    spec = cfg["operation"]["hubs"]
-    if spec is None:
-        return [Hub("hub", float(sc["hub_xy"][0]), float(sc["hub_xy"][1]))]
-    hubs = []
-    for k, h in enumerate(spec):
-        xy, ll = h.get("xy"), h.get("lonlat")
-        if (xy is None) == (ll is None):
-            raise ValueError(f"config key 'operation.hubs[{k}]' ('{h['name']}'): give one of xy and lonlat")
-        x, y = xy if xy is not None else lonlat_to_xy(sc["crs"], *ll)
-        hubs.append(Hub(h["name"], float(x), float(y)))
-    names = [h.name for h in hubs]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ValueError(f"config key 'operation.hubs': hub names must be unique, '{dup[0]}' repeats")
-    return hubs
-
-
 def read_operation_routes(cfg: Mapping, repo) -> gpd.GeoDataFrame:
     """The routes of ``cfg["operation"]["routes"]`` (path relative to ``repo``), checked against the
     config: UA types, hubs, extent, the profile's hover height and each UA type's payload capacity."""
@@ -368,14 +335,6 @@ def read_operation_routes(cfg: Mapping, repo) -> gpd.GeoDataFrame:
             raise RouteError(f"{row.source}: route '{row.route}': field 'payload_kg' is {row.payload_kg:g} kg, above "
                              f"the payload capacity of UA type '{row.ua_type}' ({cap:g} kg)")
     return routes
-
-
-def hubs_xy(cfg: Mapping) -> list[list[float]]:
-    """``[[x, y], …]`` (m) of the hubs the demand flies from: ``operation.hubs`` (see
-    :func:`operation_hubs`), or the one hub ``scenario.hub_xy`` when it is null or absent."""
-    if (cfg.get("operation") or {}).get("hubs") is None:
-        return [[float(c) for c in cfg["scenario"]["hub_xy"]]]
-    return [[h.x, h.y] for h in operation_hubs(cfg)]
 
 
 def service_area_hubs(path, grid, hubs: Sequence[Hub], *, layer: str | None = None,

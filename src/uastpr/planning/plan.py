@@ -77,7 +77,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from skimage.graph import MCP_Geometric
 
 from ..physics.grid import Grid
 
@@ -298,6 +297,8 @@ def _polyline_lengths(offsets, xy):
 
 def _predecessors(cost: np.ndarray, hub_rc: tuple[int, int], cell_m: float) -> np.ndarray:
     """Flat index of each cell's predecessor on its least-cost path from the hub (−1 at the hub)."""
+    from skimage.graph import MCP_Geometric  # here: the ratio labels of this module are read by the rule files
+
     mcp = MCP_Geometric(cost, fully_connected=True, sampling=(cell_m, cell_m))
     _, traceback = mcp.find_costs(starts=[hub_rc])
     steps = np.asarray(mcp.offsets, dtype=np.int64)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..inputs.routes_in import hubs_xy
+from ..inputs.hubs import hubs_xy
 from ..io import (
     atomic_path,
     parquet_row_groups,
@@ -38,11 +38,7 @@ from ..studies.compare import (
 
 log = logging.getLogger(__name__)
 
-#: The config keys a reduction reads.
-REDUCE_KEYS = ("seed", "scenario.hub_xy", "scenario.crs", "operation.hubs", "ua_types", "model.nav_sigma_h_m")
 
-#: The config keys the route export reads (the profile's heights, the UA types' speeds).
-ROUTE_KEYS = ("profile", "ua_types", "demand.he.ua_type", "intents", "sora.flight_geography_half_width_m")
 
 #: He's figure of the IR maps per Experiment III parameter (He 2022 Fig 10 and Figs A5–A9).
 HE_EXPERIMENT3_FIGURES = {"cd_mean": "fig10", "failure_rate_per_h": "figA5", "frontal_area_m2": "figA6",

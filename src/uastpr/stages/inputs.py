@@ -40,7 +40,8 @@ def generate_synthetic_wind(inputs, outputs, *, seed: int, synthetic: dict) -> N
 def rasterize_service_areas(inputs, outputs, *, cfg: dict) -> None:
     """The hub serving each analysis cell from the service-area polygons (``operation.service_areas``):
     a GeoTIFF of hub indices into ``operation.hubs`` (−1 outside every area) on the population's grid."""
-    from ..inputs.routes_in import operation_hubs, service_area_hubs
+    from ..inputs.hubs import operation_hubs
+    from ..inputs.routes_in import service_area_hubs
 
     _, grid, _ = read_raster(inputs["population"])
     hubs = operation_hubs(cfg)

@@ -30,8 +30,6 @@ from .simulate import read_population_at_risk
 
 log = logging.getLogger(__name__)
 
-#: The config keys :func:`profile_he_routes` reads (its rule's params).
-PROFILE_KEYS = ("seed", "model", "profile", "ua_types", "demand.he.ua_type", "demand.he.payload_kg")
 
 
 def map_scenario(inputs, outputs, *, ratios, hub_xy, label: str, service_radius_m: float | None = None,

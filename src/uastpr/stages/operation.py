@@ -25,10 +25,6 @@ from .simulate import he_wind_hours, read_population_at_risk, simulate_paths
 
 log = logging.getLogger(__name__)
 
-#: The config keys the operation's jobs read.
-OPERATION_KEYS = ("seed", "scenario", "model", "profile", "ua_types", "wind.shear_exponent",
-                  "wind.measurement_height_m", "wind.cutoff_speed_ms", "simulation.he_runs_per_second",
-                  "simulation.fn_max", "simulation.path_estimator", "simulation.track_piece_m", "operation")
 
 
 def route_profile_cfg(profile_cfg: dict, cruise_height_m) -> dict:

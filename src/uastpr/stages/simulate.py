@@ -35,13 +35,6 @@ from ..risk.simulate import ChunkResult, ModelParams, crash_runs, mode_row, simu
 
 log = logging.getLogger(__name__)
 
-#: The config keys a Blom chunk job reads (its rule's params; a change elsewhere does not rerun it).
-BLOM_SIM_KEYS = ("seed", "scenario.hub_xy", "model", "profile", "ua_types", "wind.shear_exponent",
-                 "simulation.chunk_size_flights", "simulation.fn_max", "simulation.estimator")
-#: The config keys a He simulation reads (not the sweep lists of Experiments II and III).
-HE_SIM_KEYS = ("seed", "model", "profile", "ua_types", "wind.shear_exponent", "wind.measurement_height_m",
-               "wind.cutoff_speed_ms", "simulation.he_runs_per_second", "simulation.fn_max",
-               "simulation.path_estimator", "simulation.track_piece_m", "demand.he.ua_type", "demand.he.payload_kg")
 #: Runs a He path job simulates, and estimates from, at a time (a longer path takes several
 #: blocks): its memory is bounded by this, not by the run count (``uastpr.resources``).
 HE_BLOCK_RUNS = 1 << 19

@@ -18,10 +18,6 @@ from ..studies import sora
 
 log = logging.getLogger(__name__)
 
-#: The config keys the SORA assessment reads.
-SORA_KEYS = ("seed", "sora", "model", "profile", "ua_types", "wind.shear_exponent", "wind.measurement_height_m",
-             "wind.cutoff_speed_ms", "simulation.fn_max", "demand.he.ua_type", "demand.he.payload_kg",
-             "scenario.hub_xy", "scenario.service_radius_m")
 
 #: Columns of ``sora.csv``, in order.
 SORA_COLUMNS = ("route_id", "ua_type", "flights_per_year", "length_m", "characteristic_dimension_m", "max_speed_ms",

@@ -16,8 +16,6 @@ from .simulate import HE_BLOCK_RUNS, HE_RUN_ARRAYS, chunk_result, he_wind_rows, 
 
 log = logging.getLogger(__name__)
 
-#: The config keys the population of the periods reads.
-POPULATION_KEYS = ("time_of_day", "demand.hourly_profile", "census.landcover_path", "scenario.crs")
 
 
 def population_by_period(inputs, outputs, *, cfg: dict) -> dict:

@@ -1,7 +1,7 @@
 # Constants and input functions of risk by time of day (time_of_day.smk), included by common.smk: they share
 # its names (config, SCENARIO, the path constants, cfg_keys, he_variant_files ...).
 
-from uastpr.stages.time_of_day import POPULATION_KEYS as TOD_POPULATION_KEYS
+from uastpr.stages.keys import POPULATION_KEYS as TOD_POPULATION_KEYS
 
 TOD_DIR = "results/{scenario}/time_of_day"
 TOD_FLIGHTS = f"{TOD_DIR}/blom2021/demand/flights.parquet"  # the Blom flights at their clock hours
