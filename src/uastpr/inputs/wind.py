@@ -33,8 +33,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..physics.rng import uniforms_for
-
 log = logging.getLogger(__name__)
 
 REFERENCE_HEIGHT_M = 120.0
@@ -217,6 +215,8 @@ def wind_table(path, time, dd_from_deg, speed_ms, *, stn, counts: dict, seed: in
     calm = dd == 0
     variable = dd == 990
     if variable.any():
+        from ..physics.rng import uniforms_for  # here: the config's check of a KNMI file loads no Numba
+
         hours = (time[variable] - pd.Timestamp("1970-01-01")) // pd.Timedelta(hours=1)
         dd[variable] = 360.0 * uniforms_for(seed, hours.to_numpy(dtype=np.int64).astype(np.uint64), _VARIABLE_STREAM)
     fh10 = np.where(calm, 0.0, np.asarray(speed_ms, dtype=float))
