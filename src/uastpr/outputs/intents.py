@@ -123,6 +123,19 @@ def _when(t) -> dt.datetime:
     return _parse_rfc3339(t["value"])
 
 
+def _cache_type_hints() -> None:
+    """Let implicitdict take each model class's type hints once: it asks ``typing.get_type_hints``
+    again for every nested object it parses (4 of the 6.5 s that checking He's 142 intents took),
+    and a class's hints do not change while a job runs."""
+    import functools
+    import typing
+
+    import implicitdict
+
+    if not hasattr(implicitdict.get_type_hints, "cache_info"):
+        implicitdict.get_type_hints = functools.cache(typing.get_type_hints)
+
+
 def intent_errors(data: Mapping, now: dt.datetime | None = None) -> list[str]:
     """What keeps ``data`` (a JSON object) from being an ``OperationalIntentDetails`` of an
     Accepted operational intent under F3548-21 (see the module docstring); empty when none.
@@ -130,6 +143,7 @@ def intent_errors(data: Mapping, now: dt.datetime | None = None) -> list[str]:
     from implicitdict import ImplicitDict
     from uas_standards.astm.f3548.v21.api import OperationalIntentDetails
 
+    _cache_type_hints()
     try:
         ImplicitDict.parse(dict(data), OperationalIntentDetails)
     except (ValueError, TypeError) as exc:  # arrow's ParserError is a ValueError
