@@ -181,6 +181,18 @@ def test_quantile_estimate_is_the_ceil_order_statistic():
     assert sora.quantile_interval(v, 0.905)["estimate"] == 91.0
     assert sora.quantile_interval(np.arange(1.0, 11.0), 0.95)["estimate"] == 10.0
 
+
+def test_quantile_interval_ranks_are_scipy_stats_binom_ppf():
+    """The interval's ranks come from scipy.special's binomial quantile (to spare a job the import
+    of scipy.stats): the same numbers as scipy.stats.binom.ppf over sizes, shares and levels."""
+    from scipy.special._ufuncs import _binom_ppf
+    from scipy.stats import binom
+
+    for n in (2, 3, 10, 57, 100, 1000, 12345):
+        for share in (0.01, 0.05, 0.5, 0.9, 0.95, 0.99):
+            for q in (0.025, 0.5, 0.975):
+                assert _binom_ppf(q, n, share) == binom.ppf(q, n, share), (n, share, q)
+
 def _params(**kw) -> ModelParams:
     p = ModelParams(failure_rate_per_h=3.42e-4, runs_per_second=1.0, runs_per_flight=None, nav_sigma_h_m=3.68,
                     nav_sigma_v_m=7.65, vel_sigma_h_ms=2.0, vel_sigma_v_ms=2.0, cd_mean=0.7, cd_sd=0.2, cd_min=0.05,

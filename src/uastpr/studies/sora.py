@@ -233,7 +233,8 @@ def quantile_interval(values, share: float, confidence: float = 0.95) -> dict:
     the true quantile is binomial), which covers the quantile with probability of at least
     about ``confidence`` for any continuous distribution.
     """
-    from scipy.stats import binom
+    # scipy.stats.binom.ppf's own function (importing scipy.stats costs ~2 s a job; tests compare)
+    from scipy.special._ufuncs import _binom_ppf
 
     v = np.sort(np.asarray(values, dtype=float))
     n = v.size
@@ -243,8 +244,8 @@ def quantile_interval(values, share: float, confidence: float = 0.95) -> dict:
         raise ValueError(f"need at least 2 values for a quantile, got {n}")
     a = (1.0 - confidence) / 2.0
     k = min(max(int(math.ceil(share * n)) - 1, 0), n - 1)
-    lo = min(max(int(binom.ppf(a, n, share)) - 1, 0), n - 1)
-    hi = min(max(int(binom.ppf(1.0 - a, n, share)), 0), n - 1)
+    lo = min(max(int(_binom_ppf(a, n, share)) - 1, 0), n - 1)
+    hi = min(max(int(_binom_ppf(1.0 - a, n, share)), 0), n - 1)
     return {"estimate": float(v[k]), "ci95_lo": float(v[lo]), "ci95_hi": float(v[hi]), "n": int(n)}
 
 
