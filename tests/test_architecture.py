@@ -90,8 +90,18 @@ def test_the_shared_files_are_named_once():
     """The files many rules read (population, wind, Blom's flights, He's OD pairs and paths) are
     spelled once, as constants of common.smk, not as a literal in each rule."""
     common = (REPO / "workflow" / "rules" / "common.smk").read_text()
-    shared = dict(re.findall(r'^([A-Z_]+) = "(results/\{scenario\}/[^"]+)"', common, re.M))
+    shared = dict(re.findall(r'^([A-Z_]+) = result\("([^"]+)"\)', common, re.M))
     assert {"POPULATION", "WIND", "BLOM_FLIGHTS", "HE_OD", "HE_PATHS"} <= set(shared)
     spelled = [f"{smk.name}: {path}" for smk in sorted((REPO / "workflow" / "rules").rglob("*.smk"))
                for path in shared.values() if smk.read_text().count(f'"{path}"') > (smk.name == "common.smk")]
+    assert not spelled, spelled
+
+
+def test_rules_name_their_outputs_by_the_scenario_helper():
+    """No rule file spells the results folder: every path under it comes from common.smk's
+    ``result()`` (the one line that joins ``results/<scenario>/`` and the path)."""
+    spelled = [f"{smk.relative_to(REPO)}:{k}: {line.strip()}"
+               for smk in sorted((REPO / "workflow" / "rules").rglob("*.smk"))
+               for k, line in enumerate(smk.read_text().splitlines(), start=1)
+               if re.search(r'f?"results/', line) and 'return f"results/{scenario}/{path}"' not in line]
     assert not spelled, spelled

@@ -59,12 +59,19 @@ wildcard_constraints:
     runs=r"[0-9.e+-]+",
 
 
+def result(path, scenario="{scenario}"):
+    """The path of a scenario's output: every output lies under ``results/<scenario>/``, and every
+    rule names its files by this helper (a rule's pattern: the ``{scenario}`` wildcard; an input
+    function: ``result(path, wildcards.scenario)``)."""
+    return f"results/{scenario}/{path}"
+
+
 #: The scenario's files that many rules read, named once: rules take them from here.
-POPULATION = "results/{scenario}/inputs/population.tif"  # residents per cell (rule rasterize_census)
-WIND = "results/{scenario}/inputs/wind_120m.parquet"  # the hourly wind at 120 m (rule ingest_wind)
-BLOM_FLIGHTS = "results/{scenario}/blom2021/demand/flights.parquet"  # Blom's sampled flights (checkpoint sample_blom_demand)
-HE_OD = "results/{scenario}/he2022/demand/od_destinations.parquet"  # He's OD destinations (rule build_he_destinations)
-HE_PATHS = "results/{scenario}/he2022/plans/paths.gpkg"  # He's planned paths of every ratio (rule plan_he_paths)
+POPULATION = result("inputs/population.tif")  # residents per cell (rule rasterize_census)
+WIND = result("inputs/wind_120m.parquet")  # the hourly wind at 120 m (rule ingest_wind)
+BLOM_FLIGHTS = result("blom2021/demand/flights.parquet")  # Blom's sampled flights (checkpoint sample_blom_demand)
+HE_OD = result("he2022/demand/od_destinations.parquet")  # He's OD destinations (rule build_he_destinations)
+HE_PATHS = result("he2022/plans/paths.gpkg")  # He's planned paths of every ratio (rule plan_he_paths)
 
 
 def repo_path(p):
@@ -76,7 +83,7 @@ def census_input(wildcards):
     """The census file(s) of rasterize_census: ``census`` (the population file), for the
     dasymetric source ``landcover``, and ``supplement`` (census.supplement_path) if set."""
     if config["census"]["source"] == "synthetic":
-        return {"census": f"results/{wildcards.scenario}/inputs/synthetic_census_100m.gpkg"}
+        return {"census": result("inputs/synthetic_census_100m.gpkg", wildcards.scenario)}
     return {role: repo_path(p) for role, p in census_input_files(config["census"]).items()}
 
 
@@ -97,13 +104,13 @@ def shelter_input(wildcards):
     exposed population); nothing for a constant, whose jobs keep their inputs."""
     if not SPATIAL_SHELTER:
         return {}
-    return {"shelter": f"results/{wildcards.scenario}/inputs/shelter.tif"}
+    return {"shelter": result("inputs/shelter.tif", wildcards.scenario)}
 
 
 def wind_input(wildcards):
     src = config["wind"]["source"]
     if src == "synthetic":
-        return f"results/{wildcards.scenario}/inputs/synthetic_knmi_hourly.txt"
+        return result("inputs/synthetic_knmi_hourly.txt", wildcards.scenario)
     if src in ("knmi", "csv", "era5"):
         return repo_path(config["wind"]["path"])
     return []
@@ -114,9 +121,9 @@ def inputs_targets():
         [
             POPULATION,
             WIND,
-            "results/{scenario}/figures/population_map.png",
-            "results/{scenario}/figures/wind_speed_120m.png",
-            "results/{scenario}/figures/wind_rose_120m.png",
+            result("figures/population_map.png"),
+            result("figures/wind_speed_120m.png"),
+            result("figures/wind_rose_120m.png"),
         ],
         scenario=SCENARIO,
     )
@@ -132,7 +139,7 @@ def service_area_input(wildcards):
     operation.service_areas is set (the areas replace the service discs), else nothing."""
     if config["operation"]["service_areas"]["path"] is None:
         return {}
-    return {"service_areas": f"results/{wildcards.scenario}/inputs/service_areas.tif"}
+    return {"service_areas": result("inputs/service_areas.tif", wildcards.scenario)}
 
 
 def operation_route_input(wildcards):
@@ -150,9 +157,9 @@ def operation_targets(required=False):
         return []
     return expand(
         [
-            "results/{scenario}/operation/indicators.json",
-            "results/{scenario}/operation/routes.geojson",
-            "results/{scenario}/operation/sora.csv",
+            result("operation/indicators.json"),
+            result("operation/routes.geojson"),
+            result("operation/sora.csv"),
         ],
         scenario=SCENARIO,
     )
@@ -174,8 +181,8 @@ def operation_map_input(wildcards):
     """The operator's routes and SORA footprints for the map, when operation.routes.path is set."""
     if config["operation"]["routes"]["path"] is None:
         return {}
-    return {"operation_routes": f"results/{wildcards.scenario}/operation/routes.geojson",
-            "operation_footprints": f"results/{wildcards.scenario}/operation/sora_footprints.geojson"}
+    return {"operation_routes": result("operation/routes.geojson", wildcards.scenario),
+            "operation_footprints": result("operation/sora_footprints.geojson", wildcards.scenario)}
 
 
 def operation_required_targets(wildcards):
@@ -191,7 +198,7 @@ def cfg_keys(*keys):
     return param_text(config_subset(config, keys))
 
 
-def blom_chunk_stores(wildcards, pattern="results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"):
+def blom_chunk_stores(wildcards, pattern=result("blom2021/sim/chunk_{chunk}.zarr")):
     """All chunk stores of the Blom simulation; the flight count is known once demand is sampled.
     ``pattern``: the stores' path (the convergence study's have its run count in it)."""
     import json
@@ -212,7 +219,7 @@ def he_variant_files(name):
 
     def files(wildcards):
         return [
-            f"results/{wildcards.scenario}/he2022/risk_ratio~{ratio_tag(r)}/{name}"
+            result(f"he2022/risk_ratio~{ratio_tag(r)}/{name}", wildcards.scenario)
             for r in config["plan"]["ratios"]
         ]
 
@@ -224,7 +231,7 @@ def he_sweep_file(name):
 
     def file(wildcards):
         tag = ratio_tag(config["demand"]["he"]["volume_sweep_ratio"])
-        return f"results/{wildcards.scenario}/he2022/risk_ratio~{tag}/{name}"
+        return result(f"he2022/risk_ratio~{tag}/{name}", wildcards.scenario)
 
     return file
 
@@ -235,7 +242,7 @@ def he_sensitivity_files(name):
     def files(wildcards):
         sens = config["demand"]["he"]["sensitivity"]
         return [
-            f"results/{wildcards.scenario}/he2022/experiment3/{p}~{v:g}/{name}"
+            result(f"he2022/experiment3/{p}~{v:g}/{name}", wildcards.scenario)
             for p, values in sens.items()
             for v in values
         ]
@@ -246,10 +253,10 @@ def he_sensitivity_files(name):
 def blom2021_targets():
     return expand(
         [
-            "results/{scenario}/blom2021/indicators.json",
-            "results/{scenario}/blom2021/comparison.csv",
-            "results/{scenario}/blom2021/figures/fig4_flight_profiles.png",
-            "results/{scenario}/blom2021/figures/fig5_cgrfh_histogram.png",
+            result("blom2021/indicators.json"),
+            result("blom2021/comparison.csv"),
+            result("blom2021/figures/fig4_flight_profiles.png"),
+            result("blom2021/figures/fig5_cgrfh_histogram.png"),
         ],
         scenario=SCENARIO,
     )
@@ -258,14 +265,14 @@ def blom2021_targets():
 def he2022_targets():
     return expand(
         [
-            "results/{scenario}/he2022/experiment1/tables_2_3.csv",
-            "results/{scenario}/he2022/experiment2/volume_sweep.csv",
-            "results/{scenario}/he2022/experiment3/tables_5_A2.csv",
-            "results/{scenario}/he2022/figures/paths_by_ratio.png",
+            result("he2022/experiment1/tables_2_3.csv"),
+            result("he2022/experiment2/volume_sweep.csv"),
+            result("he2022/experiment3/tables_5_A2.csv"),
+            result("he2022/figures/paths_by_ratio.png"),
         ],
         scenario=SCENARIO,
     ) + expand(
-        "results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
+        result("he2022/risk_ratio~{ratio}/routes.geojson"),
         scenario=SCENARIO,
         ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
     )
@@ -273,10 +280,10 @@ def he2022_targets():
 
 def map_targets():
     """The scenario's interactive map and the risk profiles of the He routes of every ratio (map.smk)."""
-    return expand("results/{scenario}/map.html", scenario=SCENARIO) + expand(
+    return expand(result("map.html"), scenario=SCENARIO) + expand(
         [
-            "results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
-            "results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
+            result("he2022/risk_ratio~{ratio}/route_profiles.csv"),
+            result("he2022/risk_ratio~{ratio}/route_profiles.png"),
         ],
         scenario=SCENARIO,
         ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],

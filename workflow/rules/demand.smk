@@ -11,7 +11,7 @@ checkpoint sample_blom_demand:
         wind=WIND,
     output:
         flights=BLOM_FLIGHTS,
-        summary="results/{scenario}/blom2021/demand/summary.json",
+        summary=result("blom2021/demand/summary.json"),
     params:
         seed=config["seed"],
         hubs_xy=HUBS_XY,
@@ -38,7 +38,7 @@ rule build_he_destinations:
         population=POPULATION,
     output:
         od=HE_OD,
-        summary="results/{scenario}/he2022/demand/summary.json",
+        summary=result("he2022/demand/summary.json"),
     params:
         hubs_xy=HUBS_XY,
         he=cfg_keys(*(f"demand.he.{k}" for k in ("service_radius_m", "od_cell_m", "density_threshold_per_km2",

@@ -10,11 +10,11 @@ rule reduce_blom:
         chunks=blom_chunk_stores,
         population=POPULATION,
     output:
-        ir_tif="results/{scenario}/blom2021/ir.tif",
-        ir_zarr=directory("results/{scenario}/blom2021/ir.zarr"),
-        table="results/{scenario}/blom2021/flight_risk.parquet",
-        indicators="results/{scenario}/blom2021/indicators.json",
-        contours="results/{scenario}/blom2021/ir_contours.gpkg",
+        ir_tif=result("blom2021/ir.tif"),
+        ir_zarr=directory(result("blom2021/ir.zarr")),
+        table=result("blom2021/flight_risk.parquet"),
+        indicators=result("blom2021/indicators.json"),
+        contours=result("blom2021/ir_contours.gpkg"),
     params:
         cfg=cfg_keys(*REDUCE_KEYS),
         store_cfg=cfg_keys(*BLOM_SIM_KEYS),
@@ -35,14 +35,14 @@ rule reduce_he_variant:
         runtime=runtime_min(20),
     input:
         unpack(service_area_input),
-        store="results/{scenario}/he2022/{variant}/sim.zarr",
+        store=result("he2022/{variant}/sim.zarr"),
         population=POPULATION,
     output:
-        ir_tif="results/{scenario}/he2022/{variant}/ir.tif",
-        ir_zarr=directory("results/{scenario}/he2022/{variant}/ir.zarr"),
-        table="results/{scenario}/he2022/{variant}/path_risk.parquet",
-        indicators="results/{scenario}/he2022/{variant}/indicators.json",
-        contours="results/{scenario}/he2022/{variant}/ir_contours.gpkg",
+        ir_tif=result("he2022/{variant}/ir.tif"),
+        ir_zarr=directory(result("he2022/{variant}/ir.zarr")),
+        table=result("he2022/{variant}/path_risk.parquet"),
+        indicators=result("he2022/{variant}/indicators.json"),
+        contours=result("he2022/{variant}/ir_contours.gpkg"),
     params:
         cfg=cfg_keys(*REDUCE_KEYS),
         store_cfg=cfg_keys(*HE_SIM_KEYS),
@@ -63,12 +63,12 @@ rule export_he_routes:
         runtime=runtime_min(10),
     input:
         paths=HE_PATHS,
-        table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
+        table=result("he2022/risk_ratio~{ratio}/path_risk.parquet"),
     output:
-        geojson=report("results/{scenario}/he2022/risk_ratio~{ratio}/routes.geojson",
+        geojson=report(result("he2022/risk_ratio~{ratio}/routes.geojson"),
                        caption="../report/he_routes.rst", category="He 2022"),
-        plans=directory("results/{scenario}/he2022/risk_ratio~{ratio}/plans"),
-        intents=directory("results/{scenario}/he2022/risk_ratio~{ratio}/intents"),
+        plans=directory(result("he2022/risk_ratio~{ratio}/plans")),
+        intents=directory(result("he2022/risk_ratio~{ratio}/intents")),
     params:
         cfg=cfg_keys(*ROUTE_KEYS),
     conda:
@@ -84,21 +84,21 @@ rule export_he_routes:
 rule plot_blom_risk:
     localrule: True
     input:
-        table="results/{scenario}/blom2021/flight_risk.parquet",
+        table=result("blom2021/flight_risk.parquet"),
         flights=BLOM_FLIGHTS,
-        ir="results/{scenario}/blom2021/ir.tif",
-        indicators="results/{scenario}/blom2021/indicators.json",
+        ir=result("blom2021/ir.tif"),
+        indicators=result("blom2021/indicators.json"),
         population=POPULATION,
     output:
-        fig5=report("results/{scenario}/blom2021/figures/fig5_cgrfh_histogram.png",
+        fig5=report(result("blom2021/figures/fig5_cgrfh_histogram.png"),
                     caption="../report/fig5.rst", category="Blom 2021"),
-        fig6=report("results/{scenario}/blom2021/figures/fig6_paths_above_threshold.png",
+        fig6=report(result("blom2021/figures/fig6_paths_above_threshold.png"),
                     caption="../report/fig6.rst", category="Blom 2021"),
-        fig7=report("results/{scenario}/blom2021/figures/fig7_ir_surface.png",
+        fig7=report(result("blom2021/figures/fig7_ir_surface.png"),
                     caption="../report/fig7.rst", category="Blom 2021"),
-        fig8=report("results/{scenario}/blom2021/figures/fig8_ir_contours_population.png",
+        fig8=report(result("blom2021/figures/fig8_ir_contours_population.png"),
                     caption="../report/fig8.rst", category="Blom 2021"),
-        fn=report("results/{scenario}/blom2021/figures/fn_curve.png",
+        fn=report(result("blom2021/figures/fn_curve.png"),
                   caption="../report/fn.rst", category="Blom 2021"),
     params:
         hub_xy=config["scenario"]["hub_xy"],
@@ -116,7 +116,7 @@ rule plot_blom_risk:
 rule plot_flight_profiles:
     localrule: True
     output:
-        figure=report("results/{scenario}/blom2021/figures/fig4_flight_profiles.png", caption="../report/fig4.rst",
+        figure=report(result("blom2021/figures/fig4_flight_profiles.png"), caption="../report/fig4.rst",
                       category="Blom 2021"),
     params:
         ua_types=config["ua_types"],
@@ -135,9 +135,9 @@ rule plot_flight_profiles:
 rule compare_blom:
     localrule: True
     input:
-        indicators="results/{scenario}/blom2021/indicators.json",
+        indicators=result("blom2021/indicators.json"),
     output:
-        table=report("results/{scenario}/blom2021/comparison.csv", caption="../report/comparison_blom.rst",
+        table=report(result("blom2021/comparison.csv"), caption="../report/comparison_blom.rst",
                      category="Blom 2021"),
     params:
         label=param_text(config["scenario"]["label"]),
@@ -158,15 +158,15 @@ rule summarize_he_experiment1:
         tables=he_variant_files("path_risk.parquet"),
         irs=he_variant_files("ir.tif"),
     output:
-        table=report("results/{scenario}/he2022/experiment1/tables_2_3.csv", caption="../report/he_tables23.rst",
+        table=report(result("he2022/experiment1/tables_2_3.csv"), caption="../report/he_tables23.rst",
                      category="He 2022"),
-        comparison=report("results/{scenario}/he2022/experiment1/comparison.csv",
+        comparison=report(result("he2022/experiment1/comparison.csv"),
                           caption="../report/he_comparison1.rst", category="He 2022"),
-        fig6=report("results/{scenario}/he2022/experiment1/fig6_ir_by_ratio.png", caption="../report/he_fig6.rst",
+        fig6=report(result("he2022/experiment1/fig6_ir_by_ratio.png"), caption="../report/he_fig6.rst",
                     category="He 2022"),
-        fig7=report("results/{scenario}/he2022/experiment1/fig7_tradeoff.png", caption="../report/he_fig7.rst",
+        fig7=report(result("he2022/experiment1/fig7_tradeoff.png"), caption="../report/he_fig7.rst",
                     category="He 2022"),
-        figA1=report("results/{scenario}/he2022/experiment1/figA1_cgrfh_by_ratio.png",
+        figA1=report(result("he2022/experiment1/figA1_cgrfh_by_ratio.png"),
                      caption="../report/he_figA1.rst", category="He 2022"),
     params:
         ratios=config["plan"]["ratios"],
@@ -189,15 +189,15 @@ rule summarize_he_experiment2:
         table=he_sweep_file("path_risk.parquet"),
         population=POPULATION,
     output:
-        table=report("results/{scenario}/he2022/experiment2/volume_sweep.csv", caption="../report/he_exp2.rst",
+        table=report(result("he2022/experiment2/volume_sweep.csv"), caption="../report/he_exp2.rst",
                      category="He 2022"),
-        comparison=report("results/{scenario}/he2022/experiment2/comparison.csv",
+        comparison=report(result("he2022/experiment2/comparison.csv"),
                           caption="../report/he_comparison23.rst", category="He 2022"),
-        fig8a=report("results/{scenario}/he2022/experiment2/fig8a_ir_boxplots.png",
+        fig8a=report(result("he2022/experiment2/fig8a_ir_boxplots.png"),
                      caption="../report/he_fig8a.rst", category="He 2022"),
-        fig8b=report("results/{scenario}/he2022/experiment2/fig8b_cgr_by_volume.png",
+        fig8b=report(result("he2022/experiment2/fig8b_cgr_by_volume.png"),
                      caption="../report/he_fig8b.rst", category="He 2022"),
-        figA3=report("results/{scenario}/he2022/experiment2/figA3_cgrfh_by_volume.png",
+        figA3=report(result("he2022/experiment2/figA3_cgrfh_by_volume.png"),
                      caption="../report/he_figA3.rst", category="He 2022"),
     params:
         store_cfg=cfg_keys(*HE_SIM_KEYS),
@@ -220,17 +220,17 @@ rule summarize_he_experiment3:
         indicators=he_sensitivity_files("indicators.json"),
         irs=he_sensitivity_files("ir.tif"),
     output:
-        table=report("results/{scenario}/he2022/experiment3/tables_5_A2.csv", caption="../report/he_exp3.rst",
+        table=report(result("he2022/experiment3/tables_5_A2.csv"), caption="../report/he_exp3.rst",
                      category="He 2022"),
-        comparison=report("results/{scenario}/he2022/experiment3/comparison.csv",
+        comparison=report(result("he2022/experiment3/comparison.csv"),
                           caption="../report/he_comparison23.rst", category="He 2022"),
-        table6=report("results/{scenario}/he2022/experiment3/table6_single_descent.csv",
+        table6=report(result("he2022/experiment3/table6_single_descent.csv"),
                       caption="../report/he_table6.rst", category="He 2022"),
-        fig9a=report("results/{scenario}/he2022/experiment3/fig9a_ir_boxplots_failure_rate.png",
+        fig9a=report(result("he2022/experiment3/fig9a_ir_boxplots_failure_rate.png"),
                      caption="../report/he_fig9.rst", category="He 2022"),
-        fig9b=report("results/{scenario}/he2022/experiment3/fig9b_cgr_by_failure_rate.png",
+        fig9b=report(result("he2022/experiment3/fig9b_cgr_by_failure_rate.png"),
                      caption="../report/he_fig9.rst", category="He 2022"),
-        maps=directory("results/{scenario}/he2022/experiment3/ir_maps"),
+        maps=directory(result("he2022/experiment3/ir_maps")),
     params:
         sensitivity=config["demand"]["he"]["sensitivity"],
         he_ua=next(u for u in config["ua_types"] if u["name"] == config["demand"]["he"]["ua_type"]),

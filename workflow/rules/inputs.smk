@@ -7,7 +7,7 @@ rule generate_synthetic_census:
         mem_mb=mem_mb("generate_synthetic_census"),
         runtime=runtime_min(10),
     output:
-        census="results/{scenario}/inputs/synthetic_census_100m.gpkg",
+        census=result("inputs/synthetic_census_100m.gpkg"),
     params:
         seed=config["seed"],
         scenario=cfg_keys("scenario.crs", "scenario.hub_xy", "scenario.extent", "scenario.service_radius_m",
@@ -28,7 +28,7 @@ rule generate_synthetic_wind:
         mem_mb=mem_mb("generate_synthetic_wind"),
         runtime=runtime_min(10),
     output:
-        wind="results/{scenario}/inputs/synthetic_knmi_hourly.txt",
+        wind=result("inputs/synthetic_knmi_hourly.txt"),
     params:
         seed=config["seed"],
         synthetic=config["wind"]["synthetic"],
@@ -50,7 +50,7 @@ rule rasterize_census:
         unpack(census_input),
     output:
         raster=POPULATION,
-        summary="results/{scenario}/inputs/population_summary.json",
+        summary=result("inputs/population_summary.json"),
     params:
         census=config["census"],
         column=census_column(config),
@@ -75,7 +75,7 @@ rule rasterize_shelter:
         source=shelter_source,
         population=POPULATION,
     output:
-        raster="results/{scenario}/inputs/shelter.tif",
+        raster=result("inputs/shelter.tif"),
     params:
         shelter=config["model"]["shelter"],
     conda:
@@ -94,7 +94,7 @@ rule rasterize_service_areas:
         areas=service_area_file,
         population=POPULATION,
     output:
-        raster="results/{scenario}/inputs/service_areas.tif",
+        raster=result("inputs/service_areas.tif"),
     params:
         cfg=cfg_keys("scenario.crs", "scenario.hub_xy", "operation.hubs", "operation.service_areas"),
     conda:
@@ -115,7 +115,7 @@ rule ingest_wind:
         wind=wind_input,
     output:
         table=WIND,
-        summary="results/{scenario}/inputs/wind_summary.json",
+        summary=result("inputs/wind_summary.json"),
     params:
         seed=config["seed"],
         wind=config["wind"],
@@ -137,7 +137,7 @@ rule plot_population_map:
         raster=POPULATION,
     output:
         figure=report(
-            "results/{scenario}/figures/population_map.png",
+            result("figures/population_map.png"),
             caption="../report/population_map.rst",
             category="Inputs",
         ),
@@ -163,12 +163,12 @@ rule plot_wind:
         table=WIND,
     output:
         speed=report(
-            "results/{scenario}/figures/wind_speed_120m.png",
+            result("figures/wind_speed_120m.png"),
             caption="../report/wind_speed.rst",
             category="Inputs",
         ),
         rose=report(
-            "results/{scenario}/figures/wind_rose_120m.png",
+            result("figures/wind_rose_120m.png"),
             caption="../report/wind_rose.rst",
             category="Inputs",
         ),

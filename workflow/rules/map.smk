@@ -14,7 +14,7 @@ rule map_scenario:
         routes=he_variant_files("routes.geojson"),
         footprints=he_variant_files("sora_footprints.geojson"),
     output:
-        html=report("results/{scenario}/map.html", caption="../report/map.rst", category="Maps"),
+        html=report(result("map.html"), caption="../report/map.rst", category="Maps"),
     params:
         ratios=config["plan"]["ratios"],
         hub_xy=HUBS_XY,
@@ -36,11 +36,11 @@ rule profile_he_routes:
     localrule: True
     input:
         unpack(shelter_input),
-        store="results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr",
+        store=result("he2022/risk_ratio~{ratio}/sim.zarr"),
         paths=HE_PATHS,
         population=POPULATION,
     output:
-        table=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.csv",
+        table=report(result("he2022/risk_ratio~{ratio}/route_profiles.csv"),
                      caption="../report/map_route_profiles_table.rst", category="He 2022"),
     params:
         store_cfg=cfg_keys(*HE_SIM_KEYS),
@@ -61,7 +61,7 @@ rule plot_route_profiles:
         table=rules.profile_he_routes.output.table,
         routes=rules.export_he_routes.output.geojson,
     output:
-        figure=report("results/{scenario}/he2022/risk_ratio~{ratio}/route_profiles.png",
+        figure=report(result("he2022/risk_ratio~{ratio}/route_profiles.png"),
                       caption="../report/map_route_profiles.rst", category="He 2022"),
     params:
         label=param_text(config["scenario"]["label"]),

@@ -9,7 +9,7 @@ rule ingest_routes:
         routes=operation_route_input,
         population=POPULATION,
     output:
-        routes="results/{scenario}/operation/routes.gpkg",
+        routes=result("operation/routes.gpkg"),
     params:
         cfg=cfg_keys(*OPERATION_KEYS),
         repo=str(REPO),
@@ -29,11 +29,11 @@ rule simulate_operation:
         runtime=runtime_min(30),
     input:
         unpack(shelter_input),
-        routes="results/{scenario}/operation/routes.gpkg",
+        routes=result("operation/routes.gpkg"),
         population=POPULATION,
         wind=WIND,
     output:
-        store=directory("results/{scenario}/operation/sim.zarr"),
+        store=directory(result("operation/sim.zarr")),
     params:
         cfg=cfg_keys(*OPERATION_KEYS),
     conda:
@@ -52,15 +52,15 @@ rule reduce_operation:
         runtime=runtime_min(20),
     input:
         unpack(service_area_input),
-        store="results/{scenario}/operation/sim.zarr",
+        store=result("operation/sim.zarr"),
         population=POPULATION,
     output:
-        ir_tif="results/{scenario}/operation/ir.tif",
-        ir_zarr=directory("results/{scenario}/operation/ir.zarr"),
-        table="results/{scenario}/operation/route_risk.parquet",
-        indicators=report("results/{scenario}/operation/indicators.json", caption="../report/operation.rst",
+        ir_tif=result("operation/ir.tif"),
+        ir_zarr=directory(result("operation/ir.zarr")),
+        table=result("operation/route_risk.parquet"),
+        indicators=report(result("operation/indicators.json"), caption="../report/operation.rst",
                           category="Operation"),
-        contours="results/{scenario}/operation/ir_contours.gpkg",
+        contours=result("operation/ir_contours.gpkg"),
     params:
         store_cfg=cfg_keys(*OPERATION_KEYS),
         cfg=cfg_keys(*REDUCE_KEYS),
@@ -80,13 +80,13 @@ rule export_operation_routes:
         mem_mb=mem_mb("export_operation_routes"),
         runtime=runtime_min(10),
     input:
-        routes="results/{scenario}/operation/routes.gpkg",
-        table="results/{scenario}/operation/route_risk.parquet",
+        routes=result("operation/routes.gpkg"),
+        table=result("operation/route_risk.parquet"),
     output:
-        geojson=report("results/{scenario}/operation/routes.geojson", caption="../report/operation_routes.rst",
+        geojson=report(result("operation/routes.geojson"), caption="../report/operation_routes.rst",
                        category="Operation"),
-        plans=directory("results/{scenario}/operation/plans"),
-        intents=directory("results/{scenario}/operation/intents"),
+        plans=directory(result("operation/plans")),
+        intents=directory(result("operation/intents")),
     params:
         cfg=cfg_keys("ua_types", "profile", "intents", "sora.flight_geography_half_width_m"),
     conda:

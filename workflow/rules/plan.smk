@@ -11,7 +11,7 @@ rule plan_he_paths:
         od=HE_OD,
     output:
         paths=HE_PATHS,
-        summary="results/{scenario}/he2022/plans/summary.csv",
+        summary=result("he2022/plans/summary.csv"),
     params:
         hubs_xy=HUBS_XY,
         plan=config["plan"],
@@ -33,7 +33,7 @@ rule plot_he_paths:
         paths=HE_PATHS,
     output:
         figure=report(
-            "results/{scenario}/he2022/figures/paths_by_ratio.png",
+            result("he2022/figures/paths_by_ratio.png"),
             caption="../report/paths_by_ratio.rst",
             category="He 2022",
         ),

@@ -10,7 +10,7 @@ rule simulate_blom_chunk:
         flights=BLOM_FLIGHTS,
         population=POPULATION,
     output:
-        store=directory("results/{scenario}/blom2021/sim/chunk_{chunk}.zarr"),
+        store=directory(result("blom2021/sim/chunk_{chunk}.zarr")),
     params:
         cfg=cfg_keys(*BLOM_SIM_KEYS),
     threads: 2
@@ -35,7 +35,7 @@ rule simulate_he_ratio:
         population=POPULATION,
         wind=WIND,
     output:
-        store=directory("results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr"),
+        store=directory(result("he2022/risk_ratio~{ratio}/sim.zarr")),
     params:
         cfg=cfg_keys(*HE_SIM_KEYS),
     conda:
@@ -59,7 +59,7 @@ rule simulate_he_sensitivity:
         population=POPULATION,
         wind=WIND,
     output:
-        store=directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
+        store=directory(result("he2022/experiment3/{param}~{value}/sim.zarr")),
     wildcard_constraints:
         param="|".join(HE_SENSITIVITY_RESIMULATED),
     params:
@@ -84,7 +84,7 @@ rule reuse_he_runs:
         base=he_sweep_file("sim.zarr"),
         population=POPULATION,
     output:
-        store=directory("results/{scenario}/he2022/experiment3/{param}~{value}/sim.zarr"),
+        store=directory(result("he2022/experiment3/{param}~{value}/sim.zarr")),
     wildcard_constraints:
         param="|".join(HE_SENSITIVITY_REUSED),
     params:

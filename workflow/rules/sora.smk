@@ -6,10 +6,10 @@ from uastpr.stages.keys import SORA_KEYS
 
 # the stage's targets (in rule all): every He ratio's routes and Blom's service area
 SORA_TARGETS = expand(
-    "results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv",
+    result("he2022/risk_ratio~{ratio}/sora.csv"),
     scenario=SCENARIO,
     ratio=[ratio_tag(r) for r in config["plan"]["ratios"]],
-) + expand("results/{scenario}/blom2021/sora.csv", scenario=SCENARIO)
+) + expand(result("blom2021/sora.csv"), scenario=SCENARIO)
 
 
 rule assess_he_sora:
@@ -17,15 +17,15 @@ rule assess_he_sora:
         runtime=runtime_min(10),
     input:
         paths=rules.plan_he_paths.output.paths,
-        table="results/{scenario}/he2022/risk_ratio~{ratio}/path_risk.parquet",
+        table=result("he2022/risk_ratio~{ratio}/path_risk.parquet"),
         population=POPULATION,
         wind=WIND,
     output:
-        csv=report("results/{scenario}/he2022/risk_ratio~{ratio}/sora.csv", caption="../report/sora_he.rst",
+        csv=report(result("he2022/risk_ratio~{ratio}/sora.csv"), caption="../report/sora_he.rst",
                    category="SORA 2.5"),
-        footprints="results/{scenario}/he2022/risk_ratio~{ratio}/sora_footprints.geojson",
-        volumes_geojson="results/{scenario}/he2022/risk_ratio~{ratio}/sora_volumes.geojson",
-        volumes_kml="results/{scenario}/he2022/risk_ratio~{ratio}/sora_volumes.kml",
+        footprints=result("he2022/risk_ratio~{ratio}/sora_footprints.geojson"),
+        volumes_geojson=result("he2022/risk_ratio~{ratio}/sora_volumes.geojson"),
+        volumes_kml=result("he2022/risk_ratio~{ratio}/sora_volumes.kml"),
     params:
         cfg=cfg_keys(*SORA_KEYS),
     conda:
@@ -43,10 +43,10 @@ rule assess_blom_sora:
         runtime=runtime_min(10),
     input:
         flights=BLOM_FLIGHTS,
-        table="results/{scenario}/blom2021/flight_risk.parquet",
+        table=result("blom2021/flight_risk.parquet"),
         population=POPULATION,
     output:
-        csv=report("results/{scenario}/blom2021/sora.csv", caption="../report/sora_blom.rst", category="SORA 2.5"),
+        csv=report(result("blom2021/sora.csv"), caption="../report/sora_blom.rst", category="SORA 2.5"),
     params:
         cfg=cfg_keys(*SORA_KEYS),
     conda:
@@ -63,16 +63,16 @@ rule assess_operation_sora:
     resources:
         runtime=runtime_min(10),
     input:
-        routes="results/{scenario}/operation/routes.gpkg",
-        table="results/{scenario}/operation/route_risk.parquet",
+        routes=result("operation/routes.gpkg"),
+        table=result("operation/route_risk.parquet"),
         population=POPULATION,
         wind=WIND,
     output:
-        csv=report("results/{scenario}/operation/sora.csv", caption="../report/sora_operation.rst",
+        csv=report(result("operation/sora.csv"), caption="../report/sora_operation.rst",
                    category="Operation"),
-        footprints="results/{scenario}/operation/sora_footprints.geojson",
-        volumes_geojson="results/{scenario}/operation/sora_volumes.geojson",
-        volumes_kml="results/{scenario}/operation/sora_volumes.kml",
+        footprints=result("operation/sora_footprints.geojson"),
+        volumes_geojson=result("operation/sora_volumes.geojson"),
+        volumes_kml=result("operation/sora_volumes.kml"),
     params:
         cfg=cfg_keys(*SORA_KEYS),
     conda:

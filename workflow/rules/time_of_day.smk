@@ -96,8 +96,8 @@ rule summarize_time_of_day:
         flights=TOD_FLIGHTS,
         indicators=f"{TOD_DIR}/blom2021/indicators.json",
         ir=f"{TOD_DIR}/blom2021/ir.tif",
-        residents_only="results/{scenario}/blom2021/indicators.json",
-        residents_table="results/{scenario}/blom2021/flight_risk.parquet",
+        residents_only=result("blom2021/indicators.json"),
+        residents_table=result("blom2021/flight_risk.parquet"),
         residents_flights=BLOM_FLIGHTS,
         wind=WIND,
         layers=f"{TOD_DIR}/population_by_period.tif",
@@ -130,7 +130,7 @@ rule reuse_time_of_day_runs:
         runtime=runtime_min(30),
     input:
         unpack(shelter_input),
-        store="results/{scenario}/he2022/risk_ratio~{ratio}/sim.zarr",
+        store=result("he2022/risk_ratio~{ratio}/sim.zarr"),
         population=POPULATION,
         wind=WIND,
         periods=f"{TOD_DIR}/population_by_period.tif",
@@ -201,7 +201,7 @@ rule summarize_time_of_day_paths:
 use rule reuse_time_of_day_runs as reuse_time_of_day_operation_runs with:
     input:
         unpack(shelter_input),
-        store="results/{scenario}/operation/sim.zarr",
+        store=result("operation/sim.zarr"),
         population=POPULATION,
         wind=WIND,
         periods=f"{TOD_DIR}/population_by_period.tif",
@@ -242,7 +242,7 @@ use rule summarize_time_of_day_paths as summarize_time_of_day_operation with:
         tables=[f"{TOD_DIR}/operation/route_risk.parquet"],
         stores=[f"{TOD_DIR}/operation/sim.zarr"],
         irs=[f"{TOD_DIR}/operation/ir.tif"],
-        residents_only=["results/{scenario}/operation/indicators.json"],
+        residents_only=[result("operation/indicators.json")],
         layers=f"{TOD_DIR}/population_by_period.tif",
         population=POPULATION,
     output:

@@ -3,7 +3,7 @@
 
 from uastpr.studies import convergence as uconv
 
-CONV_DIR = "results/{scenario}/convergence"
+CONV_DIR = result("convergence")
 
 
 def convergence_blom_chunk_stores(wildcards):
@@ -30,8 +30,8 @@ def convergence_indicators(wildcards):
 
     def path(study, runs, sub):
         if runs == uconv.default_runs(config, study):
-            return f"results/{s}/{study.split('_')[0]}/{sub}indicators.json"
-        return f"results/{s}/convergence/{study}/runs_per_second~{uconv.run_tag(runs)}/{sub}indicators.json"
+            return result(f"{study.split('_')[0]}/{sub}indicators.json", s)
+        return result(f"convergence/{study}/runs_per_second~{uconv.run_tag(runs)}/{sub}indicators.json", s)
 
     return {"blom": [path("blom2021", r, "") for r in uconv.study_runs(config, "blom2021")],
             **{key: [path(study, r, f"risk_ratio~{ratio_tag(q)}/")

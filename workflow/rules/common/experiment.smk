@@ -7,13 +7,13 @@ EXPERIMENT = config["experiment"]["name"]
 if EXPERIMENT:
     POINTS = uexp.paramspace(config)
     EXPERIMENT_REUSES = uexp.reuses_runs(config)
-    EXP_DIR = f"results/{{scenario}}/{EXPERIMENT}"
+    EXP_DIR = result(f"{EXPERIMENT}")
 
 
 def experiment_targets():
     if not EXPERIMENT:
         return []
-    return expand("results/{scenario}/{experiment}/summary.csv", scenario=SCENARIO, experiment=EXPERIMENT)
+    return expand(result("{experiment}/summary.csv"), scenario=SCENARIO, experiment=EXPERIMENT)
 
 
 def experiment_variant_config(wildcards):
@@ -30,12 +30,12 @@ def experiment_variant_inputs(wildcards):
     s = wildcards.scenario
     # the variant's own shelter: a constant model.shelter variant of a spatial base needs no raster
     point = uexp.point_config(config, POINTS.instance(wildcards))
-    shelter = {} if ushelter.is_constant(point["model"]["shelter"]) else {"shelter": f"results/{s}/inputs/shelter.tif"}
+    shelter = {} if ushelter.is_constant(point["model"]["shelter"]) else {"shelter": result("inputs/shelter.tif", s)}
     if EXPERIMENT_REUSES:
-        return {"base": he_sweep_file("sim.zarr")(wildcards), "population": f"results/{s}/inputs/population.tif",
+        return {"base": he_sweep_file("sim.zarr")(wildcards), "population": POPULATION.format(scenario=s),
                 **shelter}
-    return {"paths": f"results/{s}/he2022/plans/paths.gpkg",
-            "od": f"results/{s}/he2022/demand/od_destinations.parquet",
-            "population": f"results/{s}/inputs/population.tif",
-            "wind": f"results/{s}/inputs/wind_120m.parquet", **shelter}
+    return {"paths": HE_PATHS.format(scenario=s),
+            "od": HE_OD.format(scenario=s),
+            "population": POPULATION.format(scenario=s),
+            "wind": WIND.format(scenario=s), **shelter}
 

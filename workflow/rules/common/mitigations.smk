@@ -3,7 +3,7 @@
 
 from uastpr.studies import mitigations as umit
 
-MIT_DIR = "results/{scenario}/mitigations"
+MIT_DIR = result("mitigations")
 MIT_VARIANTS = list(config["mitigations"]["variants"])
 
 
@@ -37,7 +37,7 @@ def mitigation_shelter_input(wildcards):
     """``shelter``: the variant's own P(S) raster when its model.shelter is spatial, else nothing."""
     if ushelter.is_constant(_variant_shelter(wildcards)):
         return {}
-    return {"shelter": f"results/{wildcards.scenario}/mitigations/{wildcards.mitigation}/shelter.tif"}
+    return {"shelter": result(f"mitigations/{wildcards.mitigation}/shelter.tif", wildcards.scenario)}
 
 
 def mitigation_blom_chunk_stores(wildcards):
@@ -59,7 +59,7 @@ def mitigation_files(blom_name, he_name):
         out = []
         for study, name in (("blom2021", blom_name), ("he2022", he + he_name)):
             for v in MIT_VARIANTS:
-                root = f"results/{s}/" if umit.is_default(config, v, study) else f"results/{s}/mitigations/{v}/"
+                root = result("", s) if umit.is_default(config, v, study) else result(f"mitigations/{v}/", s)
                 out.append(f"{root}{study}/{name}")
         return out
 

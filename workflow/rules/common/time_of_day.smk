@@ -3,7 +3,7 @@
 
 from uastpr.stages.keys import POPULATION_KEYS as TOD_POPULATION_KEYS
 
-TOD_DIR = "results/{scenario}/time_of_day"
+TOD_DIR = result("time_of_day")
 TOD_FLIGHTS = f"{TOD_DIR}/blom2021/demand/flights.parquet"  # the Blom flights at their clock hours
 #: A time-of-day chunk reads the Blom chunk's keys and the time of day's (its store records both).
 TOD_SIM_KEYS = (*BLOM_SIM_KEYS, "time_of_day", "demand.hourly_profile")

@@ -3,7 +3,7 @@
 
 from uastpr.planning.plan import ratio_label
 
-VA_DIR = "results/{scenario}/he2022/volume_aware"
+VA_DIR = result("he2022/volume_aware")
 
 
 VA_EXTRA = [r for r in config["volume_aware"]["extra_ratios"]
@@ -14,7 +14,7 @@ VA_CANDIDATES = [*config["plan"]["ratios"], *VA_EXTRA]
 def va_candidate_stores(wildcards):
     """The candidates' stores: the ratio sweep's, then the extra ratios' (an input function)."""
     return [*he_variant_files("sim.zarr")(wildcards),
-            *(f"results/{wildcards.scenario}/he2022/volume_aware/candidates/risk_ratio~{ratio_tag(r)}/sim.zarr"
+            *(result(f"he2022/volume_aware/candidates/risk_ratio~{ratio_tag(r)}/sim.zarr", wildcards.scenario)
               for r in VA_EXTRA)]
 
 
