@@ -60,9 +60,9 @@ wildcard_constraints:
 
 
 def result(path, scenario="{scenario}"):
-    """The path of a scenario's output: every output lies under ``results/<scenario>/``, and every
-    rule names its files by this helper (a rule's pattern: the ``{scenario}`` wildcard; an input
-    function: ``result(path, wildcards.scenario)``)."""
+    """The path of a scenario's output: every output lies under ``results/<scenario>/``, and the
+    workflow names each by this helper, with the ``{scenario}`` wildcard in a pattern and with
+    ``wildcards.scenario`` in an input function."""
     return f"results/{scenario}/{path}"
 
 
