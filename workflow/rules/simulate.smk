@@ -13,7 +13,9 @@ rule simulate_blom_chunk:
         store=directory(result("blom2021/sim/chunk_{chunk}.zarr")),
     params:
         cfg=cfg_keys(*BLOM_SIM_KEYS),
-    threads: 2
+    # one thread: on 2 cores two chunks at once use both (a 2-thread chunk kept them 69 % busy,
+    # the rest of the job being serial); the SLURM profile sets 2 per job (--set-threads)
+    threads: 1
     conda:
         "../envs/uastpr.yaml"
     log:
