@@ -13,9 +13,7 @@ rule simulate_blom_chunk:
         store=directory(result("blom2021/sim/chunk_{chunk}.zarr")),
     params:
         cfg=cfg_keys(*BLOM_SIM_KEYS),
-    # one thread: on 2 cores two chunks at once use both (a 2-thread chunk kept them 69 % busy,
-    # the rest of the job being serial); the SLURM profile sets 2 per job (--set-threads)
-    threads: 1
+    threads: 2
     conda:
         "../envs/uastpr.yaml"
     log:

@@ -28,6 +28,3 @@ show-failed-logs: true
 # be gentle with the controller
 max-jobs-per-second: 5
 max-status-checks-per-second: 1
-# a chunk of Blom flights on 2 threads (its Numba kernel; locally it takes 1, two chunks at once)
-set-threads:
-  simulate_blom_chunk: 2
