@@ -97,7 +97,8 @@ def test_every_name_key_of_the_schema_has_the_safe_pattern():
 
 def test_the_reserved_experiment_names_cover_every_folder_the_rules_write_per_scenario():
     text = "".join(p.read_text() for p in [*(REPO / "workflow" / "rules").rglob("*.smk"), REPO / "Snakefile"])
-    folders = set(re.findall(r"results/\{(?:wildcards\.)?scenario\}/([A-Za-z0-9_]+)", text))
+    # every path under results/<scenario>/ is named by common.smk's result("<folder>/…")
+    folders = set(re.findall(r'\bresult\(f?"([A-Za-z0-9_]+)', text))
     assert {"inputs", "he2022", "blom2021", "mitigations", "operation"} <= folders
     assert folders <= set(experiment.RESERVED_NAMES), folders - set(experiment.RESERVED_NAMES)
 
