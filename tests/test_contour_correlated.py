@@ -13,10 +13,10 @@ from scipy.special import ndtr
 from scipy.stats import multivariate_normal, norm
 
 from uastpr.physics.grid import Grid
-from uastpr.risk.indicators import (
+from uastpr.risk.indicators import compute
+from uastpr.risk.intervals import (
     bvn_cdf,
     cell_variance,
-    compute,
     contour_se,
     group_correlation,
     kernel_correlation,
@@ -63,7 +63,7 @@ def test_correlated_contour_variance_is_the_sum_over_all_pairs():
     summed naively over all pairs of cells (scipy's Φ₂, ρ_jk = ρ(Δ) in either direction, 1 on the
     diagonal where the term is p_j (1 − p_j)): no pair missed or counted twice, none across the
     grid's edges."""
-    from uastpr.risk.indicators import p_above
+    from uastpr.risk.intervals import p_above
 
     rng = np.random.default_rng(5)
     ny, nx, level = 7, 9, 1e-6
@@ -189,7 +189,7 @@ def test_sigma_zero_is_todays_independent_contour_se():
     v = cell_variance(groups)
     level = float(np.median(ir))
     w = {"a": np.ones(ir.shape), "b": rng.uniform(0, 3, ir.shape)}
-    from uastpr.risk.indicators import p_above
+    from uastpr.risk.intervals import p_above
 
     p = p_above(ir, v, level, G - 1)
     by_hand = {k: float(np.sqrt(np.sum(p * (1 - p) * a ** 2))) for k, a in w.items()}

@@ -16,6 +16,7 @@ from uastpr.config import ConfigError, load_config_file, validate_config
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import Profiles, build_straight_profiles
 from uastpr.risk import indicators as ind
+from uastpr.risk import intervals
 from uastpr.risk.simulate import N_GROUPS, ModelParams, crash_runs, simulate_chunk, ua_areas
 
 CFG = validate_config({})
@@ -222,7 +223,7 @@ def test_both_estimators_agree_within_their_intervals_on_the_quick_config(quick_
             assert _agree(ch[k], ch[f"{k}_se"], cs[k], cs[f"{k}_se"]), (ch["level"], k, ch[k], cs[k])
     assert [p["r_fn"] for p in h["fn"]] == [p["r_fn"] for p in s["fn"]]
     # the IR grid itself, summed over blocks of cells (a linear statistic): same expectation
-    vh, vs = ind.cell_variance(rh.group_ir), ind.cell_variance(rs.group_ir)
+    vh, vs = intervals.cell_variance(rh.group_ir), intervals.cell_variance(rs.group_ir)
     b = 100  # 20 × 20 cells of 5 m
     ny, nx = rh.sum_ir.shape[0] // b, rh.sum_ir.shape[1] // b
 

@@ -13,7 +13,7 @@ from uastpr.config import validate_config
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import _segment_of, build_profiles
 from uastpr.risk import estimator as est
-from uastpr.risk import indicators as ind
+from uastpr.risk import intervals
 from uastpr.risk.reuse import estimator_model
 from uastpr.risk.simulate import ModelParams
 from uastpr.stages.simulate import path_runs
@@ -233,7 +233,7 @@ def _profile_error(seed, rps):
     mean_t = np.bincount(band, truth[window]) / n
     mean_e = np.bincount(band, res["sum_ir"][window]) / n
     groups = np.array([np.bincount(band, g[window]) / n for g in res["group_ir"]])
-    se = np.sqrt(ind.cell_variance(groups[:, :, None])[:, 0])
+    se = np.sqrt(intervals.cell_variance(groups[:, :, None])[:, 0])
     keep = mean_t > 0.05 * mean_t.max()
     return (mean_e[keep] - mean_t[keep]) / mean_t[keep], se[keep] / mean_t[keep]
 
@@ -257,8 +257,8 @@ def test_track_estimators_error_shrinks_as_one_over_the_root_of_the_runs():
 
 def test_track_contour_intervals_cover_the_closed_form_area():
     """The window's area above a level (0.4 × the profile's peak), its 95 % interval from the
-    replicate groups (delete-one-group jackknife, t with 9 df: indicators.level_se) over 40 seeds:
-    the closed form's area lies inside at the nominal rate."""
+    replicate groups (the delete-d jackknife of half-samples, t with 9 df: intervals.level_se) over
+    40 seeds: the closed form's area lies inside at the nominal rate."""
     prof, params, pop, runs, K = _closed_runs(100, 8)
     truth, window, _ = _analytic(prof, params, _level_pf(runs, params))
     level = 0.4 * truth[window].max()
@@ -272,7 +272,7 @@ def test_track_contour_intervals_cover_the_closed_form_area():
         res = _estimate(runs, prof, K, np.array([W]), pop, params, seed, np.array([7]), "track")
         ir = -np.expm1(res["log1m_ir"])
         area = float(km2[ir > level].sum())
-        se, t = ind.level_se(ir, res["group_ir"], level, {"a": km2}, "track")
+        se, t = intervals.level_se(ir, res["group_ir"], level, {"a": km2}, "track")
         inside += abs(area - area_true) <= t * se["a"]
         widths.append(t * se["a"] / area_true)
     rate = inside / len(seeds)

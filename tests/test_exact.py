@@ -26,7 +26,8 @@ from uastpr.config import validate_config
 from uastpr.physics import rng
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_straight_profiles, reference_state
-from uastpr.risk.simulate import ModelParams, _log1m, crash_runs, p_crash, simulate_chunk
+from uastpr.risk.estimator import _log1m
+from uastpr.risk.simulate import ModelParams, crash_runs, p_crash, simulate_chunk
 
 CFG = validate_config({})
 SMALL = CFG["ua_types"][0]

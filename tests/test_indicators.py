@@ -16,7 +16,8 @@ import pytest
 
 from uastpr.physics.grid import Grid
 from uastpr.risk import store
-from uastpr.risk.indicators import CGRFH_THRESHOLD, FlightSums, compute, jackknife
+from uastpr.risk.indicators import CGRFH_THRESHOLD, FlightSums, compute
+from uastpr.risk.intervals import jackknife
 
 GRID = Grid(0.0, 0.0, 100.0, 60.0, 5.0)  # 20 columns, 12 rows
 HUB = (52.5, 32.5)                       # a cell centre

@@ -11,16 +11,8 @@ import pandas as pd
 import pytest
 
 from uastpr.physics.grid import Grid
-from uastpr.risk.indicators import (
-    CONTOUR_LEVELS,
-    CONTOUR_STATS,
-    FlightSums,
-    cell_variance,
-    compute,
-    contour_se,
-    jackknife,
-    t95,
-)
+from uastpr.risk.indicators import CONTOUR_LEVELS, CONTOUR_STATS, FlightSums, compute
+from uastpr.risk.intervals import cell_variance, contour_jackknife, contour_keep, contour_se, jackknife, t95
 
 G = 10
 
@@ -72,6 +64,72 @@ def test_contour_area_interval_covers_the_known_area_at_the_nominal_rate():
     assert 0.85 < np.sqrt(np.mean(se ** 2)) / spread < 1.15
     assert np.sqrt(np.mean(se_jk ** 2)) / spread > 1.4
     assert abs(area.mean() - true_area) < 0.3 * spread  # close to unbiased at 100 hits a cell
+
+
+def _delete_d(groups, level=1e-6):
+    return contour_jackknife(groups, [level], {"cells": np.ones(groups.shape[1:])})[level]["cells"]
+
+
+def test_delete_d_jackknife_of_a_count_of_independent_cells_matches_the_spread():
+    """The track estimator's contour interval (:func:`contour_jackknife`, the 252 half-samples of
+    the 10 groups) on the ramp of the test above, where the count is a sum of independent steps:
+    its SE is within 20 % of the spread across 300 repetitions (measured 0.95), its t₉ interval
+    covers the truth in 92–99.5 % of them; the delete-one-group jackknife of the same
+    statistic, on the same repetitions, overstates the spread by more than 1.6×."""
+    truth = np.linspace(0.0, 4e-6, 401)[1:]
+    rng = np.random.default_rng(77)
+    area, se_d, se_1 = [], [], []
+    for _ in range(300):
+        groups = _replicates(rng, truth, 80_000)[:, None, :]
+        ir = -np.expm1(-groups.sum(axis=0))
+        area.append(float((ir > 1e-6).sum()))
+        se_d.append(_delete_d(groups))
+        se_1.append(float(jackknife(lambda x: np.array([(x > 1e-6).sum()], dtype=float), groups)["se"][0]))
+    area, se_d, se_1 = np.array(area), np.array(se_d), np.array(se_1)
+    spread = area.std(ddof=1)
+    assert 0.8 < np.sqrt(np.mean(se_d ** 2)) / spread < 1.2
+    assert np.sqrt(np.mean(se_1 ** 2)) / spread > 1.6
+    coverage = np.mean(np.abs(area - 300) <= t95(G - 1) * se_d)
+    assert 0.92 <= coverage <= 0.995, coverage
+
+
+def test_delete_d_jackknife_of_a_count_moved_by_one_common_error_matches_the_spread():
+    """Where one error moves the whole contour (every cell of a group scaled by the same factor,
+    as a corridor of overlapping paths shares its runs), the count is smooth in the groups and
+    the delete-d SE, like the delete-one-group jackknife, matches the spread across 300
+    repetitions within 20 %; its t₉ interval covers the expected area in 90–99 % of them."""
+    truth = np.linspace(0.0, 4e-6, 4001)[1:]
+    rng = np.random.default_rng(78)
+    area, se_d, se_1 = [], [], []
+    for _ in range(300):
+        factor = 1.0 + 0.05 * rng.standard_normal(G)  # each group's common error, 5 % a group
+        groups = (truth / G)[None, None, :] * factor[:, None, None]
+        ir = -np.expm1(-groups.sum(axis=0))
+        area.append(float((ir > 1e-6).sum()))
+        se_d.append(_delete_d(groups))
+        se_1.append(float(jackknife(lambda x: np.array([(x > 1e-6).sum()], dtype=float), groups)["se"][0]))
+    area, se_d, se_1 = np.array(area), np.array(se_d), np.array(se_1)
+    spread = area.std(ddof=1)
+    assert 0.8 < np.sqrt(np.mean(se_d ** 2)) / spread < 1.2
+    assert 0.8 < np.sqrt(np.mean(se_1 ** 2)) / spread < 1.2
+    coverage = np.mean(np.abs(area - 3000) <= t95(G - 1) * se_d)
+    assert 0.90 <= coverage <= 0.99, coverage
+
+
+def test_delete_d_jackknife_arguments():
+    """Half the groups kept; keep = G − 1 is the delete-one-group jackknife; bad arguments refused."""
+    assert [contour_keep(g) for g in (2, 3, 4, 9, 10, 20)] == [1, 1, 2, 4, 5, 10]
+    rng = np.random.default_rng(3)
+    groups = rng.uniform(0, 2e-7, (G, 5, 6))
+    level = float(np.median(-np.expm1(-groups.sum(axis=0))))
+    one = jackknife(lambda x: np.array([(x > level).sum()], dtype=float), groups)["se"][0]
+    w = {"cells": np.ones((5, 6)), "twice": np.full((5, 6), 2.0)}
+    se = contour_jackknife(groups, [level], w, keep=G - 1)[level]
+    assert se["cells"] == pytest.approx(one, rel=1e-12) and se["twice"] == pytest.approx(2 * one, rel=1e-12)
+    with pytest.raises(ValueError, match="keep"):
+        contour_jackknife(groups, [level], w, keep=G)
+    with pytest.raises(ValueError, match="keep"):
+        contour_jackknife(groups[:1], [level], w)
 
 
 def test_ir_max_jackknife_interval_covers_a_distinct_peak():

@@ -54,6 +54,7 @@ from uastpr.config import load_config_file, validate_config
 from uastpr.io import read_raster
 from uastpr.physics.profile import build_straight_profiles
 from uastpr.risk import indicators as ind
+from uastpr.risk import intervals
 from uastpr.risk.simulate import ESTIMATORS, N_GROUPS, ModelParams, simulate_chunk, ua_areas
 
 STATS = ("area_share", "residents_share")
@@ -181,7 +182,7 @@ def main() -> None:
         saved = Path(a.save) / f"{e}_rps{params.runs_per_second:g}_n{len(flights)}.npz" if a.save else None
         if saved is not None and saved.exists():
             z = np.load(saved)
-            out[e] = {"ir": z["ir"], "var_cell": ind.cell_variance(z["group_ir"]), "fn_sum": z["fn_sum"],
+            out[e] = {"ir": z["ir"], "var_cell": intervals.cell_variance(z["group_ir"]), "fn_sum": z["fn_sum"],
                       "result": ind.compute(z["ir"], _sums_from(z), pop, grid, hub, radius, group_ir=z["group_ir"],
                                             demand_sampled=True, smoothing_sigma_m=sigma[e]),
                       "rep1": replicate_stats(z["group_ir"], pop, in_area, residents_area, 1),
@@ -206,7 +207,7 @@ def main() -> None:
             np.savez(saved, ir=ir, group_ir=group_ir, fn_sum=fn_sum, table=_sums_to(sums))
         result = ind.compute(ir, sums, pop, grid, hub, radius, group_ir=group_ir, demand_sampled=True,
                              smoothing_sigma_m=sigma[e])
-        var_cell = ind.cell_variance(group_ir)
+        var_cell = intervals.cell_variance(group_ir)
         out[e] = {"result": result, "ir": ir, "var_cell": var_cell, "fn_sum": fn_sum,
                   "rep1": replicate_stats(group_ir, pop, in_area, residents_area, 1),
                   "rep2": replicate_stats(group_ir, pop, in_area, residents_area, 2)}

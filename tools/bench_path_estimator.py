@@ -9,15 +9,16 @@ Inputs: the real default's planned paths, OD table, wind table and population ra
 ``RESULTS/inputs/{wind_120m.parquet,population.tif}``, made by ``snakemake he2022``), read as
 they are; the model is that of ``config/config.yaml``.  For each ratio, run count
 (``simulation.he_runs_per_second``) and seed, the He simulation of the pipeline
-(:func:`uastpr.stages.simulate.simulate_he_paths`) into a temporary store,
-each estimator with its own runs (the track estimator's wind hours drawn by stratum, the
-histogram's iid), estimated from the stored runs (:func:`uastpr.stages.simulate.chunk_from_runs`) and
-reduced by :func:`uastpr.risk.indicators.compute` as ``reduce_he_variant`` does.  Per row: the area
-(km²) and residents with IR > 1e-6, their SE and 95 % interval as indicators.json gives them,
+(:func:`uastpr.stages.simulate.simulate_he_paths`) into a temporary store for each estimator (the
+same draws: the estimator only scores them), estimated from the stored runs
+(:func:`uastpr.stages.simulate.chunk_from_runs`) and reduced by
+:func:`uastpr.risk.indicators.compute` as ``reduce_he_variant`` does.  Per row: the area (km²)
+and residents with IR > 1e-6, their SE and 95 % interval as indicators.json gives them,
 annual CGR and its SE, and the seconds of the simulation and of each estimate.
 
 With several seeds the spread of the estimates over the seeds (independent Monte Carlos) is
-printed beside the mean SE the intervals claim: the check of the intervals (docs/model.md §6.9).
+printed beside the RMS of the SEs the intervals claim (and of the delete-one-group jackknife's):
+the check of the intervals (docs/model.md §6.9).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import pandas as pd
 from uastpr.config import load_config_file, validate_config
 from uastpr.io import read_raster
 from uastpr.risk import indicators as ind
-from uastpr.risk import store
+from uastpr.risk import intervals, store
 from uastpr.stages.simulate import chunk_from_runs, simulate_he_paths
 
 REPO = Path(__file__).resolve().parents[1]
@@ -58,7 +59,13 @@ def estimate(store_path, population, grid, cfg, estimator: str) -> tuple[dict, f
         table[f"fn_ge_{n + 1}"] = res.fn[:, n]
     out = ind.compute(ir, table, population, grid, cfg["scenario"]["hub_xy"], cfg["demand"]["he"]["service_radius_m"],
                       group_ir=res.group_ir, estimator=estimator)
-    return out, time.perf_counter() - t0
+    t = time.perf_counter() - t0
+    # the delete-one-group jackknife of the same statistics, beside the half-samples of the track interval
+    G = res.group_ir.shape[0]
+    one = intervals.contour_jackknife(res.group_ir, [1e-6], {"area_km2": np.full(ir.shape, grid.cell_area / 1e6),
+                                                        "residents": population}, keep=G - 1)[1e-6]
+    out["delete_one_se"] = one
+    return out, t
 
 
 def report(path, pop, grid, c, ratio, runs, seed, est, piece, t_sim) -> dict:
@@ -68,11 +75,14 @@ def report(path, pop, grid, c, ratio, runs, seed, est, piece, t_sim) -> dict:
     name = f"{est}" + (f" {piece:g} m" if est == "track" else "")
     print(f"{ratio} {runs:g} runs/s seed {seed} {name:14s}: area {d['area_km2']:.4f} km² "
           f"(SE {d['area_km2_se']:.4f}, {rel:.2f} %), residents {d['residents']:.0f} "
-          f"(SE {d['residents_se']:.0f}), CGR {out['annual_cgr']:.6g} "
+          f"(SE {d['residents_se']:.0f}; delete-one {out['delete_one_se']['area_km2']:.4f}, "
+          f"{out['delete_one_se']['residents']:.0f}), CGR {out['annual_cgr']:.6g} "
           f"(SE {out['annual_cgr_se']:.2g}); sim {t_sim:.1f} s, estimate {t_est:.1f} s", flush=True)
     return {"ratio": ratio, "runs_per_s": runs, "seed": seed, "estimator": name, "n_runs": out["n_runs"],
             "area_km2": d["area_km2"], "area_se": d["area_km2_se"], "area_ci95": d["area_km2_ci95"],
-            "residents": d["residents"], "residents_se": d["residents_se"], "annual_cgr": out["annual_cgr"],
+            "residents": d["residents"], "residents_se": d["residents_se"],
+            "area_se_delete_one": out["delete_one_se"]["area_km2"],
+            "residents_se_delete_one": out["delete_one_se"]["residents"], "annual_cgr": out["annual_cgr"],
             "annual_cgr_se": out["annual_cgr_se"], "sim_s": t_sim, "estimate_s": t_est}
 
 
@@ -116,13 +126,15 @@ def main() -> None:
     if a.csv:
         df.to_csv(a.csv, index=False)
     if len(seeds) > 1:
-        print("\nspread over seeds against the intervals' SE (mean over seeds):")
+        print("\nspread over seeds against the intervals' SE (RMS over seeds):")
         for (ratio, runs, est), g in df.groupby(["ratio", "runs_per_s", "estimator"], sort=False):
             for k in ("area", "residents"):
                 col = "area_km2" if k == "area" else "residents"
-                sd, se = statistics.stdev(g[col]), g[f"{k}_se"].mean()
+                sd = statistics.stdev(g[col])
+                se, se1 = (float(np.sqrt(np.mean(g[c] ** 2))) for c in (f"{k}_se", f"{k}_se_delete_one"))
                 print(f"  {ratio} {runs:g} runs/s {est:9s} {k:9s}: mean {g[col].mean():.5g}, SD over "
-                      f"{len(g)} seeds {sd:.3g}, mean SE {se:.3g} (SE/SD {se / sd:.2f})")
+                      f"{len(g)} seeds {sd:.3g} (±{sd / np.sqrt(2 * (len(g) - 1)):.2g}), RMS SE {se:.3g} "
+                      f"(SE/SD {se / sd:.2f}; delete-one {se1:.3g}, {se1 / sd:.2f})")
 
 
 if __name__ == "__main__":

@@ -8,10 +8,10 @@ For a refactoring of :mod:`uastpr.risk.simulate` that must not change any result
 compare after.  Inputs are those of ``tools/bench_simulate.py`` (synthetic default city, a
 Blom demand sample of ``n_flights``, 2,000 by default) plus six He-style polyline paths on
 the same city.  Outputs: every ``ChunkResult`` array of ``simulate_chunk`` for the Blom
-flights with 1 and 2 threads (per-flight wind), of ``simulate_chunk`` for the He paths
-(a wind hour drawn per run) with 1 and 2 threads, and every column of ``crash_runs`` for
-each He path and for three Blom flights.  ``compare`` checks dtype, shape and bytes of every
-array and exits non-zero on the first difference it reports.
+flights with 1 and 2 threads (per-flight wind; the histogram and the smoothed estimator), of
+``simulate_chunk`` for the He paths (a wind hour drawn per run) with 1 and 2 threads, and every
+column of ``crash_runs`` for each He path and for three Blom flights.  ``compare`` checks dtype,
+shape and bytes of every array and exits non-zero on the first difference it reports.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from uastpr.physics.profile import build_profiles
 from uastpr.risk.simulate import ModelParams, crash_runs, simulate_chunk
 
 _RESULT_ARRAYS = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var",
-                  "fn", "log1m_ir", "sum_ir")
+                  "fn", "log1m_ir", "sum_ir", "group_ir")
 
 
 def compute(n: int = 2000) -> dict[str, np.ndarray]:
@@ -42,6 +42,10 @@ def compute(n: int = 2000) -> dict[str, np.ndarray]:
         res = simulate_chunk(prof, ids, np.ones(n), frontal, planform, pop, grid, params, 1, wind_u=wu, wind_v=wv,
                              threads=threads, progress_batches=3)
         out.update({f"blom_t{threads}/{k}": getattr(res, k) for k in _RESULT_ARRAYS})
+        # the smoothed estimator of the same runs (simulation.estimator: smoothed)
+        res = simulate_chunk(prof, ids, np.ones(n), frontal, planform, pop, grid, params, 1, wind_u=wu, wind_v=wv,
+                             threads=threads, progress_batches=3, estimator="smoothed")
+        out.update({f"blom_smoothed_t{threads}/{k}": getattr(res, k) for k in _RESULT_ARRAYS})
     for i in (0, 1, n - 1):
         runs = crash_runs(prof, i, int(ids[i]), frontal[i], planform[i], pop, grid, params, 1,
                           wind_uv=(wu[i], wv[i]))

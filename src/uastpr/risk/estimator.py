@@ -1,8 +1,15 @@
-"""The estimator core of path simulations: per-run scores and per-path accumulators on plain arrays.
+"""The estimator core: per-run scores and per-flight / per-path accumulators on plain arrays.
 
-One module of over 600 lines, on purpose: the one home of the path simulations' scoring (the
-per-run scores, the footprints and the accumulators share the cell table's layout and the
-order in which runs are summed, which a split would write twice).
+One module of over 600 lines, on purpose: the one home of every simulation's scoring (the
+per-run scores, the footprints and the accumulators share the cell tables' layouts, the
+replicate groups and the order in which runs are summed, which a split would write twice).
+
+The Blom kernel (:func:`uastpr.risk.simulate._simulate`) draws and descends a batch of flights'
+runs, then scores each flight here, inside its threads, from the rows of its run buffer:
+:func:`_score_runs` (impact cell, P(F) with a glide's own crash area, CGRf's sums, FN by
+:func:`_poisson_tails`), then the histogram's per-cell sums (:func:`_add_flight_cells`) or the
+smoothed estimator's (:func:`_spread_runs`) into its per-thread cell table (``_CELL_*``),
+whose IR terms take :func:`_log1m`.  ``crash_runs`` scores a single flight's runs the same way.
 
 Every path-based result (He's ratio and sensitivity simulations, reused stored runs, the
 operator's routes, the volume-aware surrogate and its Monte Carlo, the route profiles) scores
@@ -51,6 +58,7 @@ import numpy as np
 
 from .._numba import njit
 from ..physics import rng
+from ..physics.fatality import _p_fatality_many
 from ..physics.profile import _segment_of
 
 #: Estimators of path simulations (``simulation.path_estimator``; docs/model.md §6.9).
@@ -743,3 +751,243 @@ def estimate_runs(run_path, run_cell, run_energy, n_paths: int, duration_s, n_ru
                         estimator=estimator, piece_m=piece_m, nav_sigma_h_m=nav_sigma_h_m)
     est.add(run_path, run_cell, run_energy, run_area_factor, run_line)
     return est.result()
+
+
+# ----------------------------------------------------------------------------- the Blom kernel's flights
+
+#: Columns of the Blom kernel's per-thread cell table (one row per grid cell, so that an impact
+#: touches one cache line): persons in the cell; the current flight's Σ P(F) in the cell (zero
+#: between flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i; then, from ``_CELL_GROUP`` on, the
+#: N_GROUPS replicate grids Σ_i w_i R_I^i over the runs of each group (``ChunkResult.group_ir``).
+_CELL_POP, _CELL_FLIGHT_PF, _CELL_LOG1M_IR, _CELL_SUM_IR = range(4)
+_CELL_GROUP = 4
+_CELL_COLS = _CELL_GROUP + N_GROUPS
+_POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
+_POISSON_BLOCK = 64    # runs per pass of the Poisson pmf recursion (its scratch stays in L1)
+_INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
+
+
+@njit
+def _poisson_tails(mu, nm, fn, i, t):
+    """Add ``Σ_k P(Poisson(mu[k]) >= n)`` over the first ``nm`` runs to ``fn[i, n-1]``, n = 1..fn_max.
+
+    ``mu``: (≥ nm,) Poisson means; ``fn``: (n_flights, fn_max) accumulator, row ``i`` the flight's;
+    ``t``: scratch of shape (≥ fn_max + ``_POISSON_TERMS`` + 1, B), any B ≥ 1 (the kernel's:
+    ``_POISSON_BLOCK``): the runs are taken B at a time, so the scratch does not grow with K.
+
+    n = 1 is ``−expm1(−μ)``; n ≥ 2 sums each run's pmf backwards from the largest term kept:
+    terms beyond n = fn_max are added until, for the largest μ of the flight, they fall below
+    1e-17 of the fn_max term (at most ``_POISSON_TERMS``), so the relative truncation error of
+    every tail is below about 1e-16.  The pmf recursion runs over a block of runs at once, one
+    term at a time (SIMD loops over the runs); every sum over the runs is taken in run order,
+    so the result does not depend on B.
+    """
+    n_max = fn.shape[1]
+    if nm == 0:
+        return
+    mu_max = 0.0
+    for k in range(nm):
+        mu_max = max(mu_max, mu[k])
+    top = n_max
+    ratio = 1.0
+    while top < n_max + _POISSON_TERMS and ratio > 1e-17:
+        top += 1
+        ratio *= mu_max * _INV[top]
+    if n_max == 1:
+        top = 1
+    acc = np.zeros(n_max + 1)  # acc[m]: Σ_k P(Poisson(μ_k) >= m), in run order
+    s1 = 0.0
+    B = t.shape[1]
+    tail = t[0]
+    for b0 in range(0, nm, B):
+        nb = min(B, nm - b0)
+        mb = mu[b0:b0 + nb]
+        for j in range(nb):
+            em = math.expm1(-mb[j])
+            s1 -= em
+            t[0, j] = 1.0 + em  # exp(-mu)
+        for m in range(1, top + 1):
+            inv = _INV[m]
+            for j in range(nb):
+                t[m, j] = t[m - 1, j] * mb[j] * inv
+        for j in range(nb):
+            tail[j] = 0.0
+        for m in range(top, 1, -1):
+            for j in range(nb):
+                tail[j] += t[m, j]
+            if m <= n_max:
+                a = acc[m]
+                for j in range(nb):
+                    a += tail[j]
+                acc[m] = a
+    fn[i, 0] += s1
+    for m in range(2, n_max + 1):
+        fn[i, m - 1] += acc[m]
+
+
+@njit
+def _log1m(r):
+    """``log1p(−r)`` for 0 ≤ r < 1; below 1e-4 its series to r⁴ (relative error < 2e-17)."""
+    if r < 1e-4:
+        return -r * (1.0 + r * (0.5 + r * (1.0 / 3.0 + r * 0.25)))
+    return math.log1p(-r)
+
+
+@njit
+def _score_runs(model, grid, i, K, planform, population, x, y, vx, vy, vz, mass, mode, glide_area, glide, mu_row, o,
+                impact_cell, p_fatal, fn, terms, energy, pf_work):
+    """Impacts of the K descended runs of flight ``i`` of the Blom kernel (entries ``o .. o+K-1`` of
+    the run rows: impact ``x``, ``y`` (m), velocity ``vx``, ``vy``, ``vz`` (m/s), ``mass`` (kg),
+    descent ``mode`` and, for a run whose mode is ``glide``, its crash area ``glide_area`` (m²)).
+
+    ``model``: the kernel's model tuple (fatality model, shelter probability); ``grid``: the
+    kernel's grid tuple; ``planform``: |A_i| (m²); ``population``: persons per flat cell;
+    fills ``impact_cell[o:o+K]`` (flat cell, -1 outside) and ``p_fatal[o:o+K]`` (P(F), for a glide times
+    its crash area over |A_i|: the weight of the run in every estimator), adds the
+    flight's FN sums to ``fn[i]`` (:func:`_poisson_tails`, scratch ``terms``), uses ``mu_row``,
+    ``energy`` (≥ K) and ``pf_work`` ((3, ≥ K), for
+    :func:`uastpr.physics.fatality._p_fatality_many`) as scratch.  Returns (n_outside, Σ P(F), Σ X, Σ X²)
+    with X = P(F)·ρ.
+    """
+    fa, fb = model.fatality_a_j, model.fatality_b
+    unshelt = 1.0 - model.shelter_probability
+    nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
+    mus = mu_row[o:o + K]
+    nm = 0
+    n_out = 0
+    s_pf = 0.0
+    s_x = 0.0
+    s_x2 = 0.0
+    area = cell * cell
+    # pass 1: every run's cell (a SIMD loop), then its persons gathered into mus (overwritten by
+    # pass 3) by a loop short enough that many cache misses into the cell table are in flight at once
+    for k in range(o, o + K):
+        xi = x[k]
+        yi = y[k]
+        col = int(math.floor((xi - xmin) / cell))
+        row = int(math.floor((ymax - yi) / cell))
+        inside = (0 <= col) & (col < ncols) & (0 <= row) & (row < nrows)
+        impact_cell[k] = row * ncols + col if inside else -1
+    for k in range(o, o + K):
+        c = impact_cell[k]
+        if c >= 0:
+            mus[k - o] = population[c]
+        else:
+            n_out += 1
+    # pass 2: impact energies, and their P(F) into p_fatal by the vectorised formula
+    for k in range(o, o + K):
+        vxk, vyk, vzk = vx[k], vy[k], vz[k]
+        energy[k - o] = 0.5 * mass[k] * (vxk ** 2 + vyk ** 2 + vzk ** 2)
+    _p_fatality_many(energy[:K], fa, fb, p_fatal[o:o + K], pf_work)
+    # pass 3: a glide's own crash area, the CGRf sums and the Poisson means (into mus)
+    for k in range(o, o + K):
+        pf = p_fatal[k]
+        if mode[k] == glide:  # a glide's crash area is its own (docs/model.md §5)
+            pf *= glide_area[k] / planform
+        persons = mus[k - o]
+        p_fatal[k] = pf
+        s_pf += pf
+        if impact_cell[k] >= 0:
+            dens = persons / area
+            xk = pf * dens
+            s_x += xk
+            s_x2 += xk * xk
+            mu = dens * unshelt * planform * pf
+            if mu > 0.0:
+                mus[nm] = mu
+                nm += 1
+    _poisson_tails(mus, nm, fn, i, terms)
+    return n_out, s_pf, s_x, s_x2
+
+
+@njit
+def _spread_runs(model, grid, K, sums, population, x, y, x0, y0, xn, yn, o, p_fatal, coef, w, g, touched, wx, wy):
+    """The smoothed estimator's per-cell sums of one flight's K descended runs of the Blom kernel
+    (entries ``o .. o+K-1`` of the run rows, ``p_fatal`` from :func:`_score_runs`).
+
+    Run k's impact without its horizontal navigation error, ``s_k − δ_k`` (``s_k`` = (``x``,
+    ``y``); ``δ_k`` = the perturbed (``x0``, ``y0``) minus the nominal (``xn``, ``yn``) failure
+    position), is the centre of N(·, σ_H² I); the run adds ``P(F_k)·W_kj`` to cell j's
+    ``_CELL_FLIGHT_PF`` and ``w·coef·P(F_k)·W_kj`` to its replicate group's column (``g``: the
+    column of run 0's group), ``W_kj`` the separable cell integrals (:func:`_axis_weights`).  The
+    flight's ``log1p`` and sum terms are then added per cell touched, as :func:`_add_flight_cells`
+    does (``coef`` = P(e|i)|A_i|/(|G| K_i), ``w`` the flight's weight w_i).  ``population``:
+    persons per flat cell the flight meets.
+    ``touched`` (≥ K·``smooth_patch_cells``² or the cell count), ``wx``, ``wy``
+    (≥ ``smooth_patch_cells``): scratch.  Returns (Σ X, Σ X²) with X_k = P(F_k)·Σ_j W_kj ρ_j.
+    """
+    nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
+    sigma = model.nav_sigma_h_m
+    area = cell * cell
+    wcoef = w * coef
+    s_x = 0.0
+    s_x2 = 0.0
+    nt = 0
+    for k in range(o, o + K):
+        pf = p_fatal[k]
+        if pf > 0.0:
+            ux = x[k] - (x0[k] - xn[k])
+            uy = y[k] - (y0[k] - yn[k])
+            c0, mx = _axis_weights(ux, xmin, cell, ncols, sigma, wx)
+            # rows count down from ymax: the axis of −y from −ymax (the normal is symmetric), so
+            # that cell j is row j, with the histogram's floor((ymax − y)/cell) at σ_H = 0
+            r0, my = _axis_weights(-uy, -ymax, cell, nrows, sigma, wy)
+            wg = wcoef * pf
+            dens = 0.0
+            for a in range(my):
+                base = (r0 + a) * ncols + c0
+                pa = pf * wy[a]
+                ga = wg * wy[a]
+                for b in range(mx):
+                    v = pa * wx[b]
+                    if v > 0.0:
+                        c = base + b
+                        if sums[c, _CELL_FLIGHT_PF] == 0.0:
+                            touched[nt] = c
+                            nt += 1
+                        sums[c, _CELL_FLIGHT_PF] += v
+                        sums[c, g] += ga * wx[b]
+                        dens += wy[a] * wx[b] * population[c]
+            xk = pf * dens / area
+            s_x += xk
+            s_x2 += xk * xk
+        g += 1
+        if g == _CELL_COLS:
+            g = _CELL_GROUP
+    for q in range(nt):
+        c = touched[q]
+        ir_c = coef * sums[c, _CELL_FLIGHT_PF]
+        sums[c, _CELL_FLIGHT_PF] = 0.0
+        sums[c, _CELL_LOG1M_IR] += w * _log1m(ir_c)
+        sums[c, _CELL_SUM_IR] += w * ir_c
+    return s_x, s_x2
+
+
+@njit
+def _add_flight_cells(sums, impact_cell, p_fatal, o, K, coef, w, g, touched):
+    """The histogram's per-cell sums of one flight's K runs of the Blom kernel (entries ``o ..
+    o+K-1`` of ``impact_cell`` and ``p_fatal``, from :func:`_score_runs`) in its cell table
+    ``sums``: each run's P(F) into its cell's ``_CELL_FLIGHT_PF`` and ``w·coef·P(F)`` into its
+    replicate group's column (``g``: run 0's column, then one up per run, wrapping), then per cell
+    touched R = ``coef``·Σ P(F), ``w·log1p(−R)`` and ``w·R`` into the grid columns, the flight's
+    sums reset (``coef`` = P(e|i)|A_i|/(|G| K_i), ``w`` = w_i; ``touched`` (≥ K): scratch)."""
+    wcoef = w * coef
+    nt = 0
+    for k in range(o, o + K):
+        c = impact_cell[k]
+        pf = p_fatal[k]
+        if c >= 0 and pf > 0.0:
+            if sums[c, _CELL_FLIGHT_PF] == 0.0:
+                touched[nt] = c
+                nt += 1
+            sums[c, _CELL_FLIGHT_PF] += pf
+            sums[c, g] += wcoef * pf
+        g += 1
+        if g == _CELL_COLS:
+            g = _CELL_GROUP
+    for q in range(nt):
+        c = touched[q]
+        r = coef * sums[c, _CELL_FLIGHT_PF]
+        sums[c, _CELL_FLIGHT_PF] = 0.0
+        sums[c, _CELL_LOG1M_IR] += w * _log1m(r)
+        sums[c, _CELL_SUM_IR] += w * r

@@ -76,15 +76,25 @@ from .._numba import jit, njit
 from ..physics import rng
 from ..physics.descent import _descend_many, _shear_table
 from ..physics.descent_modes import LETHAL_ENERGY_J, _glide_descend, _gliding_critical_area, _parachute_descend
-from ..physics.fatality import _p_fatality_many, p_fatality
+from ..physics.fatality import p_fatality
 from ..physics.profile import _state_at
 from .estimator import (  # noqa: F401
+    _CELL_COLS,
+    _CELL_GROUP,
+    _CELL_LOG1M_IR,
+    _CELL_POP,
+    _CELL_SUM_IR,
+    _POISSON_BLOCK,
+    _POISSON_TERMS,
     DRAW_FAILURE_TIME,
     DRAW_STATE,
     GROUP_KEY,
     N_GROUPS,
+    _add_flight_cells,
     _axis_weights,
     _group_offset,
+    _score_runs,
+    _spread_runs,
     cgrf_estimate,
     p_crash,
     run_group,
@@ -104,11 +114,7 @@ DRAW_WIND_HOUR = 40
 #: Replicate groups of the runs (docs/model.md §6.6): run k of flight i is in group
 #: (o_i + k) mod N_GROUPS, o_i = ⌊N_GROUPS · uniform(run_key(seed, i, GROUP_KEY), 0)⌋ (``run_group``);
 #: the draw of the failure time, ``DRAW_FAILURE_TIME`` (0); both owned by the estimator core.
-_POISSON_TERMS = 30     # most terms beyond fn_max in a Poisson tail sum
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
-_POISSON_BLOCK = 64    # runs per pass of the Poisson pmf recursion (its scratch stays in L1)
-_INV = 1.0 / np.maximum(np.arange(200, dtype=np.float64), 1.0)  # 1/m, so the tail loop has no division
-
 #: Rows of the run buffer (one column per run): the perturbed failure state (m, m/s), the drag
 #: factor k = C_D A ρ / (2 m) (1/m), the mass (kg) and the wind at the reference height (m/s),
 #: filled by ``_draw_runs``; the impact (m, s, m/s), filled by ``_descend_buffer`` in the column
@@ -149,13 +155,7 @@ DRAW_DELAY = DRAW_MODE + 2
 (_MODE_P_CHUTE, _MODE_P_GLIDE, _MODE_CANOPY_CDA, _MODE_DELAY_LO, _MODE_DELAY_HI, _MODE_INFLATE, _MODE_FAIL,
  _MODE_MIN_H, _MODE_GLIDE_SPEED, _MODE_GLIDE_RATIO, _MODE_SPAN, _MODE_FRICTION) = range(12)
 _MODE_COLS = 12
-#: Columns of the per-thread cell table (one row per grid cell, so that an impact touches one
-#: cache line): persons in the cell; the current flight's Σ P(F) in the cell (zero between
-#: flights); Σ_i w_i log1p(−R_I^i); Σ_i w_i R_I^i; then, from ``_CELL_GROUP`` on, the
-#: N_GROUPS replicate grids Σ_i w_i R_I^i over the runs of each group (``ChunkResult.group_ir``).
-_CELL_POP, _CELL_FLIGHT_PF, _CELL_LOG1M_IR, _CELL_SUM_IR = range(4)
-_CELL_GROUP = 4
-_CELL_COLS = _CELL_GROUP + N_GROUPS
+
 
 
 @dataclass(frozen=True)
@@ -371,72 +371,6 @@ class ChunkResult:
     group_ir: np.ndarray | None = None
 
 
-@njit
-def _poisson_tails(mu, nm, fn, i, t):
-    """Add ``Σ_k P(Poisson(mu[k]) >= n)`` over the first ``nm`` runs to ``fn[i, n-1]``, n = 1..fn_max.
-
-    ``mu``: (≥ nm,) Poisson means; ``fn``: (n_flights, fn_max) accumulator, row ``i`` the flight's;
-    ``t``: scratch of shape (≥ fn_max + ``_POISSON_TERMS`` + 1, B), any B ≥ 1 (the kernel's:
-    ``_POISSON_BLOCK``): the runs are taken B at a time, so the scratch does not grow with K.
-
-    n = 1 is ``−expm1(−μ)``; n ≥ 2 sums each run's pmf backwards from the largest term kept:
-    terms beyond n = fn_max are added until, for the largest μ of the flight, they fall below
-    1e-17 of the fn_max term (at most ``_POISSON_TERMS``), so the relative truncation error of
-    every tail is below about 1e-16.  The pmf recursion runs over a block of runs at once, one
-    term at a time (SIMD loops over the runs); every sum over the runs is taken in run order,
-    so the result does not depend on B.
-    """
-    n_max = fn.shape[1]
-    if nm == 0:
-        return
-    mu_max = 0.0
-    for k in range(nm):
-        mu_max = max(mu_max, mu[k])
-    top = n_max
-    ratio = 1.0
-    while top < n_max + _POISSON_TERMS and ratio > 1e-17:
-        top += 1
-        ratio *= mu_max * _INV[top]
-    if n_max == 1:
-        top = 1
-    acc = np.zeros(n_max + 1)  # acc[m]: Σ_k P(Poisson(μ_k) >= m), in run order
-    s1 = 0.0
-    B = t.shape[1]
-    tail = t[0]
-    for b0 in range(0, nm, B):
-        nb = min(B, nm - b0)
-        mb = mu[b0:b0 + nb]
-        for j in range(nb):
-            em = math.expm1(-mb[j])
-            s1 -= em
-            t[0, j] = 1.0 + em  # exp(-mu)
-        for m in range(1, top + 1):
-            inv = _INV[m]
-            for j in range(nb):
-                t[m, j] = t[m - 1, j] * mb[j] * inv
-        for j in range(nb):
-            tail[j] = 0.0
-        for m in range(top, 1, -1):
-            for j in range(nb):
-                tail[j] += t[m, j]
-            if m <= n_max:
-                a = acc[m]
-                for j in range(nb):
-                    a += tail[j]
-                acc[m] = a
-    fn[i, 0] += s1
-    for m in range(2, n_max + 1):
-        fn[i, m - 1] += acc[m]
-
-
-@njit
-def _log1m(r):
-    """``log1p(−r)`` for 0 ≤ r < 1; below 1e-4 its series to r⁴ (relative error < 2e-17)."""
-    if r < 1e-4:
-        return -r * (1.0 + r * (0.5 + r * (1.0 / 3.0 + r * 0.25)))
-    return math.log1p(-r)
-
-
 #: Rows of the run buffer that :func:`_draw_runs` uses as scratch before the descent writes them:
 #: the uniforms of draws 0–6 and 7, and the central normal formula of draws 1–7.
 _SCRATCH_U = (_RUN_X, _RUN_Y, _RUN_T, _RUN_VX, _RUN_VY, _RUN_VZ, _RUN_MU, _RUN_M1)
@@ -628,136 +562,10 @@ def _descend_buffer(runs, n, model):
         runs[_RUN_VX, k], runs[_RUN_VY, k], runs[_RUN_VZ, k] = vx, vy, vz
 
 
-@njit
-def _score_runs(model, grid, i, K, planform, population, runs, o, impact_cell, p_fatal, fn, terms, energy, pf_work):
-    """Impacts of the K descended runs of flight ``i`` (columns ``o .. o+K-1`` of ``runs``).
-
-    ``model``: :class:`KernelModel` (fatality model, shelter probability); ``grid``:
-    :class:`KernelGrid`; ``planform``: |A_i| (m²); ``population``: persons per flat cell;
-    fills ``impact_cell[o:o+K]`` (flat cell, -1 outside) and ``p_fatal[o:o+K]`` (P(F), for a glide times
-    its crash area over |A_i|: the weight of the run in every estimator), adds the
-    flight's FN sums to ``fn[i]`` (:func:`_poisson_tails`, scratch ``terms``), uses row
-    ``_RUN_MU`` of ``runs``, ``energy`` (≥ K) and ``pf_work`` ((3, ≥ K), for
-    :func:`uastpr.physics.fatality._p_fatality_many`) as scratch.  Returns (n_outside, Σ P(F), Σ X, Σ X²)
-    with X = P(F)·ρ.
-    """
-    fa, fb = model.fatality_a_j, model.fatality_b
-    unshelt = 1.0 - model.shelter_probability
-    nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
-    mus = runs[_RUN_MU, o:o + K]
-    nm = 0
-    n_out = 0
-    s_pf = 0.0
-    s_x = 0.0
-    s_x2 = 0.0
-    area = cell * cell
-    # pass 1: every run's cell (a SIMD loop), then its persons gathered into mus (overwritten by
-    # pass 3) by a loop short enough that many cache misses into the cell table are in flight at once
-    for k in range(o, o + K):
-        xi = runs[_RUN_X, k]
-        yi = runs[_RUN_Y, k]
-        col = int(math.floor((xi - xmin) / cell))
-        row = int(math.floor((ymax - yi) / cell))
-        inside = (0 <= col) & (col < ncols) & (0 <= row) & (row < nrows)
-        impact_cell[k] = row * ncols + col if inside else -1
-    for k in range(o, o + K):
-        c = impact_cell[k]
-        if c >= 0:
-            mus[k - o] = population[c]
-        else:
-            n_out += 1
-    # pass 2: impact energies, and their P(F) into p_fatal by the vectorised formula
-    for k in range(o, o + K):
-        vx, vy, vz = runs[_RUN_VX, k], runs[_RUN_VY, k], runs[_RUN_VZ, k]
-        energy[k - o] = 0.5 * runs[_RUN_MASS, k] * (vx ** 2 + vy ** 2 + vz ** 2)
-    _p_fatality_many(energy[:K], fa, fb, p_fatal[o:o + K], pf_work)
-    # pass 3: a glide's own crash area, the CGRf sums and the Poisson means (into mus)
-    for k in range(o, o + K):
-        pf = p_fatal[k]
-        if runs[_RUN_MODE, k] == MODE_GLIDE:  # a glide's crash area is its own (docs/model.md §5)
-            pf *= runs[_RUN_AREA, k] / planform
-        persons = mus[k - o]
-        p_fatal[k] = pf
-        s_pf += pf
-        if impact_cell[k] >= 0:
-            dens = persons / area
-            xk = pf * dens
-            s_x += xk
-            s_x2 += xk * xk
-            mu = dens * unshelt * planform * pf
-            if mu > 0.0:
-                mus[nm] = mu
-                nm += 1
-    _poisson_tails(mus, nm, fn, i, terms)
-    return n_out, s_pf, s_x, s_x2
-
-
 #: Estimators of the crash kernel (``simulation.estimator``; docs/model.md §6.7): the paper's
 #: histogram of the drawn impacts, or the same runs with the horizontal navigation error
 #: integrated out (each run spread over the cells by the exact cell integrals of N(0, σ_H²)).
 ESTIMATORS = ("histogram", "smoothed")
-@njit
-def _spread_runs(model, grid, K, sums, population, runs, o, p_fatal, coef, w, g, touched, wx, wy):
-    """The smoothed estimator's per-cell sums of one flight's K descended runs (columns
-    ``o .. o+K-1`` of ``runs``, ``p_fatal`` from :func:`_score_runs`).
-
-    Run k's impact without its horizontal navigation error, ``s_k − δ_k`` (``δ_k`` = perturbed
-    minus nominal failure position, rows ``_RUN_X0 − _RUN_XN``), is the centre of N(·, σ_H² I);
-    the run adds ``P(F_k)·W_kj`` to cell j's ``_CELL_FLIGHT_PF`` and ``w·coef·P(F_k)·W_kj`` to its
-    replicate group's column (``g``: the column of run 0's group), ``W_kj`` the separable cell
-    integrals (:func:`_axis_weights`).  The flight's ``log1p`` and sum terms are then added per
-    cell touched, as in :func:`_simulate` (``coef`` = P(e|i)|A_i|/(|G| K_i), ``w`` the flight's
-    weight w_i).  ``population``: persons per flat cell the flight meets.
-    ``touched`` (≥ K·``smooth_patch_cells``² or the cell count), ``wx``, ``wy``
-    (≥ ``smooth_patch_cells``): scratch.  Returns (Σ X, Σ X²) with X_k = P(F_k)·Σ_j W_kj ρ_j.
-    """
-    nrows, ncols, xmin, ymax, cell = grid.nrows, grid.ncols, grid.xmin, grid.ymax, grid.cell
-    sigma = model.nav_sigma_h_m
-    area = cell * cell
-    wcoef = w * coef
-    s_x = 0.0
-    s_x2 = 0.0
-    nt = 0
-    for k in range(o, o + K):
-        pf = p_fatal[k]
-        if pf > 0.0:
-            ux = runs[_RUN_X, k] - (runs[_RUN_X0, k] - runs[_RUN_XN, k])
-            uy = runs[_RUN_Y, k] - (runs[_RUN_Y0, k] - runs[_RUN_YN, k])
-            c0, mx = _axis_weights(ux, xmin, cell, ncols, sigma, wx)
-            # rows count down from ymax: the axis of −y from −ymax (the normal is symmetric), so
-            # that cell j is row j, with the histogram's floor((ymax − y)/cell) at σ_H = 0
-            r0, my = _axis_weights(-uy, -ymax, cell, nrows, sigma, wy)
-            wg = wcoef * pf
-            dens = 0.0
-            for a in range(my):
-                base = (r0 + a) * ncols + c0
-                pa = pf * wy[a]
-                ga = wg * wy[a]
-                for b in range(mx):
-                    v = pa * wx[b]
-                    if v > 0.0:
-                        c = base + b
-                        if sums[c, _CELL_FLIGHT_PF] == 0.0:
-                            touched[nt] = c
-                            nt += 1
-                        sums[c, _CELL_FLIGHT_PF] += v
-                        sums[c, g] += ga * wx[b]
-                        dens += wy[a] * wx[b] * population[c]
-            xk = pf * dens / area
-            s_x += xk
-            s_x2 += xk * xk
-        g += 1
-        if g == _CELL_COLS:
-            g = _CELL_GROUP
-    for q in range(nt):
-        c = touched[q]
-        ir_c = coef * sums[c, _CELL_FLIGHT_PF]
-        sums[c, _CELL_FLIGHT_PF] = 0.0
-        sums[c, _CELL_LOG1M_IR] += w * _log1m(ir_c)
-        sums[c, _CELL_SUM_IR] += w * ir_c
-    return s_x, s_x2
-
-
 @jit(parallel=True)
 def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, pop_layers, smoothed=False):
     """Every run of every flight of ``flights``; per-flight results into ``out``, grid sums into
@@ -817,8 +625,10 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, pop_la
                 Ki = K[i]
                 o = offs[i - i0]
                 pop_i = population if layer[i] < 0 else pop_layers[:, layer[i]]
-                nout, spf, sx, sx2 = _score_runs(model, grid, i, Ki, planform[i], pop_i, runs, o, impact_cell,
-                                                 p_fatal, fn, terms, energy, pf_work)
+                nout, spf, sx, sx2 = _score_runs(model, grid, i, Ki, planform[i], pop_i, runs[_RUN_X], runs[_RUN_Y],
+                                                 runs[_RUN_VX], runs[_RUN_VY], runs[_RUN_VZ], runs[_RUN_MASS],
+                                                 runs[_RUN_MODE], runs[_RUN_AREA], MODE_GLIDE, runs[_RUN_MU], o,
+                                                 impact_cell, p_fatal, fn, terms, energy, pf_work)
                 n_outside[i] = nout
                 sum_pf[i] = spf
                 sum_x[i] = sx
@@ -826,34 +636,13 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, pop_la
                 # per-cell sums of P(F) for this flight, then log1p of its IR contribution per cell touched
                 coef = p_crash[i] * planform[i] / (area * Ki)
                 w = weight[i]
-                wcoef = w * coef
                 g = _CELL_GROUP + _group_offset(seed, fids[i])
                 if smoothed:
-                    sum_x[i], sum_x2[i] = _spread_runs(model, grid, Ki, sums, pop_i, runs, o, p_fatal, coef, w, g,
-                                                       touched_s,
-                                                       wx, wy)
-                    for n_ in range(fn_max):
-                        fn[i, n_] *= p_crash[i] / Ki
-                    continue
-                nt = 0
-                for k in range(o, o + Ki):
-                    c = impact_cell[k]
-                    pf = p_fatal[k]
-                    if c >= 0 and pf > 0.0:
-                        if sums[c, _CELL_FLIGHT_PF] == 0.0:
-                            touched[nt] = c
-                            nt += 1
-                        sums[c, _CELL_FLIGHT_PF] += pf
-                        sums[c, g] += wcoef * pf
-                    g += 1
-                    if g == _CELL_COLS:
-                        g = _CELL_GROUP
-                for q in range(nt):
-                    c = touched[q]
-                    r = coef * sums[c, _CELL_FLIGHT_PF]
-                    sums[c, _CELL_FLIGHT_PF] = 0.0
-                    sums[c, _CELL_LOG1M_IR] += w * _log1m(r)
-                    sums[c, _CELL_SUM_IR] += w * r
+                    sum_x[i], sum_x2[i] = _spread_runs(model, grid, Ki, sums, pop_i, runs[_RUN_X], runs[_RUN_Y],
+                                                       runs[_RUN_X0], runs[_RUN_Y0], runs[_RUN_XN], runs[_RUN_YN], o,
+                                                       p_fatal, coef, w, g, touched_s, wx, wy)
+                else:
+                    _add_flight_cells(sums, impact_cell, p_fatal, o, Ki, coef, w, g, touched)
                 for n_ in range(fn_max):
                     fn[i, n_] *= p_crash[i] / Ki
             i0 = i1
@@ -1035,8 +824,9 @@ def crash_runs(profiles, index: int, flight_id: int, frontal_area: float, planfo
                runs, 0, int(first_run))
     _descend_buffer(runs, K, model)
     _score_runs(model, _kernel_grid(grid), 0, K, float(planform_area),
-                np.ascontiguousarray(population, dtype=np.float64).ravel(), runs, 0, impact_cell, p_fatal, fn, terms,
-                np.empty(K), np.empty((3, K)))
+                np.ascontiguousarray(population, dtype=np.float64).ravel(), runs[_RUN_X], runs[_RUN_Y], runs[_RUN_VX],
+                runs[_RUN_VY], runs[_RUN_VZ], runs[_RUN_MASS], runs[_RUN_MODE], runs[_RUN_AREA], MODE_GLIDE,
+                runs[_RUN_MU], 0, impact_cell, p_fatal, fn, terms, np.empty(K), np.empty((3, K)))
     df = pd.DataFrame({c: runs[r].copy() for c, r in _RUN_COLUMNS.items()})
     df["energy_j"] = 0.5 * df["mass_kg"] * (df["vx_ms"] ** 2 + df["vy_ms"] ** 2 + df["vz_ms"] ** 2)
     glide = runs[_RUN_MODE] == MODE_GLIDE

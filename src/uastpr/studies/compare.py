@@ -62,6 +62,7 @@ def _values(ind: dict) -> dict:
 
 _JACKKNIFE = "jackknife over the run groups"
 _CELLS = "per-cell variance from the run groups"
+_HALF_SAMPLES = "delete-d jackknife over the run groups' half-samples"
 _NORMAL = "normal, from the per-flight variances"
 
 
@@ -82,7 +83,8 @@ def _ci(ind: dict, key: str):
         tag, stat = key[6:].split("_", 1)
         c = _contour(ind, float(tag))
         if f"{stat}_ci95" in c:
-            return c[f"{stat}_ci95"], _whole_if_fixed(ind, c[f"{stat}_ci95"]), _CELLS
+            method = _HALF_SAMPLES if str(jk.get("contours", "")).startswith("delete-d") else _CELLS
+            return c[f"{stat}_ci95"], _whole_if_fixed(ind, c[f"{stat}_ci95"]), method
     return none, none, None
 
 
@@ -153,7 +155,7 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
     """
     import numpy as np
 
-    from ..risk.indicators import cell_variance, contour_se, interval, ir_max_interval
+    from ..risk.intervals import cell_variance, contour_se, interval, ir_max_interval
 
     rows, irs = [], {}
     w = table["weight"].to_numpy()

@@ -26,7 +26,8 @@ import numpy as np
 import pandas as pd
 
 from ..planning import volume_plan as vp
-from ..risk.indicators import cell_variance, cgr_threshold, interval, level_se
+from ..risk.indicators import cgr_threshold
+from ..risk.intervals import cell_variance, interval, level_se
 
 log = logging.getLogger(__name__)
 
@@ -217,7 +218,7 @@ def mc_figures(ir, sum_ir, groups, estimator: str, weight, duration_s, indicator
     the replicate groups, by ``estimator``) and per-path ``weight`` and ``duration_s``: annual
     CGR (95 % interval), area (km²) and residents with IR > 1e-6 over the whole grid (He's
     contour) and outside the hub zone (95 % intervals from the replicate groups,
-    :func:`uastpr.risk.indicators.contour_se`), its largest volume factor (sum form, populated
+    :func:`uastpr.risk.intervals.contour_se`), its largest volume factor (sum form, populated
     cells outside the hub zone) and the flights' mean length and flight time."""
     var = None if estimator == "track" else cell_variance(groups)
     outside = grid.distance_from_hubs(hub_xy) > hub_zone_m
