@@ -221,6 +221,27 @@ def write_table(df, path) -> None:
         df.to_parquet(tmp, index=False)
 
 
+def parquet_rows(path) -> int:
+    """The number of rows of a Parquet file (from its footer, nothing else read)."""
+    import pyarrow.parquet as pq
+
+    return int(pq.ParquetFile(path).metadata.num_rows)
+
+
+def read_table_rows(path, rows: slice):
+    """Rows ``rows`` of a Parquet table (a copy, with the file's index and dtypes), the rest of
+    the table dropped and the Arrow memory pool's freed pages handed back: reading the 1.58 M
+    Blom flights to keep one chunk of them left about 235 MB resident through a chunk job."""
+    import pandas as pd
+    import pyarrow as pa
+
+    table = pd.read_parquet(path)
+    part = table.iloc[rows].copy()
+    del table
+    pa.default_memory_pool().release_unused()
+    return part
+
+
 def read_service_areas(inputs, grid):
     """The service-area hub grid of a job (``inputs["service_areas"]``, rule
     ``rasterize_service_areas``: int8 hub index per cell, −1 outside), or None when the job has

@@ -23,7 +23,7 @@ import pandas as pd
 
 from ..inputs.shelter import population_at_risk
 from ..inputs.wind import direction_to_uv, to_reference_height
-from ..io import read_bands, read_raster
+from ..io import parquet_rows, read_bands, read_raster, read_table_rows
 from ..physics.profile import build_profiles, build_straight_profiles
 from ..planning.demand import eligible_hours, he_ua_type
 from ..planning.paths_io import polylines, read_paths
@@ -66,9 +66,8 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
 
     threads = set_threads(threads)
     chunk = int(chunk)
-    flights = pd.read_parquet(inputs["flights"])
-    sl = chunk_slice(chunk, len(flights), cfg["simulation"]["chunk_size_flights"])
-    f = flights.iloc[sl]
+    sl = chunk_slice(chunk, parquet_rows(inputs["flights"]), cfg["simulation"]["chunk_size_flights"])
+    f = read_table_rows(inputs["flights"], sl)
     f = f[f["served"]]
     pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     layers = layer = None
