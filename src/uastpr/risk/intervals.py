@@ -239,7 +239,8 @@ def contour_jackknife(group_ir: np.ndarray, levels, weights: dict, keep: int | N
     each cell as an independent Monte Carlo would; deleting one group moves it by ~σ/√G, flips only
     the cells that close to the level and overstates a count's SE (1.7× at G = 10, tests).  Only the
     cells whose subset grids can lie on both sides of a level are summed per subset (the others add
-    one constant to every θ_S); sums in group order.  Returns {level: {name: se}}; t with G − 1 df."""
+    one constant to every θ_S), compared in the sum form; sums in group order.  Returns {level:
+    {name: se}}; t with G − 1 df."""
     G = int(group_ir.shape[0])
     m = contour_keep(G) if keep is None else int(keep)
     if G < 2 or not 1 <= m < G:
@@ -248,20 +249,22 @@ def contour_jackknife(group_ir: np.ndarray, levels, weights: dict, keep: int | N
     arrays = [np.broadcast_to(np.asarray(a, dtype=float), group_ir.shape[1:]).ravel() for a in weights.values()]
     subsets = list(itertools.combinations(range(G), m))
     scale = G / m
-    # every subset grid lies within these bounds per cell, widened far above the rounding of m sums
-    low = -np.expm1(-G * flat.min(axis=0) * (1.0 - 1e-9))
-    high = -np.expm1(-G * flat.max(axis=0) * (1.0 + 1e-9))
+    # a subset's grid lies above the level where its sum form does, −expm1(−(G/m)·s) > level ⟺
+    # (G/m)·s > −log1p(−level); every subset sum of a cell lies in [m·min_g, m·max_g], widened by
+    # a margin far above the rounding of m additions
+    low, high = G * flat.min(axis=0) * (1.0 - 1e-9), G * flat.max(axis=0) * (1.0 + 1e-9)
     out = {}
     for lv in levels:
-        cand = np.flatnonzero((low <= lv) & (high > lv))
+        level_sum = -math.log1p(-lv)
+        cand = np.flatnonzero((low <= level_sum) & (high > level_sum))
         v, a = flat[:, cand], [x[cand] for x in arrays]
         theta = np.empty((len(subsets), len(a)))
         for q, S in enumerate(subsets):
             s = v[S[0]].copy()
             for g in S[1:]:
                 s += v[g]
-            above = -np.expm1(-scale * s) > lv
-            theta[q] = [float(np.sum(x, where=above)) for x in a]
+            above = np.flatnonzero(scale * s > level_sum)
+            theta[q] = [float(x[above].sum()) for x in a]
         var = m / (G - m) * np.mean((theta - theta.mean(axis=0)) ** 2, axis=0)
         out[lv] = {k: float(math.sqrt(x)) for k, x in zip(weights, var)}
     return out
