@@ -157,7 +157,6 @@ DRAW_DELAY = DRAW_MODE + 2
 _MODE_COLS = 12
 
 
-
 @dataclass(frozen=True)
 class ModelParams:
     """The numbers the kernel needs, from the ``model`` and ``wind`` config sections."""
@@ -566,6 +565,8 @@ def _descend_buffer(runs, n, model):
 #: histogram of the drawn impacts, or the same runs with the horizontal navigation error
 #: integrated out (each run spread over the cells by the exact cell integrals of N(0, σ_H²)).
 ESTIMATORS = ("histogram", "smoothed")
+
+
 @jit(parallel=True)
 def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, pop_layers, smoothed=False):
     """Every run of every flight of ``flights``; per-flight results into ``out``, grid sums into
