@@ -70,6 +70,21 @@ def _delete_d(groups, level=1e-6):
     return contour_jackknife(groups, [level], {"cells": np.ones(groups.shape[1:])})[level]["cells"]
 
 
+def _count_spreads(make_groups, reps=300):
+    """Per repetition of ``make_groups()`` (a (G, 1, cells) grid), the cells above 1e-6 and their
+    SE by the delete-d (half-sample) and the delete-one-group jackknife; then the spread of the
+    counts across the repetitions."""
+    area, se_d, se_1 = [], [], []
+    for _ in range(reps):
+        groups = make_groups()
+        ir = -np.expm1(-groups.sum(axis=0))
+        area.append(float((ir > 1e-6).sum()))
+        se_d.append(_delete_d(groups))
+        se_1.append(float(jackknife(lambda x: np.array([(x > 1e-6).sum()], dtype=float), groups)["se"][0]))
+    area, se_d, se_1 = np.array(area), np.array(se_d), np.array(se_1)
+    return area, se_d, se_1, area.std(ddof=1)
+
+
 def test_delete_d_jackknife_of_a_count_of_independent_cells_matches_the_spread():
     """The track estimator's contour interval (:func:`contour_jackknife`, the 252 half-samples of
     the 10 groups) on the ramp of the test above, where the count is a sum of independent steps:
@@ -78,15 +93,7 @@ def test_delete_d_jackknife_of_a_count_of_independent_cells_matches_the_spread()
     statistic, on the same repetitions, overstates the spread by more than 1.6×."""
     truth = np.linspace(0.0, 4e-6, 401)[1:]
     rng = np.random.default_rng(77)
-    area, se_d, se_1 = [], [], []
-    for _ in range(300):
-        groups = _replicates(rng, truth, 80_000)[:, None, :]
-        ir = -np.expm1(-groups.sum(axis=0))
-        area.append(float((ir > 1e-6).sum()))
-        se_d.append(_delete_d(groups))
-        se_1.append(float(jackknife(lambda x: np.array([(x > 1e-6).sum()], dtype=float), groups)["se"][0]))
-    area, se_d, se_1 = np.array(area), np.array(se_d), np.array(se_1)
-    spread = area.std(ddof=1)
+    area, se_d, se_1, spread = _count_spreads(lambda: _replicates(rng, truth, 80_000)[:, None, :])
     assert 0.8 < np.sqrt(np.mean(se_d ** 2)) / spread < 1.2
     assert np.sqrt(np.mean(se_1 ** 2)) / spread > 1.6
     coverage = np.mean(np.abs(area - 300) <= t95(G - 1) * se_d)
@@ -100,16 +107,9 @@ def test_delete_d_jackknife_of_a_count_moved_by_one_common_error_matches_the_spr
     repetitions within 20 %; its t₉ interval covers the expected area in 90–99 % of them."""
     truth = np.linspace(0.0, 4e-6, 4001)[1:]
     rng = np.random.default_rng(78)
-    area, se_d, se_1 = [], [], []
-    for _ in range(300):
-        factor = 1.0 + 0.05 * rng.standard_normal(G)  # each group's common error, 5 % a group
-        groups = (truth / G)[None, None, :] * factor[:, None, None]
-        ir = -np.expm1(-groups.sum(axis=0))
-        area.append(float((ir > 1e-6).sum()))
-        se_d.append(_delete_d(groups))
-        se_1.append(float(jackknife(lambda x: np.array([(x > 1e-6).sum()], dtype=float), groups)["se"][0]))
-    area, se_d, se_1 = np.array(area), np.array(se_d), np.array(se_1)
-    spread = area.std(ddof=1)
+    # each group's common error, 5 % a group
+    area, se_d, se_1, spread = _count_spreads(
+        lambda: (truth / G)[None, None, :] * (1.0 + 0.05 * rng.standard_normal(G))[:, None, None])
     assert 0.8 < np.sqrt(np.mean(se_d ** 2)) / spread < 1.2
     assert 0.8 < np.sqrt(np.mean(se_1 ** 2)) / spread < 1.2
     coverage = np.mean(np.abs(area - 3000) <= t95(G - 1) * se_d)

@@ -954,12 +954,7 @@ def _spread_runs(model, grid, K, sums, population, x, y, x0, y0, xn, yn, o, p_fa
         g += 1
         if g == _CELL_COLS:
             g = _CELL_GROUP
-    for q in range(nt):
-        c = touched[q]
-        ir_c = coef * sums[c, _CELL_FLIGHT_PF]
-        sums[c, _CELL_FLIGHT_PF] = 0.0
-        sums[c, _CELL_LOG1M_IR] += w * _log1m(ir_c)
-        sums[c, _CELL_SUM_IR] += w * ir_c
+    _close_flight(sums, touched, nt, coef, w)
     return s_x, s_x2
 
 
@@ -985,6 +980,13 @@ def _add_flight_cells(sums, impact_cell, p_fatal, o, K, coef, w, g, touched):
         g += 1
         if g == _CELL_COLS:
             g = _CELL_GROUP
+    _close_flight(sums, touched, nt, coef, w)
+
+
+@njit
+def _close_flight(sums, touched, nt, coef, w):
+    """Close a flight of the Blom kernel: per cell it touched (``touched[:nt]``) R = ``coef``·Σ P(F),
+    ``w·log1p(−R)`` and ``w·R`` into the cell table's grid columns, its Σ P(F) reset."""
     for q in range(nt):
         c = touched[q]
         r = coef * sums[c, _CELL_FLIGHT_PF]
