@@ -281,3 +281,30 @@ def test_contour_area_se_holds_where_single_runs_pass_the_level(truth, n_runs):
     spread = r[:, 0].std(ddof=1)
     assert spread > 0
     assert 0.75 < np.sqrt(np.mean(r[:, 1] ** 2)) / spread < 1.25
+
+
+def test_he_experiment2_area_interval_is_the_estimators_own():
+    """He Experiment II rescales one simulation's groups by the volume factor; the area's interval
+    is the one ``compute`` gives the store's estimator: the half-sample jackknife with t₉ for the
+    track estimator (cells correlated along the footprints), the per-cell formula with 1.96 for the
+    histogram, for every volume."""
+    from uastpr.risk.intervals import level_se
+    from uastpr.studies.compare import he_experiment2
+
+    rng = np.random.default_rng(5)
+    grid = Grid(0.0, 0.0, 100.0, 100.0, 5.0)
+    truth = np.linspace(0.0, 3e-6, 400).reshape(20, 20)
+    groups = _replicates(rng, truth.ravel(), 40_000).reshape(G, 20, 20)
+    log1m = -groups.sum(axis=0)
+    table = pd.DataFrame({"weight": np.ones(3), "cgrf": np.full(3, 1e-7), "cgrf_var": np.full(3, 1e-18)})
+    km2 = {"a": np.full((20, 20), grid.cell_area / 1e6)}
+    for est in ("track", "histogram"):
+        sweep, _ = he_experiment2(log1m, table, grid, [1.0, 2.0], 1.0, "t", group_ir=groups, estimator=est)
+        for i, f in enumerate((1.0, 2.0)):
+            ir = -np.expm1(f * log1m)
+            se, t = level_se(ir, f * groups, 1e-6, km2, est)
+            lo, hi = sweep.loc[i, ["ir_gt_1e-6_area_km2_ci95_low", "ir_gt_1e-6_area_km2_ci95_high"]]
+            area = float((ir > 1e-6).sum() * grid.cell_area / 1e6)
+            assert lo == pytest.approx(max(area - t * se["a"], 0.0), rel=1e-12, abs=1e-15)
+            assert hi == pytest.approx(area + t * se["a"], rel=1e-12)
+            assert t == (pytest.approx(t95(G - 1)) if est == "track" else 1.96)

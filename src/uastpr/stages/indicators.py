@@ -148,7 +148,8 @@ def summarize_he_experiment2(inputs, outputs, *, volumes, base_volume: float, la
     log1m = root["log1m_ir"][:]
     groups = root["group_ir"][:] if "group_ir" in root else None
     table = pd.read_parquet(inputs["table"])
-    sweep, irs = he_experiment2(log1m, table, grid, volumes, base_volume, label, group_ir=groups)
+    sweep, irs = he_experiment2(log1m, table, grid, volumes, base_volume, label, group_ir=groups,
+                                estimator=root.attrs.get("estimator", "histogram"))
     write_csv(sweep, outputs["table"])
     write_csv(he_experiment2_comparison(sweep, label), outputs["comparison"])
     log.info("\n%s", sweep.to_string(index=False))

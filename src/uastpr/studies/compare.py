@@ -144,22 +144,25 @@ def he_experiment1(indicators_by_ratio: dict[str, dict], scenario: str) -> tuple
 
 
 def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: float, scenario: str,
-                   group_ir=None):
+                   group_ir=None, estimator: str = "histogram"):
     """He Experiment II from one simulation: every flight weight scales with the volume.
 
     With weights ``f·w_i`` the annual IR is ``−expm1(f Σ_i w_i log1p(−R_I^i))`` and the annual
     CGR ``f Σ_i w_i CGRf_i`` exactly, so no run is repeated.  Returns the table (per volume:
     annual CGR with its interval, area with IR > 1e-6, IR quantiles over the cells with
     IR > 0 for the box plots) and the IR grids.  With the store's replicate grids
-    ``group_ir`` (scaled by the same factor), the area and IR max get their jackknife intervals.
+    ``group_ir`` (scaled by the same factor), the area and IR max get their intervals: the area's
+    as :func:`uastpr.risk.indicators.compute` makes it for the store's ``estimator``
+    (:func:`uastpr.risk.intervals.level_se`: the half-sample jackknife for ``track``), IR max's
+    by the jackknife.
     """
     import numpy as np
 
-    from ..risk.intervals import cell_variance, contour_se, interval, ir_max_interval
+    from ..risk.intervals import cell_variance, interval, ir_max_interval, level_se
 
     rows, irs = [], {}
     w = table["weight"].to_numpy()
-    var_sum = cell_variance(group_ir) if group_ir is not None else None
+    var_sum = cell_variance(group_ir) if group_ir is not None and estimator != "track" else None
     cgrf = table["cgrf"].to_numpy()
     var = table["cgrf_var"].to_numpy()
     for v in volumes:
@@ -173,9 +176,9 @@ def he_experiment2(log1m_ir, table: pd.DataFrame, grid, volumes, base_volume: fl
         ci = {}
         if group_ir is not None:
             _, ci_max, _ = ir_max_interval(float(ir.max()), f * group_ir)
-            se_a = contour_se(ir, f * f * var_sum, 1e-6, group_ir.shape[0] - 1,
-                              {"a": np.full(ir.shape, grid.cell_area / 1e6)})["a"]
-            ci = {**ci95_columns("ir_gt_1e-6_area_km2", interval(area, se_a, 1.96)),
+            se_a, t = level_se(ir, f * group_ir, 1e-6, {"a": np.full(ir.shape, grid.cell_area / 1e6)}, estimator,
+                               None if var_sum is None else f * f * var_sum)
+            ci = {**ci95_columns("ir_gt_1e-6_area_km2", interval(area, se_a["a"], t)),
                   **ci95_columns("ir_max", ci_max)}
         rows.append({"packages_per_person_per_year": v, "n_flights": float(f * w.sum()), "annual_cgr": cgr,
                      "annual_cgr_ci95_low": cgr - 1.96 * se, "annual_cgr_ci95_high": cgr + 1.96 * se,
