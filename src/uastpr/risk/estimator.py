@@ -58,7 +58,7 @@ import numpy as np
 
 from .._numba import njit
 from ..physics import rng
-from ..physics.fatality import _p_fatality_many
+from ..physics.fatality import _p_fatality_many, p_fatality
 from ..physics.profile import _segment_of
 
 #: Estimators of path simulations (``simulation.path_estimator``; docs/model.md §6.9).
@@ -349,8 +349,6 @@ def line_cells(line, grid) -> tuple[np.ndarray, np.ndarray]:
 def run_p_fatality(run_energy_j, run_area_factor, fatality_a_j: float, fatality_b: float) -> np.ndarray:
     """P(F) of stored runs from their impact energies, times their crash area over |A_i|
     (``run_area_factor``; None: 1, bit for bit), as the kernel weights a glide's run."""
-    from ..physics.fatality import p_fatality
-
     pf = p_fatality(np.asarray(run_energy_j, dtype=float), fatality_a_j, fatality_b)
     return pf if run_area_factor is None else pf * np.asarray(run_area_factor, dtype=float)
 

@@ -114,7 +114,9 @@ DRAW_WIND_HOUR = 40
 #: Replicate groups of the runs (docs/model.md §6.6): run k of flight i is in group
 #: (o_i + k) mod N_GROUPS, o_i = ⌊N_GROUPS · uniform(run_key(seed, i, GROUP_KEY), 0)⌋ (``run_group``);
 #: the draw of the failure time, ``DRAW_FAILURE_TIME`` (0); both owned by the estimator core.
+
 _BATCH_RUNS = 4096     # runs descended per call of the descent kernel (whole flights)
+
 #: Rows of the run buffer (one column per run): the perturbed failure state (m, m/s), the drag
 #: factor k = C_D A ρ / (2 m) (1/m), the mass (kg) and the wind at the reference height (m/s),
 #: filled by ``_draw_runs``; the impact (m, s, m/s), filled by ``_descend_buffer`` in the column

@@ -83,7 +83,9 @@ def _ci(ind: dict, key: str):
         tag, stat = key[6:].split("_", 1)
         c = _contour(ind, float(tag))
         if f"{stat}_ci95" in c:
-            method = _HALF_SAMPLES if str(jk.get("contours", "")).startswith("delete-d") else _CELLS
+            from ..risk.indicators import CONTOUR_JACKKNIFE
+
+            method = _HALF_SAMPLES if jk.get("contours") == CONTOUR_JACKKNIFE else _CELLS
             return c[f"{stat}_ci95"], _whole_if_fixed(ind, c[f"{stat}_ci95"]), method
     return none, none, None
 
