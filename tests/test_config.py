@@ -388,6 +388,7 @@ def test_a_source_change_keeps_the_sections_model_keys(tmp_path):
 
 def test_the_census_sources_are_the_schemas():
     from uastpr.inputs.census_sources import SOURCES, input_files
+    from uastpr.settings import census as typed
 
     enum = load_schema()["properties"]["census"]["properties"]["source"]["enum"]
     assert list(SOURCES) == enum
@@ -395,7 +396,7 @@ def test_the_census_sources_are_the_schemas():
 
     census = validate_config(load_config_file(REPO / "config" / "config.yaml"), REPO)["census"]
     assert census["source"] == "dasymetric" and census["supplement_path"]  # the default
-    assert input_files(census) == {"census": census["path"], "landcover": census["landcover_path"],
-                                   "supplement": census["supplement_path"]}
-    assert input_files({**census, "source": "raster"}) == {"census": census["path"]}
-    assert input_files({**census, "source": "uniform"}) == {}
+    assert input_files(typed(census)) == {"census": census["path"], "landcover": census["landcover_path"],
+                                          "supplement": census["supplement_path"]}
+    assert input_files(typed({**census, "source": "raster"})) == {"census": census["path"]}
+    assert input_files(typed({**census, "source": "uniform"})) == {}

@@ -32,6 +32,7 @@ from uastpr.planning.paths_io import paths_to_geodataframe, read_paths, write_pa
 from uastpr.planning.plan import PathSet
 from uastpr.risk import indicators, store
 from uastpr.risk.simulate import ChunkResult
+from uastpr.settings import grid as settings_grid
 from uastpr.stages.inputs import ingest_wind, rasterize_census
 
 RD_HUB = (84500.0, 446500.0)
@@ -220,9 +221,9 @@ UGRID = Grid(593000.0, 5761800.0, 593800.0, 5762600.0, 5.0, UTM)
 
 def test_grid_from_config_carries_the_crs():
     cfg = validate_config({"scenario": {"crs": UTM, "hub_lonlat": list(RD_HUB_LONLAT)}})
-    g = Grid.from_config(cfg["scenario"])
+    g = settings_grid(cfg["scenario"])
     assert g.crs == UTM and g.with_cell(25).crs == UTM
-    assert Grid.from_config({"extent": [0, 0, 10, 10], "cell_size_m": 5}).crs == "EPSG:28992"
+    assert settings_grid({"extent": [0, 0, 10, 10], "cell_size_m": 5}).crs == "EPSG:28992"
 
 
 def test_geotiff_carries_and_checks_the_crs(tmp_path):

@@ -1,6 +1,7 @@
 """Step 0 demand: Blom flight sampling and He OD destinations on small synthetic rasters."""
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -8,6 +9,7 @@ import pytest
 from naive import demand_uniform
 
 from uastpr.physics.grid import Grid
+from uastpr.physics.ua import UAType
 from uastpr.planning.demand import (
     blom_flight_count,
     choose_ua_type,
@@ -15,11 +17,12 @@ from uastpr.planning.demand import (
     residents_within,
     sample_blom_flights,
 )
+from uastpr.settings import ua_types
 
-SMALL = dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
-             ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1)
-LARGE = dict(name="large", mass_kg=6.0, payload_max_kg=3.0, range_km=25, cruise_speed_ms=20,
-             ascent_speed_ms=10, descent_speed_ms=8, frontal_area_m2=0.4, planform_area_m2=3.9)
+SMALL = UAType(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
+               ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1)
+LARGE = UAType(name="large", mass_kg=6.0, payload_max_kg=3.0, range_km=25, cruise_speed_ms=20,
+               ascent_speed_ms=10, descent_speed_ms=8, frontal_area_m2=0.4, planform_area_m2=3.9)
 UA_TYPES = [SMALL, LARGE]
 
 GRID = Grid(0.0, 0.0, 1000.0, 1000.0, 10.0)  # 100 x 100 cells of 10 m
@@ -173,7 +176,7 @@ def test_every_draw_of_a_flight_follows_its_stream(population, wind, flights):
 def test_range_is_compared_with_the_round_trip(population, wind):
     """With a 0.5 km range, flights into the cell 245-257 m from the hub are partly out of reach
     there and back, those into the cells about 221 m away are not: served is exactly 2 d <= range."""
-    short = [dict(t, range_km=0.5) for t in UA_TYPES]
+    short = [replace(t, range_km=0.5) for t in UA_TYPES]
     got = _sample(population, wind, n=5000, ua_types=short, payload_range_kg=(0.1, 0.9))
     reach = 2.0 * got["distance_m"] <= 500.0
     assert 0 < reach.sum() < len(got)
@@ -281,11 +284,11 @@ def test_bad_he_input_is_rejected(he_population, kwargs, match):
 
 def test_the_he_ua_type_has_one_home():
     from uastpr.config import validate_config
-    from uastpr.planning.demand import he_ua_type, ua_type
+    from uastpr.settings import he_ua_type, ua_named
 
     cfg = validate_config({"demand": {"he": {"ua_type": "large", "payload_kg": 1.0}}})
     k, ua = he_ua_type(cfg)
-    assert (k, ua["name"]) == (1, "large") and ua is cfg["ua_types"][1]
-    assert ua_type(cfg["ua_types"], "small")[0] == 0
+    assert (k, ua.name) == (1, "large") and ua == ua_types(cfg)[1]
+    assert ua_named(ua_types(cfg), "small")[0] == 0
     with pytest.raises(ValueError, match=r"UA type 'huge' is not one of ua_types \['small', 'large'\]"):
-        ua_type(cfg["ua_types"], "huge")
+        ua_named(ua_types(cfg), "huge")

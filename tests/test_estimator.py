@@ -17,7 +17,9 @@ from uastpr.physics.grid import Grid
 from uastpr.physics.profile import Profiles, build_straight_profiles
 from uastpr.risk import indicators as ind
 from uastpr.risk import intervals
-from uastpr.risk.simulate import N_GROUPS, ModelParams, crash_runs, simulate_chunk, ua_areas
+from uastpr.risk.simulate import N_GROUPS, crash_runs, simulate_chunk, ua_areas
+from uastpr.settings import grid as settings_grid
+from uastpr.settings import heights, model_params, ua_types
 
 CFG = validate_config({})
 GRID = Grid(0.0, 0.0, 400.0, 300.0, 5.0)
@@ -33,7 +35,7 @@ def _hover(x0, y0, z0, duration=300.0, mass=3.5):
 
 def _only_shift(**kw):
     """The model with the horizontal navigation error as its only randomness."""
-    p = ModelParams.from_config(CFG)
+    p = model_params(CFG)
     return dataclasses.replace(p, nav_sigma_v_m=0.0, vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, cd_sd=0.0, **kw)
 
 
@@ -95,8 +97,8 @@ def _straight(n, seed=3):
     payload = r.uniform(0.1, 2.2, n)
     t = (payload > 1.0).astype(np.int64)
     prof = build_straight_profiles(hub, hub[0] + d * np.cos(ang), hub[1] + d * np.sin(ang), payload,
-                                   CFG["ua_types"], CFG["profile"], t)
-    return (prof, *ua_areas(CFG["ua_types"], t))
+                                   ua_types(CFG), heights(CFG["profile"]), t)
+    return (prof, *ua_areas(ua_types(CFG), t))
 
 
 def _sim(prof, frontal, planform, sl=slice(None), threads=1, estimator="smoothed", params=None, wind=(3.0, -2.0)):
@@ -109,7 +111,7 @@ def _sim(prof, frontal, planform, sl=slice(None), threads=1, estimator="smoothed
     pop = np.full(CITY.shape, 0.5)
     m = idx.size
     return simulate_chunk(sub, idx, np.ones(m), frontal[idx], planform[idx], pop, CITY,
-                          params or ModelParams.from_config(CFG), 11, wind_u=np.full(m, wind[0]),
+                          params or model_params(CFG), 11, wind_u=np.full(m, wind[0]),
                           wind_v=np.full(m, wind[1]), threads=threads, estimator=estimator)
 
 
@@ -140,7 +142,7 @@ def test_smoothed_draws_the_same_runs_and_reduces_to_the_histogram_without_the_s
         np.testing.assert_array_equal(getattr(s, name), getattr(h, name))
     assert np.abs(s.sum_ir - h.sum_ir).max() > 1e-3 * h.sum_ir.max()  # the shift is integrated out
     assert s.sum_ir.sum() == pytest.approx(h.sum_ir.sum(), rel=1e-9)  # nothing lands outside
-    p0 = dataclasses.replace(ModelParams.from_config(CFG), nav_sigma_h_m=0.0)
+    p0 = dataclasses.replace(model_params(CFG), nav_sigma_h_m=0.0)
     h0 = _sim(prof, frontal, planform, estimator="histogram", params=p0)
     s0 = _sim(prof, frontal, planform, params=p0)
     np.testing.assert_array_equal(s0.sum_ir, h0.sum_ir)
@@ -172,7 +174,7 @@ def quick_both():
     gdf = synthetic_city(sc["hub_xy"], sc["extent"], seed=cfg["seed"], radius_m=sc["service_radius_m"],
                          residents_in_radius=120838, square_side_m=sc["square_side_m"], residents_in_square=130000)
     gdf["population"] = gdf["aantal_inwoners"].astype(float)
-    grid = Grid.from_config(sc)
+    grid = settings_grid(sc)
     pop = rasterize_population(gdf, grid)
     rows = synthetic_wind(seed=cfg["seed"], **cfg["wind"]["synthetic"])
     speed = rows["fh"] / 10 * 12 ** 0.27
@@ -182,12 +184,12 @@ def quick_both():
     wind["u120_ms"], wind["v120_ms"], wind["speed120_ms"] = -speed * np.sin(ang), -speed * np.cos(ang), speed
     wind["above_cutoff"] = speed > 10
     f = sample_blom_flights(pop, grid, sc["hub_xy"], sc["service_radius_m"], cfg["demand"]["blom"]["n_flights"],
-                            (0.1, 2.2), cfg["ua_types"], wind, 10, cfg["seed"])
+                            (0.1, 2.2), ua_types(cfg), wind, 10, cfg["seed"])
     t = f["ua_type"].to_numpy()
     prof = build_straight_profiles(sc["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
-                                   f["payload_kg"].to_numpy(), cfg["ua_types"], cfg["profile"], t)
-    frontal, planform = ua_areas(cfg["ua_types"], t)
-    params = ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"])
+                                   f["payload_kg"].to_numpy(), ua_types(cfg), heights(cfg["profile"]), t)
+    frontal, planform = ua_areas(ua_types(cfg), t)
+    params = model_params(cfg, fn_max=cfg["simulation"]["fn_max"])
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
     out = {}
     for est in ("histogram", "smoothed"):

@@ -14,12 +14,11 @@ from uastpr.physics.grid import Grid
 from uastpr.physics.profile import _segment_of, build_profiles
 from uastpr.risk import estimator as est
 from uastpr.risk import intervals
-from uastpr.risk.reuse import estimator_model
-from uastpr.risk.simulate import ModelParams
+from uastpr.settings import estimator_model, heights, model_params, ua_types
 from uastpr.stages.simulate import path_runs
 
 CFG = validate_config({})
-SMALL = CFG["ua_types"][0]
+SMALL = ua_types(CFG)[0]
 GRID = Grid(0.0, 0.0, 3000.0, 2200.0, 5.0)
 
 
@@ -66,7 +65,7 @@ def test_a_line_inside_the_grid_shares_all_its_length_and_a_point_is_its_cell():
 
 def _profiles(lines):
     return build_profiles([np.asarray(pl, dtype=float) for pl in lines], np.full(len(lines), 1.0), SMALL,
-                          CFG["profile"])
+                          heights(CFG["profile"]))
 
 
 def test_footprints_pass_through_the_impact_along_the_level_segment():
@@ -120,9 +119,10 @@ def _runs(prof, ids, seed, rps, params, pop, hours, ua=SMALL, grid=GRID):
 
 def _estimate(runs, prof, K, w, pop, params, seed, ids, estimator, piece_m=200.0, grid=GRID):
     e = est.PathEstimator(prof.n_flights, prof.duration, K, w, np.full(prof.n_flights, 1.1), pop, grid,
-                          **estimator_model({"failure_rate_per_h": params.failure_rate_per_h,
-                                             "fatality_a_j": params.fatality_a_j, "fatality_b": params.fatality_b,
-                                             "shelter": params.shelter_probability}),
+                          **estimator_model({"model": {"failure_rate_per_h": params.failure_rate_per_h,
+                                                       "fatality_a_j": params.fatality_a_j,
+                                                       "fatality_b": params.fatality_b,
+                                                       "shelter": params.shelter_probability}}),
                           fn_max=3, flight_id=ids, seed=seed, estimator=estimator, piece_m=piece_m,
                           nav_sigma_h_m=params.nav_sigma_h_m)
     e.add_stored(runs)
@@ -132,7 +132,7 @@ def _estimate(runs, prof, K, w, pop, params, seed, ids, estimator, piece_m=200.0
 def test_track_keeps_every_runs_mass_and_the_histograms_draws():
     """Same runs: the track estimator moves each run's P(F) along its footprint but keeps its total
     (a grid holding every footprint), CGRf's expectation, and FN and the outside count exactly."""
-    params = dataclasses.replace(ModelParams.from_config(CFG), fn_max=3)
+    params = dataclasses.replace(model_params(CFG), fn_max=3)
     prof = _profiles([[(800.0, 700.0), (1900.0, 1200.0)], [(800.0, 700.0), (1200.0, 1500.0), (2000.0, 1700.0)]])
     pop = np.random.default_rng(3).uniform(0.0, 0.4, GRID.shape)
     hours = np.array([[3.0, 1.0], [-2.0, 4.0], [0.5, -5.0]])
@@ -177,10 +177,10 @@ W = 2000.0
 
 
 def _closed_case():
-    prof_cfg = {**CFG["profile"], "inbound_extra_height_m": 0.0}
+    prof_cfg = heights({**CFG["profile"], "inbound_extra_height_m": 0.0})
     prof = build_profiles([np.array([HUBC, HUBC + LENGTH * np.array([math.cos(ANGLE), math.sin(ANGLE)])])],
                           np.zeros(1), SMALL, prof_cfg)
-    params = dataclasses.replace(ModelParams.from_config(CFG), nav_sigma_h_m=SIGMA, nav_sigma_v_m=0.0,
+    params = dataclasses.replace(model_params(CFG), nav_sigma_h_m=SIGMA, nav_sigma_v_m=0.0,
                                  vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, cd_sd=0.0, fn_max=3)
     return prof, params
 
@@ -199,7 +199,7 @@ def _analytic(prof, params, pf):
             cell += wa * wb / 4 * np.exp(-0.5 * (d / SIGMA) ** 2) / (SIGMA * math.sqrt(2 * math.pi))
     T = float(prof.duration[0])
     pe = est.p_crash(params.failure_rate_per_h, T)
-    ir = W * pe * 1.1 * pf * 2.0 / (SMALL["cruise_speed_ms"] * T) * cell  # cell: mean of φ over the cell
+    ir = W * pe * 1.1 * pf * 2.0 / (SMALL.cruise_speed_ms * T) * cell  # cell: mean of φ over the cell
     along = (X - HUBC[0]) * math.cos(ANGLE) + (Y - HUBC[1]) * math.sin(ANGLE)
     across = (X - HUBC[0]) * nx + (Y - HUBC[1]) * ny
     window = (along > 0.35 * LENGTH) & (along < 0.65 * LENGTH) & (np.abs(across) < 5 * SIGMA)
@@ -287,12 +287,12 @@ def test_nav_errors_are_the_kernels_draws():
     """The navigation error the estimator recomputes from a run's key is the one the kernel drew:
     the same runs with σ_H and with σ_H = 0 start apart by exactly it."""
     prof = _profiles([[(800.0, 700.0), (1900.0, 1200.0)]])
-    base = dataclasses.replace(ModelParams.from_config(CFG), fn_max=3)
+    base = dataclasses.replace(model_params(CFG), fn_max=3)
     pop = np.zeros(GRID.shape)
     from uastpr.risk.simulate import crash_runs
 
     def starts(params):
-        r = crash_runs(prof, 0, 31, SMALL["frontal_area_m2"], SMALL["planform_area_m2"], pop, GRID, params, 9,
+        r = crash_runs(prof, 0, 31, SMALL.frontal_area_m2, SMALL.planform_area_m2, pop, GRID, params, 9,
                        wind_uv=(2.0, 1.0), n_runs=2000, first_run=40)
         return r["x0_m"].to_numpy(), r["y0_m"].to_numpy()
 
@@ -318,7 +318,7 @@ def test_point_runs_spread_over_the_cell_integrals_of_their_navigation_error():
     hub, dest = np.array([1000.0, 900.0]), np.array([1800.0, 1400.0])
     prof = _profiles([[tuple(hub), tuple(dest)]])
     sigma = 6.0
-    params = dataclasses.replace(ModelParams.from_config(CFG), nav_sigma_h_m=sigma, nav_sigma_v_m=0.0,
+    params = dataclasses.replace(model_params(CFG), nav_sigma_h_m=sigma, nav_sigma_v_m=0.0,
                                  vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, fn_max=3)
     pop = np.full(GRID.shape, 0.05)
     ids = np.array([5])

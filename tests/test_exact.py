@@ -27,10 +27,11 @@ from uastpr.physics import rng
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_straight_profiles, reference_state
 from uastpr.risk.estimator import _log1m
-from uastpr.risk.simulate import ModelParams, crash_runs, p_crash, simulate_chunk
+from uastpr.risk.simulate import crash_runs, p_crash, simulate_chunk
+from uastpr.settings import heights, model_params, ua_types
 
 CFG = validate_config({})
-SMALL = CFG["ua_types"][0]
+SMALL = ua_types(CFG)[0]
 #: Not square (600 columns, 400 rows), so a row and a column cannot stand in for each other.
 GRID = Grid(0.0, 0.0, 3000.0, 2000.0, 5.0)
 HUB = (1000.0, 1000.0)
@@ -109,12 +110,12 @@ def test_runs_of_different_flights_share_no_stream():
 
 
 def _params(**kw):
-    return dataclasses.replace(ModelParams.from_config(CFG), **kw)
+    return dataclasses.replace(model_params(CFG), **kw)
 
 
 def _profile():
     return build_straight_profiles(HUB, np.array([DEST[0]]), np.array([DEST[1]]), np.array([PAYLOAD]), SMALL,
-                                   CFG["profile"])
+                                   heights(CFG["profile"]))
 
 
 def _population():
@@ -122,7 +123,7 @@ def _population():
 
 
 def _runs(prof, params, flight_id=17, **kw):
-    return crash_runs(prof, 0, flight_id, SMALL["frontal_area_m2"], SMALL["planform_area_m2"], _population(), GRID,
+    return crash_runs(prof, 0, flight_id, SMALL.frontal_area_m2, SMALL.planform_area_m2, _population(), GRID,
                       params, SEED, **kw)
 
 
@@ -134,7 +135,7 @@ def _hand_runs(T, params, flight_id, n_runs, hours=None, wind=(0.0, 0.0)):
     for k in range(n_runs):
         key = run_key(SEED, flight_id, k)
         t = uniform(key, 0) * T
-        x, y, z, vx, vy, vz, m = reference_state(poly, PAYLOAD, SMALL, CFG["profile"], t)
+        x, y, z, vx, vy, vz, m = reference_state(poly, PAYLOAD, SMALL, heights(CFG["profile"]), t)
         e = [float(exact_ndtri(uniform(key, d))) for d in range(1, 7)]
         d = 7
         while True:
@@ -154,7 +155,7 @@ def _hand_runs(T, params, flight_id, n_runs, hours=None, wind=(0.0, 0.0)):
             "z0_m": max(z + params.nav_sigma_v_m * e[2], 0.0),
             "vx0_ms": vx + params.vel_sigma_h_ms * e[3], "vy0_ms": vy + params.vel_sigma_h_ms * e[4],
             "vz0_ms": vz + params.vel_sigma_v_ms * e[5],
-            "kdrag_per_m": cd * SMALL["frontal_area_m2"] * params.air_density_kgm3 / (2.0 * m),
+            "kdrag_per_m": cd * SMALL.frontal_area_m2 * params.air_density_kgm3 / (2.0 * m),
             "mass_kg": m, "wind_u_ms": wu, "wind_v_ms": wv})
     return {c: np.array([r[c] for r in rows]) for c in rows[0]}
 
@@ -178,7 +179,7 @@ def test_failure_states_drag_mass_and_wind_equal_the_hand_computation(per_run_wi
     for col, expect in want.items():
         np.testing.assert_allclose(got[col].to_numpy(), expect, rtol=1e-8, atol=1e-7, err_msg=col)
     # both legs are sampled: payload on the way out, none on the way back
-    assert set(np.round(got["mass_kg"], 12)) == {SMALL["mass_kg"] + PAYLOAD, SMALL["mass_kg"]}
+    assert set(np.round(got["mass_kg"], 12)) == {SMALL.mass_kg + PAYLOAD, SMALL.mass_kg}
     assert (got["z0_m"] == 0.0).any()  # some runs start on the ground (the clamp acts)
     if per_run_wind:
         assert {tuple(p) for p in got[["wind_u_ms", "wind_v_ms"]].to_numpy()} == set(hours)
@@ -210,7 +211,7 @@ def test_an_impact_beyond_the_grid_edge_is_outside(dest, wind, band):
     0 instead of the floor would still give row or column 0)."""
     grid = Grid(0.0, 0.0, 1200.0, 800.0, 5.0)
     prof = build_straight_profiles((600.0, 400.0), np.array([dest[0]]), np.array([dest[1]]), np.array([PAYLOAD]),
-                                   SMALL, CFG["profile"])
+                                   SMALL, heights(CFG["profile"]))
     got = crash_runs(prof, 0, 5, 0.1, 1.1, np.ones(grid.shape), grid, _params(runs_per_flight=400), SEED,
                      wind_uv=wind)
     x, y = got["x_m"].to_numpy(), got["y_m"].to_numpy()
@@ -232,9 +233,9 @@ def test_per_flight_outputs_equal_the_estimators_applied_to_its_runs():
     params = _params(shelter_probability=0.7)
     prof = _profile()
     pop = _population()
-    w, planform = 3.5, SMALL["planform_area_m2"]
+    w, planform = 3.5, SMALL.planform_area_m2
     numba.set_num_threads(1)
-    res = simulate_chunk(prof, np.array([17]), np.array([w]), np.array([SMALL["frontal_area_m2"]]),
+    res = simulate_chunk(prof, np.array([17]), np.array([w]), np.array([SMALL.frontal_area_m2]),
                          np.array([planform]), pop, GRID, params, SEED, wind_u=np.array([4.0]),
                          wind_v=np.array([-2.5]))
     runs = _runs(prof, params, wind_uv=(4.0, -2.5))

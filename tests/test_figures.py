@@ -10,6 +10,7 @@ import pytest
 from uastpr.config import validate_config
 from uastpr.outputs import figures, figures_risk
 from uastpr.physics.grid import Grid
+from uastpr.settings import heights, ua_types
 
 LABEL = r"Delft $\alpha_$"  # mathtext would fail on it ("$\alpha_$" is a subscript without a base)
 GRID = Grid(1000.0, 2000.0, 1500.0, 2500.0, 5.0)
@@ -48,7 +49,7 @@ def test_input_figures_draw_a_dollar_label_as_written(tmp_path, drawn):
     figures.wind_speed_distribution(_wind(), tmp_path / "speed.png", label=LABEL, cutoff_ms=10.0)
     figures.wind_rose(_wind(), tmp_path / "rose.png", label=LABEL)
     cfg = validate_config({})
-    figures.flight_profiles(cfg["ua_types"], cfg["profile"], tmp_path / "profiles.png", label=LABEL)
+    figures.flight_profiles(ua_types(cfg), heights(cfg["profile"]), tmp_path / "profiles.png", label=LABEL)
     assert len(drawn) == 4 and all(_shows_label(t) for t in drawn)
     assert all((tmp_path / f).stat().st_size > 10_000 for f in ("pop.png", "speed.png", "rose.png", "profiles.png"))
 

@@ -13,7 +13,7 @@ import shapely
 import yaml
 
 from uastpr.config import ConfigError, validate_config
-from uastpr.inputs.hubs import Hub, hubs_xy
+from uastpr.inputs.hubs import Hub
 from uastpr.inputs.routes_in import RouteError, service_area_hubs
 from uastpr.io import write_raster, write_table
 from uastpr.physics.grid import Grid, hubs_array, nearest_hub
@@ -21,6 +21,7 @@ from uastpr.physics.profile import build_straight_profiles
 from uastpr.planning.demand import he_destinations, residents_within, sample_blom_flights
 from uastpr.planning.paths_io import read_paths
 from uastpr.risk import indicators as ind
+from uastpr.settings import heights, hubs_xy, ua_type
 from uastpr.stages.plan import plan_he_paths
 
 UA = [dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12, ascent_speed_ms=7.5,
@@ -29,6 +30,8 @@ GRID = Grid(0.0, 0.0, 4000.0, 3000.0, 10.0)
 HUBS = [(1000.0, 1500.0), (3000.0, 1500.0)]
 RADIUS = 800.0
 PROFILE = {"hover_height_m": 50, "cruise_height_m": 120, "inbound_extra_height_m": 10}
+TYPED = [ua_type(u) for u in UA]
+HEIGHTS = heights(PROFILE)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +49,7 @@ def wind():
 
 
 def _flights(population, wind, hubs, n=50_000):
-    return sample_blom_flights(population, GRID, hubs, RADIUS, n, (0.2, 1.0), UA, wind, None, seed=11)
+    return sample_blom_flights(population, GRID, hubs, RADIUS, n, (0.2, 1.0), TYPED, wind, None, seed=11)
 
 
 def test_one_hub_as_a_list_is_the_one_hub_demand(population, wind):
@@ -112,14 +115,14 @@ def test_residents_and_the_service_area_are_the_union_of_discs(population):
 def test_straight_profiles_fly_from_each_flights_hub():
     dx, dy = np.array([1200.0, 3300.0, 900.0]), np.array([1800.0, 1200.0, 1000.0])
     hubs = np.array([HUBS[0], HUBS[1], HUBS[0]])
-    both = build_straight_profiles(hubs, dx, dy, np.full(3, 0.5), UA[0], PROFILE)
+    both = build_straight_profiles(hubs, dx, dy, np.full(3, 0.5), TYPED[0], HEIGHTS)
     for k in range(3):
-        one = build_straight_profiles(hubs[k], dx[k:k + 1], dy[k:k + 1], np.full(1, 0.5), UA[0], PROFILE)
+        one = build_straight_profiles(hubs[k], dx[k:k + 1], dy[k:k + 1], np.full(1, 0.5), TYPED[0], HEIGHTS)
         assert both.duration[k] == one.duration[0]
         for t in (0.0, 30.0, one.duration[0] / 2, one.duration[0]):
             assert both.state_at(k, t) == one.state_at(0, t)
     with pytest.raises(ValueError, match=r"one \(x, y\) per flight, shape \(3, 2\)"):
-        build_straight_profiles(hubs[:2], dx, dy, np.full(3, 0.5), UA[0], PROFILE)
+        build_straight_profiles(hubs[:2], dx, dy, np.full(3, 0.5), TYPED[0], HEIGHTS)
 
 
 def test_he_paths_are_planned_from_each_hub(population, tmp_path):
@@ -178,7 +181,7 @@ def test_service_areas_replace_the_discs(population, wind, tmp_path):
     x, y = GRID.x_centres()[None, :] + 0 * GRID.y_centres()[:, None], GRID.y_centres()[:, None] + 0 * GRID.x_centres()
     np.testing.assert_array_equal(sh == 0, (x < 1900) & (y > 1000) & (y < 2000))
     np.testing.assert_array_equal(sh == 1, (x > 2000) & (y > 500) & (y < 2500))
-    f = sample_blom_flights(population, GRID, HUBS, RADIUS, 200_000, (0.2, 1.0), UA, wind, None, seed=11,
+    f = sample_blom_flights(population, GRID, HUBS, RADIUS, 200_000, (0.2, 1.0), TYPED, wind, None, seed=11,
                             service_hub=sh)
     r, c = GRID.rowcol(f["dest_x_m"], f["dest_y_m"])
     cell_hub = sh[r, c]

@@ -15,9 +15,11 @@ import shapely
 from uastpr.outputs import intents
 from uastpr.physics.grid import lonlat_transformer
 from uastpr.physics.profile import build_profiles, one_leg
+from uastpr.physics.ua import FlightHeights, UAType
 
-UA = {"name": "small", "mass_kg": 3.7, "cruise_speed_ms": 12.0, "ascent_speed_ms": 5.0, "descent_speed_ms": 3.0}
-PROFILE = {"hover_height_m": 20.0, "cruise_height_m": 100.0, "inbound_extra_height_m": 10.0}
+UA = UAType(name="small", mass_kg=3.7, payload_max_kg=1.0, range_km=15.0, cruise_speed_ms=12.0, ascent_speed_ms=5.0,
+            descent_speed_ms=3.0, frontal_area_m2=0.1, planform_area_m2=1.1)
+PROFILE = FlightHeights(hover_height_m=20.0, cruise_height_m=100.0, inbound_extra_height_m=10.0)
 LINE = np.array([[84500.0, 446500.0], [85300.0, 446900.0], [86000.0, 446900.0]])
 START = dt.datetime(2027, 1, 4, 9, 0, tzinfo=dt.UTC)
 KW = {"start_time": START, "ground_wgs84_m": 43.0, "half_width_m": 7.0, "vertical_margin_m": 10.0,

@@ -18,7 +18,8 @@ import numpy as np
 from uastpr.config import validate_config
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_straight_profiles
-from uastpr.risk.simulate import KERNEL_VERSION, ModelParams, crash_runs, mode_row
+from uastpr.risk.simulate import KERNEL_VERSION, crash_runs, mode_row
+from uastpr.settings import heights, model_params, ua_type
 
 #: The digest of the runs below for each kernel version (add a line when the version is raised).
 DIGESTS = {
@@ -37,9 +38,9 @@ COLUMNS = ("x0_m", "y0_m", "z0_m", "vx0_ms", "vy0_ms", "vz0_ms", "kdrag_per_m", 
 
 def _runs(ua: dict) -> np.ndarray:
     prof = build_straight_profiles(HUB, np.array([HUB[0] + 1500.0]), np.array([HUB[1] + 400.0]), np.array([0.5]),
-                                   [ua], CFG["profile"])
-    runs = crash_runs(prof, 0, 17, ua["frontal_area_m2"], ua["planform_area_m2"], np.full(GRID.shape, 0.3), GRID,
-                      ModelParams.from_config(CFG), 20210526, wind_uv=(5.0, -2.0), n_runs=300, modes=mode_row(ua))
+                                   [ua], heights(CFG["profile"]))
+    runs = crash_runs(prof, 0, 17, ua.frontal_area_m2, ua.planform_area_m2, np.full(GRID.shape, 0.3), GRID,
+                      model_params(CFG), 20210526, wind_uv=(5.0, -2.0), n_runs=300, modes=mode_row(ua))
     return runs[list(COLUMNS)].to_numpy(dtype=np.float64)
 
 
@@ -50,6 +51,7 @@ def kernel_digest() -> str:
     glide = {"airspeed_ms": 16.0, "glide_ratio": 8.0, "friction_coefficient": 0.6}
     cases = [small, {**large, "descent_modes": {"ballistic": 0.2, "parachute": 0.5, "gliding": 0.3}, "parachute": chute,
                      "glide": glide}]
+    cases = [ua_type(u) for u in cases]
     h = hashlib.sha256()
     for ua in cases:
         for value in _runs(ua).ravel():

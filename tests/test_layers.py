@@ -19,14 +19,14 @@ from conftest import REPO
 PACKAGE = REPO / "src" / "uastpr"
 #: The physics layer and the estimator core: plain arrays in, plain arrays out.
 PHYSICS = ("physics.descent", "physics.descent_modes", "physics.fatality", "physics.rng", "physics.profile",
-           "physics.grid", "risk.estimator", "_numba")
+           "physics.grid", "physics.ua", "risk.estimator", "_numba")
 #: What the physics layer must not reach.
-UPPER = ("uastpr.config", "uastpr.config_files", "uastpr.stages", "uastpr.studies", "uastpr.workdir",
+UPPER = ("uastpr.config", "uastpr.config_files", "uastpr.settings", "uastpr.stages", "uastpr.studies", "uastpr.workdir",
          "uastpr.planning", "uastpr.outputs")
 #: The layers, bottom up: a module may import its own layer's modules and those of the layers
 #: below it, never one above (the top-level plumbing modules not named here are layer 0).
 LAYERS = {"physics": 1, "io": 2, "inputs": 3, "risk": 4, "planning": 5, "studies": 6, "outputs": 7,
-          "config_files": 8, "config": 8, "stages": 9}
+          "config_files": 8, "config": 8, "settings": 8, "stages": 9}
 
 
 def _modules() -> dict[str, object]:

@@ -19,12 +19,12 @@ from uastpr.risk.simulate import (
     MODE_CHUTE_LATE,
     MODE_GLIDE,
     MODE_PARACHUTE,
-    ModelParams,
     crash_runs,
     mode_row,
     simulate_chunk,
     ua_modes,
 )
+from uastpr.settings import block_defaults, heights, model_params, ua_type
 
 CFG = validate_config({})
 SMALL, LARGE = CFG["ua_types"]
@@ -41,16 +41,17 @@ def _ua(base, modes=None, **kw):
 
 def _chunk(types, n=40, seed=7, pop=None):
     """simulate_chunk over ``n`` flights, half of each UA type of ``types`` (two types)."""
+    types = [ua_type(u) for u in types]
     r = np.random.default_rng(seed)
     ang = r.uniform(0, 2 * np.pi, n)
     d = r.uniform(200, 1200, n)
     t = np.arange(n) % 2
     prof = build_straight_profiles(HUB, HUB[0] + d * np.cos(ang), HUB[1] + d * np.sin(ang), np.full(n, 0.5), types,
-                                   CFG["profile"], t)
-    frontal = np.array([u["frontal_area_m2"] for u in types])[t]
-    planform = np.array([u["planform_area_m2"] for u in types])[t]
+                                   heights(CFG["profile"]), t)
+    frontal = np.array([u.frontal_area_m2 for u in types])[t]
+    planform = np.array([u.planform_area_m2 for u in types])[t]
     pop = np.full(GRID.shape, 0.3) if pop is None else pop
-    return simulate_chunk(prof, np.arange(n), np.ones(n), frontal, planform, pop, GRID, ModelParams.from_config(CFG),
+    return simulate_chunk(prof, np.arange(n), np.ones(n), frontal, planform, pop, GRID, model_params(CFG),
                           seed, wind_u=np.full(n, 4.0), wind_v=np.full(n, -2.0), modes=ua_modes(types, t))
 
 
@@ -81,10 +82,11 @@ def test_one_types_modes_leave_the_other_types_flights_unchanged():
 
 
 def _runs(ua, n_runs=20000, seed=3, wind=(5.0, 0.0), pop=None):
+    ua = ua_type(ua)
     prof = build_straight_profiles(HUB, np.array([HUB[0] + 1500.0]), np.array([HUB[1]]), np.array([0.5]), ua,
-                                   CFG["profile"])
-    return crash_runs(prof, 0, 17, ua["frontal_area_m2"], ua["planform_area_m2"],
-                      np.full(GRID.shape, 0.3) if pop is None else pop, GRID, ModelParams.from_config(CFG), seed,
+                                   heights(CFG["profile"]))
+    return crash_runs(prof, 0, 17, ua.frontal_area_m2, ua.planform_area_m2,
+                      np.full(GRID.shape, 0.3) if pop is None else pop, GRID, model_params(CFG), seed,
                       wind_uv=wind, n_runs=n_runs, modes=mode_row(ua))
 
 
@@ -124,11 +126,11 @@ def test_a_glides_crash_area_weights_its_run_alike_in_the_kernel_and_the_stored_
     kernel's per-flight results for a glide mix."""
     from uastpr.risk.estimator import estimate_runs as estimate_from_runs
 
-    wing = _ua(SMALL, {"ballistic": 0.4, "gliding": 0.6}, glide=GLIDE)
+    wing = ua_type(_ua(SMALL, {"ballistic": 0.4, "gliding": 0.6}, glide=GLIDE))
     pop = np.random.default_rng(2).uniform(0, 0.5, GRID.shape)
     prof = build_straight_profiles(HUB, np.array([3000.0, 2500.0]), np.array([2500.0, 900.0]), np.full(2, 0.5), wing,
-                                   CFG["profile"])
-    params = dataclasses.replace(ModelParams.from_config(CFG))
+                                   heights(CFG["profile"]))
+    params = dataclasses.replace(model_params(CFG))
     hours = np.array([[3.0, 1.0], [-2.0, 4.0]])
     modes = np.array([mode_row(wing)] * 2)
     res = simulate_chunk(prof, np.array([5, 6]), np.ones(2), np.full(2, 0.1), np.full(2, 1.1), pop, GRID, params, 4,
@@ -180,18 +182,18 @@ def test_the_kernel_takes_the_optional_mode_keys_from_the_schema():
     for block in ("parachute", "glide"):
         props = item[block]["properties"]
         optional = set(props) - set(item[block]["required"])
-        assert optional and set(sim._mode_defaults(block)) == optional
+        assert optional and set(block_defaults(block)) == optional
     chute = {"canopy_cd_area_m2": 2.4, "deploy_delay_s": 0.5}
     glide = {"airspeed_ms": 16.0, "glide_ratio": 8.0}
     ua = {**LARGE, "descent_modes": {"parachute": 0.5, "gliding": 0.5}, "parachute": chute, "glide": glide}
-    row = sim.mode_row(ua)
+    row = sim.mode_row(ua_type(ua))
     pd_, gd = item["parachute"]["properties"], item["glide"]["properties"]
     assert row[sim._MODE_INFLATE] == pd_["inflation_s"]["default"]
     assert row[sim._MODE_FAIL] == pd_["failure_probability"]["default"]
     assert row[sim._MODE_MIN_H] == pd_["min_height_m"]["default"]
     assert row[sim._MODE_FRICTION] == gd["friction_coefficient"]["default"]
-    given = sim.mode_row({**ua, "parachute": {**chute, "inflation_s": 2.5}, "glide": {**glide,
-                                                                                    "friction_coefficient": 0.3}})
+    given = sim.mode_row(ua_type({**ua, "parachute": {**chute, "inflation_s": 2.5},
+                                  "glide": {**glide, "friction_coefficient": 0.3}}))
     assert given[sim._MODE_INFLATE] == 2.5 and given[sim._MODE_FRICTION] == 0.3
 
 
@@ -286,7 +288,7 @@ def test_the_kernels_parachute_runs_are_parachute_impact_run_by_run():
     from uastpr.risk.simulate import DRAW_DELAY
 
     _, runs = _mix3_runs()
-    p = ModelParams.from_config(CFG)
+    p = model_params(CFG)
     mode = runs["mode"].to_numpy()
     idx = np.flatnonzero(np.isin(mode, [MODE_PARACHUTE, MODE_CHUTE_LATE]))
     lo, hi = CHUTE["deploy_delay_s"]
@@ -316,7 +318,7 @@ def test_the_kernels_glide_runs_and_crash_areas_are_the_python_functions_run_by_
     from uastpr.physics.descent_modes import glide_impact, gliding_critical_area
 
     ua, runs = _mix3_runs()
-    p = ModelParams.from_config(CFG)
+    p = model_params(CFG)
     r = runs[runs["mode"].to_numpy() == MODE_GLIDE]
     assert len(r) > 100
     out = glide_impact(r["z0_m"].to_numpy(), r[["vx0_ms", "vy0_ms", "vz0_ms"]].to_numpy(), GLIDE["airspeed_ms"],

@@ -23,6 +23,7 @@ from uastpr.outputs.intents import intent_errors
 from uastpr.physics.grid import Grid
 from uastpr.risk import store
 from uastpr.schema import merge_config
+from uastpr.settings import route_source
 from uastpr.stages.keys import HE_SIM_KEYS, OPERATION_KEYS
 from uastpr.stages.operation import export_operation_routes, simulate_operation
 from uastpr.stages.simulate import simulate_he_ratio
@@ -167,7 +168,7 @@ def _example_config(**routes):
 
 def test_the_worked_example_validates_and_reads():
     cfg = validate_config(_example_config(), repo=REPO)
-    routes = read_operation_routes(cfg, REPO)
+    routes = read_operation_routes(route_source(cfg, REPO))
     assert len(routes) == 6
     assert routes["hub"].value_counts().to_dict() == {"centrum": 3, "campus": 3}
     assert routes["flights_per_year"].sum() == 70000

@@ -16,6 +16,7 @@ from uastpr.inputs.census_raster import rasterize_population_raster
 from uastpr.inputs.dasymetric import dasymetric_population, landcover_densities
 from uastpr.inputs.regrid import cell_quads, in_extent_totals, spread_totals
 from uastpr.physics.grid import Grid
+from uastpr.settings import grid as settings_grid
 
 WORLDPOP = DELFT / "population" / "worldpop_delft_28992_72m.tif"
 WORLDCOVER = DELFT / "landcover" / "esa_worldcover_delft_28992_7m.tif"
@@ -398,8 +399,10 @@ SCENARIO = {"hub_xy": [84500, 446500], "extent": [80500, 442000, 88500, 451000],
 
 
 def _census(**kw):
-    base = {"source": "cbs_polygons", "layer": None, "secret_value": 0, "supersample": 3, "raster_units":
-            "persons_per_cell", "landcover_weights": [{"class": 50, "weight": 1.0}], "supplement_column": None}
+    base = {"source": "cbs_polygons", "path": None, "column": None, "layer": None, "secret_value": 0,
+            "uniform_density_per_km2": 5000, "supersample": 3, "raster_units": "persons_per_cell",
+            "landcover_path": None, "landcover_min_coverage": 0.5, "landcover_weights": [{"class": 50, "weight": 1.0}],
+            "supplement_path": None, "supplement_column": None}
     return {**base, **kw}
 
 
@@ -431,6 +434,6 @@ def test_rule_adds_the_supplement_around_the_buurten(tmp_path):
     assert s["supplement_areas_inside_primary"] == 13 and s["supplement_areas_added"] == 62
     wijken = read_census(CBS_WIJK_2017, "AANT_INW")
     both, _ = add_supplement(read_census(BUURTEN, "inw_2017_est"), wijken, "w")
-    expected = float(both["population"].sum()) - _outside_extent(both, Grid.from_config(SCENARIO))
+    expected = float(both["population"].sum()) - _outside_extent(both, settings_grid(SCENARIO))
     assert s["residents_on_grid"] == pytest.approx(expected, rel=CONSERVATION_RTOL)
     assert s["residents_on_grid"] == pytest.approx(176191, rel=1e-4)  # as the 5 m dasymetric run

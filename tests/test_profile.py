@@ -1,15 +1,18 @@
 """Nominal flight profiles (Blom 2021 Fig 4) against hand calculations and a slow reference."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from uastpr.physics.profile import build_profiles, build_straight_profiles, reference_state
+from uastpr.physics.ua import FlightHeights, UAType
 
-SMALL = dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
-             ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1)
-LARGE = dict(name="large", mass_kg=6.0, payload_max_kg=3.0, range_km=25, cruise_speed_ms=20,
-             ascent_speed_ms=10, descent_speed_ms=8, frontal_area_m2=0.4, planform_area_m2=3.9)
-CFG = dict(hover_height_m=50, cruise_height_m=120, inbound_extra_height_m=10)
+SMALL = UAType(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
+               ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1)
+LARGE = UAType(name="large", mass_kg=6.0, payload_max_kg=3.0, range_km=25, cruise_speed_ms=20,
+               ascent_speed_ms=10, descent_speed_ms=8, frontal_area_m2=0.4, planform_area_m2=3.9)
+CFG = FlightHeights(hover_height_m=50, cruise_height_m=120, inbound_extra_height_m=10)
 
 STRAIGHT = np.array([[0.0, 0.0], [2000.0, 0.0]])
 SHORT = np.array([[0.0, 0.0], [60.0, 80.0]])  # 100 m
@@ -128,8 +131,8 @@ def test_mass_switches_at_destination_landing(mixed):
     for i, (pl, payload, ua) in enumerate(zip(paths, payloads, uas)):
         before = prof.state_at(i, np.nextafter(prof.t_dest[i], 0.0))
         at = prof.state_at(i, prof.t_dest[i])
-        assert before[6] == ua["mass_kg"] + payload
-        assert at[6] == ua["mass_kg"]
+        assert before[6] == ua.mass_kg + payload
+        assert at[6] == ua.mass_kg
         assert at[:3] == pytest.approx((*pl[-1], 0.0), abs=1e-9)
 
 
@@ -138,7 +141,7 @@ def test_altitude_non_negative_and_zero_at_start_destination_end(mixed):
     for i, pl in enumerate(paths):
         z = [prof.state_at(i, t)[2] for t in np.linspace(0.0, prof.duration[i], 2001)]
         assert min(z) >= -1e-9
-        assert max(z) <= CFG["cruise_height_m"] + CFG["inbound_extra_height_m"] + 1e-9
+        assert max(z) <= CFG.cruise_height_m + CFG.inbound_extra_height_m + 1e-9
         for t, xy in ((0.0, pl[0]), (prof.t_dest[i], pl[-1]), (prof.duration[i], pl[0])):
             assert prof.state_at(i, t)[:3] == pytest.approx((*xy, 0.0), abs=1e-9)
 
@@ -177,12 +180,12 @@ def test_destination_at_the_hub_is_a_hover_up_and_down():
         (dict(payloads=[-1.0]), "payloads"),
         (dict(ua_params=[SMALL, LARGE], ua_type=[2]), "ua_type"),
         (dict(ua_params=[SMALL, LARGE]), "ua_type"),
-        (dict(ua_params={**SMALL, "cruise_speed_ms": 0}), "cruise_speed_ms"),
-        (dict(profile_cfg={**CFG, "hover_height_m": 200}), "profile_cfg"),
+        (dict(ua_params=replace(SMALL, cruise_speed_ms=0)), "cruise_speed_ms"),
+        (dict(heights=replace(CFG, hover_height_m=200)), "heights"),
     ],
 )
 def test_bad_input_is_rejected(kwargs, match):
-    args = dict(polylines=[STRAIGHT], payloads=[0.5], ua_params=SMALL, profile_cfg=CFG)
+    args = dict(polylines=[STRAIGHT], payloads=[0.5], ua_params=SMALL, heights=CFG)
     with pytest.raises(ValueError, match=match):
         build_profiles(**{**args, **kwargs})
 
@@ -206,7 +209,7 @@ def test_state_at_a_segment_start_is_the_later_segment_on_a_long_polyline():
     from uastpr.physics.profile import _LINEAR_SEARCH_MAX
 
     zigzag = np.array([[300.0 * k, 200.0 * (k % 2)] for k in range(14)])
-    prof = build_profiles(polylines=[zigzag], payloads=[0.5], ua_params=SMALL, profile_cfg=CFG)
+    prof = build_profiles(polylines=[zigzag], payloads=[0.5], ua_params=SMALL, heights=CFG)
     s0, s1 = prof.seg_start[0], prof.seg_end[0]
     assert s1 - s0 > _LINEAR_SEARCH_MAX
     for k in range(s0 + 1, s1):

@@ -15,16 +15,17 @@ from uastpr.physics.fatality import p_fatality
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_profiles, build_straight_profiles, reference_state
 from uastpr.risk import route_profile as rp
-from uastpr.risk.simulate import ModelParams, crash_runs, simulate_chunk
+from uastpr.risk.simulate import crash_runs, simulate_chunk
+from uastpr.settings import heights, model_params, ua_types
 
 CFG = validate_config({})
-SMALL = CFG["ua_types"][0]
+SMALL = ua_types(CFG)[0]
 GRID = Grid(0.0, 0.0, 6000.0, 4000.0, 5.0)
 HUB = (1000.0, 2000.0)
 
 
 def _params(**kw):
-    return dataclasses.replace(ModelParams.from_config(CFG), **kw)
+    return dataclasses.replace(model_params(CFG), **kw)
 
 
 def _x(runs, pop, params):
@@ -38,7 +39,7 @@ def test_failure_times_are_the_kernels():
     """With no navigation or velocity error the failure state is the nominal state at t_k."""
     params = _params(nav_sigma_h_m=0.0, nav_sigma_v_m=0.0, vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, runs_per_flight=300)
     line = np.array([HUB, (1800.0, 2600.0), (2600.0, 2500.0)])
-    prof = build_profiles([line], np.array([1.0]), SMALL, CFG["profile"])
+    prof = build_profiles([line], np.array([1.0]), SMALL, heights(CFG["profile"]))
     runs = crash_runs(prof, 0, 17, 0.1, 1.1, np.zeros(GRID.shape), GRID, params, 9)
     t = rp.failure_times(9, [17], prof.duration, [300])
     assert t.shape == (300,) and np.all((t > 0) & (t < prof.duration[0]))
@@ -51,12 +52,12 @@ def test_failure_times_are_the_kernels():
 def test_track_distance_is_the_distance_along_the_path():
     """Against the slow reference profile: the nominal point at t, projected on the polyline."""
     line = np.array([HUB, (1500.0, 2400.0), (1500.0, 3100.0), (900.0, 3300.0)])
-    prof = build_profiles([line], np.array([1.5]), SMALL, CFG["profile"])
+    prof = build_profiles([line], np.array([1.5]), SMALL, heights(CFG["profile"]))
     T = float(prof.duration[0])
     t = np.linspace(0.0, T, 997)
     d = rp.track_distance(prof, 0, t)
     path = LineString(line)
-    want = [path.project(Point(reference_state(line, 1.5, SMALL, CFG["profile"], tk)[:2])) for tk in t]
+    want = [path.project(Point(reference_state(line, 1.5, SMALL, heights(CFG["profile"]), tk)[:2])) for tk in t]
     np.testing.assert_allclose(d, want, atol=1e-6)
     assert d[0] == 0.0 and d[-1] == pytest.approx(0.0, abs=1e-6)
     assert d.max() == pytest.approx(path.length, abs=1e-9)
@@ -73,7 +74,7 @@ def test_bin_edges():
 def test_shares_sum_to_one_and_contributions_to_the_kernels_cgrf():
     params = _params(runs_per_flight=4000)
     pop = np.random.default_rng(2).uniform(0.0, 1.0, GRID.shape)
-    prof = build_straight_profiles(HUB, np.array([3400.0]), np.array([2900.0]), np.array([1.0]), SMALL, CFG["profile"])
+    prof = build_straight_profiles(HUB, np.array([3400.0]), np.array([2900.0]), np.array([1.0]), SMALL, heights(CFG["profile"]))
     res = simulate_chunk(prof, np.array([5]), np.ones(1), np.array([0.1]), np.array([1.1]), pop, GRID, params, 4,
                          wind_u=np.array([2.0]), wind_v=np.array([-1.0]))
     runs = crash_runs(prof, 0, 5, 0.1, 1.1, pop, GRID, params, 4, wind_uv=(2.0, -1.0))
@@ -102,16 +103,16 @@ def test_uniform_population_level_cruise_is_flat():
     pop = np.full(GRID.shape, 0.5)
     L = 3000.0
     prof = build_straight_profiles(HUB, np.array([HUB[0] + L]), np.array([HUB[1]]), np.array([1.0]), SMALL,
-                                   CFG["profile"])
+                                   heights(CFG["profile"]))
     runs = crash_runs(prof, 0, 3, 0.1, 1.1, pop, GRID, params, 21)
     assert (runs["cell"] >= 0).all()
     d = rp.track_distance(prof, 0, rp.failure_times(21, [3], prof.duration, [40_000]))
     out = rp.profile_of_runs(d, _x(runs, pop, params), L, p_crash=1e-4, planform_m2=1.1,
                              shelter_probability=params.shelter_probability)
     # climb and descent reach (m along the track) of both legs at this UA's speeds
-    h = CFG["profile"]
-    climb = SMALL["cruise_speed_ms"] * (h["cruise_height_m"] + h["inbound_extra_height_m"] - h["hover_height_m"])
-    ramp = climb * max(1 / SMALL["ascent_speed_ms"], 1 / SMALL["descent_speed_ms"])
+    h = heights(CFG["profile"])
+    climb = SMALL.cruise_speed_ms * (h.cruise_height_m + h.inbound_extra_height_m - h.hover_height_m)
+    ramp = climb * max(1 / SMALL.ascent_speed_ms, 1 / SMALL.descent_speed_ms)
     inner = (out["bin_start_m"] >= ramp) & (out["bin_end_m"] <= L - ramp)
     assert inner.sum() >= 10
     s, se = out["share"][inner], out["share_se"][inner]
@@ -129,7 +130,7 @@ def test_route_profiles_of_stored_runs_equal_the_reuse_estimates():
     params = _params()
     lines = [np.array([HUB, (1600.0, 2500.0), (2500.0, 2500.0)]), np.array([HUB, (400.0, 1200.0)]),
              np.array([HUB, (2000.0, 1400.0), (3100.0, 900.0), (3300.0, 400.0)])]
-    prof = build_profiles(lines, np.full(3, 1.0), SMALL, CFG["profile"])
+    prof = build_profiles(lines, np.full(3, 1.0), SMALL, heights(CFG["profile"]))
     pop = np.random.default_rng(8).uniform(0.0, 0.6, GRID.shape)
     hours = np.array([[3.0, 1.0], [-2.0, 4.0]])
     ids = np.array([4, 9, 13])
@@ -153,7 +154,7 @@ def test_route_profiles_of_stored_runs_equal_the_reuse_estimates():
     np.testing.assert_allclose(g["bin_end_m"].max().to_numpy(), lengths)
     assert (table.loc[table["route_id"] == "b", "dest_id"] == 9).all()
     # the profiles must be those the runs were flown on
-    other = build_profiles([lines[1], lines[0], lines[2]], np.full(3, 1.0), SMALL, CFG["profile"])
+    other = build_profiles([lines[1], lines[0], lines[2]], np.full(3, 1.0), SMALL, heights(CFG["profile"]))
     with pytest.raises(ValueError, match=r"path 0 \(route a\): profile duration"):
         rp.route_profiles(other, ["a", "b", "c"], ids, "1:1", lengths, run_path, cell, energy, ids, prof.duration,
                           K, np.full(3, 1.1), pop, GRID, seed=8, **model)
@@ -175,7 +176,7 @@ def test_profile_he_routes_stage(tmp_path):
 
     params = _params()
     lines = [np.array([HUB, (1600.0, 2500.0), (2500.0, 2500.0)]), np.array([HUB, (400.0, 1200.0)])]
-    prof = build_profiles(lines, np.full(2, CFG["demand"]["he"]["payload_kg"]), SMALL, CFG["profile"])
+    prof = build_profiles(lines, np.full(2, CFG["demand"]["he"]["payload_kg"]), SMALL, heights(CFG["profile"]))
     pop = np.random.default_rng(3).uniform(0.0, 0.6, GRID.shape)
     ids = np.array([2, 5])
     K = np.ceil(prof.duration * 2.0 - 1e-9).astype(int)
@@ -183,7 +184,7 @@ def test_profile_he_routes_stage(tmp_path):
     per_run = {k: np.concatenate([r[k] for r in runs]) for k in runs[0]}
     per_run["run_path"] = np.concatenate([np.full(K[i], i, dtype=np.int32) for i in range(2)])
     per_path = {"flight_id": ids, "weight": np.array([120.0, 40.0]), "duration_s": prof.duration,
-                "n_runs": K, "planform_m2": np.full(2, SMALL["planform_area_m2"]),
+                "n_runs": K, "planform_m2": np.full(2, SMALL.planform_area_m2),
                 "ua_type": np.zeros(2, dtype=np.int8)}
     res = chunk_from_runs(per_run, per_path, pop, GRID, CFG)
     store.write_chunk(res, tmp_path / "sim.zarr", GRID, extra={k: per_path[k] for k in ("ua_type", "planform_m2")},

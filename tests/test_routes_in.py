@@ -14,13 +14,15 @@ from uastpr.inputs.hubs import Hub
 from uastpr.inputs.routes_in import RouteError, read_routes, route_flight_id
 from uastpr.outputs import routes_io
 from uastpr.physics.grid import lonlat_transformer
+from uastpr.physics.ua import FlightHeights, UAType
 
 CRS = "EPSG:28992"
 EXTENT = (80500.0, 442000.0, 88500.0, 451000.0)
 HUBS = [Hub("south", 84500.0, 446500.0), Hub("north", 84000.0, 449500.0)]
 UA = ["small", "large"]
-PROFILE = {"hover_height_m": 50, "cruise_height_m": 120, "inbound_extra_height_m": 10}
-UA_SMALL = {"name": "small", "cruise_speed_ms": 12.0, "ascent_speed_ms": 5.0, "descent_speed_ms": 3.0}
+PROFILE = FlightHeights(hover_height_m=50, cruise_height_m=120, inbound_extra_height_m=10)
+UA_SMALL = UAType(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15.0, cruise_speed_ms=12.0,
+                  ascent_speed_ms=5.0, descent_speed_ms=3.0, frontal_area_m2=0.1, planform_area_m2=1.1)
 
 
 def _features(rows):

@@ -24,6 +24,7 @@ from pyproj import Transformer
 from uastpr.inputs import qgc_plan
 from uastpr.outputs import routes_io
 from uastpr.physics import profile
+from uastpr.settings import heights, ua_type
 from uastpr.stages.indicators import export_he_routes
 
 UA = [
@@ -33,6 +34,8 @@ UA = [
      "ascent_speed_ms": 10, "descent_speed_ms": 8, "frontal_area_m2": 0.4, "planform_area_m2": 3.9},
 ]
 PROFILE = {"hover_height_m": 50.0, "cruise_height_m": 120.0, "inbound_extra_height_m": 10.0}
+TYPED = [ua_type(u) for u in UA]
+HEIGHTS = heights(PROFILE)
 CFG = {"profile": PROFILE, "ua_types": UA, "demand": {"he": {"ua_type": "small"}},
        "intents": {"start_time_utc": "2027-01-04T09:00:00Z", "ground_height_wgs84_m": 43.0, "vertical_margin_m": 10.0,
                    "time_margin_s": 30.0},
@@ -61,7 +64,7 @@ def _paths(crs="EPSG:28992", lines=LINES):
 
 
 def _risk():
-    prof = profile.build_profiles(LINES, np.full(3, 0.5), UA[0], PROFILE)
+    prof = profile.build_profiles(LINES, np.full(3, 0.5), TYPED[0], HEIGHTS)
     rng = np.random.default_rng(1)
     cgrf = rng.uniform(1e-9, 1e-7, 3)
     t = pd.DataFrame({
@@ -108,15 +111,15 @@ def _validator():
 @pytest.mark.parametrize("inbound", [False, True])
 @pytest.mark.parametrize("line", range(len(LINES)))
 def test_leg_waypoints_lie_on_the_nominal_profile(line, inbound):
-    pl, ua = LINES[line], UA[0]
-    wp = profile.leg_waypoints(pl, ua, PROFILE, inbound=inbound)
-    h, va, vd, vc = PROFILE["hover_height_m"], ua["ascent_speed_ms"], ua["descent_speed_ms"], ua["cruise_speed_ms"]
+    pl, ua = LINES[line], TYPED[0]
+    wp = profile.leg_waypoints(pl, ua, HEIGHTS, inbound=inbound)
+    h, va, vd, vc = PROFILE["hover_height_m"], ua.ascent_speed_ms, ua.descent_speed_ms, ua.cruise_speed_ms
     length = float(np.sum(np.hypot(*np.diff(pl, axis=0).T)))
     t_out = h / va + length / vc + h / vd
     t0 = (t_out if inbound else 0.0) + h / va
     for xy, z, s in zip(wp["xy"], wp["z_m"], wp["arc_m"]):
         t = min(t0 + s / vc, t0 + length / vc - 1e-9)  # the end: just before the hover-descent starts
-        x, y, zr, *_ = profile.reference_state(pl, 0.5, ua, PROFILE, t)
+        x, y, zr, *_ = profile.reference_state(pl, 0.5, ua, HEIGHTS, t)
         assert np.hypot(x - xy[0], y - xy[1]) < 1e-6
         assert z == pytest.approx(zr, abs=1e-6)
     # every vertex in order, exactly; ends at the hover height; the profile is linear in between
@@ -125,7 +128,7 @@ def test_leg_waypoints_lie_on_the_nominal_profile(line, inbound):
     assert wp["z_m"][0] == wp["z_m"][-1] == h
     mids = (wp["arc_m"][:-1] + wp["arc_m"][1:]) / 2
     for s, za, zb, sa, sb in zip(mids, wp["z_m"][:-1], wp["z_m"][1:], wp["arc_m"][:-1], wp["arc_m"][1:]):
-        zr = profile.reference_state(pl, 0.5, ua, PROFILE, t0 + s / vc)[2]
+        zr = profile.reference_state(pl, 0.5, ua, HEIGHTS, t0 + s / vc)[2]
         assert zr == pytest.approx(za + (zb - za) * (s - sa) / (sb - sa), abs=1e-6)
     top = PROFILE["cruise_height_m"] + (PROFILE["inbound_extra_height_m"] if inbound else 0.0)
     if line == 2:
@@ -162,7 +165,7 @@ def test_waypoints_are_the_route_vertices_at_the_profile_heights(tmp_path, crs):
     routes = routes_io.route_table(paths, _risk(), "1:4")
     to_ll = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
     for (_, row), pl in zip(routes.iterrows(), LINES):
-        plans = routes_io.route_plans(np.asarray(row.geometry.coords), routes.crs, UA[0], PROFILE,
+        plans = routes_io.route_plans(np.asarray(row.geometry.coords), routes.crs, TYPED[0], HEIGHTS,
                                       max_spacing_m=None)
         assert list(plans) == ["outbound", "return"]
         for plan in plans.values():
@@ -172,7 +175,7 @@ def test_waypoints_are_the_route_vertices_at_the_profile_heights(tmp_path, crs):
             order = pl[::-1] if inbound else pl
             lon, lat = to_ll.transform(order[:, 0], order[:, 1])
             # the profile along the route as given (in its own CRS's metres, as the simulation flies it)
-            wp = profile.leg_waypoints(np.asarray(row.geometry.coords), UA[0], PROFILE, inbound=inbound)
+            wp = profile.leg_waypoints(np.asarray(row.geometry.coords), TYPED[0], HEIGHTS, inbound=inbound)
             # takeoff at the first vertex, a waypoint at every later point, land at the last vertex
             flown = leg[:-1]
             assert len(flown) == len(wp["z_m"])
@@ -197,11 +200,11 @@ def test_waypoint_heights_are_the_profile_at_that_point(exported):
     the points added between far-apart ones included."""
     plans = _plans(exported)
     to_xy = Transformer.from_crs("EPSG:4326", "EPSG:28992", always_xy=True)
-    ua, h = UA[0], PROFILE["hover_height_m"]
+    ua, h = TYPED[0], PROFILE["hover_height_m"]
     for name, pl in zip(["r1-4_d3", "r1-4_d7", "r1-4_d11"], LINES):
         line = shapely.LineString(pl)
         length = line.length
-        t_out = h / ua["ascent_speed_ms"] + length / ua["cruise_speed_ms"] + h / ua["descent_speed_ms"]
+        t_out = h / ua.ascent_speed_ms + length / ua.cruise_speed_ms + h / ua.descent_speed_ms
         t_start = {False: 0.0, True: t_out}
         for inbound, leg in ((False, "outbound"), (True, "return")):
             items = plans[f"{leg}/{name}"]["mission"]["items"]
@@ -211,9 +214,9 @@ def test_waypoint_heights_are_the_profile_at_that_point(exported):
                 if it["command"] == routes_io.MAV_CMD_NAV_WAYPOINT:
                     s = line.project(shapely.Point(x, y))
                     s = length - s if inbound else s
-                    t = t_start[inbound] + h / ua["ascent_speed_ms"] + min(s / ua["cruise_speed_ms"],
-                                                                           length / ua["cruise_speed_ms"] - 1e-9)
-                    zr = profile.reference_state(pl, 0.5, ua, PROFILE, t)[2]
+                    t = t_start[inbound] + h / ua.ascent_speed_ms + min(s / ua.cruise_speed_ms,
+                                                                           length / ua.cruise_speed_ms - 1e-9)
+                    zr = profile.reference_state(pl, 0.5, ua, HEIGHTS, t)[2]
                     assert it["params"][6] == pytest.approx(zr, abs=1e-3)
             alts = [it["params"][6] for it in items]
             if name != "r1-4_d11":
@@ -226,8 +229,8 @@ def test_far_apart_points_get_waypoints_between_them():
     """No two consecutive items more than 500 m apart (PX4's MIS_DIST_WPS, 900 m by default,
     refuses more); the profile's own points are all kept, in order, and the added ones lie on
     the straight 3D line between their neighbours."""
-    dense = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)["mission"]["items"]
-    sparse = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE, max_spacing_m=None)["mission"]["items"]
+    dense = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS)["mission"]["items"]
+    sparse = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS, max_spacing_m=None)["mission"]["items"]
     to_xy = Transformer.from_crs("EPSG:4326", "EPSG:28992", always_xy=True)
     xyz = lambda items: np.array([(*to_xy.transform(it["params"][5], it["params"][4]), it["params"][6])
                                   for it in items[1:-1]])  # the waypoints
@@ -247,22 +250,22 @@ def test_far_apart_points_get_waypoints_between_them():
 
 
 def test_outbound_only_plan(tmp_path):
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, leg="outbound")
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[1], HEIGHTS, leg="outbound")
     routes_io.validate_plan(plan)
     routes_io.check_route_plan(plan)
     cmds = [it["command"] for it in plan["mission"]["items"]]
     assert cmds[0] == 22 and cmds[-1] == 21 and cmds.count(21) == 1 and cmds.count(22) == 1
     assert max(it["params"][6] for it in plan["mission"]["items"]) == pytest.approx(120.0)
     assert plan["mission"]["cruiseSpeed"] == UA[1]["cruise_speed_ms"]
-    assert list(routes_io.route_plans(LINES[0], "EPSG:28992", UA[1], PROFILE, legs="outbound")) == ["outbound"]
+    assert list(routes_io.route_plans(LINES[0], "EPSG:28992", TYPED[1], HEIGHTS, legs="outbound")) == ["outbound"]
     with pytest.raises(ValueError, match="legs is 'both'"):
-        routes_io.route_plans(LINES[0], "EPSG:28992", UA[1], PROFILE, legs="both")
+        routes_io.route_plans(LINES[0], "EPSG:28992", TYPED[1], HEIGHTS, legs="both")
 
 
 def test_return_only_plan_is_homed_and_takes_off_at_the_destination():
     """A return-only mission (an operator route's legs = return) starts at the destination: its
     planned home and its takeoff are the line's last vertex, its landing the hub (the first)."""
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[1], PROFILE, leg="return")
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[1], HEIGHTS, leg="return")
     routes_io.validate_plan(plan)
     routes_io.check_route_plan(plan)
     to_ll = Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
@@ -280,8 +283,8 @@ def test_return_only_plan_is_homed_and_takes_off_at_the_destination():
 
 def _round_trip_in_one_file():
     """The old export: both legs in one mission, a second takeoff after the landing at the destination."""
-    out = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
-    back = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE, leg="return")
+    out = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS)
+    back = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS, leg="return")
     plan = copy.deepcopy(out)
     plan["mission"]["items"] += copy.deepcopy(back["mission"]["items"])
     for k, it in enumerate(plan["mission"]["items"], start=1):
@@ -292,7 +295,7 @@ def _round_trip_in_one_file():
 def test_px4_and_ardupilot_refuse_a_round_trip_in_one_mission():
     plan = _round_trip_in_one_file()
     routes_io.validate_plan(plan)  # QGroundControl loads it
-    n_out = len(routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)["mission"]["items"])
+    n_out = len(routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS)["mission"]["items"])
     assert routes_io.px4_mission_errors(plan) == [f"item {n_out + 1}: takeoff not first waypoint item"]
     (err,) = routes_io.ardupilot_copter_mission_errors(plan)
     assert err.startswith(f"item {n_out}: a landing with navigation items after it")
@@ -311,9 +314,9 @@ def test_px4_and_ardupilot_refuse_a_round_trip_in_one_mission():
 def test_px4_rules(case, expected):
     """Each rule of PX4's feasibility check, on a mission that breaks only it."""
     kw = {"max_spacing_m": None} if case == "gap" else {}
-    prof = {**PROFILE, "hover_height_m": 10.0} if case == "low takeoff" else PROFILE
+    prof = heights({**PROFILE, "hover_height_m": 10.0}) if case == "low takeoff" else HEIGHTS
     line = LINES[1] if case == "gap" else LINES[0]  # the straight 1,985 m one: 1.7 km of level cruise
-    plan = routes_io.route_plan(line, "EPSG:28992", UA[0], prof, **kw)
+    plan = routes_io.route_plan(line, "EPSG:28992", TYPED[0], prof, **kw)
     items = plan["mission"]["items"]
     if case == "far home":
         plan["mission"]["plannedHomePosition"][0] += 0.01  # 1.1 km north
@@ -325,7 +328,7 @@ def test_px4_rules(case, expected):
         plan["mission"]["plannedHomePosition"][2] = None
     errors = routes_io.px4_mission_errors(plan)
     assert any(expected in e for e in errors), errors
-    assert routes_io.px4_mission_errors(routes_io.route_plan(line, "EPSG:28992", UA[0], PROFILE)) == []
+    assert routes_io.px4_mission_errors(routes_io.route_plan(line, "EPSG:28992", TYPED[0], HEIGHTS)) == []
     if case == "gap":  # the check is off when the parameter is 0, as in PX4
         assert routes_io.px4_mission_errors(plan, {"MIS_DIST_WPS": 0}) == []
 
@@ -333,7 +336,7 @@ def test_px4_rules(case, expected):
 @pytest.mark.parametrize("req, drop, expected", [(1, 0, "takeoff waypoint required"), (2, -1, "landing waypoint"),
                                                  (4, -1, "both or neither"), (0, -1, None)])
 def test_px4_takeoff_land_requirement(req, drop, expected):
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS)
     del plan["mission"]["items"][drop]
     errors = routes_io.px4_mission_errors(plan, {"MIS_TKO_LAND_REQ": req})
     assert (errors == []) if expected is None else any(expected in e for e in errors), errors
@@ -344,7 +347,7 @@ def test_px4_takeoff_land_requirement(req, drop, expected):
     ("frame", "frame 1 not a location frame"), ("unsupported", "command 4501 not supported by Copter"),
 ])
 def test_ardupilot_copter_rules(case, expected):
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS)
     items = plan["mission"]["items"]
     if case == "no takeoff":
         del items[0]
@@ -363,9 +366,9 @@ def test_ardupilot_copter_rules(case, expected):
 def test_write_routes_refuses_a_mission_an_autopilot_would_refuse(tmp_path):
     """The export checks each plan against both autopilots' rules before anything is written."""
     routes = routes_io.route_table(_paths(), _risk(), "1:4")
-    plans = {rid: routes_io.route_plans(np.asarray(g.coords), routes.crs, UA[0], PROFILE)
+    plans = {rid: routes_io.route_plans(np.asarray(g.coords), routes.crs, TYPED[0], HEIGHTS)
              for rid, g in zip(routes["route_id"], routes.geometry)}
-    plans["r1-4_d7"]["outbound"] = routes_io.route_plan(LINES[1], "EPSG:28992", UA[0], PROFILE, max_spacing_m=None)
+    plans["r1-4_d7"]["outbound"] = routes_io.route_plan(LINES[1], "EPSG:28992", TYPED[0], HEIGHTS, max_spacing_m=None)
     with pytest.raises(ValueError, match=r"outbound/r1-4_d7.plan: an autopilot would refuse it: .*too far"):
         routes_io.write_routes(routes, plans, tmp_path / "routes.geojson", tmp_path / "plans")
     assert not (tmp_path / "plans").exists() and not (tmp_path / "routes.geojson").exists()
@@ -413,7 +416,7 @@ CORRUPTIONS = ["no fileType", "no geoFence", "no firmwareType", "no plannedHomeP
 
 @pytest.mark.parametrize("how", CORRUPTIONS)
 def test_a_corrupted_plan_fails_validation(how):
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS)
     routes_io.validate_plan(plan)
     with pytest.raises(ValueError, match="not a QGroundControl plan"):
         routes_io.validate_plan(_corrupt(plan, how), "bad.plan")
@@ -423,7 +426,7 @@ def test_a_corrupted_plan_fails_validation(how):
 @pytest.mark.parametrize("where", [0, 1, -1])
 def test_a_wrong_command_fails_the_route_check(where):
     """A valid QGC item with the wrong command (a waypoint for the takeoff, a loiter, a waypoint for the land)."""
-    plan = routes_io.route_plan(LINES[0], "EPSG:28992", UA[0], PROFILE)
+    plan = routes_io.route_plan(LINES[0], "EPSG:28992", TYPED[0], HEIGHTS)
     bad = copy.deepcopy(plan)
     bad["mission"]["items"][where]["command"] = 16 if where != 1 else 17
     routes_io.validate_plan(bad)  # still a QGC plan

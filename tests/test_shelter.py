@@ -32,7 +32,8 @@ from uastpr.physics.fatality import p_fatality
 from uastpr.physics.grid import Grid
 from uastpr.risk import store
 from uastpr.risk.estimator import nav_errors
-from uastpr.risk.simulate import ModelParams, p_crash
+from uastpr.risk.simulate import p_crash
+from uastpr.settings import heights, model_params, ua_types
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.inputs import rasterize_shelter
 from uastpr.stages.keys import BLOM_SIM_KEYS, HE_SIM_KEYS
@@ -116,9 +117,9 @@ def test_constant_passes_the_kernel_what_it_passed_before():
     pop = np.full(GRID.shape, 0.3)
     assert population_at_risk(pop, GRID, 0.9) is pop
     cfg = validate_config({"model": {"shelter": 0.9}})
-    assert ModelParams.from_config(cfg).shelter_probability == 0.9
+    assert model_params(cfg).shelter_probability == 0.9
     assert kernel_constant(0.9) == 0.9 and kernel_constant({"raster": "x.tif"}) == 0.0
-    assert ModelParams.from_config({**cfg, "model": {**cfg["model"], "shelter": {"raster": "x"}}}
+    assert model_params({**cfg, "model": {**cfg["model"], "shelter": {"raster": "x"}}}
                                    ).shelter_probability == 0.0
 
 
@@ -309,12 +310,12 @@ def test_the_kernel_sees_the_exposed_population(city):
     from uastpr.risk.simulate import simulate_chunk
 
     cfg = validate_config({"model": {"runs_per_flight": 200}})
-    params = ModelParams.from_config(cfg)
-    ua = cfg["ua_types"]
+    params = model_params(cfg)
+    ua = ua_types(cfg)
     prof = build_straight_profiles(HUB, np.array([1500.0, 700.0]), np.array([1200.0, 600.0]), np.array([0.5, 1.0]),
-                                   ua, cfg["profile"], np.array([0, 0]))
+                                   ua, heights(cfg["profile"]), np.array([0, 0]))
     pop = city[3]
-    args = (np.array([1, 2]), np.ones(2), np.full(2, ua[0]["frontal_area_m2"]), np.full(2, ua[0]["planform_area_m2"]))
+    args = (np.array([1, 2]), np.ones(2), np.full(2, ua[0].frontal_area_m2), np.full(2, ua[0].planform_area_m2))
     a = simulate_chunk(prof, *args, pop, GRID, params, 5, wind_u=np.zeros(2), wind_v=np.zeros(2))
     b = simulate_chunk(prof, *args, exposed_population(pop, np.full(GRID.shape, 0.9)), GRID,
                        dataclasses.replace(params, shelter_probability=0.0), 5, wind_u=np.zeros(2), wind_v=np.zeros(2))

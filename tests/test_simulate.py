@@ -18,15 +18,16 @@ from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_straight_profiles, reference_state
 from uastpr.risk.indicators import FlightSums
 from uastpr.risk.simulate import _WRAPPER_FIELDS, KernelModel, ModelParams, _kernel_model, crash_runs, simulate_chunk
+from uastpr.settings import heights, model_params, ua_types
 
 CFG = validate_config({})
-SMALL, LARGE = CFG["ua_types"]
+SMALL, LARGE = ua_types(CFG)
 GRID = Grid(0.0, 0.0, 4000.0, 4000.0, 5.0)
 HUB = (1000.0, 2000.0)
 
 
 def _params(**kw):
-    return dataclasses.replace(ModelParams.from_config(CFG), **kw)
+    return dataclasses.replace(model_params(CFG), **kw)
 
 
 def _flights(n, seed=3, radius=900.0):
@@ -39,9 +40,9 @@ def _flights(n, seed=3, radius=900.0):
 def _run(n=60, pop=None, params=None, threads=1, ids=None, sl=slice(None), wind=(0.0, 0.0), seed=11):
     x, y, payload = _flights(n)
     ua_idx = (payload > 1.0).astype(np.int64)
-    prof = build_straight_profiles(HUB, x[sl], y[sl], payload[sl], CFG["ua_types"], CFG["profile"], ua_idx[sl])
-    frontal = np.array([SMALL["frontal_area_m2"], LARGE["frontal_area_m2"]])[ua_idx[sl]]
-    planform = np.array([SMALL["planform_area_m2"], LARGE["planform_area_m2"]])[ua_idx[sl]]
+    prof = build_straight_profiles(HUB, x[sl], y[sl], payload[sl], ua_types(CFG), heights(CFG["profile"]), ua_idx[sl])
+    frontal = np.array([SMALL.frontal_area_m2, LARGE.frontal_area_m2])[ua_idx[sl]]
+    planform = np.array([SMALL.planform_area_m2, LARGE.planform_area_m2])[ua_idx[sl]]
     pop = np.full(GRID.shape, 0.25) if pop is None else pop
     ids = np.arange(n)[sl] if ids is None else ids
     m = prof.n_flights
@@ -78,20 +79,20 @@ def test_uniform_city_calm_no_noise_matches_hand_computation():
     rho = 0.004  # persons per m² (4000 per km²)
     pop = np.full(GRID.shape, rho * GRID.cell_area)
     dest = np.array([2600.0]), np.array([2000.0])
-    prof = build_straight_profiles(HUB, *dest, np.array([1.5]), LARGE, CFG["profile"])
-    res = simulate_chunk(prof, np.array([5]), np.ones(1), np.array([LARGE["frontal_area_m2"]]),
-                         np.array([LARGE["planform_area_m2"]]), pop, GRID, params, 4, wind_u=np.zeros(1),
+    prof = build_straight_profiles(HUB, *dest, np.array([1.5]), LARGE, heights(CFG["profile"]))
+    res = simulate_chunk(prof, np.array([5]), np.ones(1), np.array([LARGE.frontal_area_m2]),
+                         np.array([LARGE.planform_area_m2]), pop, GRID, params, 4, wind_u=np.zeros(1),
                          wind_v=np.zeros(1))
     # slow reference: the nominal state at uniform failure times, public descent and fatality APIs
     T = float(prof.duration[0])
     u = np.random.default_rng(0).uniform(0, T, 4000)
     poly = np.array([HUB, (dest[0][0], dest[1][0])])
-    st = np.array([reference_state(poly, 1.5, LARGE, CFG["profile"], t) for t in u])
-    imp = ballistic_impact(st[:, 2], st[:, 3:6], st[:, 6], 0.7, LARGE["frontal_area_m2"])
+    st = np.array([reference_state(poly, 1.5, LARGE, heights(CFG["profile"]), t) for t in u])
+    imp = ballistic_impact(st[:, 2], st[:, 3:6], st[:, 6], 0.7, LARGE.frontal_area_m2)
     pf = p_fatality(imp["energy_j"])
     p_crash = -np.expm1(-3.42e-4 * T / 3600)
-    expect = p_crash * LARGE["planform_area_m2"] * 0.1 * rho * pf.mean()
-    se = p_crash * LARGE["planform_area_m2"] * 0.1 * rho * pf.std() / np.sqrt(pf.size)
+    expect = p_crash * LARGE.planform_area_m2 * 0.1 * rho * pf.mean()
+    se = p_crash * LARGE.planform_area_m2 * 0.1 * rho * pf.std() / np.sqrt(pf.size)
     assert res.n_outside[0] == 0
     assert abs(res.cgrf[0] - expect) < 3 * np.hypot(se, np.sqrt(res.cgrf_var[0]))
     assert res.n_runs[0] == np.ceil(T)
@@ -99,8 +100,8 @@ def test_uniform_city_calm_no_noise_matches_hand_computation():
 
 def test_zero_noise_impacts_lie_on_the_track_plus_forward_throw():
     params = _params(nav_sigma_h_m=0.0, nav_sigma_v_m=0.0, vel_sigma_h_ms=0.0, vel_sigma_v_ms=0.0, cd_sd=0.0)
-    prof = build_straight_profiles(HUB, np.array([2500.0]), np.array([2000.0]), np.array([0.5]), SMALL, CFG["profile"])
-    runs = crash_runs(prof, 0, 1, SMALL["frontal_area_m2"], SMALL["planform_area_m2"], np.zeros(GRID.shape), GRID,
+    prof = build_straight_profiles(HUB, np.array([2500.0]), np.array([2000.0]), np.array([0.5]), SMALL, heights(CFG["profile"]))
+    runs = crash_runs(prof, 0, 1, SMALL.frontal_area_m2, SMALL.planform_area_m2, np.zeros(GRID.shape), GRID,
                       params, 9)
     assert np.allclose(runs["y_m"], 2000.0, atol=1e-9)              # on the ground track
     throw = runs["x_m"] - runs["x0_m"]
@@ -195,14 +196,14 @@ def test_runs_outside_the_raster_are_counted():
     res = _run(n=30, sl=slice(None))
     assert res.n_outside.sum() == 0
     x, y, payload = np.array([3990.0]), np.array([2000.0]), np.array([0.5])
-    prof = build_straight_profiles(HUB, x, y, payload, SMALL, CFG["profile"])
+    prof = build_straight_profiles(HUB, x, y, payload, SMALL, heights(CFG["profile"]))
     r = simulate_chunk(prof, np.array([1]), np.ones(1), np.array([0.1]), np.array([1.1]), np.ones(GRID.shape), GRID,
                        _params(), 2, wind_u=np.array([9.0]), wind_v=np.zeros(1))
     assert 0 < r.n_outside[0] < r.n_runs[0]
 
 
 def test_he_mode_draws_a_wind_hour_per_run():
-    prof = build_straight_profiles(HUB, np.array([2500.0]), np.array([2000.0]), np.array([1.0]), SMALL, CFG["profile"])
+    prof = build_straight_profiles(HUB, np.array([2500.0]), np.array([2000.0]), np.array([1.0]), SMALL, heights(CFG["profile"]))
     hours = np.array([[8.0, 0.0], [-8.0, 0.0]])
     runs = crash_runs(prof, 0, 1, 0.1, 1.1, np.zeros(GRID.shape), GRID, _params(), 5, wind_hours_uv=hours)
     share = (runs["wind_u_ms"] > 0).mean()
@@ -218,7 +219,7 @@ def test_estimates_from_stored_runs_equal_the_kernel():
 
     params = _params()
     x, y, payload = _flights(6)
-    prof = build_straight_profiles(HUB, x, y, np.full(6, 1.0), SMALL, CFG["profile"])
+    prof = build_straight_profiles(HUB, x, y, np.full(6, 1.0), SMALL, heights(CFG["profile"]))
     pop = np.random.default_rng(5).uniform(0, 0.5, GRID.shape)
     hours = np.array([[3.0, 1.0], [-2.0, 4.0], [0.0, 0.0]])
     w = np.arange(1.0, 7.0) * 100
@@ -339,7 +340,7 @@ def test_blocked_run_estimates_equal_all_runs_at_once():
 
     params = _params()
     x, y, _ = _flights(6)
-    prof = build_straight_profiles(HUB, x, y, np.full(6, 1.0), SMALL, CFG["profile"])
+    prof = build_straight_profiles(HUB, x, y, np.full(6, 1.0), SMALL, heights(CFG["profile"]))
     pop = np.random.default_rng(5).uniform(0, 0.5, GRID.shape)
     hours = np.array([[3.0, 1.0], [-2.0, 4.0], [0.0, 0.0]])
     w = np.arange(1.0, 7.0) * 100

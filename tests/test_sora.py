@@ -14,7 +14,9 @@ from scipy.stats import norm
 
 from uastpr.config import ConfigError, validate_config
 from uastpr.physics.grid import Grid
+from uastpr.physics.ua import FlightHeights, UAType
 from uastpr.risk.simulate import ModelParams
+from uastpr.settings import ua_types
 from uastpr.studies import sora
 
 #: The iGRC table of the issue, transcribed separately from uastpr.studies.sora.IGRC_TABLE.
@@ -201,10 +203,10 @@ def _params(**kw) -> ModelParams:
     return dataclasses.replace(p, **kw)
 
 
-SMALL = {"name": "small", "mass_kg": 2.7, "payload_max_kg": 1.0, "range_km": 15, "cruise_speed_ms": 12,
-         "ascent_speed_ms": 7.5, "descent_speed_ms": 6, "frontal_area_m2": 0.1, "planform_area_m2": 1.1,
-         "characteristic_dimension_m": 1.48, "max_speed_ms": 15}
-PROFILE = {"hover_height_m": 50.0, "cruise_height_m": 120.0, "inbound_extra_height_m": 10.0}
+SMALL = UAType(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12, ascent_speed_ms=7.5,
+               descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1, characteristic_dimension_m=1.48,
+               max_speed_ms=15)
+PROFILE = FlightHeights(hover_height_m=50.0, cruise_height_m=120.0, inbound_extra_height_m=10.0)
 
 
 def test_buffer_in_calm_wind_without_velocity_error_is_the_navigation_error_quantile():
@@ -248,16 +250,16 @@ def test_meets_target_three_ways():
 
 
 def test_ua_type_without_the_sora_keys_names_the_type_and_key():
-    heavy = {k: v for k, v in SMALL.items() if k != "max_speed_ms"} | {"name": "heavy"}
+    heavy = dataclasses.replace(SMALL, name="heavy", max_speed_ms=None)
     with pytest.raises(ValueError, match=r"UA type 'heavy': missing key 'max_speed_ms' \(m/s\)"):
         sora.ua_values(heavy)
     with pytest.raises(ValueError, match=r"'characteristic_dimension_m' must be a positive"):
-        sora.ua_values(SMALL | {"characteristic_dimension_m": 0})
+        sora.ua_values(dataclasses.replace(SMALL, characteristic_dimension_m=0))
 
 
 def test_config_refuses_a_ua_type_without_the_sora_keys():
     cfg = validate_config({})
-    assert [(u["characteristic_dimension_m"], u["max_speed_ms"]) for u in cfg["ua_types"]] == [(1.48, 15), (2.79, 20)]
+    assert [(u.characteristic_dimension_m, u.max_speed_ms) for u in ua_types(cfg)] == [(1.48, 15), (2.79, 20)]
     extra = copy.deepcopy(cfg["ua_types"][1])
     extra.update(name="heavy", mass_kg=9.0, payload_max_kg=5.0)
     del extra["characteristic_dimension_m"]

@@ -17,8 +17,8 @@ from uastpr.config import config_subset, validate_config
 from uastpr.io import read_json, write_raster
 from uastpr.physics.grid import Grid
 from uastpr.risk import store
-from uastpr.risk.reuse import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.risk.simulate import p_crash
+from uastpr.settings import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.indicators import reduce_he_variant
 from uastpr.stages.keys import HE_SIM_KEYS, REDUCE_KEYS

@@ -9,7 +9,7 @@ from uastpr.config import validate_config
 from uastpr.inputs.census import rasterize_population, read_census, residents_in_square, residents_within
 from uastpr.inputs.synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
 from uastpr.inputs.wind import ingest_knmi, read_knmi
-from uastpr.physics.grid import Grid
+from uastpr.settings import grid as settings_grid
 
 CFG = validate_config({})
 SC = CFG["scenario"]
@@ -24,7 +24,7 @@ def city(tmp_path_factory):
     path = tmp_path_factory.mktemp("city") / "city.gpkg"
     write_cbs_grid(gdf, path)
     g = read_census(path, "aantal_inwoners", source="cbs_grid")
-    grid = Grid.from_config(SC)
+    grid = settings_grid(SC)
     return gdf, rasterize_population(g, grid), grid
 
 

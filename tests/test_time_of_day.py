@@ -18,14 +18,15 @@ from uastpr.config import ConfigError, validate_config
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_straight_profiles
 from uastpr.planning.demand import draw_wind_hours, sample_blom_flights
-from uastpr.risk.simulate import ModelParams, simulate_chunk
+from uastpr.risk.simulate import simulate_chunk
+from uastpr.settings import heights, model_params, ua_types
 from uastpr.studies import time_of_day as tod
 
 REPO = Path(__file__).resolve().parents[1]
 CFG = validate_config({})
 GRID = Grid(0.0, 0.0, 4000.0, 4000.0, 20.0, "EPSG:28992")
 HUB = (2000.0, 2000.0)
-SMALL, LARGE = CFG["ua_types"]
+SMALL, LARGE = ua_types(CFG)
 PERIODS = {"night": list(range(0, 10)), "day": list(range(10, 24))}
 
 
@@ -40,17 +41,17 @@ def _wind_table(days: int = 4, start="2018-03-01") -> pd.DataFrame:
 
 def _flights(n=300, hour_weights=None, wind=None):
     pop = np.full(GRID.shape, 2.0)
-    return sample_blom_flights(pop, GRID, HUB, 1500.0, n, (0.1, 2.2), CFG["ua_types"],
+    return sample_blom_flights(pop, GRID, HUB, 1500.0, n, (0.1, 2.2), ua_types(CFG),
                                _wind_table() if wind is None else wind, None, 7, hour_weights=hour_weights)
 
 
 def _chunk(flights, pop, **kw):
     t = flights["ua_type"].to_numpy()
     prof = build_straight_profiles(HUB, flights["dest_x_m"].to_numpy(), flights["dest_y_m"].to_numpy(),
-                                   flights["payload_kg"].to_numpy(), CFG["ua_types"], CFG["profile"], t)
-    frontal = np.array([SMALL["frontal_area_m2"], LARGE["frontal_area_m2"]])[t]
-    planform = np.array([SMALL["planform_area_m2"], LARGE["planform_area_m2"]])[t]
-    params = ModelParams.from_config(CFG)
+                                   flights["payload_kg"].to_numpy(), ua_types(CFG), heights(CFG["profile"]), t)
+    frontal = np.array([SMALL.frontal_area_m2, LARGE.frontal_area_m2])[t]
+    planform = np.array([SMALL.planform_area_m2, LARGE.planform_area_m2])[t]
+    params = model_params(CFG)
     return simulate_chunk(prof, flights["flight_id"].to_numpy(), np.ones(len(flights)), frontal, planform, pop, GRID,
                           params, 11, wind_u=flights["wind_u120_ms"].to_numpy(),
                           wind_v=flights["wind_v120_ms"].to_numpy(), **kw), planform, params
@@ -180,9 +181,9 @@ def test_the_runs_wind_hours_made_again_are_the_kernels():
     from uastpr.risk.simulate import crash_runs
 
     hours = np.random.default_rng(9).normal(0, 5, (37, 2))
-    prof = build_straight_profiles(HUB, np.array([3100.0]), np.array([2500.0]), np.array([1.0]), SMALL, CFG["profile"])
-    params = ModelParams.from_config(CFG)
-    runs = crash_runs(prof, 0, 4242, SMALL["frontal_area_m2"], SMALL["planform_area_m2"], np.ones(GRID.shape), GRID,
+    prof = build_straight_profiles(HUB, np.array([3100.0]), np.array([2500.0]), np.array([1.0]), SMALL, heights(CFG["profile"]))
+    params = model_params(CFG)
+    runs = crash_runs(prof, 0, 4242, SMALL.frontal_area_m2, SMALL.planform_area_m2, np.ones(GRID.shape), GRID,
                       params, 11, wind_hours_uv=hours, n_runs=200, first_run=50)
     idx = tod.run_wind_hours(11, np.full(200, 4242), np.arange(50, 250), len(hours))
     np.testing.assert_array_equal(runs["wind_u_ms"].to_numpy(), hours[idx, 0] * params.wind_speed_factor)

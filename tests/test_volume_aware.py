@@ -23,6 +23,7 @@ from uastpr.planning import volume_plan as vp
 from uastpr.planning.paths_io import read_paths
 from uastpr.risk import store
 from uastpr.risk.indicators import cgr_threshold
+from uastpr.settings import estimator_model
 from uastpr.stages.indicators import reduce_he_variant
 from uastpr.stages.keys import HE_SIM_KEYS, REDUCE_KEYS
 from uastpr.stages.simulate import simulate_he_ratio
@@ -109,7 +110,7 @@ def _reduce(cfg, d, name, population, tag=""):
 
 def test_one_candidate_plan_with_the_ratios_keys_reproduces_it(case):
     d, cfg = case["dir"], case["cfg"]
-    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, cfg["model"])
+    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, estimator_model(cfg))
     paths = read_paths(case["inputs"]["paths"])
     gdf = plan_rows(paths, cands, dest, (cands.name == "1:0").astype(float), w, RATIOS, key_offset=0)
     gdf.to_file(d / "one.gpkg", layer="paths", driver="GPKG", engine="pyogrio")
@@ -127,7 +128,7 @@ def test_one_candidate_plan_with_the_ratios_keys_reproduces_it(case):
 
 def test_fresh_keys_draw_other_runs(case):
     d, cfg = case["dir"], case["cfg"]
-    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, cfg["model"])
+    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, estimator_model(cfg))
     paths = read_paths(case["inputs"]["paths"])
     gdf = plan_rows(paths, cands, dest, (cands.name == "1:0").astype(float), w, RATIOS, key_offset=10 ** 9)
     gdf.to_file(d / "fresh.gpkg", layer="paths", driver="GPKG", engine="pyogrio")
@@ -144,7 +145,7 @@ def test_fresh_keys_draw_other_runs(case):
 
 
 def test_two_rows_with_one_key_are_refused(case):
-    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, case["cfg"]["model"])
+    cands, w, dest, _ = vp.candidates_from_stores(dict(zip(RATIOS, case["stores"])), GRID, estimator_model(case["cfg"]))
     paths = read_paths(case["inputs"]["paths"])
     with pytest.raises(ValueError, match="share a flight id"):
         plan_rows(paths, cands, dest, np.full(cands.od.size, 0.5), w, RATIOS, key_offset=0)
@@ -235,7 +236,7 @@ def test_surrogate_ir_is_the_stores_ir_for_a_gliding_ua(tmp_path, case, estimato
     root = store.open_store(path)
     af = root["runs"]["run_area_factor"][:]
     assert np.mean(af != 1.0) > 0.5  # most runs glide, with their own crash area
-    cands, weight, dest, index = vp.candidates_from_stores({"0:1": str(path)}, GRID, cfg["model"])
+    cands, weight, dest, index = vp.candidates_from_stores({"0:1": str(path)}, GRID, estimator_model(cfg))
     w = root["weight"][:]
     surrogate = np.asarray(cands.ir.T @ w[index]).reshape(GRID.shape)
     np.testing.assert_allclose(surrogate, root["sum_ir"][:], rtol=1e-12, atol=1e-24)

@@ -27,6 +27,7 @@ from uastpr.planning import volume_plan as vp
 from uastpr.planning.plan import ratio_tag
 from uastpr.risk.indicators import cgr_threshold
 from uastpr.schema import merge_config
+from uastpr.settings import estimator_model
 
 RATIOS = ("0:1", "1:4", "1:1", "4:1", "1:0")
 
@@ -52,7 +53,7 @@ def main() -> None:
                                  yaml.safe_load(open(a.config)) if a.config else {}))
     hub = cfg["scenario"]["hub_xy"]
     t0 = time.perf_counter()
-    c, w = candidates(root, grid, cfg["model"])
+    c, w = candidates(root, grid, estimator_model(cfg))
     cells = vp.constrained_cells(pop, grid, hub, a.hub_zone_m)
     print(f"{c.od.size} candidates ({c.n_od} OD pairs), {c.ir.nnz} cell contributions, {cells.size} populated cells "
           f"outside {a.hub_zone_m:g} m of the hub; built in {time.perf_counter() - t0:.1f} s")

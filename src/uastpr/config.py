@@ -28,6 +28,7 @@ import jsonschema
 import yaml
 
 from . import config_files as cf
+from . import settings
 from .inputs import census_sources
 from .inputs.census_sources import SUPPLEMENT_SOURCES, census_source
 from .schema import SCHEMA_PATH, load_schema, merge_config  # noqa: F401 (the schema's home; re-exported for callers of config)
@@ -252,7 +253,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
                 errs.append(f"config key '{name}': {r} m reaches outside scenario.extent "
                             f"(the hub is {margin:g} m from its nearest edge)")
     census = cfg["census"]
-    source = census_source(census)
+    source = census_source(settings.census(census))
     if source.path is not None:
         if not census["path"]:
             errs.append(f"config key 'census.path': required for census.source '{census['source']}'")
@@ -273,9 +274,10 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         elif not sp.is_file():
             errs.append(f"config key 'census.supplement_path': file not found: {sp}")
         else:
+            column = census_sources.supplement_column(settings.census(census))
             errs += [e.replace("'census.path'", "'census.supplement_path'")
                      for e in cf.census_file_checks({**census, "layer": None, "column_key": "census.supplement_column",
-                                                   "column_checked": census_sources.supplement_column(census)}, sp)]
+                                                   "column_checked": column}, sp)]
     if census["source"] == "synthetic":
         g = census["synthetic"]["grid_cell_m"]
         for name, v in zip(("xmin", "ymin", "xmax", "ymax"), sc["extent"]):
@@ -722,7 +724,7 @@ def _check_experiment(cfg: dict, repo: Path, schema: dict) -> list[str]:
 def census_column(cfg: dict) -> str | None:
     """The population column to read for the configured census source
     (:func:`uastpr.inputs.census_sources.census_column`)."""
-    return census_sources.census_column(cfg["census"])
+    return census_sources.census_column(settings.census(cfg["census"]))
 
 
 def config_subset(cfg: dict, keys) -> dict:

@@ -128,12 +128,12 @@ def knmi_checks(path: Path) -> list[str]:
 
 def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
     """The operator's hubs (inside the extent) and route file (read and checked in full: it is small)."""
-    from .inputs.hubs import operation_hubs
+    from . import settings
     from .inputs.routes_in import RouteError, read_operation_routes
 
     op = cfg["operation"]
     try:
-        hubs = operation_hubs(cfg)
+        hubs = settings.hubs(cfg)
     except ValueError as exc:
         return [str(exc)]
     xmin, ymin, xmax, ymax = cfg["scenario"]["extent"]
@@ -154,12 +154,11 @@ def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
     sa = op["service_areas"]
     if sa["path"] is not None:
         from .inputs.routes_in import service_area_hubs
-        from .physics.grid import Grid
 
         if not (repo / sa["path"]).exists():
             return errs + [f"config key 'operation.service_areas.path': {repo / sa['path']} does not exist"]
         try:
-            service_area_hubs(repo / sa["path"], Grid.from_config(cfg["scenario"]), hubs, layer=sa["layer"],
+            service_area_hubs(repo / sa["path"], settings.grid(cfg["scenario"]), hubs, layer=sa["layer"],
                               hub_field=sa["hub_field"])
         except RouteError as exc:
             errs.append(f"config key 'operation.service_areas.path': {exc}")
@@ -168,7 +167,7 @@ def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
     if not (repo / rc["path"]).exists():
         return [f"config key 'operation.routes.path': {repo / rc['path']} does not exist"]
     try:
-        read_operation_routes(cfg, repo)
+        read_operation_routes(settings.route_source(cfg, repo))
     except RouteError as exc:
         return [f"config key 'operation.routes.path': {exc}"]
     return []

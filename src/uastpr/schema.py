@@ -1,8 +1,9 @@
 """The configuration schema, ``workflow/schemas/config.schema.yaml``: where it is and how it is read.
 
-Its own module so that a module which needs the schema's keys (:mod:`uastpr.risk.reuse` reads He
-Experiment III's parameters from it) need not import :mod:`uastpr.config`, which imports the
-experiment machinery in turn; nothing here imports the rest of the package.
+Its own module so that a module which needs the schema's keys (:mod:`uastpr.settings` reads He
+Experiment III's parameters and the UA types' block defaults from it) need not import
+:mod:`uastpr.config`, which imports the experiment machinery in turn; nothing here imports the
+rest of the package.
 """
 
 from __future__ import annotations

@@ -13,9 +13,9 @@ from uastpr.inputs.census_sources import input_files as census_input_files
 from uastpr.config import ConfigError, census_column, config_subset, snakemake_sources, validate_config
 from uastpr.names import param_text
 from uastpr.planning.plan import ratio_tag
-from uastpr.inputs.hubs import hubs_xy
 from uastpr.resources import job_mem_mb
-from uastpr.risk.reuse import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
+from uastpr import settings
+from uastpr.settings import HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED, hubs_xy
 from uastpr.stages.keys import BLOM_SIM_KEYS, HE_SIM_KEYS, OPERATION_KEYS, REDUCE_KEYS, ROUTE_KEYS
 
 try:
@@ -84,7 +84,7 @@ def census_input(wildcards):
     dasymetric source ``landcover``, and ``supplement`` (census.supplement_path) if set."""
     if config["census"]["source"] == "synthetic":
         return {"census": result("inputs/synthetic_census_100m.gpkg", wildcards.scenario)}
-    return {role: repo_path(p) for role, p in census_input_files(config["census"]).items()}
+    return {role: repo_path(p) for role, p in census_input_files(settings.census(config["census"])).items()}
 
 
 from uastpr.inputs import shelter as ushelter

@@ -6,7 +6,6 @@ job (:mod:`uastpr.config`, :mod:`uastpr.config_files`) and the rasterising
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 
@@ -43,36 +42,59 @@ SOURCES = {s.name: s for s in (
 SUPPLEMENT_SOURCES = tuple(name for name, s in SOURCES.items() if s.supplement)
 
 
-def census_source(census: Mapping) -> CensusSource:
-    """The :class:`CensusSource` of a (validated) ``census`` config section."""
-    return SOURCES[census["source"]]
+@dataclass(frozen=True)
+class Census:
+    """The ``census`` config section, typed (built by :func:`uastpr.settings.census`): the
+    source and its files (paths relative to the repository root), the population column, the
+    layer, the count that marks a secret area, the uniform density, the supersampling, the
+    raster's units, and the land-cover weights (class → weight) and minimum coverage of the
+    dasymetric source.  ``config/README.md`` describes each key."""
+
+    source: str
+    path: str | None
+    column: str | None
+    layer: str | None
+    secret_value: float
+    uniform_density_per_km2: float
+    supersample: int
+    supplement_path: str | None
+    supplement_column: str | None
+    raster_units: str
+    landcover_path: str | None
+    landcover_min_coverage: float
+    landcover_weights: tuple[tuple[int, float], ...]
 
 
-def census_column(census: Mapping) -> str | None:
+def census_source(census: Census) -> CensusSource:
+    """The :class:`CensusSource` of the census."""
+    return SOURCES[census.source]
+
+
+def census_column(census: Census) -> str | None:
     """The population column to read: ``census.column``, or the source's default."""
-    return census["column"] or census_source(census).default_column
+    return census.column or census_source(census).default_column
 
 
 #: The supplement census (``census.supplement_path``) is read as this source.
 SUPPLEMENT_READER = "cbs_polygons"
 
 
-def supplement_column(census: Mapping) -> str:
+def supplement_column(census: Census) -> str:
     """The population column of the supplement census: ``census.supplement_column``, or the
     default of the source it is read as (:data:`SUPPLEMENT_READER`)."""
-    return census["supplement_column"] or SOURCES[SUPPLEMENT_READER].default_column
+    return census.supplement_column or SOURCES[SUPPLEMENT_READER].default_column
 
 
-def input_files(census: Mapping) -> dict[str, str]:
+def input_files(census: Census) -> dict[str, str]:
     """The input files the source reads from the repository, by role (``census``, ``landcover``,
     ``supplement``), as the config gives them (relative to the repository root). The synthetic
     source's generated file is the workflow's, not listed here."""
     src = census_source(census)
     files = {}
     if src.path is not None:
-        files["census"] = census["path"]
+        files["census"] = census.path
     if src.landcover:
-        files["landcover"] = census["landcover_path"]
-    if src.supplement and census["supplement_path"]:
-        files["supplement"] = census["supplement_path"]
+        files["landcover"] = census.landcover_path
+    if src.supplement and census.supplement_path:
+        files["supplement"] = census.supplement_path
     return files

@@ -36,6 +36,7 @@ import hashlib
 import json
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import geopandas as gpd
@@ -45,7 +46,8 @@ import shapely
 
 from ..names import name_problem
 from ..physics.profile import LEGS
-from .hubs import Hub, operation_hubs
+from ..physics.ua import UAType
+from .hubs import Hub
 from .qgc_plan import MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, validate_plan
 
 #: The per-route attributes: name → (required, kind).
@@ -319,18 +321,34 @@ def _route_hub(name, first, hub_by_name: Mapping[str, Hub], snap_m: float, where
     return hub_by_name[near]
 
 
-def read_operation_routes(cfg: Mapping, repo) -> gpd.GeoDataFrame:
-    """The routes of ``cfg["operation"]["routes"]`` (path relative to ``repo``), checked against the
-    config: UA types, hubs, extent, the profile's hover height and each UA type's payload capacity."""
-    rc = cfg["operation"]["routes"]
-    path = Path(repo) / rc["path"]
-    ua = {u["name"]: u for u in cfg["ua_types"]}
-    routes = read_routes(path, cfg["scenario"]["crs"], hubs=operation_hubs(cfg), ua_names=list(ua),
-                         extent=cfg["scenario"]["extent"], layer=rc["layer"], default_ua_type=rc["ua_type"],
-                         default_payload_kg=rc["payload_kg"], hub_snap_m=rc["hub_snap_m"],
-                         min_cruise_height_m=cfg["profile"]["hover_height_m"])
+@dataclass(frozen=True)
+class RouteSource:
+    """The operator's route file (``operation.routes``) and what its routes are checked against
+    (built by :func:`uastpr.settings.route_source`): the hubs, the UA types, the analysis CRS and
+    extent, and the lowest cruise height a route may ask (the profile's hover height)."""
+
+    path: Path
+    layer: str | None
+    crs: str
+    extent: tuple[float, float, float, float]
+    hubs: tuple[Hub, ...]
+    ua_types: tuple[UAType, ...]
+    default_ua_type: str | None
+    default_payload_kg: float
+    hub_snap_m: float
+    min_cruise_height_m: float
+
+
+def read_operation_routes(source: RouteSource) -> gpd.GeoDataFrame:
+    """The routes of ``source``, checked against it: UA types, hubs, extent, the hover height
+    and each UA type's payload capacity."""
+    ua = {u.name: u for u in source.ua_types}
+    routes = read_routes(source.path, source.crs, hubs=source.hubs, ua_names=list(ua), extent=source.extent,
+                         layer=source.layer, default_ua_type=source.default_ua_type,
+                         default_payload_kg=source.default_payload_kg, hub_snap_m=source.hub_snap_m,
+                         min_cruise_height_m=source.min_cruise_height_m)
     for row in routes.itertuples(index=False):
-        cap = ua[row.ua_type]["payload_max_kg"]
+        cap = ua[row.ua_type].payload_max_kg
         if row.payload_kg > cap:
             raise RouteError(f"{row.source}: route '{row.route}': field 'payload_kg' is {row.payload_kg:g} kg, above "
                              f"the payload capacity of UA type '{row.ua_type}' ({cap:g} kg)")

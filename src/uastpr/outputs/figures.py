@@ -133,24 +133,25 @@ def wind_rose(table, path, *, label: str, speed_bins=(0, 4, 8, 12, 16, np.inf)) 
     _save(fig, path)
 
 
-def flight_profiles(ua_types, profile_cfg, path, *, label: str, distance_m: float = 2000.0):
+def flight_profiles(ua_types, heights, path, *, label: str, distance_m: float = 2000.0):
     """Nominal round-trip profile to a destination ``distance_m`` away, per UA type at its
-    payload capacity (Blom 2021 Fig 4): altitude against distance from the hub, outbound and back."""
+    payload capacity (Blom 2021 Fig 4): altitude against distance from the hub, outbound and back.
+    ``ua_types``: :class:`uastpr.physics.ua.UAType`; ``heights``: the profile's heights."""
     from ..physics.profile import PHASES, build_straight_profiles
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for k, ua in enumerate(ua_types):
         prof = build_straight_profiles((0.0, 0.0), np.array([distance_m]), np.array([0.0]),
-                                       np.array([ua["payload_max_kg"]]), ua, profile_cfg)
+                                       np.array([ua.payload_max_kg]), ua, heights)
         T, t_dest = float(prof.duration[0]), float(prof.t_dest[0])
         t = np.linspace(0.0, T, 2000)
         s = np.array([prof.state_at(0, ti) for ti in t])
         out = t <= t_dest
         ax = axes[0]
         ax.plot(s[out, 0], s[out, 2], color=f"C{k}",
-                label=f"{ua['name']} UA, outbound ({ua['mass_kg'] + ua['payload_max_kg']:g} kg)")
-        ax.plot(s[~out, 0], s[~out, 2], color=f"C{k}", ls="--", label=f"{ua['name']} UA, return ({ua['mass_kg']:g} kg)")
-        axes[1].plot(t, s[:, 2], color=f"C{k}", label=f"{ua['name']} UA: T = {T:.0f} s")
+                label=f"{ua.name} UA, outbound ({ua.mass_kg + ua.payload_max_kg:g} kg)")
+        ax.plot(s[~out, 0], s[~out, 2], color=f"C{k}", ls="--", label=f"{ua.name} UA, return ({ua.mass_kg:g} kg)")
+        axes[1].plot(t, s[:, 2], color=f"C{k}", label=f"{ua.name} UA: T = {T:.0f} s")
         if k == 0:
             for a in prof.t0[prof.seg_start[0]:prof.seg_end[0]]:
                 if a <= t_dest:

@@ -28,14 +28,17 @@ the past of a given time.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
 
 from ..physics.grid import lonlat_transformer
 from ..physics.profile import build_profiles, one_leg
+from ..physics.ua import FlightHeights, UAType
 
 #: The F3548 API version whose types are used.
 F3548_API = "ASTM F3548-21 USS-USS API 1.0.0 (uas-standards)"
@@ -75,7 +78,7 @@ def _outline(a_xy, b_xy, half_width_m: float, tr) -> list[dict]:
     return pts
 
 
-def operational_intent(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, leg: str = "round_trip",
+def operational_intent(line_xy: np.ndarray, crs, ua: UAType, heights: FlightHeights, *, leg: str = "round_trip",
                        start_time: dt.datetime, ground_wgs84_m: float, half_width_m: float,
                        vertical_margin_m: float, time_margin_s: float):
     """The ``OperationalIntentDetails`` of one delivery along ``line_xy`` (n, 2; hub first, in
@@ -89,7 +92,7 @@ def operational_intent(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mappi
     if half_width_m <= 0 or vertical_margin_m < 0 or time_margin_s < 0:
         raise ValueError(f"half-width must be > 0 m and the margins >= 0 (got {half_width_m} m, "
                          f"{vertical_margin_m} m, {time_margin_s} s)")
-    full = build_profiles([np.asarray(line_xy, dtype=float)], np.zeros(1), ua, profile_cfg)
+    full = build_profiles([np.asarray(line_xy, dtype=float)], np.zeros(1), ua, heights)
     if leg == "return":
         start_time = start_time + dt.timedelta(seconds=float(full.t_dest[0]))
     prof = one_leg(full, leg)
@@ -206,15 +209,25 @@ def write_intents(intents: Mapping[str, Mapping[str, Mapping]], intents_dir, now
     write_leg_files(intents_dir, files())
 
 
-def route_intents(table, cfg: Mapping, ua_by_name: Mapping, profile_of, legs_of) -> dict:
+@dataclass(frozen=True)
+class IntentSettings:
+    """How the operational intents are drawn (``intents``, built by
+    :func:`uastpr.settings.intent_settings`): the first delivery's start (an aware datetime),
+    the ground's WGS 84 ellipsoidal height (m), the volumes' lateral half-width (m: SORA's flight
+    geography) and their vertical (m) and time (s) margins."""
+
+    start_time: dt.datetime
+    ground_wgs84_m: float
+    half_width_m: float
+    vertical_margin_m: float
+    time_margin_s: float
+
+
+def route_intents(table, settings: IntentSettings, ua_by_name: Mapping, heights_of, legs_of) -> dict:
     """``route_id`` → leg → intent of every route of a route table (``route_id``, ``ua_type``,
-    LineStrings in its CRS): ``profile_of(row)`` the route's profile config, ``legs_of(row)`` the
-    legs it flies (mission legs of :data:`uastpr.outputs.routes_io.LEGS_FLOWN`); ``cfg`` has ``intents``
-    and ``sora.flight_geography_half_width_m``."""
-    ic = cfg["intents"]
-    kw = {"start_time": parse_start_time(ic["start_time_utc"]), "ground_wgs84_m": float(ic["ground_height_wgs84_m"]),
-          "half_width_m": float(cfg["sora"]["flight_geography_half_width_m"]),
-          "vertical_margin_m": float(ic["vertical_margin_m"]), "time_margin_s": float(ic["time_margin_s"])}
+    LineStrings in its CRS): ``heights_of(row)`` the route's flight heights, ``legs_of(row)`` the
+    legs it flies (mission legs of :data:`uastpr.outputs.routes_io.LEGS_FLOWN`)."""
+    kw = dataclasses.asdict(settings)
     return {row.route_id: {leg: operational_intent(np.asarray(geom.coords)[:, :2], table.crs, ua_by_name[row.ua_type],
-                                                   profile_of(row), leg=leg, **kw) for leg in legs_of(row)}
+                                                   heights_of(row), leg=leg, **kw) for leg in legs_of(row)}
             for row, geom in zip(table.itertuples(index=False), table.geometry)}

@@ -58,6 +58,7 @@ from ..inputs.qgc_plan import (
 )
 from ..physics.grid import lonlat_transformer
 from ..physics.profile import leg_waypoints
+from ..physics.ua import FlightHeights, UAType
 from ..planning.plan import ratio_tag
 
 #: The legs of a delivery, each one mission: hub to destination, destination to hub.
@@ -284,7 +285,7 @@ def _densify(xy: np.ndarray, z: np.ndarray, max_spacing_m: float | None) -> tupl
     return np.concatenate(out_xy), np.concatenate(out_z)
 
 
-def route_plan(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, leg: str = "outbound",
+def route_plan(line_xy: np.ndarray, crs, ua: UAType, heights: FlightHeights, *, leg: str = "outbound",
                max_spacing_m: float | None = MAX_WAYPOINT_SPACING_M,
                firmware_type: int = MAV_AUTOPILOT_PX4, vehicle_type: int = MAV_TYPE_QUADROTOR,
                home_amsl_m: float = 0.0) -> dict:
@@ -302,15 +303,15 @@ def route_plan(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, l
     if leg not in MISSION_LEGS:
         raise ValueError(f"leg is {leg!r}; expected one of {list(MISSION_LEGS)}")
     tr = lonlat_transformer(crs)
-    hover = float(profile_cfg["hover_height_m"])
-    wp = leg_waypoints(line_xy, ua, profile_cfg, inbound=leg == "return")
+    hover = float(heights.hover_height_m)
+    wp = leg_waypoints(line_xy, ua, heights, inbound=leg == "return")
     xy, z = _densify(wp["xy"], wp["z_m"], max_spacing_m)
     lon, lat = tr.transform(xy[:, 0], xy[:, 1])
     items = [_item(MAV_CMD_NAV_TAKEOFF, float(lat[0]), float(lon[0]), hover, 1)]
     for k in range(1, len(lat)):
         items.append(_item(MAV_CMD_NAV_WAYPOINT, float(lat[k]), float(lon[k]), float(z[k]), len(items) + 1))
     items.append(_item(MAV_CMD_NAV_LAND, float(lat[-1]), float(lon[-1]), 0.0, len(items) + 1))
-    speed = float(ua["cruise_speed_ms"])
+    speed = float(ua.cruise_speed_ms)
     return {
         "fileType": "Plan",
         "version": 1,
@@ -330,13 +331,13 @@ def route_plan(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, l
     }
 
 
-def route_plans(line_xy: np.ndarray, crs, ua: Mapping, profile_cfg: Mapping, *, legs: str = "round_trip",
+def route_plans(line_xy: np.ndarray, crs, ua: UAType, heights: FlightHeights, *, legs: str = "round_trip",
                 **kwargs) -> dict[str, dict]:
     """The missions of a route that flies ``legs`` (``round_trip``, ``outbound``, ``return``):
     mission leg → :func:`route_plan`; one delivery as the crash simulation flies it."""
     if legs not in LEGS_FLOWN:
         raise ValueError(f"legs is {legs!r}; expected one of {list(LEGS_FLOWN)}")
-    return {leg: route_plan(line_xy, crs, ua, profile_cfg, leg=leg, **kwargs) for leg in LEGS_FLOWN[legs]}
+    return {leg: route_plan(line_xy, crs, ua, heights, leg=leg, **kwargs) for leg in LEGS_FLOWN[legs]}
 
 
 def check_route_plan(plan: dict, name: str = "plan") -> None:

@@ -175,13 +175,6 @@ class Grid:
                     f"extent {name}={getattr(self, name)} is not a multiple of the cell size {self.cell} m"
                 )
 
-    @classmethod
-    def from_config(cls, scenario: dict) -> Grid:
-        """The grid of a validated config's ``scenario`` (its ``extent`` resolved, ``crs`` optional)."""
-        xmin, ymin, xmax, ymax = scenario["extent"]
-        crs = normalize_crs(scenario.get("crs") or DEFAULT_CRS)
-        return cls(float(xmin), float(ymin), float(xmax), float(ymax), float(scenario["cell_size_m"]), crs)
-
     def with_cell(self, cell: float) -> Grid:
         """The same extent and CRS with another cell size."""
         return Grid(self.xmin, self.ymin, self.xmax, self.ymax, float(cell), self.crs)

@@ -35,13 +35,14 @@ binary search; :func:`reference_state` is an independent slow evaluation for tes
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numba import prange
 
 from .._numba import jit, njit
+from .ua import FlightHeights, UAType
 
 #: Pieces of path shorter than this (m) are dropped: they would last < 1e-10 s.
 _EPS_M = 1e-9
@@ -263,22 +264,21 @@ def _state_at(t0, p0, v, mass, s0, s1, t):
 # ----------------------------------------------------------------------------- public
 
 
-def _check_profile_cfg(profile_cfg: Mapping) -> tuple[float, float, float]:
-    missing = [key for key in _PROFILE_KEYS if key not in profile_cfg]
-    if missing:
-        raise ValueError(f"profile_cfg lacks {missing} (needs {list(_PROFILE_KEYS)})")
-    h_hover, h_cruise, extra = (float(profile_cfg[key]) for key in _PROFILE_KEYS)
+def _check_heights(heights: FlightHeights) -> tuple[float, float, float]:
+    if not isinstance(heights, FlightHeights):
+        raise TypeError(f"heights must be a FlightHeights, got {type(heights).__name__}")
+    h_hover, h_cruise, extra = (float(getattr(heights, key)) for key in _PROFILE_KEYS)
     if not (0.0 <= h_hover <= h_cruise and extra >= 0.0 and math.isfinite(h_cruise + extra)):
         raise ValueError(
-            "profile_cfg needs 0 <= hover_height_m <= cruise_height_m and "
-            f"inbound_extra_height_m >= 0 (m), got {dict(profile_cfg)}"
+            "heights need 0 <= hover_height_m <= cruise_height_m and "
+            f"inbound_extra_height_m >= 0 (m), got {heights}"
         )
     return h_hover, h_cruise, h_cruise + extra
 
 
 def _per_flight_ua(ua_params, ua_type, n: int) -> dict[str, np.ndarray]:
-    """Per-flight arrays of the UA keys from one UA dict or a list of them and ``ua_type``."""
-    if isinstance(ua_params, Mapping):
+    """Per-flight arrays of the UA fields from one :class:`UAType` or a list of them and ``ua_type``."""
+    if isinstance(ua_params, UAType):
         types = [ua_params]
         index = np.zeros(n, dtype=np.int64)
     else:
@@ -296,19 +296,16 @@ def _per_flight_ua(ua_params, ua_type, n: int) -> dict[str, np.ndarray]:
                 )
     table = {}
     for key in _UA_KEYS:
-        try:
-            values = np.array([float(t[key]) for t in types])
-        except KeyError as err:
-            raise ValueError(f"ua_params entry lacks {err.args[0]!r} (needs {list(_UA_KEYS)})") from None
+        values = np.array([float(getattr(t, key)) for t in types])
         if not np.all(np.isfinite(values) & (values > 0)):
             raise ValueError(f"ua_params {key} must be finite and > 0, got {values.tolist()}")
         table[key] = values[index]
     return table
 
 
-def _build(px, py, vstart, payloads, ua_params, profile_cfg, ua_type) -> Profiles:
+def _build(px, py, vstart, payloads, ua_params, heights, ua_type) -> Profiles:
     n = vstart.size - 1
-    h_hover, h_out, h_in = _check_profile_cfg(profile_cfg)
+    h_hover, h_out, h_in = _check_heights(heights)
     payloads = np.asarray(payloads, dtype=np.float64)
     if payloads.shape != (n,) or not np.all(np.isfinite(payloads) & (payloads >= 0)):
         raise ValueError(f"payloads must be {n} finite values >= 0 kg")
@@ -337,18 +334,17 @@ def _build(px, py, vstart, payloads, ua_params, profile_cfg, ua_type) -> Profile
 def build_profiles(
     polylines: Sequence[np.ndarray],
     payloads: np.ndarray,
-    ua_params: Mapping | Sequence[Mapping],
-    profile_cfg: Mapping,
+    ua_params: UAType | Sequence[UAType],
+    heights: FlightHeights,
     ua_type: np.ndarray | None = None,
 ) -> Profiles:
     """Nominal round-trip profiles of flights along horizontal polylines.
 
     ``polylines[i]`` is an (n_i, 2) array (n_i >= 2) of x, y (m) from the hub to the
     destination; the inbound leg flies it in reverse.  ``payloads`` (kg) per flight.
-    ``ua_params`` is one UA-type dict (``mass_kg``, ``cruise_speed_ms``,
-    ``ascent_speed_ms``, ``descent_speed_ms``) for every flight, or a list of them with
-    ``ua_type`` giving each flight's index.  ``profile_cfg``: ``hover_height_m``,
-    ``cruise_height_m``, ``inbound_extra_height_m``.
+    ``ua_params`` is one UA type (its ``mass_kg``, ``cruise_speed_ms``, ``ascent_speed_ms``,
+    ``descent_speed_ms``) for every flight, or a list of them with ``ua_type`` giving each
+    flight's index; ``heights`` the profile's hover and cruise heights.
     """
     arrays = [np.asarray(pl, dtype=np.float64) for pl in polylines]
     for i, pl in enumerate(arrays):
@@ -358,7 +354,7 @@ def build_profiles(
     np.cumsum([pl.shape[0] for pl in arrays], out=vstart[1:])
     xy = np.concatenate(arrays) if arrays else np.empty((0, 2))
     return _build(np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), vstart,
-                  payloads, ua_params, profile_cfg, ua_type)
+                  payloads, ua_params, heights, ua_type)
 
 
 #: The legs a route may fly (``operation.routes``): the delivery round trip, or one of its legs.
@@ -401,8 +397,8 @@ def build_straight_profiles(
     dest_x: np.ndarray,
     dest_y: np.ndarray,
     payloads: np.ndarray,
-    ua_params: Mapping | Sequence[Mapping],
-    profile_cfg: Mapping,
+    ua_params: UAType | Sequence[UAType],
+    heights: FlightHeights,
     ua_type: np.ndarray | None = None,
 ) -> Profiles:
     """:func:`build_profiles` for straight hub → destination paths, without Python loops.
@@ -427,29 +423,29 @@ def build_straight_profiles(
     px[:, 0], px[:, 1] = hx, dest_x
     py[:, 0], py[:, 1] = hy, dest_y
     vstart = np.arange(0, 2 * n + 1, 2, dtype=np.int64)
-    return _build(px.ravel(), py.ravel(), vstart, payloads, ua_params, profile_cfg, ua_type)
+    return _build(px.ravel(), py.ravel(), vstart, payloads, ua_params, heights, ua_type)
 
 
 # ----------------------------------------------------------------------------- reference
 
 
 def reference_state(
-    polyline: np.ndarray, payload: float, ua: Mapping, profile_cfg: Mapping, t: float
+    polyline: np.ndarray, payload: float, ua: UAType, heights: FlightHeights, t: float
 ) -> tuple[float, ...]:
     """Slow, phase-by-phase evaluation of one flight's ``(x, y, z, vx, vy, vz, mass)`` at ``t``.
 
     Written independently of the segment kernels (closed forms per phase) to test them.
     At a phase boundary the later phase applies, as in :func:`_state_at`.
     """
-    h_hover, h_out, h_in = _check_profile_cfg(profile_cfg)
-    vc, va, vd = (float(ua[key]) for key in _UA_KEYS[1:])
+    h_hover, h_out, h_in = _check_heights(heights)
+    vc, va, vd = (float(getattr(ua, key)) for key in _UA_KEYS[1:])
     pts = np.asarray(polyline, dtype=float)
     length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
     leg_time = h_hover / va + length / vc + h_hover / vd
     if t < leg_time:
-        leg_pts, h_cruise, m, tau = pts, h_out, float(ua["mass_kg"]) + payload, t
+        leg_pts, h_cruise, m, tau = pts, h_out, float(ua.mass_kg) + payload, t
     else:
-        leg_pts, h_cruise, m, tau = pts[::-1], h_in, float(ua["mass_kg"]), t - leg_time
+        leg_pts, h_cruise, m, tau = pts[::-1], h_in, float(ua.mass_kg), t - leg_time
 
     # Climb height: full if climb and descent distances fit in the leg, else where they meet.
     climb = min(h_cruise - h_hover, length / (vc * (1 / va + 1 / vd)))
@@ -483,7 +479,7 @@ def reference_state(
 
 
 def leg_waypoints(
-    polyline: np.ndarray, ua: Mapping, profile_cfg: Mapping, inbound: bool = False
+    polyline: np.ndarray, ua: UAType, heights: FlightHeights, inbound: bool = False
 ) -> dict[str, np.ndarray]:
     """The points where one leg's nominal profile changes: its vertices and phase changes.
 
@@ -497,9 +493,9 @@ def leg_waypoints(
     ``arc_m`` (m,) distance along the leg, ``vertex`` (m,) bool, True at a polyline vertex,
     False at the top of climb or the start of descent where those fall between vertices.
     """
-    h_hover, h_out, h_in = _check_profile_cfg(profile_cfg)
+    h_hover, h_out, h_in = _check_heights(heights)
     h_cruise = h_in if inbound else h_out
-    vc, va, vd = (float(ua[key]) for key in _UA_KEYS[1:])
+    vc, va, vd = (float(getattr(ua, key)) for key in _UA_KEYS[1:])
     pts = np.asarray(polyline, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
         raise ValueError("polyline must be a finite (n >= 2, 2) array of x, y in m")

@@ -29,6 +29,7 @@ import pandas as pd
 from ..inputs import census
 from ..physics import rng
 from ..physics.grid import Grid, hubs_array, nearest_hub
+from ..physics.ua import UAType
 
 log = logging.getLogger(__name__)
 
@@ -134,39 +135,20 @@ def _check_n_flights(n_flights) -> int:
     return int(n_flights)
 
 
-def _check_ua_types(ua_types: Sequence[Mapping]) -> list[dict]:
+def _check_ua_types(ua_types: Sequence[UAType]) -> list[UAType]:
     if len(ua_types) == 0:
         raise ValueError("ua_types is empty")
-    types = []
-    for i, t in enumerate(ua_types):
-        missing = [key for key in _UA_KEYS if key not in t]
-        if missing:
-            raise ValueError(f"ua_types[{i}] lacks {missing}")
+    types = list(ua_types)
+    for i, t in enumerate(types):
+        if not isinstance(t, UAType):
+            raise TypeError(f"ua_types[{i}] must be a UAType (uastpr.settings.ua_type), got {type(t).__name__}")
         for key in _UA_KEYS[1:]:
-            if not (float(t[key]) > 0 and math.isfinite(float(t[key]))):
-                raise ValueError(f"ua_types[{i}].{key} must be finite and > 0, got {t[key]}")
-        types.append(dict(t))
-    names = [str(t["name"]) for t in types]
+            if not (float(getattr(t, key)) > 0 and math.isfinite(float(getattr(t, key)))):
+                raise ValueError(f"ua_types[{i}].{key} must be finite and > 0, got {getattr(t, key)}")
+    names = [t.name for t in types]
     if len(set(names)) != len(names):
         raise ValueError(f"ua_types names must be unique, got {names}")
     return types
-
-
-def ua_type(ua_types: Sequence[Mapping], name: str) -> tuple[int, dict]:
-    """The index in ``ua_types`` and the entry of the UA type called ``name`` (an unknown name is
-    an error naming the types there are)."""
-    names = [u["name"] for u in ua_types]
-    if name not in names:
-        raise ValueError(f"UA type '{name}' is not one of ua_types {names}")
-    k = names.index(name)
-    return k, ua_types[k]
-
-
-def he_ua_type(cfg: Mapping) -> tuple[int, dict]:
-    """The UA type every He OD flight flies (``demand.he.ua_type``): its index in
-    ``cfg["ua_types"]`` and its entry. The one place that decides it, for the ratio and
-    sensitivity simulations, the volume-aware plans, the route profiles and SORA."""
-    return ua_type(cfg["ua_types"], cfg["demand"]["he"]["ua_type"])
 
 
 def eligible_hours(wind_table: pd.DataFrame, cutoff: float | None) -> np.ndarray:
@@ -188,7 +170,7 @@ def eligible_hours(wind_table: pd.DataFrame, cutoff: float | None) -> np.ndarray
 
 
 def choose_ua_type(
-    payload_kg: np.ndarray, path_length_m: np.ndarray, ua_types: Sequence[Mapping]
+    payload_kg: np.ndarray, path_length_m: np.ndarray, ua_types: Sequence[UAType]
 ) -> np.ndarray:
     """Index into ``ua_types`` of the lightest type that carries ``payload_kg`` over a round
     trip of ``path_length_m`` (``payload_max_kg >= payload`` and ``1000 range_km >= length``);
@@ -197,9 +179,9 @@ def choose_ua_type(
     payload_kg = np.asarray(payload_kg, dtype=np.float64)
     path_length_m = np.asarray(path_length_m, dtype=np.float64)
     choice = np.full(payload_kg.shape, -1, dtype=np.int8)
-    for j in sorted(range(len(types)), key=lambda j: float(types[j]["mass_kg"]), reverse=True):
-        fits = (payload_kg <= float(types[j]["payload_max_kg"])) & (
-            path_length_m <= 1000.0 * float(types[j]["range_km"])
+    for j in sorted(range(len(types)), key=lambda j: float(types[j].mass_kg), reverse=True):
+        fits = (payload_kg <= float(types[j].payload_max_kg)) & (
+            path_length_m <= 1000.0 * float(types[j].range_km)
         )
         choice[fits] = j  # lighter types overwrite heavier ones
     return choice
@@ -230,7 +212,7 @@ def sample_blom_flights(
     radius_m: float,
     n_flights: int,
     payload_range_kg: tuple[float, float],
-    ua_types: Sequence[Mapping],
+    ua_types: Sequence[UAType],
     wind_table: pd.DataFrame,
     cutoff: float | None,
     seed: int,
@@ -269,7 +251,7 @@ def sample_blom_flights(
     if not (0.0 <= a <= b and math.isfinite(b)):
         raise ValueError(f"payload_range_kg must be (a, b) kg with 0 <= a <= b, got {payload_range_kg}")
     types = _check_ua_types(ua_types)
-    max_payload = max(float(t["payload_max_kg"]) for t in types)
+    max_payload = max(float(t.payload_max_kg) for t in types)
     if a > max_payload:
         raise ValueError(
             f"payload_range_kg {payload_range_kg}: no UA type carries more than {max_payload} kg"
@@ -305,7 +287,7 @@ def sample_blom_flights(
     served = ua_type >= 0
     wind_hour = draw_wind_hours(draw("wind_hour"), hours, hour_weights)
 
-    names = [str(t["name"]) for t in types]
+    names = [t.name for t in types]
     flights = pd.DataFrame(
         {
             "flight_id": ids,

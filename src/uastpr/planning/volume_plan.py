@@ -226,7 +226,8 @@ def fixed_max_volume(ir_cells: np.ndarray, annual_cgr: float, *, ir_limit: float
 def candidates_from_stores(stores, grid, model: dict, lengths=None):
     """Candidates from He simulation stores, one per plan (e.g. the five ratios): each OD pair may
     fly any store's path.  ``stores``: mapping name → store path (one store's paths are one
-    candidate each); ``model``: the config's ``model`` section (failure rate, fatality model);
+    candidate each); ``model``: the estimators' model keywords (failure rate, fatality model:
+    :func:`uastpr.settings.estimator_model`);
     ``lengths``: mapping name → (paths,) lengths (m) in store order (else 0).  The candidates'
     CGRf is the store's own; each store's IR per path and cell is
     the estimator core's (:class:`uastpr.risk.estimator.PathEstimator`) with the store's own

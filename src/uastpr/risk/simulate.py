@@ -61,11 +61,11 @@ buffer (rows ``_RUN_*``, one column per run) and the per-thread cell table (colu
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 import time
 from collections import namedtuple
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import NamedTuple
 
@@ -78,6 +78,7 @@ from ..physics.descent import _descend_many, _shear_table
 from ..physics.descent_modes import LETHAL_ENERGY_J, _glide_descend, _gliding_critical_area, _parachute_descend
 from ..physics.fatality import p_fatality
 from ..physics.profile import _state_at
+from ..physics.ua import UAType
 from .estimator import (  # noqa: F401
     _CELL_COLS,
     _CELL_GROUP,
@@ -161,7 +162,8 @@ _MODE_COLS = 12
 
 @dataclass(frozen=True)
 class ModelParams:
-    """The numbers the kernel needs, from the ``model`` and ``wind`` config sections."""
+    """The numbers the kernel needs, from the ``model`` and ``wind`` config sections (built by
+    :func:`uastpr.settings.model_params`)."""
 
     failure_rate_per_h: float
     runs_per_second: float
@@ -183,18 +185,6 @@ class ModelParams:
     fn_max: int = 10
     wind_ref_height_m: float = 120.0
 
-    @classmethod
-    def from_config(cls, cfg: dict, fn_max: int = 10) -> ModelParams:
-        """``shelter_probability`` is ``model.shelter`` when it is a number, else 0 (a spatial
-        shelter is in the exposed population, :func:`uastpr.inputs.shelter.population_at_risk`)."""
-        from ..inputs.shelter import kernel_constant
-
-        m = dict(cfg["model"])
-        if "shelter" in m:
-            m["shelter_probability"] = kernel_constant(m.pop("shelter"))
-        keys = [f for f in cls.__dataclass_fields__ if f in m]
-        return cls(**{k: m[k] for k in keys}, shear_exponent=cfg["wind"]["shear_exponent"], fn_max=fn_max)
-
     def n_runs(self, duration_s: np.ndarray) -> np.ndarray:
         if self.runs_per_flight is not None:
             return np.full(duration_s.shape, int(self.runs_per_flight), dtype=np.int64)
@@ -204,47 +194,37 @@ class ModelParams:
         return p_crash(self.failure_rate_per_h, duration_s)
 
 
-def ua_areas(ua_types, ua_index) -> tuple[np.ndarray, np.ndarray]:
+def ua_areas(ua_types: Sequence[UAType], ua_index) -> tuple[np.ndarray, np.ndarray]:
     """Frontal (drag) and planform (crash) areas (m²) of each flight's UA type, ``ua_index``
-    indexing ``ua_types`` (the config's list)."""
-    frontal = np.array([u["frontal_area_m2"] for u in ua_types])[ua_index]
-    planform = np.array([u["planform_area_m2"] for u in ua_types])[ua_index]
+    indexing ``ua_types``."""
+    frontal = np.array([u.frontal_area_m2 for u in ua_types])[ua_index]
+    planform = np.array([u.planform_area_m2 for u in ua_types])[ua_index]
     return frontal, planform
 
 
-@functools.cache
-def _mode_defaults(block: str) -> dict:
-    """The schema's defaults of the optional keys of a UA type's ``block`` (``parachute``,
-    ``glide``): the validation fills in no defaults inside array items, so they are read here,
-    from their one home."""
-    from ..schema import load_schema
-
-    spec = load_schema()["properties"]["ua_types"]["items"]["properties"][block]
-    required = set(spec.get("required", ()))
-    return {k: v["default"] for k, v in spec["properties"].items() if "default" in v and k not in required}
-
-
-def mode_row(ua: dict) -> np.ndarray:
-    """The mode table row (``_MODE_*`` columns) of a UA type (a ``ua_types`` entry):
-    ``descent_modes`` (mode → probability; default all ballistic), ``parachute`` and ``glide``."""
+def mode_row(ua: UAType) -> np.ndarray:
+    """The mode table row (``_MODE_*`` columns) of a UA type: the probabilities of its parachute
+    and its glide (ballistic: the rest), and the numbers of the modes it may fly."""
     row = np.zeros(_MODE_COLS)
-    mix = ua.get("descent_modes") or {"ballistic": 1.0}
-    row[_MODE_P_CHUTE] = float(mix.get("parachute", 0.0))
-    row[_MODE_P_GLIDE] = float(mix.get("gliding", 0.0))
+    row[_MODE_P_CHUTE] = float(ua.p_parachute)
+    row[_MODE_P_GLIDE] = float(ua.p_gliding)
     if row[_MODE_P_CHUTE] > 0:
-        pc = {**_mode_defaults("parachute"), **ua["parachute"]}
-        delay = pc["deploy_delay_s"]
-        lo, hi = (float(delay), float(delay)) if np.isscalar(delay) else (float(delay[0]), float(delay[1]))
+        pc = ua.parachute
+        if pc is None:
+            raise ValueError(f"UA type '{ua.name}' flies a parachute descent but has no parachute")
+        lo, hi = (float(d) for d in pc.deploy_delay_s)
         row[[_MODE_CANOPY_CDA, _MODE_DELAY_LO, _MODE_DELAY_HI, _MODE_INFLATE, _MODE_FAIL, _MODE_MIN_H]] = (
-            pc["canopy_cd_area_m2"], lo, hi, pc["inflation_s"], pc["failure_probability"], pc["min_height_m"])
+            pc.canopy_cd_area_m2, lo, hi, pc.inflation_s, pc.failure_probability, pc.min_height_m)
     if row[_MODE_P_GLIDE] > 0:
-        g = {**_mode_defaults("glide"), **ua["glide"]}
+        g = ua.glide
+        if g is None or ua.characteristic_dimension_m is None:
+            raise ValueError(f"UA type '{ua.name}' glides but has no glide block or characteristic_dimension_m")
         row[[_MODE_GLIDE_SPEED, _MODE_GLIDE_RATIO, _MODE_SPAN, _MODE_FRICTION]] = (
-            g["airspeed_ms"], g["glide_ratio"], ua["characteristic_dimension_m"], g["friction_coefficient"])
+            g.airspeed_ms, g.glide_ratio, ua.characteristic_dimension_m, g.friction_coefficient)
     return row
 
 
-def ua_modes(ua_types, ua_index) -> np.ndarray:
+def ua_modes(ua_types: Sequence[UAType], ua_index) -> np.ndarray:
     """Each flight's mode table row (:func:`mode_row` of its UA type, ``ua_index`` indexing
     ``ua_types``), (n, ``_MODE_COLS``)."""
     table = np.array([mode_row(u) for u in ua_types]).reshape(len(ua_types), _MODE_COLS)

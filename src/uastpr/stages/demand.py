@@ -15,6 +15,7 @@ from ..planning.demand import (
     residents_within,
     sample_blom_flights,
 )
+from ..settings import ua_type
 from ..studies import time_of_day as tod
 
 log = logging.getLogger(__name__)
@@ -40,7 +41,8 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m:
     n = blom_flight_count(population, grid, hub_xy, service_radius_m, blom["parcels_per_person_per_year"],
                           blom["n_flights"], sh)
     flights = sample_blom_flights(population, grid, hub_xy, service_radius_m, n,
-                                  (blom["payload_min_kg"], blom["payload_max_kg"]), ua_types, wind_table,
+                                  (blom["payload_min_kg"], blom["payload_max_kg"]), [ua_type(u) for u in ua_types],
+                                  wind_table,
                                   cutoff_ms, seed, service_hub=sh, hour_weights=weights)
     by_clock = tod.add_schedule(flights, clock, schedule["periods"]) if clock is not None else {}
     summary = blom_demand_summary(flights, residents=residents, service_radius_m=service_radius_m, n_flights=n,

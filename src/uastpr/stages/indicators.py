@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..inputs.hubs import hubs_xy
 from ..io import (
     atomic_path,
     parquet_row_groups,
@@ -26,6 +25,8 @@ from ..io import (
 )
 from ..risk import indicators as ind
 from ..risk import store
+from ..settings import heights, hubs_xy, intent_settings, ua_type
+from ..settings import ua_types as typed_ua_types
 from ..studies.compare import (
     blom_comparison,
     he_experiment1,
@@ -111,7 +112,7 @@ def plot_blom_risk(inputs, outputs, *, hub_xy, label: str) -> None:
 def plot_flight_profiles(inputs, outputs, *, ua_types, profile: dict, label: str) -> None:
     """The nominal flight profile of each UA type (Blom Fig 4)."""
     from ..outputs.figures import flight_profiles
-    flight_profiles(ua_types, profile, outputs["figure"], label=label)
+    flight_profiles([ua_type(u) for u in ua_types], heights(profile), outputs["figure"], label=label)
 
 
 def compare_blom(inputs, outputs, *, label: str) -> None:
@@ -200,14 +201,14 @@ def export_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     r = ratio_from_tag(ratio)
     paths = read_paths(inputs["paths"])
     risk = pd.read_parquet(inputs["table"])
-    names = [u["name"] for u in cfg["ua_types"]]
-    routes = routes_io.route_table(paths, risk, r, ua_names=names, ua_type=cfg["demand"]["he"]["ua_type"])
-    ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
-    plans = {row.route_id: routes_io.route_plans(np.asarray(geom.coords)[:, :2], routes.crs, ua_by_name[row.ua_type],
-                                                 cfg["profile"])
+    types, h = typed_ua_types(cfg), heights(cfg["profile"])
+    routes = routes_io.route_table(paths, risk, r, ua_names=[u.name for u in types],
+                                   ua_type=cfg["demand"]["he"]["ua_type"])
+    ua_by_name = {u.name: u for u in types}
+    plans = {row.route_id: routes_io.route_plans(np.asarray(geom.coords)[:, :2], routes.crs, ua_by_name[row.ua_type], h)
              for row, geom in zip(routes.itertuples(index=False), routes.geometry)}
     routes_io.write_routes(routes, plans, outputs["geojson"], outputs["plans"])
-    write_intents(route_intents(routes, cfg, ua_by_name, lambda row: cfg["profile"],
+    write_intents(route_intents(routes, intent_settings(cfg), ua_by_name, lambda row: h,
                                 lambda row: routes_io.MISSION_LEGS), outputs["intents"])
     log.info("ratio %s: %d routes written (GeoJSON, QGroundControl plans, F3548 intents); CGRfh %.3g-%.3g per "
              "flight hour",

@@ -7,12 +7,13 @@ import logging
 
 import pandas as pd
 
+from .. import settings
 from ..inputs.residents import residents_grid, residents_summary
 from ..inputs.synthetic import synthetic_city, synthetic_wind, write_cbs_grid, write_knmi
 from ..inputs.wind import calm_table, ingest_knmi, rotate_to_grid
 from ..inputs.wind_sources import ingest_wind_file
 from ..io import read_raster, write_json, write_raster, write_table
-from ..physics.grid import DEFAULT_CRS, Grid, meridian_convergence_deg
+from ..physics.grid import DEFAULT_CRS, meridian_convergence_deg
 
 log = logging.getLogger(__name__)
 
@@ -23,7 +24,7 @@ def generate_synthetic_census(inputs, outputs, *, seed: int, scenario: dict, syn
         scenario["hub_xy"], scenario["extent"], seed=seed, radius_m=scenario["service_radius_m"],
         residents_in_radius=synthetic["residents_in_radius"], square_side_m=scenario["square_side_m"],
         residents_in_square=synthetic["residents_in_square"], grid_cell_m=synthetic["grid_cell_m"],
-        analysis_cell_m=scenario["cell_size_m"], crs=Grid.from_config(scenario).crs,
+        analysis_cell_m=scenario["cell_size_m"], crs=settings.grid(scenario).crs,
     )
     log.info("synthetic city: %d squares with residents, %d persons", len(gdf), gdf["aantal_inwoners"].sum())
     write_cbs_grid(gdf, outputs["census"])
@@ -40,11 +41,10 @@ def generate_synthetic_wind(inputs, outputs, *, seed: int, synthetic: dict) -> N
 def rasterize_service_areas(inputs, outputs, *, cfg: dict) -> None:
     """The hub serving each analysis cell from the service-area polygons (``operation.service_areas``):
     a GeoTIFF of hub indices into ``operation.hubs`` (−1 outside every area) on the population's grid."""
-    from ..inputs.hubs import operation_hubs
     from ..inputs.routes_in import service_area_hubs
 
     _, grid, _ = read_raster(inputs["population"])
-    hubs = operation_hubs(cfg)
+    hubs = settings.hubs(cfg)
     sa = cfg["operation"]["service_areas"]
     sh = service_area_hubs(inputs["areas"], grid, hubs, layer=sa["layer"], hub_field=sa["hub_field"])
     write_raster(outputs["raster"], sh, grid, units="hub index", description="hub serving the cell (-1: none)",
@@ -57,9 +57,11 @@ def rasterize_census(inputs, outputs, *, census: dict, column: str | None, scena
                      he_radius_m: float) -> None:
     """Residents per analysis cell (``outputs["raster"]``, every area's total conserved) and the
     residents in the service areas (``outputs["summary"]``)."""
-    grid = Grid.from_config(scenario)
-    res = residents_grid(census, column, grid, inputs)
-    summary = residents_summary(res, grid, census, scenario, he_radius_m, inputs.get("census"))
+    grid, typed = settings.grid(scenario), settings.census(census)
+    res = residents_grid(typed, column, grid, inputs)
+    summary = residents_summary(res, grid, typed, scenario["hub_xy"], service_radius_m=scenario["service_radius_m"],
+                                square_side_m=scenario["square_side_m"], he_radius_m=he_radius_m,
+                                path=inputs.get("census"))
     total_file = res.in_file
     log.info("residents: %s in the file, %.3f on the grid", "n/a" if total_file is None else f"{total_file:.3f}",
              summary["residents_on_grid"])

@@ -21,11 +21,10 @@ from ..io import read_raster, write_csv
 from ..outputs import map_layers, webmap
 from ..outputs.routes_io import route_id
 from ..physics.profile import build_profiles
-from ..planning.demand import he_ua_type
 from ..planning.paths_io import polylines, read_paths
 from ..planning.plan import ratio_from_tag
 from ..risk import route_profile, store
-from ..risk.reuse import estimator_model
+from ..settings import estimator_model, he_ua_type, heights
 from .simulate import read_population_at_risk
 
 log = logging.getLogger(__name__)
@@ -75,12 +74,12 @@ def profile_he_routes(inputs, outputs, *, cfg: dict, ratio: str) -> None:
     pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     he = cfg["demand"]["he"]
     ua = he_ua_type(cfg)[1]
-    prof = build_profiles(polylines(paths), np.full(len(paths), he["payload_kg"]), ua, cfg["profile"])
+    prof = build_profiles(polylines(paths), np.full(len(paths), he["payload_kg"]), ua, heights(cfg["profile"]))
     rids = [route_id(r, d) for d in ids]
     table = route_profile.route_profiles(
         prof, rids, ids, r, paths["length_m"].to_numpy(), runs["run_path"], runs["run_cell"], runs["run_energy_j"],
         per_path["flight_id"], per_path["duration_s"], per_path["n_runs"], per_path["planform_m2"], pop, grid,
-        seed=cfg["seed"], **estimator_model(cfg["model"]), run_area_factor=runs.get("run_area_factor"))
+        seed=cfg["seed"], **estimator_model(cfg), run_area_factor=runs.get("run_area_factor"))
     write_csv(table, outputs["table"], "%.9g")
     log.info("ratio %s: profiles of %d routes (%d bins of %g m) from %d stored runs", r, len(rids), len(table),
              route_profile.BIN_M, len(runs["run_path"]))

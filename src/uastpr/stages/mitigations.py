@@ -12,7 +12,8 @@ import pandas as pd
 
 from ..io import read_json, read_raster, write_csv
 from ..physics.profile import build_straight_profiles
-from ..risk.simulate import MODE_NAMES, ModelParams, crash_runs, mode_row
+from ..risk.simulate import MODE_NAMES, crash_runs, mode_row
+from ..settings import heights, model_params, ua_types
 from ..studies import mitigations as umit
 
 log = logging.getLogger(__name__)
@@ -28,21 +29,21 @@ def descent_mode_statistics(inputs, outputs, *, cfgs: dict, n_flights: int) -> p
     pop, grid, _ = read_raster(inputs["population"])
     parts = []
     for variant, cfg in cfgs.items():
-        ua_types = cfg["ua_types"]
-        params = ModelParams.from_config(cfg)
-        for t, ua in enumerate(ua_types):
+        types = ua_types(cfg)
+        params = model_params(cfg)
+        for t, ua in enumerate(types):
             f = flights[flights["ua_type"] == t].iloc[:n_flights]
             if f.empty:
                 continue
             hub = f[["hub_x_m", "hub_y_m"]].to_numpy() if "hub_x_m" in f.columns else cfg["scenario"]["hub_xy"]
             prof = build_straight_profiles(hub, f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
-                                           f["payload_kg"].to_numpy(), ua_types, cfg["profile"],
+                                           f["payload_kg"].to_numpy(), types, heights(cfg["profile"]),
                                            np.full(len(f), t))
             for i, (fid, wu, wv) in enumerate(zip(f["flight_id"], f["wind_u120_ms"], f["wind_v120_ms"])):
-                r = crash_runs(prof, i, int(fid), ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid, params,
+                r = crash_runs(prof, i, int(fid), ua.frontal_area_m2, ua.planform_area_m2, pop, grid, params,
                                cfg["seed"], wind_uv=(wu, wv), modes=mode_row(ua))
                 parts.append(pd.DataFrame({
-                    "variant": variant, "ua_type": ua["name"], "mode": r["mode"].to_numpy(),
+                    "variant": variant, "ua_type": ua.name, "mode": r["mode"].to_numpy(),
                     "energy_j": r["energy_j"].to_numpy(),
                     "drift_m": np.hypot(r["x_m"] - r["x0_m"], r["y_m"] - r["y0_m"]).to_numpy()}))
     runs = pd.concat(parts, ignore_index=True)

@@ -20,19 +20,12 @@ import pandas as pd
 from ..io import atomic_path
 from ..physics.profile import build_profiles, one_leg
 from ..planning.paths_io import polylines
+from ..settings import heights, intent_settings, route_source, ua_types
 from .indicators import reduce_simulation
 from .simulate import he_wind_hours, read_population_at_risk, simulate_paths
 
 log = logging.getLogger(__name__)
 
-
-
-def route_profile_cfg(profile_cfg: dict, cruise_height_m) -> dict:
-    """The profile of a route: ``profile_cfg`` with its own outbound cruise height if given (the
-    inbound leg keeps ``inbound_extra_height_m`` above it)."""
-    if cruise_height_m is None or not np.isfinite(cruise_height_m):
-        return dict(profile_cfg)
-    return {**profile_cfg, "cruise_height_m": float(cruise_height_m)}
 
 
 def _legs(row) -> str:
@@ -45,7 +38,7 @@ def ingest_routes(inputs, outputs, *, cfg: dict, repo: str) -> None:
     """The operator's routes (``operation.routes``), checked, in the analysis CRS, to a GeoPackage."""
     from ..inputs.routes_in import read_operation_routes
 
-    routes = read_operation_routes(cfg, repo)
+    routes = read_operation_routes(route_source(cfg, repo))
     with atomic_path(outputs["routes"]) as tmp:
         routes.to_file(tmp, layer="routes", driver="GPKG", engine="pyogrio")
     log.info("%d routes from %d hubs, %.0f flights a year, %.1f km of routes", len(routes), routes["hub"].nunique(),
@@ -57,17 +50,18 @@ def simulate_operation(inputs, outputs, *, cfg: dict) -> None:
     routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
     pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
-    names = [u["name"] for u in cfg["ua_types"]]
-    ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
+    types, base = ua_types(cfg), heights(cfg["profile"])
+    names = [u.name for u in types]
+    ua_by_name = {u.name: u for u in types}
     flown = []
     for row, line in zip(routes.itertuples(index=False), polylines(routes)):
         ua = ua_by_name[row.ua_type]
-        prof = one_leg(build_profiles([line], np.array([row.payload_kg]), ua,
-                                      route_profile_cfg(cfg["profile"], row.cruise_height_m)), _legs(row))
+        prof = one_leg(build_profiles([line], np.array([row.payload_kg]), ua, base.with_cruise(row.cruise_height_m)),
+                       _legs(row))
         flown.append((prof, 0, ua))
     per_path = {"flight_id": routes["flight_id"].to_numpy(dtype=np.int64),
                 "weight": routes["flights_per_year"].to_numpy(dtype=float),
-                "planform_m2": np.array([ua_by_name[u]["planform_area_m2"] for u in routes["ua_type"]], dtype=float),
+                "planform_m2": np.array([ua_by_name[u].planform_area_m2 for u in routes["ua_type"]], dtype=float),
                 "ua_type": np.array([names.index(u) for u in routes["ua_type"]], dtype=np.int8)}
     res = simulate_paths(flown, per_path, pop, grid, hours, cfg, outputs["store"], {"kind": "operation"})
     log.info("%d routes: annual CGR %.4g", len(routes), float(np.sum(res.weight * res.cgrf)))
@@ -90,15 +84,15 @@ def export_operation_routes(inputs, outputs, *, cfg: dict) -> None:
     routes = gpd.read_file(inputs["routes"], layer="routes", engine="pyogrio")
     risk = pd.read_parquet(inputs["table"])
     table = routes_io.operation_route_table(routes, risk)
-    ua_by_name = {u["name"]: u for u in cfg["ua_types"]}
+    ua_by_name = {u.name: u for u in ua_types(cfg)}
+    base = heights(cfg["profile"])
     plans = {row.route_id: routes_io.route_plans(np.asarray(geom.coords)[:, :2], table.crs, ua_by_name[row.ua_type],
-                                                 route_profile_cfg(cfg["profile"], row.cruise_height_m),
-                                                 legs=_legs(row))
+                                                 base.with_cruise(row.cruise_height_m), legs=_legs(row))
              for row, geom in zip(table.itertuples(index=False), table.geometry)}
     routes_io.write_routes(table, plans, outputs["geojson"], outputs["plans"])
-    profile_of = lambda row: route_profile_cfg(cfg["profile"], row.cruise_height_m)
-    write_intents(route_intents(table, cfg, ua_by_name, profile_of, lambda row: routes_io.LEGS_FLOWN[_legs(row)]),
-                  outputs["intents"])
+    write_intents(route_intents(table, intent_settings(cfg), ua_by_name,
+                                lambda row: base.with_cruise(row.cruise_height_m),
+                                lambda row: routes_io.LEGS_FLOWN[_legs(row)]), outputs["intents"])
     log.info("%d routes written (GeoJSON, QGroundControl plans, F3548 intents); CGRfh %.3g-%.3g per flight hour",
              len(table),
              float(table["cgrfh"].min()), float(table["cgrfh"].max()))

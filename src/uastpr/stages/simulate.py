@@ -25,13 +25,14 @@ from ..inputs.shelter import population_at_risk
 from ..inputs.wind import direction_to_uv, to_reference_height
 from ..io import parquet_rows, read_bands, read_raster, read_table_rows
 from ..physics.profile import build_profiles, build_straight_profiles
-from ..planning.demand import eligible_hours, he_ua_type
+from ..physics.ua import UAType
+from ..planning.demand import eligible_hours
 from ..planning.paths_io import polylines, read_paths
 from ..planning.plan import ratio_from_tag
 from ..risk import store
 from ..risk.estimator import LINE_ARRAYS, RUN_ARRAYS, PathEstimator, failure_times, track_lines
-from ..risk.reuse import HE_SENSITIVITY_REUSED, estimator_model
 from ..risk.simulate import ChunkResult, ModelParams, crash_runs, mode_row, simulate_chunk, ua_areas, ua_modes
+from ..settings import HE_SENSITIVITY_REUSED, estimator_model, he_ua_type, heights, model_params, ua_types
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +44,7 @@ HE_RUN_ARRAYS = RUN_ARRAYS
 
 
 def _model(cfg) -> ModelParams:
-    return ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"])
+    return model_params(cfg, fn_max=cfg["simulation"]["fn_max"])
 
 
 def read_population_at_risk(population_path, shelter_path, cfg: dict):
@@ -78,12 +79,12 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
         for j in range(len(layers)):  # in place: one copy of the periods' grids in memory
             layers[j] = population_at_risk(layers[j], grid, cfg["model"]["shelter"], inputs.get("shelter"))
         layer = f["period"].to_numpy(dtype=np.int64)
-    ua = cfg["ua_types"]
+    ua = ua_types(cfg)
     t = f["ua_type"].to_numpy()
     # each flight from its hub (demand tables of several hubs; an older table: the scenario's hub)
     hub = f[["hub_x_m", "hub_y_m"]].to_numpy() if "hub_x_m" in f.columns else cfg["scenario"]["hub_xy"]
     prof = build_straight_profiles(hub, f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
-                                   f["payload_kg"].to_numpy(), ua, cfg["profile"], t)
+                                   f["payload_kg"].to_numpy(), ua, heights(cfg["profile"]), t)
     frontal, planform = ua_areas(ua, t)
     log.info("chunk %d: flights %d..%d (%d served), %d threads, %s estimator", chunk, sl.start, sl.stop - 1, len(f),
              threads, cfg["simulation"]["estimator"])
@@ -112,10 +113,10 @@ def simulate_he_paths(paths_gpkg, od_path, population_path, wind_path, ratio: st
     k, ua = he_ua_type(cfg)
     lines = polylines(paths)
     n = len(lines)
-    prof = build_profiles(lines, np.full(n, he["payload_kg"]), ua, cfg["profile"])
+    prof = build_profiles(lines, np.full(n, he["payload_kg"]), ua, heights(cfg["profile"]))
     ids = paths["dest_id"].to_numpy()
     per_path = {"flight_id": ids, "weight": od["flights_per_year"].to_numpy(dtype=float),
-                "planform_m2": np.full(n, ua["planform_area_m2"]),
+                "planform_m2": np.full(n, ua.planform_area_m2),
                 "ua_type": np.full(n, k, dtype=np.int8)}
     return simulate_paths([(prof, i, ua) for i in range(n)], per_path, pop, grid, hours, cfg, out_path,
                           {"ratio": ratio, "kind": "he2022"})
@@ -161,14 +162,14 @@ def simulate_paths(flown, per_path: dict, pop, grid, hours, cfg: dict, out_path,
     return res
 
 
-def path_runs(prof, index: int, flight_id: int, ua: dict, population, grid, params: ModelParams, seed: int, hours,
+def path_runs(prof, index: int, flight_id: int, ua: UAType, population, grid, params: ModelParams, seed: int, hours,
               first_run: int, n_runs: int) -> dict:
     """Runs ``first_run … first_run + n_runs − 1`` of one path (flight ``index`` of ``prof``, UA
     type ``ua``, an hour of ``hours`` drawn per run) as a He store keeps them: the arrays of
     :data:`uastpr.risk.estimator.RUN_ARRAYS` but ``run_path``.  The kernel's own per-flight code
     (:func:`uastpr.risk.simulate.crash_runs`), then the footprints (:func:`uastpr.risk.estimator.track_lines`)
     from the runs' failure times."""
-    r = crash_runs(prof, index, int(flight_id), ua["frontal_area_m2"], ua["planform_area_m2"], population, grid,
+    r = crash_runs(prof, index, int(flight_id), ua.frontal_area_m2, ua.planform_area_m2, population, grid,
                    params, seed, wind_hours_uv=hours, n_runs=n_runs, first_run=first_run, modes=mode_row(ua))
     t = failure_times(seed, [int(flight_id)], [float(prof.duration[index])], [len(r)], [first_run])
     lines = track_lines(prof, index, t, r["x_m"].to_numpy(), r["y_m"].to_numpy())
@@ -206,7 +207,7 @@ def run_estimator(per_path: dict, population, grid, cfg: dict, populations=None)
     ``populations``: the periods' populations of the time of day (``docs/model.md`` §14)."""
     return PathEstimator(len(per_path["flight_id"]), per_path["duration_s"], per_path["n_runs"], per_path["weight"],
                          per_path["planform_m2"], population, grid,
-                         **estimator_model(cfg["model"]), fn_max=cfg["simulation"]["fn_max"],
+                         **estimator_model(cfg), fn_max=cfg["simulation"]["fn_max"],
                          flight_id=per_path["flight_id"], seed=cfg["seed"],
                          estimator=cfg["simulation"]["path_estimator"], piece_m=cfg["simulation"]["track_piece_m"],
                          nav_sigma_h_m=cfg["model"]["nav_sigma_h_m"], populations=populations)
@@ -272,10 +273,10 @@ class _RunFile:
 
 def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
     """A copy of ``cfg`` with one He Experiment III parameter changed (``frontal_area_m2`` is
-    the He UA type's; every other parameter is a ``model`` key)."""
+    the He UA type's, :func:`uastpr.settings.he_ua_type`; every other parameter is a ``model`` key)."""
     out = copy.deepcopy(cfg)
     if param == "frontal_area_m2":
-        he_ua_type(out)[1]["frontal_area_m2"] = float(value)
+        out["ua_types"][he_ua_type(out)[0]]["frontal_area_m2"] = float(value)
     elif param in out["model"]:
         out["model"][param] = float(value)
     else:

@@ -11,9 +11,10 @@ import numpy as np
 import pandas as pd
 
 from ..io import atomic_path, read_raster, write_csv
-from ..planning.demand import he_ua_type, ua_type
+from ..physics.ua import FlightHeights
 from ..risk.indicators import CGRFH_THRESHOLD
 from ..risk.simulate import ModelParams
+from ..settings import he_ua_type, heights, model_params, ua_named, ua_types
 from ..studies import sora
 
 log = logging.getLogger(__name__)
@@ -28,27 +29,22 @@ SORA_COLUMNS = ("route_id", "ua_type", "flights_per_year", "length_m", "characte
                 "igrc_one_to_one", "cgrfh", "cgrfh_ci95_lo", "cgrfh_ci95_hi", "meets_1e-6_per_fh")
 
 
-def max_height_m(profile_cfg) -> float:
-    """The highest point of the nominal profile above ground (m): the inbound cruise height."""
-    return float(profile_cfg["cruise_height_m"]) + float(profile_cfg["inbound_extra_height_m"])
-
-
 def _params(cfg) -> ModelParams:
-    return dataclasses.replace(ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"]),
-                               runs_per_flight=None)
+    return dataclasses.replace(model_params(cfg, fn_max=cfg["simulation"]["fn_max"]), runs_per_flight=None)
 
 
-def _buffers(ua, cfg, grid, wind_uv, payload_kg) -> dict:
-    """The simulated and the 1:1 buffer of UA type ``ua`` and the one the config uses."""
+def _buffers(ua, cfg, h: FlightHeights, grid, wind_uv, payload_kg) -> dict:
+    """The simulated and the 1:1 buffer of UA type ``ua`` flying at heights ``h``, and the one
+    the config uses."""
     s = cfg["sora"]
-    sim = sora.simulated_buffer(ua, cfg["profile"], _params(cfg), cfg["seed"], cfg["scenario"]["hub_xy"], wind_uv,
+    sim = sora.simulated_buffer(ua, h, _params(cfg), cfg["seed"], cfg["scenario"]["hub_xy"], wind_uv,
                                 grid, payload_kg=payload_kg, share=s["buffer_share"], n_runs=s["buffer_runs"],
                                 n_headings=s["buffer_headings"], length_m=s["reference_length_m"])
     dim, _ = sora.ua_values(ua)
-    one = sora.one_to_one_buffer(max_height_m(cfg["profile"]), dim)
+    one = sora.one_to_one_buffer(h.max_height_m, dim)
     used = sim["buffer_m"] if s["buffer_rule"] == "simulation" else one
     log.info("UA type %s: ground-risk buffer from %d crash runs (%.2f of impacts within) %.1f m [%.1f, %.1f]; "
-             "1:1 rule %.1f m; using %s", ua["name"], sim["n_runs"], sim["share"], sim["buffer_m"], sim["ci95_lo"],
+             "1:1 rule %.1f m; using %s", ua.name, sim["n_runs"], sim["share"], sim["buffer_m"], sim["ci95_lo"],
              sim["ci95_hi"], one, s["buffer_rule"])
     return {"sim": sim, "one_to_one": one, "used": used}
 
@@ -70,20 +66,20 @@ def _compared(geom, population, grid, buffer_m, kw) -> dict:
         return {"igrc": OUTSIDE_RASTER}
 
 
-def _assess(geom, population, grid, ua, buffers, cfg) -> dict:
+def _assess(geom, population, grid, ua, buffers, cfg, heights_m: FlightHeights) -> dict:
     """One row of ``sora.csv`` (without the route and CGRfh columns) and the footprint."""
     s = cfg["sora"]
     dim, speed = sora.ua_values(ua)
     col = sora.ua_column(dim, speed)
-    small = sora.is_small_ua(ua["mass_kg"] + ua["payload_max_kg"], speed)
-    h = max_height_m(cfg["profile"])
+    small = sora.is_small_ua(ua.mass_kg + ua.payload_max_kg, speed)
+    h = heights_m.max_height_m
     cell = s["density_cell_m"] or sora.density_cell_m(h)
     kw = {"column": col, "half_width_m": s["operational_volume_half_width_m"], "cell_m": cell,
           "controlled": s["controlled_ground_area"], "small_ua": small}
     used = sora.assess_footprint(geom, population, grid, buffer_m=buffers["used"], **kw)
     hi = _compared(geom, population, grid, buffers["sim"]["ci95_hi"], kw)
     one = _compared(geom, population, grid, buffers["one_to_one"], kw)
-    row = {"ua_type": ua["name"], "characteristic_dimension_m": dim, "max_speed_ms": speed,
+    row = {"ua_type": ua.name, "characteristic_dimension_m": dim, "max_speed_ms": speed,
            "ua_column": sora.column_label(col), "max_height_m": h, "density_cell_m": cell,
            "footprint_half_width_m": s["operational_volume_half_width_m"], "buffer_rule": s["buffer_rule"],
            "buffer_used_m": buffers["used"], "buffer_sim_m": buffers["sim"]["buffer_m"],
@@ -132,19 +128,20 @@ def _write_sora_csv(rows, path) -> pd.DataFrame:
     return df
 
 
-def _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, what: str) -> pd.DataFrame:
+def _assess_routes(routes, pop, grid, cfg, heights_of, buffers_of, outputs, what: str) -> pd.DataFrame:
     """``sora.csv`` and ``sora_footprints.geojson`` of a route table (``route_id``, ``ua_type``,
-    ``flights_per_year``, ``length_m``, CGRfh with its interval; LineStrings): each route with the
-    config ``route_cfg(row)`` and the buffers ``buffers_of(row, ua, that config)``."""
+    ``flights_per_year``, ``length_m``, CGRfh with its interval; LineStrings): each route at the
+    heights ``heights_of(row)`` with the buffers ``buffers_of(row, ua, those heights)``."""
     import geopandas as gpd
 
+    types = ua_types(cfg)
     rows, polys, vols = [], [], []
     for row, geom in zip(routes.itertuples(index=False), routes.geometry):
-        ua = ua_type(cfg["ua_types"], row.ua_type)[1]
+        ua = ua_named(types, row.ua_type)[1]
         sora.ua_values(ua)
-        rcfg = route_cfg(row)
-        out, fp = _assess(geom, pop, grid, ua, buffers_of(row, ua, rcfg), rcfg)
-        vols += [{"route": row.route_id, **v} for v in _volumes(geom, out, rcfg)]
+        h = heights_of(row)
+        out, fp = _assess(geom, pop, grid, ua, buffers_of(row, ua, h), cfg, h)
+        vols += [{"route": row.route_id, **v} for v in _volumes(geom, out, cfg)]
         out.update(route_id=row.route_id, flights_per_year=row.flights_per_year, length_m=row.length_m,
                    cgrfh=row.cgrfh, cgrfh_ci95_lo=row.cgrfh_ci95_lo, cgrfh_ci95_hi=row.cgrfh_ci95_hi)
         out["meets_1e-6_per_fh"] = sora.meets_target(row.cgrfh_ci95_lo, row.cgrfh_ci95_hi, CGRFH_THRESHOLD)
@@ -182,12 +179,13 @@ def assess_he_sora(inputs, outputs, *, cfg: dict, ratio: str) -> pd.DataFrame:
     ua = he_ua_type(cfg)[1]
     sora.ua_values(ua)
     routes = routes_io.route_table(read_paths(inputs["paths"]), pd.read_parquet(inputs["table"]), r,
-                                   ua_names=[u["name"] for u in cfg["ua_types"]], ua_type=he["ua_type"])
+                                   ua_names=[u.name for u in ua_types(cfg)], ua_type=he["ua_type"])
     if str(routes.crs) != str(grid.crs) and not routes.crs.equals(grid.crs):
         raise ValueError(f"{inputs['paths']}: paths in {routes.crs}, population raster in {grid.crs}")
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
-    buffers = _buffers(ua, cfg, grid, hours, he["payload_kg"])
-    return _assess_routes(routes, pop, grid, cfg, lambda row: cfg, lambda row, ua, rcfg: buffers, outputs,
+    h = heights(cfg["profile"])
+    buffers = _buffers(ua, cfg, h, grid, hours, he["payload_kg"])
+    return _assess_routes(routes, pop, grid, cfg, lambda row: h, lambda row, ua, h: buffers, outputs,
                           f"ratio {r}")
 
 
@@ -198,7 +196,6 @@ def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
     import geopandas as gpd
 
     from ..outputs import routes_io
-    from .operation import route_profile_cfg
     from .simulate import he_wind_hours
 
     pop, grid, _ = read_raster(inputs["population"])
@@ -206,17 +203,18 @@ def assess_operation_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
                                              pd.read_parquet(inputs["table"]))
     hours = he_wind_hours(pd.read_parquet(inputs["wind"]), cfg["wind"])
     cache: dict = {}
+    base = heights(cfg["profile"])
 
-    def route_cfg(row):  # the route's own heights
-        return {**cfg, "profile": route_profile_cfg(cfg["profile"], row.cruise_height_m)}
+    def heights_of(row):  # the route's own cruise height
+        return base.with_cruise(row.cruise_height_m)
 
-    def buffers_of(row, ua, rcfg):  # one buffer simulation per (UA type, payload, cruise height)
-        key = (row.ua_type, float(row.payload_kg), rcfg["profile"]["cruise_height_m"])
+    def buffers_of(row, ua, h):  # one buffer simulation per (UA type, payload, cruise height)
+        key = (row.ua_type, float(row.payload_kg), h.cruise_height_m)
         if key not in cache:
-            cache[key] = _buffers(ua, rcfg, grid, hours, float(row.payload_kg))
+            cache[key] = _buffers(ua, cfg, h, grid, hours, float(row.payload_kg))
         return cache[key]
 
-    return _assess_routes(routes, pop, grid, cfg, route_cfg, buffers_of, outputs, "operation")
+    return _assess_routes(routes, pop, grid, cfg, heights_of, buffers_of, outputs, "operation")
 
 
 def blom_cgrfh_by_type(table: pd.DataFrame) -> dict[str, dict]:
@@ -250,12 +248,13 @@ def assess_blom_sora(inputs, outputs, *, cfg: dict) -> pd.DataFrame:
     hub = cfg["scenario"]["hub_xy"]
     area = shapely.Point(float(hub[0]), float(hub[1])).buffer(float(cfg["scenario"]["service_radius_m"]), quad_segs=64)
     rows = []
+    types, h = ua_types(cfg), heights(cfg["profile"])
     for name, f in flights.groupby(flights["ua_name"].astype(str), observed=True):
-        ua = ua_type(cfg["ua_types"], name)[1]
+        ua = ua_named(types, name)[1]
         sora.ua_values(ua)
         wind = f[["wind_u120_ms", "wind_v120_ms"]].to_numpy(dtype=float)
-        buffers = _buffers(ua, cfg, grid, wind, float(f["payload_kg"].mean()))
-        out, _ = _assess(area, pop, grid, ua, buffers, cfg)
+        buffers = _buffers(ua, cfg, h, grid, wind, float(f["payload_kg"].mean()))
+        out, _ = _assess(area, pop, grid, ua, buffers, cfg, h)
         fh = risk[name]
         out.update(route_id="service_area", flights_per_year=float(len(f)), length_m=float(f["distance_m"].mean()),
                    cgrfh=fh["cgrfh"], cgrfh_ci95_lo=fh["cgrfh_ci95_lo"], cgrfh_ci95_hi=fh["cgrfh_ci95_hi"])

@@ -15,10 +15,10 @@ import pandas as pd
 from ..io import atomic_path, read_json, read_raster, write_csv
 from ..physics.profile import build_profiles
 from ..planning import volume_plan as vp
-from ..planning.demand import he_ua_type
 from ..planning.paths_io import polylines, read_paths, write_paths_gpkg
 from ..risk import store
 from ..risk.estimator import store_estimator
+from ..settings import estimator_model, he_ua_type, heights, volume_aware
 from ..studies import volume_aware as study
 from ..studies.volume_aware import PLAN_RATIO, PLANS
 from .simulate import chunk_from_runs, he_wind_hours, read_population_at_risk, simulate_paths
@@ -54,9 +54,10 @@ def plan_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settings: d
     stores = _stores(inputs, ratios)
     pop, grid, _ = read_raster(inputs["population"])
     paths = read_candidate_paths(inputs["paths"])
-    cands, weight, dest, _ = vp.candidates_from_stores(stores, grid, cfg["model"], _ratio_lengths(paths, stores))
+    lengths = _ratio_lengths(paths, stores)
+    cands, weight, dest, _ = vp.candidates_from_stores(stores, grid, estimator_model(cfg), lengths)
     out, rows = study.volume_aware_plans(cands, weight, dest, paths, pop, grid, hub_xy,
-                                         study.Settings.from_config(settings), ratios)
+                                         volume_aware(settings), ratios)
     for name, gdf in rows.items():
         with atomic_path(outputs[name]) as tmp:
             write_paths_gpkg(gdf, tmp)
@@ -75,10 +76,10 @@ def simulate_volume_aware(inputs, outputs, *, cfg: dict, plan: str) -> None:
     he = cfg["demand"]["he"]
     k, ua = he_ua_type(cfg)
     n = len(paths)
-    prof = build_profiles(polylines(paths), np.full(n, he["payload_kg"]), ua, cfg["profile"])
+    prof = build_profiles(polylines(paths), np.full(n, he["payload_kg"]), ua, heights(cfg["profile"]))
     per_path = {"flight_id": paths["flight_id"].to_numpy(dtype=np.int64),
                 "weight": paths["flights_per_year"].to_numpy(dtype=float),
-                "planform_m2": np.full(n, ua["planform_area_m2"]),
+                "planform_m2": np.full(n, ua.planform_area_m2),
                 "ua_type": np.full(n, k, dtype=np.int8)}
     simulate_paths([(prof, i, ua) for i in range(n)], per_path, pop, grid, hours, cfg, outputs["store"],
                    {"ratio": PLAN_RATIO, "plan": plan, "kind": "he2022"})
@@ -122,7 +123,7 @@ def summarize_volume_aware(inputs, outputs, *, cfg: dict, ratios, hub_xy, settin
     beside the ratios' (He Fig 5)."""
     pop, grid, _ = read_raster(inputs["population"])
     at_risk, _ = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
-    va = study.Settings.from_config(settings)
+    va = volume_aware(settings)
     hz = va.hub_zone_m
     sur = read_json(inputs["surrogate"])
     paths = read_paths(inputs["paths"])

@@ -25,9 +25,11 @@ through secondary sources.  This module knows nothing of Snakemake; the rule fun
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
+
+from ..physics.ua import FlightHeights, UAType
 
 #: The columns of SORA 2.5 Table 2: (maximum characteristic dimension m, maximum speed m/s).
 UA_COLUMNS: tuple[tuple[float, float], ...] = ((1.0, 25.0), (3.0, 35.0), (8.0, 75.0), (20.0, 120.0), (40.0, 200.0))
@@ -74,19 +76,18 @@ UA_KEYS = {"characteristic_dimension_m": "m", "max_speed_ms": "m/s"}
 REFERENCE_FLIGHT_ID = 10**12
 
 
-def ua_values(ua: Mapping) -> tuple[float, float]:
-    """The maximum characteristic dimension (m) and maximum speed (m/s) of UA type ``ua``
-    (a ``ua_types`` entry); a missing or non-positive value is an error naming the type."""
-    name = ua.get("name", "?")
+def ua_values(ua: UAType) -> tuple[float, float]:
+    """The maximum characteristic dimension (m) and maximum speed (m/s) of UA type ``ua``;
+    a missing or non-positive value is an error naming the type."""
     out = []
     for key, unit in UA_KEYS.items():
-        if key not in ua:
-            raise ValueError(f"UA type '{name}': missing key '{key}' ({unit}), needed for the SORA 2.5 iGRC "
+        v = getattr(ua, key)
+        if v is None:
+            raise ValueError(f"UA type '{ua.name}': missing key '{key}' ({unit}), needed for the SORA 2.5 iGRC "
                              f"(ua_types in the config; see config/README.md)")
-        v = float(ua[key])
         if not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"UA type '{name}': '{key}' must be a positive number of {unit}, got {ua[key]!r}")
-        out.append(v)
+            raise ValueError(f"UA type '{ua.name}': '{key}' must be a positive number of {unit}, got {v!r}")
+        out.append(float(v))
     return out[0], out[1]
 
 
@@ -258,7 +259,7 @@ def reference_tracks(hub_xy, length_m: float, n_headings: int) -> np.ndarray:
     return np.column_stack([hub_xy[0] + length_m * np.cos(a), hub_xy[1] + length_m * np.sin(a)])
 
 
-def simulated_buffer(ua: Mapping, profile_cfg: Mapping, params, seed: int, hub_xy, wind_hours_uv, grid, *,
+def simulated_buffer(ua: UAType, heights: FlightHeights, params, seed: int, hub_xy, wind_hours_uv, grid, *,
                      payload_kg: float, share: float, n_runs: int, n_headings: int, length_m: float,
                      population: np.ndarray | None = None) -> dict:
     """The ground-risk buffer from the crash simulation: the distance from the nominal track
@@ -278,12 +279,12 @@ def simulated_buffer(ua: Mapping, profile_cfg: Mapping, params, seed: int, hub_x
 
     dest = reference_tracks(hub_xy, length_m, n_headings)
     prof = build_straight_profiles(hub_xy, dest[:, 0], dest[:, 1], np.full(n_headings, float(payload_kg)), ua,
-                                   profile_cfg)
+                                   heights)
     per = int(math.ceil(n_runs / n_headings))
     pop = np.zeros(grid.shape) if population is None else population
     dist = []
     for i in range(n_headings):
-        runs = crash_runs(prof, i, REFERENCE_FLIGHT_ID + i, ua["frontal_area_m2"], ua["planform_area_m2"], pop, grid,
+        runs = crash_runs(prof, i, REFERENCE_FLIGHT_ID + i, ua.frontal_area_m2, ua.planform_area_m2, pop, grid,
                           params, seed, wind_hours_uv=np.asarray(wind_hours_uv, dtype=float), n_runs=per,
                           modes=mode_row(ua))
         dist.append(track_distances(runs["x_m"], runs["y_m"], [hub_xy, dest[i]]))

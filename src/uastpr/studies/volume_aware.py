@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import geopandas as gpd
@@ -40,9 +39,9 @@ PLANS = ("base", "max_volume")
 @dataclass(frozen=True)
 class Settings:
     """The ``volume_aware`` config section as the study reads it, typed: built once by
-    :meth:`from_config` from the validated section (every default filled in; ``extra_ratios``,
-    which adds candidates, is the workflow's: ``workflow/rules/common/volume_aware.smk``).
-    ``config/README.md`` describes each key."""
+    :func:`uastpr.settings.volume_aware` from the validated section (every default filled in;
+    ``extra_ratios``, which adds candidates, is the workflow's:
+    ``workflow/rules/common/volume_aware.smk``). ``config/README.md`` describes each key."""
 
     hub_zone_m: float
     method: str
@@ -54,14 +53,6 @@ class Settings:
     share_steps: int
     max_sweeps: int
     key_offset: int
-
-    @classmethod
-    def from_config(cls, section: Mapping) -> Settings:
-        return cls(hub_zone_m=float(section["hub_zone_m"]), method=str(section["method"]),
-                   area_cells=str(section["area_cells"]), cgr_cap_ratio=section["cgr_cap_ratio"],
-                   residents_cap_ratio=section["residents_cap_ratio"], start_ratio=section["start_ratio"],
-                   cgr_prices=tuple(section["cgr_prices"]), share_steps=int(section["share_steps"]),
-                   max_sweeps=int(section["max_sweeps"]), key_offset=int(section["key_offset"]))
 
     def check_ratios(self, ratios) -> None:
         """Refuse a cap or start ratio that is not one of the candidates' ``ratios``."""
