@@ -1,3 +1,4 @@
+
 #!/usr/bin/env python
 """The crash kernel of this checkout against another commit's, alternating in one process.
 
@@ -29,6 +30,8 @@ from pathlib import Path
 import numba
 import numpy as np
 from bench_simulate import blom_inputs, blom_profiles  # tools/ is on the path of a script run from it
+
+from uastpr.settings import model_params
 
 REPO = Path(__file__).resolve().parents[1]
 _ARRAYS = ("n_outside", "sum_pf", "cgrf", "cgrf_var", "fn", "log1m_ir", "sum_ir", "group_ir")
@@ -65,7 +68,7 @@ def main(commit: str = "HEAD", n: int = 20000, repeats: int = 10, threads: int =
         new = importlib.import_module("uastpr.risk.simulate")
 
         def call(mod):
-            params = mod.ModelParams.from_config(cfg)
+            params = model_params(cfg)  # duck-typed: the reference kernel reads the same fields
             return mod.simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(n), frontal, planform, pop, grid,
                                       params, 1, wind_u=f["wind_u120_ms"].to_numpy(),
                                       wind_v=f["wind_v120_ms"].to_numpy(), threads=threads, progress_batches=1)

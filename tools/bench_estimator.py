@@ -55,7 +55,8 @@ from uastpr.io import read_raster
 from uastpr.physics.profile import build_straight_profiles
 from uastpr.risk import indicators as ind
 from uastpr.risk import intervals
-from uastpr.risk.simulate import ESTIMATORS, N_GROUPS, ModelParams, simulate_chunk, ua_areas
+from uastpr.risk.simulate import ESTIMATORS, N_GROUPS, simulate_chunk, ua_areas
+from uastpr.settings import heights, model_params, ua_types
 
 STATS = ("area_share", "residents_share")
 
@@ -63,8 +64,8 @@ STATS = ("area_share", "residents_share")
 def _profiles(cfg, f):
     t = f["ua_type"].to_numpy()
     prof = build_straight_profiles(cfg["scenario"]["hub_xy"], f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
-                                   f["payload_kg"].to_numpy(), cfg["ua_types"], cfg["profile"], t)
-    return (prof, *ua_areas(cfg["ua_types"], t))
+                                   f["payload_kg"].to_numpy(), ua_types(cfg), heights(cfg["profile"]), t)
+    return (prof, *ua_areas(ua_types(cfg), t))
 
 
 def run(cfg, f, pop, grid, params, estimator, threads):
@@ -155,7 +156,7 @@ def main() -> None:
     flights = flights[flights["served"]].reset_index(drop=True)
     if a.flights:
         flights = flights.iloc[:a.flights]
-    params = ModelParams.from_config(cfg, fn_max=cfg["simulation"]["fn_max"])
+    params = model_params(cfg, fn_max=cfg["simulation"]["fn_max"])
     if a.runs_per_second is not None:
         params = dataclasses.replace(params, runs_per_second=a.runs_per_second)
     print(f"runs_per_second {params.runs_per_second:g}")

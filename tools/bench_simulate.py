@@ -25,10 +25,11 @@ from uastpr.config import validate_config
 from uastpr.inputs.census import rasterize_population
 from uastpr.inputs.synthetic import synthetic_city, synthetic_wind
 from uastpr.inputs.wind import calm_table
-from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_straight_profiles
 from uastpr.planning.demand import sample_blom_flights
-from uastpr.risk.simulate import ModelParams, simulate_chunk, ua_areas
+from uastpr.risk.simulate import simulate_chunk, ua_areas
+from uastpr.settings import grid as settings_grid
+from uastpr.settings import heights, model_params, ua_types
 
 
 def blom_inputs(n: int):
@@ -39,7 +40,7 @@ def blom_inputs(n: int):
     gdf = synthetic_city(sc["hub_xy"], sc["extent"], seed=1, radius_m=2500, residents_in_radius=120838,
                          square_side_m=6600, residents_in_square=130000)
     gdf["population"] = gdf["aantal_inwoners"].astype(float)
-    grid = Grid.from_config(sc)
+    grid = settings_grid(sc)
     pop = rasterize_population(gdf, grid)
     rows = synthetic_wind(seed=1, **cfg["wind"]["synthetic"])
     speed = rows["fh"] / 10 * 12 ** 0.27
@@ -48,7 +49,7 @@ def blom_inputs(n: int):
     ang = np.deg2rad(rows["dd"].astype(float))
     wind["u120_ms"], wind["v120_ms"], wind["speed120_ms"] = -speed * np.sin(ang), -speed * np.cos(ang), speed
     wind["above_cutoff"] = speed > 10
-    f = sample_blom_flights(pop, grid, sc["hub_xy"], 2500, n, (0.1, 2.2), cfg["ua_types"], wind, 10, 1)
+    f = sample_blom_flights(pop, grid, sc["hub_xy"], 2500, n, (0.1, 2.2), ua_types(cfg), wind, 10, 1)
     return cfg, grid, pop, f, wind
 
 
@@ -58,14 +59,14 @@ def blom_profiles(cfg: dict, flights):
     t = flights["ua_type"].to_numpy()
     prof = build_straight_profiles(cfg["scenario"]["hub_xy"], flights["dest_x_m"].to_numpy(),
                                    flights["dest_y_m"].to_numpy(), flights["payload_kg"].to_numpy(),
-                                   cfg["ua_types"], cfg["profile"], t)
-    return (prof, *ua_areas(cfg["ua_types"], t))
+                                   ua_types(cfg), heights(cfg["profile"]), t)
+    return (prof, *ua_areas(ua_types(cfg), t))
 
 
 def main(n: int = 20000, repeats: int = 5) -> None:
     cfg, grid, pop, f, _ = blom_inputs(n)
     prof, frontal, planform = blom_profiles(cfg, f)
-    params = ModelParams.from_config(cfg)
+    params = model_params(cfg)
     print(f"{n} Blom flights, {numba.config.NUMBA_NUM_THREADS} cores available, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):

@@ -23,7 +23,8 @@ import numpy as np
 from bench_simulate import blom_inputs, blom_profiles  # tools/ is on the path of a script run from it
 
 from uastpr.physics.profile import build_profiles
-from uastpr.risk.simulate import ModelParams, crash_runs, simulate_chunk
+from uastpr.risk.simulate import crash_runs, simulate_chunk
+from uastpr.settings import heights, model_params, ua_types
 
 _RESULT_ARRAYS = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_outside", "sum_pf", "cgrf", "cgrf_var",
                   "fn", "log1m_ir", "sum_ir", "group_ir")
@@ -31,9 +32,9 @@ _RESULT_ARRAYS = ("flight_id", "weight", "duration_s", "p_crash", "n_runs", "n_o
 
 def compute(n: int = 2000) -> dict[str, np.ndarray]:
     cfg, grid, pop, f, wind = blom_inputs(n)
-    sc, ua = cfg["scenario"], cfg["ua_types"]
+    sc, ua = cfg["scenario"], ua_types(cfg)
     prof, frontal, planform = blom_profiles(cfg, f)
-    params = ModelParams.from_config(cfg)
+    params = model_params(cfg)
     ids = f["flight_id"].to_numpy()
     wu, wv = f["wind_u120_ms"].to_numpy(), f["wind_v120_ms"].to_numpy()
     out: dict[str, np.ndarray] = {}
@@ -56,18 +57,18 @@ def compute(n: int = 2000) -> dict[str, np.ndarray]:
     polylines = [np.array([[hx, hy], [hx + 900 * np.cos(a), hy + 900 * np.sin(a)],
                            [hx + 1600 * np.cos(a + 0.5), hy + 1600 * np.sin(a + 0.5)]]) for a in ang]
     he = ua[0]
-    hprof = build_profiles(polylines, np.full(6, 1.0), he, cfg["profile"])
+    hprof = build_profiles(polylines, np.full(6, 1.0), he, heights(cfg["profile"]))
     hours = wind[["u120_ms", "v120_ms"]].to_numpy()[:500]
-    hparams = ModelParams.from_config(cfg, fn_max=7)
+    hparams = model_params(cfg, fn_max=7)
     hids = np.arange(6) + 100
     for threads in (1, 2):
         numba.set_num_threads(threads)
-        res = simulate_chunk(hprof, hids, np.arange(1.0, 7.0) * 50, np.full(6, he["frontal_area_m2"]),
-                             np.full(6, he["planform_area_m2"]), pop, grid, hparams, 7, wind_hours_uv=hours,
+        res = simulate_chunk(hprof, hids, np.arange(1.0, 7.0) * 50, np.full(6, he.frontal_area_m2),
+                             np.full(6, he.planform_area_m2), pop, grid, hparams, 7, wind_hours_uv=hours,
                              threads=threads)
         out.update({f"he_t{threads}/{k}": getattr(res, k) for k in _RESULT_ARRAYS})
     for i in range(6):
-        runs = crash_runs(hprof, i, int(hids[i]), he["frontal_area_m2"], he["planform_area_m2"], pop, grid, hparams,
+        runs = crash_runs(hprof, i, int(hids[i]), he.frontal_area_m2, he.planform_area_m2, pop, grid, hparams,
                           7, wind_hours_uv=hours)
         out.update({f"he_runs{i}/{c}": runs[c].to_numpy() for c in runs.columns})
     return out
