@@ -2,7 +2,9 @@
 (no cycle); the physics layer (descent, descent modes, fatality, random numbers, profiles,
 the grid) and the estimator core import neither the configuration, the stages, the studies'
 machinery nor Snakemake, directly or through another module; and every import goes down the
-layers the subpackages show (:data:`LAYERS`), or stays within one.
+layers the subpackages show (:data:`LAYERS`), or stays within one; and below the configuration
+layer no function takes the config dict (the typed objects of :mod:`uastpr.settings` carry the
+values down) or reads the schema.
 
 The import graph is read from the source (``ast``), imports inside functions included: a lazy
 import is still a dependency, and a cycle through one is still a cycle.
@@ -24,9 +26,10 @@ PHYSICS = ("physics.descent", "physics.descent_modes", "physics.fatality", "phys
 UPPER = ("uastpr.config", "uastpr.config_files", "uastpr.settings", "uastpr.stages", "uastpr.studies", "uastpr.workdir",
          "uastpr.planning", "uastpr.outputs")
 #: The layers, bottom up: a module may import its own layer's modules and those of the layers
-#: below it, never one above (the top-level plumbing modules not named here are layer 0).
+#: below it, never one above (the top-level plumbing modules not named here are layer 0; the
+#: typed configuration and the jobs' memory model, which read the config, are the config layer's).
 LAYERS = {"physics": 1, "io": 2, "inputs": 3, "risk": 4, "planning": 5, "studies": 6, "outputs": 7,
-          "config_files": 8, "config": 8, "settings": 8, "stages": 9}
+          "config_files": 8, "config": 8, "settings": 8, "resources": 8, "stages": 9}
 
 
 def _modules() -> dict[str, object]:
@@ -197,3 +200,39 @@ def test_no_stage_module_loads_a_plotting_or_statistics_library_at_import():
             f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+#: Below the stages nothing reads the config dict: the stages build the typed objects of
+#: :mod:`uastpr.settings` and hand those down.  The exceptions, each for its reason: the study
+#: overlays derive whole configurations (a run count, a variant, a sweep point) before any typed
+#: object is built; the chunk store records the rule's config as its provenance, without reading
+#: a value from it.
+RAW_CONFIG_ALLOWED = {"studies.convergence": "derives the configuration of a run count",
+                      "studies.experiment": "derives the configuration of a sweep point",
+                      "studies.mitigations": "derives the configuration of a variant",
+                      "risk.store": "records the rule's config as the store's provenance"}
+#: The parameter names a config dict, or a section of one, travels under.
+CONFIG_PARAMS = ("cfg", "config", "scenario_cfg", "profile_cfg", "wind_cfg", "model_cfg")
+
+
+def _below_the_stages(name: str) -> bool:
+    top = name.split(".")[1] if "." in name else name
+    return LAYERS.get(top, 0) < LAYERS["config"] and top != "schema" and name.startswith("uastpr.")
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if _below_the_stages(n)))
+def test_nothing_below_the_stages_takes_the_config_dict(name):
+    """No function of a module below the configuration layer takes a config (or a section of
+    one) as a parameter, and none reads the schema's defaults (imports ``uastpr.schema``'s
+    loader): the typed objects of :mod:`uastpr.settings` carry every value down."""
+    short = name.removeprefix("uastpr.")
+    if short in RAW_CONFIG_ALLOWED:
+        pytest.skip(RAW_CONFIG_ALLOWED[short])
+    tree = ast.parse(MODULES[name].read_text())
+    params = [f"{node.name}({a.arg})" for node in ast.walk(tree)
+              if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+              for a in node.args.args + node.args.kwonlyargs + node.args.posonlyargs if a.arg in CONFIG_PARAMS]
+    assert params == [], f"{name} takes a config dict: {params}"
+    loaders = [alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module
+               and node.module.endswith("schema") for alias in node.names if alias.name in ("load_schema",)]
+    assert loaders == [], f"{name} reads the schema: {loaders}"

@@ -23,7 +23,6 @@ from uastpr.config import ConfigError, config_subset, validate_config
 from uastpr.inputs.shelter import (
     ESA_WORLDCOVER_SHELTER,
     exposed_population,
-    kernel_constant,
     population_at_risk,
     shelter_grid,
 )
@@ -33,7 +32,7 @@ from uastpr.physics.grid import Grid
 from uastpr.risk import store
 from uastpr.risk.estimator import nav_errors
 from uastpr.risk.simulate import p_crash
-from uastpr.settings import heights, model_params, ua_types
+from uastpr.settings import heights, model_params, shelter, ua_types
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.inputs import rasterize_shelter
 from uastpr.stages.keys import BLOM_SIM_KEYS, HE_SIM_KEYS
@@ -104,21 +103,19 @@ def test_config_errors_name_the_key_and_file(tmp_path):
 
 
 def test_null_landcover_path_is_the_census_land_cover(tmp_path):
-    from uastpr.inputs.shelter import spec
-
-    s = spec({"landcover": {"path": None, "classes": TABLE}}, "resources/x.tif")
-    assert s["path"] == "resources/x.tif" and s["classes"][50] == 0.9 and s["classes"][80] == 1.0
-    assert s["other"] == 0.0 and s["outside"] == 0.0
+    s = shelter({"landcover": {"path": None, "classes": TABLE}}, "resources/x.tif")
+    assert s.path == "resources/x.tif" and dict(s.classes)[50] == 0.9 and dict(s.classes)[80] == 1.0
+    assert s.other == 0.0 and s.outside == 0.0 and s.kind == "landcover"
 
 
 def test_constant_passes_the_kernel_what_it_passed_before():
     """A constant: the population array itself and ModelParams.shelter_probability = the constant
     (what the code before model.shelter passed, so its results are bit-identical)."""
     pop = np.full(GRID.shape, 0.3)
-    assert population_at_risk(pop, GRID, 0.9) is pop
+    assert population_at_risk(pop, GRID, shelter(0.9)) is pop
     cfg = validate_config({"model": {"shelter": 0.9}})
     assert model_params(cfg).shelter_probability == 0.9
-    assert kernel_constant(0.9) == 0.9 and kernel_constant({"raster": "x.tif"}) == 0.0
+    assert shelter(0.9).kernel_constant == 0.9 and shelter({"raster": "x.tif"}).kernel_constant == 0.0
     assert model_params({**cfg, "model": {**cfg["model"], "shelter": {"raster": "x"}}}
                                    ).shelter_probability == 0.0
 
@@ -133,7 +130,7 @@ def test_landcover_shelter_per_cell(tmp_path):
     lc = np.array([[50, 10, 30, 80],
                    [60, 255, 99, 50]], dtype=np.uint8)  # 255 nodata, 99 not listed
     path = _tif(tmp_path / "lc.tif", lc, x0=0.0, y0=40.0, cell=10.0, nodata=255)
-    ps = shelter_grid({"landcover": {"classes": TABLE, "other": 0.25, "outside": 0.6}}, grid, path)
+    ps = shelter_grid(shelter({"landcover": {"classes": TABLE, "other": 0.25, "outside": 0.6}}), grid, path)
     expect = np.full((8, 8), 0.6)  # rows 4..7 (y < 20 m): off the land cover
     lookup = {50: 0.9, 10: 0.5, 30: 0.0, 80: 1.0, 60: 0.0, 255: 0.6, 99: 0.25}
     for r in range(2):
@@ -147,7 +144,7 @@ def test_landcover_shelter_is_the_area_weighted_mean(tmp_path):
     classes it overlaps (the dasymetric census's exact area weights)."""
     grid = Grid(0.0, 0.0, 10.0, 5.0, 5.0)
     path = _tif(tmp_path / "lc.tif", np.array([[50, 30, 10]], dtype=np.uint8), x0=-2.5, y0=5.0, cell=5.0)
-    ps = shelter_grid({"landcover": {"classes": TABLE}}, grid, path)
+    ps = shelter_grid(shelter({"landcover": {"classes": TABLE}}), grid, path)
     np.testing.assert_allclose(ps, [[0.45, 0.25]], rtol=1e-12)
 
 
@@ -158,7 +155,7 @@ def test_raster_shelter_cells_partly_off_the_raster_take_outside_for_the_rest(tm
     times 0.6: 0.8·1 + 0.2·0.6, 0.2·1 + 0.8·0, 0.2·0 + 0.8·0.6, and 0.6 off the raster."""
     grid = Grid(0.0, 0.0, 20.0, 5.0, 5.0)
     path = _tif(tmp_path / "ps.tif", np.array([[1.0, 0.0]]), x0=1.0, y0=5.0, cell=5.0)
-    ps = shelter_grid({"raster": str(path), "outside": 0.6}, grid, path)
+    ps = shelter_grid(shelter({"raster": str(path), "outside": 0.6}), grid, path)
     np.testing.assert_allclose(ps, [[0.92, 0.2, 0.48, 0.6]], rtol=1e-12)
 
 def test_rasterize_shelter_stage_writes_the_population_grid(tmp_path):
@@ -176,7 +173,7 @@ def test_exposed_population_checks_the_grid(tmp_path):
                                   [[2.0, 1.0], [0.0, 1.5]])
     write_raster(tmp_path / "s.tif", np.zeros((4, 4)), Grid(0.0, 0.0, 20.0, 20.0, 5.0), units="p", description="t")
     with pytest.raises(ValueError, match="is not the population's"):
-        population_at_risk(np.ones(GRID.shape), GRID, {"raster": "x"}, tmp_path / "s.tif")
+        population_at_risk(np.ones(GRID.shape), GRID, shelter({"raster": "x"}), tmp_path / "s.tif")
 
 
 # ---------------------------------------------------------------- the estimators

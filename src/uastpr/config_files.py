@@ -176,12 +176,12 @@ def operation_checks(cfg: dict, repo: Path, ua_names: list[str]) -> list[str]:
 def shelter_checks(cfg: dict, repo: Path) -> list[str]:
     """A spatial ``model.shelter`` that cannot start a run: a file missing or not a raster, no
     CRS, a land cover not of integer classes, a class listed twice (:mod:`uastpr.inputs.shelter`)."""
-    from .inputs import shelter as sh
+    from . import settings
 
-    if sh.is_constant(cfg["model"]["shelter"]):
+    s = settings.shelter(cfg["model"]["shelter"], cfg["census"]["landcover_path"])
+    if s.is_constant:
         return []
-    s = sh.spec(cfg["model"]["shelter"], cfg["census"]["landcover_path"])
-    if s["kind"] == "landcover":
+    if s.kind == "landcover":
         key = "model.shelter.landcover.path"
         errs = []
         seen = set()
@@ -190,16 +190,16 @@ def shelter_checks(cfg: dict, repo: Path) -> list[str]:
                 errs.append(f"config key 'model.shelter.landcover.classes[{i}].class': class {item['class']} "
                             "is listed twice")
             seen.add(item["class"])
-        if not s["path"]:
+        if not s.path:
             return errs + [f"config key '{key}': null and census.landcover_path is not set; expected a land-cover "
                            "raster"]
     else:
         key, errs = "model.shelter.raster", []
-    path = repo / s["path"]
+    path = repo / s.path
     if not path.is_file():
         return errs + [f"config key '{key}': file not found: {path}"]
-    errs += raster_file_checks(key, path, integer=s["kind"] == "landcover")
-    if not errs and s["kind"] == "raster":
+    errs += raster_file_checks(key, path, integer=s.kind == "landcover")
+    if not errs and s.kind == "raster":
         errs += shelter_raster_values(key, path)
     return errs
 

@@ -14,6 +14,7 @@ builder                    typed object, and the decision it holds
 :func:`heights`            :class:`~uastpr.physics.ua.FlightHeights` of ``profile``
 :func:`model_params`       :class:`~uastpr.risk.simulate.ModelParams` of ``model`` and ``wind``
 :func:`estimator_model`    the estimators' keywords of ``model`` (shelter as the kernel's constant)
+:func:`shelter`            :class:`~uastpr.inputs.shelter.Shelter` of ``model.shelter``
 :func:`grid`               :class:`~uastpr.physics.grid.Grid` of ``scenario``
 :func:`census`             :class:`~uastpr.inputs.census_sources.Census` of ``census`` (its
                            source then decides the files and column: ``census_sources``)
@@ -132,12 +133,11 @@ def model_params(cfg: Mapping, fn_max: int = 10):
     ``shelter_probability`` is ``model.shelter`` when it is a number, else 0 (a spatial
     shelter is in the exposed population, :func:`uastpr.inputs.shelter.population_at_risk`);
     ``fn_max`` the FN curve's largest N (the caller passes ``simulation.fn_max``)."""
-    from .inputs.shelter import kernel_constant
     from .risk.simulate import ModelParams
 
     m = dict(cfg["model"])
     if "shelter" in m:
-        m["shelter_probability"] = kernel_constant(m.pop("shelter"))
+        m["shelter_probability"] = shelter(m.pop("shelter")).kernel_constant
     keys = [f for f in ModelParams.__dataclass_fields__ if f in m]
     return ModelParams(**{k: m[k] for k in keys}, shear_exponent=cfg["wind"]["shear_exponent"], fn_max=fn_max)
 
@@ -145,13 +145,27 @@ def model_params(cfg: Mapping, fn_max: int = 10):
 def estimator_model(cfg: Mapping) -> dict:
     """The keywords of the estimators (:class:`uastpr.risk.estimator.PathEstimator`,
     :func:`uastpr.risk.route_profile.route_profiles`) from the ``model`` section:
-    ``shelter_probability`` is :func:`uastpr.inputs.shelter.kernel_constant` of ``model.shelter`` (0 for
-    a spatial shelter, whose P(S) is then in the exposed population the caller passes)."""
-    from .inputs.shelter import kernel_constant
-
+    ``shelter_probability`` is the kernel's constant of ``model.shelter`` (0 for a spatial
+    shelter, whose P(S) is then in the exposed population the caller passes)."""
     model = cfg["model"]
     return {"failure_rate_per_h": model["failure_rate_per_h"], "fatality_a_j": model["fatality_a_j"],
-            "fatality_b": model["fatality_b"], "shelter_probability": kernel_constant(model["shelter"])}
+            "fatality_b": model["fatality_b"], "shelter_probability": shelter(model["shelter"]).kernel_constant}
+
+
+def shelter(value, landcover_path: str | None = None):
+    """The :class:`~uastpr.inputs.shelter.Shelter` of a ``model.shelter`` value: a number, or
+    ``{landcover: {path, classes, other, outside}}`` (a null ``path`` is ``landcover_path``,
+    ``census.landcover_path``) or ``{raster: <path>, outside}``, with their defaults."""
+    from .inputs.shelter import Shelter, is_constant
+
+    if is_constant(value):
+        return Shelter("constant", probability=float(value))
+    if "landcover" in value:
+        lc = value["landcover"]
+        return Shelter("landcover", path=lc.get("path") or landcover_path,
+                       classes=tuple((int(c["class"]), float(c["probability"])) for c in lc.get("classes", [])),
+                       other=float(lc.get("other", 0.0)), outside=float(lc.get("outside", 0.0)))
+    return Shelter("raster", path=value["raster"], outside=float(value.get("outside", 0.0)))
 
 
 def grid(scenario: Mapping):

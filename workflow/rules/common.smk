@@ -96,7 +96,7 @@ SPATIAL_SHELTER = not ushelter.is_constant(config["model"]["shelter"])
 
 def shelter_source(wildcards):
     """The land cover or P(S) raster of a spatial model.shelter (null land cover: census.landcover_path)."""
-    return repo_path(ushelter.spec(config["model"]["shelter"], config["census"]["landcover_path"])["path"])
+    return repo_path(settings.shelter(config["model"]["shelter"], config["census"]["landcover_path"]).path)
 
 
 def shelter_input(wildcards):

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import logging
 import numbers
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,28 +53,35 @@ ESA_WORLDCOVER_SHELTER = (
 
 
 def is_constant(shelter) -> bool:
-    """Whether ``model.shelter`` is the constant form (a number)."""
+    """Whether a ``model.shelter`` value is the constant form (a number): what the workflow
+    asks when it decides whether a job needs the shelter raster."""
     return isinstance(shelter, numbers.Real) and not isinstance(shelter, bool)
 
 
-def kernel_constant(shelter) -> float:
-    """The constant P(S) the estimators take: the number itself, or 0 for a spatial shelter
-    (whose P(S) is then in the exposed population, :func:`exposed_population`)."""
-    return float(shelter) if is_constant(shelter) else 0.0
+@dataclass(frozen=True)
+class Shelter:
+    """``model.shelter``, typed (built by :func:`uastpr.settings.shelter`): ``kind`` is
+    ``constant`` (P(S) ``probability`` everywhere), ``landcover`` (P(S) per land-cover class,
+    ``classes`` as (class, P(S)) pairs, ``other`` for a class not listed) or ``raster`` (a P(S)
+    GeoTIFF); ``path`` the land cover or raster (relative to the repository root), ``outside``
+    the P(S) where it says nothing."""
 
+    kind: str
+    probability: float | None = None
+    path: str | None = None
+    classes: tuple[tuple[int, float], ...] = ()
+    other: float = 0.0
+    outside: float = 0.0
 
-def spec(shelter, landcover_path=None) -> dict:
-    """A spatial ``model.shelter`` with its defaults: ``{"kind": "landcover", "path", "classes":
-    {class: P(S)}, "other", "outside"}`` or ``{"kind": "raster", "path", "outside"}``
-    (``landcover_path``: ``census.landcover_path``, for a null ``landcover.path``)."""
-    if is_constant(shelter):
-        raise ValueError("model.shelter is a constant; it has no spatial spec")
-    if "landcover" in shelter:
-        lc = shelter["landcover"]
-        return {"kind": "landcover", "path": lc.get("path") or landcover_path,
-                "classes": {int(c["class"]): float(c["probability"]) for c in lc.get("classes", [])},
-                "other": float(lc.get("other", 0.0)), "outside": float(lc.get("outside", 0.0))}
-    return {"kind": "raster", "path": shelter["raster"], "outside": float(shelter.get("outside", 0.0))}
+    @property
+    def is_constant(self) -> bool:
+        return self.kind == "constant"
+
+    @property
+    def kernel_constant(self) -> float:
+        """The constant P(S) the estimators take: the number itself, or 0 for a spatial shelter
+        (whose P(S) is then in the exposed population, :func:`exposed_population`)."""
+        return float(self.probability) if self.is_constant else 0.0
 
 
 def _area_mean(values, mask, transform, crs, grid: Grid, outside: float) -> np.ndarray:
@@ -127,13 +135,14 @@ def raster_shelter(path, grid: Grid, *, outside: float) -> np.ndarray:
     return _area_mean(values, mask, transform, crs, grid, float(outside))
 
 
-def shelter_grid(shelter, grid: Grid, path) -> np.ndarray:
-    """P(S) per cell of ``grid`` for a spatial ``model.shelter``, its land cover or P(S) raster
-    read from ``path``."""
-    s = spec(shelter)
-    if s["kind"] == "landcover":
-        return landcover_shelter(path, grid, s["classes"], other=s["other"], outside=s["outside"])
-    return raster_shelter(path, grid, outside=s["outside"])
+def shelter_grid(shelter: Shelter, grid: Grid, path) -> np.ndarray:
+    """P(S) per cell of ``grid`` for a spatial shelter, its land cover or P(S) raster read from
+    ``path``."""
+    if shelter.kind == "landcover":
+        return landcover_shelter(path, grid, dict(shelter.classes), other=shelter.other, outside=shelter.outside)
+    if shelter.kind == "raster":
+        return raster_shelter(path, grid, outside=shelter.outside)
+    raise ValueError("model.shelter is a constant; it has no P(S) raster")
 
 
 def exposed_population(population, p_shelter) -> np.ndarray:
@@ -145,11 +154,11 @@ def exposed_population(population, p_shelter) -> np.ndarray:
     return pop * (1.0 - ps)
 
 
-def population_at_risk(population, grid: Grid, shelter, shelter_path=None) -> np.ndarray:
-    """The population the estimators take for ``model.shelter``: ``population`` itself (the same
+def population_at_risk(population, grid: Grid, shelter: Shelter, shelter_path=None) -> np.ndarray:
+    """The population the estimators take for the shelter: ``population`` itself (the same
     array) for a constant, else the exposed population with the P(S) raster ``shelter_path``
     (``results/{scenario}/inputs/shelter.tif``, on ``grid``)."""
-    if is_constant(shelter):
+    if shelter.is_constant:
         return population
     if shelter_path is None:
         raise ValueError("model.shelter is spatial: the shelter raster (inputs/shelter.tif) is required")

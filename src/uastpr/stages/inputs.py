@@ -79,8 +79,9 @@ def rasterize_shelter(inputs, outputs, *, shelter) -> None:
     from ..inputs.shelter import shelter_grid
 
     pop, grid, _ = read_raster(inputs["population"])
-    ps = shelter_grid(shelter, grid, inputs["source"])
-    kind = "landcover" if "landcover" in shelter else "raster"
+    typed = settings.shelter(shelter)
+    ps = shelter_grid(typed, grid, inputs["source"])
+    kind = typed.kind
     write_raster(outputs["raster"], ps, grid, units="probability", description="shelter probability P(S)",
                  tags={"shelter": kind, "source": inputs["source"]})
     exposed = float((pop * (1.0 - ps)).sum())

@@ -32,7 +32,15 @@ from ..planning.plan import ratio_from_tag
 from ..risk import store
 from ..risk.estimator import LINE_ARRAYS, RUN_ARRAYS, PathEstimator, failure_times, track_lines
 from ..risk.simulate import ChunkResult, ModelParams, crash_runs, mode_row, simulate_chunk, ua_areas, ua_modes
-from ..settings import HE_SENSITIVITY_REUSED, estimator_model, he_ua_type, heights, model_params, ua_types
+from ..settings import (
+    HE_SENSITIVITY_REUSED,
+    estimator_model,
+    he_ua_type,
+    heights,
+    model_params,
+    shelter,
+    ua_types,
+)
 
 log = logging.getLogger(__name__)
 
@@ -52,7 +60,7 @@ def read_population_at_risk(population_path, shelter_path, cfg: dict):
     (× (1 − P(S)) of ``shelter_path``) when ``model.shelter`` is spatial
     (:func:`uastpr.inputs.shelter.population_at_risk`)."""
     pop, grid, _ = read_raster(population_path)
-    return population_at_risk(pop, grid, cfg["model"]["shelter"], shelter_path), grid
+    return population_at_risk(pop, grid, shelter(cfg["model"]["shelter"]), shelter_path), grid
 
 
 def chunk_slice(chunk: int, n_flights: int, chunk_size: int) -> slice:
@@ -77,7 +85,7 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
         log.info("chunk %d: the populations of the periods %s (%s persons)", chunk, names,
                  ", ".join(f"{a.sum():.0f}" for a in layers))
         for j in range(len(layers)):  # in place: one copy of the periods' grids in memory
-            layers[j] = population_at_risk(layers[j], grid, cfg["model"]["shelter"], inputs.get("shelter"))
+            layers[j] = population_at_risk(layers[j], grid, shelter(cfg["model"]["shelter"]), inputs.get("shelter"))
         layer = f["period"].to_numpy(dtype=np.int64)
     ua = ua_types(cfg)
     t = f["ua_type"].to_numpy()

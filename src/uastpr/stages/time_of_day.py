@@ -11,6 +11,7 @@ import pandas as pd
 from ..inputs.shelter import population_at_risk
 from ..io import read_bands, read_json, read_raster, write_bands, write_csv, write_json
 from ..risk import store
+from ..settings import shelter
 from ..studies import time_of_day as tod
 from .simulate import HE_BLOCK_RUNS, HE_RUN_ARRAYS, chunk_result, he_wind_rows, read_population_at_risk, run_estimator
 
@@ -124,7 +125,7 @@ def reuse_time_of_day_runs(inputs, outputs, *, cfg: dict) -> None:
     pop, grid = read_population_at_risk(inputs["population"], inputs.get("shelter"), cfg)
     layers, _, names = read_bands(inputs["periods"], grid.crs)
     for j in range(len(layers)):  # in place: one copy of the periods' grids in memory
-        layers[j] = population_at_risk(layers[j], grid, cfg["model"]["shelter"], inputs.get("shelter"))
+        layers[j] = population_at_risk(layers[j], grid, shelter(cfg["model"]["shelter"]), inputs.get("shelter"))
     td = cfg["time_of_day"]
     wind = pd.read_parquet(inputs["wind"])
     rows, _ = he_wind_rows(wind, cfg["wind"])

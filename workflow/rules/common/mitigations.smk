@@ -30,7 +30,7 @@ def _variant_shelter(wildcards):
 
 def mitigation_shelter_source(wildcards):
     """The land cover or P(S) raster of mitigation variant ``wildcards.mitigation``'s spatial shelter."""
-    return repo_path(ushelter.spec(_variant_shelter(wildcards), config["census"]["landcover_path"])["path"])
+    return repo_path(settings.shelter(_variant_shelter(wildcards), config["census"]["landcover_path"]).path)
 
 
 def mitigation_shelter_input(wildcards):
