@@ -15,7 +15,7 @@ from conftest import REPO, load_tool
 #: Lines of a terminal screen: the README's set-up commands must show within them.
 FIRST_SCREEN_LINES = 40
 #: The README is a guide, not a notebook ("at most about 300 lines").
-README_MAX_LINES = 330
+README_MAX_LINES = 300
 
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 #: A repository path in backticks: starts at a top-level folder of the repository, no placeholder.
