@@ -219,7 +219,7 @@ def test_a_wind_from_true_north_blows_along_the_meridian_in_the_grid(tmp_path, c
 UGRID = Grid(593000.0, 5761800.0, 593800.0, 5762600.0, 5.0, UTM)
 
 
-def test_grid_from_config_carries_the_crs():
+def test_the_scenarios_grid_carries_the_crs():
     cfg = validate_config({"scenario": {"crs": UTM, "hub_lonlat": list(RD_HUB_LONLAT)}})
     g = settings_grid(cfg["scenario"])
     assert g.crs == UTM and g.with_cell(25).crs == UTM

@@ -213,6 +213,10 @@ RAW_CONFIG_ALLOWED = {"studies.convergence": "derives the configuration of a run
                       "risk.store": "records the rule's config as the store's provenance"}
 #: The parameter names a config dict, or a section of one, travels under.
 CONFIG_PARAMS = ("cfg", "config", "scenario_cfg", "profile_cfg", "wind_cfg", "model_cfg")
+#: The config's sections that no table column shares a name with: a subscript by one of them
+#: below the configuration layer reads the config dict.
+CONFIG_SECTIONS = ("ua_types", "profile", "model", "operation", "intents", "sora", "demand", "simulation", "census",
+                   "time_of_day", "volume_aware", "mitigations", "convergence", "experiment")
 
 
 def _below_the_stages(name: str) -> bool:
@@ -233,6 +237,10 @@ def test_nothing_below_the_stages_takes_the_config_dict(name):
               if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
               for a in node.args.args + node.args.kwonlyargs + node.args.posonlyargs if a.arg in CONFIG_PARAMS]
     assert params == [], f"{name} takes a config dict: {params}"
+    sections = [f"line {node.lineno}: [{node.slice.value!r}]" for node in ast.walk(tree)
+                if isinstance(node, ast.Subscript) and isinstance(node.ctx, ast.Load)
+                and isinstance(node.slice, ast.Constant) and node.slice.value in CONFIG_SECTIONS]
+    assert sections == [], f"{name} reads a config section: {sections}"
     loaders = [alias.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module
                and node.module.endswith("schema") for alias in node.names if alias.name in ("load_schema",)]
     assert loaders == [], f"{name} reads the schema: {loaders}"

@@ -203,7 +203,7 @@ def toy(tmp_path):
 
 def test_dasymetric_conserves_each_area_and_leaves_water_empty(toy, caplog):
     path, gdf, grid = toy
-    density, dry, covered, _ = landcover_densities(path, grid, [{"class": BUILT, "weight": 1.0}])
+    density, dry, covered, _ = landcover_densities(path, grid, {BUILT: 1.0})
     assert covered.min() == 1.0
     with caplog.at_level(logging.WARNING, logger="uastpr.inputs.dasymetric"):
         pop, names = dasymetric_population(gdf, grid, density, dry, covered, supersample=2)
@@ -313,7 +313,7 @@ def test_dasymetric_points_stay_in_their_cell(toy):
 
 def test_dasymetric_delft_buurten_with_the_wijken_around():
     grid = Grid(80500, 442000, 88500, 451000, 10)
-    density, dry, covered, info = landcover_densities(WORLDCOVER, grid, [{"class": BUILT, "weight": 1.0}])
+    density, dry, covered, info = landcover_densities(WORLDCOVER, grid, {BUILT: 1.0})
     assert info["landcover_classes"][BUILT] == 188134
     buurten = read_census(BUURTEN, "inw_2017_est")
     assert len(buurten) == 91

@@ -1,4 +1,3 @@
-
 #!/usr/bin/env python
 """The crash kernel of this checkout against another commit's, alternating in one process.
 
@@ -17,6 +16,7 @@ whether the two versions' outputs are bit-identical (else the largest relative d
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import statistics
 import subprocess
@@ -64,11 +64,13 @@ def main(commit: str = "HEAD", n: int = 20000, repeats: int = 10, threads: int =
     numba.set_num_threads(threads)
     with tempfile.TemporaryDirectory() as tmp:
         sys.path.insert(0, tmp)
-        ref = importlib.import_module(export_reference(commit, Path(tmp)) + ".simulate")
+        ref = importlib.import_module(export_reference(commit, Path(tmp)) + ".risk.simulate")
         new = importlib.import_module("uastpr.risk.simulate")
 
         def call(mod):
-            params = model_params(cfg)  # duck-typed: the reference kernel reads the same fields
+            new_params = model_params(cfg)  # each kernel gets the same numbers in its own ModelParams
+            fields = dataclasses.fields(mod.ModelParams)
+            params = mod.ModelParams(**{f.name: getattr(new_params, f.name) for f in fields})
             return mod.simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(n), frontal, planform, pop, grid,
                                       params, 1, wind_u=f["wind_u120_ms"].to_numpy(),
                                       wind_v=f["wind_v120_ms"].to_numpy(), threads=threads, progress_batches=1)

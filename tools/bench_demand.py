@@ -16,6 +16,7 @@ import pandas as pd
 
 from uastpr.physics.grid import Grid
 from uastpr.physics.profile import build_straight_profiles
+from uastpr.physics.ua import FlightHeights, UAType
 from uastpr.planning.demand import residents_within, sample_blom_flights
 
 GRID = Grid(81000.0, 443000.0, 88000.0, 450000.0, 5.0)
@@ -24,12 +25,12 @@ RADIUS_M = 2500.0
 N_FLIGHTS = 1_582_985
 RESIDENTS = 120_838
 UA_TYPES = [
-    dict(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
-         ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1),
-    dict(name="large", mass_kg=6.0, payload_max_kg=3.0, range_km=25, cruise_speed_ms=20,
-         ascent_speed_ms=10, descent_speed_ms=8, frontal_area_m2=0.4, planform_area_m2=3.9),
+    UAType(name="small", mass_kg=2.7, payload_max_kg=1.0, range_km=15, cruise_speed_ms=12,
+           ascent_speed_ms=7.5, descent_speed_ms=6, frontal_area_m2=0.1, planform_area_m2=1.1),
+    UAType(name="large", mass_kg=6.0, payload_max_kg=3.0, range_km=25, cruise_speed_ms=20,
+           ascent_speed_ms=10, descent_speed_ms=8, frontal_area_m2=0.4, planform_area_m2=3.9),
 ]
-PROFILE_CFG = dict(hover_height_m=50, cruise_height_m=120, inbound_extra_height_m=10)
+PROFILE_CFG = FlightHeights(hover_height_m=50, cruise_height_m=120, inbound_extra_height_m=10)
 
 
 def synthetic_population(seed: int = 1, n_blobs: int = 400) -> np.ndarray:

@@ -387,7 +387,7 @@ def _mode_checks(ua_types: list[dict]) -> list[str]:
     errs = []
     for i, u in enumerate(ua_types):
         where = f"config key 'ua_types[{i}]' (UA type '{u['name']}')"
-        mix = u.get("descent_modes") or {"ballistic": 1.0}
+        mix = settings.descent_modes(u)
         total = sum(mix.values())
         if abs(total - 1.0) > 1e-9:
             errs.append(f"{where}: descent_modes {mix} add up to {total:g}, expected 1")

@@ -31,13 +31,14 @@ The study overlays (:mod:`uastpr.studies.convergence`, ``.experiment``, ``.mitig
 the dict on purpose: they derive whole configurations (a run count, a variant, a sweep point),
 which the workflow cuts into the rules' params before any of these objects is built.
 
-Light to import: the workflow's rule files call :func:`hubs_xy` while Snakemake parses them, so
-the heavier modules are imported where they are used.
+Light to import (0.1 s, the schema read once): the workflow's rule files call :func:`hubs_xy`
+while Snakemake parses them, so the heavier modules are imported where they are used.
 """
 
 from __future__ import annotations
 
 import functools
+import numbers
 from collections.abc import Mapping
 
 from .inputs.hubs import Hub
@@ -77,14 +78,24 @@ def _optional(entry: Mapping, key: str) -> float | None:
     return None if v is None else float(v)
 
 
+#: A UA type's descent modes when its entry gives none: all ballistic.
+DEFAULT_DESCENT_MODES = {"ballistic": 1.0}
+
+
+def descent_modes(entry: Mapping) -> dict:
+    """The descent-mode mix of a ``ua_types`` entry (mode → probability), :data:`DEFAULT_DESCENT_MODES`
+    when it gives none."""
+    return dict(entry.get("descent_modes") or DEFAULT_DESCENT_MODES)
+
+
 def ua_type(entry: Mapping) -> UAType:
     """The :class:`UAType` of one validated ``ua_types`` entry."""
-    mix = entry.get("descent_modes") or {"ballistic": 1.0}
+    mix = descent_modes(entry)
     chute = glide = None
     if entry.get("parachute") is not None:
         pc = {**block_defaults("parachute"), **entry["parachute"]}
         delay = pc["deploy_delay_s"]
-        lo, hi = (delay, delay) if isinstance(delay, (int, float)) else delay
+        lo, hi = (delay, delay) if isinstance(delay, numbers.Real) else delay
         chute = Parachute(float(pc["canopy_cd_area_m2"]), (float(lo), float(hi)), float(pc["inflation_s"]),
                           float(pc["failure_probability"]), float(pc["min_height_m"]))
     if entry.get("glide") is not None:

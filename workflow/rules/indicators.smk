@@ -233,7 +233,7 @@ rule summarize_he_experiment3:
         maps=directory(result("he2022/experiment3/ir_maps")),
     params:
         sensitivity=config["demand"]["he"]["sensitivity"],
-        he_ua=next(u for u in config["ua_types"] if u["name"] == config["demand"]["he"]["ua_type"]),
+        he_frontal_area_m2=settings.he_ua_type(config)[1].frontal_area_m2,
         air_density_kgm3=config["model"]["air_density_kgm3"],
         gravity_ms2=config["model"]["gravity_ms2"],
         shear_exponent=config["wind"]["shear_exponent"],

@@ -43,7 +43,7 @@ DEFAULT_MIN_COVERAGE = 0.5
 def landcover_densities(path, grid: Grid, weights):
     """Per analysis cell: weight density, dry covered share and covered share (each per cell area).
 
-    ``weights``: {class: weight} or the config's list of {"class", "weight"}.  Returns
+    ``weights``: {class: weight} (:attr:`uastpr.inputs.census_sources.Census.landcover_weights`).  Returns
     ``(density, dry, covered, info)``: ``density`` = Σ_k w_k × (area of class k in the cell) /
     cell area; ``dry`` = (covered area − water area) / cell area; ``covered`` = area the land
     cover covers (not nodata) / cell area.  Raises :class:`CensusError` naming the file for a
@@ -53,10 +53,7 @@ def landcover_densities(path, grid: Grid, weights):
     if not np.issubdtype(np.dtype(dtype), np.integer):
         raise CensusError(f"{path}: land-cover band has type {dtype}; expected integer class codes "
                           "(e.g. ESA WorldCover 10…100)")
-    if isinstance(weights, dict):
-        w = {int(k): float(v) for k, v in weights.items()}
-    else:  # the config's list of {class, weight}
-        w = {int(item["class"]): float(item["weight"]) for item in weights}
+    w = {int(k): float(v) for k, v in weights.items()}
     w[WATER_CLASS] = 0.0
     codes = np.where(mask, -1, values).astype(np.int64)
     cell_w = np.zeros(codes.shape)

@@ -15,7 +15,7 @@ cell the source does not cover counting ``outside``.  Where the source cells and
 coincide, a cell gets its source cell's value exactly.
 
 It enters CGRf and FN only, as the exposed population ``population × (1 − P(S))`` with the
-kernel's constant set to 0 (:func:`kernel_constant`); a constant P(S) is passed as today
+kernel's constant set to 0 (:attr:`Shelter.kernel_constant`); a constant P(S) is passed as today
 (the full population and the constant), so its results are bit-identical.  IR is Blom's risk
 of an unsheltered person at the cell and does not use the population: no shelter enters it.
 """

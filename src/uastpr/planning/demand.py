@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -423,16 +423,18 @@ def he_destinations(
 
 
 def blom_demand_summary(flights: pd.DataFrame, *, residents: float, service_radius_m: float, n_flights: int,
-                        blom: Mapping, ua_names: Sequence[str], n_hubs: int) -> dict:
-    """The summary of a Blom demand table: N and how it was set (``blom``: the ``demand.blom``
-    section), flights per UA type and per hub, unserved flights, mean distance and payload."""
+                        n_flights_given: int | None, parcels_per_person_per_year: float, ua_names: Sequence[str],
+                        n_hubs: int) -> dict:
+    """The summary of a Blom demand table: N and how it was set (``n_flights_given``: an explicit
+    ``demand.blom.n_flights``, else ``parcels_per_person_per_year`` × residents), flights per UA
+    type and per hub, unserved flights, mean distance and payload."""
     by_type = flights["ua_name"].value_counts().reindex(list(ua_names), fill_value=0)
     return {
         "residents_within_radius": residents,
         "service_radius_m": service_radius_m,
         "n_flights": n_flights,
-        "n_flights_source": "explicit demand.blom.n_flights" if blom["n_flights"] is not None
-        else f"{blom['parcels_per_person_per_year']} parcels/person/year x residents",
+        "n_flights_source": "explicit demand.blom.n_flights" if n_flights_given is not None
+        else f"{parcels_per_person_per_year} parcels/person/year x residents",
         "flights_by_ua_type": {k: int(v) for k, v in by_type.items()},
         "flights_by_hub": [int(v) for v in flights["hub"].value_counts().reindex(range(n_hubs), fill_value=0)],
         "n_unserved": flights.attrs["n_unserved"],

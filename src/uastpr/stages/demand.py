@@ -46,7 +46,9 @@ def sample_blom_demand(inputs, outputs, *, seed: int, hubs_xy, service_radius_m:
                                   cutoff_ms, seed, service_hub=sh, hour_weights=weights)
     by_clock = tod.add_schedule(flights, clock, schedule["periods"]) if clock is not None else {}
     summary = blom_demand_summary(flights, residents=residents, service_radius_m=service_radius_m, n_flights=n,
-                                  blom=blom, ua_names=[t["name"] for t in ua_types], n_hubs=len(hubs_xy))
+                                  n_flights_given=blom["n_flights"],
+                                  parcels_per_person_per_year=blom["parcels_per_person_per_year"],
+                                  ua_names=[t["name"] for t in ua_types], n_hubs=len(hubs_xy))
     summary.update(by_clock)
     log.info("Blom demand: %d flights (%s); by type %s; %d unserved", n, summary["n_flights_source"],
              summary["flights_by_ua_type"], summary["n_unserved"])

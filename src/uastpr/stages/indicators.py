@@ -159,14 +159,14 @@ def summarize_he_experiment2(inputs, outputs, *, volumes, base_volume: float, la
     fr.cgrfh_histograms_by_variant(tables, outputs["figA3"], label=label, title="CGRfh per flight volume (He Fig A3)")
 
 
-def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_ua, air_density_kgm3: float,
+def summarize_he_experiment3(inputs, outputs, *, sensitivity: dict, he_frontal_area_m2: float, air_density_kgm3: float,
                              gravity_ms2: float, shear_exponent: float, hub_xy, label: str) -> None:
     """He Experiment III: Tables 5, A2 and 6, the comparison, Fig 9 and the IR maps per
     parameter (Figs 10, A5–A9)."""
     from ..outputs import figures_risk as fr
     keys = [(param, float(v)) for param, values in sensitivity.items() for v in values]
     table = he_experiment3({k: read_json(f) for k, f in zip(keys, inputs["indicators"])}, label)
-    t6 = he_table6(he_ua, air_density_kgm3, shear_exponent, gravity_ms2)
+    t6 = he_table6(he_frontal_area_m2, air_density_kgm3, shear_exponent, gravity_ms2)
     write_csv(table, outputs["table"])
     write_csv(t6, outputs["table6"])
     write_csv(he_experiment3_comparison(table, label), outputs["comparison"])

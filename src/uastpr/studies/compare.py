@@ -228,21 +228,22 @@ def he_experiment3(indicators: dict[tuple[str, float], dict], scenario: str) -> 
     return pd.DataFrame(rows)
 
 
-def he_table6(ua: dict, air_density: float, shear_exponent: float, gravity: float) -> pd.DataFrame:
-    """He Table 6 recomputed: the stated initial state, wind 7.9 m/s at 120 m with the configured shear."""
+def he_table6(frontal_area_m2: float, air_density: float, shear_exponent: float, gravity: float) -> pd.DataFrame:
+    """He Table 6 recomputed for the He UA type's frontal area: the stated initial state, wind
+    7.9 m/s at 120 m with the configured shear."""
     from ..physics.descent import ballistic_impact
 
     t6 = HE_2022_TABLE6
     ini = t6["initial"]
     rows = []
     for i, cd in enumerate(t6["cd"]):
-        r = ballistic_impact(ini["height_m"], ini["velocity_ms"], ini["mass_kg"], cd, ua["frontal_area_m2"],
+        r = ballistic_impact(ini["height_m"], ini["velocity_ms"], ini["mass_kg"], cd, frontal_area_m2,
                              ini["wind_ms"], air_density=air_density, shear_exponent=shear_exponent,
                              gravity=gravity)
         vx, vy, vz = r["velocity_ms"]
         rows.append({"cd": cd, "vx_ms": vx, "vy_ms": vy, "vz_ms": vz, "energy_j": r["energy_j"],
                      "paper_vx_ms": t6["vx"][i], "paper_vy_ms": t6["vy"][i], "paper_vz_ms": t6["vz"][i],
-                     "paper_energy_j": t6["energy_j"][i], "frontal_area_m2": ua["frontal_area_m2"]})
+                     "paper_energy_j": t6["energy_j"][i], "frontal_area_m2": frontal_area_m2})
     return pd.DataFrame(rows)
 
 
