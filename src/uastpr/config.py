@@ -253,7 +253,8 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
                 errs.append(f"config key '{name}': {r} m reaches outside scenario.extent "
                             f"(the hub is {margin:g} m from its nearest edge)")
     census = cfg["census"]
-    source = census_source(settings.census(census))
+    typed = settings.census(census)
+    source = census_source(typed)
     if source.path is not None:
         if not census["path"]:
             errs.append(f"config key 'census.path': required for census.source '{census['source']}'")
@@ -262,7 +263,8 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         elif source.path == "raster":
             errs += cf.raster_file_checks("census.path", repo / census["path"], integer=False)
         else:
-            errs += cf.census_file_checks({**census, "column_checked": census_column(cfg)}, repo / census["path"])
+            errs += cf.census_file_checks({**census, "column_checked": census_sources.census_column(typed)},
+                                          repo / census["path"])
     if source.landcover:
         errs += cf.landcover_checks(census, repo)
     errs += cf.shelter_checks(cfg, repo)
@@ -274,7 +276,7 @@ def _cross_checks(cfg: dict, repo: Path) -> list[str]:
         elif not sp.is_file():
             errs.append(f"config key 'census.supplement_path': file not found: {sp}")
         else:
-            column = census_sources.supplement_column(settings.census(census))
+            column = census_sources.supplement_column(typed)
             errs += [e.replace("'census.path'", "'census.supplement_path'")
                      for e in cf.census_file_checks({**census, "layer": None, "column_key": "census.supplement_column",
                                                    "column_checked": column}, sp)]
