@@ -4,6 +4,7 @@ indicator that should carry an interval carries one in indicators.json and compa
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -12,7 +13,15 @@ import pytest
 
 from uastpr.physics.grid import Grid
 from uastpr.risk.indicators import CONTOUR_LEVELS, CONTOUR_STATS, FlightSums, compute
-from uastpr.risk.intervals import cell_variance, contour_jackknife, contour_keep, contour_se, jackknife, t95
+from uastpr.risk.intervals import (
+    array_sum,
+    cell_variance,
+    contour_jackknife,
+    contour_keep,
+    contour_se,
+    jackknife,
+    t95,
+)
 
 G = 10
 
@@ -130,6 +139,52 @@ def test_delete_d_jackknife_arguments():
         contour_jackknife(groups, [level], w, keep=G)
     with pytest.raises(ValueError, match="keep"):
         contour_jackknife(groups[:1], [level], w)
+
+
+def _contour_jackknife_numpy(group_ir, level, weights, m):
+    """The slow reference of :func:`contour_jackknife` (its NumPy loop before the kernel): each
+    subset's sums over the cells whose subset grids can lie on both sides of the level, added in
+    group order, and θ_S summed over the cells above."""
+    G = group_ir.shape[0]
+    flat = group_ir.reshape(G, -1)
+    level_sum = -math.log1p(-level)
+    low, high = G * flat.min(axis=0) * (1.0 - 1e-9), G * flat.max(axis=0) * (1.0 + 1e-9)
+    cand = np.flatnonzero((low <= level_sum) & (high > level_sum))
+    v, arrays = flat[:, cand], [np.asarray(a, dtype=float).ravel()[cand] for a in weights.values()]
+    theta = []
+    for S in itertools.combinations(range(G), m):
+        s = v[S[0]].copy()
+        for g in S[1:]:
+            s += v[g]
+        above = np.flatnonzero((G / m) * s > level_sum)
+        theta.append([float(a[above].sum()) for a in arrays])
+    theta = np.array(theta)
+    var = m / (G - m) * np.mean((theta - theta.mean(axis=0)) ** 2, axis=0)
+    return {k: float(math.sqrt(x)) for k, x in zip(weights, var)}
+
+
+def test_array_sum_is_numpys_sum_bit_for_bit():
+    """The kernel's pairwise summation (``intervals._pairwise_sum``) adds in NumPy's own order:
+    every length from 0 to 1,100 and longer ones, values over 16 decades of both signs."""
+    rng = np.random.default_rng(5)
+    for n in [*range(1100), 4096, 8191, 8192, 8193, 100_003, 1_000_000]:
+        a = rng.standard_normal(n) * 10.0 ** rng.uniform(-8, 8, n)
+        got, want = array_sum(a), a.sum()
+        assert got == want and math.copysign(1, got) == math.copysign(1, want), n
+
+
+@pytest.mark.parametrize("keep", [1, 3, 5, 9])
+def test_contour_jackknife_equals_the_numpy_reference_bit_for_bit(keep):
+    """The kernel's subset sums (prefixes shared, no branch, NumPy's summation order) give the
+    SEs of the NumPy loop, to the last bit, for several levels and weights."""
+    rng = np.random.default_rng(11 + keep)
+    groups = rng.gamma(0.3, 2e-7, (G, 40, 50)) * (rng.uniform(size=(1, 40, 50)) < 0.8)
+    total = -np.expm1(-groups.sum(axis=0))
+    levels = [float(np.quantile(total, q)) for q in (0.2, 0.5, 0.9)] + [1.0e-3]
+    w = {"area": np.full((40, 50), 25e-6), "pop": rng.exponential(3.0, (40, 50)) * (rng.uniform(size=(40, 50)) < 0.4)}
+    got = contour_jackknife(groups, levels, w, keep=keep)
+    for lv in levels:
+        assert got[lv] == _contour_jackknife_numpy(groups, lv, w, keep), lv
 
 
 def test_ir_max_jackknife_interval_covers_a_distinct_peak():

@@ -375,7 +375,7 @@ MUTANTS: tuple[Mutant, ...] = (
       "        return contour_jackknife(group_ir, [level], weights)[level], t95(G - 1)",
       "        return contour_jackknife(group_ir, [level], weights)[level], 1.0", T_CORE),
     M("indicators-track-contour-subsets-not-rescaled", S + "risk/intervals.py",
-      "            above = np.flatnonzero(scale * s > level_sum)", "            above = np.flatnonzero(s > level_sum)",
+      "            count += scale * s > level_sum", "            count += s > level_sum",
       T_UNC),
     M("indicators-track-contour-delete-one", S + "risk/intervals.py",
       "    return max(1, G // 2)", "    return max(1, G - 1)", T_UNC),

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from .._numba import njit
+
 
 def t95(df: int) -> float:
     """The 97.5 % quantile of Student's t with ``df`` degrees of freedom (a two-sided 95 % interval)."""
@@ -247,7 +249,7 @@ def contour_jackknife(group_ir: np.ndarray, levels, weights: dict, keep: int | N
         raise ValueError(f"the delete-d jackknife needs G >= 2 groups and 1 <= keep < G (G = {G}, keep = {m})")
     flat = group_ir.reshape(G, -1)
     arrays = [np.broadcast_to(np.asarray(a, dtype=float), group_ir.shape[1:]).ravel() for a in weights.values()]
-    subsets = list(itertools.combinations(range(G), m))
+    subsets = np.array(list(itertools.combinations(range(G), m)), dtype=np.int64)
     scale = G / m
     # a subset's grid lies above the level where its sum form does, −expm1(−(G/m)·s) > level ⟺
     # (G/m)·s > −log1p(−level); every subset sum of a cell lies in [m·min_g, m·max_g], widened by
@@ -257,17 +259,138 @@ def contour_jackknife(group_ir: np.ndarray, levels, weights: dict, keep: int | N
     for lv in levels:
         level_sum = -math.log1p(-lv)
         cand = np.flatnonzero((low <= level_sum) & (high > level_sum))
-        v, a = flat[:, cand], [x[cand] for x in arrays]
-        theta = np.empty((len(subsets), len(a)))
-        for q, S in enumerate(subsets):
-            s = v[S[0]].copy()
-            for g in S[1:]:
-                s += v[g]
-            above = np.flatnonzero(scale * s > level_sum)
-            theta[q] = [float(x[above].sum()) for x in a]
+        v = np.ascontiguousarray(flat[:, cand])
+        a = np.ascontiguousarray(np.stack([x[cand] for x in arrays])) if arrays else np.empty((0, cand.size))
+        theta = _subset_thetas(v, a, subsets, scale, level_sum)
         var = m / (G - m) * np.mean((theta - theta.mean(axis=0)) ** 2, axis=0)
         out[lv] = {k: float(math.sqrt(x)) for k, x in zip(weights, var)}
     return out
+
+
+@njit
+def _block_sum(a, idx, lo, n):
+    """NumPy's pairwise summation of a[idx[lo:lo + n]], a block of at most 128 (eight lanes;
+    below 8, in order)."""
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += a[idx[i]]
+        return res
+    r0, r1, r2, r3 = a[idx[lo]], a[idx[lo + 1]], a[idx[lo + 2]], a[idx[lo + 3]]
+    r4, r5, r6, r7 = a[idx[lo + 4]], a[idx[lo + 5]], a[idx[lo + 6]], a[idx[lo + 7]]
+    i = lo + 8
+    stop = lo + n - n % 8
+    while i < stop:
+        r0 += a[idx[i]]
+        r1 += a[idx[i + 1]]
+        r2 += a[idx[i + 2]]
+        r3 += a[idx[i + 3]]
+        r4 += a[idx[i + 4]]
+        r5 += a[idx[i + 5]]
+        r6 += a[idx[i + 6]]
+        r7 += a[idx[i + 7]]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < lo + n:
+        res += a[idx[i]]
+        i += 1
+    return res
+
+
+@njit
+def _pairwise_sum(a, idx, lo, n):
+    """Σ a[idx[lo:lo + n]] in the order of NumPy's ``a[idx[lo:lo + n]].sum()``, its pairwise
+    summation of a contiguous float64 array: blocks of at most 128 (:func:`_block_sum`), above
+    that the two halves added, the first a multiple of 8; so a kernel's sum equals NumPy's bit
+    for bit (tested).  The halving runs on an explicit stack: a cached Numba function must not
+    call itself (numba#6061, a segfault on loading it)."""
+    if n <= 128:
+        return _block_sum(a, idx, lo, n)
+    at = np.empty(64, dtype=np.int64)  # each open call's start, length, state and left half's sum
+    size = np.empty(64, dtype=np.int64)
+    stage = np.empty(64, dtype=np.int64)
+    left = np.empty(64)
+    at[0], size[0], stage[0] = lo, n, 0
+    sp = 1
+    val = 0.0
+    done = False  # val holds a finished call's sum, to hand to the call below it
+    while True:
+        t = sp - 1
+        if done:
+            if stage[t] == 1:  # its left half: now the right
+                left[t] = val
+                stage[t] = 2
+                half = size[t] // 2
+                half -= half % 8
+                at[sp], size[sp], stage[sp] = at[t] + half, size[t] - half, 0
+                sp += 1
+                done = False
+            else:
+                val = left[t] + val
+                sp -= 1
+                if sp == 0:
+                    return val
+            continue
+        if size[t] <= 128:
+            val = _block_sum(a, idx, at[t], size[t])
+            sp -= 1
+            if sp == 0:
+                return val
+            done = True
+            continue
+        half = size[t] // 2
+        half -= half % 8
+        stage[t] = 1
+        at[sp], size[sp], stage[sp] = at[t], half, 0
+        sp += 1
+
+
+def array_sum(a: np.ndarray) -> float:
+    """``a.sum()`` of a 1-D float64 array through :func:`_pairwise_sum` (its test's handle)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return float(_sum_all(a, np.arange(a.size)))
+
+
+@njit
+def _sum_all(a, idx):
+    return 0.0 + _pairwise_sum(a, idx, 0, idx.size)
+
+
+@njit
+def _subset_thetas(v, a, subsets, scale, level_sum):
+    """θ_S of :func:`contour_jackknife` for every subset S (a row of ``subsets``, in
+    lexicographic order): Σ_{j: scale·Σ_{g∈S} v_gj > level_sum} a_xj for each row x of ``a``.
+    The subset sums are taken in group order, each prefix shared by the subsets that start with
+    it, and the sums over the cells above in NumPy's order: the values of the NumPy loop it
+    replaced, bit for bit."""
+    nsub, m = subsets.shape
+    k, n = a.shape
+    part = np.empty((max(m - 1, 1), n))
+    above = np.empty(n, dtype=np.int64)
+    theta = np.empty((nsub, k))
+    prev = np.full(m, -1, dtype=np.int64)
+    for q in range(nsub):
+        d = 0
+        while d < m - 1 and subsets[q, d] == prev[d]:
+            d += 1
+        for depth in range(d, m - 1):  # the prefix sums this subset does not share with the last
+            g = subsets[q, depth]
+            if depth == 0:
+                for j in range(n):
+                    part[0, j] = v[g, j]
+            else:
+                for j in range(n):
+                    part[depth, j] = part[depth - 1, j] + v[g, j]
+            prev[depth] = g
+        g = subsets[q, m - 1]
+        count = 0
+        for j in range(n):  # every cell's index written, the count advanced past those above: no branch
+            s = v[g, j] if m == 1 else part[m - 2, j] + v[g, j]
+            above[count] = j
+            count += scale * s > level_sum
+        for x in range(k):
+            theta[q, x] = 0.0 + _pairwise_sum(a[x], above, 0, count)
+    return theta
 
 
 def level_se(ir: np.ndarray, group_ir: np.ndarray, level: float, weights: dict, estimator: str = "histogram",
