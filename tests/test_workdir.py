@@ -90,3 +90,37 @@ def test_a_job_writes_nothing_outside_its_output_folders(tmp_path):
     finally:
         reset_write_roots(token)
     write_json({"a": 1}, tmp_path / "x.json")  # outside a job: anywhere
+
+
+_LEAVE = """
+import atexit, logging, sys
+from types import SimpleNamespace
+from uastpr import stages
+logging.basicConfig(filename=sys.argv[1], level=logging.INFO)
+atexit.register(lambda: print("teardown", flush=True))
+if sys.argv[2] == "profiled":
+    sys.setprofile(lambda *a: None)
+assert not stages._is_job(SimpleNamespace(input={}, output={}, params={}))  # a test's stand-in
+logging.getLogger("uastpr.x").info("the job's last line")
+print("written", end="")
+stages.leave()
+print(" and after")
+"""
+
+
+@pytest.mark.parametrize("mode", ["plain", "profiled"])
+def test_a_job_leaves_without_the_teardown_its_log_and_output_flushed(tmp_path, mode):
+    """uastpr.stages.leave, the end of every job: the log's last line and the buffered output are
+    written, the status is 0 and nothing runs after it (no atexit teardown); under a profiler
+    (or a coverage tool) it returns, so that the tool can write its data at exit."""
+    import subprocess
+    import sys
+
+    log = tmp_path / "job.log"
+    proc = subprocess.run([sys.executable, "-c", _LEAVE, str(log), mode], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "the job's last line" in log.read_text()
+    if mode == "plain":
+        assert proc.stdout == "written"
+    else:
+        assert proc.stdout == "written and after\nteardown\n"

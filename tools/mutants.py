@@ -379,6 +379,13 @@ MUTANTS: tuple[Mutant, ...] = (
       T_UNC),
     M("indicators-track-contour-delete-one", S + "risk/intervals.py",
       "    return max(1, G // 2)", "    return max(1, G - 1)", T_UNC),
+    M("indicators-track-contour-prefix-not-checked", S + "risk/intervals.py",
+      "        while d < m - 1 and subsets[q, d] == prev[d]:", "        while d < m - 1 and prev[d] >= 0:", T_UNC),
+    M("indicators-pairwise-sum-not-halved", S + "risk/intervals.py",
+      "    if n <= 128:\n        return _block_sum(a, idx, lo, n)",
+      "    if True:\n        return _block_sum(a, idx, lo, n)", T_UNC),
+    M("stages-leave-output-not-flushed", S + "stages/__init__.py",
+      "    for stream in (sys.stdout, sys.stderr):", "    for stream in ():", ("tests/test_workdir.py",)),
     # --- store
     M("store-fn-columns-off-by-one", S + "risk/store.py",
       'cols[f"fn_ge_{n + 1}"] = fn[:, n]', 'cols[f"fn_ge_{n}"] = fn[:, n]', T_STORE),

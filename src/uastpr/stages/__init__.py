@@ -50,10 +50,42 @@ def run(fn, smk):
     token = set_job_config(params.get("cfg"))
     roots = set_write_roots(Path.cwd() / f for f in OUTPUT_FOLDERS)  # nothing written outside them
     try:
-        return fn(dict(smk.input.items()), dict(smk.output.items()), **kwargs)
+        result = fn(dict(smk.input.items()), dict(smk.output.items()), **kwargs)
     finally:
         reset_write_roots(roots)
         reset_job_config(token)
+    if _is_job(smk):
+        leave()
+    return result
+
+
+def _is_job(smk) -> bool:
+    """``smk`` is the ``snakemake`` object of a Snakemake script job (not a test's stand-in)."""
+    return type(smk).__name__ == "Snakemake" and type(smk).__module__.startswith("snakemake.")
+
+
+def leave() -> None:
+    """End a job's process now that its rule function has returned, without the interpreter's
+    teardown: unloading Pandas, Numba, Zarr and the rest, and freeing the job's arrays object by
+    object, took 0.3-0.8 s of every job (docs/performance.md).  Every output is
+    written and closed by then (each through :func:`uastpr.io.atomic_path` or a library call that
+    closes its file); the log handlers and the standard streams are flushed first.  A job that
+    raises never gets here: it exits the normal way, with its traceback and a non-zero status;
+    so does a job run under a profiler or a coverage tool (``sys.getprofile``, ``sys.gettrace``),
+    which writes its data at exit."""
+    import logging
+    import os
+    import sys
+
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        return
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(0)
 
 
 def check_input_stores(rule: str, inputs: dict, store_cfg: dict | None) -> None:
