@@ -4,6 +4,9 @@ the workflow on the quick config with two tiny run counts."""
 
 from __future__ import annotations
 
+import re
+import shutil
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -135,19 +138,24 @@ def test_runs_at_a_lower_count_are_a_prefix_of_a_higher_one(he_inputs):  # noqa:
 
 
 @pytest.mark.slow
-def test_quick_convergence_workflow(tmp_path):
-    """`snakemake convergence` on the quick config with two run counts per study: the row at the
-    config's own count is the default target's indicators, and intervals bracket the estimates."""
+def test_quick_convergence_workflow(tmp_path, quick_run):
+    """`snakemake convergence` on the quick config with two run counts per study, in a copy of the
+    session's quick run: the row at the config's own count is the default target's indicators
+    (its simulations are not run again), and intervals bracket the estimates."""
+    wd = tmp_path / "wd"
+    shutil.copytree(quick_run, wd, symlinks=True)  # copy2: the files' times, so nothing looks newer
     counts = tmp_path / "counts.yaml"
     counts.write_text("convergence:\n  blom_runs_per_second: [0.1, 1]\n  he_runs_per_second: [1, 5]\n"
                       "  he_histogram_runs_per_second: [5]\n")
-    args = ("convergence", "--configfile", str(REPO / "config" / "quick.yaml"), str(counts), "-d", str(tmp_path))
+    args = ("convergence", "--configfile", str(REPO / "config" / "quick.yaml"), str(counts), "-d", str(wd))
     plan = snakemake("-n", *args)
     stats = (plan.stdout + plan.stderr).split("Job stats:")[1]
-    # the Blom chunks appear once the demand checkpoint has run; He's ratios at 1 run/s now
-    assert "simulate_convergence_he_ratio" in stats and "sample_blom_demand" in stats
-    snakemake("--cores", "2", *args, timeout=1800)  # about 2 min alone; far longer on a shared machine
-    res = tmp_path / "results" / "quick"
+    jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", stats, flags=re.M))
+    # the other counts are simulated; the default target's simulations, demand and plans are reused
+    assert jobs.get("simulate_convergence_he_ratio") == "5" and jobs.get("simulate_convergence_blom_chunk") == "4"
+    assert not {"sample_blom_demand", "simulate_blom_chunk", "simulate_he_ratio", "reduce_he_variant"} & set(jobs)
+    snakemake("--cores", "2", *args, timeout=1800)  # about 1 min alone; far longer on a shared machine
+    res = wd / "results" / "quick"
     t = pd.read_csv(res / "convergence" / "convergence.csv", keep_default_na=False, na_values=[""])
     assert set(t["runs_per_second"]) == {0.1, 1.0, 5.0}
     blom = read_json(res / "blom2021" / "indicators.json")

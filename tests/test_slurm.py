@@ -3,12 +3,14 @@
 A module fixture installs Debian's SLURM and munge packages if they are missing
 (`tools/slurm_cluster.sh install`), starts munged, slurmctld and slurmd under a temporary
 directory (no accounting database: status by `squeue`, every job written to a job
-completion log) and stops each daemon by process id at the end.  The test runs the same
-targets once with `--cores 2` and once with `--executor slurm --workflow-profile
-workflow/profiles/slurm`, checks that the cluster jobs went through SLURM (job ids in
-Snakemake's log, each COMPLETED in the job completion log) while the light rules ran
-locally, and that every result is identical: raster pixels, table values and GeoPackage
-attributes and geometries, not file bytes (formats that embed timestamps).
+completion log) and stops each daemon by process id at the end.  The test runs its targets
+with `--executor slurm --workflow-profile workflow/profiles/slurm`, checks that the cluster
+jobs went through SLURM (job ids in Snakemake's log, each COMPLETED in the job completion
+log) while the light rules ran locally, and that every result is identical to the local
+run's: the session's quick run (`tests/conftest.py`, `--cores 2` on the default target, which
+makes every one of these files with the same rules and threads).  Raster pixels, table values
+and GeoPackage attributes and geometries are compared, not file bytes (formats that embed
+timestamps).
 
 Skipped, with the reason, only where the packages cannot be installed (no root, no
 network or no apt-get); any failure after that is a failure.
@@ -32,7 +34,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import REPO, snakemake
+from conftest import REPO
 
 pytestmark = pytest.mark.slow
 
@@ -273,8 +275,10 @@ def _compare_groups(ga, gb):
 
 
 def _compare_trees(local: Path, cluster: Path) -> list[str]:
-    stores = sorted(p.relative_to(local) for p in local.rglob("*.zarr") if p.is_dir())
-    assert stores == sorted(p.relative_to(cluster) for p in cluster.rglob("*.zarr") if p.is_dir())
+    """Every store and file of the cluster's results equal to the local run's (which made more)."""
+    stores = sorted(p.relative_to(cluster) for p in cluster.rglob("*.zarr") if p.is_dir())
+    missing = [rel for rel in stores if not (local / rel).is_dir()]
+    assert not missing, f"stores of the SLURM run missing from the local run: {missing}"
     for rel in stores:
         try:
             _compare_zarr(local / rel, cluster / rel)
@@ -285,8 +289,9 @@ def _compare_trees(local: Path, cluster: Path) -> list[str]:
         return sorted(p.relative_to(root) for p in root.rglob("*")
                       if p.is_file() and not any(part.endswith(".zarr") for part in p.relative_to(root).parts))
 
-    fa, fb = files(local), files(cluster)
-    assert fa == fb, f"different files: local only {set(fa) - set(fb)}, cluster only {set(fb) - set(fa)}"
+    fa = files(cluster)
+    missing = [rel for rel in fa if not (local / rel).is_file()]
+    assert not missing, f"files of the SLURM run missing from the local run: {missing}"
     for rel in fa:
         compare = COMPARE.get(rel.suffix)
         try:
@@ -303,17 +308,14 @@ def _compare_trees(local: Path, cluster: Path) -> list[str]:
 
 
 @pytest.fixture
-def workdirs(request):
-    dirs = [Path(tempfile.mkdtemp(prefix=f"uastpr-{name}-")) for name in ("local", "slurm")]
-    request.addfinalizer(lambda: [shutil.rmtree(d, ignore_errors=True) for d in dirs])
-    return dirs
+def slurm_wd(request):
+    wd = Path(tempfile.mkdtemp(prefix="uastpr-slurm-"))
+    request.addfinalizer(lambda: shutil.rmtree(wd, ignore_errors=True))
+    return wd
 
 
-def test_slurm_run_equals_local_run(slurm_cluster, workdirs):
-    local_wd, slurm_wd = workdirs
-    t0 = time.monotonic()
-    snakemake("--cores", "2", "-d", str(local_wd), *TARGETS, "--configfile", str(QUICK), timeout=600)
-    local_s = time.monotonic() - t0
+def test_slurm_run_equals_local_run(slurm_cluster, slurm_wd, quick_run):
+    """The SLURM run of TARGETS against the session's quick run (the local run of the same rules)."""
 
     cmd = [
         str(Path(sys.executable).with_name("snakemake")), "-s", str(REPO / "Snakefile"),
@@ -352,9 +354,9 @@ def test_slurm_run_equals_local_run(slurm_cluster, workdirs):
     assert len({j["Name"] for j in ours.values()}) == 1  # one workflow run (its uuid is the job name)
     assert {j["Partition"] for j in ours.values()} == {PARTITION}
 
-    files = _compare_trees(local_wd / "results", slurm_wd / "results")
+    files = _compare_trees(quick_run / "results", slurm_wd / "results")
     assert {t.removeprefix("results/") for t in TARGETS} <= set(files)
     print(f"\nSLURM test: install {slurm_cluster.install_s:.0f} s, cluster start {slurm_cluster.started_s:.0f} s, "
-          f"local run {local_s:.0f} s, SLURM run {slurm_s:.0f} s; {len(submitted)} jobs through SLURM "
+          f"SLURM run {slurm_s:.0f} s; {len(submitted)} jobs through SLURM "
           f"({', '.join(sorted(set(remote.values())))}), local: {', '.join(sorted(local))}; "
           f"{len(files)} files identical")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -113,11 +114,10 @@ def test_a_job_leaves_without_the_teardown_its_log_and_output_flushed(tmp_path, 
     """uastpr.stages.leave, the end of every job: the log's last line and the buffered output are
     written, the status is 0 and nothing runs after it (no atexit teardown); under a profiler
     (or a coverage tool) it returns, so that the tool can write its data at exit."""
-    import subprocess
-    import sys
-
     log = tmp_path / "job.log"
-    proc = subprocess.run([sys.executable, "-c", _LEAVE, str(log), mode], capture_output=True, text=True, timeout=120)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # the output buffered, as in a job
+    proc = subprocess.run([sys.executable, "-c", _LEAVE, str(log), mode], capture_output=True, text=True, timeout=120,
+                          env=env)
     assert proc.returncode == 0, proc.stderr
     assert "the job's last line" in log.read_text()
     if mode == "plain":
