@@ -37,7 +37,7 @@ def _flights(n, seed=3, radius=900.0):
     return HUB[0] + d * np.cos(ang) + 1000.0, HUB[1] + d * np.sin(ang), r.uniform(0.1, 2.2, n)
 
 
-def _run(n=60, pop=None, params=None, threads=1, ids=None, sl=slice(None), wind=(0.0, 0.0), seed=11):
+def _run(n=60, pop=None, params=None, threads=1, ids=None, sl=slice(None), wind=(0.0, 0.0), seed=11, blocks=None):
     x, y, payload = _flights(n)
     ua_idx = (payload > 1.0).astype(np.int64)
     prof = build_straight_profiles(HUB, x[sl], y[sl], payload[sl], ua_types(CFG), heights(CFG["profile"]), ua_idx[sl])
@@ -48,7 +48,7 @@ def _run(n=60, pop=None, params=None, threads=1, ids=None, sl=slice(None), wind=
     m = prof.n_flights
     numba.set_num_threads(threads)
     return simulate_chunk(prof, ids, np.ones(m), frontal, planform, pop, GRID, params or _params(), seed,
-                          wind_u=np.full(m, wind[0]), wind_v=np.full(m, wind[1]), threads=threads)
+                          wind_u=np.full(m, wind[0]), wind_v=np.full(m, wind[1]), threads=threads, blocks=blocks)
 
 
 
@@ -190,6 +190,24 @@ def test_per_flight_results_do_not_depend_on_threads():
     np.testing.assert_allclose(-np.expm1(t2.log1m_ir), ir1, rtol=1e-12, atol=0)
     np.testing.assert_allclose(t2.group_ir, whole.group_ir, rtol=1e-12, atol=0)
     np.testing.assert_allclose(a.group_ir + b.group_ir, whole.group_ir, rtol=1e-12, atol=0)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 Numba threads (NUMBA_NUM_THREADS=1)")
+def test_grids_of_fixed_blocks_do_not_depend_on_threads():
+    """With the blocks fixed (a Blom chunk job's BLOM_CHUNK_BLOCKS) the grids are the same bits on
+    1 and 2 threads, and those of 2 threads with a block each (the default blocks = threads)."""
+    from uastpr.stages.simulate import BLOM_CHUNK_BLOCKS
+
+    one = _run(n=90, threads=1, blocks=BLOM_CHUNK_BLOCKS)
+    two = _run(n=90, threads=2, blocks=BLOM_CHUNK_BLOCKS)
+    per_thread = _run(n=90, threads=BLOM_CHUNK_BLOCKS)
+    single = _run(n=90, threads=1)
+    for name in ("log1m_ir", "sum_ir", "group_ir", "cgrf", "fn"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
+        np.testing.assert_array_equal(getattr(one, name), getattr(per_thread, name))
+    # one block sums the flights in another order: the same grids but for rounding, not the same bits
+    np.testing.assert_allclose(single.log1m_ir, one.log1m_ir, rtol=1e-12, atol=0)
+    assert not np.array_equal(single.log1m_ir, one.log1m_ir)
 
 
 def test_runs_outside_the_raster_are_counted():

@@ -13,7 +13,7 @@ rule simulate_blom_chunk:
         store=directory(result("blom2021/sim/chunk_{chunk}.zarr")),
     params:
         cfg=cfg_keys(*BLOM_SIM_KEYS),
-    threads: 2
+    threads: 1
     conda:
         "../envs/uastpr.yaml"
     log:

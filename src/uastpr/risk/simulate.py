@@ -47,8 +47,10 @@ scores each flight: impact cell, P(F), CGRf sums, the FN tails (one SIMD pass ov
 flight's runs per Poisson term) and the flight's per-cell P(F) sums, kept in a per-thread
 row per cell next to the population and the grid sums, so that an impact touches one
 cache line.  The chunk's grids are sums over flights done in
-``n_blocks`` contiguous blocks, one per thread, then added in block order; changing the
-thread count changes only their rounding (about 1e-16 relative).
+``n_blocks`` contiguous blocks (``simulate_chunk``'s ``blocks``, by default one per thread), each
+summed in its own table, then added in block order: the same bits whatever the number of threads
+working on the blocks; changing the number of blocks changes only their rounding (about 1e-16
+relative).
 
 Kernel interface: the jitted kernels take named tuples, made by the public wrappers —
 :class:`KernelModel` (the :class:`ModelParams` fields the kernel reads, same names and units),
@@ -684,8 +686,8 @@ def _population_layers(pop_layers, pop_layer, n: int, grid) -> tuple[np.ndarray,
 
 def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, population, grid, params: ModelParams,
                    seed: int, *, wind_u=None, wind_v=None, wind_hours_uv=None, threads: int = 1,
-                   progress_batches: int = 20, estimator: str = "histogram", modes=None, pop_layers=None,
-                   pop_layer=None) -> ChunkResult:
+                   blocks: int | None = None, progress_batches: int = 20, estimator: str = "histogram", modes=None,
+                   pop_layers=None, pop_layer=None) -> ChunkResult:
     """Simulate every run of a chunk of flights (or OD paths) and return its per-flight arrays and grids.
 
     Wind: per flight (``wind_u``, ``wind_v`` at 120 m, Blom) or, with ``wind_hours_uv`` (n×2),
@@ -696,6 +698,10 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     ``pop_layers`` (J, rows, cols) and ``pop_layer`` (n,): the populations of the time of day
     (``docs/model.md`` §14), flight i's runs scored against ``pop_layers[pop_layer[i]]`` instead of
     ``population`` (which the IR does not use either way); None: every flight meets ``population``.
+    ``blocks``: the contiguous blocks of each batch of flights whose grid sums are kept apart (a
+    cell table each: ``blocks`` × cells × ``_CELL_COLS`` floats) and added in block order; the
+    grids depend on it in their last bits, not on ``threads``, of which at most ``blocks`` work
+    (the caller sets Numba's count, :func:`uastpr._numba.set_threads`).  None: ``threads``.
     """
     if estimator not in ESTIMATORS:
         raise ValueError(f"estimator '{estimator}' is not one of {', '.join(ESTIMATORS)}")
@@ -726,7 +732,7 @@ def simulate_chunk(profiles, flight_id, weight, frontal_area, planform_area, pop
     layers, layer = _population_layers(pop_layers, pop_layer, n, grid)
     flights = KernelFlights(flight_id, weight, profiles.seg_start, profiles.seg_end, T, K, p_crash,
                             np.ascontiguousarray(frontal_area, dtype=np.float64), planform, wu, wv, modes, layer)
-    blocks = max(1, int(threads))
+    blocks = max(1, int(threads if blocks is None else blocks))
     cell_sums = np.empty((blocks, grid.nrows * grid.ncols, _CELL_COLS))
     _init_tables(cell_sums, np.ascontiguousarray(population, dtype=np.float64).ravel())
     # the output grids, allocated (and their pages touched: one write per 4 KiB page) with the

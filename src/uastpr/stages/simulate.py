@@ -68,12 +68,20 @@ def chunk_slice(chunk: int, n_flights: int, chunk_size: int) -> slice:
     return slice(chunk * chunk_size, min((chunk + 1) * chunk_size, n_flights))
 
 
+#: The blocks of flights whose grid sums a Blom chunk keeps apart (``simulate_chunk``'s
+#: ``blocks``): fixed, so that a chunk's grids are the same bits whatever the threads the job gets
+#: (``snakemake --cores 1``, a cluster's ``--set-threads``); a job uses at most this many threads.
+#: Its two cell tables are in the memory model of the rule (:mod:`uastpr.resources`).
+BLOM_CHUNK_BLOCKS = 2
+
+
 def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) -> ChunkResult:
     """Simulate chunk ``chunk`` of the Blom flights (straight paths) into a Zarr store
-    (``outputs["store"]``)."""
+    (``outputs["store"]``), its flights summed in :data:`BLOM_CHUNK_BLOCKS` blocks on up to as many
+    of the job's ``threads``."""
     from .._numba import set_threads
 
-    threads = set_threads(threads)
+    threads = set_threads(min(threads, BLOM_CHUNK_BLOCKS))
     chunk = int(chunk)
     sl = chunk_slice(chunk, parquet_rows(inputs["flights"]), cfg["simulation"]["chunk_size_flights"])
     f = read_table_rows(inputs["flights"], sl)
@@ -94,16 +102,16 @@ def simulate_blom_chunk(inputs, outputs, *, cfg: dict, chunk, threads: int = 1) 
     prof = build_straight_profiles(hub, f["dest_x_m"].to_numpy(), f["dest_y_m"].to_numpy(),
                                    f["payload_kg"].to_numpy(), ua, heights(cfg["profile"]), t)
     frontal, planform = ua_areas(ua, t)
-    log.info("chunk %d: flights %d..%d (%d served), %d threads, %s estimator", chunk, sl.start, sl.stop - 1, len(f),
-             threads, cfg["simulation"]["estimator"])
+    log.info("chunk %d: flights %d..%d (%d served), %d blocks on %d threads, %s estimator", chunk, sl.start,
+             sl.stop - 1, len(f), BLOM_CHUNK_BLOCKS, threads, cfg["simulation"]["estimator"])
     res = simulate_chunk(prof, f["flight_id"].to_numpy(), np.ones(len(f)), frontal, planform, pop, grid, _model(cfg),
                          cfg["seed"], wind_u=f["wind_u120_ms"].to_numpy(), wind_v=f["wind_v120_ms"].to_numpy(),
-                         threads=threads, estimator=cfg["simulation"]["estimator"], modes=ua_modes(ua, t),
-                         pop_layers=layers, pop_layer=layer)
+                         threads=threads, blocks=BLOM_CHUNK_BLOCKS, estimator=cfg["simulation"]["estimator"],
+                         modes=ua_modes(ua, t), pop_layers=layers, pop_layer=layer)
     log.info("chunk %d: %d runs in %.1f s (%.2f M runs/s)", chunk, res.runs_done, res.seconds,
              res.runs_done / max(res.seconds, 1e-9) / 1e6)
     store.write_chunk(res, outputs["store"], grid, extra={"ua_type": t.astype(np.int8)},
-                      attrs={"chunk": chunk, "threads": threads, "kind": "blom2021",
+                      attrs={"chunk": chunk, "threads": threads, "blocks": BLOM_CHUNK_BLOCKS, "kind": "blom2021",
                              "estimator": cfg["simulation"]["estimator"]})
     return res
 
