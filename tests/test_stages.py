@@ -18,11 +18,17 @@ from uastpr.io import read_json, write_raster
 from uastpr.physics.grid import Grid
 from uastpr.risk import store
 from uastpr.risk.simulate import p_crash
-from uastpr.settings import HE_SENSITIVITY_PARAMETERS, HE_SENSITIVITY_RESIMULATED, HE_SENSITIVITY_REUSED
+from uastpr.settings import (
+    HE_SENSITIVITY_PARAMETERS,
+    HE_SENSITIVITY_RESIMULATED,
+    HE_SENSITIVITY_REUSED,
+    he_ua_type,
+    sensitivity_is_base,
+)
 from uastpr.stages.experiment import reuse_experiment_runs
 from uastpr.stages.indicators import reduce_he_variant
 from uastpr.stages.keys import HE_SIM_KEYS, REDUCE_KEYS
-from uastpr.stages.simulate import reuse_he_runs, simulate_he_ratio
+from uastpr.stages.simulate import reuse_he_runs, simulate_he_ratio, simulate_he_sensitivity
 
 GRID = Grid(0.0, 0.0, 2000.0, 2000.0, 5.0)
 HUB = [1000.0, 1000.0]
@@ -95,6 +101,27 @@ def test_reused_runs_with_unchanged_model_equal_the_base(he_inputs):
     reuse_experiment_runs({"base": d / "base.zarr", "population": d / "population.tif"}, {"store": d / "s8.zarr"},
                           cfg=half, values={"shelter": 0.8})
     np.testing.assert_allclose(store.open_store(d / "s8.zarr")["cgrf"][:], 2 * a["cgrf"][:], rtol=1e-12)
+
+
+def test_a_sensitivity_value_of_the_config_simulates_the_base_bit_for_bit(he_inputs):
+    """The workflow takes the volume-sweep ratio's files for an Experiment III value equal to the
+    config's (sensitivity_is_base): that variant's simulation is the ratio's, every array the same."""
+    d, cfg, sim_cfg = he_inputs
+    cd = cfg["model"]["cd_mean"]
+    assert sensitivity_is_base(cfg, "cd_mean", cd) and sensitivity_is_base(sim_cfg, "cd_mean", float(f"{cd:g}"))
+    assert not sensitivity_is_base(cfg, "cd_mean", cd + 0.1)
+    frontal = he_ua_type(cfg)[1].frontal_area_m2
+    assert sensitivity_is_base(cfg, "frontal_area_m2", frontal) and not sensitivity_is_base(cfg, "frontal_area_m2", 0.4)
+    assert sensitivity_is_base(cfg, "fatality_b", cfg["model"]["fatality_b"])
+    inputs = {"paths": d / "paths.gpkg", "od": d / "od.parquet", "population": d / "population.tif",
+              "wind": d / "wind.parquet"}
+    simulate_he_sensitivity(inputs, {"store": d / "cd.zarr"}, cfg=sim_cfg, ratio=cfg["demand"]["he"]["volume_sweep_ratio"],
+                            param="cd_mean", value=f"{cd:g}")
+    a, b = store.open_store(d / "base.zarr"), store.open_store(d / "cd.zarr")
+    for name in ("cgrf", "cgrf_var", "fn", "log1m_ir", "sum_ir", "group_ir", "flight_id", "n_runs"):
+        np.testing.assert_array_equal(a[name][:], b[name][:], err_msg=name)
+    for name in a["runs"]:
+        np.testing.assert_array_equal(a["runs"][name][:], b["runs"][name][:], err_msg=name)
 
 
 def test_he_wind_hours_follow_the_shear_exponent():

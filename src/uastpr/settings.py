@@ -24,6 +24,8 @@ builder                    typed object, and the decision it holds
 :func:`volume_aware`       :class:`~uastpr.studies.volume_aware.Settings` of ``volume_aware``
 HE_SENSITIVITY_REUSED      He Experiment III's parameters that reuse the stored runs, and the
                            rest (``HE_SENSITIVITY_RESIMULATED``), which re-simulate
+sensitivity_config         the config of one He Experiment III value, and (sensitivity_is_base)
+                           whether it is the config itself
 =========================  ==================================================================
 
 Below the stages nothing reads the config dict: the stages build what they hand down here.
@@ -37,6 +39,7 @@ while Snakemake parses them, so the heavier modules are imported where they are 
 
 from __future__ import annotations
 
+import copy
 import functools
 import numbers
 from collections.abc import Mapping
@@ -60,6 +63,26 @@ def _he_sensitivity_parameters() -> tuple[str, ...]:
 HE_SENSITIVITY_PARAMETERS = _he_sensitivity_parameters()
 HE_SENSITIVITY_REUSED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p in REUSABLE_MODEL_KEYS)
 HE_SENSITIVITY_RESIMULATED = tuple(p for p in HE_SENSITIVITY_PARAMETERS if p not in REUSABLE_MODEL_KEYS)
+
+
+def sensitivity_config(cfg: Mapping, param: str, value: float) -> dict:
+    """A copy of ``cfg`` with one He Experiment III parameter changed (``frontal_area_m2`` is
+    the He UA type's, :func:`he_ua_type`; every other parameter is a ``model`` key)."""
+    out = copy.deepcopy(dict(cfg))
+    if param == "frontal_area_m2":
+        out["ua_types"][he_ua_type(out)[0]]["frontal_area_m2"] = float(value)
+    elif param in out["model"]:
+        out["model"][param] = float(value)
+    else:
+        raise ValueError(f"unknown He Experiment III parameter '{param}'")
+    return out
+
+
+def sensitivity_is_base(cfg: Mapping, param: str, value: float) -> bool:
+    """Whether He Experiment III's ``param`` = ``value`` is ``cfg`` itself (the value is the
+    configured one, e.g. ``cd_mean`` 0.7 of the default): that variant's simulation and reduction
+    are the volume-sweep ratio's, bit for bit, so the workflow takes that ratio's files for it."""
+    return sensitivity_config(cfg, param, value) == dict(cfg)
 
 
 @functools.cache

@@ -237,12 +237,16 @@ def he_sweep_file(name):
 
 
 def he_sensitivity_files(name):
-    """``name`` in every He Experiment III variant directory, parameter by parameter (input function)."""
+    """``name`` of every He Experiment III variant, parameter by parameter (input function): in its
+    variant directory, or the volume-sweep ratio's where the value is the configured one (the same
+    simulation, bit for bit: settings.sensitivity_is_base), which is then not simulated again."""
 
     def files(wildcards):
         sens = config["demand"]["he"]["sensitivity"]
         return [
-            result(f"he2022/experiment3/{p}~{v:g}/{name}", wildcards.scenario)
+            he_sweep_file(name)(wildcards)
+            if settings.sensitivity_is_base(config, p, float(f"{v:g}"))
+            else result(f"he2022/experiment3/{p}~{v:g}/{name}", wildcards.scenario)
             for p, values in sens.items()
             for v in values
         ]

@@ -11,7 +11,6 @@ written), so a He job's memory does not grow with ``simulation.he_runs_per_secon
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import logging
 import tempfile
@@ -38,6 +37,7 @@ from ..settings import (
     he_ua_type,
     heights,
     model_params,
+    sensitivity_config,
     shelter,
     ua_types,
 )
@@ -285,19 +285,6 @@ class _RunFile:
     def __getitem__(self, sl: slice) -> np.ndarray:
         lo, hi, _ = sl.indices(self.n)
         return np.fromfile(self.path, dtype=self.dtype, count=max(hi - lo, 0), offset=lo * self.dtype.itemsize)
-
-
-def sensitivity_config(cfg: dict, param: str, value: float) -> dict:
-    """A copy of ``cfg`` with one He Experiment III parameter changed (``frontal_area_m2`` is
-    the He UA type's, :func:`uastpr.settings.he_ua_type`; every other parameter is a ``model`` key)."""
-    out = copy.deepcopy(cfg)
-    if param == "frontal_area_m2":
-        out["ua_types"][he_ua_type(out)[0]]["frontal_area_m2"] = float(value)
-    elif param in out["model"]:
-        out["model"][param] = float(value)
-    else:
-        raise ValueError(f"unknown He Experiment III parameter '{param}'")
-    return out
 
 
 def simulate_he_ratio(inputs, outputs, *, cfg: dict, ratio: str) -> None:
