@@ -192,6 +192,19 @@ def test_per_flight_results_do_not_depend_on_threads():
     np.testing.assert_allclose(a.group_ir + b.group_ir, whole.group_ir, rtol=1e-12, atol=0)
 
 
+def test_blocks_not_threads_set_the_grids_sums():
+    """The blocks, not the threads, decide how a chunk's grids are summed: 2 blocks on 1 thread
+    give the grids of 1 block to rounding only, not the same bits."""
+    from uastpr.stages.simulate import BLOM_CHUNK_BLOCKS
+
+    two = _run(n=90, threads=1, blocks=BLOM_CHUNK_BLOCKS)
+    one = _run(n=90, threads=1)
+    np.testing.assert_array_equal(two.cgrf, one.cgrf)
+    np.testing.assert_allclose(two.log1m_ir, one.log1m_ir, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(two.group_ir, one.group_ir, rtol=1e-12, atol=0)
+    assert not np.array_equal(two.log1m_ir, one.log1m_ir)
+
+
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 Numba threads (NUMBA_NUM_THREADS=1)")
 def test_grids_of_fixed_blocks_do_not_depend_on_threads():
     """With the blocks fixed (a Blom chunk job's BLOM_CHUNK_BLOCKS) the grids are the same bits on
@@ -201,13 +214,9 @@ def test_grids_of_fixed_blocks_do_not_depend_on_threads():
     one = _run(n=90, threads=1, blocks=BLOM_CHUNK_BLOCKS)
     two = _run(n=90, threads=2, blocks=BLOM_CHUNK_BLOCKS)
     per_thread = _run(n=90, threads=BLOM_CHUNK_BLOCKS)
-    single = _run(n=90, threads=1)
     for name in ("log1m_ir", "sum_ir", "group_ir", "cgrf", "fn"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
         np.testing.assert_array_equal(getattr(one, name), getattr(per_thread, name))
-    # one block sums the flights in another order: the same grids but for rounding, not the same bits
-    np.testing.assert_allclose(single.log1m_ir, one.log1m_ir, rtol=1e-12, atol=0)
-    assert not np.array_equal(single.log1m_ir, one.log1m_ir)
 
 
 def test_runs_outside_the_raster_are_counted():

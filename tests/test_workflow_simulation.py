@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -147,23 +146,16 @@ def _planned_rules(out: str) -> set[str]:
 
 def test_a_sensitivity_value_of_the_config_is_the_sweep_ratio(quick_run):
     """He Experiment III's frontal_area_m2 = 0.1, the quick config's own value, is the volume-sweep
-    ratio's simulation: the default target neither simulates nor reduces it again, its row is that
-    ratio's, and its own variant, asked for by name, is the same bits."""
+    ratio's simulation (the same bits: tests/test_stages.py): the default target neither simulates
+    nor reduces it again, and its row of Table 5 is that ratio's."""
     he = quick_run / "results" / "quick" / "he2022"
-    variant = he / "experiment3" / "frontal_area_m2~0.1"
-    assert not variant.exists()
+    assert not (he / "experiment3" / "frontal_area_m2~0.1").exists()
+    assert (he / "experiment3" / "frontal_area_m2~0.4" / "indicators.json").exists()
     base = json.loads((he / "risk_ratio~1-1" / "indicators.json").read_text())
     table = pd.read_csv(he / "experiment3" / "tables_5_A2.csv")
     row = table[(table["parameter"] == "frontal_area_m2") & (table["value"] == 0.1)].iloc[0]
     assert row["annual_cgr"] == pytest.approx(base["annual_cgr"], rel=1e-12)
     assert row["ir_max"] == pytest.approx(base["ir_max"], rel=1e-12)
-    target = "results/quick/he2022/experiment3/frontal_area_m2~0.1/indicators.json"
-    try:
-        snakemake("--cores", "2", "--configfile", str(QUICK), "-d", str(quick_run), target)
-        assert json.loads((variant / "indicators.json").read_text()) == base
-        assert read_raster(variant / "ir.tif")[0].tobytes() == read_raster(he / "risk_ratio~1-1" / "ir.tif")[0].tobytes()
-    finally:
-        shutil.rmtree(variant, ignore_errors=True)
 
 
 def test_a_label_change_reruns_only_figures_and_tables(quick_run, tmp_path):

@@ -384,6 +384,10 @@ MUTANTS: tuple[Mutant, ...] = (
     M("indicators-pairwise-sum-not-halved", S + "risk/intervals.py",
       "    if n <= 128:\n        return _block_sum(a, idx, lo, n)",
       "    if True:\n        return _block_sum(a, idx, lo, n)", T_UNC),
+    M("simulate-blocks-follow-threads", S + "risk/simulate.py",
+      "    blocks = max(1, int(threads if blocks is None else blocks))", "    blocks = max(1, int(threads))", T_SIM),
+    M("settings-sensitivity-never-base", S + "settings.py",
+      "    return sensitivity_config(cfg, param, value) == dict(cfg)", "    return False", ("tests/test_stages.py",)),
     M("stages-leave-output-not-flushed", S + "stages/__init__.py",
       "    for stream in (sys.stdout, sys.stderr):", "    for stream in ():", ("tests/test_workdir.py",)),
     # --- store
