@@ -760,7 +760,7 @@ properties:
             type: string
             default: "1:1"
           sensitivity:
-            description: He Experiment III, one sweep per parameter at volume_sweep_ratio. failure_rate_per_h, fatality_a_j and fatality_b reuse the stored crash runs; cd_mean, frontal_area_m2 (of the He UA type) and wind_speed_factor re-simulate.
+            description: He Experiment III, one sweep per parameter at volume_sweep_ratio. failure_rate_per_h, fatality_a_j and fatality_b reuse the stored crash runs; cd_mean, frontal_area_m2 (of the He UA type) and wind_speed_factor re-simulate. A value equal to the configuration's own is the volume_sweep_ratio's simulation itself, not repeated.
             type: object
             additionalProperties: false
             default: {}
