@@ -44,7 +44,7 @@ size, job order or thread count.  The kernel draws the runs of a batch of whole 
 (about ``_BATCH_RUNS`` runs), descends them in one call of the SIMD descent kernel (its lanes
 stay full across flights; each descent's result does not depend on its neighbours), then
 scores each flight: impact cell, P(F), CGRf sums, the FN tails (one SIMD pass over the
-flight's runs per Poisson term) and the flight's per-cell P(F) sums, kept in a per-thread
+flight's runs per Poisson term) and the flight's per-cell P(F) sums, kept in its block's
 row per cell next to the population and the grid sums, so that an impact touches one
 cache line.  The chunk's grids are sums over flights done in
 ``n_blocks`` contiguous blocks (``simulate_chunk``'s ``blocks``, by default one per thread), each
@@ -57,7 +57,7 @@ Kernel interface: the jitted kernels take named tuples, made by the public wrapp
 :class:`KernelFlights` (per-flight arrays), :class:`KernelSegments` (the profile segments),
 :class:`KernelWind` (the wind hours drawn per run), :class:`KernelGrid` (the grid) and
 :class:`KernelOut` (per-flight outputs) — and two buffers indexed by named constants: the run
-buffer (rows ``_RUN_*``, one column per run) and the per-thread cell table (columns
+buffer (rows ``_RUN_*``, one column per run) and the per-block cell table (columns
 ``_CELL_*``, one row per grid cell).
 """
 
@@ -559,7 +559,7 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, pop_la
     ``model``: :class:`KernelModel`; ``seed``: uint64; ``flights``: :class:`KernelFlights` (n);
     ``segments``: :class:`KernelSegments`; ``wind``: :class:`KernelWind`; ``grid``:
     :class:`KernelGrid`; ``out``: :class:`KernelOut` (n rows, ``fn`` zero on entry);
-    ``cell_sums``: (n_blocks, nrows·ncols, ``_CELL_COLS``) per-thread cell tables, column
+    ``cell_sums``: (n_blocks, nrows·ncols, ``_CELL_COLS``) per-block cell tables, column
     ``_CELL_POP`` the population, ``_CELL_FLIGHT_PF`` zero on entry, the replicate groups from
     ``_CELL_GROUP`` on; the flights are split
     into n_blocks contiguous blocks, one per table (see the module docstring).  ``pop_layers``:
@@ -635,9 +635,9 @@ def _simulate(model, seed, flights, segments, wind, grid, out, cell_sums, pop_la
 
 @jit(parallel=True)
 def _init_tables(cell_sums, population):
-    """The per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``): column
-    ``_CELL_POP`` the persons of ``population`` (cells,), every other column 0; each table
-    written by a thread of its own (their pages are first touched in parallel)."""
+    """The per-block cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``): column
+    ``_CELL_POP`` the persons of ``population`` (cells,), every other column 0; the tables
+    written in parallel, a table per thread at a time (their pages first touched by it)."""
     n_blocks, n_cells = cell_sums.shape[0], cell_sums.shape[1]
     for b in numba.prange(n_blocks):
         t = cell_sums[b]
@@ -649,7 +649,7 @@ def _init_tables(cell_sums, population):
 
 @jit(parallel=True)
 def _collect_grids(cell_sums, log1m_ir, sum_ir, group_ir):
-    """The grids of the per-thread cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``),
+    """The grids of the per-block cell tables ``cell_sums`` (n_blocks, cells, ``_CELL_COLS``),
     each cell summed over the blocks in block order, into ``log1m_ir``, ``sum_ir`` (cells,) and
     ``group_ir`` (N_GROUPS, cells): one pass over the tables, cells split between the threads
     (each cell's sum in block order whatever the split)."""
